@@ -1,0 +1,19 @@
+"""nonholo_ctrl: exponentially convergent feedback for nonholonomic mobile robots (Sørdalen 1993)."""
+
+from nonholo_ctrl.geometry import arc_coordinates, wrap_angle
+from nonholo_ctrl.laws import CircleStabilizer, Controller
+from nonholo_ctrl.models import DynamicUnicycle, Unicycle
+from nonholo_ctrl.simulate import SimulationResult, simulate
+
+__version__ = "0.1.0"
+
+__all__ = [
+    "CircleStabilizer",
+    "Controller",
+    "DynamicUnicycle",
+    "SimulationResult",
+    "Unicycle",
+    "arc_coordinates",
+    "simulate",
+    "wrap_angle",
+]

@@ -1,0 +1,152 @@
+"""Angles, SE(2) frame changes and the arc coordinates a, alpha, theta_d of (3.8)-(3.12), (4.2)-(4.9).
+
+Every function is vectorised over leading batch axes: a configuration is an array of shape ``(..., 3)``
+holding ``(x, y, theta)``.
+
+Conventions (thesis section 3.2):
+
+* ``sgn(x, y)`` of (3.9) is +1 for x > 0 or (x = 0, y < 0) and -1 otherwise, so the origin has sgn -1;
+* theta_d of (3.8) lies in [-pi, pi) and is 0 at the origin; on the y-axis (x = 0, y != 0) it is -pi;
+* alpha of (3.12) lies in [-pi, pi).
+
+The half angle ``h = theta_d / 2`` is computed as ``atan2(y * sgn, |x|)`` (both forms of (3.8) at once, via
+(3.43)), and every quantity that the thesis writes with a quotient is evaluated in a bounded form
+(Lemma 3.2), so nothing divides by zero on the y-axis, at beta = y/x -> 0 or at the goal.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+
+TWO_PI = 2.0 * np.pi
+
+#: Upper bound of b1 over all states: max over alpha of cos(alpha) + (pi/2)|sin(alpha)| (Lemma 3.2, 1).
+B1_MAX = float(np.sqrt(1.0 + np.pi**2 / 4.0))
+#: Bound of |b2 * a| (Lemma 3.2, 4).
+B2A_MAX = float(np.pi)
+
+
+def wrap_angle(angle) -> np.ndarray:
+    """Map angles to [-pi, pi): the alpha = e - 2 pi n(e) of (3.12)."""
+    wrapped = np.mod(np.asarray(angle, dtype=float) + np.pi, TWO_PI) - np.pi
+    # np.mod can round a tiny negative argument up to exactly 2*pi: keep the half-open interval.
+    return np.where(wrapped >= np.pi, wrapped - TWO_PI, wrapped)
+
+
+def sgn(x, y) -> np.ndarray:
+    """The sign function sgn(x, y) of (3.9): +1 for x > 0 or (x = 0, y < 0), -1 otherwise."""
+    x = np.asarray(x, dtype=float)
+    y = np.asarray(y, dtype=float)
+    return np.where((x > 0.0) | ((x == 0.0) & (y < 0.0)), 1.0, -1.0)
+
+
+def rotation(theta_r) -> np.ndarray:
+    """The frame-change matrix T(theta_r) of (4.3), shape ``(..., 3, 3)``."""
+    c, s = np.cos(theta_r), np.sin(theta_r)
+    z, o = np.zeros_like(c), np.ones_like(c)
+    return np.stack(
+        [np.stack([c, s, z], -1), np.stack([-s, c, z], -1), np.stack([z, z, o], -1)], -2
+    )
+
+
+def to_goal_frame(q, goal) -> np.ndarray:
+    """The error configuration q_e = T(theta_r)(q - q_r) of (4.2); theta_e is not wrapped."""
+    q = np.asarray(q, dtype=float)
+    goal = np.asarray(goal, dtype=float)
+    dx = q[..., 0] - goal[..., 0]
+    dy = q[..., 1] - goal[..., 1]
+    c, s = np.cos(goal[..., 2]), np.sin(goal[..., 2])
+    return np.stack([c * dx + s * dy, -s * dx + c * dy, q[..., 2] - goal[..., 2]], axis=-1)
+
+
+def from_goal_frame(q_e, goal) -> np.ndarray:
+    """Inverse of :func:`to_goal_frame`: q = q_r + T(theta_r)^T q_e."""
+    q_e = np.asarray(q_e, dtype=float)
+    goal = np.asarray(goal, dtype=float)
+    c, s = np.cos(goal[..., 2]), np.sin(goal[..., 2])
+    x = goal[..., 0] + c * q_e[..., 0] - s * q_e[..., 1]
+    y = goal[..., 1] + s * q_e[..., 0] + c * q_e[..., 1]
+    return np.stack([x, y, q_e[..., 2] + goal[..., 2]], axis=-1)
+
+
+def half_theta_d(x, y) -> np.ndarray:
+    """h = theta_d / 2 of (3.8) through (3.43): atan2(y sgn(x, y), |x|), in [-pi/2, pi/2]; 0 at the origin."""
+    x = np.asarray(x, dtype=float)
+    y = np.asarray(y, dtype=float)
+    h = np.arctan2(y * sgn(x, y), np.abs(x))
+    return np.where((x == 0.0) & (y == 0.0), 0.0, h)
+
+
+def theta_d(x, y) -> np.ndarray:
+    """Desired orientation theta_d(x, y) of (3.8), the tangent of the circle of (3.7), in [-pi, pi)."""
+    return wrap_angle(2.0 * half_theta_d(x, y))
+
+
+def sinc(z) -> np.ndarray:
+    """sinc(z) = sin(z)/z with sinc(0) = 1 (the unnormalised sinc of (3.11))."""
+    return np.sinc(np.asarray(z, dtype=float) / np.pi)
+
+
+def arc_length(x, y) -> np.ndarray:
+    """Arc length a(x, y) of (3.11): ||(x, y)|| / sinc(theta_d / 2) * sgn(x, y)."""
+    x = np.asarray(x, dtype=float)
+    y = np.asarray(y, dtype=float)
+    return sgn(x, y) * np.hypot(x, y) / sinc(half_theta_d(x, y))
+
+
+class ArcCoordinates(NamedTuple):
+    """The coordinates z = (a, alpha) of (3.14) together with theta_d."""
+
+    a: np.ndarray
+    alpha: np.ndarray
+    theta_d: np.ndarray
+
+
+def arc_coordinates(q, goal=(0.0, 0.0, 0.0)) -> ArcCoordinates:
+    """(a, alpha, theta_d) of (3.8)-(3.12) for q of shape (..., 3), in the frame of ``goal`` (4.2)-(4.9)."""
+    from nonholo_ctrl._validation import as_finite_array
+
+    q = as_finite_array(q, "q", last_dim=3)
+    goal = as_finite_array(goal, "goal", last_dim=3)
+    q_e = to_goal_frame(q, goal)
+    x, y = q_e[..., 0], q_e[..., 1]
+    th_d = theta_d(x, y)
+    return ArcCoordinates(arc_length(x, y), wrap_angle(q_e[..., 2] - th_d), th_d)
+
+
+def big_b(h) -> np.ndarray:
+    """B of (3.21) as a function of h = theta_d / 2: (sin h cos h - h) / sin^2 h, with B(0) = 0.
+
+    The quotient cancels near h = 0, where the series -2h/3 - 4h^3/45 - 4h^5/315 - ... (to h^9) is used instead
+    (|B| <= pi/2, Lemma 3.2).
+    """
+    h = np.asarray(h, dtype=float)
+    small = np.abs(h) < 0.1
+    hs = np.where(small, 1.0, h)  # keep the exact branch away from 0/0
+    exact = (np.sin(hs) * np.cos(hs) - hs) / np.sin(hs) ** 2
+    h2 = h * h
+    series = -h * (2 / 3 + h2 * (4 / 45 + h2 * (4 / 315 + h2 * (8 / 4725 + h2 * (4 / 18711)))))
+    return np.where(small, series, exact)
+
+
+def b1(alpha, h) -> np.ndarray:
+    """b1 = cos(alpha) + B sin(alpha) of (3.18)/(3.20), bounded by Lemma 3.2 (1)."""
+    alpha = np.asarray(alpha, dtype=float)
+    return np.cos(alpha) + big_b(h) * np.sin(alpha)
+
+
+def b2a(theta_e, h) -> np.ndarray:
+    """The product b2 * a of (3.19) and (3.11) in the bounded form 2 sin(h - theta) / sinc(h) (Lemma 3.2, 4)."""
+    return 2.0 * np.sin(h - np.asarray(theta_e, dtype=float)) / sinc(h)
+
+
+def b2(q_e) -> np.ndarray:
+    """b2 of (3.19) as 2 sgn(x, y) sin(h - theta) / ||(x, y)||; unbounded at the origin, where 0 is returned."""
+    q_e = np.asarray(q_e, dtype=float)
+    x, y, th = q_e[..., 0], q_e[..., 1], q_e[..., 2]
+    r = np.hypot(x, y)
+    at_origin = r == 0.0
+    h = half_theta_d(x, y)
+    return np.where(at_origin, 0.0, 2.0 * sgn(x, y) * np.sin(h - th) / np.where(at_origin, 1.0, r))

@@ -1,0 +1,61 @@
+"""The circle-based exponential stabiliser of the cart, (3.22)-(3.23) and (4.10)-(4.11)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from nonholo_ctrl import geometry as geo
+from nonholo_ctrl._validation import as_finite_array, positive
+from nonholo_ctrl.laws.protocol import StatelessLaw
+
+
+def circle_law(q, goal, gamma: float, k: float, deadband: float = 0.0) -> np.ndarray:
+    """(v, omega) of (4.10)-(4.11): v = -gamma b1 a, omega = -b2 v - k alpha = gamma b1 (b2 a) - k alpha.
+
+    Everything is evaluated in the goal frame (4.2) with b1 and b2 a in their bounded forms (Lemma 3.2).
+    Inside the position deadband ``||(x_e, y_e)|| < deadband`` the position counts as reached: v = 0 and
+    omega = -k wrap(theta_e), i.e. theta_d is taken as 0 there (see :class:`CircleStabilizer`).
+    Returns an array of shape (..., 2).
+    """
+    q_e = geo.to_goal_frame(q, goal)
+    x, y, th_e = q_e[..., 0], q_e[..., 1], q_e[..., 2]
+    h = geo.half_theta_d(x, y)
+    a = geo.arc_length(x, y)
+    alpha = geo.wrap_angle(th_e - geo.wrap_angle(2.0 * h))
+    b1 = geo.b1(alpha, h)
+    v = -gamma * b1 * a
+    omega = gamma * b1 * geo.b2a(th_e, h) - k * alpha
+    inside = np.hypot(x, y) < deadband
+    v = np.where(inside, 0.0, v)
+    omega = np.where(inside, -k * geo.wrap_angle(th_e), omega)
+    return np.stack([v, omega], axis=-1)
+
+
+class CircleStabilizer(StatelessLaw):
+    """Piecewise analytic posture stabiliser (3.22)-(3.23), in the goal's frame as (4.10)-(4.11).
+
+    The cart converges along the circles (3.7) through the goal: a(t) = a(0) exp(-gamma kappa(t)) and
+    alpha(t) = alpha(0) exp(-k t) (3.26). ``deadband`` (metres, default 1e-9) is a position deadband at the
+    goal: near the goal theta_d = 2 atan(y_e / x_e) is ill-conditioned (section 3.4.2) and, for a goal away
+    from the origin, the round-off left in (x_e, y_e) after convergence would otherwise keep moving theta_d
+    and with it the heading. Inside the deadband v = 0 and the heading alone is regulated. Set it to 0 for
+    the law exactly as printed.
+    """
+
+    def __init__(self, gamma: float = 1.3, k: float = 4.6, goal=(0.0, 0.0, 0.0), deadband: float = 1e-9):
+        self.gamma = positive(gamma, "gamma")
+        self.k = positive(k, "k")
+        self.goal = as_finite_array(goal, "goal", last_dim=3)
+        if self.goal.shape != (3,):
+            raise ValueError(f"goal must have shape (3,), got {self.goal.shape}")
+        if not np.isfinite(deadband) or deadband < 0.0:
+            raise ValueError(f"deadband must be non-negative and finite, got {deadband!r}")
+        self.deadband = float(deadband)
+
+    def evaluate(self, t: float, q: np.ndarray) -> np.ndarray:
+        """(v, omega) for the measured configuration q of shape (..., 3)."""
+        return circle_law(q, self.goal, self.gamma, self.k, self.deadband)
+
+    def reference(self, xc: np.ndarray) -> np.ndarray:
+        """The goal, broadcast over the batch of xc."""
+        return np.broadcast_to(self.goal, xc.shape[:-1] + (3,))

@@ -1,0 +1,27 @@
+"""Fixed-step integrators shared by the plants and the simulator (input held over the step)."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import numpy as np
+
+Dynamics = Callable[[float, np.ndarray, np.ndarray], np.ndarray]
+
+
+def euler_step(f: Dynamics, t: float, q: np.ndarray, u: np.ndarray, dt: float) -> np.ndarray:
+    """One explicit Euler step q + dt f(t, q, u)."""
+    return q + dt * f(t, q, u)
+
+
+def rk4_step(f: Dynamics, t: float, q: np.ndarray, u: np.ndarray, dt: float, substeps: int = 1) -> np.ndarray:
+    """Classical Runge-Kutta steps of total length dt with u held constant, in ``substeps`` pieces."""
+    h = dt / substeps
+    for i in range(substeps):
+        ti = t + i * h
+        k1 = f(ti, q, u)
+        k2 = f(ti + 0.5 * h, q + 0.5 * h * k1, u)
+        k3 = f(ti + 0.5 * h, q + 0.5 * h * k2, u)
+        k4 = f(ti + h, q + h * k3, u)
+        q = q + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+    return q
