@@ -73,10 +73,7 @@ def from_goal_frame(q_e, goal) -> np.ndarray:
 
 def half_theta_d(x, y) -> np.ndarray:
     """h = theta_d / 2 of (3.8) through (3.43): atan2(y sgn(x, y), |x|), in [-pi/2, pi/2]; 0 at the origin."""
-    x = np.asarray(x, dtype=float)
-    y = np.asarray(y, dtype=float)
-    h = np.arctan2(y * sgn(x, y), np.abs(x))
-    return np.where((x == 0.0) & (y == 0.0), 0.0, h)
+    return arc_terms(x, y).h
 
 
 def theta_d(x, y) -> np.ndarray:
@@ -89,11 +86,29 @@ def sinc(z) -> np.ndarray:
     return np.sinc(np.asarray(z, dtype=float) / np.pi)
 
 
-def arc_length(x, y) -> np.ndarray:
-    """Arc length a(x, y) of (3.11): ||(x, y)|| / sinc(theta_d / 2) * sgn(x, y)."""
+class ArcTerms(NamedTuple):
+    """Intermediate terms of (3.8)-(3.11) for a position (x, y), computed once."""
+
+    h: np.ndarray  # theta_d / 2
+    a: np.ndarray  # arc length (3.11)
+    r: np.ndarray  # ||(x, y)||
+    sinc_h: np.ndarray  # sinc(theta_d / 2), in [2/pi, 1]
+
+
+def arc_terms(x, y) -> ArcTerms:
+    """h = theta_d/2, a, ||(x, y)|| and sinc(h) of (3.8)-(3.11), sharing sgn(x, y) and atan2."""
     x = np.asarray(x, dtype=float)
     y = np.asarray(y, dtype=float)
-    return sgn(x, y) * np.hypot(x, y) / sinc(half_theta_d(x, y))
+    s = sgn(x, y)
+    r = np.hypot(x, y)
+    h = np.where(r == 0.0, 0.0, np.arctan2(y * s, np.abs(x)))
+    sinc_h = sinc(h)
+    return ArcTerms(h, s * r / sinc_h, r, sinc_h)
+
+
+def arc_length(x, y) -> np.ndarray:
+    """Arc length a(x, y) of (3.11): ||(x, y)|| / sinc(theta_d / 2) * sgn(x, y)."""
+    return arc_terms(x, y).a
 
 
 class ArcCoordinates(NamedTuple):
@@ -111,9 +126,9 @@ def arc_coordinates(q, goal=(0.0, 0.0, 0.0)) -> ArcCoordinates:
     q = as_finite_array(q, "q", last_dim=3)
     goal = as_finite_array(goal, "goal", last_dim=3)
     q_e = to_goal_frame(q, goal)
-    x, y = q_e[..., 0], q_e[..., 1]
-    th_d = theta_d(x, y)
-    return ArcCoordinates(arc_length(x, y), wrap_angle(q_e[..., 2] - th_d), th_d)
+    terms = arc_terms(q_e[..., 0], q_e[..., 1])
+    th_d = wrap_angle(2.0 * terms.h)
+    return ArcCoordinates(terms.a, wrap_angle(q_e[..., 2] - th_d), th_d)
 
 
 def big_b(h) -> np.ndarray:
@@ -137,9 +152,10 @@ def b1(alpha, h) -> np.ndarray:
     return np.cos(alpha) + big_b(h) * np.sin(alpha)
 
 
-def b2a(theta_e, h) -> np.ndarray:
+def b2a(theta_e, h, sinc_h=None) -> np.ndarray:
     """The product b2 * a of (3.19) and (3.11) in the bounded form 2 sin(h - theta) / sinc(h) (Lemma 3.2, 4)."""
-    return 2.0 * np.sin(h - np.asarray(theta_e, dtype=float)) / sinc(h)
+    sinc_h = sinc(h) if sinc_h is None else sinc_h
+    return 2.0 * np.sin(h - np.asarray(theta_e, dtype=float)) / sinc_h
 
 
 def b2(q_e) -> np.ndarray:

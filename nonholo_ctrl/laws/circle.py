@@ -19,13 +19,12 @@ def circle_law(q, goal, gamma: float, k: float, deadband: float = 0.0) -> np.nda
     """
     q_e = geo.to_goal_frame(q, goal)
     x, y, th_e = q_e[..., 0], q_e[..., 1], q_e[..., 2]
-    h = geo.half_theta_d(x, y)
-    a = geo.arc_length(x, y)
+    h, a, r, sinc_h = geo.arc_terms(x, y)
     alpha = geo.wrap_angle(th_e - geo.wrap_angle(2.0 * h))
     b1 = geo.b1(alpha, h)
     v = -gamma * b1 * a
-    omega = gamma * b1 * geo.b2a(th_e, h) - k * alpha
-    inside = np.hypot(x, y) < deadband
+    omega = gamma * b1 * geo.b2a(th_e, h, sinc_h) - k * alpha
+    inside = r < deadband
     v = np.where(inside, 0.0, v)
     omega = np.where(inside, -k * geo.wrap_angle(th_e), omega)
     return np.stack([v, omega], axis=-1)

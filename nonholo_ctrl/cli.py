@@ -1,0 +1,65 @@
+"""Command line: ``nonholo-ctrl demo`` (thesis experiments) and ``nonholo-ctrl bench posture``."""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import sys
+import time
+from pathlib import Path
+
+logger = logging.getLogger("nonholo_ctrl")
+
+
+def _progress(start: float):
+    def report(msg: str) -> None:
+        print(f"[{time.perf_counter() - start:7.1f} s] {msg}", file=sys.stderr, flush=True)
+
+    return report
+
+
+def _demo(args: argparse.Namespace) -> int:
+    from nonholo_ctrl.experiments import run_all
+
+    out = Path(args.outdir)
+    summary = run_all(out, quick=args.quick, progress=_progress(time.perf_counter()), only=args.only)
+    print(summary)
+    print(f"\nFigures and summary.md written to {out.resolve()}", file=sys.stderr)
+    return 0
+
+
+def _bench(args: argparse.Namespace) -> int:
+    from nonholo_ctrl.bench import run_benchmark
+
+    out = Path(args.outdir)
+    table = run_benchmark(args.name, out, quick=args.quick, progress=_progress(time.perf_counter()))
+    print(table)
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser of ``nonholo-ctrl``."""
+    parser = argparse.ArgumentParser(prog="nonholo-ctrl", description=__doc__)
+    sub = parser.add_subparsers(dest="command", required=True)
+    demo = sub.add_parser("demo", help="reproduce the thesis's experiments: figures (PNG) and a markdown summary")
+    demo.add_argument("outdir", nargs="?", default="nonholo-out", help="output folder (default ./nonholo-out)")
+    demo.add_argument("--quick", action="store_true", help="short horizons (smoke test)")
+    demo.add_argument("--only", nargs="+", metavar="NAME", help="run only these experiments (e.g. chapter3)")
+    demo.set_defaults(func=_demo)
+    bench = sub.add_parser("bench", help="benchmarks: tables (markdown + CSV)")
+    bench.add_argument("name", choices=["posture"], help="which benchmark")
+    bench.add_argument("outdir", nargs="?", default="bench-out", help="output folder (default ./bench-out)")
+    bench.add_argument("--quick", action="store_true", help="short horizon (smoke test)")
+    bench.set_defaults(func=_bench)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point of the ``nonholo-ctrl`` console script."""
+    args = build_parser().parse_args(argv)
+    logging.basicConfig(level=logging.INFO, format="%(message)s")
+    return args.func(args)
+
+
+if __name__ == "__main__":  # pragma: no cover
+    raise SystemExit(main())

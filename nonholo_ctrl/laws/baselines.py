@@ -1,0 +1,86 @@
+"""Baseline posture laws with the same protocol: Pomet's time-varying law (3.4.5) and the polar-coordinate law."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from nonholo_ctrl import geometry as geo
+from nonholo_ctrl._validation import as_finite_array, finite, positive
+from nonholo_ctrl.laws.protocol import StatelessLaw
+
+
+class PometStabilizer(StatelessLaw):
+    """The smooth time-varying law of Pomet et al. (1992) as printed in section 3.4.5 (origin goal).
+
+    u1 = -y sin(theta) - x cos(theta),
+    u2 = -a cos(theta/a) sin(theta/a)
+         + a lam cos^2(theta/a) [-y (sin t - cos t) - (y sin(theta) + x cos(theta)) cos(t) sin(theta)],
+    with a > 2 (``a``; not the arc length of (3.11)) and lam = 40 as in the thesis. The law is not 2 pi-periodic
+    in theta: it steers theta to 0 itself, not to 2 pi n.
+    """
+
+    def __init__(self, lam: float = 40.0, a: float = 2.1):
+        self.lam = positive(lam, "lam")
+        self.a = positive(a, "a")
+        if self.a <= 2.0:
+            raise ValueError(f"a must exceed 2 (section 3.4.5), got {a!r}")
+
+    def evaluate(self, t: float, q: np.ndarray) -> np.ndarray:
+        """(u1, u2) at time t for q of shape (..., 3)."""
+        x, y, th = q[..., 0], q[..., 1], q[..., 2]
+        s, c = np.sin(th), np.cos(th)
+        u1 = -y * s - x * c
+        ca, sa = np.cos(th / self.a), np.sin(th / self.a)
+        bracket = -y * (np.sin(t) - np.cos(t)) - (y * s + x * c) * np.cos(t) * s
+        u2 = -self.a * ca * sa + self.a * self.lam * ca**2 * bracket
+        return np.stack([u1, u2], axis=-1)
+
+
+class PolarStabilizer(StatelessLaw):
+    """The polar-coordinate posture law of Astolfi (1996) in the form used by Corke's robotics toolbox.
+
+    With the goal g = (x_g, y_g, theta_g), rho = ||g - p||, alpha = wrap(atan2(y_g - y, x_g - x) - theta) the
+    bearing of the goal relative to the heading, beta = wrap(theta_g - theta - alpha):
+    v = k_rho rho, omega = k_alpha alpha + k_beta beta. Sign convention: alpha, beta measured
+    counter-clockwise, k_rho > 0, k_beta < 0, k_alpha > k_rho (local stability of the linearisation).
+    Reverse branch: when |alpha| > pi/2 the goal lies behind the cart, which then drives backwards.
+    ``reverse="flip"`` (default) is what common robotics code does (e.g. the widely copied "move to pose"
+    example whose gains 9, 15, -3 are the defaults here): v is negated and alpha, beta are kept.
+    ``reverse="reflect"`` applies the law to the reversed cart instead (heading theta + pi, goal heading
+    theta_g + pi: alpha -> wrap(alpha - pi), beta recomputed), the consistent form of Astolfi's branch.
+    """
+
+    def __init__(self, k_rho: float = 9.0, k_alpha: float = 15.0, k_beta: float = -3.0, goal=(0.0, 0.0, 0.0),
+                 reverse: str = "flip"):
+        if reverse not in ("flip", "reflect"):
+            raise ValueError(f"reverse must be 'flip' or 'reflect', got {reverse!r}")
+        self.reverse = reverse
+        self.k_rho = positive(k_rho, "k_rho")
+        self.k_alpha = positive(k_alpha, "k_alpha")
+        self.k_beta = finite(k_beta, "k_beta")
+        if self.k_beta >= 0.0:
+            raise ValueError(f"k_beta must be negative, got {k_beta!r}")
+        if self.k_alpha <= self.k_rho:
+            raise ValueError(f"k_alpha must exceed k_rho, got k_alpha={k_alpha!r}, k_rho={k_rho!r}")
+        self.goal = as_finite_array(goal, "goal", last_dim=3)
+        if self.goal.shape != (3,):
+            raise ValueError(f"goal must have shape (3,), got {self.goal.shape}")
+
+    def evaluate(self, t: float, q: np.ndarray) -> np.ndarray:
+        """(v, omega) for q of shape (..., 3)."""
+        dx = self.goal[0] - q[..., 0]
+        dy = self.goal[1] - q[..., 1]
+        th = q[..., 2]
+        rho = np.hypot(dx, dy)
+        alpha = geo.wrap_angle(np.arctan2(dy, dx) - th)
+        backwards = np.abs(alpha) > 0.5 * np.pi
+        if self.reverse == "reflect":
+            alpha = np.where(backwards, geo.wrap_angle(alpha - np.pi), alpha)
+        beta = geo.wrap_angle(self.goal[2] - th - alpha)
+        v = np.where(backwards, -1.0, 1.0) * self.k_rho * rho
+        omega = self.k_alpha * alpha + self.k_beta * beta
+        return np.stack([v, omega], axis=-1)
+
+    def reference(self, xc: np.ndarray) -> np.ndarray:
+        """The goal, broadcast over the batch of xc."""
+        return np.broadcast_to(self.goal, xc.shape[:-1] + (3,))

@@ -1,0 +1,61 @@
+"""Gain design of section 3.3.4: k from T_alpha, n_alpha; gamma by minimising (3.45) over epsilon."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.optimize import minimize_scalar
+
+from nonholo_ctrl._validation import positive
+
+#: zeta of Lemma 3.2 (3): |b1 - 1| <= zeta |alpha|.
+ZETA = 1.0 + np.pi / 2.0
+
+
+@dataclass(frozen=True)
+class DesignedGains:
+    """Gains of the circle law and the epsilon at which (3.45) is minimal."""
+
+    k: float
+    gamma: float
+    epsilon: float
+    T_epsilon: float
+
+
+def t_epsilon(epsilon, k: float, alpha0: float = np.pi) -> np.ndarray:
+    """T_epsilon of (3.39): the time after which b1^2 >= (1 - epsilon)^2, worst case |alpha(0)| = pi."""
+    epsilon = np.asarray(epsilon, dtype=float)
+    return np.where(abs(alpha0) >= epsilon / ZETA, np.log(ZETA * abs(alpha0) / epsilon) / k, 0.0)
+
+
+def gamma_bound(epsilon, k: float, T_a: float, n_a: float) -> np.ndarray:
+    """The right-hand side of (3.45): -ln(n_a) / ((1 - epsilon)^2 (T_a - T_epsilon)), inf where T_eps >= T_a."""
+    epsilon = np.asarray(epsilon, dtype=float)
+    span = T_a - t_epsilon(epsilon, k)
+    with np.errstate(divide="ignore"):
+        return np.where(span > 0.0, -np.log(n_a) / ((1.0 - epsilon) ** 2 * np.where(span > 0, span, 1.0)), np.inf)
+
+
+def design_gains(T_a: float, T_alpha: float, n_a: float, n_alpha: float) -> DesignedGains:
+    """Section 3.3.4: k = -ln(n_alpha) / T_alpha and gamma = min over epsilon in (0, 1) of (3.45).
+
+    ``design_gains(5, 1, 0.01, 0.01)`` gives k = 4.605, gamma = 1.293 at epsilon = 0.028 (the thesis prints
+    k = 4.6, gamma = 1.3 and "epsilon = 0.28": the optimum is at 0.028).
+    """
+    T_a = positive(T_a, "T_a")
+    T_alpha = positive(T_alpha, "T_alpha")
+    for name, value in (("n_a", n_a), ("n_alpha", n_alpha)):
+        if not (0.0 < float(value) < 1.0):
+            raise ValueError(f"{name} must lie in (0, 1), got {value!r}")
+    k = -np.log(n_alpha) / T_alpha
+    # T_epsilon < T_a requires epsilon > zeta pi exp(-k T_a).
+    lo = ZETA * np.pi * np.exp(-k * T_a)
+    if lo >= 1.0:
+        raise ValueError(f"T_a={T_a!r} is too short for k={k:.4g}: no epsilon in (0, 1) satisfies T_epsilon < T_a")
+    res = minimize_scalar(
+        lambda e: float(gamma_bound(e, k, T_a, n_a)), bounds=(lo * (1 + 1e-9), 1.0 - 1e-9), method="bounded",
+        options={"xatol": 1e-10},
+    )
+    eps = float(res.x)
+    return DesignedGains(float(k), float(res.fun), eps, float(t_epsilon(eps, k)))
