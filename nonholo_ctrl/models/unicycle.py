@@ -1,4 +1,4 @@
-"""The differential-drive cart: kinematics (3.1), wheel map (3.3), wheel-gain error (3.4.3), torque extension (3.4.4)."""
+"""The differential-drive cart: kinematics (3.1), wheel map (3.3), wheel-gain error, torque extension (3.4)."""
 
 from __future__ import annotations
 
