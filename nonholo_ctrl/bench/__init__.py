@@ -1,0 +1,21 @@
+"""Benchmarks run by ``nonholo-ctrl bench NAME``: each writes a markdown table and a CSV."""
+
+from __future__ import annotations
+
+import importlib
+from collections.abc import Callable
+from pathlib import Path
+
+BENCHMARKS: dict[str, str] = {
+    "posture": "nonholo_ctrl.bench.posture",
+}
+
+
+def run_benchmark(name: str, outdir: Path, quick: bool = False,
+                  progress: Callable[[str], None] = lambda msg: None) -> str:
+    """Run benchmark ``name``, write its files into ``outdir`` and return its markdown table."""
+    if name not in BENCHMARKS:
+        raise ValueError(f"name must be one of {list(BENCHMARKS)}, got {name!r}")
+    outdir = Path(outdir)
+    outdir.mkdir(parents=True, exist_ok=True)
+    return importlib.import_module(BENCHMARKS[name]).run(outdir, quick, progress)

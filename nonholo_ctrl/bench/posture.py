@@ -1,0 +1,148 @@
+"""Posture benchmark: the circle law against Pomet's law and the polar-coordinate law on a fixed suite of starts."""
+
+from __future__ import annotations
+
+import csv
+from collections.abc import Callable
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import numpy as np
+
+from nonholo_ctrl.geometry import wrap_angle
+from nonholo_ctrl.laws.baselines import PometStabilizer, PolarStabilizer
+from nonholo_ctrl.laws.circle import CircleStabilizer
+from nonholo_ctrl.models.unicycle import Unicycle
+from nonholo_ctrl.simulate import SimulationResult, simulate
+
+TOLERANCE = 1e-3
+HORIZON = 60.0
+DT = 0.001
+#: Two sign changes of v closer than this count as chattering, not as cusps.
+CHATTER_WINDOW = 0.1
+
+
+def suite() -> dict[str, tuple[float, float, float]]:
+    """The fixed starts: 8 on the unit circle with theta0 = pi/2, parallel parking, the thesis start, pure
+    rotation and a start facing away from the goal."""
+    starts = {}
+    for j in range(8):
+        phi = 2.0 * np.pi * j / 8
+        starts[f"circle {45 * j} deg"] = (float(np.cos(phi)), float(np.sin(phi)), np.pi / 2)
+    starts["parallel (0, 1, 0)"] = (0.0, 1.0, 0.0)
+    starts["thesis (-0.05, 1, pi/2)"] = (-0.05, 1.0, np.pi / 2)
+    starts["rotation (0, 0, pi/2)"] = (0.0, 0.0, np.pi / 2)
+    starts["facing away (1, 0, pi)"] = (1.0, 0.0, np.pi)
+    return starts
+
+
+def laws() -> dict[str, object]:
+    """The compared laws. "circle, matched" raises the circle law's gains until its peak speed from (0, 1, 0)
+    is that of the polar law (9 m/s there; 3.9 gives 8.8): the polar defaults are far more aggressive than the thesis's gains."""
+    return {
+        "circle (gamma 1.3, k 4.6)": CircleStabilizer(1.3, 4.6),
+        "circle, speed-matched (gamma 3.9, k 15)": CircleStabilizer(3.9, 15.0),
+        "Pomet (lambda 40, a 2.1)": PometStabilizer(40.0, 2.1),
+        "polar (9, 15, -3), flip": PolarStabilizer(9.0, 15.0, -3.0, reverse="flip"),
+        "polar (9, 15, -3), reflect": PolarStabilizer(9.0, 15.0, -3.0, reverse="reflect"),
+    }
+
+
+@dataclass
+class PostureMetrics:
+    """One row of the benchmark table."""
+
+    law: str
+    start: str
+    settle_time: float  # first time after which ||(x, y)|| and |wrap(theta)| stay below TOLERANCE; nan if never
+    path_length: float
+    cusps: int
+    chatter: int
+    effort: float
+    peak_v: float
+    peak_omega: float
+    final_position_error: float
+    final_heading_error: float
+
+
+def sign_changes(time: np.ndarray, v: np.ndarray, window: float = CHATTER_WINDOW) -> tuple[int, int]:
+    """(cusps, chattering): sign changes of v (zeros skipped); changes within ``window`` of a neighbour chatter."""
+    nz = v != 0.0
+    t, s = time[nz], np.sign(v[nz])
+    times = t[1:][s[1:] != s[:-1]]
+    if times.size == 0:
+        return 0, 0
+    gaps = np.diff(times)
+    close = np.zeros(times.size, dtype=bool)
+    close[1:] |= gaps < window
+    close[:-1] |= gaps < window
+    return int(np.count_nonzero(~close)), int(np.count_nonzero(close))
+
+
+def metrics(law: str, names: list[str], res: SimulationResult) -> list[PostureMetrics]:
+    """Benchmark rows for a batched run (batch axis = the starts in ``names``)."""
+    dt = res.dt
+    pos = np.hypot(res.states[..., 0], res.states[..., 1])
+    head = np.abs(wrap_angle(res.states[..., 2]))
+    ok = (pos < TOLERANCE) & (head < TOLERANCE)
+    rows = []
+    for j, name in enumerate(names):
+        bad = np.nonzero(~ok[:, j])[0]
+        if bad.size == 0:
+            settle = 0.0
+        elif bad[-1] == ok.shape[0] - 1:
+            settle = float("nan")
+        else:
+            settle = float(res.time[bad[-1] + 1])
+        v, w = res.inputs[:-1, j, 0], res.inputs[:-1, j, 1]
+        cusps, chatter = sign_changes(res.time[:-1], v)
+        rows.append(PostureMetrics(
+            law, name, settle, float(np.sum(np.abs(v)) * dt), cusps, chatter, float(np.sum(v**2 + w**2) * dt),
+            float(np.abs(v).max()), float(np.abs(w).max()), float(pos[-1, j]), float(head[-1, j]),
+        ))
+    return rows
+
+
+def evaluate(horizon: float = HORIZON, dt: float = DT, starts: dict | None = None,
+             progress: Callable[[str], None] = lambda msg: None) -> list[PostureMetrics]:
+    """Run every law on every start (one batched simulation per law, exact hold steps) and return the rows."""
+    starts = suite() if starts is None else starts
+    names = list(starts)
+    q0 = np.array([starts[n] for n in names])
+    rows: list[PostureMetrics] = []
+    for law_name, law in laws().items():
+        progress(f"[posture] {law_name}")
+        res = simulate(Unicycle(), law, q0, horizon, dt, method="exact")
+        rows += metrics(law_name, names, res)
+    return rows
+
+
+def markdown(rows: list[PostureMetrics], horizon: float) -> str:
+    """The rows as a markdown table."""
+    head = ("| law | start | time to 1e-3 [s] | path length | cusps | chatter | effort | peak abs(v) | "
+            "peak abs(omega) | final pos. err. | final heading err. |")
+    lines = [head, "|" + "---|" * 11]
+    for r in rows:
+        settle = "not reached" if np.isnan(r.settle_time) else f"{r.settle_time:.3f}"
+        lines.append(
+            f"| {r.law} | {r.start} | {settle} | {r.path_length:.3f} | {r.cusps} | {r.chatter} | {r.effort:.2f} | "
+            f"{r.peak_v:.2f} | {r.peak_omega:.2f} | {r.final_position_error:.1e} | {r.final_heading_error:.1e} |"
+        )
+    lines.append("")
+    lines.append(f"Horizon {horizon:g} s, exact zero-order-hold steps, dt = {DT:g} s. 'time to 1e-3': first time "
+                 f"after which the position error and the wrapped heading error both stay below {TOLERANCE:g}.")
+    return "\n".join(lines)
+
+
+def run(outdir: Path, quick: bool = False, progress: Callable[[str], None] = lambda msg: None) -> str:
+    """Run the benchmark, write ``posture.md`` and ``posture.csv`` into ``outdir``, return the table."""
+    horizon = 20.0 if quick else HORIZON
+    rows = evaluate(horizon, progress=progress)
+    table = markdown(rows, horizon)
+    (Path(outdir) / "posture.md").write_text(table + "\n")
+    with open(Path(outdir) / "posture.csv", "w", newline="") as fh:
+        writer = csv.DictWriter(fh, fieldnames=list(asdict(rows[0])))
+        writer.writeheader()
+        for r in rows:
+            writer.writerow(asdict(r))
+    return table

@@ -1,0 +1,5 @@
+"""Shared fixtures: headless plotting."""
+
+import matplotlib
+
+matplotlib.use("Agg")

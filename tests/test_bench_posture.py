@@ -1,0 +1,28 @@
+"""The posture benchmark table."""
+
+import numpy as np
+
+from nonholo_ctrl.bench.posture import evaluate, sign_changes, suite
+
+
+def test_sign_changes_split_cusps_from_chatter():
+    t = np.arange(0, 10, 0.01)
+    v = np.where(t < 5, 1.0, -1.0)
+    assert sign_changes(t, v) == (1, 0)
+    v2 = v.copy()
+    v2[700:705] = [1, -1, 1, -1, 1]
+    assert sign_changes(t, v2)[1] >= 4
+
+
+def test_circle_law_fastest_from_parallel_start():
+    starts = {"parallel (0, 1, 0)": suite()["parallel (0, 1, 0)"]}
+    rows = {r.law: r for r in evaluate(horizon=20.0, starts=starts)}
+    matched = rows["circle, speed-matched (gamma 3.9, k 15)"]
+    thesis = rows["circle (gamma 1.3, k 4.6)"]
+    polar = rows["polar (9, 15, -3), flip"]
+    pomet = rows["Pomet (lambda 40, a 2.1)"]
+    assert matched.peak_v <= polar.peak_v
+    assert matched.settle_time < polar.settle_time
+    assert np.isnan(pomet.settle_time)  # Pomet's law does not reach 1e-3 in 20 s
+    assert thesis.settle_time < 10.0
+    assert pomet.cusps > 5 and thesis.cusps <= 1
