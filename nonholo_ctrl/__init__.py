@@ -1,7 +1,13 @@
 """nonholo_ctrl: exponentially convergent feedback for nonholonomic mobile robots (Sørdalen 1993)."""
 
 from nonholo_ctrl.geometry import arc_coordinates, wrap_angle
-from nonholo_ctrl.laws import CircleStabilizer, Controller
+from nonholo_ctrl.laws import (
+    CircleStabilizer,
+    Controller,
+    PolarStabilizer,
+    PometStabilizer,
+    design_gains,
+)
 from nonholo_ctrl.models import DynamicUnicycle, Unicycle
 from nonholo_ctrl.simulate import SimulationResult, simulate
 
@@ -11,9 +17,12 @@ __all__ = [
     "CircleStabilizer",
     "Controller",
     "DynamicUnicycle",
+    "PolarStabilizer",
+    "PometStabilizer",
     "SimulationResult",
     "Unicycle",
     "arc_coordinates",
+    "design_gains",
     "simulate",
     "wrap_angle",
 ]
