@@ -1,0 +1,212 @@
+"""Following a sequence of configurations with stops and reversals: the controller of section 4.3, (4.13)-(4.22).
+
+The cart is attracted to one point p_I at a time along the circles (4.5) of that point's frame; the index I
+advances when |a| <= eps_I (a in the frame of p_I). omega is (4.13) in the frame of p_I, so alpha obeys (4.14).
+v is (4.18) on the way to p_1, the cubic profile (4.15)-(4.16) from v_{I-1} to v_I between points, held at v_I
+for ``hold_time`` and then -gamma b1 a (4.17) if p_I is late, and the terminal law (4.20) at p_n.
+
+Refinements of the printed switching rule (docs/thesis-notes-ch4.md):
+
+* at a zero-speed point (a stop or a cusp) the follower does not switch before the profile has reached zero
+  (tau >= tau_f); if the cart then lies outside the tolerance it re-approaches with the smooth stop-to-stop
+  bump v = -a_c 6 s (T - s) / T^3 over T = hold_time instead of the hold/fallback of (4.17), whose first sample
+  would make v jump by gamma |a|. The speed is therefore continuous through every stop and cusp;
+* at a moving point the follower also switches when the sample passed the point (a changed sign with respect
+  to d_{I-1} while |a| <= |d_{I-1}| / 2), because one sample step |v| dt can exceed the window 2 eps_I;
+* a dwell T_i at a zero-speed point p_i holds v at 0 for T_i after the cart has arrived (the v_i(t) variant at
+  the end of 4.3); a last segment that starts from rest uses v = -gamma b1 a (1 - exp(-lam tau)), the form of
+  (4.18), since (4.20) degenerates there (delta = 1, lambda = 0);
+* inside a position deadband at p_n (default 1e-9) v = 0 and only the heading is regulated, as in
+  :class:`~nonholo_ctrl.laws.circle.CircleStabilizer` (theta_d is ill-conditioned at the goal, section 3.4.2).
+
+Controller state xc (float, shape (*batch, 5)): the index I (0-based: I = 0 is p_1), the time t^I of the last
+switch (tau = t - t^I), the start time t_0 (4.18), and the start time and arc length of a running stop
+correction (arc length 0: none). Event times rather than elapsed times are stored because ``update`` does not
+know the next sample time; :meth:`PathFollower.tau` returns tau.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from nonholo_ctrl import geometry as geo
+from nonholo_ctrl._validation import as_finite_array, positive
+from nonholo_ctrl.laws.path_validation import arc_lengths, validate_sequence
+
+# kinds of the point of attraction
+APPROACH, PROFILE, STOP, TERMINAL = 0, 1, 2, 3
+#: phase codes returned by :meth:`PathFollower.phase`
+PHASES = {0: "approach (4.18)", 1: "profile (4.15)", 2: "hold (4.17)", 3: "fallback (4.17)",
+          4: "stop correction", 5: "terminal (4.20)", 6: "dwell"}
+_EPS_T = 1e-9  # slack on time comparisons between samples
+
+
+class PathFollower:
+    """Path follower of section 4.3 through points p_1..p_n with speeds v_1..v_{n-1} and tolerances eps_i.
+
+    ``gamma``, ``k``: gains of (4.10)-(4.13); ``lam``: lambda of (4.18); ``hold_time``: T of (4.17);
+    ``dwell``: stand-still times at zero-speed points (n - 1 entries, or None); ``deadband``: position deadband
+    at p_n. The sequence is checked by :func:`validate_sequence`; nothing is modified silently.
+    """
+
+    n_states = 5
+    n_inputs = 2
+    n_measurements = 3
+
+    def __init__(self, points, speeds, tolerances, gamma: float = 2.0, k: float = 2.0, lam: float = 1.0,
+                 hold_time: float = 1.0, dwell=None, deadband: float = 1e-9):
+        self.gamma = positive(gamma, "gamma")
+        self.k = positive(k, "k")
+        self.lam = positive(lam, "lam")
+        self.hold_time = positive(hold_time, "hold_time")
+        if not np.isfinite(deadband) or deadband < 0.0:
+            raise ValueError(f"deadband must be non-negative and finite, got {deadband!r}")
+        self.deadband = float(deadband)
+        pts, v, eps = validate_sequence(points, speeds, tolerances, gamma=self.gamma, dwell=dwell)
+        n = pts.shape[0]
+        self.points, self.speeds, self.tolerances = pts, v, eps
+        self.dwell = np.zeros(n - 1) if dwell is None else as_finite_array(dwell, "dwell").reshape(-1).copy()
+        self.arc_lengths = arc_lengths(pts)  # d_i of (4.7)
+        d = self.arc_lengths
+        # per point of attraction I = 0..n-1
+        self._kind = np.full(n, PROFILE)
+        self._kind[0] = APPROACH
+        self._kind[-1] = TERMINAL
+        self._eps = np.append(eps, np.inf)
+        self._va = np.concatenate([[0.0], v])
+        self._vb = np.concatenate([[0.0], v[1:], [0.0]])
+        self._d = np.concatenate([[1.0], d])
+        self._dwell = np.concatenate([[0.0], self.dwell])
+        inner = np.arange(1, n - 1)
+        self._kind[inner[self._vb[inner] == 0.0]] = STOP
+        self._tauf = np.ones(n)
+        self._tauf[inner] = -2.0 * d[inner - 1] / (self._va[inner] + self._vb[inner])  # (4.16)
+        v_last, d_last = v[-1], d[-1]
+        if v_last != 0.0:  # (4.20): v(0) = v_{n-1}, dv/dt(0) = 0 when b1 = 1
+            self.delta = 1.0 + v_last / (d_last * self.gamma)
+            self.lambda_n = v_last**2 / ((d_last * self.gamma + v_last) * d_last)
+        else:
+            self.delta, self.lambda_n = 0.0, self.lam
+
+    @classmethod
+    def from_path(cls, path, **gains) -> PathFollower:
+        """Follower of a :class:`nonholo_ctrl.paths.Path` (points, speeds, tolerances, dwell)."""
+        return cls(path.points, path.speeds, path.tolerances, dwell=getattr(path, "dwell", None), **gains)
+
+    @property
+    def n_points(self) -> int:
+        """Number n of points."""
+        return self.points.shape[0]
+
+    def theorem_4_1_bound(self) -> float:
+        """pi max|v_i| / min eps_i: the bound of |b2 v| in the profile phases (Theorem 4.1, constant corrected)."""
+        return float(np.pi * np.max(np.abs(self.speeds)) / np.min(self.tolerances))
+
+    # ---- protocol ---------------------------------------------------------------------------------------
+    def initial_state(self, q0, t0: float = 0.0) -> np.ndarray:
+        """xc = (I = 0, t^I = t0, t_0 = t0, t_c = t0, a_c = 0) for every member of the batch of q0."""
+        q0 = as_finite_array(q0, "q0", last_dim=3)
+        xc = np.zeros(q0.shape[:-1] + (self.n_states,))
+        xc[..., 1:4] = float(t0)
+        return xc
+
+    def output(self, t: float, xc: np.ndarray, q: np.ndarray) -> np.ndarray:
+        """(v, omega) held over [t, t + dt), after the switch that the sample (t, q) triggers."""
+        xc = self._switched(t, np.asarray(xc, dtype=float), q)
+        return self._law(t, xc, q)
+
+    def update(self, t: float, xc: np.ndarray, q: np.ndarray) -> np.ndarray:
+        """The controller state after the sample (t, q): index, switch time and stop correction."""
+        return self._switched(t, np.asarray(xc, dtype=float), q)
+
+    def reference(self, xc: np.ndarray) -> np.ndarray:
+        """The current point of attraction p_I, shape (*batch, 3)."""
+        return self.points[self.index(xc)]
+
+    # ---- helpers ----------------------------------------------------------------------------------------
+    def index(self, xc) -> np.ndarray:
+        """0-based index I of the point of attraction."""
+        return np.clip(np.rint(np.asarray(xc)[..., 0]).astype(int), 0, self.n_points - 1)
+
+    def tau(self, t: float, xc) -> np.ndarray:
+        """tau = t - t^I, the time since the last switch (4.15)."""
+        return t - np.asarray(xc)[..., 1]
+
+    def _coords(self, xc, q):
+        q = np.asarray(q, dtype=float)
+        i = self.index(xc)
+        q_e = geo.to_goal_frame(q, self.points[i])
+        x, y, th_e = q_e[..., 0], q_e[..., 1], q_e[..., 2]
+        h = geo.half_theta_d(x, y)
+        a = geo.arc_length(x, y)
+        alpha = geo.wrap_angle(th_e - geo.wrap_angle(2.0 * h))
+        return i, q_e, h, a, alpha
+
+    def _switched(self, t: float, xc: np.ndarray, q) -> np.ndarray:
+        i, _, _, a, _ = self._coords(xc, q)
+        kind = self._kind[i]
+        d_prev = self._d[i]
+        inside = np.abs(a) <= self._eps[i]
+        passed = (a * d_prev < 0.0) & (np.abs(a) <= 0.5 * np.abs(d_prev))
+        taup = t - xc[..., 1] - self._dwell[i]
+        no_corr = (xc[..., 4] == 0.0) | (t - xc[..., 3] >= self.hold_time - _EPS_T)
+        ready = (taup >= self._tauf[i] - _EPS_T) & no_corr
+        switch = np.where(kind == APPROACH, inside,
+                          np.where(kind == PROFILE, inside | passed,
+                                   np.where(kind == STOP, ready & inside, False)))
+        correct = (kind == STOP) & ready & ~inside
+        out = xc.copy()
+        out[..., 0] = np.where(switch, i + 1, i)
+        out[..., 1] = np.where(switch, t, xc[..., 1])
+        out[..., 3] = np.where(correct, t, xc[..., 3])
+        out[..., 4] = np.where(switch, 0.0, np.where(correct, a, xc[..., 4]))
+        return out
+
+    def phase(self, t: float, xc) -> np.ndarray:
+        """Phase code of :data:`PHASES` for the (already switched) state xc at time t."""
+        xc = np.asarray(xc, dtype=float)
+        i = self.index(xc)
+        kind = self._kind[i]
+        taup = t - xc[..., 1] - self._dwell[i]
+        tauf = self._tauf[i]
+        prof = np.where(taup < 0.0, 6, np.where(taup <= tauf + _EPS_T, 1,
+                                                 np.where(taup <= tauf + self.hold_time, 2, 3)))
+        stop = np.where(taup < 0.0, 6, np.where(taup <= tauf + _EPS_T, 1, 4))
+        term = np.where((self._va[i] == 0.0) & (taup < 0.0), 6, 5)
+        return np.select([kind == APPROACH, kind == PROFILE, kind == STOP], [0, prof, stop], term)
+
+    def _law(self, t: float, xc: np.ndarray, q) -> np.ndarray:
+        i, q_e, h, a, alpha = self._coords(xc, q)
+        th_e = q_e[..., 2]
+        kind = self._kind[i]
+        b1 = geo.b1(alpha, h)
+        b2a = geo.b2a(th_e, h)
+        b2 = geo.b2(q_e)
+        g = self.gamma
+        tau = t - xc[..., 1]
+        taup = tau - self._dwell[i]
+        va, vb, tauf = self._va[i], self._vb[i], self._tauf[i]
+        # v = -gamma b1 a f for the feedback phases: b2 v = -gamma b1 f (b2 a), in the bounded form
+        f_app = 1.0 - np.exp(-self.lam * np.maximum(t - xc[..., 2], 0.0))  # (4.18)
+        if self.speeds[-1] != 0.0:
+            f_term = 1.0 - self.delta * np.exp(-self.lambda_n * np.maximum(tau, 0.0))  # (4.20)
+        else:
+            f_term = 1.0 - np.exp(-self.lam * np.maximum(taup, 0.0))
+        r = np.clip(taup / tauf, 0.0, 1.0)
+        cubic = va + (vb - va) * r * r * (3.0 - 2.0 * r)  # (4.15)
+        s = t - xc[..., 3]
+        T = self.hold_time
+        sc = np.clip(s, 0.0, T)
+        bump = np.where((xc[..., 4] != 0.0) & (s < T), -xc[..., 4] * 6.0 * sc * (T - sc) / T**3, 0.0)
+        late = taup > tauf + T
+        f_fb = np.select([kind == APPROACH, kind == TERMINAL, (kind == PROFILE) & late], [f_app, f_term, 1.0], 0.0)
+        feedback = (kind == APPROACH) | (kind == TERMINAL) | ((kind == PROFILE) & late)
+        v_open = np.where(kind == STOP, np.where(taup <= tauf, cubic, bump),
+                          np.where(taup <= tauf, cubic, vb))  # (4.15), hold of (4.17)
+        v = np.where(feedback, -g * b1 * a * f_fb, v_open)
+        b2v = np.where(feedback, -g * b1 * f_fb * b2a, b2 * v_open)
+        omega = -b2v - self.k * alpha  # (4.13)
+        at_goal = (kind == TERMINAL) & (np.hypot(q_e[..., 0], q_e[..., 1]) < self.deadband)
+        v = np.where(at_goal, 0.0, v)
+        omega = np.where(at_goal, -self.k * geo.wrap_angle(th_e), omega)
+        return np.stack([v, omega], axis=-1)

@@ -1,0 +1,195 @@
+"""Point sequences for the path follower of section 4.3: arc lengths d_i (4.7), the nominal path, validation, splitting.
+
+Numbering follows the thesis: points p_1..p_n, speeds v_1..v_{n-1}, tolerances eps_1..eps_{n-1}, and segment i
+joins p_i to p_{i+1} (i = 1..n-1). Arrays are 0-based, so segment i is row i-1; error messages give both.
+
+The nominal path of segment i is the arc of the circle family P_{i+1} (4.5) through p_i: in the frame of p_{i+1}
+it is {(sigma sinc(kappa sigma), sigma sin(kappa sigma / 2) sinc(kappa sigma / 2)), sigma between sigma_i and 0}
+with heading kappa sigma, where sigma is the signed arc length a of (4.7) and kappa = theta_d / a its curvature.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+
+from nonholo_ctrl import geometry as geo
+from nonholo_ctrl._validation import as_finite_array
+
+#: |theta_d| at or above this counts as "reaching pi" (the point lies on the y-axis of the segment's end point).
+THETA_D_LIMIT = np.pi * (1.0 - 1e-9)
+
+
+class Sequence(NamedTuple):
+    """A checked point sequence: points (n, 3), speeds (n-1,), tolerances (n-1,)."""
+
+    points: np.ndarray
+    speeds: np.ndarray
+    tolerances: np.ndarray
+
+
+def _seg(i: int) -> str:
+    """Thesis name of the 0-based segment row i."""
+    return f"segment {i + 1} (p_{i + 1} -> p_{i + 2}, index {i})"
+
+
+def as_sequence(points, speeds, tolerances) -> Sequence:
+    """Convert and shape-check (points, speeds, tolerances); values are not judged here."""
+    points = as_finite_array(points, "points", last_dim=3)
+    if points.ndim != 2 or points.shape[0] < 2:
+        raise ValueError(f"points must have shape (n, 3) with n >= 2, got shape {points.shape}")
+    n = points.shape[0]
+    speeds = as_finite_array(speeds, "speeds").reshape(-1)
+    tolerances = as_finite_array(tolerances, "tolerances").reshape(-1)
+    for name, arr in (("speeds", speeds), ("tolerances", tolerances)):
+        if arr.shape != (n - 1,):
+            raise ValueError(f"{name} must have n - 1 = {n - 1} entries (one per point p_1..p_{n - 1}), "
+                             f"got {arr.shape[0]}")
+    return Sequence(points, speeds, tolerances)
+
+
+def arc_lengths(points) -> np.ndarray:
+    """d_i = a(x_i^{i+1}, y_i^{i+1}) of (4.7): arc length of p_i in the frame of p_{i+1}, shape (n-1,)."""
+    points = as_finite_array(points, "points", last_dim=3)
+    q_e = geo.to_goal_frame(points[:-1], points[1:])
+    return geo.arc_length(q_e[..., 0], q_e[..., 1])
+
+
+def segment_theta_d(points) -> np.ndarray:
+    """theta_d of p_i in the frame of p_{i+1} (4.6), shape (n-1,): the turning angle of each nominal arc."""
+    points = as_finite_array(points, "points", last_dim=3)
+    q_e = geo.to_goal_frame(points[:-1], points[1:])
+    return geo.theta_d(q_e[..., 0], q_e[..., 1])
+
+
+def arc_pose(sigma, kappa) -> np.ndarray:
+    """Pose (x, y, theta) at signed arc length sigma on the circle of curvature kappa ending at the origin along x."""
+    sigma = np.asarray(sigma, dtype=float)
+    u = np.asarray(kappa, dtype=float) * sigma
+    return np.stack([sigma * geo.sinc(u), sigma * np.sin(0.5 * u) * geo.sinc(0.5 * u), u], axis=-1)
+
+
+def _curvatures(d: np.ndarray, th_d: np.ndarray) -> np.ndarray:
+    return np.where(d == 0.0, 0.0, th_d / np.where(d == 0.0, 1.0, d))
+
+
+def nominal_path(points, step: float = 0.005) -> np.ndarray:
+    """Samples (M, 3) of the nominal path: the arcs of (4.5) joining p_1..p_n, at most ``step`` apart."""
+    points = as_finite_array(points, "points", last_dim=3)
+    d = arc_lengths(points)
+    kappa = _curvatures(d, segment_theta_d(points))
+    out = [points[:1]]
+    for i in range(len(d)):
+        m = max(1, int(np.ceil(abs(d[i]) / step)))
+        sigma = d[i] * (1.0 - np.arange(1, m + 1) / m)
+        out.append(geo.from_goal_frame(arc_pose(sigma, kappa[i]), points[i + 1]))
+    return np.concatenate(out, axis=0)
+
+
+def distance_to_polyline(xy, path_xy) -> np.ndarray:
+    """Euclidean distance from each point of xy (..., 2) to the polyline path_xy (M, 2)."""
+    xy = np.asarray(xy, dtype=float)
+    flat = xy.reshape(-1, 2)
+    a, b = path_xy[:-1], path_xy[1:]
+    ab = b - a
+    len2 = np.maximum(np.einsum("ij,ij->i", ab, ab), 1e-300)
+    best = np.full(flat.shape[0], np.inf)
+    for start in range(0, flat.shape[0], 512):
+        p = flat[start:start + 512, None, :]
+        s = np.clip(np.einsum("kij,ij->ki", p - a, ab) / len2, 0.0, 1.0)
+        dist = np.linalg.norm(p - (a + s[..., None] * ab), axis=-1)
+        best[start:start + 512] = dist.min(axis=1)
+    return best.reshape(xy.shape[:-1])
+
+
+def validate_sequence(points, speeds, tolerances, gamma: float | None = None, dwell=None) -> Sequence:
+    """Check the assumptions of section 4.3; raise ValueError naming the first offending segment or point.
+
+    Rejected: non-positive tolerances; a zero-length segment (d_i = 0); a segment whose nominal arc reaches the
+    y-axis of its end point (|theta_d| of p_i in p_{i+1}'s frame reaching pi); speeds of opposite sign at the two
+    ends of a segment; a segment driven against its arc length (v d_i > 0: the intended path crosses the y-axis of
+    p_{i+1}, see :func:`split_segments`); a segment with zero speed at both ends (the profile (4.15)-(4.16) never
+    moves; stand still with ``dwell`` instead); gamma <= -v_{n-1}/d_{n-1} (4.20); a dwell where the speed is not 0.
+    """
+    seq = as_sequence(points, speeds, tolerances)
+    pts, v, eps = seq
+    n = pts.shape[0]
+    for i, e in enumerate(eps):
+        if e <= 0.0:
+            raise ValueError(f"tolerances[{i}] (eps_{i + 1} of p_{i + 1}) must be positive, got {float(e)!r}")
+    d = arc_lengths(pts)
+    th_d = segment_theta_d(pts)
+    for i in range(n - 1):
+        if d[i] == 0.0:
+            raise ValueError(f"{_seg(i)} has zero length: p_{i + 1} coincides with p_{i + 2}")
+        if abs(th_d[i]) >= THETA_D_LIMIT:
+            raise ValueError(f"{_seg(i)} reaches the y-axis of p_{i + 2}: |theta_d| = {abs(th_d[i]):.6g} >= pi; "
+                             "insert intermediate points (split_segments)")
+        ends = (v[i], v[i + 1]) if i + 1 < n - 1 else (v[i],)
+        if len(ends) == 2 and ends[0] * ends[1] < 0.0:
+            raise ValueError(f"{_seg(i)} has speeds of opposite sign at its ends ({ends[0]:g}, {ends[1]:g}); "
+                             "separate forward and backward motion by a zero-speed point")
+        for s in ends:
+            if s * d[i] > 0.0:
+                raise ValueError(f"{_seg(i)} is driven with speed {s:g} but d_{i + 1} = {d[i]:.6g} has the same "
+                                 f"sign: the intended path crosses the y-axis of p_{i + 2} (split_segments)")
+        if len(ends) == 2 and ends[0] == 0.0 and ends[1] == 0.0:
+            raise ValueError(f"{_seg(i)} has zero speed at both ends, so the speed profile (4.15) never moves "
+                             "the cart; give a non-zero speed (use dwell to stand still at a point)")
+    if dwell is not None:
+        dw = as_finite_array(dwell, "dwell").reshape(-1)
+        if dw.shape != (n - 1,):
+            raise ValueError(f"dwell must have n - 1 = {n - 1} entries, got {dw.shape[0]}")
+        for i, t in enumerate(dw):
+            if t < 0.0:
+                raise ValueError(f"dwell[{i}] (at p_{i + 1}) must be non-negative, got {float(t)!r}")
+            if t > 0.0 and v[i] != 0.0:
+                raise ValueError(f"dwell[{i}] = {t:g} at p_{i + 1} needs speeds[{i}] = 0, got {v[i]:g}")
+    if gamma is not None:
+        bound = -v[-1] / d[-1]
+        if not gamma > bound:
+            raise ValueError(f"gamma = {gamma!r} must exceed -v_{n - 1}/d_{n - 1} = {bound:.6g} for the last "
+                             f"{_seg(n - 2)} (4.20)")
+    return seq
+
+
+def split_segments(points, speeds, tolerances, max_turn: float = np.pi / 2) -> Sequence:
+    """Insert intermediate points so that no nominal arc turns by more than ``max_turn`` (< pi).
+
+    A segment whose arc reaches the y-axis of its end point, or whose speeds drive it against d_i (the intended
+    arc is the long way round the circle of P_{i+1}, crossing that y-axis), is cut into equal pieces of that
+    circle, traversed in the direction of its speeds. Inserted points get speeds interpolated linearly in arc
+    length and the smaller tolerance of the segment's ends. Returns a new (points, speeds, tolerances); the
+    result still goes through :func:`validate_sequence` for what splitting cannot fix (speed signs, tolerances).
+    """
+    if not 0.0 < max_turn < np.pi:
+        raise ValueError(f"max_turn must lie in (0, pi), got {max_turn!r}")
+    pts, v, eps = as_sequence(points, speeds, tolerances)
+    n = pts.shape[0]
+    d = arc_lengths(pts)
+    th_d = segment_theta_d(pts)
+    kappa = _curvatures(d, th_d)
+    new_pts, new_v, new_eps = [pts[0]], [], []
+    for i in range(n - 1):
+        v_a = v[i]
+        v_b = v[i + 1] if i + 1 < n - 1 else 0.0
+        e_i = min(eps[i], eps[i + 1]) if i + 1 < n - 1 else eps[i]
+        direction = np.sign(v_a if v_a != 0.0 else v_b)
+        sigma = d[i]
+        if direction != 0.0 and sigma * direction > 0.0:
+            if kappa[i] == 0.0:
+                raise ValueError(f"{_seg(i)} is a straight line driven away from p_{i + 2} (speed sign "
+                                 f"{direction:+.0f}, d = {d[i]:.6g}); splitting cannot fix it")
+            sigma = sigma - np.sign(sigma) * 2.0 * np.pi / abs(kappa[i])
+        m = max(1, int(np.ceil(abs(kappa[i] * sigma) / max_turn - 1e-12)))
+        new_v.append(v_a)
+        new_eps.append(eps[i])
+        if m > 1:
+            frac = np.arange(1, m) / m
+            local = arc_pose(sigma * (1.0 - frac), kappa[i])
+            new_pts.extend(geo.from_goal_frame(local, pts[i + 1]))
+            new_v.extend(v_a + (v_b - v_a) * frac if i + 1 < n - 1 else np.full(m - 1, v_a))
+            new_eps.extend([e_i] * (m - 1))
+        new_pts.append(pts[i + 1])
+    return Sequence(np.array(new_pts), np.array(new_v), np.array(new_eps))

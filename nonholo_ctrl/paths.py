@@ -1,0 +1,155 @@
+"""Point sequences for :class:`~nonholo_ctrl.laws.path_follower.PathFollower` from planned lines and arcs.
+
+:func:`reeds_shepp` plans the Reeds-Shepp shortest path (Reeds & Shepp 1990) with ``rsplan`` and converts it;
+:func:`from_waypoints` converts user-given lines and arcs. Both produce a :class:`Path` whose segments satisfy
+the assumptions of section 4.3: a zero-speed point at the start and at every cusp (direction reversal), arcs cut
+so that no segment turns by more than ``max_turn``, every run between stops cut at least once so that no
+segment has zero speed at both ends, and a last segment short enough that (4.20) holds for gamma > 1.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from nonholo_ctrl import geometry as geo
+from nonholo_ctrl._validation import as_finite_array, positive
+from nonholo_ctrl.laws.path_validation import arc_pose, validate_sequence
+
+
+@dataclass(frozen=True)
+class Path:
+    """points (n, 3), speeds (n-1,) and tolerances (n-1,) of section 4.3, plus optional dwell times (n-1,)."""
+
+    points: np.ndarray
+    speeds: np.ndarray
+    tolerances: np.ndarray
+    dwell: np.ndarray | None = None
+
+    @property
+    def cusps(self) -> np.ndarray:
+        """0-based indices of the interior points where the direction of motion reverses."""
+        v = self.speeds
+        idx = []
+        for i in range(1, len(v)):
+            if v[i] == 0.0:
+                before = next((s for s in v[i - 1::-1] if s != 0.0), 0.0)
+                after = next((s for s in v[i + 1:] if s != 0.0), 0.0)
+                if before * after < 0.0:
+                    idx.append(i)
+        return np.array(idx, dtype=int)
+
+    @property
+    def length(self) -> float:
+        """Total arc length sum |d_i| of (4.7)."""
+        from nonholo_ctrl.laws.path_validation import arc_lengths
+
+        return float(np.sum(np.abs(arc_lengths(self.points))))
+
+
+def _end_pose(start: np.ndarray, s: float, kappa: float) -> np.ndarray:
+    """Pose after driving the signed arc length s with curvature kappa from ``start``."""
+    return geo.from_goal_frame(arc_pose(s, kappa), start)
+
+
+def from_waypoints(start, moves, speed: float, tolerance: float = 0.01, max_turn: float = np.pi / 2,
+                   approach_length: float | None = None) -> Path:
+    """Path from ``start`` through consecutive lines and arcs ``moves`` = [(s, kappa), ...].
+
+    s is the signed arc length (negative: driven backwards), kappa the curvature (0: straight line, > 0: turning
+    left seen in the direction of the heading). The speed is ``speed`` (> 0) in the direction of each move, zero
+    at the start and at each reversal; ``tolerance`` is every eps_i; ``approach_length`` (default ``speed``) caps
+    the length of the last segment, the speed at its start is at most that length, so gamma > 1 satisfies (4.20).
+    """
+    start = as_finite_array(start, "start", last_dim=3)
+    if start.shape != (3,):
+        raise ValueError(f"start must have shape (3,), got {start.shape}")
+    speed = positive(speed, "speed")
+    tolerance = positive(tolerance, "tolerance")
+    if not 0.0 < max_turn < np.pi:
+        raise ValueError(f"max_turn must lie in (0, pi), got {max_turn!r}")
+    approach = speed if approach_length is None else positive(approach_length, "approach_length")
+    pieces: list[tuple[float, float]] = []
+    for j, move in enumerate(moves):
+        try:
+            s, kappa = (float(m) for m in move)
+        except (TypeError, ValueError) as exc:
+            raise ValueError(f"moves[{j}] must be a pair (s, kappa), got {move!r}") from exc
+        if not (np.isfinite(s) and np.isfinite(kappa)):
+            raise ValueError(f"moves[{j}] must be finite, got {move!r}")
+        if abs(s) < 1e-12:
+            continue
+        m = max(1, int(np.ceil(abs(kappa * s) / max_turn - 1e-12)))
+        pieces += [(s / m, kappa)] * m
+    if not pieces:
+        raise ValueError(f"moves must contain at least one move of non-zero length, got {moves!r}")
+    # runs of equal direction; a run of one piece is cut in two so no segment has zero speed at both ends
+    runs: list[list[tuple[float, float]]] = []
+    for p in pieces:
+        if runs and np.sign(runs[-1][-1][0]) == np.sign(p[0]):
+            runs[-1].append(p)
+        else:
+            runs.append([p])
+    for r in runs[:-1]:
+        if len(r) == 1:
+            s, kappa = r.pop()
+            r += [(s / 2, kappa), (s / 2, kappa)]
+    last = runs[-1]
+    if len(last) == 1:
+        s, kappa = last.pop()
+        last += [(s / 2, kappa), (s / 2, kappa)]
+    s, kappa = last[-1]
+    if abs(s) > approach:
+        last[-1:] = [(s - np.sign(s) * approach, kappa), (np.sign(s) * approach, kappa)]
+    points, speeds = [start], []
+    for r in runs:
+        for p_idx, (s, kappa) in enumerate(r):
+            speeds.append(0.0 if p_idx == 0 else float(np.sign(s) * speed))
+            points.append(_end_pose(points[-1], s, kappa))
+    s_fin = last[-1][0]
+    speeds[-1] = float(np.sign(s_fin) * min(speed, abs(s_fin)))
+    points = np.array(points)
+    speeds = np.array(speeds)
+    tolerances = np.full(len(speeds), tolerance)
+    validate_sequence(points, speeds, tolerances)
+    return Path(points, speeds, tolerances)
+
+
+def rs_moves(start, goal, turning_radius: float) -> list[tuple[float, float]]:
+    """The Reeds-Shepp shortest path from start to goal as moves (s, kappa), planned with ``rsplan``.
+
+    ``rsplan.path`` is called with ``length_tolerance=0`` so it returns the shortest path (its default prefers
+    a path with fewer segments up to 2 m longer).
+    """
+    import rsplan
+
+    radius = positive(turning_radius, "turning_radius")
+    start = as_finite_array(start, "start", last_dim=3)
+    goal = as_finite_array(goal, "goal", last_dim=3)
+    plan = rsplan.path(tuple(map(float, start)), tuple(map(float, goal)), radius, 0.0, radius / 10,
+                       length_tolerance=0.0)
+    curvature = {"left": 1.0 / radius, "right": -1.0 / radius, "straight": 0.0}
+    return [(float(seg.direction * abs(seg.length)), curvature[seg.type]) for seg in plan.segments
+            if abs(seg.length) > 1e-12]
+
+
+def reeds_shepp(start, goal, turning_radius: float, speed: float, tolerance: float = 0.01,
+                max_turn: float = np.pi / 2) -> Path:
+    """:class:`Path` along the Reeds-Shepp shortest path from start to goal (rsplan), see :func:`from_waypoints`.
+
+    Cusps become zero-speed points, arcs longer than ``max_turn`` are cut, the first speed is 0. Raises
+    ValueError when start and goal coincide.
+    """
+    moves = rs_moves(start, goal, turning_radius)
+    if not moves:
+        raise ValueError(f"start {start!r} and goal {goal!r} coincide: there is no path to follow")
+    path = from_waypoints(start, moves, speed, tolerance, max_turn)
+    end_err = np.abs(geo.to_goal_frame(path.points[-1], np.asarray(goal, dtype=float)))
+    end_err[2] = abs(geo.wrap_angle(end_err[2]))
+    if np.max(end_err) > 1e-6 * max(1.0, turning_radius):
+        raise ValueError(f"rsplan's path ends {end_err.tolist()} away from the goal; refusing to follow it")
+    # put the goal exactly at the end so the follower converges to it, not to the planner's round-off
+    points = path.points.copy()
+    points[-1] = np.asarray(goal, dtype=float)
+    return Path(points, path.speeds, path.tolerances)
