@@ -120,7 +120,7 @@ def rs_moves(start, goal, turning_radius: float) -> list[tuple[float, float]]:
     """The Reeds-Shepp shortest path from start to goal as moves (s, kappa), planned with ``rsplan``.
 
     ``rsplan.path`` is called with ``length_tolerance=0`` so it returns the shortest path (its default prefers
-    a path with fewer segments up to 2 m longer).
+    a path with fewer segments up to 2 m longer); segments shorter than 1e-7 turning radii are dropped.
     """
     import rsplan
 
@@ -131,7 +131,7 @@ def rs_moves(start, goal, turning_radius: float) -> list[tuple[float, float]]:
                        length_tolerance=0.0)
     curvature = {"left": 1.0 / radius, "right": -1.0 / radius, "straight": 0.0}
     return [(float(seg.direction * abs(seg.length)), curvature[seg.type]) for seg in plan.segments
-            if abs(seg.length) > 1e-12]
+            if abs(seg.length) > 1e-7 * radius]
 
 
 def reeds_shepp(start, goal, turning_radius: float, speed: float, tolerance: float = 0.01,
