@@ -1,0 +1,22 @@
+"""python-control blocks: every law and plant as a discrete-time ``NonlinearIOSystem`` with named signals.
+
+Parameters live under block-prefixed keys ("<name>.<parameter>") because python-control merges the
+parameters of all subsystems of an interconnection into one namespace. Output functions are pure and finite
+for any input (python-control first evaluates them with every interconnection input at zero).
+"""
+
+from nonholo_ctrl.blocks.controllers import circle_stabilizer, polar_stabilizer, pomet_stabilizer
+from nonholo_ctrl.blocks.plants import dynamic_unicycle, unicycle
+from nonholo_ctrl.blocks.signals import measurement_noise, rate_transition, saturation, wheel_gain_error
+
+__all__ = [
+    "circle_stabilizer",
+    "dynamic_unicycle",
+    "measurement_noise",
+    "polar_stabilizer",
+    "pomet_stabilizer",
+    "rate_transition",
+    "saturation",
+    "unicycle",
+    "wheel_gain_error",
+]

@@ -1,0 +1,100 @@
+"""Signal blocks for diagrams: measurement noise, wheel-gain error, saturation and a rate transition.
+
+python-control refuses to interconnect systems with different sampling periods. To run a controller at
+Ts = N * dt with a plant at dt, build every block with the plant's ``dt`` and put a :func:`rate_transition`
+(sample-and-hold, factor N) between the controller and the plant: the held signal changes only every N-th
+sample, which is exactly a law sampled at Ts driving the plant through a zero-order hold.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import control as ct
+import numpy as np
+
+from nonholo_ctrl._validation import as_finite_array
+from nonholo_ctrl.blocks._core import sample_time
+from nonholo_ctrl.models.unicycle import Unicycle
+
+
+def _names(signals: Sequence[str], suffix: str, given: Sequence[str] | None) -> list[str]:
+    return list(given) if given is not None else [f"{s}{suffix}" for s in signals]
+
+
+def measurement_noise(dt: float = 0.005, sigma=0.05, seed: int = 0, signals: Sequence[str] = ("x", "y", "theta"),
+                      name: str = "noise", outputs: Sequence[str] | None = None) -> ct.NonlinearIOSystem:
+    """y = u + sigma * n_k with n_k standard normal, a pure function of (seed, sample index k = round(t / dt)).
+
+    The same seed gives the same noise in every run and in every evaluation within a step (python-control
+    evaluates output functions several times per step). Outputs default to ``<signal>_meas``.
+    """
+    dt = sample_time(dt)
+    sig = as_finite_array(sigma, "sigma")
+    sig = np.broadcast_to(sig, (len(signals),)).copy() if sig.ndim == 0 else sig
+    if sig.shape != (len(signals),) or np.any(sig < 0):
+        raise ValueError(f"sigma must be a non-negative scalar or one value per signal, got {sigma!r}")
+    if int(seed) != seed or seed < 0:
+        raise ValueError(f"seed must be a non-negative integer, got {seed!r}")
+
+    def outfcn(t, x, u, params):
+        k = round(float(t) / dt)
+        return np.asarray(u, dtype=float) + sig * np.random.default_rng((int(seed), k)).standard_normal(len(sig))
+
+    return ct.nlsys(None, outfcn, inputs=list(signals), outputs=_names(signals, "_meas", outputs),
+                    name=name, dt=dt)
+
+
+def wheel_gain_error(dt: float = 0.005, wheel_gains=(1.2, 1.0), axle_half_length: float = 1.0,
+                     name: str = "wheel_error", inputs: Sequence[str] = ("v", "omega"),
+                     outputs: Sequence[str] | None = None) -> ct.NonlinearIOSystem:
+    """Applied input M Lambda M^-1 u of section 3.4.3 (unbalanced wheels); outputs default to v_applied, ..."""
+    dt = sample_time(dt)
+    matrix = Unicycle(axle_half_length, wheel_gains).input_error
+
+    def outfcn(t, x, u, params):
+        return matrix @ np.asarray(u, dtype=float)
+
+    return ct.nlsys(None, outfcn, inputs=list(inputs), outputs=_names(inputs, "_applied", outputs),
+                    name=name, dt=dt)
+
+
+def saturation(dt: float = 0.005, limits=(1.0, 2.0), signals: Sequence[str] = ("v", "omega"),
+               name: str = "saturation", outputs: Sequence[str] | None = None) -> ct.NonlinearIOSystem:
+    """Symmetric saturation: y_i = clip(u_i, -limits_i, limits_i); a discrete block so that it connects."""
+    dt = sample_time(dt)
+    lim = as_finite_array(limits, "limits")
+    lim = np.broadcast_to(lim, (len(signals),)).copy() if lim.ndim == 0 else lim
+    if lim.shape != (len(signals),) or np.any(lim <= 0):
+        raise ValueError(f"limits must be positive, one per signal, got {limits!r}")
+
+    def outfcn(t, x, u, params):
+        return np.clip(np.asarray(u, dtype=float), -lim, lim)
+
+    return ct.nlsys(None, outfcn, inputs=list(signals), outputs=_names(signals, "_sat", outputs),
+                    name=name, dt=dt)
+
+
+def rate_transition(dt: float = 0.005, factor: int = 10, signals: Sequence[str] = ("v", "omega"),
+                    name: str = "hold", outputs: Sequence[str] | None = None) -> ct.NonlinearIOSystem:
+    """Sample-and-hold at the period ``factor * dt`` inside a diagram running at ``dt``.
+
+    The output equals the input at the samples k = 0, N, 2N, ... and holds it in between (the held values are
+    the block's states). Outputs default to ``<signal>_held``.
+    """
+    dt = sample_time(dt)
+    if int(factor) != factor or factor < 1:
+        raise ValueError(f"factor must be a positive integer, got {factor!r}")
+    factor = int(factor)
+
+    def tick(t) -> bool:
+        return round(float(t) / dt) % factor == 0
+
+    def outfcn(t, x, u, params):
+        return np.asarray(u if tick(t) else x, dtype=float)
+
+    def updfcn(t, x, u, params):
+        return np.asarray(u if tick(t) else x, dtype=float)
+
+    return ct.nlsys(updfcn, outfcn, inputs=list(signals), outputs=_names(signals, "_held", outputs),
+                    states=[f"{s}_held_state" for s in signals], name=name, dt=dt)

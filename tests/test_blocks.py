@@ -1,0 +1,144 @@
+"""python-control blocks: reproduce simulate, named signals, prefixed parameters, finite outputs."""
+
+import sys
+from pathlib import Path
+
+import control as ct
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+import nonholo_ctrl as nc
+from nonholo_ctrl import blocks
+from nonholo_ctrl.experiments.chapter3 import THESIS_START
+
+ROOT = Path(__file__).resolve().parents[1]
+DT = 0.005
+
+
+def closed_loop(controller, plant, outputs):
+    return ct.interconnect([controller, plant], inputs=[], outputs=outputs)
+
+
+def run(loop, x0, t_final, dt=DT, params=None):
+    time = np.arange(0.0, t_final + dt / 2, dt)
+    return ct.input_output_response(loop, time, 0.0, initial_state=x0, params=params)
+
+
+def test_circle_loop_reproduces_simulate():
+    loop = closed_loop(blocks.circle_stabilizer(DT), blocks.unicycle(DT, method="euler"),
+                       ["x", "y", "theta", "v", "omega"])
+    resp = run(loop, THESIS_START, 10.0)
+    sim = nc.simulate(nc.Unicycle(), nc.CircleStabilizer(), THESIS_START, 10.0, DT, method="euler")
+    np.testing.assert_allclose(resp.states.T, sim.states, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(resp.outputs[3:].T, sim.inputs, rtol=0, atol=1e-9)
+
+
+def test_dynamic_unicycle_and_goal_inputs():
+    goal = np.array([1.0, 2.0, 0.5])
+    law = blocks.circle_stabilizer(DT, goal_inputs=True)
+    plant = blocks.unicycle(DT)
+    loop = ct.interconnect([law, plant], inputs=["x_goal", "y_goal", "theta_goal"], outputs=["x", "y", "theta"])
+    time = np.arange(0.0, 5.0 + DT / 2, DT)
+    q0 = nc.geometry.from_goal_frame(np.array(THESIS_START), goal)
+    resp = ct.input_output_response(loop, time, np.tile(goal[:, None], (1, time.size)), initial_state=q0)
+    sim = nc.simulate(nc.Unicycle(), nc.CircleStabilizer(goal=goal), q0, 5.0, DT)
+    np.testing.assert_allclose(resp.states.T, sim.states, atol=1e-9)
+    dyn = closed_loop(blocks.circle_stabilizer(DT), blocks.dynamic_unicycle(DT), ["x", "y", "theta"])
+    resp = run(dyn, [*THESIS_START, 0.0, 0.0], 2.0)
+    sim = nc.simulate(nc.DynamicUnicycle(), nc.CircleStabilizer(), [*THESIS_START, 0, 0], 2.0, DT)
+    np.testing.assert_allclose(resp.states.T, sim.states, atol=1e-9)
+
+
+def test_params_override_changes_only_that_block():
+    c1 = blocks.circle_stabilizer(DT, name="c1")
+    c2 = blocks.circle_stabilizer(DT, name="c2", inputs=["x2", "y2", "theta2"], outputs=["v2", "omega2"])
+    p1 = blocks.unicycle(DT, name="p1")
+    p2 = blocks.unicycle(DT, name="p2", inputs=["v2", "omega2"], outputs=["x2", "y2", "theta2"])
+    assert set(c1.params) == {"c1.gamma", "c1.k", "c1.deadband"}
+    loop = ct.interconnect([c1, c2, p1, p2], inputs=[], outputs=["x", "y", "theta", "x2", "y2", "theta2"])
+    x0 = [*THESIS_START, *THESIS_START]
+    base = run(loop, x0, 3.0)
+    changed = run(loop, x0, 3.0, params={"c1.k": 2.0})
+    np.testing.assert_array_equal(changed.outputs[3:], base.outputs[3:])  # loop 2 untouched
+    assert np.abs(changed.outputs[:3] - base.outputs[:3]).max() > 1e-2
+    sim = nc.simulate(nc.Unicycle(), nc.CircleStabilizer(k=2.0), THESIS_START, 3.0, DT)
+    np.testing.assert_allclose(changed.outputs[:3].T, sim.states, atol=1e-9)
+    # and the override does not stick to the block
+    again = run(loop, x0, 3.0)
+    np.testing.assert_array_equal(again.outputs, base.outputs)
+
+
+def test_blocks_are_discrete_and_named():
+    for sys_ in (blocks.circle_stabilizer(0.01), blocks.polar_stabilizer(0.01), blocks.pomet_stabilizer(0.01),
+                 blocks.unicycle(0.01), blocks.dynamic_unicycle(0.01), blocks.measurement_noise(0.01),
+                 blocks.wheel_gain_error(0.01), blocks.saturation(0.01), blocks.rate_transition(0.01)):
+        assert sys_.dt == 0.01 and sys_.name and all(sys_.input_labels) and all(sys_.output_labels)
+    for bad in (0.0, -1.0, True, np.nan):
+        with pytest.raises(ValueError, match="dt"):
+            blocks.circle_stabilizer(bad)
+
+
+def test_signal_blocks():
+    noise = blocks.measurement_noise(DT, sigma=0.1, seed=3)
+    y1 = noise.output(0.5, [], [1.0, 2.0, 3.0])
+    y2 = noise.output(0.5, [], [1.0, 2.0, 3.0])
+    y3 = noise.output(0.505, [], [1.0, 2.0, 3.0])
+    np.testing.assert_array_equal(y1, y2)  # pure within a step
+    assert np.abs(y3 - y1).max() > 0 and np.abs(y1 - [1, 2, 3]).max() < 1.0
+    err = blocks.wheel_gain_error(DT)
+    np.testing.assert_allclose(err.output(0, [], [1.0, 0.0]), [1.1, 0.1])
+    sat = blocks.saturation(DT, limits=[1.0, 2.0])
+    np.testing.assert_allclose(sat.output(0, [], [3.0, -5.0]), [1.0, -2.0])
+    hold = blocks.rate_transition(DT, factor=10)
+    assert np.allclose(hold.output(0.0, [9, 9], [1, 2]), [1, 2])  # sampling instant: passes through
+    assert np.allclose(hold.output(DT, [1, 2], [5, 6]), [1, 2])  # in between: holds
+    assert np.allclose(hold.dynamics(10 * DT, [1, 2], [5, 6]), [5, 6])
+
+
+def test_rate_transition_equals_a_slow_controller():
+    """Circle law held for 10 samples == the law sampled at Ts = 0.05 with the cart stepped exactly at 0.005."""
+    law = blocks.circle_stabilizer(DT, outputs=["v_cmd", "omega_cmd"])
+    hold = blocks.rate_transition(DT, factor=10, signals=["v_cmd", "omega_cmd"], outputs=["v", "omega"])
+    loop = ct.interconnect([law, hold, blocks.unicycle(DT)], inputs=[], outputs=["x", "y", "theta"])
+    assert loop.state_labels[:2] == ["hold_v_cmd_held_state", "hold_omega_cmd_held_state"]
+    resp = run(loop, [0.0, 0.0, *THESIS_START], 2.0)
+    cart, ctrl = nc.Unicycle(), nc.CircleStabilizer()
+    q = np.array(THESIS_START)
+    for i in range(400):
+        if i % 10 == 0:
+            u = ctrl.evaluate(i * DT, q)
+        q = cart.step(i * DT, q, u, DT)
+    np.testing.assert_allclose(resp.outputs[:, 400], q, atol=1e-12)
+
+
+CART_BLOCKS = [blocks.circle_stabilizer(DT, deadband=0.0), blocks.circle_stabilizer(DT, goal_inputs=True),
+               blocks.polar_stabilizer(DT), blocks.pomet_stabilizer(DT)]
+surface = st.sampled_from(["zero", "y_axis", "goal", "random", "alpha_minus_pi"])
+
+
+@settings(max_examples=200, deadline=None)
+@given(surface, st.floats(-5, 5), st.floats(-10, 10), st.floats(0, 100))
+def test_outputs_finite_at_zero_and_on_discontinuities(kind, y, th, t):
+    u = {"zero": [0.0, 0.0, 0.0], "y_axis": [0.0, y, th], "goal": [0.0, 0.0, th], "random": [y / 3, y, th],
+         "alpha_minus_pi": [1.0, 1.0, np.pi / 2 - np.pi]}[kind]
+    for b in CART_BLOCKS:
+        uu = np.zeros(b.ninputs)
+        uu[:3] = u
+        out = b.output(t, np.zeros(b.nstates), uu)
+        assert np.all(np.isfinite(out)), (b.name, kind, u)
+        assert np.all(np.isfinite(b.output(t, np.zeros(b.nstates), np.zeros(b.ninputs))))
+
+
+def test_block_diagram_example(tmp_path):
+    sys.path.insert(0, str(ROOT / "examples"))
+    try:
+        import block_diagram
+    finally:
+        sys.path.pop(0)
+    path = block_diagram.main(str(tmp_path))
+    assert path.exists() and path.read_bytes()[:4] == b"\x89PNG" and path.stat().st_size > 10_000
+    resp = block_diagram.simulate(6.0)
+    assert np.hypot(resp.outputs[0, -1], resp.outputs[1, -1]) < 0.02
+    assert np.abs(resp.outputs[3]).max() <= 1.5 and np.abs(resp.outputs[4]).max() <= 4.0 + 0.5
