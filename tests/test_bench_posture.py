@@ -26,3 +26,11 @@ def test_circle_law_fastest_from_parallel_start():
     assert np.isnan(pomet.settle_time)  # Pomet's law does not reach 1e-3 in 20 s
     assert thesis.settle_time < 10.0
     assert pomet.cusps > 5 and thesis.cusps <= 1
+
+
+def test_blocks_benchmark_runs_and_reports_ratios(tmp_path):
+    from nonholo_ctrl.bench import run_benchmark
+
+    table = run_benchmark("blocks", tmp_path, quick=True)
+    assert "control.input_output_response" in table and "batch of 100" in table and "x faster" in table
+    assert (tmp_path / "blocks.md").read_text().strip() == table.strip()

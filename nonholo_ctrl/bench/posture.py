@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 
 from nonholo_ctrl.geometry import wrap_angle
-from nonholo_ctrl.laws.baselines import PometStabilizer, PolarStabilizer
+from nonholo_ctrl.laws.baselines import PolarStabilizer, PometStabilizer
 from nonholo_ctrl.laws.circle import CircleStabilizer
 from nonholo_ctrl.models.unicycle import Unicycle
 from nonholo_ctrl.simulate import SimulationResult, simulate
@@ -37,8 +37,9 @@ def suite() -> dict[str, tuple[float, float, float]]:
 
 
 def laws() -> dict[str, object]:
-    """The compared laws. "circle, matched" raises the circle law's gains until its peak speed from (0, 1, 0)
-    is that of the polar law (9 m/s there; 3.9 gives 8.8): the polar defaults are far more aggressive than the thesis's gains."""
+    """The compared laws. "circle, speed-matched" raises the circle law's gains until its peak speed from
+    (0, 1, 0) is just below the polar law's (9 m/s; gamma 3.9 gives 8.87): the polar defaults are far more
+    aggressive than the thesis's gains."""
     return {
         "circle (gamma 1.3, k 4.6)": CircleStabilizer(1.3, 4.6),
         "circle, speed-matched (gamma 3.9, k 15)": CircleStabilizer(3.9, 15.0),

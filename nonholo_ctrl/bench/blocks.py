@@ -1,0 +1,67 @@
+"""Cost per step of python-control's ``input_output_response`` against :func:`nonholo_ctrl.simulate`.
+
+Both run the same loop (circle law + exact cart step, dt = 0.005, from the thesis start); the figures are
+ratios measured in the same run, best of ``repeats``.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from pathlib import Path
+
+import control as ct
+import numpy as np
+
+from nonholo_ctrl import blocks
+from nonholo_ctrl.laws.circle import CircleStabilizer
+from nonholo_ctrl.models.unicycle import Unicycle
+from nonholo_ctrl.simulate import simulate
+
+DT = 0.005
+START = (-0.05, 1.0, np.pi / 2)
+
+
+def _best(fn: Callable[[], object], repeats: int) -> float:
+    best = float("inf")
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        fn()
+        best = min(best, time.perf_counter() - t0)
+    return best
+
+
+def measure(t_final: float = 5.0, batch: int = 1000, repeats: int = 3) -> dict[str, float]:
+    """Seconds per step: python-control (single run), simulate (single run), simulate (batch, whole batch)."""
+    steps = round(t_final / DT)
+    loop = ct.interconnect([blocks.circle_stabilizer(DT), blocks.unicycle(DT)], inputs=[], outputs=["x", "y", "theta"])
+    timepts = np.arange(0.0, t_final + DT / 2, DT)
+    q0 = np.random.default_rng(0).uniform([-1, -1, -np.pi], [1, 1, np.pi], size=(batch, 3))
+    law, cart = CircleStabilizer(), Unicycle()
+    return {
+        "control.input_output_response, 1 run": _best(
+            lambda: ct.input_output_response(loop, timepts, 0.0, initial_state=START), repeats) / steps,
+        "nonholo_ctrl.simulate, 1 run": _best(lambda: simulate(cart, law, START, t_final, DT), repeats) / steps,
+        f"nonholo_ctrl.simulate, batch of {batch}":
+            _best(lambda: simulate(cart, law, q0, t_final, DT), repeats) / steps,
+    }
+
+
+def run(outdir: Path, quick: bool = False, progress: Callable[[str], None] = lambda msg: None) -> str:
+    """Measure, write ``blocks.md`` into ``outdir`` and return the table."""
+    progress("[blocks] timing python-control against simulate")
+    batch = 100 if quick else 1000
+    cost = measure(t_final=1.0 if quick else 5.0, batch=batch, repeats=1 if quick else 3)
+    ct_single, sim_single, sim_batch = cost.values()
+    lines = ["| loop | µs per step | per step and run, relative to python-control |", "|---|---|---|"]
+    lines.append(f"| control.input_output_response, 1 run | {ct_single * 1e6:.1f} | 1 |")
+    lines.append(f"| nonholo_ctrl.simulate, 1 run | {sim_single * 1e6:.1f} | {sim_single / ct_single:.3g} "
+                 f"({ct_single / sim_single:.1f}x faster) |")
+    lines.append(f"| nonholo_ctrl.simulate, batch of {batch} | {sim_batch * 1e6:.1f} (whole batch) | "
+                 f"{sim_batch / batch / ct_single:.3g} ({ct_single * batch / sim_batch:.0f}x faster per run) |")
+    lines.append("")
+    lines.append("python-control has no batch axis: a batch there is that many runs, so its cost per run and step "
+                 "is the single-run figure.")
+    table = "\n".join(lines)
+    (Path(outdir) / "blocks.md").write_text(table + "\n")
+    return table
