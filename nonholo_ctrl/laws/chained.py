@@ -1,0 +1,161 @@
+"""K-exponential stabiliser of chained systems (6.11)-(6.33) with the switching parameter k of (6.57)-(6.59).
+
+Norm of (6.58): the thesis's proofs use the 1-norm, ||z|| = |x_2| + ... + |x_n| (proof of Theorem 6.1 and (6.74));
+that is the default here (``norm=1``); ``norm=2`` selects the Euclidean norm. Neither section 6.7 nor the figures
+say which norm the MATLAB run used.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Sequence
+
+import numpy as np
+from scipy.integrate import quad
+
+from nonholo_ctrl._validation import as_finite_array, positive
+from nonholo_ctrl.laws.chained_symbolic import chained_law
+
+TWO_PI = 2.0 * math.pi
+
+
+def default_f(period: float = TWO_PI) -> tuple[Callable[[float], float], ...]:
+    """f(t) = (1 - cos(w t)) / 2, w = 2 pi / period, of (6.12), with derivatives up to order 20."""
+    w = TWO_PI / positive(period, "period")
+
+    def derivative(m: int) -> Callable[[float], float]:
+        if m == 0:
+            return lambda t: 0.5 * (1.0 - np.cos(w * t))
+        return lambda t: -0.5 * w**m * np.cos(w * t + 0.5 * math.pi * m)
+
+    return tuple(derivative(m) for m in range(21))
+
+
+def eta_default(j: int) -> float:
+    """eta_j of property P4 for the default f: mean of f^(2(j-2)+1) = C(2m, m) / 4^m with m = 2(j-2)+1."""
+    if int(j) != j or j < 3:
+        raise ValueError(f"j must be an integer >= 3, got {j!r}")
+    m = 2 * (int(j) - 2) + 1
+    return math.comb(2 * m, m) / 4.0**m
+
+
+def p4_constants(f: Callable[[float], float], period: float, j: int, samples: int = 4001) -> tuple[float, float]:
+    """(eta_j, P_j) of property P4 computed numerically: F_j(t) = int_0^t f^(2(j-2)+1) = eta_j t + p_j(t), |p_j| <= P_j.
+
+    eta_j is the period mean of f^(2(j-2)+1); P_j the largest |p_j| over one period (f periodic, P3).
+    """
+    period = positive(period, "period")
+    m = 2 * (int(j) - 2) + 1
+    eta = quad(lambda t: f(t) ** m, 0.0, period, limit=200)[0] / period
+    t = np.linspace(0.0, period, samples)
+    values = np.asarray(f(t), dtype=float) ** m
+    cumulative = np.concatenate([[0.0], np.cumsum(0.5 * (values[1:] + values[:-1]) * np.diff(t))])
+    return eta, float(np.max(np.abs(cumulative - eta * t)))
+
+
+class ChainedStabilizer:
+    """The law (6.32)-(6.33): u1 = k(x(t_i)) f(t), u2 = Gamma(k, t)^T z, for the chained system (6.10).
+
+    ``n`` is the chained dimension (>= 3). ``lambdas`` is lambda_2..lambda_n (a scalar for all). k of (6.57) is
+    computed from the state sampled at the switching times t_i = i * period and held over [t_i, t_{i+1}); the
+    controller state is xc = (k, t_next), t_next the next switching time. ``f`` is None for (6.12) or a sequence
+    of callables (f, f', f'', ...) with at least n - 1 entries (u2 needs f up to its (n-2)-th derivative) satisfying
+    P1-P4 with period ``period`` (checked numerically for P2-P3); beta of (6.59) is integrated numerically.
+    At k = 0 (which (6.57) gives only for x_1 = 0 and z = 0) the auxiliary variables are taken as x^d = 0, so
+    u1 = 0 and u2 = -lambda_2 x_2 (= 0 there); no power of k is ever divided by (u2 uses s_j = x_j / k^(j-2)).
+    """
+
+    n_states = 2
+    n_inputs = 2
+
+    def __init__(self, n: int, lambdas=1.0, K: float = 2.0, kappa: float = 3.0, period: float = TWO_PI,
+                 f: Sequence[Callable[[float], float]] | None = None, norm: int = 1):
+        if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 3:
+            raise ValueError(f"n must be an integer >= 3 (the chained dimension), got {n!r}")
+        self.n = int(n)
+        self.n_measurements = self.n
+        lam = as_finite_array(lambdas, "lambdas")
+        if lam.ndim == 0:
+            lam = np.full(self.n - 1, float(lam))
+        if lam.shape != (self.n - 1,) or np.any(lam <= 0.0):
+            raise ValueError(f"lambdas must be a positive scalar or {self.n - 1} positive numbers, got {lambdas!r}")
+        self.lambdas = tuple(float(v) for v in lam)
+        self.K = positive(K, "K")
+        self.kappa = positive(kappa, "kappa")
+        self.period = positive(period, "period")
+        if norm not in (1, 2):
+            raise ValueError(f"norm must be 1 or 2, got {norm!r}")
+        self.norm = norm
+        self.law = chained_law(self.n)
+        self.default_f = f is None
+        if f is None:
+            self.f_derivatives = default_f(self.period)[: self.n - 1]
+            self.beta = 2.0 / self.period  # 1 / int_0^T (1 - cos)/2 = 2 / T
+        else:
+            self.f_derivatives = self._check_f(f)
+            self.beta = 1.0 / quad(self.f_derivatives[0], 0.0, self.period, limit=200)[0]
+        self.exponent = 1.0 / (2.0 * (self.n - 2))
+
+    def _check_f(self, f) -> tuple:
+        if callable(f) or len(f) < self.n - 1 or not all(callable(g) for g in f):
+            raise ValueError(f"f must be a sequence of at least {self.n - 1} callables (f, f', ...), got {f!r}")
+        t = np.linspace(0.0, self.period, 2001)
+        values = np.asarray(f[0](t), dtype=float)
+        if not np.all(np.isfinite(values)) or values.min() < -1e-9 or values.max() > 1.0 + 1e-9:
+            raise ValueError("f must satisfy P2 (0 <= f <= 1) over one period")
+        if abs(float(f[0](0.0))) > 1e-9 or abs(float(f[0](self.period))) > 1e-9:
+            raise ValueError("f must satisfy P3 (f(t_i) = 0 at t_i = i * period)")
+        return tuple(f[: self.n - 1])
+
+    def eta(self, j: int) -> float:
+        """eta_j of property P4 for this f (closed form for the default f, quadrature otherwise)."""
+        if self.default_f:
+            return eta_default(j)
+        return p4_constants(self.f_derivatives[0], self.period, j)[0]
+
+    def switching_parameter(self, q) -> np.ndarray:
+        """k(x(t_i)) of (6.57)-(6.59): sat(-[x_1 + sgn(x_1) kappa ||z||^(1/(2(n-2)))] beta, K), sgn(0) = 1."""
+        q = np.asarray(q, dtype=float)
+        x1 = q[..., 0]
+        z = np.linalg.norm(q[..., 1:], ord=self.norm, axis=-1)
+        g = self.kappa * z**self.exponent
+        return np.clip(-(x1 + np.where(x1 >= 0.0, 1.0, -1.0) * g) * self.beta, -self.K, self.K)
+
+    def initial_state(self, q0) -> np.ndarray:
+        """xc = (k, t_next) = (0, 0): the first sample at t = 0 = t_0 latches k."""
+        q0 = as_finite_array(q0, "q0", last_dim=self.n)
+        return np.zeros(q0.shape[:-1] + (2,))
+
+    def _switched(self, t: float, xc: np.ndarray, q: np.ndarray) -> np.ndarray:
+        xc = np.asarray(xc, dtype=float)
+        tol = 1e-9 * max(1.0, abs(t))
+        due = t >= xc[..., 1] - tol
+        k = np.where(due, self.switching_parameter(q), xc[..., 0])
+        t_next = np.where(due, (math.floor((t + tol) / self.period) + 1) * self.period, xc[..., 1])
+        return np.stack([k, np.broadcast_to(t_next, k.shape)], axis=-1)
+
+    def gamma(self, t: float) -> np.ndarray:
+        """Gamma~(t) = (Gamma_2, Gamma_3 k, ..., Gamma_n k^(n-2)) of (6.33): u2 = sum_j Gamma~_j x_j / k^(j-2)."""
+        fs = [float(g(t)) for g in self.f_derivatives]
+        return np.array([float(v) for v in self.law.gamma_func(*fs, *self.lambdas)])
+
+    def output(self, t: float, xc, q) -> np.ndarray:
+        """(u1, u2) of (6.32)-(6.33) for the sample (t, q), after the switch it triggers."""
+        q = np.asarray(q, dtype=float)
+        k = self._switched(t, xc, q)[..., 0]
+        zero = k == 0.0
+        k_safe = np.where(zero, 1.0, k)
+        gam = self.gamma(t)
+        u2 = gam[0] * q[..., 1]
+        for j in range(3, self.n + 1):  # s_j = x_j / k^(j-2) by repeated division: no power of k is formed
+            s = q[..., j - 1]
+            for _ in range(j - 2):
+                s = s / k_safe
+            u2 = u2 + gam[j - 2] * s
+        u2 = np.where(zero, -self.lambdas[0] * q[..., 1], u2)
+        u1 = k * float(self.f_derivatives[0](t))
+        return np.stack([u1, u2], axis=-1)
+
+    def update(self, t: float, xc, q) -> np.ndarray:
+        """The controller state after the sample (t, q): (k, t_next), switched if t reached t_next."""
+        return self._switched(t, xc, np.asarray(q, dtype=float))

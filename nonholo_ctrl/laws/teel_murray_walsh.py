@@ -1,0 +1,37 @@
+"""Baseline: the smooth time-varying law of Teel, Murray & Walsh (1992) for the chained system (6.10), n = 4."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from nonholo_ctrl._validation import positive
+from nonholo_ctrl.laws.protocol import StatelessLaw
+
+
+def sat(q, limit: float) -> np.ndarray:
+    """sat(q, K) of (6.57): q for |q| < K, K sgn(q) otherwise."""
+    return np.clip(np.asarray(q, dtype=float), -limit, limit)
+
+
+class TeelMurrayWalsh(StatelessLaw):
+    """(6.86)-(6.87): u1 = -x1 - sat(||(xi3, xi4)||, eps)^2 (sin t - cos t),
+    u2 = -x2 - c1 sat(xi3, eps) cos t - c2 sat(xi4, eps) cos 2t,
+    with xi3 = -x3 + x1 x2 and xi4 = x4 - x1 x3 + x1^2 x2 / 2 (chained dimension 4)."""
+
+    n_inputs = 2
+    n_measurements = 4
+
+    def __init__(self, c1: float = 2.0, c2: float = 2.0, eps: float = 0.5):
+        self.c1 = positive(c1, "c1")
+        self.c2 = positive(c2, "c2")
+        self.eps = positive(eps, "eps")
+
+    def evaluate(self, t: float, q: np.ndarray) -> np.ndarray:
+        """(u1, u2) at time t for q of shape (..., 4)."""
+        q = np.asarray(q, dtype=float)
+        x1, x2, x3, x4 = q[..., 0], q[..., 1], q[..., 2], q[..., 3]
+        xi3 = -x3 + x1 * x2
+        xi4 = x4 - x1 * x3 + 0.5 * x1**2 * x2
+        u1 = -x1 - sat(np.hypot(xi3, xi4), self.eps) ** 2 * (np.sin(t) - np.cos(t))
+        u2 = -x2 - self.c1 * sat(xi3, self.eps) * np.cos(t) - self.c2 * sat(xi4, self.eps) * np.cos(2.0 * t)
+        return np.stack([u1, u2], axis=-1)

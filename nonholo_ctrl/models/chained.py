@@ -1,0 +1,55 @@
+"""The nonholonomic chained system (6.10): x1' = u1, x2' = u2, x_j' = x_{j-1} u1 (j = 3..n)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from nonholo_ctrl._validation import as_finite_array
+
+
+class ChainedSystem:
+    """Chained system (6.10) of dimension n >= 2 with input u = (u1, u2); the state is measured exactly."""
+
+    n_inputs = 2
+    input_names = ("u1", "u2")
+
+    def __init__(self, n: int):
+        if isinstance(n, bool) or int(n) != n or n < 2:
+            raise ValueError(f"n must be an integer >= 2, got {n!r}")
+        self.n = int(n)
+        self.n_states = self.n
+        self.state_names = tuple(f"x{j}" for j in range(1, self.n + 1))
+
+    def output(self, q) -> np.ndarray:
+        """Measured state (all of it)."""
+        return q
+
+    def validate_state(self, q, name: str = "q") -> np.ndarray:
+        """Check shape (..., n) and finiteness."""
+        return as_finite_array(q, name, last_dim=self.n)
+
+    def f(self, t: float, q, u) -> np.ndarray:
+        """Right-hand side of (6.10)."""
+        q = np.asarray(q, dtype=float)
+        u = np.asarray(u, dtype=float)
+        u1, u2 = u[..., :1], u[..., 1:2]
+        return np.concatenate([u1, u2, q[..., 1:-1] * u1], axis=-1)
+
+    def step(self, t: float, q, u, dt: float) -> np.ndarray:
+        """Exact zero-order-hold solution of (6.10) over dt.
+
+        x_j(dt) = sum_{m=0}^{j-2} x_{j-m} (u1 dt)^m / m! + u2 u1^(j-2) dt^(j-1) / (j-1)!  (j >= 2).
+        """
+        q = np.asarray(q, dtype=float)
+        u = np.asarray(u, dtype=float)
+        u1, u2 = u[..., 0], u[..., 1]
+        a = u1 * dt
+        out = [q[..., 0] + a]
+        for j in range(2, self.n + 1):
+            xj = u2 * u1 ** (j - 2) * dt ** (j - 1) / math.factorial(j - 1)
+            for m in range(j - 1):
+                xj = xj + q[..., j - 1 - m] * a**m / math.factorial(m)
+            out.append(xj)
+        return np.stack(out, axis=-1)
