@@ -1,0 +1,26 @@
+"""The chapter-4 demo writes its figures and reports the measured numbers (quick mode)."""
+
+from __future__ import annotations
+
+import re
+
+from nonholo_ctrl.experiments import chapter4
+
+FIGURES = ("fig4_04_corridor_path.png", "fig4_05_alpha.png", "fig4_06_inputs.png",
+           "fig4_rs_parallel_parking.png", "fig4_corridor_noise_wheels.png")
+
+
+def test_chapter4_quick_run(tmp_path):
+    messages: list[str] = []
+    lines = chapter4.run(tmp_path, True, messages.append)
+    for name in FIGURES:
+        assert (tmp_path / name).stat().st_size > 10_000
+    assert len(messages) == 3
+    text = "\n".join(lines)
+    assert "d = [-1.0, -1.570796, -2.0, -1.570796, -1.0]" in text
+    dist = float(re.search(r"max distance to the nominal path ([0-9.e+-]+), max \|alpha\|", text).group(1))
+    assert dist < 0.02
+    reversals = int(re.search(r"(\d+) speed reversals", text).group(1))
+    assert reversals >= 1
+    final = float(re.search(r"2 speed reversals.*final configuration error ([0-9.e+-]+)\.", text).group(1))
+    assert final < 1e-3
