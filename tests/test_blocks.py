@@ -142,3 +142,35 @@ def test_block_diagram_example(tmp_path):
     resp = block_diagram.simulate(6.0)
     assert np.hypot(resp.outputs[0, -1], resp.outputs[1, -1]) < 0.02
     assert np.abs(resp.outputs[3]).max() <= 1.5 and np.abs(resp.outputs[4]).max() <= 4.0 + 0.5
+
+
+CORRIDOR = dict(
+    points=[(1, 1, np.pi / 2), (1, 2, np.pi / 2), (2, 3, 0), (4, 3, 0), (5, 2, -np.pi / 2), (5, 1, -np.pi / 2)],
+    speeds=[0, 0.5, 0.5, 0.5, 0.5], tolerances=[0.001, 0.01, 0.01, 0.01, 0.01])
+
+
+def test_corridor_loop_reproduces_simulate():
+    from nonholo_ctrl.laws.path_follower import PathFollower
+
+    follower = blocks.path_follower(**CORRIDOR, dt=DT, gamma=2.0, k=2.0)
+    assert follower.nstates == 5 and follower.state_labels[0] == "index"
+    loop = ct.interconnect([follower, blocks.unicycle(DT, method="euler")], inputs=[],
+                           outputs=["x", "y", "theta", "v", "omega"])
+    q0 = [0.9, 0.9, 0.5]
+    resp = run(loop, [0, 0, 0, 0, 0, *q0], 20.0)
+    sim = nc.simulate(nc.Unicycle(), PathFollower(**CORRIDOR, gamma=2.0, k=2.0), q0, 20.0, DT, method="euler")
+    np.testing.assert_allclose(resp.states[5:].T, sim.states, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(resp.states[:5].T, sim.controller_states, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(resp.outputs[3:].T, sim.inputs, rtol=0, atol=1e-9)
+    assert sim.controller_states[-1, 0] >= 4  # the run got past p5
+
+
+@settings(max_examples=100, deadline=None)
+@given(surface, st.floats(-5, 5), st.floats(-10, 10), st.floats(0, 100), st.integers(0, 5))
+def test_path_follower_block_finite(kind, y, th, t, index):
+    b = blocks.path_follower(**CORRIDOR, dt=DT)
+    u = {"zero": [0.0, 0.0, 0.0], "y_axis": [1.0, y, th], "goal": [5.0, 1.0, th], "random": [y / 3, y, th],
+         "alpha_minus_pi": [1.0, 1.0, np.pi / 2 - np.pi]}[kind]
+    x = np.array([index, 0.0, 0.0, 0.0, 0.0])
+    assert np.all(np.isfinite(b.output(t, x, u))) and np.all(np.isfinite(b.dynamics(t, x, u)))
+    assert np.all(np.isfinite(b.output(0.0, np.zeros(5), np.zeros(3))))

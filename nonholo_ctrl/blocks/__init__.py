@@ -5,7 +5,7 @@ parameters of all subsystems of an interconnection into one namespace. Output fu
 for any input (python-control first evaluates them with every interconnection input at zero).
 """
 
-from nonholo_ctrl.blocks.controllers import circle_stabilizer, polar_stabilizer, pomet_stabilizer
+from nonholo_ctrl.blocks.controllers import circle_stabilizer, path_follower, polar_stabilizer, pomet_stabilizer
 from nonholo_ctrl.blocks.plants import dynamic_unicycle, unicycle
 from nonholo_ctrl.blocks.signals import measurement_noise, rate_transition, saturation, wheel_gain_error
 
@@ -13,6 +13,7 @@ __all__ = [
     "circle_stabilizer",
     "dynamic_unicycle",
     "measurement_noise",
+    "path_follower",
     "polar_stabilizer",
     "pomet_stabilizer",
     "rate_transition",

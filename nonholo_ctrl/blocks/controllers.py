@@ -14,6 +14,7 @@ import control as ct
 from nonholo_ctrl.blocks._core import controller_block
 from nonholo_ctrl.laws.baselines import PolarStabilizer, PometStabilizer
 from nonholo_ctrl.laws.circle import CircleStabilizer
+from nonholo_ctrl.laws.path_follower import PathFollower
 
 CART_MEASUREMENTS = ("x", "y", "theta")
 CART_INPUTS = ("v", "omega")
@@ -52,3 +53,21 @@ def polar_stabilizer(dt: float = 0.005, k_rho: float = 9.0, k_alpha: float = 15.
         {"k_rho": k_rho, "k_alpha": k_alpha, "k_beta": k_beta}, name=name, dt=dt,
         measurement_names=CART_MEASUREMENTS, output_names=CART_INPUTS, goal_inputs=goal_inputs, inputs=inputs,
         outputs=outputs)
+
+
+PATH_FOLLOWER_STATES = ("index", "t_switch", "t_start", "t_correction", "a_correction")
+
+
+def path_follower(points, speeds, tolerances, dt: float = 0.005, gamma: float = 2.0, k: float = 2.0,
+                  lam: float = 1.0, hold_time: float = 1.0, dwell=None, deadband: float = 1e-9,
+                  name: str = "path_follower", inputs: Sequence[str] | None = None,
+                  outputs: Sequence[str] | None = None) -> ct.NonlinearIOSystem:
+    """The path follower of section 4.3; its states are the follower's ``xc`` (index I, switch time, start
+    time, stop correction), so a run can be inspected or resumed. Parameters ``<name>.gamma``, ``<name>.k``,
+    ``<name>.lam``, ``<name>.hold_time``. A zero initial state means "start at t = 0 towards p_1"."""
+    return controller_block(
+        lambda gamma, k, lam, hold_time: PathFollower(points, speeds, tolerances, gamma=gamma, k=k, lam=lam,
+                                                      hold_time=hold_time, dwell=dwell, deadband=deadband),
+        {"gamma": gamma, "k": k, "lam": lam, "hold_time": hold_time}, name=name, dt=dt,
+        measurement_names=CART_MEASUREMENTS, output_names=CART_INPUTS, state_names=PATH_FOLLOWER_STATES,
+        inputs=inputs, outputs=outputs)
