@@ -1,0 +1,175 @@
+"""Chapter 6 (and 5): Figures 6.2-6.10 of section 6.7, higher chained dimensions, and trailer parking manoeuvres."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from pathlib import Path
+
+import numpy as np
+
+from nonholo_ctrl import plots
+from nonholo_ctrl.laws.chained import ChainedStabilizer
+from nonholo_ctrl.laws.teel_murray_walsh import TeelMurrayWalsh
+from nonholo_ctrl.laws.trailer import TrailerStabilizer, flag_domain
+from nonholo_ctrl.models.chained import ChainedSystem
+from nonholo_ctrl.simulate import SimulationResult, simulate
+
+THESIS_X0 = (0.0, -0.1, 0.1, 1.0)  # section 6.7
+THESIS_DT = 0.05
+
+
+def envelope_rate(time: np.ndarray, values: np.ndarray, period: float = 2.0 * math.pi, t_start: float = 0.0) -> float:
+    """Exponential rate of the per-period maxima of ``values`` (least squares on their log) from ``t_start`` on."""
+    time = np.asarray(time)
+    values = np.asarray(values)
+    edges = np.arange(t_start, time[-1] + 1e-9, period)
+    mids, peaks = [], []
+    for a, b in zip(edges[:-1], edges[1:]):
+        sel = (time >= a) & (time < b)
+        if sel.any() and values[sel].max() > 0.0:
+            mids.append(0.5 * (a + b))
+            peaks.append(values[sel].max())
+    if len(mids) < 2:
+        raise ValueError("envelope_rate needs at least two whole periods of data")
+    return float(-np.polyfit(mids, np.log(peaks), 1)[0])
+
+
+def thesis_run(t_final: float = 60.0) -> SimulationResult:
+    """The n = 4 run of section 6.7: K = 2, kappa = 3, lambda = 1, period 2 pi, Euler, dt = 0.05."""
+    return simulate(ChainedSystem(4), ChainedStabilizer(4), THESIS_X0, t_final, THESIS_DT, method="euler")
+
+
+def tmw_run(t_final: float = 100.0) -> SimulationResult:
+    """The Teel-Murray-Walsh run of section 6.7 (c1 = c2 = 2, eps = 0.5) from the same start."""
+    return simulate(ChainedSystem(4), TeelMurrayWalsh(), THESIS_X0, t_final, THESIS_DT, method="euler")
+
+
+def parking_run(lengths, offset: float, t_final: float, dt: float = 0.05) -> tuple[SimulationResult, TrailerStabilizer]:
+    """A car with trailers ``lengths`` starting ``offset`` m beside the goal (0, 0, 0), every unit aligned."""
+    stab = TrailerStabilizer(lengths)
+    q0 = np.zeros(len(stab.lengths) + 3)
+    q0[1] = offset
+    return flag_domain(simulate(stab.plant, stab, q0, t_final, dt, method="exact"), stab), stab
+
+
+def draw_car_trailers(ax, plant, q, alpha: float = 1.0, color: str = "C0") -> None:
+    """Draw the car (unit 0) and its trailers at configuration q as rigid rectangles joined by tow bars."""
+    axles = plant.axle_positions(q)
+    headings = np.asarray(q)[2:]
+    for i, ((x, y), th) in enumerate(zip(axles, headings)):
+        length, width = (0.7, 0.45) if i == 0 else (0.55, 0.4)
+        ahead = 0.35 if i == 0 else 0.0  # the car's body lies ahead of its axle
+        c, s = math.cos(th), math.sin(th)
+        corners = np.array([[-length / 2, -width / 2], [length / 2, -width / 2], [length / 2, width / 2],
+                            [-length / 2, width / 2], [-length / 2, -width / 2]]) + [ahead, 0.0]
+        pts = corners @ np.array([[c, s], [-s, c]]) + [x, y]
+        ax.plot(pts[:, 0], pts[:, 1], color=color if i else "C3", alpha=alpha, lw=1.2)
+        if i:
+            ax.plot([x, axles[i - 1][0]], [y, axles[i - 1][1]], color="k", alpha=alpha, lw=0.8)
+
+
+def _parking_figure(outdir: Path, name: str, result: SimulationResult, stab: TrailerStabilizer, title: str) -> None:
+    fig, axes = plots.new_figure(2, 1, width=7.5, height=8.0)
+    ax = axes[0]
+    frames = np.linspace(0, len(result.time) - 1, 9).astype(int)
+    for j, idx in enumerate(frames):
+        draw_car_trailers(ax, stab.plant, result.states[idx], alpha=0.25 + 0.75 * j / (len(frames) - 1))
+    plots.plot_path(ax, result.states, label="rear trailer")
+    car = stab.plant.axle_positions(result.states)[:, 0]
+    ax.plot(car[:, 0], car[:, 1], "C3--", lw=0.8, label="car")
+    ax.legend(loc="best", fontsize=8)
+    ax.set_title(title)
+    names = stab.plant.state_names
+    for i in range(stab.plant.n_states):
+        plots.plot_time(axes[1], result.time, result.states[:, i], "state", label=names[i])
+    axes[1].legend(loc="best", fontsize=8, ncol=3)
+    plots.save(fig, outdir, name)
+
+
+def run(outdir: Path, quick: bool, progress: Callable[[str], None]) -> list[str]:
+    """Write Figures 6.2-6.10 and the trailer parking figures into ``outdir``; return summary lines."""
+    outdir = Path(outdir)
+    lines = ["## Chapter 6: K-exponential stabilisation of chained systems, car with trailers (chapter 5)", ""]
+
+    progress("thesis run n = 4 (Figures 6.2-6.6)")
+    r = thesis_run(60.0)
+    z = np.linalg.norm(r.states[:, 1:], axis=1)
+    rate_z = envelope_rate(r.time, z)
+    rate_x1 = envelope_rate(r.time, np.abs(r.states[:, 0]))
+    specs = [("fig6_02_z.png", [1, 2, 3], "z = (x2, x3, x4)"), ("fig6_03_x1.png", [0], "x1")]
+    for name, cols, label in specs:
+        fig, ax = plots.new_figure()
+        for c in cols:
+            plots.plot_time(ax, r.time, r.states[:, c], label, label=f"x{c + 1}")
+        ax.legend()
+        plots.save(fig, outdir, name)
+    fig, ax = plots.new_figure()
+    ax.plot(r.states[:, 0], r.states[:, 3])
+    ax.set_xlabel("x = x1")
+    ax.set_ylabel("y = x4")
+    ax.grid(True, alpha=0.3)
+    plots.save(fig, outdir, "fig6_04_path.png")
+    for name, c in (("fig6_05_u1.png", 0), ("fig6_06_u2.png", 1)):
+        fig, ax = plots.new_figure()
+        plots.plot_time(ax, r.time, r.inputs[:, c], f"u{c + 1}")
+        plots.save(fig, outdir, name)
+
+    progress("Teel-Murray-Walsh baseline (Figures 6.7-6.10)")
+    rt = tmw_run(100.0)
+    i60 = int(round(60.0 / THESIS_DT))
+    fig, ax = plots.new_figure()
+    plots.plot_time(ax, rt.time, rt.states[:, 3], "x4")
+    plots.save(fig, outdir, "fig6_07_tmw_x4.png")
+    fig, ax = plots.new_figure()
+    ax.plot(rt.states[:, 0], rt.states[:, 3])
+    ax.set_xlabel("x = x1")
+    ax.set_ylabel("y = x4")
+    ax.grid(True, alpha=0.3)
+    plots.save(fig, outdir, "fig6_08_tmw_path.png")
+    for name, c in (("fig6_09_tmw_u1.png", 0), ("fig6_10_tmw_u2.png", 1)):
+        fig, ax = plots.new_figure()
+        plots.plot_time(ax, rt.time, rt.inputs[:, c], f"u{c + 1}")
+        plots.save(fig, outdir, name)
+    norm_exp = float(np.linalg.norm(r.states[-1]))
+    norm_tmw = float(np.linalg.norm(rt.states[i60]))
+    lines += [
+        f"- n = 4, x(0) = {THESIS_X0}, Euler dt = {THESIS_DT}: ||x(60)|| = {norm_exp:.3g}; per-period envelope rate "
+        f"of ||z|| {rate_z:.3f} /s, of |x1| {rate_x1:.3f} /s (Theorem 6.2 predicts x1 slower, gamma = gamma_z / 4).",
+        f"- Teel-Murray-Walsh from the same start: ||x(60)|| = {norm_tmw:.3g} ({norm_tmw / norm_exp:.0f} x larger), "
+        f"||x(100)|| = {float(np.linalg.norm(rt.states[-1])):.3g}.",
+        f"- peak |u1|, |u2|: exponential law {np.abs(r.inputs).max(0).round(3).tolist()}, "
+        f"TMW {np.abs(rt.inputs).max(0).round(3).tolist()}.",
+    ]
+
+    progress("chained dimensions 5 and 6")
+    rng = np.random.default_rng(0)
+    n_starts = 2 if quick else 8
+    t_high = 60.0 if quick else 120.0
+    for n in (5, 6):
+        q0 = rng.uniform(-0.5, 0.5, (n_starts, n))
+        rh = simulate(ChainedSystem(n), ChainedStabilizer(n), q0, t_high, 0.01, method="euler", record_every=10)
+        zh = np.linalg.norm(rh.states[..., 1:], axis=-1)
+        x1h = np.abs(rh.states[..., 0])
+        rz = [envelope_rate(rh.time, zh[:, b], t_start=t_high / 3) for b in range(n_starts)]
+        rx = [envelope_rate(rh.time, x1h[:, b], t_start=t_high / 3) for b in range(n_starts)]
+        lines.append(
+            f"- n = {n}, {n_starts} starts in [-0.5, 0.5]^{n}, Euler dt = 0.01, t = {t_high:g}: max ||z|| = "
+            f"{zh[-1].max():.2g}, max |x1| = {x1h[-1].max():.2g}; rates (t > {t_high / 3:g}) ||z|| "
+            f"{np.mean(rz):.3f}, |x1| {np.mean(rx):.3f} /s (ratio {np.mean(rz) / np.mean(rx):.1f}; 2(n-2) = {2 * (n - 2)})."
+        )
+
+    progress("parking a car with 1 and 2 trailers")
+    for lengths, offset, t_final, name in (((1.0,), 1.0, 60.0, "fig6_11_parking_1_trailer.png"),
+                                           ((1.0, 1.0), 0.5, 120.0, "fig6_12_parking_2_trailers.png")):
+        t_run = t_final / 4 if quick else t_final
+        rp, stab = parking_run(lengths, offset, t_run)
+        qf = rp.final()
+        rep = rp.info["domain"]
+        _parking_figure(outdir, name, rp, stab, f"car with {len(lengths)} trailer(s), start {offset} m beside the goal")
+        lines.append(
+            f"- parking, {len(lengths)} trailer(s) {list(lengths)}, start {offset} m beside the goal, t = {t_run:g} s: "
+            f"position error {float(np.hypot(qf[0], qf[1])):.3g} m, max angle error {float(np.abs(qf[2:]).max()):.2g} rad, "
+            f"smallest domain margin {rep.min_margin:.3f} ({'left the domain' if rep.left_domain else 'stayed inside'})."
+        )
+    return lines
