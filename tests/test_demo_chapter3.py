@@ -37,3 +37,18 @@ def test_cli_rejects_unknown_experiment(tmp_path):
     proc = subprocess.run([sys.executable, "-m", "nonholo_ctrl.cli", "demo", str(tmp_path), "--only", "nope"],
                           capture_output=True, text=True, timeout=60)
     assert proc.returncode != 0 and "only" in proc.stderr
+
+
+def test_posture_example(tmp_path, capsys):
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1]
+    sys.path.insert(0, str(root / "examples"))
+    try:
+        import posture_stabilization
+    finally:
+        sys.path.pop(0)
+    path = posture_stabilization.main(str(tmp_path))
+    assert path.read_bytes()[:8] == PNG_MAGIC
+    out = capsys.readouterr().out
+    assert "k = 4.605, gamma = 1.293" in out
