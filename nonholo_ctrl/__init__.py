@@ -4,6 +4,7 @@ from nonholo_ctrl.geometry import arc_coordinates, wrap_angle
 from nonholo_ctrl.laws import (
     CircleStabilizer,
     Controller,
+    PathFollower,
     PolarStabilizer,
     PometStabilizer,
     design_gains,
@@ -17,6 +18,7 @@ __all__ = [
     "CircleStabilizer",
     "Controller",
     "DynamicUnicycle",
+    "PathFollower",
     "PolarStabilizer",
     "PometStabilizer",
     "SimulationResult",

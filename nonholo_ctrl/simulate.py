@@ -22,7 +22,9 @@ class SimulationResult:
 
     ``time`` (M,); ``states`` (M, *batch, n); ``inputs`` (M, *batch, m), where inputs[i] is held over
     [time[i], time[i+1]); ``measurements`` (M, *batch, p), what the controller saw (noise included);
-    ``controller_states`` (M, *batch, n_c); ``references`` (M, *batch, 3) the configuration the arc
+    ``controller_states`` (M, *batch, n_c), the state xc_i the controller held when sample i arrived (before
+    the switch that sample may trigger; inputs[i] is computed from the switched state, which is
+    controller_states[i + 1]); ``references`` (M, *batch, 3) the configuration the arc
     coordinates refer to (the controller's ``reference``, else the origin) when the plant is a cart.
     """
 

@@ -76,7 +76,7 @@ def test_jacobian_3_16_by_finite_differences():
     rng = np.random.default_rng(3)
     for _ in range(20):
         q = rng.uniform([0.2, -2, -3], [2, 2, 3])
-        x, y, th = q
+        x, y, _ = q
         beta = y / x
         th_d = geo.theta_d(x, y)
         J = np.array([[th_d / beta - 1, th_d / 2 * (1 - 1 / beta**2) + 1 / beta, 0],

@@ -3,15 +3,20 @@
 from nonholo_ctrl.laws.baselines import PolarStabilizer, PometStabilizer
 from nonholo_ctrl.laws.circle import CircleStabilizer, circle_law
 from nonholo_ctrl.laws.design import DesignedGains, design_gains
+from nonholo_ctrl.laws.path_follower import PathFollower
+from nonholo_ctrl.laws.path_validation import split_segments, validate_sequence
 from nonholo_ctrl.laws.protocol import Controller, StatelessLaw
 
 __all__ = [
     "CircleStabilizer",
     "Controller",
     "DesignedGains",
+    "PathFollower",
     "PolarStabilizer",
     "PometStabilizer",
     "StatelessLaw",
     "circle_law",
     "design_gains",
+    "split_segments",
+    "validate_sequence",
 ]
