@@ -44,7 +44,9 @@ class CompiledPolynomial:
     """A sparse integer polynomial compiled to numpy: call with the generator values (arrays broadcast)."""
 
     def __init__(self, poly, symbols: tuple):
-        self.expr_terms = [sp.Integer(int(c)) * sp.Mul(*[s**e for s, e in zip(symbols, m)]) for m, c in poly.terms()]
+        self.expr_terms = [
+            sp.Integer(int(c)) * sp.Mul(*[s**e for s, e in zip(symbols, m, strict=True)]) for m, c in poly.terms()
+        ]
         chunks = [sp.Add(*self.expr_terms[i : i + _CHUNK]) for i in range(0, len(self.expr_terms), _CHUNK)]
         self.n_terms = len(self.expr_terms)
         self._func = sp.lambdify(symbols, chunks or [sp.Integer(0)], modules="numpy")
@@ -74,7 +76,7 @@ class ChainedFormDerivation:
     inv_p0: CompiledPolynomial  # 1/p_0 of (5.6)
 
 
-@lru_cache(maxsize=None)
+@lru_cache(maxsize=32)
 def derivation(n: int) -> ChainedFormDerivation:
     """Derive Theorem 5.1 for n >= 1 trailers with sympy and compile it to numpy (cached per n)."""
     if isinstance(n, bool) or int(n) != n or n < 1:

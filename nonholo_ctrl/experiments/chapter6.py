@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import math
 from collections.abc import Callable
 from pathlib import Path
@@ -25,7 +26,7 @@ def envelope_rate(time: np.ndarray, values: np.ndarray, period: float = 2.0 * ma
     values = np.asarray(values)
     edges = np.arange(t_start, time[-1] + 1e-9, period)
     mids, peaks = [], []
-    for a, b in zip(edges[:-1], edges[1:]):
+    for a, b in itertools.pairwise(edges):
         sel = (time >= a) & (time < b)
         if sel.any() and values[sel].max() > 0.0:
             mids.append(0.5 * (a + b))
@@ -57,7 +58,7 @@ def draw_car_trailers(ax, plant, q, alpha: float = 1.0, color: str = "C0") -> No
     """Draw the car (unit 0) and its trailers at configuration q as rigid rectangles joined by tow bars."""
     axles = plant.axle_positions(q)
     headings = np.asarray(q)[2:]
-    for i, ((x, y), th) in enumerate(zip(axles, headings)):
+    for i, ((x, y), th) in enumerate(zip(axles, headings, strict=True)):
         length, width = (0.7, 0.45) if i == 0 else (0.55, 0.4)
         ahead = 0.35 if i == 0 else 0.0  # the car's body lies ahead of its axle
         c, s = math.cos(th), math.sin(th)
@@ -117,7 +118,7 @@ def run(outdir: Path, quick: bool, progress: Callable[[str], None]) -> list[str]
 
     progress("Teel-Murray-Walsh baseline (Figures 6.7-6.10)")
     rt = tmw_run(100.0)
-    i60 = int(round(60.0 / THESIS_DT))
+    i60 = round(60.0 / THESIS_DT)
     fig, ax = plots.new_figure()
     plots.plot_time(ax, rt.time, rt.states[:, 3], "x4")
     plots.save(fig, outdir, "fig6_07_tmw_x4.png")
@@ -156,7 +157,8 @@ def run(outdir: Path, quick: bool, progress: Callable[[str], None]) -> list[str]
         lines.append(
             f"- n = {n}, {n_starts} starts in [-0.5, 0.5]^{n}, Euler dt = 0.01, t = {t_high:g}: max ||z|| = "
             f"{zh[-1].max():.2g}, max |x1| = {x1h[-1].max():.2g}; rates (t > {t_high / 3:g}) ||z|| "
-            f"{np.mean(rz):.3f}, |x1| {np.mean(rx):.3f} /s (ratio {np.mean(rz) / np.mean(rx):.1f}; 2(n-2) = {2 * (n - 2)})."
+            f"{np.mean(rz):.3f}, |x1| {np.mean(rx):.3f} /s (ratio {np.mean(rz) / np.mean(rx):.1f}; "
+            f"2(n-2) = {2 * (n - 2)})."
         )
 
     progress("parking a car with 1 and 2 trailers")
@@ -169,7 +171,8 @@ def run(outdir: Path, quick: bool, progress: Callable[[str], None]) -> list[str]
         _parking_figure(outdir, name, rp, stab, f"car with {len(lengths)} trailer(s), start {offset} m beside the goal")
         lines.append(
             f"- parking, {len(lengths)} trailer(s) {list(lengths)}, start {offset} m beside the goal, t = {t_run:g} s: "
-            f"position error {float(np.hypot(qf[0], qf[1])):.3g} m, max angle error {float(np.abs(qf[2:]).max()):.2g} rad, "
-            f"smallest domain margin {rep.min_margin:.3f} ({'left the domain' if rep.left_domain else 'stayed inside'})."
+            f"position error {float(np.hypot(qf[0], qf[1])):.3g} m, "
+            f"max angle error {float(np.abs(qf[2:]).max()):.2g} rad, smallest domain margin {rep.min_margin:.3f} "
+            f"({'left the domain' if rep.left_domain else 'stayed inside'})."
         )
     return lines

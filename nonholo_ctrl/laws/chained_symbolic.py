@@ -45,10 +45,10 @@ class ChainedLaw:
 
     def u2_expr(self) -> sp.Expr:
         """u2 of (6.31) as a sympy expression in the scaled states."""
-        return sp.Add(*[g * s for g, s in zip(self.gamma, self.s)])
+        return sp.Add(*[g * s for g, s in zip(self.gamma, self.s, strict=True)])
 
 
-@lru_cache(maxsize=None)
+@lru_cache(maxsize=32)
 def chained_law(n: int) -> ChainedLaw:
     """Derive x^d (6.14)-(6.18) and u2 (6.31) in scaled states for chained dimension n >= 3; cached per n."""
     n = _check_n(n)
@@ -97,7 +97,7 @@ class ChainedLawLiteral:
     u2: sp.Expr
 
 
-@lru_cache(maxsize=None)
+@lru_cache(maxsize=32)
 def chained_law_literal(n: int) -> ChainedLawLiteral:
     """x^d of (6.14)-(6.18) and u2 of (6.31) in x and k with sympy expressions (slow beyond n ~ 7; for checks)."""
     n = _check_n(n)

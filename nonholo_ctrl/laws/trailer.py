@@ -1,4 +1,4 @@
-"""Parking a car with n trailers: goal frame (4.2) -> chained form (Theorem 5.1) -> chained law (6.32)-(6.33) -> G^-1."""
+"""Parking a car with n trailers: goal frame (4.2), chained form (Theorem 5.1), chained law (6.32)-(6.33), G^-1."""
 
 from __future__ import annotations
 
@@ -89,7 +89,7 @@ class DomainReport(NamedTuple):
 
 
 def domain_report(result, stabilizer: TrailerStabilizer) -> DomainReport:
-    """Flag every recorded sample of ``result`` (a SimulationResult) where the car left the validity domain of ``stabilizer``."""
+    """Flag every recorded sample of ``result`` (a SimulationResult) outside the validity domain of ``stabilizer``."""
     margin = stabilizer.domain_margin(result.states)
     outside = margin <= 0.0
     idx = np.flatnonzero(outside.reshape(len(margin), -1).any(axis=1))

@@ -1,0 +1,26 @@
+"""The chapter 6 demo module writes its figures and reports measured numbers."""
+
+from __future__ import annotations
+
+import re
+
+from nonholo_ctrl.experiments import chapter6
+
+FIGURES = [
+    "fig6_02_z.png", "fig6_03_x1.png", "fig6_04_path.png", "fig6_05_u1.png", "fig6_06_u2.png",
+    "fig6_07_tmw_x4.png", "fig6_08_tmw_path.png", "fig6_09_tmw_u1.png", "fig6_10_tmw_u2.png",
+    "fig6_11_parking_1_trailer.png", "fig6_12_parking_2_trailers.png",
+]
+
+
+def test_quick_demo(tmp_path):
+    messages = []
+    lines = chapter6.run(tmp_path, quick=True, progress=messages.append)
+    for name in FIGURES:
+        assert (tmp_path / name).stat().st_size > 5000, name
+    assert messages
+    text = "\n".join(lines)
+    norm = float(re.search(r"\|\|x\(60\)\|\| = ([0-9.e-]+);", text).group(1))
+    assert norm < 1e-2
+    assert "stayed inside" in text
+    assert sum(line.startswith("- ") for line in lines) >= 7
