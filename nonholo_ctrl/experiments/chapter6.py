@@ -70,7 +70,8 @@ def draw_car_trailers(ax, plant, q, alpha: float = 1.0, color: str = "C0") -> No
             ax.plot([x, axles[i - 1][0]], [y, axles[i - 1][1]], color="k", alpha=alpha, lw=0.8)
 
 
-def _parking_figure(outdir: Path, name: str, result: SimulationResult, stab: TrailerStabilizer, title: str) -> None:
+def parking_figure(outdir: Path, name: str, result: SimulationResult, stab: TrailerStabilizer, title: str) -> Path:
+    """Snapshots of the car and trailers over the rear-trailer path, and the state histories."""
     fig, axes = plots.new_figure(2, 1, width=7.5, height=8.0)
     ax = axes[0]
     frames = np.linspace(0, len(result.time) - 1, 9).astype(int)
@@ -85,7 +86,7 @@ def _parking_figure(outdir: Path, name: str, result: SimulationResult, stab: Tra
     for i in range(stab.plant.n_states):
         plots.plot_time(axes[1], result.time, result.states[:, i], "state", label=names[i])
     axes[1].legend(loc="best", fontsize=8, ncol=3)
-    plots.save(fig, outdir, name)
+    return plots.save(fig, outdir, name)
 
 
 def run(outdir: Path, quick: bool, progress: Callable[[str], None]) -> list[str]:
@@ -168,7 +169,7 @@ def run(outdir: Path, quick: bool, progress: Callable[[str], None]) -> list[str]
         rp, stab = parking_run(lengths, offset, t_run)
         qf = rp.final()
         rep = rp.info["domain"]
-        _parking_figure(outdir, name, rp, stab, f"car with {len(lengths)} trailer(s), start {offset} m beside the goal")
+        parking_figure(outdir, name, rp, stab, f"car with {len(lengths)} trailer(s), start {offset} m beside the goal")
         lines.append(
             f"- parking, {len(lengths)} trailer(s) {list(lengths)}, start {offset} m beside the goal, t = {t_run:g} s: "
             f"position error {float(np.hypot(qf[0], qf[1])):.3g} m, "
