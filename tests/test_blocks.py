@@ -174,3 +174,58 @@ def test_path_follower_block_finite(kind, y, th, t, index):
     x = np.array([index, 0.0, 0.0, 0.0, 0.0])
     assert np.all(np.isfinite(b.output(t, x, u))) and np.all(np.isfinite(b.dynamics(t, x, u)))
     assert np.all(np.isfinite(b.output(0.0, np.zeros(5), np.zeros(3))))
+
+
+def test_chained_loop_reproduces_simulate():
+    from nonholo_ctrl.laws.chained import ChainedStabilizer
+    from nonholo_ctrl.models.chained import ChainedSystem
+
+    dt = 0.05
+    law = blocks.chained_stabilizer(4, dt)
+    assert law.state_labels == ["k", "t_next"] and law.input_labels == ["x[0]", "x[1]", "x[2]", "x[3]"]
+    loop = ct.interconnect([law, blocks.chained_system(4, dt, method="euler")], inputs=[],
+                           outputs=[f"x[{i}]" for i in range(4)] + ["u[0]", "u[1]"])
+    x0 = [0.0, -0.1, 0.1, 1.0]
+    resp = run(loop, [0.0, 0.0, *x0], 60.0, dt=dt)
+    sim = nc.simulate(ChainedSystem(4), ChainedStabilizer(4), x0, 60.0, dt, method="euler")
+    np.testing.assert_allclose(resp.states[2:].T, sim.states, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(resp.outputs[4:].T, sim.inputs, rtol=0, atol=1e-9)
+    assert np.linalg.norm(sim.states[-1]) < 1e-2
+    tmw = ct.interconnect([blocks.teel_murray_walsh(dt), blocks.chained_system(4, dt, method="euler")], inputs=[],
+                          outputs=[f"x[{i}]" for i in range(4)])
+    from nonholo_ctrl.laws.teel_murray_walsh import TeelMurrayWalsh
+    resp = run(tmw, x0, 10.0, dt=dt)
+    sim = nc.simulate(ChainedSystem(4), TeelMurrayWalsh(), x0, 10.0, dt, method="euler")
+    np.testing.assert_allclose(resp.states.T, sim.states, rtol=0, atol=1e-9)
+
+
+def test_trailer_parking_loop_reproduces_simulate():
+    from nonholo_ctrl.laws.trailer import TrailerStabilizer
+    from nonholo_ctrl.models.car_trailers import CarTrailers
+
+    dt = 0.05
+    law = blocks.trailer_stabilizer([1.0], dt=dt)
+    plant = blocks.car_trailers([1.0], dt=dt, substeps=2)
+    assert law.input_labels == ["x", "y", "theta0", "theta1"] and plant.input_labels == ["v0", "omega"]
+    loop = ct.interconnect([law, plant], inputs=[], outputs=["x", "y", "theta0", "theta1", "v0", "omega"])
+    q0 = [0.0, 1.0, 0.0, 0.0]
+    resp = run(loop, [0.0, 0.0, *q0], 20.0, dt=dt)
+    sim = nc.simulate(CarTrailers([1.0], substeps=2), TrailerStabilizer([1.0]), q0, 20.0, dt)
+    np.testing.assert_allclose(resp.states[2:].T, sim.states, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(resp.outputs[4:].T, sim.inputs, rtol=0, atol=1e-9)
+    assert np.abs(sim.inputs).max() > 0.05  # it did move
+
+
+@settings(max_examples=100, deadline=None)
+@given(st.lists(st.floats(-3, 3), min_size=5, max_size=5), st.floats(0, 50), st.floats(-3, 3))
+def test_chained_and_trailer_blocks_finite(v, t, k):
+    chained = blocks.chained_stabilizer(4, 0.05)
+    trailer = blocks.trailer_stabilizer([1.0, 1.0], dt=0.05)
+    tmw = blocks.teel_murray_walsh(0.05)
+    for x in (np.zeros(2), np.array([k, t + 1.0]), np.array([0.0, t + 1.0])):
+        assert np.all(np.isfinite(chained.output(t, x, v[:4])))
+        assert np.all(np.isfinite(chained.output(t, x, np.zeros(4))))
+        assert np.all(np.isfinite(trailer.output(t, x, v)))  # outside the domain: zero input, still finite
+        assert np.all(np.isfinite(trailer.output(t, x, np.zeros(5))))
+        assert np.all(np.isfinite(trailer.dynamics(t, x, v)))
+    assert np.all(np.isfinite(tmw.output(t, [], v[:4])))

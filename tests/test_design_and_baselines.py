@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from nonholo_ctrl import Unicycle, simulate
-from nonholo_ctrl.laws.baselines import PometStabilizer, PolarStabilizer
+from nonholo_ctrl.laws.baselines import PolarStabilizer, PometStabilizer
 from nonholo_ctrl.laws.design import design_gains, gamma_bound
 
 

@@ -2,14 +2,27 @@
 
 Parameters live under block-prefixed keys ("<name>.<parameter>") because python-control merges the
 parameters of all subsystems of an interconnection into one namespace. Output functions are pure and finite
-for any input (python-control first evaluates them with every interconnection input at zero).
+for any input (python-control first evaluates them with every interconnection input at zero). python-control
+refuses to connect systems with different sampling periods: build all blocks with the fastest period and use
+:func:`rate_transition` for slower controllers.
 """
 
-from nonholo_ctrl.blocks.controllers import circle_stabilizer, path_follower, polar_stabilizer, pomet_stabilizer
-from nonholo_ctrl.blocks.plants import dynamic_unicycle, unicycle
+from nonholo_ctrl.blocks.controllers import (
+    chained_stabilizer,
+    circle_stabilizer,
+    path_follower,
+    polar_stabilizer,
+    pomet_stabilizer,
+    teel_murray_walsh,
+    trailer_stabilizer,
+)
+from nonholo_ctrl.blocks.plants import car_trailers, chained_system, dynamic_unicycle, unicycle
 from nonholo_ctrl.blocks.signals import measurement_noise, rate_transition, saturation, wheel_gain_error
 
 __all__ = [
+    "car_trailers",
+    "chained_stabilizer",
+    "chained_system",
     "circle_stabilizer",
     "dynamic_unicycle",
     "measurement_noise",
@@ -18,6 +31,8 @@ __all__ = [
     "pomet_stabilizer",
     "rate_transition",
     "saturation",
+    "teel_murray_walsh",
+    "trailer_stabilizer",
     "unicycle",
     "wheel_gain_error",
 ]

@@ -13,11 +13,27 @@ import control as ct
 
 from nonholo_ctrl.blocks._core import controller_block
 from nonholo_ctrl.laws.baselines import PolarStabilizer, PometStabilizer
+from nonholo_ctrl.laws.chained import ChainedStabilizer
 from nonholo_ctrl.laws.circle import CircleStabilizer
 from nonholo_ctrl.laws.path_follower import PathFollower
+from nonholo_ctrl.laws.teel_murray_walsh import TeelMurrayWalsh
+from nonholo_ctrl.laws.trailer import TrailerStabilizer
 
 CART_MEASUREMENTS = ("x", "y", "theta")
 CART_INPUTS = ("v", "omega")
+CHAINED_INPUTS = ("u[0]", "u[1]")
+TRAILER_INPUTS = ("v0", "omega")
+CHAINED_LAW_STATES = ("k", "t_next")
+
+
+def chained_signals(n: int) -> tuple[str, ...]:
+    """Names x[0], ..., x[n-1] of the chained state (x_1..x_n of (6.10))."""
+    return tuple(f"x[{i}]" for i in range(n))
+
+
+def trailer_signals(n_trailers: int) -> tuple[str, ...]:
+    """Names x, y, theta0, ..., theta<n> of the car-with-trailers configuration (5.1)."""
+    return ("x", "y", *[f"theta{i}" for i in range(n_trailers + 1)])
 
 
 def circle_stabilizer(dt: float = 0.005, gamma: float = 1.3, k: float = 4.6, goal=(0.0, 0.0, 0.0),
@@ -71,3 +87,40 @@ def path_follower(points, speeds, tolerances, dt: float = 0.005, gamma: float = 
         {"gamma": gamma, "k": k, "lam": lam, "hold_time": hold_time}, name=name, dt=dt,
         measurement_names=CART_MEASUREMENTS, output_names=CART_INPUTS, state_names=PATH_FOLLOWER_STATES,
         inputs=inputs, outputs=outputs)
+
+
+def chained_stabilizer(n: int, dt: float = 0.05, lambdas: float = 1.0, K: float = 2.0, kappa: float = 3.0,
+                       period: float = 2 * 3.141592653589793, name: str = "chained",
+                       inputs: Sequence[str] | None = None, outputs: Sequence[str] | None = None
+                       ) -> ct.NonlinearIOSystem:
+    """The K-exponential chained law (6.32)-(6.33); states (k, t_next): the latched k of (6.57) and the next
+    switching time. Inputs x[0..n-1], outputs u[0], u[1]; parameters ``<name>.lambdas`` (one value for all
+    lambda_j), ``<name>.K``, ``<name>.kappa``."""
+    return controller_block(
+        lambda lambdas, K, kappa: ChainedStabilizer(n, lambdas=lambdas, K=K, kappa=kappa, period=period),
+        {"lambdas": lambdas, "K": K, "kappa": kappa}, name=name, dt=dt, measurement_names=chained_signals(n),
+        output_names=CHAINED_INPUTS, state_names=CHAINED_LAW_STATES, inputs=inputs, outputs=outputs)
+
+
+def teel_murray_walsh(dt: float = 0.05, c1: float = 2.0, c2: float = 2.0, eps: float = 0.5,
+                      name: str = "tmw", inputs: Sequence[str] | None = None,
+                      outputs: Sequence[str] | None = None) -> ct.NonlinearIOSystem:
+    """The smooth time-varying law (6.86)-(6.87) for the chained system of dimension 4."""
+    return controller_block(TeelMurrayWalsh, {"c1": c1, "c2": c2, "eps": eps}, name=name, dt=dt,
+                            measurement_names=chained_signals(4), output_names=CHAINED_INPUTS, inputs=inputs,
+                            outputs=outputs)
+
+
+def trailer_stabilizer(lengths, goal=(0.0, 0.0, 0.0), dt: float = 0.05, lambdas: float = 1.0, K: float = 2.0,
+                       kappa: float = 3.0, period: float = 2 * 3.141592653589793, name: str = "trailer",
+                       inputs: Sequence[str] | None = None, outputs: Sequence[str] | None = None
+                       ) -> ct.NonlinearIOSystem:
+    """Parks a car with len(lengths) trailers at ``goal`` (goal frame, chained form, chained law, inverse input
+    map). Inputs x, y, theta0..theta<n>; outputs v0, omega (zero outside the validity domain); states (k, t_next).
+    """
+    n = len(lengths)
+    return controller_block(
+        lambda lambdas, K, kappa: TrailerStabilizer(lengths, goal=goal, lambdas=lambdas, K=K, kappa=kappa,
+                                                    period=period),
+        {"lambdas": lambdas, "K": K, "kappa": kappa}, name=name, dt=dt, measurement_names=trailer_signals(n),
+        output_names=TRAILER_INPUTS, state_names=CHAINED_LAW_STATES, inputs=inputs, outputs=outputs)

@@ -7,6 +7,9 @@ from collections.abc import Sequence
 import control as ct
 
 from nonholo_ctrl.blocks._core import plant_block
+from nonholo_ctrl.blocks.controllers import CHAINED_INPUTS, TRAILER_INPUTS, chained_signals, trailer_signals
+from nonholo_ctrl.models.car_trailers import CarTrailers
+from nonholo_ctrl.models.chained import ChainedSystem
 from nonholo_ctrl.models.unicycle import DynamicUnicycle, Unicycle
 
 
@@ -32,3 +35,25 @@ def dynamic_unicycle(dt: float = 0.005, k1: float = 10.0, k2: float = 10.0, subs
     """
     return plant_block(lambda k1, k2: DynamicUnicycle(k1, k2, substeps), {"k1": k1, "k2": k2}, name=name, dt=dt,
                        method=method, inputs=inputs, outputs=outputs)
+
+
+def chained_system(n: int, dt: float = 0.05, method: str = "exact", name: str = "chained_system",
+                   inputs: Sequence[str] | None = None, outputs: Sequence[str] | None = None
+                   ) -> ct.NonlinearIOSystem:
+    """The chained system (6.10) of dimension n (exact hold step, or "euler"/"rk4"); inputs u[0], u[1];
+    states and outputs x[0..n-1]."""
+    names = chained_signals(n)
+    return plant_block(lambda: ChainedSystem(n), {}, name=name, dt=dt, method=method,
+                       inputs=inputs if inputs is not None else CHAINED_INPUTS,
+                       outputs=outputs if outputs is not None else names, states=names)
+
+
+def car_trailers(lengths, dt: float = 0.05, substeps: int = 1, method: str = "exact", name: str = "car_trailers",
+                 inputs: Sequence[str] | None = None, outputs: Sequence[str] | None = None
+                 ) -> ct.NonlinearIOSystem:
+    """The car with len(lengths) trailers (5.1), RK4 with ``substeps`` pieces per sample; inputs v0, omega;
+    states and outputs x, y, theta0..theta<n>."""
+    names = trailer_signals(len(lengths))
+    return plant_block(lambda: CarTrailers(lengths, substeps), {}, name=name, dt=dt, method=method,
+                       inputs=inputs if inputs is not None else TRAILER_INPUTS,
+                       outputs=outputs if outputs is not None else names, states=names)

@@ -14,6 +14,7 @@ from pathlib import Path
 EXPERIMENTS: dict[str, str] = {
     "chapter3": "nonholo_ctrl.experiments.chapter3",
     "chapter4": "nonholo_ctrl.experiments.chapter4",
+    "chapter6": "nonholo_ctrl.experiments.chapter6",
 }
 
 

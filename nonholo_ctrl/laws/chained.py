@@ -53,6 +53,10 @@ def p4_constants(f: Callable[[float], float], period: float, j: int, samples: in
     return eta, float(np.max(np.abs(cumulative - eta * t)))
 
 
+#: |k| below this counts as k = 0: x_j / k^(j-2) would overflow (k < 1e-12 needs ||z|| < 1e-48 from (6.57)).
+K_FLOOR = 1e-12
+
+
 class ChainedStabilizer:
     """The law (6.32)-(6.33): u1 = k(x(t_i)) f(t), u2 = Gamma(k, t)^T z, for the chained system (6.10).
 
@@ -61,7 +65,8 @@ class ChainedStabilizer:
     controller state is xc = (k, t_next), t_next the next switching time. ``f`` is None for (6.12) or a sequence
     of callables (f, f', f'', ...) with at least n - 1 entries (u2 needs f up to its (n-2)-th derivative) satisfying
     P1-P4 with period ``period`` (checked numerically for P2-P3); beta of (6.59) is integrated numerically.
-    At k = 0 (which (6.57) gives only for x_1 = 0 and z = 0) the auxiliary variables are taken as x^d = 0, so
+    At k = 0 (which (6.57) gives only for x_1 = 0 and z = 0; |k| < K_FLOOR = 1e-12 counts as 0) the auxiliary
+    variables are taken as x^d = 0, so
     u1 = 0 and u2 = -lambda_2 x_2 (= 0 there); no power of k is ever divided by (u2 uses s_j = x_j / k^(j-2)).
     """
 
@@ -143,7 +148,7 @@ class ChainedStabilizer:
         """(u1, u2) of (6.32)-(6.33) for the sample (t, q), after the switch it triggers."""
         q = np.asarray(q, dtype=float)
         k = self._switched(t, xc, q)[..., 0]
-        zero = k == 0.0
+        zero = np.abs(k) < K_FLOOR
         k_safe = np.where(zero, 1.0, k)
         gam = self.gamma(t)
         u2 = gam[0] * q[..., 1]
@@ -153,7 +158,7 @@ class ChainedStabilizer:
                 s = s / k_safe
             u2 = u2 + gam[j - 2] * s
         u2 = np.where(zero, -self.lambdas[0] * q[..., 1], u2)
-        u1 = k * float(self.f_derivatives[0](t))
+        u1 = np.where(zero, 0.0, k) * float(self.f_derivatives[0](t))
         return np.stack([u1, u2], axis=-1)
 
     def update(self, t: float, xc, q) -> np.ndarray:
