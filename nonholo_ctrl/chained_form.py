@@ -166,15 +166,18 @@ def _checked_state(q, lengths: tuple, name: str) -> np.ndarray:
     return q
 
 
-def to_chained(q, lengths) -> np.ndarray:
-    """xi = F(z) of (5.13)-(5.19) for q = (x, y, theta_0..theta_n) of shape (..., n+3)."""
+def _evaluation_point(q, lengths):
+    """Checked q, the cached derivation and its arguments (tan/sec of the relative angles, 1/d_i) at q."""
     d = check_lengths(lengths)
     n = len(d)
     q = _checked_state(q, d, "q")
-    der = derivation(n)
     T, R = _relative(q, n)
-    e = [1.0 / v for v in d]
-    shape = q.shape[:-1]
+    return q, derivation(n), T, R, [1.0 / v for v in d], q.shape[:-1]
+
+
+def to_chained(q, lengths) -> np.ndarray:
+    """xi = F(z) of (5.13)-(5.19) for q = (x, y, theta_0..theta_n) of shape (..., n+3)."""
+    q, der, T, R, e, shape = _evaluation_point(q, lengths)
     mid = [np.broadcast_to(p(*T, *R, *e), shape) for p in der.xi]
     return np.stack([q[..., 0], *mid, q[..., 1]], axis=-1)
 
@@ -205,13 +208,7 @@ def from_chained(xi, lengths) -> np.ndarray:
 
 def input_map(q, lengths) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(p_0, tau_1, J_22) at q: u1 = p_0 v_0 and u2 = J_22 omega + tau_1 u1 of (5.22)-(5.23)."""
-    d = check_lengths(lengths)
-    n = len(d)
-    q = _checked_state(q, d, "q")
-    der = derivation(n)
-    T, R = _relative(q, n)
-    e = [1.0 / v for v in d]
-    shape = q.shape[:-1]
+    q, der, T, R, e, shape = _evaluation_point(q, lengths)
     p0 = 1.0 / np.broadcast_to(der.inv_p0(*T, *R, *e), shape)
     tau1 = np.broadcast_to(der.tau[0](*T, *R, *e), shape)
     j22 = np.broadcast_to(der.j22(*T, *R, *e), shape)

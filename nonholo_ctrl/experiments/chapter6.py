@@ -89,6 +89,20 @@ def parking_figure(outdir: Path, name: str, result: SimulationResult, stab: Trai
     return plots.save(fig, outdir, name)
 
 
+def _path_and_inputs(r, outdir: Path, path_name: str, u1_name: str, u2_name: str) -> None:
+    """The (x1, x4) "parking" path and the two inputs of a chained run (Figures 6.4-6.6, 6.8-6.10)."""
+    fig, ax = plots.new_figure()
+    ax.plot(r.states[:, 0], r.states[:, 3])
+    ax.set_xlabel("x = x1")
+    ax.set_ylabel("y = x4")
+    ax.grid(True, alpha=0.3)
+    plots.save(fig, outdir, path_name)
+    for name, c in ((u1_name, 0), (u2_name, 1)):
+        fig, ax = plots.new_figure()
+        plots.plot_time(ax, r.time, r.inputs[:, c], f"u{c + 1}")
+        plots.save(fig, outdir, name)
+
+
 def run(outdir: Path, quick: bool, progress: Callable[[str], None]) -> list[str]:
     """Write Figures 6.2-6.10 and the trailer parking figures into ``outdir``; return summary lines."""
     outdir = Path(outdir)
@@ -106,16 +120,7 @@ def run(outdir: Path, quick: bool, progress: Callable[[str], None]) -> list[str]
             plots.plot_time(ax, r.time, r.states[:, c], label, label=f"x{c + 1}")
         ax.legend()
         plots.save(fig, outdir, name)
-    fig, ax = plots.new_figure()
-    ax.plot(r.states[:, 0], r.states[:, 3])
-    ax.set_xlabel("x = x1")
-    ax.set_ylabel("y = x4")
-    ax.grid(True, alpha=0.3)
-    plots.save(fig, outdir, "fig6_04_path.png")
-    for name, c in (("fig6_05_u1.png", 0), ("fig6_06_u2.png", 1)):
-        fig, ax = plots.new_figure()
-        plots.plot_time(ax, r.time, r.inputs[:, c], f"u{c + 1}")
-        plots.save(fig, outdir, name)
+    _path_and_inputs(r, outdir, "fig6_04_path.png", "fig6_05_u1.png", "fig6_06_u2.png")
 
     progress("Teel-Murray-Walsh baseline (Figures 6.7-6.10)")
     rt = tmw_run(100.0)
@@ -123,16 +128,7 @@ def run(outdir: Path, quick: bool, progress: Callable[[str], None]) -> list[str]
     fig, ax = plots.new_figure()
     plots.plot_time(ax, rt.time, rt.states[:, 3], "x4")
     plots.save(fig, outdir, "fig6_07_tmw_x4.png")
-    fig, ax = plots.new_figure()
-    ax.plot(rt.states[:, 0], rt.states[:, 3])
-    ax.set_xlabel("x = x1")
-    ax.set_ylabel("y = x4")
-    ax.grid(True, alpha=0.3)
-    plots.save(fig, outdir, "fig6_08_tmw_path.png")
-    for name, c in (("fig6_09_tmw_u1.png", 0), ("fig6_10_tmw_u2.png", 1)):
-        fig, ax = plots.new_figure()
-        plots.plot_time(ax, rt.time, rt.inputs[:, c], f"u{c + 1}")
-        plots.save(fig, outdir, name)
+    _path_and_inputs(rt, outdir, "fig6_08_tmw_path.png", "fig6_09_tmw_u1.png", "fig6_10_tmw_u2.png")
     norm_exp = float(np.linalg.norm(r.states[-1]))
     norm_tmw = float(np.linalg.norm(rt.states[i60]))
     lines += [
