@@ -20,6 +20,8 @@ from typing import NamedTuple
 
 import numpy as np
 
+from nonholo_ctrl._validation import as_finite_array
+
 TWO_PI = 2.0 * np.pi
 
 #: Upper bound of b1 over all states: max over alpha of cos(alpha) + (pi/2)|sin(alpha)| (Lemma 3.2, 1).
@@ -119,16 +121,32 @@ class ArcCoordinates(NamedTuple):
     theta_d: np.ndarray
 
 
+class GoalFrameTerms(NamedTuple):
+    """q_e of (4.2) and every term of (3.8)-(3.12) in the goal frame, computed once."""
+
+    q_e: np.ndarray
+    h: np.ndarray  # theta_d / 2
+    a: np.ndarray
+    r: np.ndarray  # ||(x_e, y_e)||
+    sinc_h: np.ndarray
+    theta_d: np.ndarray
+    alpha: np.ndarray
+
+
+def goal_frame_terms(q, goal) -> GoalFrameTerms:
+    """q_e = T(theta_r)(q - q_r) (4.2) with h, a, r, sinc h, theta_d and alpha of (4.6)-(4.8); no input checks."""
+    q_e = to_goal_frame(q, goal)
+    h, a, r, sinc_h = arc_terms(q_e[..., 0], q_e[..., 1])
+    th_d = wrap_angle(2.0 * h)
+    return GoalFrameTerms(q_e, h, a, r, sinc_h, th_d, wrap_angle(q_e[..., 2] - th_d))
+
+
 def arc_coordinates(q, goal=(0.0, 0.0, 0.0)) -> ArcCoordinates:
     """(a, alpha, theta_d) of (3.8)-(3.12) for q of shape (..., 3), in the frame of ``goal`` (4.2)-(4.9)."""
-    from nonholo_ctrl._validation import as_finite_array
-
     q = as_finite_array(q, "q", last_dim=3)
     goal = as_finite_array(goal, "goal", last_dim=3)
-    q_e = to_goal_frame(q, goal)
-    terms = arc_terms(q_e[..., 0], q_e[..., 1])
-    th_d = wrap_angle(2.0 * terms.h)
-    return ArcCoordinates(terms.a, wrap_angle(q_e[..., 2] - th_d), th_d)
+    terms = goal_frame_terms(q, goal)
+    return ArcCoordinates(terms.a, terms.alpha, terms.theta_d)
 
 
 def big_b(h) -> np.ndarray:

@@ -30,9 +30,10 @@ def save(fig, outdir: Path, name: str) -> Path:
 def plot_path(ax, states: np.ndarray, label: str | None = None, **kwargs) -> None:
     """Draw the (x, y) path of ``states`` (M, ..., n>=2) with equal axis scaling, start and end marked."""
     xy = np.asarray(states)[..., :2].reshape(len(states), -1, 2)
-    for j in range(xy.shape[1]):
-        ax.plot(xy[:, j, 0], xy[:, j, 1], label=label if j == 0 else None, **kwargs)
-        ax.plot(xy[0, j, 0], xy[0, j, 1], "o", ms=3, color="k")
+    lines = ax.plot(xy[:, :, 0], xy[:, :, 1], **kwargs)  # one line per batch member
+    if label is not None:
+        lines[0].set_label(label)
+    ax.plot(xy[0, :, 0], xy[0, :, 1], "o", ms=3, color="k", ls="none")
     ax.set_xlabel("x")
     ax.set_ylabel("y")
     ax.set_aspect("equal", adjustable="datalim")

@@ -17,10 +17,8 @@ def circle_law(q, goal, gamma: float, k: float, deadband: float = 0.0) -> np.nda
     omega = -k wrap(theta_e), i.e. theta_d is taken as 0 there (see :class:`CircleStabilizer`).
     Returns an array of shape (..., 2).
     """
-    q_e = geo.to_goal_frame(q, goal)
-    x, y, th_e = q_e[..., 0], q_e[..., 1], q_e[..., 2]
-    h, a, r, sinc_h = geo.arc_terms(x, y)
-    alpha = geo.wrap_angle(th_e - geo.wrap_angle(2.0 * h))
+    q_e, h, a, r, sinc_h, _, alpha = geo.goal_frame_terms(q, goal)
+    th_e = q_e[..., 2]
     b1 = geo.b1(alpha, h)
     v = -gamma * b1 * a
     omega = gamma * b1 * geo.b2a(th_e, h, sinc_h) - k * alpha

@@ -133,17 +133,13 @@ class PathFollower:
         return t - np.asarray(xc)[..., 1]
 
     def _coords(self, xc, q):
-        q = np.asarray(q, dtype=float)
         i = self.index(xc)
-        q_e = geo.to_goal_frame(q, self.points[i])
-        x, y, th_e = q_e[..., 0], q_e[..., 1], q_e[..., 2]
-        h = geo.half_theta_d(x, y)
-        a = geo.arc_length(x, y)
-        alpha = geo.wrap_angle(th_e - geo.wrap_angle(2.0 * h))
-        return i, q_e, h, a, alpha
+        terms = geo.goal_frame_terms(np.asarray(q, dtype=float), self.points[i])
+        return i, terms
 
     def _switched(self, t: float, xc: np.ndarray, q) -> np.ndarray:
-        i, _, _, a, _ = self._coords(xc, q)
+        i, terms = self._coords(xc, q)
+        a = terms.a
         kind = self._kind[i]
         d_prev = self._d[i]
         inside = np.abs(a) <= self._eps[i]
@@ -176,11 +172,11 @@ class PathFollower:
         return np.select([kind == APPROACH, kind == PROFILE, kind == STOP], [0, prof, stop], term)
 
     def _law(self, t: float, xc: np.ndarray, q) -> np.ndarray:
-        i, q_e, h, a, alpha = self._coords(xc, q)
+        i, (q_e, h, a, dist, sinc_h, _, alpha) = self._coords(xc, q)
         th_e = q_e[..., 2]
         kind = self._kind[i]
         b1 = geo.b1(alpha, h)
-        b2a = geo.b2a(th_e, h)
+        b2a = geo.b2a(th_e, h, sinc_h)
         b2 = geo.b2(q_e)
         g = self.gamma
         tau = t - xc[..., 1]
@@ -206,7 +202,7 @@ class PathFollower:
         v = np.where(feedback, -g * b1 * a * f_fb, v_open)
         b2v = np.where(feedback, -g * b1 * f_fb * b2a, b2 * v_open)
         omega = -b2v - self.k * alpha  # (4.13)
-        at_goal = (kind == TERMINAL) & (np.hypot(q_e[..., 0], q_e[..., 1]) < self.deadband)
+        at_goal = (kind == TERMINAL) & (dist < self.deadband)
         v = np.where(at_goal, 0.0, v)
         omega = np.where(at_goal, -self.k * geo.wrap_angle(th_e), omega)
         return np.stack([v, omega], axis=-1)
