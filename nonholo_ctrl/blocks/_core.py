@@ -113,8 +113,8 @@ def plant_block(
     model = model_for(None)
     state_names = list(states) if states is not None else list(model.state_names)
     in_names = list(inputs) if inputs is not None else list(model.input_names)
-    measured = getattr(model, "output_names", model.state_names[: len(model.output(np.zeros(model.n_states)))])
-    out_names = list(outputs) if outputs is not None else list(measured)
+    n_measured = model.output(np.zeros(model.n_states)).shape[-1]
+    out_names = list(outputs) if outputs is not None else list(model.state_names[:n_measured])
 
     def updfcn(t, x, u, params):
         m = model_for(params)
