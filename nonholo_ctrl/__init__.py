@@ -1,10 +1,11 @@
 """nonholo_ctrl: exponentially convergent feedback for nonholonomic mobile robots (Sørdalen 1993)."""
 
+from importlib import metadata as _metadata
+
 from nonholo_ctrl.geometry import arc_coordinates, wrap_angle
 from nonholo_ctrl.laws import (
     ChainedStabilizer,
     CircleStabilizer,
-    Controller,
     PathFollower,
     PolarStabilizer,
     PometStabilizer,
@@ -12,19 +13,26 @@ from nonholo_ctrl.laws import (
     TrailerStabilizer,
     design_gains,
 )
+from nonholo_ctrl.loop import ClosedLoop
 from nonholo_ctrl.models import CarTrailers, ChainedSystem, DynamicUnicycle, Unicycle
+from nonholo_ctrl.protocol import Controller, Plant
 from nonholo_ctrl.simulate import SimulationResult, simulate
 
-__version__ = "0.1.0"
+try:
+    __version__ = _metadata.version("nonholo-ctrl")
+except _metadata.PackageNotFoundError:  # pragma: no cover - running from a source tree without installing
+    __version__ = "0+unknown"
 
 __all__ = [
     "CarTrailers",
     "ChainedStabilizer",
     "ChainedSystem",
     "CircleStabilizer",
+    "ClosedLoop",
     "Controller",
     "DynamicUnicycle",
     "PathFollower",
+    "Plant",
     "PolarStabilizer",
     "PometStabilizer",
     "SimulationResult",

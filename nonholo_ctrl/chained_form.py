@@ -215,6 +215,23 @@ def input_map(q, lengths) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return p0, tau1, j22
 
 
+def chained_terms(q, lengths: tuple) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """(xi, p_0, tau_1, J_22) at q from one evaluation of tan/sec; no checks (q must lie in the domain).
+
+    The kernel of the trailer law: xi = F(z) and the input map of (5.22)-(5.23) share the relative angles.
+    """
+    n = len(lengths)
+    der = derivation(n)
+    T, R = _relative(q, n)
+    e = [1.0 / v for v in lengths]
+    shape = q.shape[:-1]
+    xi = np.stack([q[..., 0], *[np.broadcast_to(p(*T, *R, *e), shape) for p in der.xi], q[..., 1]], axis=-1)
+    p0 = 1.0 / np.broadcast_to(der.inv_p0(*T, *R, *e), shape)
+    tau1 = np.broadcast_to(der.tau[0](*T, *R, *e), shape)
+    j22 = np.broadcast_to(der.j22(*T, *R, *e), shape)
+    return xi, p0, tau1, j22
+
+
 def inputs_to_chained(q, nu, lengths) -> np.ndarray:
     """u = G(z) nu of (5.22)-(5.23) for nu = (v_0, omega): u1 = p_0 v_0, u2 = J_22 omega + tau_1 u1."""
     p0, tau1, j22 = input_map(q, lengths)

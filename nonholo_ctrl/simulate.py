@@ -8,12 +8,9 @@ from functools import cached_property
 
 import numpy as np
 
-from nonholo_ctrl._validation import as_finite_array, positive
+from nonholo_ctrl._validation import integer, positive
 from nonholo_ctrl.geometry import ArcCoordinates, arc_coordinates
-from nonholo_ctrl.models.integrators import euler_step, rk4_step
-
-METHODS = ("exact", "euler", "rk4")
-FEEDBACK = ("sampled", "continuous")
+from nonholo_ctrl.loop import ClosedLoop
 
 
 @dataclass
@@ -64,15 +61,26 @@ class SimulationResult:
         return self.states[-1]
 
 
-def _noise_sigma(noise, n_measured: int) -> np.ndarray | None:
-    if noise is None:
-        return None
-    sigma = as_finite_array(noise, "noise")
-    if sigma.ndim == 0:
-        sigma = np.full(n_measured, float(sigma))
-    if sigma.shape != (n_measured,) or np.any(sigma < 0.0):
-        raise ValueError(f"noise must be a non-negative scalar or {n_measured} standard deviations, got {noise!r}")
-    return sigma
+#: The most steps :func:`simulate` takes unless ``max_steps`` says otherwise (about a minute for one cart).
+MAX_STEPS = 1_000_000
+#: The most bytes the recorded arrays may take (raise ``record_every`` for longer or larger runs).
+MAX_RECORD_BYTES = 4 * 2**30
+
+
+def schedule(t_final: float, dt: float, max_steps: int = MAX_STEPS) -> tuple[int, float]:
+    """(number of steps, length of the last step): steps of dt, the last one shortened so the run ends at t_final.
+
+    A last step within 1e-9 dt of dt counts as a full one. ValueError above ``max_steps`` steps.
+    """
+    ratio = t_final / dt
+    if not np.isfinite(ratio) or ratio > max_steps + 1:
+        raise ValueError(f"t_final / dt = {ratio:.3g} steps exceeds max_steps = {max_steps}: raise dt, shorten "
+                         f"t_final or pass max_steps")
+    n_steps = max(1, math.ceil(ratio - 1e-9))
+    last = t_final - (n_steps - 1) * dt
+    if abs(last - dt) <= 1e-9 * dt:
+        last = dt
+    return n_steps, last
 
 
 def simulate(
@@ -86,84 +94,61 @@ def simulate(
     seed: int | None = None,
     feedback: str = "sampled",
     record_every: int = 1,
+    max_steps: int = MAX_STEPS,
 ) -> SimulationResult:
     """Run ``controller`` on ``plant`` from ``q0`` over [0, t_final] with the fixed step ``dt``.
 
-    ``q0`` has shape (n,) or (*batch, n): a batch runs in one vectorised pass. The controller is sampled every
-    step and its output held (zero-order hold, ``feedback="sampled"``); ``feedback="continuous"`` evaluates a
-    stateless law inside every integrator stage instead (the setting of the thesis's analysis, needs
-    ``method`` "euler" or "rk4"). ``method`` "exact" uses ``plant.step`` (the exact hold solution where one
-    exists), "euler" and "rk4" integrate ``plant.f``. ``noise`` adds seeded Gaussian measurement noise with the
-    given standard deviation(s) to what the controller sees. The run has ceil(t_final / dt) steps;
-    ``record_every`` keeps every r-th sample (and the last).
+    ``q0`` has shape (n,) or (*batch, n): a batch runs in one vectorised pass of :class:`~nonholo_ctrl.loop.
+    ClosedLoop`. The controller is sampled every step and its output held (zero-order hold,
+    ``feedback="sampled"``); ``feedback="continuous"`` evaluates a stateless law inside every integrator stage
+    instead (the setting of the thesis's analysis, needs ``method`` "euler" or "rk4"). ``method`` "exact" uses
+    ``plant.step`` (the exact hold solution where one exists), "euler" and "rk4" integrate ``plant.f``.
+    ``noise`` adds seeded Gaussian measurement noise with the given standard deviation(s) to what the controller
+    sees; a batch member's noise depends only on ``seed`` and its index in the flattened batch.
+    The run ends at t_final: ceil(t_final / dt) steps, the last one shortened if dt does not divide t_final (so
+    dt > t_final gives one step of t_final). More than ``max_steps`` steps, or recorded arrays over
+    :data:`MAX_RECORD_BYTES`, are refused up front. ``record_every`` keeps every r-th sample (and the last).
     """
-    if method not in METHODS:
-        raise ValueError(f"method must be one of {METHODS}, got {method!r}")
-    if feedback not in FEEDBACK:
-        raise ValueError(f"feedback must be one of {FEEDBACK}, got {feedback!r}")
-    dt = positive(dt, "dt")
+    loop = ClosedLoop(plant, controller, dt, method, noise, seed, feedback)
     t_final = positive(t_final, "t_final")
-    if int(record_every) != record_every or record_every < 1:
-        raise ValueError(f"record_every must be a positive integer, got {record_every!r}")
-    q = as_finite_array(q0, "q0", last_dim=plant.n_states).copy()
-    check = getattr(plant, "validate_state", None)
-    if check is not None:
-        check(q, "q0")
-    if feedback == "continuous":
-        if controller.n_states != 0:
-            raise ValueError("feedback='continuous' needs a stateless law (controller.n_states == 0)")
-        if method == "exact":
-            raise ValueError("feedback='continuous' needs method 'euler' or 'rk4'")
-
-    n_steps = max(1, math.ceil(t_final / dt - 1e-9))
-    keep = list(range(0, n_steps + 1, int(record_every)))
+    record_every = integer(record_every, "record_every", minimum=1)
+    n_steps, last = schedule(t_final, loop.dt, integer(max_steps, "max_steps", minimum=1))
+    loop.reset(q0)
+    q = loop.q
+    keep = list(range(0, n_steps + 1, record_every))
     if keep[-1] != n_steps:
         keep.append(n_steps)
     n_rec = len(keep)
-    rng = np.random.default_rng(seed)
-    y = plant.output(q)
-    sigma = _noise_sigma(noise, y.shape[-1])
-    xc = np.asarray(controller.initial_state(y), dtype=float)
-    reference = getattr(controller, "reference", None)
-    is_cart = tuple(getattr(plant, "state_names", ()))[:3] == ("x", "y", "theta")
-
+    first = loop.sample()
+    xc = first.xc
     batch = q.shape[:-1]
+    width = q.shape[-1] + controller.n_inputs + first.y.shape[-1] + xc.shape[-1] + 3
+    n_bytes = 8 * n_rec * int(np.prod(batch, dtype=np.int64)) * width
+    if n_bytes > MAX_RECORD_BYTES:
+        raise ValueError(f"the recorded run would take {n_bytes / 2**30:.1f} GiB (over {MAX_RECORD_BYTES / 2**30:g} "
+                         f"GiB): raise record_every (now {record_every})")
+    is_cart = tuple(plant.state_names[:3]) == ("x", "y", "theta")
+    reference = getattr(controller, "reference", None)
+
+    time = np.empty(n_rec)
     states = np.empty((n_rec,) + q.shape)
     inputs = np.empty((n_rec,) + batch + (controller.n_inputs,))
-    meas = np.empty((n_rec,) + y.shape)
+    meas = np.empty((n_rec,) + first.y.shape)
     cstates = np.empty((n_rec,) + xc.shape)
     refs = np.zeros((n_rec,) + batch + (3,)) if is_cart else None
 
-    def closed_loop(t, qq, _u):
-        return plant.f(t, qq, controller.output(t, xc, plant.output(qq)))
-
     j = 0
     for i in range(n_steps + 1):
-        t = i * dt
-        y = plant.output(q)
-        if sigma is not None:
-            y = y + sigma * rng.standard_normal(y.shape)
-        u = controller.output(t, xc, y)
+        s = loop.sample()
         if i == keep[j]:
-            states[j], inputs[j], meas[j], cstates[j] = q, u, y, xc
+            time[j], states[j], inputs[j], meas[j], cstates[j] = s.t, s.q, s.u, s.y, s.xc
             if refs is not None and reference is not None:
-                refs[j] = reference(xc)
+                refs[j] = reference(s.xc)
             j += 1
-        if i == n_steps:
-            break
-        xc_next = controller.update(t, xc, y)
-        if feedback == "continuous":
-            stepper = rk4_step if method == "rk4" else euler_step
-            q = stepper(closed_loop, t, q, u, dt)
-        elif method == "exact":
-            q = plant.step(t, q, u, dt)
-        elif method == "euler":
-            q = euler_step(plant.f, t, q, u, dt)
-        else:
-            q = rk4_step(plant.f, t, q, u, dt)
-        xc = xc_next
+        if i < n_steps:
+            loop.step(last if i == n_steps - 1 else None)
 
     if not (np.all(np.isfinite(states)) and np.all(np.isfinite(inputs))):
         raise FloatingPointError("the simulation produced non-finite values; check the plant, law and dt")
-    time = np.asarray(keep, dtype=float) * dt
-    return SimulationResult(time, states, inputs, meas, cstates, refs, dt, {"method": method, "feedback": feedback})
+    return SimulationResult(time, states, inputs, meas, cstates, refs, loop.dt,
+                            {"method": method, "feedback": feedback})

@@ -56,7 +56,7 @@ def test_params_override_changes_only_that_block():
     c2 = blocks.circle_stabilizer(DT, name="c2", inputs=["x2", "y2", "theta2"], outputs=["v2", "omega2"])
     p1 = blocks.unicycle(DT, name="p1")
     p2 = blocks.unicycle(DT, name="p2", inputs=["v2", "omega2"], outputs=["x2", "y2", "theta2"])
-    assert set(c1.params) == {"c1.gamma", "c1.k", "c1.deadband"}
+    assert set(c1.params) == {"c1.gamma", "c1.k", "c1.goal", "c1.deadband"}
     loop = ct.interconnect([c1, c2, p1, p2], inputs=[], outputs=["x", "y", "theta", "x2", "y2", "theta2"])
     x0 = [*THESIS_START, *THESIS_START]
     base = run(loop, x0, 3.0)
@@ -182,9 +182,9 @@ def test_chained_loop_reproduces_simulate():
 
     dt = 0.05
     law = blocks.chained_stabilizer(4, dt)
-    assert law.state_labels == ["k", "t_next"] and law.input_labels == ["x[0]", "x[1]", "x[2]", "x[3]"]
+    assert law.state_labels == ["k", "t_next"] and law.input_labels == ["x1", "x2", "x3", "x4"]
     loop = ct.interconnect([law, blocks.chained_system(4, dt, method="euler")], inputs=[],
-                           outputs=[f"x[{i}]" for i in range(4)] + ["u[0]", "u[1]"])
+                           outputs=[f"x{i}" for i in range(1, 5)] + ["u1", "u2"])
     x0 = [0.0, -0.1, 0.1, 1.0]
     resp = run(loop, [0.0, 0.0, *x0], 60.0, dt=dt)
     sim = nc.simulate(ChainedSystem(4), ChainedStabilizer(4), x0, 60.0, dt, method="euler")
@@ -192,7 +192,7 @@ def test_chained_loop_reproduces_simulate():
     np.testing.assert_allclose(resp.outputs[4:].T, sim.inputs, rtol=0, atol=1e-9)
     assert np.linalg.norm(sim.states[-1]) < 1e-2
     tmw = ct.interconnect([blocks.teel_murray_walsh(dt), blocks.chained_system(4, dt, method="euler")], inputs=[],
-                          outputs=[f"x[{i}]" for i in range(4)])
+                          outputs=[f"x{i}" for i in range(1, 5)])
     from nonholo_ctrl.laws.teel_murray_walsh import TeelMurrayWalsh
     resp = run(tmw, x0, 10.0, dt=dt)
     sim = nc.simulate(ChainedSystem(4), TeelMurrayWalsh(), x0, 10.0, dt, method="euler")
@@ -217,8 +217,8 @@ def test_trailer_parking_loop_reproduces_simulate():
 
 
 @settings(max_examples=100, deadline=None)
-@given(st.lists(st.floats(-3, 3), min_size=5, max_size=5), st.floats(0, 50), st.floats(-3, 3))
-def test_chained_and_trailer_blocks_finite(v, t, k):
+@given(st.lists(st.floats(-3, 3), min_size=5, max_size=5), st.floats(0, 50), st.floats(-2, 2))
+def test_chained_and_trailer_blocks_finite(v, t, k):  # |k| <= K = 2: a latched k never exceeds K (6.57)
     chained = blocks.chained_stabilizer(4, 0.05)
     trailer = blocks.trailer_stabilizer([1.0, 1.0], dt=0.05)
     tmw = blocks.teel_murray_walsh(0.05)

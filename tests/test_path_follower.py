@@ -8,11 +8,10 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from nonholo_ctrl import geometry as geo
+from nonholo_ctrl.analysis import distance_to_polyline, nominal_path
 from nonholo_ctrl.laws.path_follower import PathFollower
 from nonholo_ctrl.laws.path_validation import (
     arc_lengths,
-    distance_to_polyline,
-    nominal_path,
     split_segments,
     validate_sequence,
 )

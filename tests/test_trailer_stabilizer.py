@@ -5,8 +5,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from nonholo_ctrl.analysis import domain_report, flag_domain
 from nonholo_ctrl.experiments.chapter6 import parking_run
-from nonholo_ctrl.laws.trailer import TrailerStabilizer, domain_report, flag_domain
+from nonholo_ctrl.laws.trailer import TrailerStabilizer
+from nonholo_ctrl.registry import plant_for
 from nonholo_ctrl.simulate import SimulationResult, simulate
 
 
@@ -40,20 +42,20 @@ def test_goal_away_from_origin_and_batch():
     start = np.array([goal[0] - s * 1.0, goal[1] + c * 1.0, goal[2], goal[2]])  # 1 m to the goal's left
     q0 = np.stack([start, np.array([0.0, 1.0, 0.0, 0.0])])
     stab0 = TrailerStabilizer((1.0,))
-    r = simulate(stab.plant, stab, q0[:1], 20.0, 0.05, method="exact")
-    r0 = simulate(stab0.plant, stab0, q0[1:], 20.0, 0.05, method="exact")
+    r = simulate(plant_for(stab), stab, q0[:1], 20.0, 0.05, method="exact")
+    r0 = simulate(plant_for(stab0), stab0, q0[1:], 20.0, 0.05, method="exact")
     np.testing.assert_allclose(stab.goal_frame(r.states), r0.states, atol=1e-8)
     np.testing.assert_allclose(r.inputs, r0.inputs, atol=1e-8)
-    batch = simulate(stab0.plant, stab0, np.stack([q0[1], [0.0, 0.5, 0.1, 0.0]]), 20.0, 0.05, method="exact")
+    batch = simulate(plant_for(stab0), stab0, np.stack([q0[1], [0.0, 0.5, 0.1, 0.0]]), 20.0, 0.05, method="exact")
     np.testing.assert_allclose(batch.states[:, 0], r0.states[:, 0], atol=1e-12)
-    single = simulate(stab0.plant, stab0, [0.0, 0.5, 0.1, 0.0], 20.0, 0.05, method="exact")
+    single = simulate(plant_for(stab0), stab0, [0.0, 0.5, 0.1, 0.0], 20.0, 0.05, method="exact")
     np.testing.assert_allclose(batch.states[:, 1], single.states, atol=1e-12)
 
 
 def test_refuses_start_outside_domain():
     stab = TrailerStabilizer((1.0, 1.0))
     with pytest.raises(ValueError, match=r"q0.*margin"):
-        simulate(stab.plant, stab, [0.0, 0.0, 0.0, 0.0, 1.7], 1.0, 0.05)
+        simulate(plant_for(stab), stab, [0.0, 0.0, 0.0, 0.0, 1.7], 1.0, 0.05)
     with pytest.raises(ValueError, match=r"q0.*margin"):
         stab.initial_state([0.0, 0.0, 2.0, 0.0, 0.0])
     # outside relative to a goal heading too

@@ -1,4 +1,7 @@
-"""python-control blocks: every law and plant as a discrete-time ``NonlinearIOSystem`` with named signals.
+"""python-control blocks: every registered law and plant as a discrete-time ``NonlinearIOSystem`` with named signals.
+
+``law_block(name, dt, **params)`` and ``plant_block(name, dt, method, **params)`` build any entry of
+:mod:`nonholo_ctrl.registry`; the named factories (``circle_stabilizer``, ``unicycle``, ...) are aliases.
 
 Parameters live under block-prefixed keys ("<name>.<parameter>") because python-control merges the
 parameters of all subsystems of an interconnection into one namespace. Output functions are pure and finite
@@ -7,6 +10,7 @@ refuses to connect systems with different sampling periods: build all blocks wit
 :func:`rate_transition` for slower controllers.
 """
 
+from nonholo_ctrl.blocks._core import law_block, plant_block
 from nonholo_ctrl.blocks.controllers import (
     chained_stabilizer,
     circle_stabilizer,
@@ -25,8 +29,10 @@ __all__ = [
     "chained_system",
     "circle_stabilizer",
     "dynamic_unicycle",
+    "law_block",
     "measurement_noise",
     "path_follower",
+    "plant_block",
     "polar_stabilizer",
     "pomet_stabilizer",
     "rate_transition",

@@ -1,23 +1,27 @@
-"""Generic factories turning a law or a plant of this package into a discrete-time ``control.NonlinearIOSystem``.
+"""The generic factories: any registered law or plant as a discrete-time ``control.NonlinearIOSystem``.
 
-python-control merges the parameters of all subsystems of an interconnection into one namespace, so every
-block stores its parameters under keys prefixed with its name: ``"<name>.<parameter>"``. A block rebuilds its
-law or model only when those values change (one cached object per parameter set).
+Everything a block needs (signal names, state names, parameters and their defaults, the default sampling period)
+is read from :mod:`nonholo_ctrl.registry`. Structural parameters (n, trailer lengths, path points) are fixed when
+the block is built; tunable ones become block parameters. python-control merges the parameters of all subsystems
+of an interconnection into one namespace, so every block stores its parameters under keys prefixed with its
+name: ``"<name>.<parameter>"``. A block rebuilds its law or model only when those values change (one cached
+object per parameter set). python-control keeps the parameters of the current call on the system object, so a
+block must not be simulated from two threads at once: build one block per thread.
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 
 import control as ct
 import numpy as np
 
 from nonholo_ctrl._validation import positive
 from nonholo_ctrl.geometry import to_goal_frame
-from nonholo_ctrl.models.integrators import euler_step, rk4_step
+from nonholo_ctrl.models.integrators import method as integration_method
+from nonholo_ctrl.registry import law_spec, plant_spec
 
 GOAL_SIGNALS = ("x_goal", "y_goal", "theta_goal")
-METHODS = ("exact", "euler", "rk4")
 
 
 def sample_time(dt) -> float:
@@ -27,58 +31,81 @@ def sample_time(dt) -> float:
     return positive(dt, "dt")
 
 
+def _hashable(value):
+    """A cache key for a parameter value (vectors become tuples)."""
+    if isinstance(value, (list, tuple, np.ndarray)):
+        return tuple(_hashable(v) for v in value)
+    return value
+
+
 class _Cached:
     """Builds an object from the block's prefixed parameters, once per distinct parameter set."""
 
-    def __init__(self, name: str, build: Callable[..., object], defaults: dict[str, float]):
+    def __init__(self, name: str, build: Callable[..., object], defaults: Mapping[str, object]):
         self.name = name
         self.build = build
         self.keys = tuple(defaults)
         self.defaults = {f"{name}.{k}": v for k, v in defaults.items()}
         self.cache: dict[tuple, object] = {}
+        self.first = self(None)  # validates the parameters when the block is built
 
     def __call__(self, params: dict | None) -> object:
         params = params or {}
         values = tuple(params.get(f"{self.name}.{k}", self.defaults[f"{self.name}.{k}"]) for k in self.keys)
-        obj = self.cache.get(values)
+        key = _hashable(values)
+        obj = self.cache.get(key)
         if obj is None:
             if len(self.cache) > 16:
                 self.cache.clear()
-            obj = self.cache[values] = self.build(**dict(zip(self.keys, values, strict=True)))
+            obj = self.cache[key] = self.build(**dict(zip(self.keys, values, strict=True)))
         return obj
 
 
-def controller_block(
-    build: Callable[..., object],
-    gains: dict[str, float],
-    *,
-    name: str,
-    dt: float,
-    measurement_names: Sequence[str],
-    output_names: Sequence[str],
-    state_names: Sequence[str] = (),
-    goal_inputs: bool = False,
-    inputs: Sequence[str] | None = None,
-    outputs: Sequence[str] | None = None,
-) -> ct.NonlinearIOSystem:
-    """A controller of the protocol as a discrete system: states = its ``xc``, inputs = measurement (+ goal).
+def _split(spec, params: dict, drop: Sequence[str] = ()) -> tuple[dict, dict]:
+    """(structural, tunable) parameter values of a spec: the given ones, defaults for the remaining tunables."""
+    resolved = spec.resolve(params)
+    structural = {k: resolved[k] for k in spec.structural() if k in resolved}
+    tunable = {k: resolved.get(k, spec.params[k].default) for k in spec.tunable() if k not in drop}
+    return structural, tunable
 
-    With ``goal_inputs`` the block takes the goal (x_goal, y_goal, theta_goal) as inputs and applies the law,
-    built for the origin, to the measurement expressed in the goal's frame (4.2).
+
+def _labels(given: Sequence[str] | None, default: Sequence[str], what: str, name: str) -> list[str]:
+    if given is None:
+        return list(default)
+    if len(given) != len(default):
+        raise ValueError(f"{what} of block {name!r} must have {len(default)} names (for {list(default)}), "
+                         f"got {list(given)}")
+    return list(given)
+
+
+def law_block(law: str, dt: float | None = None, *, name: str | None = None, goal_inputs: bool = False,
+              inputs: Sequence[str] | None = None, outputs: Sequence[str] | None = None,
+              **params) -> ct.NonlinearIOSystem:
+    """The registered law ``law`` as a discrete block: states = its ``xc``, inputs = its measurements (+ goal).
+
+    ``dt`` defaults to the law's sampling period in the registry; ``params`` are its constructor parameters
+    (structural ones are required where they have no default). With ``goal_inputs`` (laws with a goal) the block
+    takes the goal as inputs x_goal, y_goal, theta_goal and applies the law, built for the origin, to the
+    measurement in the goal's frame (4.2). ``inputs``/``outputs`` rename the signals. Parameters are validated here.
     """
-    dt = sample_time(dt)
-    law_for = _Cached(name, build, gains)
-    n_meas = len(measurement_names)
-    in_names = list(measurement_names) + (list(GOAL_SIGNALS) if goal_inputs else [])
-    in_names = list(inputs) if inputs is not None else in_names
-    out_names = list(outputs) if outputs is not None else list(output_names)
-    if len(in_names) != n_meas + (3 if goal_inputs else 0) or len(out_names) != len(output_names):
-        raise ValueError(f"inputs/outputs of block {name!r} must have {n_meas + (3 if goal_inputs else 0)} and "
-                         f"{len(output_names)} names, got {in_names} and {out_names}")
+    spec = law_spec(law)
+    dt = sample_time(spec.dt if dt is None else dt)
+    name = spec.name if name is None else name
+    if goal_inputs and not spec.has_goal:
+        raise ValueError(f"goal_inputs: law {spec.name!r} has no goal")
+    if goal_inputs and "goal" in params:
+        raise ValueError("goal and goal_inputs exclude each other: the goal comes in as signals")
+    structural, tunable = _split(spec, params, drop=("goal",) if goal_inputs else ())
+    law_for = _Cached(name, lambda **tun: spec.cls(**structural, **tun), tunable)
+    first = law_for.first
+    n_meas = first.n_measurements
+    in_names = _labels(inputs, list(first.measurement_names) + (list(GOAL_SIGNALS) if goal_inputs else []),
+                       "inputs", name)
+    out_names = _labels(outputs, first.command_names, "outputs", name)
 
     def measured(u):
         q = np.asarray(u[:n_meas], dtype=float)
-        return to_goal_frame(q, u[n_meas:n_meas + 3]) if goal_inputs else q
+        return to_goal_frame(q, np.asarray(u[n_meas:n_meas + 3], dtype=float)) if goal_inputs else q
 
     def outfcn(t, x, u, params):
         return law_for(params).output(t, np.asarray(x, dtype=float), measured(u))
@@ -86,43 +113,32 @@ def controller_block(
     def updfcn(t, x, u, params):
         return law_for(params).update(t, np.asarray(x, dtype=float), measured(u))
 
-    return ct.nlsys(updfcn, outfcn, inputs=in_names, outputs=out_names, states=list(state_names) or 0,
+    return ct.nlsys(updfcn, outfcn, inputs=in_names, outputs=out_names, states=list(first.state_names) or 0,
                     name=name, dt=dt, params=law_for.defaults)
 
 
-def plant_block(
-    build: Callable[..., object],
-    parameters: dict[str, float],
-    *,
-    name: str,
-    dt: float,
-    method: str = "exact",
-    inputs: Sequence[str] | None = None,
-    outputs: Sequence[str] | None = None,
-    states: Sequence[str] | None = None,
-) -> ct.NonlinearIOSystem:
-    """A plant of :mod:`nonholo_ctrl.models` as a discrete system advancing one step of ``dt`` per sample.
+def plant_block(plant: str, dt: float, method: str = "exact", *, name: str | None = None,
+                inputs: Sequence[str] | None = None, outputs: Sequence[str] | None = None,
+                states: Sequence[str] | None = None, **params) -> ct.NonlinearIOSystem:
+    """The registered plant ``plant`` as a discrete system advancing one step of ``dt`` per sample.
 
     ``method`` "exact" uses the model's ``step`` (exact hold solution or its own RK4), "euler"/"rk4" integrate
-    ``f`` with the input held, exactly as :func:`nonholo_ctrl.simulate` does.
+    ``f`` with the input held, exactly as the closed-loop stepper does. Tunable parameters become block
+    parameters; vectors are given as one parameter (``<name>.wheel_gains``).
     """
+    spec = plant_spec(plant)
     dt = sample_time(dt)
-    if method not in METHODS:
-        raise ValueError(f"method must be one of {METHODS}, got {method!r}")
-    model_for = _Cached(name, build, parameters)
-    model = model_for(None)
-    state_names = list(states) if states is not None else list(model.state_names)
-    in_names = list(inputs) if inputs is not None else list(model.input_names)
-    n_measured = model.output(np.zeros(model.n_states)).shape[-1]
-    out_names = list(outputs) if outputs is not None else list(model.state_names[:n_measured])
+    advance = integration_method(method)
+    name = spec.name if name is None else name
+    structural, tunable = _split(spec, params)
+    model_for = _Cached(name, lambda **tun: spec.cls(**structural, **tun), tunable)
+    model = model_for.first
+    state_names = _labels(states, model.state_names, "states", name)
+    in_names = _labels(inputs, model.input_names, "inputs", name)
+    out_names = _labels(outputs, model.output_names, "outputs", name)
 
     def updfcn(t, x, u, params):
-        m = model_for(params)
-        x = np.asarray(x, dtype=float)
-        u = np.asarray(u, dtype=float)
-        if method == "exact":
-            return m.step(t, x, u, dt)
-        return (euler_step if method == "euler" else rk4_step)(m.f, t, x, u, dt)
+        return advance(model_for(params), t, np.asarray(x, dtype=float), np.asarray(u, dtype=float), dt)
 
     def outfcn(t, x, u, params):
         return model_for(params).output(np.asarray(x, dtype=float))

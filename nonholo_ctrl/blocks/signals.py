@@ -15,7 +15,7 @@ import numpy as np
 
 from nonholo_ctrl._validation import as_finite_array
 from nonholo_ctrl.blocks._core import sample_time
-from nonholo_ctrl.models.unicycle import Unicycle
+from nonholo_ctrl.models.unicycle import D, Unicycle
 
 
 def _names(signals: Sequence[str], suffix: str, given: Sequence[str] | None) -> list[str]:
@@ -45,7 +45,7 @@ def measurement_noise(dt: float = 0.005, sigma=0.05, seed: int = 0, signals: Seq
                     name=name, dt=dt)
 
 
-def wheel_gain_error(dt: float = 0.005, wheel_gains=(1.2, 1.0), axle_half_length: float = 1.0,
+def wheel_gain_error(dt: float = 0.005, wheel_gains=(1.2, 1.0), axle_half_length: float = D.axle_half_length,
                      name: str = "wheel_error", inputs: Sequence[str] = ("v", "omega"),
                      outputs: Sequence[str] | None = None) -> ct.NonlinearIOSystem:
     """Applied input M Lambda M^-1 u of section 3.4.3 (unbalanced wheels); outputs default to v_applied, ..."""

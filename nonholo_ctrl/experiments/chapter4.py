@@ -9,8 +9,8 @@ import numpy as np
 
 from nonholo_ctrl import geometry as geo
 from nonholo_ctrl import plots
+from nonholo_ctrl.analysis import distance_to_polyline, nominal_path
 from nonholo_ctrl.laws.path_follower import PathFollower
-from nonholo_ctrl.laws.path_validation import distance_to_polyline, nominal_path
 from nonholo_ctrl.models.unicycle import Unicycle
 from nonholo_ctrl.paths import reeds_shepp
 from nonholo_ctrl.simulate import SimulationResult, simulate

@@ -10,10 +10,12 @@ from pathlib import Path
 import numpy as np
 
 from nonholo_ctrl import plots
+from nonholo_ctrl.analysis import flag_domain
 from nonholo_ctrl.laws.chained import ChainedStabilizer
 from nonholo_ctrl.laws.teel_murray_walsh import TeelMurrayWalsh
-from nonholo_ctrl.laws.trailer import TrailerStabilizer, flag_domain
+from nonholo_ctrl.laws.trailer import TrailerStabilizer
 from nonholo_ctrl.models.chained import ChainedSystem
+from nonholo_ctrl.registry import plant_for
 from nonholo_ctrl.simulate import SimulationResult, simulate
 
 THESIS_X0 = (0.0, -0.1, 0.1, 1.0)  # section 6.7
@@ -51,7 +53,7 @@ def parking_run(lengths, offset: float, t_final: float, dt: float = 0.05) -> tup
     stab = TrailerStabilizer(lengths)
     q0 = np.zeros(len(stab.lengths) + 3)
     q0[1] = offset
-    return flag_domain(simulate(stab.plant, stab, q0, t_final, dt, method="exact"), stab), stab
+    return flag_domain(simulate(plant_for(stab), stab, q0, t_final, dt, method="exact"), stab), stab
 
 
 def draw_car_trailers(ax, plant, q, alpha: float = 1.0, color: str = "C0") -> None:
@@ -72,18 +74,19 @@ def draw_car_trailers(ax, plant, q, alpha: float = 1.0, color: str = "C0") -> No
 
 def parking_figure(outdir: Path, name: str, result: SimulationResult, stab: TrailerStabilizer, title: str) -> Path:
     """Snapshots of the car and trailers over the rear-trailer path, and the state histories."""
+    plant = plant_for(stab)
     fig, axes = plots.new_figure(2, 1, width=7.5, height=8.0)
     ax = axes[0]
     frames = np.linspace(0, len(result.time) - 1, 9).astype(int)
     for j, idx in enumerate(frames):
-        draw_car_trailers(ax, stab.plant, result.states[idx], alpha=0.25 + 0.75 * j / (len(frames) - 1))
+        draw_car_trailers(ax, plant, result.states[idx], alpha=0.25 + 0.75 * j / (len(frames) - 1))
     plots.plot_path(ax, result.states, label="rear trailer")
-    car = stab.plant.axle_positions(result.states)[:, 0]
+    car = plant.axle_positions(result.states)[:, 0]
     ax.plot(car[:, 0], car[:, 1], "C3--", lw=0.8, label="car")
     ax.legend(loc="best", fontsize=8)
     ax.set_title(title)
-    names = stab.plant.state_names
-    for i in range(stab.plant.n_states):
+    names = plant.state_names
+    for i in range(plant.n_states):
         plots.plot_time(axes[1], result.time, result.states[:, i], "state", label=names[i])
     axes[1].legend(loc="best", fontsize=8, ncol=3)
     return plots.save(fig, outdir, name)

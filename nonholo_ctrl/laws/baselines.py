@@ -5,29 +5,60 @@ from __future__ import annotations
 import numpy as np
 
 from nonholo_ctrl import geometry as geo
-from nonholo_ctrl._validation import as_finite_array, finite, positive
-from nonholo_ctrl.laws.protocol import StatelessLaw
+from nonholo_ctrl._validation import finite, goal_configuration, positive
+from nonholo_ctrl.laws.circle import GOAL
+from nonholo_ctrl.protocol import StatelessLaw
+from nonholo_ctrl.spec import Defaults, LawSpec, param_table
+from nonholo_ctrl.spec import Param as P
+
+POMET_PARAMS = param_table(
+    P("lam", 40.0, "", "gain lambda of Pomet's law (3.4.5)", bounds=(0, None)),
+    P("a", 2.1, "", "the constant a > 2 of Pomet's law (3.4.5), not the arc length", bounds=(2, None)),
+    GOAL,
+)
+POLAR_PARAMS = param_table(
+    P("k_rho", 9.0, "1/s", "distance gain: v = k_rho rho", bounds=(0, None)),
+    P("k_alpha", 15.0, "1/s", "bearing gain (> k_rho)", bounds=(0, None)),
+    P("k_beta", -3.0, "1/s", "goal-heading gain (< 0)", bounds=(None, 0)),
+    GOAL,
+    P("reverse", "flip", "", "reverse branch: 'flip' (common code) or 'reflect' (Astolfi's form)",
+      choices=("flip", "reflect")),
+)
+DP = Defaults(POMET_PARAMS)
+DQ = Defaults(POLAR_PARAMS)
 
 
-class PometStabilizer(StatelessLaw):
-    """The smooth time-varying law of Pomet et al. (1992) as printed in section 3.4.5 (origin goal).
+class _GoalLaw(StatelessLaw):
+    """A static cart law with a goal configuration: its reference is the goal."""
+
+    goal: np.ndarray
+
+    def reference(self, xc: np.ndarray) -> np.ndarray:
+        """The goal, broadcast over the batch of xc."""
+        return np.broadcast_to(self.goal, xc.shape[:-1] + (3,))
+
+
+class PometStabilizer(_GoalLaw):
+    """The smooth time-varying law of Pomet et al. (1992) as printed in section 3.4.5, in the goal frame (4.2).
 
     u1 = -y sin(theta) - x cos(theta),
     u2 = -a cos(theta/a) sin(theta/a)
          + a lam cos^2(theta/a) [-y (sin t - cos t) - (y sin(theta) + x cos(theta)) cos(t) sin(theta)],
     with a > 2 (``a``; not the arc length of (3.11)) and lam = 40 as in the thesis. The law is not 2 pi-periodic
-    in theta: it steers theta to 0 itself, not to 2 pi n.
+    in theta: it steers theta to 0 itself, not to 2 pi n. (x, y, theta) are those of the goal frame (4.2), with
+    the heading error theta - theta_goal not wrapped.
     """
 
-    def __init__(self, lam: float = 40.0, a: float = 2.1):
+    def __init__(self, lam: float = DP.lam, a: float = DP.a, goal=DP.goal):
         self.lam = positive(lam, "lam")
         self.a = positive(a, "a")
         if self.a <= 2.0:
             raise ValueError(f"a must exceed 2 (section 3.4.5), got {a!r}")
+        self.goal = goal_configuration(goal)
 
-    def evaluate(self, t: float, q: np.ndarray) -> np.ndarray:
-        """(u1, u2) at time t for q of shape (..., 3)."""
-        x, y, th = q[..., 0], q[..., 1], q[..., 2]
+    def _evaluate(self, t: float, q: np.ndarray) -> np.ndarray:
+        q_e = geo.to_goal_frame(q, self.goal)
+        x, y, th = q_e[..., 0], q_e[..., 1], q_e[..., 2]
         s, c = np.sin(th), np.cos(th)
         u1 = -y * s - x * c
         ca, sa = np.cos(th / self.a), np.sin(th / self.a)
@@ -36,7 +67,7 @@ class PometStabilizer(StatelessLaw):
         return np.stack([u1, u2], axis=-1)
 
 
-class PolarStabilizer(StatelessLaw):
+class PolarStabilizer(_GoalLaw):
     """The polar-coordinate posture law of Astolfi (1996) in the form used by Corke's robotics toolbox.
 
     With the goal g = (x_g, y_g, theta_g), rho = ||g - p||, alpha = wrap(atan2(y_g - y, x_g - x) - theta) the
@@ -50,8 +81,8 @@ class PolarStabilizer(StatelessLaw):
     theta_g + pi: alpha -> wrap(alpha - pi), beta recomputed), the consistent form of Astolfi's branch.
     """
 
-    def __init__(self, k_rho: float = 9.0, k_alpha: float = 15.0, k_beta: float = -3.0, goal=(0.0, 0.0, 0.0),
-                 reverse: str = "flip"):
+    def __init__(self, k_rho: float = DQ.k_rho, k_alpha: float = DQ.k_alpha, k_beta: float = DQ.k_beta,
+                 goal=DQ.goal, reverse: str = DQ.reverse):
         if reverse not in ("flip", "reflect"):
             raise ValueError(f"reverse must be 'flip' or 'reflect', got {reverse!r}")
         self.reverse = reverse
@@ -62,12 +93,9 @@ class PolarStabilizer(StatelessLaw):
             raise ValueError(f"k_beta must be negative, got {k_beta!r}")
         if self.k_alpha <= self.k_rho:
             raise ValueError(f"k_alpha must exceed k_rho, got k_alpha={k_alpha!r}, k_rho={k_rho!r}")
-        self.goal = as_finite_array(goal, "goal", last_dim=3)
-        if self.goal.shape != (3,):
-            raise ValueError(f"goal must have shape (3,), got {self.goal.shape}")
+        self.goal = goal_configuration(goal)
 
-    def evaluate(self, t: float, q: np.ndarray) -> np.ndarray:
-        """(v, omega) for q of shape (..., 3)."""
+    def _evaluate(self, t: float, q: np.ndarray) -> np.ndarray:
         dx = self.goal[0] - q[..., 0]
         dy = self.goal[1] - q[..., 1]
         th = q[..., 2]
@@ -81,6 +109,8 @@ class PolarStabilizer(StatelessLaw):
         omega = self.k_alpha * alpha + self.k_beta * beta
         return np.stack([v, omega], axis=-1)
 
-    def reference(self, xc: np.ndarray) -> np.ndarray:
-        """The goal, broadcast over the batch of xc."""
-        return np.broadcast_to(self.goal, xc.shape[:-1] + (3,))
+
+POMET_SPEC = LawSpec("pomet", PometStabilizer, POMET_PARAMS, "Pomet's smooth time-varying posture law (3.4.5)",
+                     plants=("unicycle", "dynamic_unicycle"), dt=0.005, has_goal=True)
+POLAR_SPEC = LawSpec("polar", PolarStabilizer, POLAR_PARAMS, "polar-coordinate posture law (Astolfi 1996)",
+                     plants=("unicycle", "dynamic_unicycle"), dt=0.005, has_goal=True)

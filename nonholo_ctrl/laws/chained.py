@@ -13,10 +13,33 @@ from collections.abc import Callable, Sequence
 import numpy as np
 from scipy.integrate import quad
 
-from nonholo_ctrl._validation import as_finite_array, positive
+from nonholo_ctrl import signals
+from nonholo_ctrl._validation import as_finite_array, integer, positive
 from nonholo_ctrl.laws.chained_symbolic import chained_law
+from nonholo_ctrl.protocol import Law
+from nonholo_ctrl.spec import STRUCTURAL, Defaults, LawSpec, Signal, names, param_table
+from nonholo_ctrl.spec import Param as P
 
 TWO_PI = 2.0 * math.pi
+
+#: The chained law's parameters without n (shared with the trailer law, which passes them on).
+GAINS = (
+    P("lambdas", 1.0, "1/s", "lambda_2..lambda_n of (6.13)-(6.14): a scalar for all, or n - 1 values",
+      bounds=(0, None), shape=("n-1",)),
+    P("K", 2.0, "", "saturation level K of the switching parameter k (6.57)", bounds=(0, None)),
+    P("kappa", 3.0, "", "kappa of (6.57)", bounds=(0, None)),
+    P("period", TWO_PI, "s", "period T of f (6.12) and of the switching times t_i = i T", bounds=(0, None)),
+    P("f", None, "", "f and its derivatives (P1-P4), None for (6.12)", kind=STRUCTURAL),
+    P("norm", 1, "", "norm of z in (6.58)", choices=(1, 2), integer=True),
+)
+PARAMS = param_table(
+    P("n", None, "", "chained dimension n (>= 3)", kind=STRUCTURAL, bounds=(3, None), closed=True, integer=True),
+    *GAINS,
+)
+D = Defaults(PARAMS)
+#: The controller state xc = (k, t_next).
+STATE = (Signal("k", "", "the switching parameter k latched at t_i (6.57)"),
+         Signal("t_next", "s", "the next switching time t_(i+1)"))
 
 
 def default_f(period: float = TWO_PI) -> tuple[Callable[[float], float], ...]:
@@ -57,12 +80,13 @@ def p4_constants(f: Callable[[float], float], period: float, j: int, samples: in
 K_FLOOR = 1e-12
 
 
-class ChainedStabilizer:
+class ChainedStabilizer(Law):
     """The law (6.32)-(6.33): u1 = k(x(t_i)) f(t), u2 = Gamma(k, t)^T z, for the chained system (6.10).
 
     ``n`` is the chained dimension (>= 3). ``lambdas`` is lambda_2..lambda_n (a scalar for all). k of (6.57) is
     computed from the state sampled at the switching times t_i = i * period and held over [t_i, t_{i+1}); the
-    controller state is xc = (k, t_next), t_next the next switching time. ``f`` is None for (6.12) or a sequence
+    controller state is xc = (k, t_next), t_next the next switching time; (0, 0) at the start, so the first sample at
+    t = 0 = t_0 latches k. ``f`` is None for (6.12) or a sequence
     of callables (f, f', f'', ...) with at least n - 1 entries (u2 needs f up to its (n-2)-th derivative) satisfying
     P1-P4 with period ``period`` (checked numerically for P2-P3); beta of (6.59) is integrated numerically.
     At k = 0 (which (6.57) gives only for x_1 = 0 and z = 0; |k| < K_FLOOR = 1e-12 counts as 0) the auxiliary
@@ -72,13 +96,14 @@ class ChainedStabilizer:
 
     n_states = 2
     n_inputs = 2
+    state_names = names(STATE)
+    command_names = names(signals.CHAINED_COMMAND)
 
-    def __init__(self, n: int, lambdas=1.0, K: float = 2.0, kappa: float = 3.0, period: float = TWO_PI,
-                 f: Sequence[Callable[[float], float]] | None = None, norm: int = 1):
-        if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 3:
-            raise ValueError(f"n must be an integer >= 3 (the chained dimension), got {n!r}")
-        self.n = int(n)
+    def __init__(self, n: int, lambdas=D.lambdas, K: float = D.K, kappa: float = D.kappa, period: float = D.period,
+                 f: Sequence[Callable[[float], float]] | None = D.f, norm: int = D.norm):
+        self.n = integer(n, "n", minimum=3)
         self.n_measurements = self.n
+        self.measurement_names = names(signals.chained_state(self.n))
         lam = as_finite_array(lambdas, "lambdas")
         if lam.ndim == 0:
             lam = np.full(self.n - 1, float(lam))
@@ -126,13 +151,11 @@ class ChainedStabilizer:
         g = self.kappa * z**self.exponent
         return np.clip(-(x1 + np.where(x1 >= 0.0, 1.0, -1.0) * g) * self.beta, -self.K, self.K)
 
-    def initial_state(self, q0) -> np.ndarray:
-        """xc = (k, t_next) = (0, 0): the first sample at t = 0 = t_0 latches k."""
-        q0 = as_finite_array(q0, "q0", last_dim=self.n)
-        return np.zeros(q0.shape[:-1] + (2,))
+    def _check_state(self, xc: np.ndarray) -> None:
+        if np.any(np.abs(xc[..., 0]) > self.K):
+            raise ValueError(f"xc holds a switching parameter k beyond K = {self.K:g} (6.57): not a state of this law")
 
     def _switched(self, t: float, xc: np.ndarray, q: np.ndarray) -> np.ndarray:
-        xc = np.asarray(xc, dtype=float)
         tol = 1e-9 * max(1.0, abs(t))
         due = t >= xc[..., 1] - tol
         k = np.where(due, self.switching_parameter(q), xc[..., 0])
@@ -144,10 +167,19 @@ class ChainedStabilizer:
         fs = [float(g(t)) for g in self.f_derivatives]
         return np.array([float(v) for v in self.law.gamma_func(*fs, *self.lambdas)])
 
-    def output(self, t: float, xc, q) -> np.ndarray:
-        """(u1, u2) of (6.32)-(6.33) for the sample (t, q), after the switch it triggers."""
-        q = np.asarray(q, dtype=float)
-        k = self._switched(t, xc, q)[..., 0]
+    def _output(self, t: float, xc, q) -> np.ndarray:
+        return self._law(t, self._switched(t, xc, q)[..., 0], q)
+
+    def _update(self, t: float, xc, q) -> np.ndarray:
+        return self._switched(t, xc, q)
+
+    def advance(self, t: float, xc, q) -> tuple[np.ndarray, np.ndarray]:
+        """(u, next state) with the switch evaluated once."""
+        nxt = self._switched(t, xc, q)
+        return self._law(t, nxt[..., 0], q), nxt
+
+    def _law(self, t: float, k: np.ndarray, q: np.ndarray) -> np.ndarray:
+        """(u1, u2) of (6.32)-(6.33) for the latched k."""
         zero = np.abs(k) < K_FLOOR
         k_safe = np.where(zero, 1.0, k)
         gam = self.gamma(t)
@@ -161,6 +193,6 @@ class ChainedStabilizer:
         u1 = np.where(zero, 0.0, k) * float(self.f_derivatives[0](t))
         return np.stack([u1, u2], axis=-1)
 
-    def update(self, t: float, xc, q) -> np.ndarray:
-        """The controller state after the sample (t, q): (k, t_next), switched if t reached t_next."""
-        return self._switched(t, xc, np.asarray(q, dtype=float))
+
+SPEC = LawSpec("chained", ChainedStabilizer, PARAMS, "K-exponential stabiliser of chained systems (6.32)-(6.33)",
+               example={"n": 4}, plants=("chained_system",), plant_params=lambda law: {"n": law.n}, dt=0.05)

@@ -5,8 +5,23 @@ from __future__ import annotations
 import numpy as np
 
 from nonholo_ctrl import geometry as geo
-from nonholo_ctrl._validation import as_finite_array, positive
-from nonholo_ctrl.laws.protocol import StatelessLaw
+from nonholo_ctrl._validation import goal_configuration, non_negative, positive
+from nonholo_ctrl.protocol import StatelessLaw
+from nonholo_ctrl.spec import Defaults, LawSpec, param_table
+from nonholo_ctrl.spec import Param as P
+
+#: (x, y, theta) of a goal: the frame change (4.2).
+GOAL = P("goal", (0.0, 0.0, 0.0), "m, m, rad", "goal configuration (x, y, theta); the law acts in its frame (4.2)",
+         shape=(3,))
+DEADBAND = P("deadband", 1e-9, "m", "position deadband at the goal (theta_d is ill-conditioned there, 3.4.2)",
+             bounds=(0, None), closed=True)
+PARAMS = param_table(
+    P("gamma", 1.3, "1/s", "gain gamma of (3.22): a(t) = a(0) exp(-gamma kappa(t)) (3.26)", bounds=(0, None)),
+    P("k", 4.6, "1/s", "gain k of (3.23): alpha(t) = alpha(0) exp(-k t) (3.26)", bounds=(0, None)),
+    GOAL,
+    DEADBAND,
+)
+D = Defaults(PARAMS)
 
 
 def circle_law(q, goal, gamma: float, k: float, deadband: float = 0.0) -> np.ndarray:
@@ -39,20 +54,19 @@ class CircleStabilizer(StatelessLaw):
     the law exactly as printed.
     """
 
-    def __init__(self, gamma: float = 1.3, k: float = 4.6, goal=(0.0, 0.0, 0.0), deadband: float = 1e-9):
+    def __init__(self, gamma: float = D.gamma, k: float = D.k, goal=D.goal, deadband: float = D.deadband):
         self.gamma = positive(gamma, "gamma")
         self.k = positive(k, "k")
-        self.goal = as_finite_array(goal, "goal", last_dim=3)
-        if self.goal.shape != (3,):
-            raise ValueError(f"goal must have shape (3,), got {self.goal.shape}")
-        if not np.isfinite(deadband) or deadband < 0.0:
-            raise ValueError(f"deadband must be non-negative and finite, got {deadband!r}")
-        self.deadband = float(deadband)
+        self.goal = goal_configuration(goal)
+        self.deadband = non_negative(deadband, "deadband")
 
-    def evaluate(self, t: float, q: np.ndarray) -> np.ndarray:
-        """(v, omega) for the measured configuration q of shape (..., 3)."""
+    def _evaluate(self, t: float, q: np.ndarray) -> np.ndarray:
         return circle_law(q, self.goal, self.gamma, self.k, self.deadband)
 
     def reference(self, xc: np.ndarray) -> np.ndarray:
         """The goal, broadcast over the batch of xc."""
         return np.broadcast_to(self.goal, xc.shape[:-1] + (3,))
+
+
+SPEC = LawSpec("circle", CircleStabilizer, PARAMS, "circle-based posture stabiliser (3.22)-(3.23), (4.10)-(4.11)",
+               plants=("unicycle", "dynamic_unicycle"), dt=0.005, has_goal=True)

@@ -30,8 +30,33 @@ from __future__ import annotations
 import numpy as np
 
 from nonholo_ctrl import geometry as geo
-from nonholo_ctrl._validation import as_finite_array, positive
+from nonholo_ctrl._validation import as_finite_array, non_negative, positive
+from nonholo_ctrl.laws.circle import DEADBAND
 from nonholo_ctrl.laws.path_validation import arc_lengths, validate_sequence
+from nonholo_ctrl.protocol import Law
+from nonholo_ctrl.spec import STRUCTURAL, Defaults, LawSpec, Signal, names, param_table
+from nonholo_ctrl.spec import Param as P
+
+PARAMS = param_table(
+    P("points", None, "m, m, rad", "the configurations p_1..p_n, shape (n, 3)", kind=STRUCTURAL, shape=("n", 3)),
+    P("speeds", None, "m/s", "the speeds v_1..v_(n-1) at p_1..p_(n-1)", kind=STRUCTURAL, shape=("n-1",)),
+    P("tolerances", None, "m", "the switching tolerances eps_1..eps_(n-1)", kind=STRUCTURAL, bounds=(0, None),
+      shape=("n-1",)),
+    P("gamma", 2.0, "1/s", "gain gamma of (4.10)/(4.17)", bounds=(0, None)),
+    P("k", 2.0, "1/s", "gain k of (4.13): alpha decays as exp(-k t) (4.14)", bounds=(0, None)),
+    P("lam", 1.0, "1/s", "lambda of the start-up factor (4.18)", bounds=(0, None)),
+    P("hold_time", 1.0, "s", "T of (4.17): how long v_I is held before the feedback fallback", bounds=(0, None)),
+    P("dwell", None, "s", "stand-still times at zero-speed points (n - 1 values), None for none", kind=STRUCTURAL,
+      shape=("n-1",)),
+    DEADBAND,
+)
+D = Defaults(PARAMS)
+#: The controller state xc.
+STATE = (Signal("index", "", "0-based index I of the point of attraction (I = 0 is p_1)"),
+         Signal("t_switch", "s", "time t^I of the last switch"),
+         Signal("t_start", "s", "start time t_0 of (4.18)"),
+         Signal("t_correction", "s", "start time of a running stop correction"),
+         Signal("a_correction", "m", "arc length of a running stop correction (0: none)"))
 
 # kinds of the point of attraction
 APPROACH, PROFILE, STOP, TERMINAL = 0, 1, 2, 3
@@ -41,7 +66,7 @@ PHASES = {0: "approach (4.18)", 1: "profile (4.15)", 2: "hold (4.17)", 3: "fallb
 _EPS_T = 1e-9  # slack on time comparisons between samples
 
 
-class PathFollower:
+class PathFollower(Law):
     """Path follower of section 4.3 through points p_1..p_n with speeds v_1..v_{n-1} and tolerances eps_i.
 
     ``gamma``, ``k``: gains of (4.10)-(4.13); ``lam``: lambda of (4.18); ``hold_time``: T of (4.17);
@@ -52,16 +77,15 @@ class PathFollower:
     n_states = 5
     n_inputs = 2
     n_measurements = 3
+    state_names = names(STATE)
 
-    def __init__(self, points, speeds, tolerances, gamma: float = 2.0, k: float = 2.0, lam: float = 1.0,
-                 hold_time: float = 1.0, dwell=None, deadband: float = 1e-9):
+    def __init__(self, points, speeds, tolerances, gamma: float = D.gamma, k: float = D.k, lam: float = D.lam,
+                 hold_time: float = D.hold_time, dwell=D.dwell, deadband: float = D.deadband):
         self.gamma = positive(gamma, "gamma")
         self.k = positive(k, "k")
         self.lam = positive(lam, "lam")
         self.hold_time = positive(hold_time, "hold_time")
-        if not np.isfinite(deadband) or deadband < 0.0:
-            raise ValueError(f"deadband must be non-negative and finite, got {deadband!r}")
-        self.deadband = float(deadband)
+        self.deadband = non_negative(deadband, "deadband")
         pts, v, eps = validate_sequence(points, speeds, tolerances, gamma=self.gamma, dwell=dwell)
         n = pts.shape[0]
         self.points, self.speeds, self.tolerances = pts, v, eps
@@ -91,6 +115,8 @@ class PathFollower:
     @classmethod
     def from_path(cls, path, **gains) -> PathFollower:
         """Follower of a :class:`nonholo_ctrl.paths.Path` (points, speeds, tolerances, dwell)."""
+        if not all(hasattr(path, a) for a in ("points", "speeds", "tolerances")):
+            raise TypeError(f"path must be a nonholo_ctrl.paths.Path (points, speeds, tolerances), got {path!r}")
         return cls(path.points, path.speeds, path.tolerances, dwell=getattr(path, "dwell", None), **gains)
 
     @property
@@ -105,19 +131,31 @@ class PathFollower:
     # ---- protocol ---------------------------------------------------------------------------------------
     def initial_state(self, q0, t0: float = 0.0) -> np.ndarray:
         """xc = (I = 0, t^I = t0, t_0 = t0, t_c = t0, a_c = 0) for every member of the batch of q0."""
-        q0 = as_finite_array(q0, "q0", last_dim=3)
+        q0 = self.check_measurement(q0, "q0")
         xc = np.zeros(q0.shape[:-1] + (self.n_states,))
         xc[..., 1:4] = float(t0)
         return xc
 
-    def output(self, t: float, xc: np.ndarray, q: np.ndarray) -> np.ndarray:
-        """(v, omega) held over [t, t + dt), after the switch that the sample (t, q) triggers."""
-        xc = self._switched(t, np.asarray(xc, dtype=float), q)
-        return self._law(t, xc, q)
+    def _check_state(self, xc: np.ndarray) -> None:
+        index = xc[..., 0]
+        if np.any((index != np.rint(index)) | (index < 0) | (index > self.n_points - 1)):
+            raise ValueError(f"xc[..., 0] is the point index I and must be an integer in [0, {self.n_points - 1}], "
+                             f"got {np.unique(index)[:5].tolist()}")
 
-    def update(self, t: float, xc: np.ndarray, q: np.ndarray) -> np.ndarray:
-        """The controller state after the sample (t, q): index, switch time and stop correction."""
-        return self._switched(t, np.asarray(xc, dtype=float), q)
+    def _output(self, t: float, xc: np.ndarray, q: np.ndarray) -> np.ndarray:
+        return self.advance(t, xc, q)[0]
+
+    def _update(self, t: float, xc: np.ndarray, q: np.ndarray) -> np.ndarray:
+        i, terms = self._coords(xc, q)
+        return self._switched(t, xc, i, terms)[0]
+
+    def advance(self, t: float, xc: np.ndarray, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """((v, omega), next state): the goal-frame terms are evaluated once, again only for a sample that switches."""
+        i, terms = self._coords(xc, q)
+        nxt, switch = self._switched(t, xc, i, terms)
+        if np.any(switch):
+            i, terms = self._coords(nxt, q)
+        return self._law(t, nxt, i, terms), nxt
 
     def reference(self, xc: np.ndarray) -> np.ndarray:
         """The current point of attraction p_I, shape (*batch, 3)."""
@@ -126,7 +164,7 @@ class PathFollower:
     # ---- helpers ----------------------------------------------------------------------------------------
     def index(self, xc) -> np.ndarray:
         """0-based index I of the point of attraction."""
-        return np.clip(np.rint(np.asarray(xc)[..., 0]).astype(int), 0, self.n_points - 1)
+        return np.rint(np.asarray(xc)[..., 0]).astype(int)
 
     def tau(self, t: float, xc) -> np.ndarray:
         """tau = t - t^I, the time since the last switch (4.15)."""
@@ -134,11 +172,9 @@ class PathFollower:
 
     def _coords(self, xc, q):
         i = self.index(xc)
-        terms = geo.goal_frame_terms(np.asarray(q, dtype=float), self.points[i])
-        return i, terms
+        return i, geo.goal_frame_terms(q, self.points[i])
 
-    def _switched(self, t: float, xc: np.ndarray, q) -> np.ndarray:
-        i, terms = self._coords(xc, q)
+    def _switched(self, t: float, xc: np.ndarray, i, terms) -> tuple[np.ndarray, np.ndarray]:
         a = terms.a
         kind = self._kind[i]
         d_prev = self._d[i]
@@ -151,12 +187,12 @@ class PathFollower:
                           np.where(kind == PROFILE, inside | passed,
                                    np.where(kind == STOP, ready & inside, False)))
         correct = (kind == STOP) & ready & ~inside
-        out = xc.copy()
+        out = np.array(xc, dtype=float, copy=True)
         out[..., 0] = np.where(switch, i + 1, i)
         out[..., 1] = np.where(switch, t, xc[..., 1])
         out[..., 3] = np.where(correct, t, xc[..., 3])
         out[..., 4] = np.where(switch, 0.0, np.where(correct, a, xc[..., 4]))
-        return out
+        return out, switch
 
     def phase(self, t: float, xc) -> np.ndarray:
         """Phase code of :data:`PHASES` for the (already switched) state xc at time t."""
@@ -171,8 +207,8 @@ class PathFollower:
         term = np.where((self._va[i] == 0.0) & (taup < 0.0), 6, 5)
         return np.select([kind == APPROACH, kind == PROFILE, kind == STOP], [0, prof, stop], term)
 
-    def _law(self, t: float, xc: np.ndarray, q) -> np.ndarray:
-        i, (q_e, h, a, dist, sinc_h, _, alpha) = self._coords(xc, q)
+    def _law(self, t: float, xc: np.ndarray, i, terms) -> np.ndarray:
+        q_e, h, a, dist, sinc_h, _, alpha = terms
         th_e = q_e[..., 2]
         kind = self._kind[i]
         b1 = geo.b1(alpha, h)
@@ -206,3 +242,10 @@ class PathFollower:
         v = np.where(at_goal, 0.0, v)
         omega = np.where(at_goal, -self.k * geo.wrap_angle(th_e), omega)
         return np.stack([v, omega], axis=-1)
+
+
+SPEC = LawSpec("path_follower", PathFollower, PARAMS,
+               "follows configurations with stops and reversals (section 4.3, (4.13)-(4.22))",
+               example={"points": ((-2.0, 0.0, 0.0), (-1.0, 0.0, 0.0), (0.0, 0.0, 0.0)), "speeds": (0.5, 0.5),
+                        "tolerances": (0.01, 0.01)},
+               plants=("unicycle", "dynamic_unicycle"), dt=0.005)

@@ -74,35 +74,6 @@ def _curvatures(d: np.ndarray, th_d: np.ndarray) -> np.ndarray:
     return np.where(d == 0.0, 0.0, th_d / np.where(d == 0.0, 1.0, d))
 
 
-def nominal_path(points, step: float = 0.005) -> np.ndarray:
-    """Samples (M, 3) of the nominal path: the arcs of (4.5) joining p_1..p_n, at most ``step`` apart."""
-    points = as_finite_array(points, "points", last_dim=3)
-    d = arc_lengths(points)
-    kappa = _curvatures(d, segment_theta_d(points))
-    out = [points[:1]]
-    for i in range(len(d)):
-        m = max(1, int(np.ceil(abs(d[i]) / step)))
-        sigma = d[i] * (1.0 - np.arange(1, m + 1) / m)
-        out.append(geo.from_goal_frame(arc_pose(sigma, kappa[i]), points[i + 1]))
-    return np.concatenate(out, axis=0)
-
-
-def distance_to_polyline(xy, path_xy) -> np.ndarray:
-    """Euclidean distance from each point of xy (..., 2) to the polyline path_xy (M, 2)."""
-    xy = np.asarray(xy, dtype=float)
-    flat = xy.reshape(-1, 2)
-    a, b = path_xy[:-1], path_xy[1:]
-    ab = b - a
-    len2 = np.maximum(np.einsum("ij,ij->i", ab, ab), 1e-300)
-    best = np.full(flat.shape[0], np.inf)
-    for start in range(0, flat.shape[0], 512):
-        p = flat[start:start + 512, None, :]
-        s = np.clip(np.einsum("kij,ij->ki", p - a, ab) / len2, 0.0, 1.0)
-        dist = np.linalg.norm(p - (a + s[..., None] * ab), axis=-1)
-        best[start:start + 512] = dist.min(axis=1)
-    return best.reshape(xy.shape[:-1])
-
-
 def validate_sequence(points, speeds, tolerances, gamma: float | None = None, dwell=None) -> Sequence:
     """Check the assumptions of section 4.3; raise ValueError naming the first offending segment or point.
 

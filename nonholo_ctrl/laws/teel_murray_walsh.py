@@ -4,8 +4,18 @@ from __future__ import annotations
 
 import numpy as np
 
+from nonholo_ctrl import signals
 from nonholo_ctrl._validation import positive
-from nonholo_ctrl.laws.protocol import StatelessLaw
+from nonholo_ctrl.protocol import StatelessLaw
+from nonholo_ctrl.spec import Defaults, LawSpec, names, param_table
+from nonholo_ctrl.spec import Param as P
+
+PARAMS = param_table(
+    P("c1", 2.0, "", "gain c_1 of (6.87)", bounds=(0, None)),
+    P("c2", 2.0, "", "gain c_2 of (6.87)", bounds=(0, None)),
+    P("eps", 0.5, "", "saturation level epsilon of (6.86)-(6.87)", bounds=(0, None)),
+)
+D = Defaults(PARAMS)
 
 
 def sat(q, limit: float) -> np.ndarray:
@@ -20,18 +30,23 @@ class TeelMurrayWalsh(StatelessLaw):
 
     n_inputs = 2
     n_measurements = 4
+    measurement_names = names(signals.chained_state(4))
+    command_names = names(signals.CHAINED_COMMAND)
 
-    def __init__(self, c1: float = 2.0, c2: float = 2.0, eps: float = 0.5):
+    def __init__(self, c1: float = D.c1, c2: float = D.c2, eps: float = D.eps):
         self.c1 = positive(c1, "c1")
         self.c2 = positive(c2, "c2")
         self.eps = positive(eps, "eps")
 
-    def evaluate(self, t: float, q: np.ndarray) -> np.ndarray:
-        """(u1, u2) at time t for q of shape (..., 4)."""
-        q = np.asarray(q, dtype=float)
+    def _evaluate(self, t: float, q: np.ndarray) -> np.ndarray:
         x1, x2, x3, x4 = q[..., 0], q[..., 1], q[..., 2], q[..., 3]
         xi3 = -x3 + x1 * x2
         xi4 = x4 - x1 * x3 + 0.5 * x1**2 * x2
         u1 = -x1 - sat(np.hypot(xi3, xi4), self.eps) ** 2 * (np.sin(t) - np.cos(t))
         u2 = -x2 - self.c1 * sat(xi3, self.eps) * np.cos(t) - self.c2 * sat(xi4, self.eps) * np.cos(2.0 * t)
         return np.stack([u1, u2], axis=-1)
+
+
+SPEC = LawSpec("teel_murray_walsh", TeelMurrayWalsh, PARAMS,
+               "smooth time-varying chained law of Teel, Murray & Walsh (6.86)-(6.87), n = 4",
+               plants=("chained_system",), plant_params=lambda law: {"n": 4}, dt=0.05)

@@ -2,103 +2,105 @@
 
 from __future__ import annotations
 
-from typing import NamedTuple
+from collections.abc import Callable, Sequence
 
 import numpy as np
 
-from nonholo_ctrl import chained_form
-from nonholo_ctrl._validation import as_finite_array
+from nonholo_ctrl import chained_form, signals
+from nonholo_ctrl._validation import goal_configuration
 from nonholo_ctrl.geometry import to_goal_frame, wrap_angle
-from nonholo_ctrl.laws.chained import ChainedStabilizer
-from nonholo_ctrl.models.car_trailers import CarTrailers
+from nonholo_ctrl.laws.chained import GAINS, STATE, ChainedStabilizer
+from nonholo_ctrl.laws.circle import GOAL
+from nonholo_ctrl.protocol import Law
+from nonholo_ctrl.spec import STRUCTURAL, Defaults, LawSpec, names, param_table
+from nonholo_ctrl.spec import Param as P
+
+PARAMS = param_table(
+    P("lengths", None, "m", "d_1..d_n of (5.1): distance from trailer i's axle to that of unit i-1",
+      kind=STRUCTURAL, bounds=(0, None), shape=("n",)),
+    GOAL,
+    *GAINS,
+)
+D = Defaults(PARAMS)
 
 
-class TrailerStabilizer:
+class TrailerStabilizer(Law):
     """Stabilises a car with n = len(lengths) trailers (5.1) at ``goal`` = (x, y, theta): the rear trailer's axle at
     (x, y) and every unit heading theta.
 
     The measured q = (x, y, theta_0..theta_n) is taken to the goal frame (4.2) (angles relative to theta, wrapped),
-    mapped to chained coordinates xi = F(z) (5.13)-(5.19), fed to ``ChainedStabilizer(n + 3, **chained_gains)``,
-    and its (u1, u2) mapped back by nu = G^-1(z) u (5.22)-(5.23). The controller state is that of the chained law.
-    The law holds only in the validity domain (cos(theta_{i-1} - theta_i) > 0, cos(theta_n - theta) > 0):
-    ``initial_state`` refuses a start outside it; a sample outside it during a run gets nu = 0 (the car stops)
-    and are flagged afterwards by :func:`domain_report` / :func:`flag_domain` on the run's result.
+    mapped to chained coordinates xi = F(z) (5.13)-(5.19), fed to ``ChainedStabilizer(n + 3, lambdas, K, kappa,
+    period, f, norm)``, and its (u1, u2) mapped back by nu = G^-1(z) u (5.22)-(5.23). The controller state is that
+    of the chained law. The law holds only in the validity domain (cos(theta_{i-1} - theta_i) > 0,
+    cos(theta_n - theta) > 0): ``initial_state`` refuses a start outside it; a sample outside it gets nu = 0 (the
+    car stops), which :func:`nonholo_ctrl.analysis.domain_report` flags on the run's result.
     """
 
     n_states = 2
     n_inputs = 2
+    state_names = names(STATE)
+    command_names = names(signals.TRAILER_COMMAND)
 
-    def __init__(self, lengths, goal=(0.0, 0.0, 0.0), **chained_gains):
+    def __init__(self, lengths, goal=D.goal, lambdas=D.lambdas, K: float = D.K, kappa: float = D.kappa,
+                 period: float = D.period, f: Sequence[Callable[[float], float]] | None = D.f, norm: int = D.norm):
         self.lengths = chained_form.check_lengths(lengths)
         self.n = len(self.lengths)
         self.n_measurements = self.n + 3
-        goal = as_finite_array(goal, "goal")
-        if goal.shape != (3,):
-            raise ValueError(f"goal must be (x, y, theta), got {goal.tolist()!r}")
-        self.goal = goal
-        self.chained = ChainedStabilizer(self.n + 3, **chained_gains)
-        self.plant = CarTrailers(self.lengths)
+        self.measurement_names = names(signals.trailer_state(self.n))
+        self.goal = goal_configuration(goal)
+        self.chained = ChainedStabilizer(self.n + 3, lambdas=lambdas, K=K, kappa=kappa, period=period, f=f,
+                                         norm=norm)
 
     def goal_frame(self, q) -> np.ndarray:
         """q in the goal frame: (x_e, y_e) of (4.2) and theta_i - theta_goal wrapped to [-pi, pi)."""
         q = np.asarray(q, dtype=float)
-        pos = to_goal_frame(np.concatenate([q[..., :2], q[..., 2:3]], axis=-1), self.goal)[..., :2]
+        pos = to_goal_frame(q[..., :3], self.goal)[..., :2]
         return np.concatenate([pos, wrap_angle(q[..., 2:] - self.goal[2])], axis=-1)
 
     def domain_margin(self, q) -> np.ndarray:
         """Margin of the validity domain of Theorem 5.1 in the goal frame (> 0 inside)."""
         return chained_form.domain_margin(self.goal_frame(q), self.n)
 
-    def _safe(self, q) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        q_e = self.goal_frame(q)
-        inside = chained_form.domain_margin(q_e, self.n) > 0.0
-        q_safe = np.where(inside[..., None], q_e, 0.0)
-        return q_safe, chained_form.to_chained(q_safe, self.lengths), inside
+    def reference(self, xc: np.ndarray) -> np.ndarray:
+        """The goal, broadcast over the batch of xc."""
+        return np.broadcast_to(self.goal, xc.shape[:-1] + (3,))
 
     def initial_state(self, q0) -> np.ndarray:
         """Chained-law state for the start q0; ValueError (with the margin) if q0 is outside the domain."""
-        q0 = as_finite_array(q0, "q0", last_dim=self.n + 3)
+        q0 = self.check_measurement(q0, "q0")
         margin = self.domain_margin(q0)
         if np.any(margin <= 0.0):
             raise ValueError(
                 f"q0 is outside the validity domain of the chained form (in the goal frame): domain margin "
                 f"{float(np.min(margin)):.6g} <= 0"
             )
-        return self.chained.initial_state(chained_form.to_chained(self.goal_frame(q0), self.lengths))
+        return np.zeros(q0.shape[:-1] + (self.n_states,))
 
-    def output(self, t: float, xc, q) -> np.ndarray:
-        """(v_0, omega) = G^-1(z) u with u the chained law at xi = F(z); zero outside the domain."""
-        q_safe, xi, inside = self._safe(q)
-        u = self.chained.output(t, xc, xi)
-        nu = chained_form.inputs_from_chained(q_safe, u, self.lengths)
-        return np.where(inside[..., None], nu, 0.0)
+    def _check_state(self, xc: np.ndarray) -> None:
+        self.chained._check_state(xc)
 
-    def update(self, t: float, xc, q) -> np.ndarray:
-        """The chained law's state after the sample (t, q)."""
-        return self.chained.update(t, xc, self._safe(q)[1])
+    def _terms(self, q):
+        """One pass: goal frame, domain mask, chained coordinates and input map (tan/sec evaluated once)."""
+        q_e = self.goal_frame(q)
+        inside = chained_form.domain_margin(q_e, self.n) > 0.0
+        q_safe = np.where(inside[..., None], q_e, 0.0)
+        return (inside, *chained_form.chained_terms(q_safe, self.lengths))
 
+    def advance(self, t: float, xc, q) -> tuple[np.ndarray, np.ndarray]:
+        """((v_0, omega), next state): nu = G^-1(z) u with u the chained law at xi = F(z); zero outside the domain."""
+        inside, xi, p0, tau1, j22 = self._terms(q)
+        u, nxt = self.chained.advance(t, xc, xi)
+        nu = np.stack([u[..., 0] / p0, (u[..., 1] - tau1 * u[..., 0]) / j22], axis=-1)
+        return np.where(inside[..., None], nu, 0.0), nxt
 
-class DomainReport(NamedTuple):
-    """Validity-domain check of a run: ``margin`` and ``outside`` have shape (M, *batch)."""
+    def _output(self, t: float, xc, q) -> np.ndarray:
+        return self.advance(t, xc, q)[0]
 
-    margin: np.ndarray
-    outside: np.ndarray
-    left_domain: bool
-    min_margin: float
-    first_exit_time: float | None
-
-
-def domain_report(result, stabilizer: TrailerStabilizer) -> DomainReport:
-    """Flag every recorded sample of ``result`` (a SimulationResult) outside the validity domain of ``stabilizer``."""
-    margin = stabilizer.domain_margin(result.states)
-    outside = margin <= 0.0
-    idx = np.flatnonzero(outside.reshape(len(margin), -1).any(axis=1))
-    first = float(result.time[idx[0]]) if idx.size else None
-    return DomainReport(margin, outside, bool(idx.size), float(np.min(margin)), first)
+    def _update(self, t: float, xc, q) -> np.ndarray:
+        return self.chained._update(t, xc, self._terms(q)[1])
 
 
-def flag_domain(result, stabilizer: TrailerStabilizer):
-    """Attach :func:`domain_report` to a :class:`~nonholo_ctrl.simulate.SimulationResult` as
-    ``result.info["domain"]`` and return the result."""
-    result.info["domain"] = domain_report(result, stabilizer)
-    return result
+SPEC = LawSpec("trailer", TrailerStabilizer, PARAMS,
+               "parks a car with n trailers: chained form (Theorem 5.1) + chained law (6.32)-(6.33)",
+               example={"lengths": (1.0,)}, plants=("car_trailers",), plant_params=lambda law: {"lengths": law.lengths},
+               dt=0.05, has_goal=True)

@@ -4,9 +4,17 @@ from __future__ import annotations
 
 import numpy as np
 
-from nonholo_ctrl import chained_form
-from nonholo_ctrl._validation import as_finite_array
+from nonholo_ctrl import chained_form, signals
+from nonholo_ctrl._validation import as_finite_array, integer
 from nonholo_ctrl.models.integrators import rk4_step
+from nonholo_ctrl.spec import STRUCTURAL, Defaults, Param, PlantSpec, names, param_table
+
+PARAMS = param_table(
+    Param("lengths", None, "m", "d_1..d_n: distance from trailer i's axle to that of unit i-1 (5.1)",
+          kind=STRUCTURAL, bounds=(0, None), shape=("n",)),
+    Param("substeps", 1, "", "RK4 pieces per step", kind=STRUCTURAL, bounds=(1, None), closed=True, integer=True),
+)
+D = Defaults(PARAMS)
 
 
 class CarTrailers:
@@ -19,16 +27,14 @@ class CarTrailers:
     """
 
     n_inputs = 2
-    input_names = ("v0", "omega")
+    input_names = names(signals.TRAILER_COMMAND)
 
-    def __init__(self, lengths, substeps: int = 1):
+    def __init__(self, lengths, substeps: int = D.substeps):
         self.lengths = chained_form.check_lengths(lengths)
         self.n = len(self.lengths)
         self.n_states = self.n + 3
-        self.state_names = ("x", "y", *[f"theta{i}" for i in range(self.n + 1)])
-        if isinstance(substeps, bool) or int(substeps) != substeps or substeps < 1:
-            raise ValueError(f"substeps must be a positive integer, got {substeps!r}")
-        self.substeps = int(substeps)
+        self.state_names = self.output_names = names(signals.trailer_state(self.n))
+        self.substeps = integer(substeps, "substeps", minimum=1)
         self._d = np.asarray(self.lengths)
 
     def output(self, q) -> np.ndarray:
@@ -101,3 +107,7 @@ class CarTrailers:
     def inputs_from_chained(self, q, u) -> np.ndarray:
         """nu = G^-1(z) u."""
         return chained_form.inputs_from_chained(q, u, self.lengths)
+
+
+SPEC = PlantSpec("car_trailers", CarTrailers, PARAMS, "car with n trailers (5.1), RK4 steps",
+                 example={"lengths": (1.0,)})

@@ -6,21 +6,24 @@ import math
 
 import numpy as np
 
-from nonholo_ctrl._validation import as_finite_array
+from nonholo_ctrl import signals
+from nonholo_ctrl._validation import as_finite_array, integer
+from nonholo_ctrl.spec import STRUCTURAL, Param, PlantSpec, names, param_table
+
+PARAMS = param_table(Param("n", None, "", "chained dimension n of (6.10)", kind=STRUCTURAL, bounds=(2, None),
+                           closed=True, integer=True))
 
 
 class ChainedSystem:
     """Chained system (6.10) of dimension n >= 2 with input u = (u1, u2); the state is measured exactly."""
 
     n_inputs = 2
-    input_names = ("u1", "u2")
+    input_names = names(signals.CHAINED_COMMAND)
 
     def __init__(self, n: int):
-        if isinstance(n, bool) or int(n) != n or n < 2:
-            raise ValueError(f"n must be an integer >= 2, got {n!r}")
-        self.n = int(n)
+        self.n = integer(n, "n", minimum=2)
         self.n_states = self.n
-        self.state_names = tuple(f"x{j}" for j in range(1, self.n + 1))
+        self.state_names = self.output_names = names(signals.chained_state(self.n))
 
     def output(self, q) -> np.ndarray:
         """Measured state (all of it)."""
@@ -53,3 +56,7 @@ class ChainedSystem:
                 xj = xj + q[..., j - 1 - m] * a**m / math.factorial(m)
             out.append(xj)
         return np.stack(out, axis=-1)
+
+
+SPEC = PlantSpec("chained_system", ChainedSystem, PARAMS, "the chained system (6.10), exact zero-order-hold step",
+                 example={"n": 4})

@@ -25,3 +25,29 @@ def rk4_step(f: Dynamics, t: float, q: np.ndarray, u: np.ndarray, dt: float, sub
         k4 = f(ti + h, q + h * k3, u)
         q = q + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
     return q
+
+
+def _exact(plant, t: float, q: np.ndarray, u: np.ndarray, dt: float) -> np.ndarray:
+    return plant.step(t, q, u, dt)
+
+
+def _euler(plant, t: float, q: np.ndarray, u: np.ndarray, dt: float) -> np.ndarray:
+    return euler_step(plant.f, t, q, u, dt)
+
+
+def _rk4(plant, t: float, q: np.ndarray, u: np.ndarray, dt: float) -> np.ndarray:
+    return rk4_step(plant.f, t, q, u, dt)
+
+
+#: The integration methods of the closed-loop stepper and the plant blocks: "exact" is the plant's own ``step``
+#: (the exact zero-order-hold solution where a closed form exists), "euler" and "rk4" integrate ``plant.f``
+#: with the input held over the step.
+METHODS: dict[str, Callable[..., np.ndarray]] = {"exact": _exact, "euler": _euler, "rk4": _rk4}
+
+
+def method(name: str) -> Callable[..., np.ndarray]:
+    """The step function ``(plant, t, q, u, dt) -> q_next`` of a method of :data:`METHODS`."""
+    try:
+        return METHODS[name]
+    except (KeyError, TypeError):
+        raise ValueError(f"method must be one of {tuple(METHODS)}, got {name!r}") from None

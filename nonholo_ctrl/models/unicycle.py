@@ -4,11 +4,43 @@ from __future__ import annotations
 
 import numpy as np
 
-from nonholo_ctrl._validation import as_finite_array, positive
+from nonholo_ctrl import signals
+from nonholo_ctrl._validation import as_finite_array, integer, positive
 from nonholo_ctrl.models.integrators import rk4_step
+from nonholo_ctrl.spec import STRUCTURAL, Defaults, PlantSpec, names, param_table
+from nonholo_ctrl.spec import Param as P
+
+PARAMS = param_table(
+    P("axle_half_length", 1.0, "m", "half the distance between the wheels, c_r of (3.1)-(3.3)", bounds=(0, None)),
+    P("wheel_gains", (1.0, 1.0), "", "wheel gains (lambda_1, lambda_2) of the model error of 3.4.3",
+      bounds=(0, None), shape=(2,)),
+)
+DYNAMIC_PARAMS = param_table(
+    P("k1", 10.0, "1/s", "velocity-loop gain k_1 of (3.46)", bounds=(0, None)),
+    P("k2", 10.0, "1/s", "turning-rate-loop gain k_2 of (3.47)", bounds=(0, None)),
+    P("substeps", 1, "", "RK4 pieces per step", kind=STRUCTURAL, bounds=(1, None), closed=True, integer=True),
+)
+D = Defaults(PARAMS)
+DD = Defaults(DYNAMIC_PARAMS)
 
 
-class Unicycle:
+class _Cart:
+    """What both carts share: the measured configuration (x, y, theta) and the input (v, omega)."""
+
+    n_inputs = 2
+    input_names = names(signals.CART_COMMAND)
+    output_names = names(signals.CART_STATE)
+
+    def output(self, q) -> np.ndarray:
+        """Measured configuration (x, y, theta)."""
+        return q[..., :3]
+
+    def validate_state(self, q, name: str = "q") -> np.ndarray:
+        """q as a finite array of shape (..., n_states)."""
+        return as_finite_array(q, name, last_dim=self.n_states)
+
+
+class Unicycle(_Cart):
     """Kinematic cart (3.1): q = (x, y, theta), u = (v, omega).
 
     ``axle_half_length`` is c_r of (3.1)-(3.3). ``wheel_gains`` = (lambda_1, lambda_2) model unbalanced wheels
@@ -16,11 +48,9 @@ class Unicycle:
     """
 
     n_states = 3
-    n_inputs = 2
-    state_names = ("x", "y", "theta")
-    input_names = ("v", "omega")
+    state_names = names(signals.CART_STATE)
 
-    def __init__(self, axle_half_length: float = 1.0, wheel_gains=(1.0, 1.0)):
+    def __init__(self, axle_half_length: float = D.axle_half_length, wheel_gains=D.wheel_gains):
         self.axle_half_length = positive(axle_half_length, "axle_half_length")
         gains = as_finite_array(wheel_gains, "wheel_gains")
         if gains.shape != (2,) or np.any(gains <= 0.0):
@@ -46,10 +76,6 @@ class Unicycle:
         """The input the cart really receives: M Lambda M^-1 u (identity for balanced wheels)."""
         return np.asarray(u, dtype=float) @ self.input_error.T
 
-    def output(self, q) -> np.ndarray:
-        """Measured configuration (the whole state)."""
-        return q
-
     def f(self, t: float, q, u) -> np.ndarray:
         """Right-hand side of (3.1) with the applied input."""
         q = np.asarray(q, dtype=float)
@@ -74,7 +100,7 @@ class Unicycle:
         )
 
 
-class DynamicUnicycle:
+class DynamicUnicycle(_Cart):
     """Torque-input cart of section 3.4.4 with the velocity loop (3.46)-(3.47).
 
     State (x, y, theta, v_r, omega_r); input the desired (v, omega) of a kinematic law; the plant applies
@@ -82,20 +108,12 @@ class DynamicUnicycle:
     """
 
     n_states = 5
-    n_inputs = 2
-    state_names = ("x", "y", "theta", "v_r", "omega_r")
-    input_names = ("v", "omega")
+    state_names = (*names(signals.CART_STATE), "v_r", "omega_r")
 
-    def __init__(self, k1: float = 10.0, k2: float = 10.0, substeps: int = 1):
+    def __init__(self, k1: float = DD.k1, k2: float = DD.k2, substeps: int = DD.substeps):
         self.k1 = positive(k1, "k1")
         self.k2 = positive(k2, "k2")
-        if int(substeps) != substeps or substeps < 1:
-            raise ValueError(f"substeps must be a positive integer, got {substeps!r}")
-        self.substeps = int(substeps)
-
-    def output(self, q) -> np.ndarray:
-        """Measured configuration (x, y, theta)."""
-        return q[..., :3]
+        self.substeps = integer(substeps, "substeps", minimum=1)
 
     def torques(self, q, u) -> np.ndarray:
         """(u_1, u_2) of (3.46)-(3.47)."""
@@ -115,3 +133,8 @@ class DynamicUnicycle:
     def step(self, t: float, q, u, dt: float) -> np.ndarray:
         """RK4 over dt in ``substeps`` pieces (no closed form exists)."""
         return rk4_step(self.f, t, np.asarray(q, dtype=float), np.asarray(u, dtype=float), dt, self.substeps)
+
+
+SPEC = PlantSpec("unicycle", Unicycle, PARAMS, "kinematic differential-drive cart (3.1), exact zero-order-hold step")
+DYNAMIC_SPEC = PlantSpec("dynamic_unicycle", DynamicUnicycle, DYNAMIC_PARAMS,
+                         "torque-input cart with the velocity loop (3.46)-(3.47), RK4 steps")

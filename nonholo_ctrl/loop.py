@@ -1,0 +1,162 @@
+"""The closed-loop stepper: one schedule of measure -> switch -> output -> hold -> integrate for every front end.
+
+:func:`nonholo_ctrl.simulate` records it, the python-control blocks split it into a controller and a plant, the
+FMU master and the MAVLink bridge run it one sample at a time::
+
+    loop = ClosedLoop(Unicycle(), CircleStabilizer(), dt=0.005)
+    loop.reset([-0.05, 1.0, 1.5708])
+    for _ in range(2000):
+        sample = loop.step()          # the sample at loop.t before the step: t, q, y, xc, u
+
+At sample i (t_i = t0 + i dt, counted, never accumulated) the plant's output is measured (plus noise), the
+controller applies the switch the sample triggers and computes the input u_i, which is held over [t_i, t_i+1)
+while the plant is integrated by the method of :data:`~nonholo_ctrl.models.integrators.METHODS`; then the
+controller state becomes the switched one. Arguments are validated once, in the constructor and ``reset``;
+each sample runs the law's unchecked kernel (``advance``).
+
+Noise: sample i of batch member j (its index in the flattened batch) draws its noise from a generator seeded by
+``(seed, i)`` and takes the j-th block of draws, so a member's noise depends only on the seed, the sample and
+its index, never on the batch size: a single run with seed s sees the noise of member 0 of a batch with seed s.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+
+from nonholo_ctrl._validation import as_finite_array, finite, integer, positive
+from nonholo_ctrl.models.integrators import euler_step, rk4_step
+from nonholo_ctrl.models.integrators import method as integration_method
+from nonholo_ctrl.protocol import Controller, Law, Plant
+
+FEEDBACK = ("sampled", "continuous")
+
+
+class Sample(NamedTuple):
+    """One sample of the loop: time, plant state, measurement (noise included), controller state held when the
+    sample arrived (before the switch it triggers) and the input held from it."""
+
+    t: float
+    q: np.ndarray
+    y: np.ndarray
+    xc: np.ndarray
+    u: np.ndarray
+
+
+def check_seed(seed) -> int | None:
+    """A noise seed: None or a non-negative integer."""
+    return None if seed is None else integer(seed, "seed", minimum=0)
+
+
+def noise_sigma(noise, n_measured: int) -> np.ndarray | None:
+    """Standard deviations of the measurement noise: None, a scalar for all, or one per measured signal."""
+    if noise is None:
+        return None
+    sigma = as_finite_array(noise, "noise")
+    if sigma.ndim == 0:
+        sigma = np.full(n_measured, float(sigma))
+    if sigma.shape != (n_measured,) or np.any(sigma < 0.0):
+        raise ValueError(f"noise must be a non-negative scalar or {n_measured} standard deviations, got {noise!r}")
+    return sigma
+
+
+def check_pair(plant, controller) -> None:
+    """TypeError unless both meet the protocols; ValueError unless the law measures what the plant outputs and
+    commands what the plant takes (names, hence sizes)."""
+    if not isinstance(plant, Plant):
+        raise TypeError(f"plant must meet the Plant protocol (nonholo_ctrl.protocol), got {type(plant).__name__}")
+    if not isinstance(controller, Controller):
+        raise TypeError(f"controller must meet the Controller protocol (nonholo_ctrl.protocol), got "
+                        f"{type(controller).__name__}")
+    law, model = type(controller).__name__, type(plant).__name__
+    if tuple(controller.measurement_names) != tuple(plant.output_names):
+        raise ValueError(f"{law} measures {list(controller.measurement_names)} but {model} outputs "
+                         f"{list(plant.output_names)}: the law cannot drive this plant")
+    if tuple(controller.command_names) != tuple(plant.input_names):
+        raise ValueError(f"{law} commands {list(controller.command_names)} but {model} takes "
+                         f"{list(plant.input_names)}: the law cannot drive this plant")
+
+
+class ClosedLoop:
+    """A plant and a controller sampled every ``dt`` with the input held (zero-order hold).
+
+    ``method``: "exact" (the plant's own step), "euler" or "rk4". ``noise``: standard deviation(s) of Gaussian
+    noise added to the measurement, seeded by ``seed``. ``feedback="continuous"`` evaluates a stateless law inside
+    every integrator stage instead of holding it (the thesis's analysis setting; "euler" or "rk4" only).
+    """
+
+    def __init__(self, plant, controller, dt: float, method: str = "exact", noise=None, seed: int | None = None,
+                 feedback: str = "sampled"):
+        check_pair(plant, controller)
+        self.plant, self.controller = plant, controller
+        self.dt = positive(dt, "dt")
+        self.method = method
+        self._integrate = integration_method(method)
+        if feedback not in FEEDBACK:
+            raise ValueError(f"feedback must be one of {FEEDBACK}, got {feedback!r}")
+        if feedback == "continuous":
+            if controller.n_states != 0:
+                raise ValueError("feedback='continuous' needs a stateless law (controller.n_states == 0)")
+            if method == "exact":
+                raise ValueError("feedback='continuous' needs method 'euler' or 'rk4'")
+        self.feedback = feedback
+        self.sigma = noise_sigma(noise, len(plant.output_names))
+        self._entropy = np.random.SeedSequence(check_seed(seed)).entropy
+        if isinstance(controller, Law):
+            self._advance = controller.advance
+            self._law_output = controller._output
+        else:
+            self._advance = lambda t, xc, y: (controller.output(t, xc, y), controller.update(t, xc, y))
+            self._law_output = controller.output
+        self.q: np.ndarray | None = None
+
+    def reset(self, q0, t0: float = 0.0) -> None:
+        """Start (again) from the plant state ``q0`` (shape (n,) or (*batch, n)) at time ``t0``."""
+        q = as_finite_array(q0, "q0", last_dim=self.plant.n_states).copy()
+        self.q = self.plant.validate_state(q, "q0")
+        self.xc = np.asarray(self.controller.initial_state(self.plant.output(self.q)), dtype=float)
+        self.t0 = finite(t0, "t0")
+        self.i = 0
+        self._offset = 0.0
+        self._pending: tuple[Sample, np.ndarray] | None = None
+
+    @property
+    def t(self) -> float:
+        """Time of the current sample: t0 + i dt (plus the shortfall of shortened steps)."""
+        return self.t0 + self.i * self.dt + self._offset
+
+    def _noise(self, shape: tuple) -> np.ndarray:
+        seq = np.random.SeedSequence(self._entropy, spawn_key=(self.i,))
+        return np.random.Generator(np.random.PCG64(seq)).standard_normal(shape)
+
+    def sample(self) -> Sample:
+        """The current sample (measured once: calling again before :meth:`step` returns the same)."""
+        if self.q is None:
+            raise RuntimeError("call reset(q0) before sample() or step()")
+        if self._pending is None:
+            t = self.t
+            y = self.plant.output(self.q)
+            if self.sigma is not None:
+                y = y + self.sigma * self._noise(y.shape)
+            u, xc_next = self._advance(t, self.xc, y)
+            self._pending = (Sample(t, self.q, y, self.xc, u), xc_next)
+        return self._pending[0]
+
+    def step(self, h: float | None = None) -> Sample:
+        """Advance one sample: the input of :meth:`sample` is held over [t, t + h) (h = dt by default; a shorter h
+        ends a run exactly at its final time). Returns the sample the step started from."""
+        s = self.sample()
+        xc_next = self._pending[1]
+        h = self.dt if h is None else positive(h, "h")
+        if self.feedback == "continuous":
+            stepper = rk4_step if self.method == "rk4" else euler_step
+            out, plant = self._law_output, self.plant
+            q = stepper(lambda t, qq, _u: plant.f(t, qq, out(t, s.xc, plant.output(qq))), s.t, s.q, s.u, h)
+        else:
+            q = self._integrate(self.plant, s.t, s.q, s.u, h)
+        self.q, self.xc = q, xc_next
+        self.i += 1
+        self._offset += h - self.dt
+        self._pending = None
+        return s

@@ -1,0 +1,158 @@
+"""Descriptions of laws and plants: parameters, signals and sizes, written once and read by every adapter.
+
+Each law or plant module declares its parameters as a :class:`Param` table next to the class; the class takes its
+keyword defaults from that table (``Defaults``), and a :class:`LawSpec` / :class:`PlantSpec` after the class ties
+the table to the class, its signals and its sizes. :mod:`nonholo_ctrl.registry` collects the specs; the
+python-control blocks, the command line, the FMU exporter, the MAVLink bridge and the campaigns read them there.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
+from types import MappingProxyType
+
+TUNABLE = "tunable"
+STRUCTURAL = "structural"
+
+
+@dataclass(frozen=True)
+class Param:
+    """One constructor parameter of a law or plant.
+
+    ``default`` None means "required" (structural data such as path points or trailer lengths). ``kind`` is
+    "tunable" (a gain or goal: may change between runs or at run time, an FMU parameter) or "structural" (fixes
+    sizes or generated code: n, lengths, path points; fixed when a block or an FMU is built). ``bounds`` = (lo, hi)
+    with None for unbounded; ``closed`` says whether the bounds themselves are allowed. ``shape`` is () for a
+    number, (m,) for a fixed-size vector such as a goal, ("n",) for a vector whose size is structural.
+    """
+
+    name: str
+    default: object
+    unit: str
+    description: str
+    kind: str = TUNABLE
+    bounds: tuple[float | None, float | None] = (None, None)
+    closed: bool = False
+    integer: bool = False
+    shape: tuple = ()
+    choices: tuple = ()
+
+    def __post_init__(self) -> None:
+        if self.kind not in (TUNABLE, STRUCTURAL):
+            raise ValueError(f"kind must be {TUNABLE!r} or {STRUCTURAL!r}, got {self.kind!r}")
+
+    def describe_bounds(self) -> str:
+        """The admissible range in words, e.g. '> 0' or '[0, inf)'."""
+        lo, hi = self.bounds
+        if self.choices:
+            return "one of " + ", ".join(repr(c) for c in self.choices)
+        if lo is None and hi is None:
+            return "any"
+        if hi is None:
+            return f"{'>=' if self.closed else '>'} {lo:g}"
+        if lo is None:
+            return f"{'<=' if self.closed else '<'} {hi:g}"
+        return f"{'[' if self.closed else '('}{lo:g}, {hi:g}{']' if self.closed else ')'}"
+
+
+@dataclass(frozen=True)
+class Signal:
+    """A named measurement, command or state with its unit."""
+
+    name: str
+    unit: str
+    description: str
+
+
+def param_table(*params: Param) -> Mapping[str, Param]:
+    """A read-only name -> Param mapping, in declaration order."""
+    return MappingProxyType({p.name: p for p in params})
+
+
+class Defaults:
+    """Attribute access to the defaults of a parameter table: ``D = Defaults(PARAMS); def f(k=D.k)``."""
+
+    def __init__(self, table: Mapping[str, Param]):
+        self._table = table
+
+    def __getattr__(self, name: str):
+        try:
+            return self._table[name].default
+        except KeyError:
+            raise AttributeError(name) from None
+
+
+def names(signals) -> tuple[str, ...]:
+    """The names of a sequence of signals."""
+    return tuple(s.name for s in signals)
+
+
+@dataclass(frozen=True)
+class _Spec:
+    """What law and plant specs share: a name, a class, its parameter table, a summary and an example."""
+
+    name: str
+    cls: type
+    params: Mapping[str, Param]
+    summary: str
+    #: structural values that make a runnable instance (used by the CLI and the tests where none are given)
+    example: Mapping[str, object] = field(default_factory=dict)
+
+    def defaults(self) -> dict[str, object]:
+        """name -> default of every parameter that has one."""
+        return {n: p.default for n, p in self.params.items() if p.default is not None}
+
+    def tunable(self) -> tuple[str, ...]:
+        """Names of the tunable parameters."""
+        return tuple(n for n, p in self.params.items() if p.kind == TUNABLE)
+
+    def structural(self) -> tuple[str, ...]:
+        """Names of the structural parameters."""
+        return tuple(n for n, p in self.params.items() if p.kind == STRUCTURAL)
+
+    def resolve(self, params: Mapping[str, object]) -> dict[str, object]:
+        """``params`` with the example's structural values added where a required one is missing."""
+        unknown = sorted(set(params) - set(self.params))
+        if unknown:
+            raise ValueError(f"{self.name} has no parameter {unknown[0]!r}; its parameters are {list(self.params)}")
+        out = dict(params)
+        for n in self.structural():
+            if n not in out and self.params[n].default is None and n in self.example:
+                out[n] = self.example[n]
+        return out
+
+    def build(self, **params):
+        """An instance from ``params`` (defaults fill the rest, the example fills missing structural data)."""
+        return self.cls(**self.resolve(params))
+
+
+@dataclass(frozen=True)
+class LawSpec(_Spec):
+    """A law: its parameters, the plants it drives and its default sampling period.
+
+    ``plants`` names the registered plants the law drives, the first being its default; ``plant_params(law)``
+    gives that plant's structural parameters for a law instance (e.g. the trailer lengths). Names and sizes of
+    signals are read from an instance (``measurement_names``, ``command_names``, ``state_names``), which takes
+    them from :mod:`nonholo_ctrl.signals`; :meth:`sizes` builds one from structural parameters.
+    """
+
+    plants: tuple[str, ...] = ()
+    plant_params: Callable[[object], dict] = field(default=lambda law: {})
+    dt: float = 0.005
+    has_goal: bool = False
+
+    def sizes(self, **structural) -> dict[str, int]:
+        """n_states, n_inputs and n_measurements for the given structural parameters."""
+        law = self.build(**structural)
+        return {"n_states": law.n_states, "n_inputs": law.n_inputs, "n_measurements": law.n_measurements}
+
+
+@dataclass(frozen=True)
+class PlantSpec(_Spec):
+    """A plant: its parameters (names and sizes are read from an instance, see :class:`LawSpec`)."""
+
+    def sizes(self, **structural) -> dict[str, int]:
+        """n_states, n_inputs and n_outputs for the given structural parameters."""
+        plant = self.build(**structural)
+        return {"n_states": plant.n_states, "n_inputs": plant.n_inputs, "n_outputs": len(plant.output_names)}
