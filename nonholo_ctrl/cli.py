@@ -1,9 +1,11 @@
-"""Command line: ``nonholo-ctrl demo`` (thesis experiments) and ``nonholo-ctrl bench posture``."""
+"""Command line: ``nonholo-ctrl demo`` (thesis experiments), ``simulate`` (one run of any registered law) and
+``bench`` (benchmarks). Every error is reported as one line on stderr with exit status 2."""
 
 from __future__ import annotations
 
 import argparse
 import logging
+import re
 import sys
 import time
 from pathlib import Path
@@ -37,10 +39,23 @@ def _bench(args: argparse.Namespace) -> int:
     return 0
 
 
+class OneLineParser(argparse.ArgumentParser):
+    """An argument parser whose errors are one line (no usage block) and exit status 2."""
+
+    def error(self, message: str):
+        """Print ``<prog>: error: <message>`` and exit 2."""
+        print(f"{self.prog}: error: {message}", file=sys.stderr)
+        raise SystemExit(2)
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of ``nonholo-ctrl``."""
-    parser = argparse.ArgumentParser(prog="nonholo-ctrl", description=__doc__)
-    sub = parser.add_subparsers(dest="command", required=True)
+    from nonholo_ctrl import __version__, cli_simulate
+
+    parser = OneLineParser(prog="nonholo-ctrl", description=__doc__)
+    parser.add_argument("--version", action="version", version=f"nonholo-ctrl {__version__}")
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=OneLineParser)
+    cli_simulate.add_subcommands(sub)
     demo = sub.add_parser("demo", help="reproduce the thesis's experiments: figures (PNG) and a markdown summary")
     demo.add_argument("outdir", nargs="?", default="nonholo-out", help="output folder (default ./nonholo-out)")
     demo.add_argument("--quick", action="store_true", help="short horizons (smoke test)")
@@ -54,15 +69,29 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+_NEGATIVE_VALUE = re.compile(r"^-[0-9.]")
+
+
+def attach_negative_values(argv: list[str]) -> list[str]:
+    """``--start -0.05,1,0`` -> ``--start=-0.05,1,0``: argparse would read a value starting with '-' as an option."""
+    out: list[str] = []
+    for item in argv:
+        if out and out[-1].startswith("--") and "=" not in out[-1] and _NEGATIVE_VALUE.match(item):
+            out[-1] = f"{out[-1]}={item}"
+        else:
+            out.append(item)
+    return out
+
+
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``nonholo-ctrl`` console script."""
     parser = build_parser()
-    args = parser.parse_args(argv)
+    args = parser.parse_args(attach_negative_values(sys.argv[1:] if argv is None else list(argv)))
     logging.basicConfig(level=logging.INFO, format="%(message)s")
     try:
         return args.func(args)
     except ValueError as exc:
-        parser.error(str(exc))
+        parser.error(str(exc).splitlines()[0] if str(exc) else type(exc).__name__)
 
 
 if __name__ == "__main__":  # pragma: no cover

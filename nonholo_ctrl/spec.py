@@ -20,7 +20,8 @@ STRUCTURAL = "structural"
 class Param:
     """One constructor parameter of a law or plant.
 
-    ``default`` None means "required" (structural data such as path points or trailer lengths). ``kind`` is
+    ``required`` parameters have no default (structural data such as path points or trailer lengths); an optional
+    one may default to None (e.g. no dwell times). ``kind`` is
     "tunable" (a gain or goal: may change between runs or at run time, an FMU parameter) or "structural" (fixes
     sizes or generated code: n, lengths, path points; fixed when a block or an FMU is built). ``bounds`` = (lo, hi)
     with None for unbounded; ``closed`` says whether the bounds themselves are allowed. ``shape`` is () for a
@@ -37,6 +38,7 @@ class Param:
     integer: bool = False
     shape: tuple = ()
     choices: tuple = ()
+    required: bool = False
 
     def __post_init__(self) -> None:
         if self.kind not in (TUNABLE, STRUCTURAL):
@@ -100,8 +102,8 @@ class _Spec:
     example: Mapping[str, object] = field(default_factory=dict)
 
     def defaults(self) -> dict[str, object]:
-        """name -> default of every parameter that has one."""
-        return {n: p.default for n, p in self.params.items() if p.default is not None}
+        """name -> default of every parameter that is not required."""
+        return {n: p.default for n, p in self.params.items() if not p.required}
 
     def tunable(self) -> tuple[str, ...]:
         """Names of the tunable parameters."""
@@ -118,7 +120,7 @@ class _Spec:
             raise ValueError(f"{self.name} has no parameter {unknown[0]!r}; its parameters are {list(self.params)}")
         out = dict(params)
         for n in self.structural():
-            if n not in out and self.params[n].default is None and n in self.example:
+            if n not in out and self.params[n].required and n in self.example:
                 out[n] = self.example[n]
         return out
 

@@ -40,12 +40,15 @@ def laws() -> dict[str, object]:
     """The compared laws. "circle, speed-matched" raises the circle law's gains until its peak speed from
     (0, 1, 0) is just below the polar law's (9 m/s; gamma 3.9 gives 8.87): the polar defaults are far more
     aggressive than the thesis's gains."""
+    thesis, matched, pomet = CircleStabilizer(), CircleStabilizer(3.9, 15.0), PometStabilizer()
+    flip, reflect = PolarStabilizer(reverse="flip"), PolarStabilizer(reverse="reflect")
+    polar = f"polar ({flip.k_rho:g}, {flip.k_alpha:g}, {flip.k_beta:g})"
     return {
-        "circle (gamma 1.3, k 4.6)": CircleStabilizer(1.3, 4.6),
-        "circle, speed-matched (gamma 3.9, k 15)": CircleStabilizer(3.9, 15.0),
-        "Pomet (lambda 40, a 2.1)": PometStabilizer(40.0, 2.1),
-        "polar (9, 15, -3), flip": PolarStabilizer(9.0, 15.0, -3.0, reverse="flip"),
-        "polar (9, 15, -3), reflect": PolarStabilizer(9.0, 15.0, -3.0, reverse="reflect"),
+        f"circle (gamma {thesis.gamma:g}, k {thesis.k:g})": thesis,
+        f"circle, speed-matched (gamma {matched.gamma:g}, k {matched.k:g})": matched,
+        f"Pomet (lambda {pomet.lam:g}, a {pomet.a:g})": pomet,
+        f"{polar}, flip": flip,
+        f"{polar}, reflect": reflect,
     }
 
 

@@ -19,7 +19,6 @@ from nonholo_ctrl.simulate import SimulationResult, simulate
 THESIS_START = (-0.05, 1.0, np.pi / 2)
 #: Euler with the thesis's step (section 3.4).
 DT = 0.005
-GAMMA, K = 1.3, 4.6
 NOISE_SIGMA = 0.05
 WHEEL_GAINS = (1.2, 1.0)
 
@@ -44,9 +43,10 @@ def run(outdir: Path, quick: bool = False, progress: Callable[[str], None] = lam
     """Regenerate Figures 3.3-3.16 into ``outdir`` and return the summary lines."""
     horizon = 2.0 if quick else 10.0
     pomet_horizon = 3.0 if quick else 30.0
-    law = CircleStabilizer(GAMMA, K)
+    law = CircleStabilizer()  # the thesis's gains are the registry's defaults
     cart = Unicycle()
-    lines = ["## Chapter 3: the circle-based posture stabiliser (k = 4.6, gamma = 1.3, Euler, dt = 0.005)", ""]
+    lines = [f"## Chapter 3: the circle-based posture stabiliser (k = {law.k:g}, gamma = {law.gamma:g}, Euler, "
+             f"dt = {DT:g})", ""]
     lines += ["| run | figure(s) | final configuration error | notes |", "|---|---|---|---|"]
 
     progress("[chapter3] Figure 3.3: unit-circle starts")
@@ -128,10 +128,11 @@ def run(outdir: Path, quick: bool = False, progress: Callable[[str], None] = lam
                  f"max alpha overshoot {max(0.0, float(-np.min(unb.alpha * np.sign(unb.alpha[0])))):.3f} rad |")
 
     progress("[chapter3] Figures 3.12-3.14: torque inputs")
-    dyn = simulate(DynamicUnicycle(10.0, 10.0), law, [*THESIS_START, 0.0, 0.0], horizon, DT, method="euler")
+    torque = DynamicUnicycle()
+    dyn = simulate(torque, law, [*THESIS_START, 0.0, 0.0], horizon, DT, method="euler")
     fig, ax = plots.new_figure()
     plots.plot_path(ax, dyn.states)
-    ax.set_title("Fig. 3.12: torque inputs, k1 = k2 = 10")
+    ax.set_title(f"Fig. 3.12: torque inputs, k1 = {torque.k1:g}, k2 = {torque.k2:g}")
     plots.save(fig, outdir, "fig3_12_torque_path.png")
     fig, ax = plots.new_figure()
     plots.plot_time(ax, dyn.time, dyn.alpha, "alpha")
@@ -146,13 +147,14 @@ def run(outdir: Path, quick: bool = False, progress: Callable[[str], None] = lam
                  f"final abs(v_r), abs(omega_r) = {abs(dyn.states[-1, 3]):.1e}, {abs(dyn.states[-1, 4]):.1e} |")
 
     progress("[chapter3] Figures 3.15-3.16: Pomet's time-varying law")
-    pom = simulate(cart, PometStabilizer(40.0, 2.1), THESIS_START, pomet_horizon, DT, method="euler")
+    pomet = PometStabilizer()
+    pom = simulate(cart, pomet, THESIS_START, pomet_horizon, DT, method="euler")
     ref = simulate(cart, law, THESIS_START, pomet_horizon, DT, method="euler")
     v = pom.inputs[:, 0]
     cusps = int(np.count_nonzero(np.sign(v[1:]) * np.sign(v[:-1]) < 0))
     fig, ax = plots.new_figure()
     plots.plot_path(ax, pom.states)
-    ax.set_title("Fig. 3.15: Pomet's law (lambda = 40, a = 2.1)")
+    ax.set_title(f"Fig. 3.15: Pomet's law (lambda = {pomet.lam:g}, a = {pomet.a:g})")
     plots.save(fig, outdir, "fig3_15_pomet_path.png")
     fig, ax = plots.new_figure()
     plots.plot_time(ax, pom.time, pom.states[:, 2], "theta", label="Pomet")

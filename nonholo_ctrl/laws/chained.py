@@ -33,7 +33,8 @@ GAINS = (
     P("norm", 1, "", "norm of z in (6.58)", choices=(1, 2), integer=True),
 )
 PARAMS = param_table(
-    P("n", None, "", "chained dimension n (>= 3)", kind=STRUCTURAL, bounds=(3, None), closed=True, integer=True),
+    P("n", None, "", "chained dimension n (>= 3)", kind=STRUCTURAL, bounds=(3, None), closed=True, integer=True,
+      required=True),
     *GAINS,
 )
 D = Defaults(PARAMS)

@@ -38,10 +38,12 @@ from nonholo_ctrl.spec import STRUCTURAL, Defaults, LawSpec, Signal, names, para
 from nonholo_ctrl.spec import Param as P
 
 PARAMS = param_table(
-    P("points", None, "m, m, rad", "the configurations p_1..p_n, shape (n, 3)", kind=STRUCTURAL, shape=("n", 3)),
-    P("speeds", None, "m/s", "the speeds v_1..v_(n-1) at p_1..p_(n-1)", kind=STRUCTURAL, shape=("n-1",)),
+    P("points", None, "m, m, rad", "the configurations p_1..p_n, shape (n, 3)", kind=STRUCTURAL, shape=("n", 3),
+      required=True),
+    P("speeds", None, "m/s", "the speeds v_1..v_(n-1) at p_1..p_(n-1)", kind=STRUCTURAL, shape=("n-1",),
+      required=True),
     P("tolerances", None, "m", "the switching tolerances eps_1..eps_(n-1)", kind=STRUCTURAL, bounds=(0, None),
-      shape=("n-1",)),
+      shape=("n-1",), required=True),
     P("gamma", 2.0, "1/s", "gain gamma of (4.10)/(4.17)", bounds=(0, None)),
     P("k", 2.0, "1/s", "gain k of (4.13): alpha decays as exp(-k t) (4.14)", bounds=(0, None)),
     P("lam", 1.0, "1/s", "lambda of the start-up factor (4.18)", bounds=(0, None)),

@@ -17,7 +17,7 @@ from nonholo_ctrl.spec import Param as P
 
 PARAMS = param_table(
     P("lengths", None, "m", "d_1..d_n of (5.1): distance from trailer i's axle to that of unit i-1",
-      kind=STRUCTURAL, bounds=(0, None), shape=("n",)),
+      kind=STRUCTURAL, bounds=(0, None), shape=("n",), required=True),
     GOAL,
     *GAINS,
 )

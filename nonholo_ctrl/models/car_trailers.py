@@ -11,7 +11,7 @@ from nonholo_ctrl.spec import STRUCTURAL, Defaults, Param, PlantSpec, names, par
 
 PARAMS = param_table(
     Param("lengths", None, "m", "d_1..d_n: distance from trailer i's axle to that of unit i-1 (5.1)",
-          kind=STRUCTURAL, bounds=(0, None), shape=("n",)),
+          kind=STRUCTURAL, bounds=(0, None), shape=("n",), required=True),
     Param("substeps", 1, "", "RK4 pieces per step", kind=STRUCTURAL, bounds=(1, None), closed=True, integer=True),
 )
 D = Defaults(PARAMS)

@@ -11,7 +11,7 @@ from nonholo_ctrl._validation import as_finite_array, integer
 from nonholo_ctrl.spec import STRUCTURAL, Param, PlantSpec, names, param_table
 
 PARAMS = param_table(Param("n", None, "", "chained dimension n of (6.10)", kind=STRUCTURAL, bounds=(2, None),
-                           closed=True, integer=True))
+                           closed=True, integer=True, required=True))
 
 
 class ChainedSystem:

@@ -1,0 +1,188 @@
+"""``nonholo-ctrl simulate``: one run of any registered law on its plant, generated from the registry.
+
+    nonholo-ctrl simulate --law circle --start -0.05,1,1.5708 --t-final 10 --csv out.csv --plot out.png
+    nonholo-ctrl simulate --law chained --param n=5 --start 0,-0.1,0.1,1,0 --t-final 60
+    nonholo-ctrl simulate --list
+
+Parameters are given as ``--param name=value``: numbers, ``a,b,c`` for vectors, ``x,y,theta;x,y,theta`` for
+point lists (path points). Structural parameters that are required and not given take the registry's example.
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+import numpy as np
+
+from nonholo_ctrl.geometry import wrap_angle
+from nonholo_ctrl.models.integrators import METHODS
+from nonholo_ctrl.registry import LAWS, PLANTS, law_spec, plant_for
+from nonholo_ctrl.simulate import SimulationResult, simulate
+from nonholo_ctrl.spec import Param
+
+
+class CommandError(ValueError):
+    """A bad command-line value: reported as one line, exit status 2."""
+
+
+def numbers(text: str, what: str) -> np.ndarray:
+    """Comma-separated numbers (rows separated by ';') as a float array."""
+    try:
+        rows = [[float(v) for v in row.split(",")] for row in text.strip().split(";")]
+    except ValueError:
+        raise CommandError(f"{what}: expected comma-separated numbers, got {text!r}") from None
+    if len({len(r) for r in rows}) != 1:
+        raise CommandError(f"{what}: rows of different lengths in {text!r}")
+    arr = np.array(rows, dtype=float)
+    if ";" in text:
+        return arr
+    return arr[0, 0] if arr.size == 1 else arr[0]
+
+
+def parse_param(spec, item: str) -> tuple[str, object]:
+    """``name=value`` of ``--param`` converted by the parameter's kind (number, integer, vector, choice)."""
+    name, sep, text = item.partition("=")
+    name = name.strip()
+    if not sep or not name:
+        raise CommandError(f"--param {item}: expected name=value")
+    if name not in spec.params:
+        raise CommandError(f"--param {item}: {spec.name} has no parameter {name!r}; its parameters are "
+                           f"{', '.join(spec.params)}")
+    p: Param = spec.params[name]
+    if p.choices:
+        for choice in p.choices:
+            if text == str(choice):
+                return name, choice
+        raise CommandError(f"--param {item}: {name} must be one of {', '.join(map(str, p.choices))}")
+    value = numbers(text, f"--param {item}")
+    if p.integer:
+        if value.ndim or value != np.rint(value):
+            raise CommandError(f"--param {item}: {name} must be an integer")
+        return name, int(value)
+    if value.ndim == 0:
+        return name, float(value)
+    return name, tuple(map(tuple, value)) if value.ndim == 2 else tuple(value.tolist())
+
+
+def describe_registry() -> str:
+    """The registry as text: every law and plant with its parameters (default, unit, range, kind)."""
+    lines = []
+    for title, table in (("Laws", LAWS), ("Plants", PLANTS)):
+        lines.append(f"{title}:")
+        for spec in table.values():
+            extra = f"  [drives {', '.join(spec.plants)}; dt {spec.dt:g} s]" if title == "Laws" else ""
+            lines.append(f"  {spec.name}: {spec.summary}{extra}")
+            for p in spec.params.values():
+                default = "required" if p.required else repr(p.default)
+                if p.required and p.name in spec.example:
+                    default += f" (example {spec.example[p.name]!r})"
+                unit = f" [{p.unit}]" if p.unit else ""
+                lines.append(f"      {p.name} = {default}{unit}  {p.kind}, {p.describe_bounds()}: {p.description}")
+    return "\n".join(lines)
+
+
+def final_error(result: SimulationResult, law) -> str:
+    """The summary of the final error: position and heading to the law's goal, or the state's norm."""
+    q = result.final()
+    if hasattr(law, "reference"):
+        goal = np.asarray(law.reference(result.controller_states[-1]))
+        pos = float(np.hypot(q[0] - goal[0], q[1] - goal[1]))
+        head = float(np.max(np.abs(wrap_angle(q[2:len(law.measurement_names)] - goal[2]))))
+        where = f"to ({', '.join(f'{v:g}' for v in goal)})"
+        return f"final position error {pos:.3e} m, heading error {head:.3e} rad {where}"
+    return f"final state norm {float(np.linalg.norm(q)):.3e}"
+
+
+def write_csv(path: Path, result: SimulationResult, plant, law) -> None:
+    """time, states and inputs, one row per recorded sample."""
+    header = ["time", *plant.state_names, *law.command_names]
+    data = np.column_stack([result.time, result.states, result.inputs])
+    np.savetxt(path, data, delimiter=",", header=",".join(header), comments="", fmt="%.17g")
+
+
+def write_plot(path: Path, result: SimulationResult, plant, law, title: str) -> None:
+    """The path in the plane (cart-like plants) or the states over time, and the inputs over time."""
+    from nonholo_ctrl import plots
+
+    fig, axes = plots.new_figure(1, 2, width=11.0, height=4.5)
+    if tuple(plant.state_names[:2]) == ("x", "y"):
+        plots.plot_path(axes[0], result.states, label="path")
+        axes[0].set_xlabel("x [m]")
+        axes[0].set_ylabel("y [m]")
+    else:
+        for i, n in enumerate(plant.state_names):
+            plots.plot_time(axes[0], result.time, result.states[:, i], "state", label=n)
+        axes[0].set_xlabel("t [s]")
+        axes[0].legend(fontsize=8)
+    for i, n in enumerate(law.command_names):
+        plots.plot_time(axes[1], result.time[:-1], result.inputs[:-1, i], "input", label=n, drawstyle="steps-post")
+    axes[1].set_xlabel("t [s]")
+    axes[1].legend(fontsize=8)
+    fig.suptitle(title)
+    plots.save(fig, path.parent, path.name)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Execute ``nonholo-ctrl simulate`` for parsed arguments."""
+    if args.list:
+        print(describe_registry())
+        return 0
+    if args.law is None:
+        raise CommandError("--law is required (see --list for the registered laws)")
+    try:
+        spec = law_spec(args.law)
+    except ValueError as exc:
+        raise CommandError(f"--law: {exc}") from None
+    params = dict(parse_param(spec, item) for item in args.param)
+    if args.goal is not None:
+        if not spec.has_goal:
+            raise CommandError(f"--goal: law {spec.name!r} takes no goal")
+        params["goal"] = tuple(numbers(args.goal, "--goal").reshape(-1).tolist())
+    try:
+        law = spec.build(**params)
+    except (TypeError, ValueError) as exc:
+        raise CommandError(f"--param: {exc}") from None
+    try:
+        plant = plant_for(law, args.plant)
+    except ValueError as exc:
+        raise CommandError(f"--plant: {exc}") from None
+    if args.start is None:
+        raise CommandError(f"--start is required: {plant.n_states} numbers {','.join(plant.state_names)}")
+    start = numbers(args.start, "--start").reshape(-1)
+    dt = spec.dt if args.dt is None else args.dt
+    try:
+        result = simulate(plant, law, start, args.t_final, dt, method=args.method, noise=args.noise, seed=args.seed,
+                          record_every=args.record_every)
+    except (TypeError, ValueError) as exc:
+        raise CommandError(str(exc)) from None
+    title = (f"{spec.name} on {type(plant).__name__} from ({', '.join(f'{v:g}' for v in start)}), "
+             f"{args.method}, dt = {dt:g} s")
+    if args.csv:
+        write_csv(Path(args.csv), result, plant, law)
+    if args.plot:
+        write_plot(Path(args.plot), result, plant, law, title)
+    print(f"{title}: t = {result.time[-1]:g} s, {final_error(result, law)}")
+    return 0
+
+
+def add_subcommands(sub) -> None:
+    """Register ``simulate`` on the CLI's subparsers."""
+    p = sub.add_parser("simulate", help="one run of any registered law on its plant (see --list)",
+                       description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--list", action="store_true", help="print the registered laws and plants with their parameters")
+    p.add_argument("--law", help="registry name of the law (circle, path_follower, chained, trailer, ...)")
+    p.add_argument("--plant", help="registry name of the plant (default: the law's first)")
+    p.add_argument("--start", help="initial plant state, comma-separated (x,y,theta for a cart)")
+    p.add_argument("--goal", help="goal x,y,theta for laws with a goal")
+    p.add_argument("--param", action="append", default=[], metavar="NAME=VALUE", help="a law parameter (repeatable)")
+    p.add_argument("--t-final", type=float, default=20.0, help="horizon in seconds (default 20)")
+    p.add_argument("--dt", type=float, help="sampling period in seconds (default: the law's, see --list)")
+    p.add_argument("--method", choices=tuple(METHODS), default="exact", help="integration method (default exact)")
+    p.add_argument("--noise", type=float, help="standard deviation of the measurement noise")
+    p.add_argument("--seed", type=int, help="seed of the measurement noise")
+    p.add_argument("--record-every", type=int, default=1, help="keep every r-th sample (default 1)")
+    p.add_argument("--csv", help="write time, states and inputs to this CSV file")
+    p.add_argument("--plot", help="write a figure (PNG) of the run")
+    p.set_defaults(func=run)
+
