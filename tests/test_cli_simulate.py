@@ -82,7 +82,8 @@ def final_position_error(out: str) -> float:
 
 
 def test_structural_and_goal_options(capsys):
-    assert main(["simulate", "--law", "chained", "--param", "n=5", "--start", "0,-0.1,0.1,0.2,0", "--t-final", "1"]) == 0
+    assert main(["simulate", "--law", "chained", "--param", "n=5", "--start", "0,-0.1,0.1,0.2,0",
+                 "--t-final", "1"]) == 0
     assert "final state norm" in capsys.readouterr().out
     assert main(["simulate", "--law", "path_follower", "--param", "points=-2,0,0;-1,0,0;0,0,0", "--param",
                  "speeds=0.5,0.5", "--param", "tolerances=0.01,0.01", "--start", "-3,0.5,0", "--t-final", "20"]) == 0

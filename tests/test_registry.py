@@ -55,9 +55,10 @@ def test_bounds_are_enforced_by_the_class(name, spec):
         if p.shape or p.choices or p.integer:
             continue
         lo, hi = p.bounds
-        for edge, outside in ((lo, (lo - 1e-3) if lo is not None else None), (hi, (hi + 1e-3) if hi is not None else None)):
+        for edge, step in ((lo, -1e-3), (hi, 1e-3)):
             if edge is None:
                 continue
+            outside = edge + step
             with pytest.raises(ValueError, match=pname):
                 spec.build(**{pname: outside})
             if not p.closed:
@@ -111,7 +112,7 @@ def test_every_plant_builds_a_block_with_the_registry_names(name):
 
 
 def test_unknown_names_are_refused():
-    with pytest.raises(ValueError, match="nosuch.*circle"):
+    with pytest.raises(ValueError, match=r"nosuch.*circle"):
         law_spec("nosuch")
     with pytest.raises(ValueError, match="registered plants"):
         plant_spec("cart")
