@@ -51,6 +51,7 @@ class OneLineParser(argparse.ArgumentParser):
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of ``nonholo-ctrl``."""
     from nonholo_ctrl import __version__, cli_simulate
+    from nonholo_ctrl.bench import BENCHMARKS
 
     parser = OneLineParser(prog="nonholo-ctrl", description=__doc__)
     parser.add_argument("--version", action="version", version=f"nonholo-ctrl {__version__}")
@@ -62,7 +63,7 @@ def build_parser() -> argparse.ArgumentParser:
     demo.add_argument("--only", nargs="+", metavar="NAME", help="run only these experiments (e.g. chapter3)")
     demo.set_defaults(func=_demo)
     bench = sub.add_parser("bench", help="benchmarks: tables (markdown + CSV)")
-    bench.add_argument("name", choices=["posture", "blocks"], help="which benchmark")
+    bench.add_argument("name", choices=list(BENCHMARKS), help="which benchmark")
     bench.add_argument("outdir", nargs="?", default="bench-out", help="output folder (default ./bench-out)")
     bench.add_argument("--quick", action="store_true", help="short horizon (smoke test)")
     bench.set_defaults(func=_bench)

@@ -113,18 +113,26 @@ class ClosedLoop:
 
     def reset(self, q0, t0: float = 0.0) -> None:
         """Start (again) from the plant state ``q0`` (shape (n,) or (*batch, n)) at time ``t0``."""
-        q = as_finite_array(q0, "q0", last_dim=self.plant.n_states).copy()
-        self.q = self.plant.validate_state(q, "q0")
+        q = self.plant.validate_state(as_finite_array(q0, "q0", last_dim=self.plant.n_states).copy(), "q0")
+        # A single run is evaluated as a batch of one: numpy's scalar and array code paths round differently
+        # (powers, transcendental functions), and a batch member must equal its single run to the last bit.
+        self._single = q.ndim == 1
+        self.q = q[None] if self._single else q
         self.xc = np.asarray(self.controller.initial_state(self.plant.output(self.q)), dtype=float)
         self.t0 = finite(t0, "t0")
         self.i = 0
         self._offset = 0.0
-        self._pending: tuple[Sample, np.ndarray] | None = None
+        self._pending: tuple[Sample, Sample, np.ndarray] | None = None  # as evaluated, as returned, next xc
 
     @property
     def t(self) -> float:
         """Time of the current sample: t0 + i dt (plus the shortfall of shortened steps)."""
         return self.t0 + self.i * self.dt + self._offset
+
+    @property
+    def state(self) -> np.ndarray:
+        """The plant state of the current sample, shape (n,) or (*batch, n) as given to :meth:`reset`."""
+        return self.q[0] if self._single else self.q
 
     def _noise(self, shape: tuple) -> np.ndarray:
         seq = np.random.SeedSequence(self._entropy, spawn_key=(self.i,))
@@ -140,14 +148,15 @@ class ClosedLoop:
             if self.sigma is not None:
                 y = y + self.sigma * self._noise(y.shape)
             u, xc_next = self._advance(t, self.xc, y)
-            self._pending = (Sample(t, self.q, y, self.xc, u), xc_next)
-        return self._pending[0]
+            s = Sample(t, self.q, y, self.xc, u)
+            self._pending = (s, Sample(t, *(v[0] for v in s[1:])) if self._single else s, xc_next)
+        return self._pending[1]
 
     def step(self, h: float | None = None) -> Sample:
         """Advance one sample: the input of :meth:`sample` is held over [t, t + h) (h = dt by default; a shorter h
         ends a run exactly at its final time). Returns the sample the step started from."""
-        s = self.sample()
-        xc_next = self._pending[1]
+        self.sample()
+        s, returned, xc_next = self._pending
         h = self.dt if h is None else positive(h, "h")
         if self.feedback == "continuous":
             stepper = rk4_step if self.method == "rk4" else euler_step
@@ -159,4 +168,4 @@ class ClosedLoop:
         self.i += 1
         self._offset += h - self.dt
         self._pending = None
-        return s
+        return returned

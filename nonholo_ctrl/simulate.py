@@ -114,7 +114,7 @@ def simulate(
     record_every = integer(record_every, "record_every", minimum=1)
     n_steps, last = schedule(t_final, loop.dt, integer(max_steps, "max_steps", minimum=1))
     loop.reset(q0)
-    q = loop.q
+    q = loop.state
     keep = list(range(0, n_steps + 1, record_every))
     if keep[-1] != n_steps:
         keep.append(n_steps)

@@ -10,7 +10,7 @@ from nonholo_ctrl.experiments.chapter4 import corridor_follower
 from nonholo_ctrl.experiments.chapter6 import THESIS_DT, THESIS_X0
 from nonholo_ctrl.laws.chained import ChainedStabilizer
 from nonholo_ctrl.laws.trailer import TrailerStabilizer
-from nonholo_ctrl.registry import plant_for
+from nonholo_ctrl.registry import LAWS, plant_for
 
 SCENARIOS = {
     "circle": lambda: (Unicycle(), CircleStabilizer(), [-0.05, 1.0, np.pi / 2], 10.0, 0.005, "euler"),
@@ -90,3 +90,26 @@ def test_bad_arguments_name_the_argument(kwargs, match):
     args = {"dt": 0.01, **kwargs}
     with pytest.raises(ValueError, match=match):
         ClosedLoop(Unicycle(), CircleStabilizer(), **args)
+
+
+@pytest.mark.parametrize("name", list(LAWS))
+def test_a_batch_member_equals_its_single_run_bit_for_bit(name):
+    """numpy rounds scalar and array operations differently; the stepper evaluates a single run as a batch of one."""
+    spec = LAWS[name]
+    law = spec.build(goal=(3.0, -2.0, 1.0)) if spec.has_goal else spec.build()
+    plant = plant_for(law)
+    rng = np.random.default_rng(5)
+    base = np.array(law.reference(np.zeros((1, law.n_states)))[0].tolist() + [0.0] * (plant.n_states - 3)) \
+        if spec.has_goal else np.zeros(plant.n_states)
+    if name == "trailer":
+        base[2:] = 1.0  # every unit along the goal heading
+    q0 = base + rng.uniform(-0.4, 0.4, (4, plant.n_states))
+    t_final = 200 * spec.dt
+    batch = simulate(plant, law, q0, t_final, spec.dt)
+    for j in range(len(q0)):
+        single = simulate(plant, law, q0[j], t_final, spec.dt)
+        np.testing.assert_array_equal(batch.states[:, j], single.states)
+        np.testing.assert_array_equal(batch.inputs[:, j], single.inputs)
+    noisy = simulate(plant, law, q0, t_final, spec.dt, noise=0.01, seed=3)
+    first = simulate(plant, law, q0[0], t_final, spec.dt, noise=0.01, seed=3)  # member 0 shares the seed's noise
+    np.testing.assert_array_equal(noisy.states[:, 0], first.states)
