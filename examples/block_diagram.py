@@ -27,7 +27,7 @@ def build(dt: float = DT, hold: int = 10) -> ct.InterconnectedSystem:
     """The closed loop, wired by signal names; input omega_gust, outputs the pose and the applied inputs."""
     cart = blocks.unicycle(dt, inputs=["v_sat", "omega"])
     noise = blocks.measurement_noise(dt, sigma=[0.002, 0.002, 0.002], seed=7)
-    law = blocks.circle_stabilizer(dt, gamma=1.3, k=4.6, deadband=0.01, inputs=["x_meas", "y_meas", "theta_meas"],
+    law = blocks.circle_stabilizer(dt, deadband=0.01, inputs=["x_meas", "y_meas", "theta_meas"],
                                    outputs=["v_cmd", "omega_cmd"])
     held = blocks.rate_transition(dt, factor=hold, signals=["v_cmd", "omega_cmd"], outputs=["v_held", "omega_held"])
     sat = blocks.saturation(dt, limits=[1.5, 4.0], signals=["v_held", "omega_held"], outputs=["v_sat", "omega_sat"])

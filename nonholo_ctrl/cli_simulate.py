@@ -17,6 +17,7 @@ import numpy as np
 
 from nonholo_ctrl.geometry import wrap_angle
 from nonholo_ctrl.models.integrators import METHODS
+from nonholo_ctrl.protocol import HasReference
 from nonholo_ctrl.registry import LAWS, PLANTS, law_spec, plant_for
 from nonholo_ctrl.simulate import SimulationResult, simulate
 from nonholo_ctrl.spec import Param
@@ -85,7 +86,7 @@ def describe_registry() -> str:
 def final_error(result: SimulationResult, law) -> str:
     """The summary of the final error: position and heading to the law's goal, or the state's norm."""
     q = result.final()
-    if hasattr(law, "reference"):
+    if isinstance(law, HasReference):
         goal = np.asarray(law.reference(result.controller_states[-1]))
         pos = float(np.hypot(q[0] - goal[0], q[1] - goal[1]))
         head = float(np.max(np.abs(wrap_angle(q[2:len(law.measurement_names)] - goal[2]))))

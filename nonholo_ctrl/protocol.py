@@ -49,6 +49,13 @@ class Controller(Protocol):
 
 
 @runtime_checkable
+class HasReference(Protocol):
+    """A law with a point of attraction: its goal, or the path point it is attracted to now."""
+
+    def reference(self, xc: np.ndarray) -> np.ndarray: ...
+
+
+@runtime_checkable
 class Plant(Protocol):
     """Plant model: continuous dynamics, a discrete step with the input held, and a measurement."""
 

@@ -11,6 +11,7 @@ import numpy as np
 from nonholo_ctrl._validation import integer, positive
 from nonholo_ctrl.geometry import ArcCoordinates, arc_coordinates
 from nonholo_ctrl.loop import ClosedLoop
+from nonholo_ctrl.protocol import HasReference
 
 
 @dataclass
@@ -128,7 +129,7 @@ def simulate(
         raise ValueError(f"the recorded run would take {n_bytes / 2**30:.1f} GiB (over {MAX_RECORD_BYTES / 2**30:g} "
                          f"GiB): raise record_every (now {record_every})")
     is_cart = tuple(plant.state_names[:3]) == ("x", "y", "theta")
-    reference = getattr(controller, "reference", None)
+    reference = controller.reference if isinstance(controller, HasReference) else None
 
     time = np.empty(n_rec)
     states = np.empty((n_rec,) + q.shape)
