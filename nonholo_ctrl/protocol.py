@@ -135,9 +135,16 @@ class Law:
         """(input, next state) for the sample (t, q) without argument checks (the stepper's kernel)."""
         return self._output(t, xc, q), self._update(t, xc, q)
 
+    def __call__(self, q, t: float = 0.0) -> tuple[np.ndarray, ...]:
+        """The input components for q of shape (n_measurements,) or (N, n_measurements) as the first sample of a
+        run from q (``v, omega = law(q)`` for a cart law)."""
+        q = self.check_measurement(q)
+        u = self.output(t, self.initial_state(q), q)
+        return tuple(u[..., i] for i in range(self.n_inputs))
+
 
 class StatelessLaw(Law):
-    """Base of laws without internal state: u = _evaluate(t, q). Static laws are also callable."""
+    """Base of laws without internal state: u = _evaluate(t, q)."""
 
     def _evaluate(self, t: float, q: np.ndarray) -> np.ndarray:  # pragma: no cover - abstract
         raise NotImplementedError
@@ -155,8 +162,3 @@ class StatelessLaw(Law):
     def evaluate(self, t: float, q) -> np.ndarray:
         """The input for the measurement q at time t, shape (..., n_inputs)."""
         return self._evaluate(finite(t, "t"), self.check_measurement(q))
-
-    def __call__(self, q, t: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
-        """(v, omega) for q of shape (3,) or (N, 3)."""
-        u = self.evaluate(t, q)
-        return u[..., 0], u[..., 1]

@@ -15,6 +15,8 @@ from nonholo_ctrl.experiments.chapter3 import THESIS_START
 
 ROOT = Path(__file__).resolve().parents[1]
 DT = 0.005
+#: the laws without the terminal mode: the thesis scenarios converge exponentially to the goal
+PRINTED = {"terminal_tolerance": 0.0}
 
 
 def closed_loop(controller, plant, outputs):
@@ -27,33 +29,33 @@ def run(loop, x0, t_final, dt=DT, params=None):
 
 
 def test_circle_loop_reproduces_simulate():
-    loop = closed_loop(blocks.circle_stabilizer(DT), blocks.unicycle(DT, method="euler"),
+    loop = closed_loop(blocks.circle_stabilizer(DT, **PRINTED), blocks.unicycle(DT, method="euler"),
                        ["x", "y", "theta", "v", "omega"])
     resp = run(loop, THESIS_START, 10.0)
-    sim = nc.simulate(nc.Unicycle(), nc.CircleStabilizer(), THESIS_START, 10.0, DT, method="euler")
+    sim = nc.simulate(nc.Unicycle(), nc.CircleStabilizer(**PRINTED), THESIS_START, 10.0, DT, method="euler")
     np.testing.assert_allclose(resp.states.T, sim.states, rtol=0, atol=1e-9)
     np.testing.assert_allclose(resp.outputs[3:].T, sim.inputs, rtol=0, atol=1e-9)
 
 
 def test_dynamic_unicycle_and_goal_inputs():
     goal = np.array([1.0, 2.0, 0.5])
-    law = blocks.circle_stabilizer(DT, goal_inputs=True)
+    law = blocks.circle_stabilizer(DT, goal_inputs=True, **PRINTED)
     plant = blocks.unicycle(DT)
     loop = ct.interconnect([law, plant], inputs=["x_goal", "y_goal", "theta_goal"], outputs=["x", "y", "theta"])
     time = np.arange(0.0, 5.0 + DT / 2, DT)
     q0 = nc.geometry.from_goal_frame(np.array(THESIS_START), goal)
     resp = ct.input_output_response(loop, time, np.tile(goal[:, None], (1, time.size)), initial_state=q0)
-    sim = nc.simulate(nc.Unicycle(), nc.CircleStabilizer(goal=goal), q0, 5.0, DT)
+    sim = nc.simulate(nc.Unicycle(), nc.CircleStabilizer(goal=goal, **PRINTED), q0, 5.0, DT)
     np.testing.assert_allclose(resp.states.T, sim.states, atol=1e-9)
-    dyn = closed_loop(blocks.circle_stabilizer(DT), blocks.dynamic_unicycle(DT), ["x", "y", "theta"])
+    dyn = closed_loop(blocks.circle_stabilizer(DT, **PRINTED), blocks.dynamic_unicycle(DT), ["x", "y", "theta"])
     resp = run(dyn, [*THESIS_START, 0.0, 0.0], 2.0)
-    sim = nc.simulate(nc.DynamicUnicycle(), nc.CircleStabilizer(), [*THESIS_START, 0, 0], 2.0, DT)
+    sim = nc.simulate(nc.DynamicUnicycle(), nc.CircleStabilizer(**PRINTED), [*THESIS_START, 0, 0], 2.0, DT)
     np.testing.assert_allclose(resp.states.T, sim.states, atol=1e-9)
 
 
 def test_params_override_changes_only_that_block():
-    c1 = blocks.circle_stabilizer(DT, name="c1")
-    c2 = blocks.circle_stabilizer(DT, name="c2", inputs=["x2", "y2", "theta2"], outputs=["v2", "omega2"])
+    c1 = blocks.circle_stabilizer(DT, name="c1", **PRINTED)
+    c2 = blocks.circle_stabilizer(DT, name="c2", **PRINTED, inputs=["x2", "y2", "theta2"], outputs=["v2", "omega2"])
     p1 = blocks.unicycle(DT, name="p1")
     p2 = blocks.unicycle(DT, name="p2", inputs=["v2", "omega2"], outputs=["x2", "y2", "theta2"])
     assert set(c1.params) == {"c1.gamma", "c1.k", "c1.goal", "c1.deadband"}
@@ -63,7 +65,7 @@ def test_params_override_changes_only_that_block():
     changed = run(loop, x0, 3.0, params={"c1.k": 2.0})
     np.testing.assert_array_equal(changed.outputs[3:], base.outputs[3:])  # loop 2 untouched
     assert np.abs(changed.outputs[:3] - base.outputs[:3]).max() > 1e-2
-    sim = nc.simulate(nc.Unicycle(), nc.CircleStabilizer(k=2.0), THESIS_START, 3.0, DT)
+    sim = nc.simulate(nc.Unicycle(), nc.CircleStabilizer(k=2.0, **PRINTED), THESIS_START, 3.0, DT)
     np.testing.assert_allclose(changed.outputs[:3].T, sim.states, atol=1e-9)
     # and the override does not stick to the block
     again = run(loop, x0, 3.0)
@@ -99,21 +101,21 @@ def test_signal_blocks():
 
 def test_rate_transition_equals_a_slow_controller():
     """Circle law held for 10 samples == the law sampled at Ts = 0.05 with the cart stepped exactly at 0.005."""
-    law = blocks.circle_stabilizer(DT, outputs=["v_cmd", "omega_cmd"])
+    law = blocks.circle_stabilizer(DT, **PRINTED, outputs=["v_cmd", "omega_cmd"])
     hold = blocks.rate_transition(DT, factor=10, signals=["v_cmd", "omega_cmd"], outputs=["v", "omega"])
     loop = ct.interconnect([law, hold, blocks.unicycle(DT)], inputs=[], outputs=["x", "y", "theta"])
     assert loop.state_labels[:2] == ["hold_v_cmd_held_state", "hold_omega_cmd_held_state"]
     resp = run(loop, [0.0, 0.0, *THESIS_START], 2.0)
-    cart, ctrl = nc.Unicycle(), nc.CircleStabilizer()
+    cart, ctrl = nc.Unicycle(), nc.CircleStabilizer(**PRINTED)
     q = np.array(THESIS_START)
     for i in range(400):
         if i % 10 == 0:
-            u = ctrl.evaluate(i * DT, q)
+            u = ctrl.output(i * DT, np.zeros(0), q)
         q = cart.step(i * DT, q, u, DT)
     np.testing.assert_allclose(resp.outputs[:, 400], q, atol=1e-12)
 
 
-CART_BLOCKS = [blocks.circle_stabilizer(DT, deadband=0.0), blocks.circle_stabilizer(DT, goal_inputs=True),
+CART_BLOCKS = [blocks.circle_stabilizer(DT, deadband=0.0), blocks.circle_stabilizer(DT, goal_inputs=True, **PRINTED),
                blocks.polar_stabilizer(DT), blocks.pomet_stabilizer(DT)]
 surface = st.sampled_from(["zero", "y_axis", "goal", "random", "alpha_minus_pi"])
 
@@ -152,13 +154,13 @@ CORRIDOR = dict(
 def test_corridor_loop_reproduces_simulate():
     from nonholo_ctrl.laws.path_follower import PathFollower
 
-    follower = blocks.path_follower(**CORRIDOR, dt=DT, gamma=2.0, k=2.0)
+    follower = blocks.path_follower(**CORRIDOR, dt=DT, **PRINTED)
     assert follower.nstates == 5 and follower.state_labels[0] == "index"
     loop = ct.interconnect([follower, blocks.unicycle(DT, method="euler")], inputs=[],
                            outputs=["x", "y", "theta", "v", "omega"])
     q0 = [0.9, 0.9, 0.5]
     resp = run(loop, [0, 0, 0, 0, 0, *q0], 20.0)
-    sim = nc.simulate(nc.Unicycle(), PathFollower(**CORRIDOR, gamma=2.0, k=2.0), q0, 20.0, DT, method="euler")
+    sim = nc.simulate(nc.Unicycle(), PathFollower(**CORRIDOR, **PRINTED), q0, 20.0, DT, method="euler")
     np.testing.assert_allclose(resp.states[5:].T, sim.states, rtol=0, atol=1e-9)
     np.testing.assert_allclose(resp.states[:5].T, sim.controller_states, rtol=0, atol=1e-9)
     np.testing.assert_allclose(resp.outputs[3:].T, sim.inputs, rtol=0, atol=1e-9)
@@ -168,7 +170,7 @@ def test_corridor_loop_reproduces_simulate():
 @settings(max_examples=100, deadline=None)
 @given(surface, st.floats(-5, 5), st.floats(-10, 10), st.floats(0, 100), st.integers(0, 5))
 def test_path_follower_block_finite(kind, y, th, t, index):
-    b = blocks.path_follower(**CORRIDOR, dt=DT)
+    b = blocks.path_follower(**CORRIDOR, dt=DT, **PRINTED)
     u = {"zero": [0.0, 0.0, 0.0], "y_axis": [1.0, y, th], "goal": [5.0, 1.0, th], "random": [y / 3, y, th],
          "alpha_minus_pi": [1.0, 1.0, np.pi / 2 - np.pi]}[kind]
     x = np.array([index, 0.0, 0.0, 0.0, 0.0])

@@ -14,8 +14,13 @@ V_BOUND_FACTOR = GAMMA * B1_MAX  # |v| <= gamma sqrt(1 + pi^2/4) |a|
 OMEGA_BOUND = GAMMA * B1_MAX * np.pi + K * np.pi
 
 
+def thesis_law(**kw) -> CircleStabilizer:
+    """The thesis's gains without the terminal mode (the deadband kept unless given)."""
+    return CircleStabilizer(GAMMA, K, terminal_tolerance=0.0, **kw)
+
+
 def _thesis_run():
-    return simulate(Unicycle(), CircleStabilizer(GAMMA, K), THESIS_START, 10.0, 0.005, method="euler")
+    return simulate(Unicycle(), thesis_law(), THESIS_START, 10.0, 0.005, method="euler")
 
 
 def test_thesis_run_crosses_once_and_converges():
@@ -30,7 +35,7 @@ def test_thesis_run_crosses_once_and_converges():
 
 
 def test_alpha_decays_exactly_exponentially_with_continuous_feedback():
-    res = simulate(Unicycle(), CircleStabilizer(GAMMA, K), THESIS_START, 1.0, 1e-3, method="rk4",
+    res = simulate(Unicycle(), thesis_law(), THESIS_START, 1.0, 1e-3, method="rk4",
                    feedback="continuous")
     expected = res.alpha[0] * np.exp(-K * res.time)
     np.testing.assert_allclose(res.alpha, expected, rtol=1e-6)
@@ -39,7 +44,7 @@ def test_alpha_decays_exactly_exponentially_with_continuous_feedback():
 
 
 def test_unit_circle_starts_converge():
-    res = simulate(Unicycle(), CircleStabilizer(GAMMA, K), unit_circle_starts(), 10.0, 0.005, method="euler")
+    res = simulate(Unicycle(), thesis_law(), unit_circle_starts(), 10.0, 0.005, method="euler")
     final = res.states[-1]
     assert np.all(np.hypot(final[:, 0], final[:, 1]) < 1e-3)
     assert np.all(np.abs(wrap_angle(final[:, 2])) < 1e-3)
@@ -55,8 +60,8 @@ def _check_bounds(res):
 def test_input_bounds_corollary_3_1_on_runs():
     starts = np.vstack([unit_circle_starts(), [THESIS_START, (0, 1, 0), (0, 0, np.pi / 2), (1, 0, np.pi)]])
     for method in ("euler", "exact"):
-        _check_bounds(simulate(Unicycle(), CircleStabilizer(GAMMA, K), starts, 10.0, 0.005, method=method))
-    noisy = simulate(Unicycle(), CircleStabilizer(GAMMA, K), starts, 5.0, 0.005, method="euler", noise=0.05, seed=2)
+        _check_bounds(simulate(Unicycle(), thesis_law(), starts, 10.0, 0.005, method=method))
+    noisy = simulate(Unicycle(), thesis_law(), starts, 5.0, 0.005, method="euler", noise=0.05, seed=2)
     # with noise the law sees the measurement: bound |v| by a of what was measured
     from nonholo_ctrl.geometry import arc_coordinates
     a_meas = np.abs(arc_coordinates(noisy.measurements).a)
@@ -91,22 +96,22 @@ def test_goal_away_from_origin_same_trajectory_in_goal_frame():
     goal = np.array([2.0, -1.5, 0.7])
     q0_e = np.array(THESIS_START)
     q0 = from_goal_frame(q0_e, goal)
-    ref = simulate(Unicycle(), CircleStabilizer(GAMMA, K), q0_e, 10.0, 0.005, method="exact")
-    moved = simulate(Unicycle(), CircleStabilizer(GAMMA, K, goal=goal), q0, 10.0, 0.005, method="exact")
+    ref = simulate(Unicycle(), thesis_law(), q0_e, 10.0, 0.005, method="exact")
+    moved = simulate(Unicycle(), thesis_law(goal=goal), q0, 10.0, 0.005, method="exact")
     np.testing.assert_allclose(to_goal_frame(moved.states, goal), ref.states, atol=1e-9)
     np.testing.assert_allclose(moved.a, ref.a, atol=1e-9)
 
 
 def test_holding_a_goal_away_from_origin_keeps_heading():
     goal = np.array([3.0, -2.0, 1.0])
-    res = simulate(Unicycle(), CircleStabilizer(GAMMA, K, goal=goal), from_goal_frame(THESIS_START, goal), 80.0,
+    res = simulate(Unicycle(), thesis_law(goal=goal), from_goal_frame(THESIS_START, goal), 80.0,
                    0.005, method="exact", record_every=10)
     held = res.time >= 20.0  # converged by then; hold for 60 s
     heading = np.abs(wrap_angle(res.states[held, 2] - goal[2]))
     assert heading.max() < 1e-6
     assert np.abs(res.states[held, :2] - goal[:2]).max() < 1e-6
     # without the deadband the round-off in (x_e, y_e) drives theta_d and the heading wanders
-    raw = simulate(Unicycle(), CircleStabilizer(GAMMA, K, goal=goal, deadband=0.0), from_goal_frame(THESIS_START, goal),
+    raw = simulate(Unicycle(), CircleStabilizer.as_printed(GAMMA, K, goal=goal), from_goal_frame(THESIS_START, goal),
                    80.0, 0.005, method="exact", record_every=10)
     assert np.abs(wrap_angle(raw.states[held, 2] - goal[2])).max() > 1e-6
 
@@ -114,7 +119,7 @@ def test_holding_a_goal_away_from_origin_keeps_heading():
 def test_batch_of_10000_equals_single_runs():
     rng = np.random.default_rng(11)
     q0 = rng.uniform([-2, -2, -np.pi], [2, 2, np.pi], size=(10_000, 3))
-    law = CircleStabilizer(GAMMA, K)
+    law = thesis_law()
     batch = simulate(Unicycle(), law, q0, 5.0, 0.005, method="exact", record_every=50)
     assert batch.states.shape == (21, 10_000, 3)
     for j in rng.choice(10_000, size=5, replace=False):

@@ -23,7 +23,7 @@ def test_designed_gains_meet_the_specification():
     g = design_gains(5, 1, 0.01, 0.01)
     from nonholo_ctrl import CircleStabilizer
     starts = np.array([[-0.05, 1, np.pi / 2], [1, 0, np.pi - 1e-3], [0.5, 0.5, -2.5]])
-    res = simulate(Unicycle(), CircleStabilizer(g.gamma, g.k), starts, 5.0, 1e-3, method="rk4",
+    res = simulate(Unicycle(), CircleStabilizer.as_printed(g.gamma, g.k), starts, 5.0, 1e-3, method="rk4",
                    feedback="continuous")
     assert np.all(np.abs(res.a[-1] / res.a[0]) <= 0.01)
     i1 = np.argmin(np.abs(res.time - 1.0))

@@ -33,7 +33,7 @@ def used_states(follower, result):
 
 @pytest.fixture(scope="module")
 def corridor():
-    follower = PathFollower(CORRIDOR, V, EPS, gamma=2.0, k=2.0)
+    follower = PathFollower(CORRIDOR, V, EPS, terminal_tolerance=0.0)
     result = simulate(Unicycle(), follower, Q0, 100.0, 0.005, method="euler")
     return follower, result, used_states(follower, result)
 
@@ -137,7 +137,7 @@ def test_b2_v_bound_constant_is_pi(x, y, th):
 
 
 def test_batch_equals_single_runs():
-    follower = PathFollower(CORRIDOR, V, EPS)
+    follower = PathFollower(CORRIDOR, V, EPS, terminal_tolerance=0.0)
     starts = np.array([Q0, (0.5, 1.2, -2.0), (2.0, 0.0, 3.0), (1.0, 1.0, PI / 2)])
     batch = simulate(Unicycle(), follower, starts, 20.0, 0.01, method="euler")
     for j, q0 in enumerate(starts):
@@ -150,7 +150,8 @@ def test_batch_equals_single_runs():
 
 def test_dwell_stands_still_at_a_stop():
     pts = np.array([(0, 0, 0), (1, 0, 0), (2, 0, 0), (3, 0, 0), (4, 0, 0)])
-    follower = PathFollower(pts, (0.0, 0.5, 0.0, 0.5), (0.001,) * 4, dwell=(0.0, 0.0, 2.0, 0.0))
+    follower = PathFollower(pts, (0.0, 0.5, 0.0, 0.5), (0.001,) * 4, dwell=(0.0, 0.0, 2.0, 0.0),
+                            terminal_tolerance=0.0)
     r = simulate(Unicycle(), follower, pts[0], 30.0, 0.005, method="euler")
     v = r.inputs[:, 0]
     near = np.linalg.norm(r.states[:, :2] - pts[2, :2], axis=1) < 0.001
@@ -189,7 +190,7 @@ def test_geometry_failures_are_named_and_split_fixes_them(name):
     assert len(fixed.points) > len(pts)
     # the original points are kept, in order, and the inserted ones lie on the intended circle
     assert all(any(np.allclose(p, f) for f in fixed.points) for p in pts)
-    r = simulate(Unicycle(), PathFollower(*fixed), fixed.points[0], 40.0, 0.01, method="euler")
+    r = simulate(Unicycle(), PathFollower(*fixed, terminal_tolerance=0.0), fixed.points[0], 40.0, 0.01, method="euler")
     err = r.states[-1] - pts[-1]
     err[2] = geo.wrap_angle(err[2])
     assert np.abs(err).max() < 1e-3
@@ -222,7 +223,8 @@ def test_controller_protocol_shapes_and_reference():
     f = PathFollower(CORRIDOR, V, EPS)
     q = np.zeros((2, 4, 3)) + np.array(Q0)
     xc = f.initial_state(q)
-    assert xc.shape == (2, 4, 5)
+    assert xc.shape == (2, 4, 6) and f.state_names[-1] == "terminal"  # the terminal flag is on by default
+    assert PathFollower(CORRIDOR, V, EPS, terminal_tolerance=0.0).initial_state(q).shape == (2, 4, 5)
     u = f.output(0.0, xc, q)
     assert u.shape == (2, 4, 2) and np.all(np.isfinite(u))
     assert np.allclose(f.reference(xc), CORRIDOR[0])

@@ -18,7 +18,7 @@ GOAL = np.array([0.0, 1.0, 0.0])
 @pytest.fixture(scope="module")
 def rs_run():
     path = reeds_shepp((0, 0, 0), GOAL, turning_radius=1.0, speed=0.5, tolerance=0.001)
-    follower = PathFollower.from_path(path)
+    follower = PathFollower.from_path(path, terminal_tolerance=0.0)
     result = simulate(Unicycle(), follower, (0.0, 0.0, 0.0), 30.0, 0.005, method="euler")
     return path, follower, result
 
@@ -63,7 +63,8 @@ def test_rs_long_arcs_are_split_and_goal_reached():
     path = reeds_shepp((0, 0, 0), (0.0, 2.0, np.pi), turning_radius=1.0, speed=0.5, tolerance=0.01)
     assert np.all(np.abs(segment_theta_d(path.points)) <= np.pi / 2 + 1e-12)
     assert any(abs(k * s) > np.pi / 2 for s, k in rs_moves((0, 0, 0), (0.0, 2.0, np.pi), 1.0))
-    r = simulate(Unicycle(), PathFollower.from_path(path), (0.0, 0.0, 0.0), 60.0, 0.01, method="euler")
+    r = simulate(Unicycle(), PathFollower.from_path(path, terminal_tolerance=0.0), (0.0, 0.0, 0.0), 60.0, 0.01,
+                 method="euler")
     err = r.states[-1] - np.array([0.0, 2.0, np.pi])
     err[2] = geo.wrap_angle(err[2])
     assert np.abs(err).max() < 1e-3

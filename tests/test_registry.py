@@ -173,6 +173,10 @@ def default_literals(tree: ast.AST, defaults: dict[str, set[float]], classes: di
             for pname, arg in zip(classes.get(func, ()), node.args, strict=False):
                 if hit(pname, arg):
                     found.append(f"line {node.lineno}: {func}(... {ast.unparse(arg)} as {pname})")
+        elif isinstance(node, ast.Dict):
+            for key, value in zip(node.keys, node.values, strict=True):
+                if isinstance(key, ast.Constant) and isinstance(key.value, str) and hit(key.value, value):
+                    found.append(f"line {node.lineno}: {{{key.value!r}: {ast.unparse(value)}}}")
         elif isinstance(node, ast.Assign):
             for target in node.targets:
                 pairs = (zip(target.elts, node.value.elts, strict=False)
@@ -213,7 +217,8 @@ def test_the_literal_check_catches_copies():
         "GAMMA, K = 1.3, 4.6",
         "p = PometStabilizer(lam=40.0)",
         "ok = CircleStabilizer(3.9, 15.0)",
+        "gains = {'gamma': 2.0, 'k': 2.0}",
     ])
     found = default_literals(ast.parse(source), defaults, classes)
-    assert len(found) == 7, found
+    assert len(found) == 9, found
     assert not any("3.9" in f for f in found)

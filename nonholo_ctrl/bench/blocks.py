@@ -1,7 +1,7 @@
 """Cost per step of python-control's ``input_output_response`` against :func:`nonholo_ctrl.simulate`.
 
-Both run the same loop (circle law + exact cart step, dt = 0.005, from the thesis start); the figures are
-ratios measured in the same run, best of ``repeats``.
+Both run the same loop (circle law without terminal mode + exact cart step, dt = 0.005, from the thesis start); the
+figures are ratios measured in the same run, best of ``repeats``.
 """
 
 from __future__ import annotations
@@ -34,10 +34,11 @@ def _best(fn: Callable[[], object], repeats: int) -> float:
 def measure(t_final: float = 5.0, batch: int = 1000, repeats: int = 3) -> dict[str, float]:
     """Seconds per step: python-control (single run), simulate (single run), simulate (batch, whole batch)."""
     steps = round(t_final / DT)
-    loop = ct.interconnect([blocks.circle_stabilizer(DT), blocks.unicycle(DT)], inputs=[], outputs=["x", "y", "theta"])
+    loop = ct.interconnect([blocks.circle_stabilizer(DT, terminal_tolerance=0.0), blocks.unicycle(DT)], inputs=[],
+                           outputs=["x", "y", "theta"])
     timepts = np.arange(0.0, t_final + DT / 2, DT)
     q0 = np.random.default_rng(0).uniform([-1, -1, -np.pi], [1, 1, np.pi], size=(batch, 3))
-    law, cart = CircleStabilizer(), Unicycle()
+    law, cart = CircleStabilizer(terminal_tolerance=0.0), Unicycle()
     return {
         "control.input_output_response, 1 run": _best(
             lambda: ct.input_output_response(loop, timepts, 0.0, initial_state=START), repeats) / steps,

@@ -43,7 +43,7 @@ def run(outdir: Path, quick: bool = False, progress: Callable[[str], None] = lam
     """Regenerate Figures 3.3-3.16 into ``outdir`` and return the summary lines."""
     horizon = 2.0 if quick else 10.0
     pomet_horizon = 3.0 if quick else 30.0
-    law = CircleStabilizer()  # the thesis's gains are the registry's defaults
+    law = CircleStabilizer.as_printed()  # the thesis's gains are the registry's defaults
     cart = Unicycle()
     lines = [f"## Chapter 3: the circle-based posture stabiliser (k = {law.k:g}, gamma = {law.gamma:g}, Euler, "
              f"dt = {DT:g})", ""]

@@ -26,9 +26,9 @@ DT = 0.005
 
 
 def corridor_follower(**gains) -> PathFollower:
-    """The follower of the corridor example of section 4.3 (k = gamma = 2 unless overridden)."""
-    gains = {"gamma": 2.0, "k": 2.0, **gains}
-    return PathFollower(CORRIDOR, CORRIDOR_SPEEDS, CORRIDOR_TOLERANCES, **gains)
+    """The follower of the corridor example of section 4.3 as printed (the registry's gains, k = gamma = 2, and no
+    terminal mode) unless overridden."""
+    return PathFollower(CORRIDOR, CORRIDOR_SPEEDS, CORRIDOR_TOLERANCES, **{"terminal_tolerance": 0.0, **gains})
 
 
 def config_error(states: np.ndarray, goal) -> np.ndarray:
@@ -107,7 +107,7 @@ def run(outdir: FsPath, quick: bool, progress: Callable[[str], None]) -> list[st
 
     progress("Reeds-Shepp parallel parking")
     path = reeds_shepp(PARKING_START, PARKING_GOAL, turning_radius=1.0, speed=0.5, tolerance=0.001)
-    pf = PathFollower.from_path(path)
+    pf = PathFollower.from_path(path, terminal_tolerance=0.0)
     t_rs = 25.0 if quick else 40.0
     rr = simulate(Unicycle(), pf, PARKING_START, t_rs, DT, method="euler")
     v = rr.inputs[:, 0]

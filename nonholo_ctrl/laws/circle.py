@@ -6,8 +6,8 @@ import numpy as np
 
 from nonholo_ctrl import geometry as geo
 from nonholo_ctrl._validation import goal_configuration, non_negative, positive
-from nonholo_ctrl.protocol import StatelessLaw
-from nonholo_ctrl.spec import Defaults, LawSpec, param_table
+from nonholo_ctrl.protocol import Law
+from nonholo_ctrl.spec import STRUCTURAL, Defaults, LawSpec, param_table
 from nonholo_ctrl.spec import Param as P
 
 #: (x, y, theta) of a goal: the frame change (4.2).
@@ -15,13 +15,42 @@ GOAL = P("goal", (0.0, 0.0, 0.0), "m, m, rad", "goal configuration (x, y, theta)
          shape=(3,))
 DEADBAND = P("deadband", 1e-9, "m", "position deadband at the goal (theta_d is ill-conditioned there, 3.4.2)",
              bounds=(0, None), closed=True)
+#: The terminal mode is entered below this fraction of the terminal tolerance and left above the tolerance.
+ENTER_FRACTION = 0.25
+TERMINAL = P("terminal_tolerance", 0.05, "m",
+             "terminal mode: entered within a quarter of this distance of the goal, left beyond it; inside, v = 0 and "
+             "only the heading is regulated (measurement noise cannot toggle it); 0 for the law as printed",
+             kind=STRUCTURAL, bounds=(0, None), closed=True)
 PARAMS = param_table(
     P("gamma", 1.3, "1/s", "gain gamma of (3.22): a(t) = a(0) exp(-gamma kappa(t)) (3.26)", bounds=(0, None)),
     P("k", 4.6, "1/s", "gain k of (3.23): alpha(t) = alpha(0) exp(-k t) (3.26)", bounds=(0, None)),
     GOAL,
     DEADBAND,
+    TERMINAL,
 )
 D = Defaults(PARAMS)
+
+
+def terminal_flag(flag, r, tolerance: float) -> np.ndarray:
+    """The terminal mode after a sample at distance r from the goal: with hysteresis, entered for
+    r < ENTER_FRACTION * tolerance and kept while r <= tolerance (``flag`` is the mode before the sample)."""
+    return np.where(np.asarray(flag) > 0.5, r <= tolerance, r < ENTER_FRACTION * tolerance)
+
+
+def heading_only(theta_e, k: float) -> np.ndarray:
+    """omega = -k wrap(theta_e): the heading regulated alone, at the rate of (3.26), once the position is reached."""
+    return -k * geo.wrap_angle(theta_e)
+
+
+def circle_terms_law(terms: geo.GoalFrameTerms, gamma: float, k: float, reached) -> np.ndarray:
+    """(v, omega) of (4.10)-(4.11) from the goal-frame terms; where ``reached`` is true, v = 0 and the heading alone
+    is regulated."""
+    q_e, h, a, _, sinc_h, _, alpha = terms
+    th_e = q_e[..., 2]
+    b1 = geo.b1(alpha, h)
+    v = np.where(reached, 0.0, -gamma * b1 * a)
+    omega = np.where(reached, heading_only(th_e, k), gamma * b1 * geo.b2a(th_e, h, sinc_h) - k * alpha)
+    return np.stack([v, omega], axis=-1)
 
 
 def circle_law(q, goal, gamma: float, k: float, deadband: float = 0.0) -> np.ndarray:
@@ -32,36 +61,66 @@ def circle_law(q, goal, gamma: float, k: float, deadband: float = 0.0) -> np.nda
     omega = -k wrap(theta_e), i.e. theta_d is taken as 0 there (see :class:`CircleStabilizer`).
     Returns an array of shape (..., 2).
     """
-    q_e, h, a, r, sinc_h, _, alpha = geo.goal_frame_terms(q, goal)
-    th_e = q_e[..., 2]
-    b1 = geo.b1(alpha, h)
-    v = -gamma * b1 * a
-    omega = gamma * b1 * geo.b2a(th_e, h, sinc_h) - k * alpha
-    inside = r < deadband
-    v = np.where(inside, 0.0, v)
-    omega = np.where(inside, -k * geo.wrap_angle(th_e), omega)
-    return np.stack([v, omega], axis=-1)
+    terms = geo.goal_frame_terms(q, goal)
+    return circle_terms_law(terms, gamma, k, terms.r < deadband)
 
 
-class CircleStabilizer(StatelessLaw):
+class CircleStabilizer(Law):
     """Piecewise analytic posture stabiliser (3.22)-(3.23), in the goal's frame as (4.10)-(4.11).
 
     The cart converges along the circles (3.7) through the goal: a(t) = a(0) exp(-gamma kappa(t)) and
-    alpha(t) = alpha(0) exp(-k t) (3.26). ``deadband`` (metres, default 1e-9) is a position deadband at the
-    goal: near the goal theta_d = 2 atan(y_e / x_e) is ill-conditioned (section 3.4.2) and, for a goal away
-    from the origin, the round-off left in (x_e, y_e) after convergence would otherwise keep moving theta_d
-    and with it the heading. Inside the deadband v = 0 and the heading alone is regulated. Set it to 0 for
-    the law exactly as printed.
+    alpha(t) = alpha(0) exp(-k t) (3.26).
+
+    Near the goal theta_d = 2 atan(y_e / x_e) is ill-conditioned (section 3.4.2): measurement noise there turns
+    theta_d, and with it the heading, at random. Two settings handle it:
+
+    * ``terminal_tolerance`` (metres, default 0.05): a terminal mode with hysteresis, the law's one state
+      ("terminal"). It is entered when the measured distance to the goal falls below a quarter of the tolerance
+      and left when it exceeds the tolerance; inside, v = 0 and omega = -k wrap(theta_e), so the heading converges
+      as exp(-k t) while the position stays where it was reached (within a quarter of the tolerance, plus the
+      noise at entry). Outside it the law and its exponential rates (3.26) are unchanged. The tolerance must exceed
+      about 5 standard deviations of the position noise, or noise toggles the mode. 0 turns it off (the law is
+      then stateless).
+    * ``deadband`` (metres, default 1e-9): a position deadband at the goal for noise-free runs: for a goal away
+      from the origin the round-off left in (x_e, y_e) after convergence would otherwise keep moving theta_d.
+
+    :meth:`as_printed` gives the law exactly as printed (no terminal mode, no deadband): the thesis reproductions
+    use it. A law is callable: ``v, omega = law(q)`` evaluates it at the first sample.
     """
 
-    def __init__(self, gamma: float = D.gamma, k: float = D.k, goal=D.goal, deadband: float = D.deadband):
+    def __init__(self, gamma: float = D.gamma, k: float = D.k, goal=D.goal, deadband: float = D.deadband,
+                 terminal_tolerance: float = D.terminal_tolerance):
         self.gamma = positive(gamma, "gamma")
         self.k = positive(k, "k")
         self.goal = goal_configuration(goal)
         self.deadband = non_negative(deadband, "deadband")
+        self.terminal_tolerance = non_negative(terminal_tolerance, "terminal_tolerance")
+        self.n_states = 1 if self.terminal_tolerance > 0.0 else 0
+        self.state_names = ("terminal",) if self.n_states else ()
 
-    def _evaluate(self, t: float, q: np.ndarray) -> np.ndarray:
-        return circle_law(q, self.goal, self.gamma, self.k, self.deadband)
+    @classmethod
+    def as_printed(cls, gamma: float = D.gamma, k: float = D.k, goal=D.goal) -> CircleStabilizer:
+        """The law exactly as printed (3.22)-(3.23)/(4.10)-(4.11): no terminal mode, no deadband."""
+        return cls(gamma, k, goal, deadband=0.0, terminal_tolerance=0.0)
+
+    def _check_state(self, xc: np.ndarray) -> None:
+        if self.n_states and np.any((xc[..., 0] != 0.0) & (xc[..., 0] != 1.0)):
+            raise ValueError("xc[..., 0] is the terminal-mode flag and must be 0 or 1")
+
+    def advance(self, t: float, xc, q) -> tuple[np.ndarray, np.ndarray]:
+        """((v, omega), next state): the goal-frame terms are evaluated once per sample."""
+        terms = geo.goal_frame_terms(q, self.goal)
+        reached = terms.r < self.deadband
+        if self.n_states:
+            flag = terminal_flag(xc[..., 0], terms.r, self.terminal_tolerance)
+            return circle_terms_law(terms, self.gamma, self.k, reached | flag), flag[..., None].astype(float)
+        return circle_terms_law(terms, self.gamma, self.k, reached), xc
+
+    def _output(self, t: float, xc, q) -> np.ndarray:
+        return self.advance(t, xc, q)[0]
+
+    def _update(self, t: float, xc, q) -> np.ndarray:
+        return self.advance(t, xc, q)[1]
 
     def reference(self, xc: np.ndarray) -> np.ndarray:
         """The goal, broadcast over the batch of xc."""

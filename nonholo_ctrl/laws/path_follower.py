@@ -17,12 +17,15 @@ Refinements of the printed switching rule (docs/thesis-notes-ch4.md):
   the end of 4.3); a last segment that starts from rest uses v = -gamma b1 a (1 - exp(-lam tau)), the form of
   (4.18), since (4.20) degenerates there (delta = 1, lambda = 0);
 * inside a position deadband at p_n (default 1e-9) v = 0 and only the heading is regulated, as in
-  :class:`~nonholo_ctrl.laws.circle.CircleStabilizer` (theta_d is ill-conditioned at the goal, section 3.4.2).
+  :class:`~nonholo_ctrl.laws.circle.CircleStabilizer` (theta_d is ill-conditioned at the goal, section 3.4.2);
+* at p_n the terminal mode of :class:`~nonholo_ctrl.laws.circle.CircleStabilizer` (``terminal_tolerance``, with
+  hysteresis) keeps measurement noise from turning the heading once the cart has arrived; it is the sixth state
+  ("terminal") when the tolerance is positive.
 
-Controller state xc (float, shape (*batch, 5)): the index I (0-based: I = 0 is p_1), the time t^I of the last
-switch (tau = t - t^I), the start time t_0 (4.18), and the start time and arc length of a running stop
-correction (arc length 0: none). Event times rather than elapsed times are stored because ``update`` does not
-know the next sample time; :meth:`PathFollower.tau` returns tau.
+Controller state xc (float, shape (*batch, 5), or (*batch, 6) with the terminal flag last): the index I
+(0-based: I = 0 is p_1), the time t^I of the last switch (tau = t - t^I), the start time t_0 (4.18), and the
+start time and arc length of a running stop correction (arc length 0: none). Event times rather than elapsed
+times are stored because ``update`` does not know the next sample time; :meth:`PathFollower.tau` returns tau.
 """
 
 from __future__ import annotations
@@ -31,7 +34,7 @@ import numpy as np
 
 from nonholo_ctrl import geometry as geo
 from nonholo_ctrl._validation import as_finite_array, non_negative, positive
-from nonholo_ctrl.laws.circle import DEADBAND
+from nonholo_ctrl.laws.circle import DEADBAND, TERMINAL, heading_only, terminal_flag
 from nonholo_ctrl.laws.path_validation import arc_lengths, validate_sequence
 from nonholo_ctrl.protocol import Law
 from nonholo_ctrl.spec import STRUCTURAL, Defaults, LawSpec, Signal, names, param_table
@@ -51,6 +54,7 @@ PARAMS = param_table(
     P("dwell", None, "s", "stand-still times at zero-speed points (n - 1 values), None for none", kind=STRUCTURAL,
       shape=("n-1",)),
     DEADBAND,
+    TERMINAL,
 )
 D = Defaults(PARAMS)
 #: The controller state xc.
@@ -76,18 +80,20 @@ class PathFollower(Law):
     at p_n. The sequence is checked by :func:`validate_sequence`; nothing is modified silently.
     """
 
-    n_states = 5
     n_inputs = 2
     n_measurements = 3
-    state_names = names(STATE)
 
     def __init__(self, points, speeds, tolerances, gamma: float = D.gamma, k: float = D.k, lam: float = D.lam,
-                 hold_time: float = D.hold_time, dwell=D.dwell, deadband: float = D.deadband):
+                 hold_time: float = D.hold_time, dwell=D.dwell, deadband: float = D.deadband,
+                 terminal_tolerance: float = D.terminal_tolerance):
         self.gamma = positive(gamma, "gamma")
         self.k = positive(k, "k")
         self.lam = positive(lam, "lam")
         self.hold_time = positive(hold_time, "hold_time")
         self.deadband = non_negative(deadband, "deadband")
+        self.terminal_tolerance = non_negative(terminal_tolerance, "terminal_tolerance")
+        self.state_names = names(STATE) + (("terminal",) if self.terminal_tolerance > 0.0 else ())
+        self.n_states = len(self.state_names)
         pts, v, eps = validate_sequence(points, speeds, tolerances, gamma=self.gamma, dwell=dwell)
         n = pts.shape[0]
         self.points, self.speeds, self.tolerances = pts, v, eps
@@ -148,8 +154,7 @@ class PathFollower(Law):
         return self.advance(t, xc, q)[0]
 
     def _update(self, t: float, xc: np.ndarray, q: np.ndarray) -> np.ndarray:
-        i, terms = self._coords(xc, q)
-        return self._switched(t, xc, i, terms)[0]
+        return self.advance(t, xc, q)[1]
 
     def advance(self, t: float, xc: np.ndarray, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """((v, omega), next state): the goal-frame terms are evaluated once, again only for a sample that switches."""
@@ -157,7 +162,12 @@ class PathFollower(Law):
         nxt, switch = self._switched(t, xc, i, terms)
         if np.any(switch):
             i, terms = self._coords(nxt, q)
-        return self._law(t, nxt, i, terms), nxt
+        at_goal = (self._kind[i] == TERMINAL) & (terms.r < self.deadband)
+        if self.n_states > 5:
+            flag = (self._kind[i] == TERMINAL) & terminal_flag(xc[..., 5], terms.r, self.terminal_tolerance)
+            nxt[..., 5] = flag
+            at_goal = at_goal | flag
+        return self._law(t, nxt, i, terms, at_goal), nxt
 
     def reference(self, xc: np.ndarray) -> np.ndarray:
         """The current point of attraction p_I, shape (*batch, 3)."""
@@ -209,8 +219,8 @@ class PathFollower(Law):
         term = np.where((self._va[i] == 0.0) & (taup < 0.0), 6, 5)
         return np.select([kind == APPROACH, kind == PROFILE, kind == STOP], [0, prof, stop], term)
 
-    def _law(self, t: float, xc: np.ndarray, i, terms) -> np.ndarray:
-        q_e, h, a, dist, sinc_h, _, alpha = terms
+    def _law(self, t: float, xc: np.ndarray, i, terms, at_goal) -> np.ndarray:
+        q_e, h, a, _, sinc_h, _, alpha = terms
         th_e = q_e[..., 2]
         kind = self._kind[i]
         b1 = geo.b1(alpha, h)
@@ -240,9 +250,8 @@ class PathFollower(Law):
         v = np.where(feedback, -g * b1 * a * f_fb, v_open)
         b2v = np.where(feedback, -g * b1 * f_fb * b2a, b2 * v_open)
         omega = -b2v - self.k * alpha  # (4.13)
-        at_goal = (kind == TERMINAL) & (dist < self.deadband)
         v = np.where(at_goal, 0.0, v)
-        omega = np.where(at_goal, -self.k * geo.wrap_angle(th_e), omega)
+        omega = np.where(at_goal, heading_only(th_e, self.k), omega)
         return np.stack([v, omega], axis=-1)
 
 
