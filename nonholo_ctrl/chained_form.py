@@ -20,7 +20,14 @@ The inverse is solved through the triangular structure of the Jacobian: c_i and 
 only, so each row i is solved exactly for its diagonal variable, from the bottom up:
 tan a_{n+1} = xi_{n+2} and tan a_{i-1} = c_i (xi_i - tau_i) (i = n+1..2). Hence F maps the validity domain (all
 cos(theta_{i-1} - theta_i) > 0 and cos theta_n > 0) one-to-one onto the whole of R^(n+3); from_chained returns
-the angles with every a_m in (-pi/2, pi/2).
+the angles with every a_m in (-pi/2, pi/2). In floating point the back-substitution overflows far from the
+origin (the polynomials hold powers of sec a_m, which grows like |xi|): :func:`from_chained` then raises a
+ValueError naming xi instead of returning NaN. The reach shrinks with n (the powers grow), so the check is on the
+computed values, not on a fixed bound; measured: one trailer, every finite xi; up to four trailers, every xi with
+max |xi_i| <= 1e20 (``tests/test_car_trailers.py``).
+
+Trailer lengths must lie in [:data:`MIN_LENGTH`, :data:`MAX_LENGTH`] = [1e-3, 1e3] m: the polynomials hold powers
+of 1/d_j up to about 2n, which overflow or underflow for lengths far outside any vehicle's.
 
 The lengths d_1..d_n enter as arguments of the compiled functions, so one derivation serves every car with n
 trailers.
@@ -38,6 +45,8 @@ from sympy.polys.rings import ring
 from nonholo_ctrl._validation import as_finite_array
 
 _CHUNK = 200  # terms per compiled sum (keeps the generated source shallow)
+#: Shortest and longest trailer length d_i accepted (m).
+MIN_LENGTH, MAX_LENGTH = 1e-3, 1e3
 
 
 class CompiledPolynomial:
@@ -146,10 +155,12 @@ def domain_margin(q, n: int) -> np.ndarray:
 
 
 def check_lengths(lengths) -> tuple[float, ...]:
-    """The trailer lengths d_1..d_n as floats; ValueError unless a non-empty sequence of positive numbers."""
+    """The trailer lengths d_1..d_n as floats; ValueError unless a non-empty sequence in [MIN_LENGTH, MAX_LENGTH]."""
     d = as_finite_array(lengths, "lengths")
     if d.ndim != 1 or d.size < 1 or np.any(d <= 0.0):
         raise ValueError(f"lengths must be a non-empty sequence of positive numbers, got {lengths!r}")
+    if np.any(d < MIN_LENGTH) or np.any(d > MAX_LENGTH):
+        raise ValueError(f"lengths must lie in [{MIN_LENGTH:g}, {MAX_LENGTH:g}] m, got {lengths!r}")
     return tuple(float(v) for v in d)
 
 
@@ -183,7 +194,10 @@ def to_chained(q, lengths) -> np.ndarray:
 
 
 def from_chained(xi, lengths) -> np.ndarray:
-    """q = F^-1(xi): back-substitution through the triangular Jacobian (defined for every xi in R^(n+3))."""
+    """q = F^-1(xi): back-substitution through the triangular Jacobian (defined for every xi in R^(n+3)).
+
+    ValueError naming xi where the evaluation overflows in floating point (far from the origin, see the module).
+    """
     d = check_lengths(lengths)
     n = len(d)
     xi = as_finite_array(xi, "xi", last_dim=n + 3)
@@ -193,12 +207,18 @@ def from_chained(xi, lengths) -> np.ndarray:
     T = [np.zeros(shape) for _ in range(n + 1)]  # placeholders never enter the rows still to be solved
     R = [np.ones(shape) for _ in range(n + 1)]
     T[n] = xi[..., n + 1]  # row n+2: tan a_{n+1} = xi_{n+2}
-    R[n] = np.sqrt(1.0 + T[n] ** 2)
-    for i in range(n + 1, 1, -1):  # row i solved for a_{i-1} (theta_{i-2}), given a_i..a_{n+1}
-        c_i = 1.0 / der.inv_c[i - 2](*T, *R, *e)
-        tau_i = 0.0 if i == n + 1 else der.tau[i - 1](*T, *R, *e)
-        T[i - 2] = c_i * (xi[..., i - 1] - tau_i)
-        R[i - 2] = np.sqrt(1.0 + T[i - 2] ** 2)
+    R[n] = np.hypot(1.0, T[n])
+    with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
+        for i in range(n + 1, 1, -1):  # row i solved for a_{i-1} (theta_{i-2}), given a_i..a_{n+1}
+            c_i = 1.0 / der.inv_c[i - 2](*T, *R, *e)
+            tau_i = 0.0 if i == n + 1 else der.tau[i - 1](*T, *R, *e)
+            T[i - 2] = c_i * (xi[..., i - 1] - tau_i)
+            R[i - 2] = np.hypot(1.0, T[i - 2])
+    bad = ~np.logical_and.reduce([np.isfinite(t) & np.isfinite(r) for t, r in zip(T, R, strict=True)])
+    if np.any(bad):
+        idx = np.argwhere(np.atleast_1d(bad))[0].tolist() if bad.ndim else []
+        raise ValueError(f"xi is too far from the origin for floating point: the back-substitution of Theorem 5.1 "
+                         f"overflows (first at batch index {tuple(idx)}, max |xi| = {float(np.max(np.abs(xi))):.3g})")
     a = [np.arctan(t) for t in T]
     th = [a[n]]
     for m in range(n, 0, -1):  # theta_{m-1} = theta_m + a_m

@@ -5,6 +5,11 @@
 the assumptions of section 4.3: a zero-speed point at the start and at every cusp (direction reversal), arcs cut
 so that no segment turns by more than ``max_turn``, every run between stops cut at least once so that no
 segment has zero speed at both ends, and a last segment short enough that (4.20) holds for gamma > 1.
+
+Limits (checked up front, ValueError naming the argument): coordinates, arc lengths, speeds, tolerances and the
+approach length at most :data:`MAX_LENGTH` = 1e6 (m, m/s), a turning radius in [:data:`MIN_TURNING_RADIUS`,
+:data:`MAX_LENGTH`] = [1e-6, 1e6] m, and at most :data:`MAX_POINTS` = 100,000 points per path (a small
+``max_turn`` on long arcs is refused before any point is built).
 """
 
 from __future__ import annotations
@@ -14,8 +19,31 @@ from dataclasses import dataclass
 import numpy as np
 
 from nonholo_ctrl import geometry as geo
-from nonholo_ctrl._validation import as_finite_array, positive
+from nonholo_ctrl._validation import as_finite_array, finite, positive
 from nonholo_ctrl.laws.path_validation import arc_pose, validate_sequence
+
+#: Largest coordinate, arc length (m), speed (m/s), tolerance and approach length accepted.
+MAX_LENGTH = 1e6
+#: Smallest turning radius (m) accepted by :func:`reeds_shepp`.
+MIN_TURNING_RADIUS = 1e-6
+#: Largest number of points a path may have (bounds the work of building and following it).
+MAX_POINTS = 100_000
+
+
+def _check_max_turn(max_turn) -> float:
+    max_turn = finite(max_turn, "max_turn")
+    if not 0.0 < max_turn < np.pi:
+        raise ValueError(f"max_turn must lie in (0, pi), got {max_turn!r}")
+    return max_turn
+
+
+def _check_pose(pose, name: str) -> np.ndarray:
+    pose = as_finite_array(pose, name, last_dim=3)
+    if pose.shape != (3,):
+        raise ValueError(f"{name} must have shape (3,), got {pose.shape}")
+    if np.max(np.abs(pose[:2])) > MAX_LENGTH:
+        raise ValueError(f"{name} must have |x|, |y| <= MAX_LENGTH = {MAX_LENGTH:g} m, got {pose.tolist()}")
+    return pose
 
 
 @dataclass(frozen=True)
@@ -62,15 +90,13 @@ def from_waypoints(start, moves, speed: float, tolerance: float = 0.01, max_turn
     at the start and at each reversal; ``tolerance`` is every eps_i; ``approach_length`` (default ``speed``) caps
     the length of the last segment, the speed at its start is at most that length, so gamma > 1 satisfies (4.20).
     """
-    start = as_finite_array(start, "start", last_dim=3)
-    if start.shape != (3,):
-        raise ValueError(f"start must have shape (3,), got {start.shape}")
-    speed = positive(speed, "speed")
-    tolerance = positive(tolerance, "tolerance")
-    if not 0.0 < max_turn < np.pi:
-        raise ValueError(f"max_turn must lie in (0, pi), got {max_turn!r}")
-    approach = speed if approach_length is None else positive(approach_length, "approach_length")
-    pieces: list[tuple[float, float]] = []
+    start = _check_pose(start, "start")
+    speed = positive(speed, "speed", upper=MAX_LENGTH)
+    tolerance = positive(tolerance, "tolerance", upper=MAX_LENGTH)
+    max_turn = _check_max_turn(max_turn)
+    approach = speed if approach_length is None else positive(approach_length, "approach_length", upper=MAX_LENGTH)
+    checked: list[tuple[float, float, int]] = []
+    total = 0.0
     for j, move in enumerate(moves):
         try:
             s, kappa = (float(m) for m in move)
@@ -78,9 +104,18 @@ def from_waypoints(start, moves, speed: float, tolerance: float = 0.01, max_turn
             raise ValueError(f"moves[{j}] must be a pair (s, kappa), got {move!r}") from exc
         if not (np.isfinite(s) and np.isfinite(kappa)):
             raise ValueError(f"moves[{j}] must be finite, got {move!r}")
+        if abs(s) > MAX_LENGTH:
+            raise ValueError(f"moves[{j}] has arc length |s| > MAX_LENGTH = {MAX_LENGTH:g} m, got {move!r}")
         if abs(s) < 1e-12:
             continue
-        m = max(1, int(np.ceil(abs(kappa * s) / max_turn - 1e-12)))
+        count = max(1.0, np.ceil(abs(kappa * s) / max_turn - 1e-12))  # a float: inf for absurd curvatures
+        total += count
+        if total > MAX_POINTS:
+            raise ValueError(f"max_turn = {max_turn!r} cuts moves[:{j + 1}] into more than MAX_POINTS = "
+                             f"{MAX_POINTS} segments; increase max_turn or use fewer, less curved moves")
+        checked.append((s, kappa, int(count)))
+    pieces: list[tuple[float, float]] = []
+    for s, kappa, m in checked:
         pieces += [(s / m, kappa)] * m
     if not pieces:
         raise ValueError(f"moves must contain at least one move of non-zero length, got {moves!r}")
@@ -124,9 +159,12 @@ def rs_moves(start, goal, turning_radius: float) -> list[tuple[float, float]]:
     """
     import rsplan
 
-    radius = positive(turning_radius, "turning_radius")
-    start = as_finite_array(start, "start", last_dim=3)
-    goal = as_finite_array(goal, "goal", last_dim=3)
+    radius = positive(turning_radius, "turning_radius", upper=MAX_LENGTH)
+    if radius < MIN_TURNING_RADIUS:
+        raise ValueError(f"turning_radius must be at least MIN_TURNING_RADIUS = {MIN_TURNING_RADIUS:g} m, "
+                         f"got {turning_radius!r}")
+    start = _check_pose(start, "start")
+    goal = _check_pose(goal, "goal")
     plan = rsplan.path(tuple(map(float, start)), tuple(map(float, goal)), radius, 0.0, radius / 10,
                        length_tolerance=0.0)
     curvature = {"left": 1.0 / radius, "right": -1.0 / radius, "straight": 0.0}
@@ -139,8 +177,9 @@ def reeds_shepp(start, goal, turning_radius: float, speed: float, tolerance: flo
     """:class:`Path` along the Reeds-Shepp shortest path from start to goal (rsplan), see :func:`from_waypoints`.
 
     Cusps become zero-speed points, arcs longer than ``max_turn`` are cut, the first speed is 0. Raises
-    ValueError when start and goal coincide.
+    ValueError when start and goal coincide, and for arguments beyond the limits of this module.
     """
+    _check_max_turn(max_turn)
     moves = rs_moves(start, goal, turning_radius)
     if not moves:
         raise ValueError(f"start {start!r} and goal {goal!r} coincide: there is no path to follow")

@@ -13,7 +13,7 @@ from collections.abc import Sequence
 import control as ct
 import numpy as np
 
-from nonholo_ctrl._validation import as_finite_array
+from nonholo_ctrl._validation import as_finite_array, integer
 from nonholo_ctrl.blocks._core import sample_time
 from nonholo_ctrl.models.unicycle import Unicycle
 
@@ -34,12 +34,11 @@ def measurement_noise(dt: float = 0.005, sigma=0.05, seed: int = 0, signals: Seq
     sig = np.broadcast_to(sig, (len(signals),)).copy() if sig.ndim == 0 else sig
     if sig.shape != (len(signals),) or np.any(sig < 0):
         raise ValueError(f"sigma must be a non-negative scalar or one value per signal, got {sigma!r}")
-    if int(seed) != seed or seed < 0:
-        raise ValueError(f"seed must be a non-negative integer, got {seed!r}")
+    seed = integer(seed, "seed", minimum=0)
 
     def outfcn(t, x, u, params):
         k = round(float(t) / dt)
-        return np.asarray(u, dtype=float) + sig * np.random.default_rng((int(seed), k)).standard_normal(len(sig))
+        return np.asarray(u, dtype=float) + sig * np.random.default_rng((seed, k)).standard_normal(len(sig))
 
     return ct.nlsys(None, outfcn, inputs=list(signals), outputs=_names(signals, "_meas", outputs),
                     name=name, dt=dt)
@@ -83,9 +82,7 @@ def rate_transition(dt: float = 0.005, factor: int = 10, signals: Sequence[str] 
     the block's states). Outputs default to ``<signal>_held``.
     """
     dt = sample_time(dt)
-    if int(factor) != factor or factor < 1:
-        raise ValueError(f"factor must be a positive integer, got {factor!r}")
-    factor = int(factor)
+    factor = integer(factor, "factor", minimum=1)
 
     def tick(t) -> bool:
         return round(float(t) / dt) % factor == 0

@@ -14,7 +14,7 @@ import numpy as np
 from scipy.integrate import quad
 
 from nonholo_ctrl._validation import as_finite_array, positive
-from nonholo_ctrl.laws.chained_symbolic import chained_law
+from nonholo_ctrl.laws.chained_symbolic import _check_n, chained_law
 
 TWO_PI = 2.0 * math.pi
 
@@ -60,9 +60,10 @@ K_FLOOR = 1e-12
 class ChainedStabilizer:
     """The law (6.32)-(6.33): u1 = k(x(t_i)) f(t), u2 = Gamma(k, t)^T z, for the chained system (6.10).
 
-    ``n`` is the chained dimension (>= 3). ``lambdas`` is lambda_2..lambda_n (a scalar for all). k of (6.57) is
-    computed from the state sampled at the switching times t_i = i * period and held over [t_i, t_{i+1}); the
-    controller state is xc = (k, t_next), t_next the next switching time. ``f`` is None for (6.12) or a sequence
+    ``n`` is the chained dimension, 3 <= n <= MAX_N = 10 (:data:`~nonholo_ctrl.laws.chained_symbolic.MAX_N`;
+    n = 10 derives in about 35 s). ``lambdas`` is lambda_2..lambda_n (a scalar for all). k of (6.57) is computed
+    from the state sampled at the switching times t_i = i * period and held over [t_i, t_{i+1}); the controller
+    state is xc = (k, t_next), t_next the next switching time. ``f`` is None for (6.12) or a sequence
     of callables (f, f', f'', ...) with at least n - 1 entries (u2 needs f up to its (n-2)-th derivative) satisfying
     P1-P4 with period ``period`` (checked numerically for P2-P3); beta of (6.59) is integrated numerically.
     At k = 0 (which (6.57) gives only for x_1 = 0 and z = 0; |k| < K_FLOOR = 1e-12 counts as 0) the auxiliary
@@ -77,7 +78,7 @@ class ChainedStabilizer:
                  f: Sequence[Callable[[float], float]] | None = None, norm: int = 1):
         if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 3:
             raise ValueError(f"n must be an integer >= 3 (the chained dimension), got {n!r}")
-        self.n = int(n)
+        self.n = _check_n(n)  # also n <= MAX_N, before anything of size n is built
         self.n_measurements = self.n
         lam = as_finite_array(lambdas, "lambdas")
         if lam.ndim == 0:

@@ -19,15 +19,25 @@ Symbols: ``f0, f1, ...`` are f and its derivatives, ``lam2..lam<n>`` the gains l
 
 from __future__ import annotations
 
+import numbers
 from dataclasses import dataclass
 from functools import lru_cache
 
 import sympy as sp
 
+#: Largest chained dimension n supported. The derivation time grows about 3-5x per step of n (measured, one core,
+#: cold cache: n = 6 0.2 s, 7 0.7 s, 8 2.3 s, 9 12 s, 10 35 s); n = 11 and 12 end in a RecursionError while Python
+#: compiles the generated code (after minutes), so larger n are refused at once. A car with m trailers needs n = m + 3.
+MAX_N = 10
+
 
 def _check_n(n) -> int:
-    if int(n) != n or n < 3:
+    """n as an int; ValueError naming n unless an integer in [3, MAX_N] (refused before any derivation)."""
+    if isinstance(n, (bool, str, bytes)) or not isinstance(n, numbers.Real) or int(n) != n or n < 3:
         raise ValueError(f"n must be an integer >= 3 (the chained dimension), got {n!r}")
+    if n > MAX_N:
+        raise ValueError(f"n must be at most MAX_N = {MAX_N} (n = 10 derives in about 35 s, larger n exhaust "
+                         f"Python's recursion limit), got {n!r}")
     return int(n)
 
 

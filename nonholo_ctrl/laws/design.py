@@ -7,7 +7,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.optimize import minimize_scalar
 
-from nonholo_ctrl._validation import positive
+from nonholo_ctrl._validation import finite, positive
 
 #: zeta of Lemma 3.2 (3): |b1 - 1| <= zeta |alpha|.
 ZETA = 1.0 + np.pi / 2.0
@@ -45,8 +45,9 @@ def design_gains(T_a: float, T_alpha: float, n_a: float, n_alpha: float) -> Desi
     """
     T_a = positive(T_a, "T_a")
     T_alpha = positive(T_alpha, "T_alpha")
+    n_a, n_alpha = finite(n_a, "n_a"), finite(n_alpha, "n_alpha")
     for name, value in (("n_a", n_a), ("n_alpha", n_alpha)):
-        if not (0.0 < float(value) < 1.0):
+        if not 0.0 < value < 1.0:
             raise ValueError(f"{name} must lie in (0, 1), got {value!r}")
     k = -np.log(n_alpha) / T_alpha
     # T_epsilon < T_a requires epsilon > zeta pi exp(-k T_a).

@@ -15,10 +15,13 @@ from typing import NamedTuple
 import numpy as np
 
 from nonholo_ctrl import geometry as geo
-from nonholo_ctrl._validation import as_finite_array
+from nonholo_ctrl._validation import as_finite_array, positive
 
 #: |theta_d| at or above this counts as "reaching pi" (the point lies on the y-axis of the segment's end point).
 THETA_D_LIMIT = np.pi * (1.0 - 1e-9)
+#: Largest hold time T of (4.17) accepted, in seconds: the stop correction evaluates T^3, and beyond a few days
+#: of holding a speed no path is meant (1e300 would overflow to inf and make v NaN).
+MAX_HOLD_TIME = 1e6
 
 
 class Sequence(NamedTuple):
@@ -47,6 +50,23 @@ def as_sequence(points, speeds, tolerances) -> Sequence:
             raise ValueError(f"{name} must have n - 1 = {n - 1} entries (one per point p_1..p_{n - 1}), "
                              f"got {arr.shape[0]}")
     return Sequence(points, speeds, tolerances)
+
+
+def check_hold_time(hold_time) -> float:
+    """The hold time T of (4.17) in seconds as a float; ValueError unless 0 < T <= :data:`MAX_HOLD_TIME`."""
+    return positive(hold_time, "hold_time", upper=MAX_HOLD_TIME)
+
+
+def path_parts(path, name: str = "path") -> tuple:
+    """(points, speeds, tolerances, dwell) of a :class:`nonholo_ctrl.paths.Path`-like object (dwell may be None).
+
+    TypeError naming ``name`` when ``path`` lacks the attributes points, speeds and tolerances (e.g. None).
+    """
+    missing = [a for a in ("points", "speeds", "tolerances") if not hasattr(path, a)]
+    if missing:
+        raise TypeError(f"{name} must be a nonholo_ctrl.paths.Path (with points, speeds, tolerances), "
+                        f"got {path!r} without {', '.join(missing)}")
+    return path.points, path.speeds, path.tolerances, getattr(path, "dwell", None)
 
 
 def arc_lengths(points) -> np.ndarray:
