@@ -9,7 +9,7 @@ import pytest
 import sympy as sp
 from scipy.integrate import solve_ivp
 
-from nonholo_ctrl.experiments.chapter6 import envelope_rate, thesis_run, tmw_run
+from nonholo_ctrl.experiments.chapter6 import envelope_rate, switching_rates, thesis_run, tmw_run
 from nonholo_ctrl.laws.chained import ChainedStabilizer, default_f, eta_default, p4_constants
 from nonholo_ctrl.laws.chained_symbolic import chained_law, chained_law_literal
 from nonholo_ctrl.laws.teel_murray_walsh import TeelMurrayWalsh
@@ -155,18 +155,35 @@ def test_thesis_run_and_tmw_baseline(record_property):
     assert x60_tmw < np.linalg.norm(rt.states[0])  # TMW does converge, slowly
 
 
+def _switching_ratio(n: int, n_starts: int, t_final: float, t_start: float, record_property) -> np.ndarray:
+    """Run n_starts random starts; return the z norms and assert the rate ratio of Theorem 6.2 is near 2(n-2)."""
+    rng = np.random.default_rng(n)
+    q0 = rng.uniform(-0.5, 0.5, (n_starts, n))
+    r = simulate(ChainedSystem(n), ChainedStabilizer(n), q0, t_final, 0.01, method="euler")
+    rate_z, rate_x1 = switching_rates(r.time, r.states, t_start=t_start)
+    ratio = rate_z / rate_x1
+    record_property("rates", (rate_z.tolist(), rate_x1.tolist()))
+    print(f"n = {n}: rates ||z(t_i)||_1 {rate_z.round(3)}, |x1(t_i)| {rate_x1.round(3)} /s, ratios {ratio.round(2)}")
+    assert np.all(rate_z > 0.1) and np.all(rate_x1 > 0.0)
+    return np.linalg.norm(r.states[..., 1:], axis=-1), ratio
+
+
+@pytest.mark.parametrize("n", [5, 6])
+def test_higher_dimensions_converge_quick(n, record_property):
+    """Fast version of the slow study below: 2 starts, 60 s; x1 already converges at about rate_z / (2(n-2))."""
+    z, ratio = _switching_ratio(n, 2, 60.0, 20.0, record_property)
+    assert np.all(z[-1] < 1e-3 * z[0])
+    assert np.all(np.abs(ratio / (2 * (n - 2)) - 1.0) < 0.2)
+
+
+@pytest.mark.slow
 @pytest.mark.parametrize("n", [5, 6])
 def test_higher_dimensions_converge(n, record_property):
-    rng = np.random.default_rng(n)
-    q0 = rng.uniform(-0.5, 0.5, (6, n))
-    r = simulate(ChainedSystem(n), ChainedStabilizer(n), q0, 120.0, 0.01, method="euler", record_every=10)
-    z = np.linalg.norm(r.states[..., 1:], axis=-1)
+    """Theorem 6.2 at chained dimensions 5, 6: z below 1e-6 by 120 s; at the switching instants the rate of x1
+    is that of ||z|| divided by 2(n - 2) (to 10 %) once k is unsaturated (6.66)."""
+    z, ratio = _switching_ratio(n, 6, 120.0, 40.0, record_property)
     assert z[-1].max() < 1e-6
-    rate_z = np.mean([envelope_rate(r.time, z[:, b], t_start=40.0) for b in range(6)])
-    rate_x1 = np.mean([envelope_rate(r.time, np.abs(r.states[:, b, 0]), t_start=40.0) for b in range(6)])
-    record_property("rates", (rate_z, rate_x1))
-    print(f"n = {n}: rate ||z|| {rate_z:.3f}, rate |x1| {rate_x1:.3f} /s")
-    assert rate_x1 < rate_z / 2  # Theorem 6.2: x1 follows G(||z||) = kappa ||z||^(1/(2(n-2)))
+    assert np.all(np.abs(ratio / (2 * (n - 2)) - 1.0) < 0.1)
 
 
 def test_tmw_law_values():

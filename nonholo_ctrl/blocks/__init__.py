@@ -5,6 +5,11 @@ parameters of all subsystems of an interconnection into one namespace. Output fu
 for any input (python-control first evaluates them with every interconnection input at zero). python-control
 refuses to connect systems with different sampling periods: build all blocks with the fastest period and use
 :func:`rate_transition` for slower controllers.
+
+One block per thread: python-control stores the parameters of the simulation in progress on the system object
+(``input_output_response(sys, ..., params=...)`` sets them on ``sys`` and its subsystems), so two threads that
+simulate the same block or diagram at the same time overwrite each other's parameters. Call the factory once per
+thread (or process) instead of sharing a block.
 """
 
 from nonholo_ctrl.blocks.controllers import (

@@ -36,6 +36,35 @@ def envelope_rate(time: np.ndarray, values: np.ndarray, period: float = 2.0 * ma
     return float(-np.polyfit(mids, np.log(peaks), 1)[0])
 
 
+def switching_rates(time: np.ndarray, states: np.ndarray, period: float = 2.0 * math.pi,
+                    t_start: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
+    """Exponential rates of ||z(t_i)||_1 and |x1(t_i)| at the switching instants t_i = i * period > t_start.
+
+    The law latches k at the first sample at or after each t_i; that sample is used (``states`` recorded at every
+    step, shape (M, ..., n)). Least squares on the logarithms; returns (rate_z, rate_x1), each of shape (...,).
+    This is the quantity of Theorem 6.2 and (6.66): x1(t_{i+1}) = -+kappa ||z(t_i)||^(1/(2(n-2))) once k is
+    unsaturated, so rate_z / rate_x1 tends to 2(n - 2). (The per-period maxima of ||z|| decay more slowly: inside
+    a period x2 is driven by the terms x_j / k^(j-2) of u2, so :func:`envelope_rate` gives smaller ratios.)
+    """
+    time = np.asarray(time)
+    states = np.asarray(states)
+    first = math.ceil(t_start / period - 1e-9)
+    t_i = np.arange(first, math.floor(time[-1] / period + 1e-9) + 1) * period
+    idx = np.searchsorted(time, t_i - 1e-9 * max(1.0, time[-1]))
+    idx = idx[idx < len(time)]
+    if idx.size < 2:
+        raise ValueError("switching_rates needs at least two switching instants after t_start")
+    z = np.abs(states[idx, ..., 1:]).sum(axis=-1)
+    x1 = np.abs(states[idx, ..., 0])
+    t = time[idx]
+
+    def rate(v: np.ndarray) -> np.ndarray:
+        logs = np.log(np.maximum(v, 1e-300)).reshape(len(t), -1)
+        return -np.polyfit(t, logs, 1)[0].reshape(v.shape[1:])
+
+    return rate(z), rate(x1)
+
+
 def thesis_run(t_final: float = 60.0) -> SimulationResult:
     """The n = 4 run of section 6.7: K = 2, kappa = 3, lambda = 1, period 2 pi, Euler, dt = 0.05."""
     return simulate(ChainedSystem(4), ChainedStabilizer(4), THESIS_X0, t_final, THESIS_DT, method="euler")
@@ -111,8 +140,7 @@ def run(outdir: Path, quick: bool, progress: Callable[[str], None]) -> list[str]
     progress("thesis run n = 4 (Figures 6.2-6.6)")
     r = thesis_run(60.0)
     z = np.linalg.norm(r.states[:, 1:], axis=1)
-    rate_z = envelope_rate(r.time, z)
-    rate_x1 = envelope_rate(r.time, np.abs(r.states[:, 0]))
+    sw_z, sw_x1 = switching_rates(r.time, r.states, t_start=20.0)
     specs = [("fig6_02_z.png", [1, 2, 3], "z = (x2, x3, x4)"), ("fig6_03_x1.png", [0], "x1")]
     for name, cols, label in specs:
         fig, ax = plots.new_figure()
@@ -132,8 +160,9 @@ def run(outdir: Path, quick: bool, progress: Callable[[str], None]) -> list[str]
     norm_exp = float(np.linalg.norm(r.states[-1]))
     norm_tmw = float(np.linalg.norm(rt.states[i60]))
     lines += [
-        f"- n = 4, x(0) = {THESIS_X0}, Euler dt = {THESIS_DT}: ||x(60)|| = {norm_exp:.3g}; per-period envelope rate "
-        f"of ||z|| {rate_z:.3f} /s, of |x1| {rate_x1:.3f} /s (Theorem 6.2 predicts x1 slower, gamma = gamma_z / 4).",
+        f"- n = 4, x(0) = {THESIS_X0}, Euler dt = {THESIS_DT}: ||x(60)|| = {norm_exp:.3g}; rates at the switching "
+        f"instants t > 20: ||z(t_i)||_1 {float(sw_z):.3f} /s, |x1(t_i)| {float(sw_x1):.3f} /s (ratio "
+        f"{float(sw_z / sw_x1):.1f}; Theorem 6.2: 2(n-2) = 4).",
         f"- Teel-Murray-Walsh from the same start: ||x(60)|| = {norm_tmw:.3g} ({norm_tmw / norm_exp:.0f} x larger), "
         f"||x(100)|| = {float(np.linalg.norm(rt.states[-1])):.3g}.",
         f"- peak |u1|, |u2|: exponential law {np.abs(r.inputs).max(0).round(3).tolist()}, "
@@ -146,16 +175,21 @@ def run(outdir: Path, quick: bool, progress: Callable[[str], None]) -> list[str]
     t_high = 60.0 if quick else 120.0
     for n in (5, 6):
         q0 = rng.uniform(-0.5, 0.5, (n_starts, n))
-        rh = simulate(ChainedSystem(n), ChainedStabilizer(n), q0, t_high, 0.01, method="euler", record_every=10)
+        rh = simulate(ChainedSystem(n), ChainedStabilizer(n), q0, t_high, 0.01, method="euler")
         zh = np.linalg.norm(rh.states[..., 1:], axis=-1)
         x1h = np.abs(rh.states[..., 0])
-        rz = [envelope_rate(rh.time, zh[:, b], t_start=t_high / 3) for b in range(n_starts)]
-        rx = [envelope_rate(rh.time, x1h[:, b], t_start=t_high / 3) for b in range(n_starts)]
+        rz, rx = switching_rates(rh.time, rh.states, t_start=t_high / 3)
+        above = zh >= 1e-6
+        t_small = [float(rh.time[np.nonzero(above[:, b])[0][-1] + 1]) for b in range(n_starts)
+                   if not above[-1, b] and above[:, b].any()]
+        small = (f"||z|| < 1e-6 from t = {min(t_small):.1f}-{max(t_small):.1f} s" if len(t_small) == n_starts
+                 else f"||z|| < 1e-6 at the end for {len(t_small)} of {n_starts} starts")
         lines.append(
             f"- n = {n}, {n_starts} starts in [-0.5, 0.5]^{n}, Euler dt = 0.01, t = {t_high:g}: max ||z|| = "
-            f"{zh[-1].max():.2g}, max |x1| = {x1h[-1].max():.2g}; rates (t > {t_high / 3:g}) ||z|| "
-            f"{np.mean(rz):.3f}, |x1| {np.mean(rx):.3f} /s (ratio {np.mean(rz) / np.mean(rx):.1f}; "
-            f"2(n-2) = {2 * (n - 2)})."
+            f"{zh[-1].max():.2g}, max |x1| = {x1h[-1].max():.2g}, {small}; rates at the switching instants "
+            f"t > {t_high / 3:g}: ||z(t_i)||_1 {np.mean(rz):.3f} /s, |x1(t_i)| {np.mean(rx):.3f} /s (ratio "
+            f"{np.mean(rz) / np.mean(rx):.1f}, per start {np.min(rz / rx):.1f}-{np.max(rz / rx):.1f}; "
+            f"Theorem 6.2: 2(n-2) = {2 * (n - 2)})."
         )
 
     progress("parking a car with 1 and 2 trailers")
