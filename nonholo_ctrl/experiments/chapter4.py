@@ -65,6 +65,10 @@ def _draw_points(ax, points: np.ndarray) -> None:
     ax.quiver(points[:, 0], points[:, 1], np.cos(points[:, 2]), np.sin(points[:, 2]), angles="xy",
               scale_units="xy", scale=6.0, width=0.004, color="tab:red", zorder=3)
     ax.plot(points[:, 0], points[:, 1], "o", color="tab:red", ms=4, label="points $p_i$")
+    # quiver does not enlarge the data limits: include the arrow tips so no arrow is clipped at the edge
+    tips = points[:, :2] + np.stack([np.cos(points[:, 2]), np.sin(points[:, 2])], axis=-1) / 6.0
+    ax.update_datalim(np.concatenate([points[:, :2], tips]))
+    ax.autoscale_view()
 
 
 def run(outdir: FsPath, quick: bool, progress: Callable[[str], None]) -> list[str]:
@@ -85,13 +89,13 @@ def run(outdir: FsPath, quick: bool, progress: Callable[[str], None]) -> list[st
     ax.set_title("Fig. 4.4: corridor, q0 = (0.9, 0.9, 0.5)")
     plots.save(fig, outdir, "fig4_04_corridor_path.png")
     fig, ax = plots.new_figure(width=6.0, height=3.5)
-    plots.plot_time(ax, r.time, m["alpha"], r"$\alpha$")
+    plots.plot_time(ax, r.time, m["alpha"], r"$\alpha$ [rad]")
     ax.set_xlim(0, min(t_corr, 30.0))
     ax.set_title(r"Fig. 4.5: orientation error $\alpha(t)$")
     plots.save(fig, outdir, "fig4_05_alpha.png")
     fig, axes = plots.new_figure(2, 1, width=6.0, height=5.0, sharex=True)
-    plots.plot_time(axes[0], r.time, r.inputs[:, 0], "v")
-    plots.plot_time(axes[1], r.time, r.inputs[:, 1], r"$\omega$")
+    plots.plot_time(axes[0], r.time, r.inputs[:, 0], "v [m/s]")
+    plots.plot_time(axes[1], r.time, r.inputs[:, 1], r"$\omega$ [rad/s]")
     axes[1].set_xlim(0, min(t_corr, 30.0))
     axes[0].set_title("Fig. 4.6: tangential and angular velocity")
     plots.save(fig, outdir, "fig4_06_inputs.png")
@@ -123,8 +127,9 @@ def run(outdir: FsPath, quick: bool, progress: Callable[[str], None]) -> list[st
     axes[0].plot(path.points[path.cusps, 0], path.points[path.cusps, 1], "s", color="k", ms=6, label="cusps")
     axes[0].legend(loc="best", fontsize=8)
     axes[0].set_title("Parallel parking (rsplan, turning radius 1)")
-    plots.plot_time(axes[1], rr.time, v, "v / omega", label="v")
-    plots.plot_time(axes[1], rr.time, rr.inputs[:, 1], "v / omega", label=r"$\omega$")
+    plots.plot_time(axes[1], rr.time, v, r"v [m/s], $\omega$ [rad/s]", label="v")
+    plots.plot_time(axes[1], rr.time, rr.inputs[:, 1], r"v [m/s], $\omega$ [rad/s]", label=r"$\omega$")
+    axes[1].set_title("inputs")
     axes[1].legend()
     plots.save(fig, outdir, "fig4_rs_parallel_parking.png")
     lines.append(
@@ -147,8 +152,8 @@ def run(outdir: FsPath, quick: bool, progress: Callable[[str], None]) -> list[st
     plots.plot_path(axes[0], rp.states, label="wheel gains (1.2, 1), from p1", color="tab:green", lw=0.8)
     axes[0].legend(loc="lower center", fontsize=8)
     axes[0].set_title("Corridor with measurement noise / unbalanced wheels")
-    plots.plot_time(axes[1], rn.time, rn.inputs[:, 0], "v", label=f"noise {noise}")
-    plots.plot_time(axes[1], rp.time, rp.inputs[:, 0], "v", label="wheel gains, from p1")
+    plots.plot_time(axes[1], rn.time, rn.inputs[:, 0], "v [m/s]", label=f"noise {noise}")
+    plots.plot_time(axes[1], rp.time, rp.inputs[:, 0], "v [m/s]", label="wheel gains, from p1")
     axes[1].legend(fontsize=8)
     plots.save(fig, outdir, "fig4_corridor_noise_wheels.png")
     lines += [

@@ -113,22 +113,32 @@ def parking_figure(outdir: Path, name: str, result: SimulationResult, stab: Trai
     ax.set_title(title)
     names = stab.plant.state_names
     for i in range(stab.plant.n_states):
-        plots.plot_time(axes[1], result.time, result.states[:, i], "state", label=names[i])
+        plots.plot_time(axes[1], result.time, result.states[:, i], "x, y [m]; theta_i [rad]", label=names[i])
     axes[1].legend(loc="best", fontsize=8, ncol=3)
+    axes[1].set_title("states")
     return plots.save(fig, outdir, name)
 
 
-def _path_and_inputs(r, outdir: Path, path_name: str, u1_name: str, u2_name: str) -> None:
+#: Axis units of the chained system (6.10) of section 6.7: its coordinates are dimensionless, time in seconds.
+CHAINED_UNIT, CHAINED_INPUT_UNIT = "[-]", "[1/s]"
+
+
+def _path_and_inputs(r, outdir: Path, names: tuple[str, str, str], figures: tuple[str, str, str], law: str) -> None:
     """The (x1, x4) "parking" path and the two inputs of a chained run (Figures 6.4-6.6, 6.8-6.10)."""
+    path_name, u1_name, u2_name = names
     fig, ax = plots.new_figure()
     ax.plot(r.states[:, 0], r.states[:, 3])
-    ax.set_xlabel("x = x1")
-    ax.set_ylabel("y = x4")
+    plots.mark_start(ax, r.states[0, 0], r.states[0, 3])
+    ax.set_xlabel(f"x1 {CHAINED_UNIT}")
+    ax.set_ylabel(f"x4 {CHAINED_UNIT}")
+    ax.legend(loc="best")
     ax.grid(True, alpha=0.3)
+    ax.set_title(f"Fig. {figures[0]}: {law}, path (x1, x4)")
     plots.save(fig, outdir, path_name)
-    for name, c in ((u1_name, 0), (u2_name, 1)):
+    for name, c, number in ((u1_name, 0, figures[1]), (u2_name, 1, figures[2])):
         fig, ax = plots.new_figure()
-        plots.plot_time(ax, r.time, r.inputs[:, c], f"u{c + 1}")
+        plots.plot_time(ax, r.time, r.inputs[:, c], f"u{c + 1} {CHAINED_INPUT_UNIT}")
+        ax.set_title(f"Fig. {number}: {law}, input u{c + 1}")
         plots.save(fig, outdir, name)
 
 
@@ -139,24 +149,27 @@ def run(outdir: Path, quick: bool, progress: Callable[[str], None]) -> list[str]
 
     progress("thesis run n = 4 (Figures 6.2-6.6)")
     r = thesis_run(60.0)
-    z = np.linalg.norm(r.states[:, 1:], axis=1)
     sw_z, sw_x1 = switching_rates(r.time, r.states, t_start=20.0)
-    specs = [("fig6_02_z.png", [1, 2, 3], "z = (x2, x3, x4)"), ("fig6_03_x1.png", [0], "x1")]
-    for name, cols, label in specs:
+    specs = [("fig6_02_z.png", [1, 2, 3], "x2, x3, x4", "6.2"), ("fig6_03_x1.png", [0], "x1", "6.3")]
+    for name, cols, label, number in specs:
         fig, ax = plots.new_figure()
         for c in cols:
-            plots.plot_time(ax, r.time, r.states[:, c], label, label=f"x{c + 1}")
+            plots.plot_time(ax, r.time, r.states[:, c], f"{label} {CHAINED_UNIT}", label=f"x{c + 1}")
         ax.legend()
+        ax.set_title(f"Fig. {number}: exponential law (n = 4), {label}")
         plots.save(fig, outdir, name)
-    _path_and_inputs(r, outdir, "fig6_04_path.png", "fig6_05_u1.png", "fig6_06_u2.png")
+    _path_and_inputs(r, outdir, ("fig6_04_path.png", "fig6_05_u1.png", "fig6_06_u2.png"), ("6.4", "6.5", "6.6"),
+                     "exponential law")
 
     progress("Teel-Murray-Walsh baseline (Figures 6.7-6.10)")
     rt = tmw_run(100.0)
     i60 = round(60.0 / THESIS_DT)
     fig, ax = plots.new_figure()
-    plots.plot_time(ax, rt.time, rt.states[:, 3], "x4")
+    plots.plot_time(ax, rt.time, rt.states[:, 3], f"x4 {CHAINED_UNIT}")
+    ax.set_title("Fig. 6.7: Teel-Murray-Walsh, x4")
     plots.save(fig, outdir, "fig6_07_tmw_x4.png")
-    _path_and_inputs(rt, outdir, "fig6_08_tmw_path.png", "fig6_09_tmw_u1.png", "fig6_10_tmw_u2.png")
+    _path_and_inputs(rt, outdir, ("fig6_08_tmw_path.png", "fig6_09_tmw_u1.png", "fig6_10_tmw_u2.png"),
+                     ("6.8", "6.9", "6.10"), "Teel-Murray-Walsh")
     norm_exp = float(np.linalg.norm(r.states[-1]))
     norm_tmw = float(np.linalg.norm(rt.states[i60]))
     lines += [
