@@ -4,6 +4,7 @@
 #   bash run.sh test [PYTEST ARGS]        the default test suite (what CI runs)
 #   bash run.sh slow                      the long studies marked 'slow'
 #   bash run.sh bench posture [OUTDIR]    benchmarks
+#   bash run.sh readme [--check] [--timings] [SOURCE ...]   rerun the commands the README quotes, rewrite its numbers
 set -euo pipefail
 cd "$(dirname "$0")"
 venv="${NONHOLO_VENV:-.venv}"
@@ -24,5 +25,6 @@ case "$job" in
     test)  exec "$venv/bin/python" -m pytest -q "$@" ;;
     slow)  exec "$venv/bin/python" -m pytest -q -m slow "$@" ;;
     bench) exec "$venv/bin/nonholo-ctrl" bench "$@" ;;
-    *) echo "usage: bash run.sh demo|test|slow|bench ..." >&2; exit 2 ;;
+    readme) exec "$venv/bin/python" tests/readme_numbers.py "$@" ;;
+    *) echo "usage: bash run.sh demo|test|slow|bench|readme ..." >&2; exit 2 ;;
 esac
