@@ -35,7 +35,7 @@ import numpy as np
 from nonholo_ctrl import geometry as geo
 from nonholo_ctrl._validation import as_finite_array, non_negative, positive
 from nonholo_ctrl.laws.circle import DEADBAND, TERMINAL, heading_only, terminal_flag
-from nonholo_ctrl.laws.path_validation import arc_lengths, validate_sequence
+from nonholo_ctrl.laws.path_validation import arc_lengths, check_hold_time, path_parts, validate_sequence
 from nonholo_ctrl.protocol import Law
 from nonholo_ctrl.spec import STRUCTURAL, Defaults, LawSpec, Signal, names, param_table
 from nonholo_ctrl.spec import Param as P
@@ -89,7 +89,7 @@ class PathFollower(Law):
         self.gamma = positive(gamma, "gamma")
         self.k = positive(k, "k")
         self.lam = positive(lam, "lam")
-        self.hold_time = positive(hold_time, "hold_time")
+        self.hold_time = check_hold_time(hold_time)
         self.deadband = non_negative(deadband, "deadband")
         self.terminal_tolerance = non_negative(terminal_tolerance, "terminal_tolerance")
         self.state_names = names(STATE) + (("terminal",) if self.terminal_tolerance > 0.0 else ())
@@ -123,9 +123,8 @@ class PathFollower(Law):
     @classmethod
     def from_path(cls, path, **gains) -> PathFollower:
         """Follower of a :class:`nonholo_ctrl.paths.Path` (points, speeds, tolerances, dwell)."""
-        if not all(hasattr(path, a) for a in ("points", "speeds", "tolerances")):
-            raise TypeError(f"path must be a nonholo_ctrl.paths.Path (points, speeds, tolerances), got {path!r}")
-        return cls(path.points, path.speeds, path.tolerances, dwell=getattr(path, "dwell", None), **gains)
+        points, speeds, tolerances, dwell = path_parts(path)
+        return cls(points, speeds, tolerances, dwell=dwell, **gains)
 
     @property
     def n_points(self) -> int:
