@@ -9,17 +9,14 @@ from pathlib import Path
 
 import numpy as np
 
-from nonholo_ctrl.geometry import wrap_angle
 from nonholo_ctrl.laws.baselines import PolarStabilizer, PometStabilizer
 from nonholo_ctrl.laws.circle import CircleStabilizer
+from nonholo_ctrl.metrics import CHATTER_WINDOW, TOLERANCE, posture_metrics, sign_change_counts
 from nonholo_ctrl.models.unicycle import Unicycle
 from nonholo_ctrl.simulate import SimulationResult, simulate
 
-TOLERANCE = 1e-3
 HORIZON = 60.0
 DT = 0.001
-#: Two sign changes of v closer than this count as chattering, not as cusps.
-CHATTER_WINDOW = 0.1
 
 
 def suite() -> dict[str, tuple[float, float, float]]:
@@ -67,39 +64,21 @@ class PostureMetrics:
 
 
 def sign_changes(time: np.ndarray, v: np.ndarray, window: float = CHATTER_WINDOW) -> tuple[int, int]:
-    """(cusps, chattering): sign changes of v (zeros skipped); changes within ``window`` of a neighbour chatter."""
-    nz = v != 0.0
-    t, s = time[nz], np.sign(v[nz])
-    times = t[1:][s[1:] != s[:-1]]
-    if times.size == 0:
-        return 0, 0
-    gaps = np.diff(times)
-    close = np.zeros(times.size, dtype=bool)
-    close[1:] |= gaps < window
-    close[:-1] |= gaps < window
-    return int(np.count_nonzero(~close)), int(np.count_nonzero(close))
+    """(cusps, chattering) of one run: sign changes of v (zeros skipped); changes within ``window`` of a neighbour
+    chatter (:func:`nonholo_ctrl.metrics.sign_change_counts` for a single run)."""
+    cusps, chatter = sign_change_counts(time, v, window)
+    return int(cusps), int(chatter)
 
 
 def metrics(law: str, names: list[str], res: SimulationResult) -> list[PostureMetrics]:
     """Benchmark rows for a batched run (batch axis = the starts in ``names``)."""
-    dt = res.dt
-    pos = np.hypot(res.states[..., 0], res.states[..., 1])
-    head = np.abs(wrap_angle(res.states[..., 2]))
-    ok = (pos < TOLERANCE) & (head < TOLERANCE)
+    m = posture_metrics(res, Unicycle.state_names, TOLERANCE, CHATTER_WINDOW)
     rows = []
     for j, name in enumerate(names):
-        bad = np.nonzero(~ok[:, j])[0]
-        if bad.size == 0:
-            settle = 0.0
-        elif bad[-1] == ok.shape[0] - 1:
-            settle = float("nan")
-        else:
-            settle = float(res.time[bad[-1] + 1])
-        v, w = res.inputs[:-1, j, 0], res.inputs[:-1, j, 1]
-        cusps, chatter = sign_changes(res.time[:-1], v)
         rows.append(PostureMetrics(
-            law, name, settle, float(np.sum(np.abs(v)) * dt), cusps, chatter, float(np.sum(v**2 + w**2) * dt),
-            float(np.abs(v).max()), float(np.abs(w).max()), float(pos[-1, j]), float(head[-1, j]),
+            law, name, float(m["settle_time"][j]), float(m["path_length"][j]), int(m["cusps"][j]),
+            int(m["chatter"][j]), float(m["effort"][j]), float(m["peak_v"][j]), float(m["peak_omega"][j]),
+            float(m["final_position_error"][j]), float(m["final_heading_error"][j]),
         ))
     return rows
 
