@@ -58,7 +58,7 @@ def errors(states: np.ndarray, state_names, goal=None) -> tuple[np.ndarray, np.n
     """
     states = np.asarray(states, dtype=float)
     names = tuple(state_names)
-    if names[:3] != ("x", "y", "theta"):
+    if names[:2] != ("x", "y") or len(names) < 3 or not names[2].startswith("theta"):
         return np.linalg.norm(states, axis=-1), np.zeros(states.shape[:-1])
     g = np.zeros(3) if goal is None else np.asarray(goal, dtype=float)
     pos = np.hypot(states[..., 0] - g[..., 0], states[..., 1] - g[..., 1])
@@ -67,17 +67,17 @@ def errors(states: np.ndarray, state_names, goal=None) -> tuple[np.ndarray, np.n
     return pos, head
 
 
-def posture_metrics(res, state_names, tolerance: float = TOLERANCE,
-                    chatter_window: float = CHATTER_WINDOW) -> dict[str, np.ndarray]:
+def posture_metrics(res, state_names, tolerance: float = TOLERANCE, chatter_window: float = CHATTER_WINDOW,
+                    goal=None) -> dict[str, np.ndarray]:
     """The posture-benchmark metrics of a run ``res`` (a SimulationResult), one array of shape batch per name in
     :data:`METRIC_NAMES`.
 
     ``settle_time`` is the first recorded time after which the position and heading errors (see :func:`errors`,
-    against the run's ``references`` where there are any) both stay below ``tolerance`` (NaN if they are not
-    below it at the end); path length ∫|v|dt, effort ∫(|u|²)dt and the peaks use the held inputs; cusps are sign
-    changes of the first input (see :func:`sign_change_counts`).
+    against the run's ``references`` where there are any, else ``goal`` or the origin) both stay below
+    ``tolerance`` (NaN if they are not below it at the end); path length ∫|v|dt, effort ∫(|u|²)dt and the peaks
+    use the held inputs; cusps are sign changes of the first input (see :func:`sign_change_counts`).
     """
-    pos, head = errors(res.states, state_names, res.references)
+    pos, head = errors(res.states, state_names, goal if res.references is None else res.references)
     ok = (pos < tolerance) & (head < tolerance)
     m = ok.shape[0]
     rows = np.arange(m).reshape((-1,) + (1,) * (ok.ndim - 1))

@@ -1,0 +1,247 @@
+"""Campaign specifications: the dataclasses, loading from TOML and validation before any task runs."""
+
+from __future__ import annotations
+
+import itertools
+import json
+import math
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import tomllib
+
+from nonholo_ctrl.campaign import components
+from nonholo_ctrl.simulate import METHODS
+
+#: Grid axes that are not law or plant parameters.
+NOISE, SEED = "noise", "seed"
+START_KINDS = ("box", "ring", "file")
+
+
+class SpecError(ValueError):
+    """A campaign specification that cannot run; the message is one line naming the bad entry."""
+
+
+@dataclass(frozen=True)
+class StartSpec:
+    """A distribution of starts: ``kind`` "box" (uniform in [low, high] per state), "ring" ((x, y) uniform in
+    the annulus radius[0] <= r <= radius[1], heading uniform in ``heading``, further angle states equal to the
+    heading, other states 0) or "file" (a .npy or .csv array of shape (n, n_states) at ``path``)."""
+
+    kind: str = "ring"
+    n: int = 100
+    low: tuple = ()
+    high: tuple = ()
+    radius: tuple = (1.0, 1.0)
+    heading: tuple = (-math.pi, math.pi)
+    path: str = ""
+
+
+@dataclass(frozen=True)
+class CampaignSpec:
+    """A campaign: ``law`` and ``plant`` (registry names) with fixed parameters, a ``grid`` of swept values
+    (keys "law.<param>", "plant.<param>", "noise" (measurement σ) and "seed" (noise replicates)), the starts,
+    horizon and dt, the integration ``method``, the campaign ``seed``, the starts per task (``chunk``), the
+    convergence ``tolerance``, ``record_every`` and the Dask ``retries`` per task."""
+
+    law: str
+    plant: str = ""
+    law_params: dict = field(default_factory=dict)
+    plant_params: dict = field(default_factory=dict)
+    grid: dict = field(default_factory=dict)
+    starts: StartSpec = field(default_factory=StartSpec)
+    horizon: float = 20.0
+    dt: float = 0.005
+    method: str = "exact"
+    seed: int = 0
+    chunk: int = 100
+    tolerance: float = 1e-3
+    record_every: int = 1
+    retries: int = 3
+    name: str = "campaign"
+
+    def axes(self) -> list[str]:
+        """The grid axes in their order (the last varies fastest)."""
+        return list(self.grid)
+
+    def cells(self) -> list[dict]:
+        """Every grid cell as {axis: value}, in row-major order of the grid."""
+        axes = self.axes()
+        return [dict(zip(axes, values, strict=True)) for values in itertools.product(*(self.grid[a] for a in axes))]
+
+    def n_chunks(self) -> int:
+        """Tasks per cell."""
+        return -(-self.starts.n // self.chunk)
+
+    def to_json(self) -> str:
+        """A canonical JSON text of the spec (what a campaign directory records)."""
+        return json.dumps(asdict(self), sort_keys=True, default=list)
+
+
+def _tuples(value):
+    """TOML arrays -> tuples (hashable, as the constructors' tuple defaults)."""
+    if isinstance(value, list):
+        return tuple(_tuples(v) for v in value)
+    return value
+
+
+def cell_parts(cell: dict) -> tuple[dict, dict, object, int]:
+    """(law parameters, plant parameters, noise sigma, seed) of one cell's grid values."""
+    law, plant = {}, {}
+    for key, value in cell.items():
+        group, _, name = key.partition(".")
+        if group == "law":
+            law[name] = value
+        elif group == "plant":
+            plant[name] = value
+    return law, plant, cell.get(NOISE, 0.0), int(cell.get(SEED, 0))
+
+
+def _number(value, name: str, positive: bool = True) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+        raise SpecError(f"{name} must be a finite number, got {value!r}")
+    if positive and value <= 0:
+        raise SpecError(f"{name} must be positive, got {value!r}")
+    return float(value)
+
+
+def _count(value, name: str) -> int:
+    if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+        raise SpecError(f"{name} must be a positive integer, got {value!r}")
+    return value
+
+
+def _check_param(group: str, name: str, known: dict, value) -> None:
+    if name not in known:
+        raise SpecError(f"unknown {group} parameter {name!r}; known: {', '.join(known)}")
+    bounds = known[name].bounds
+    if bounds and isinstance(value, (int, float)) and not isinstance(value, bool):
+        lo, hi = bounds
+        if (lo is not None and value <= lo) or (hi is not None and value >= hi):
+            raise SpecError(f"{group}.{name} = {value!r} is outside its bounds {bounds}")
+
+
+def _check_noise(value) -> None:
+    sigmas = value if isinstance(value, tuple) else (value,)
+    for s in sigmas:
+        if _number(s, "grid.noise", positive=False) < 0:
+            raise SpecError(f"grid.noise must be >= 0, got {value!r}")
+
+
+def validate(spec: CampaignSpec) -> CampaignSpec:
+    """Check ``spec`` completely (names, numbers, every cell's law and plant can be built, the starts) and return
+    it with the default plant filled in; raise :class:`SpecError` with one line on the first problem."""
+    try:
+        law_known = components.law_params(spec.law)
+        plants = components.law_plants(spec.law)
+    except ValueError as exc:
+        raise SpecError(str(exc)) from None
+    plant = spec.plant or plants[0]
+    if plant not in plants:
+        raise SpecError(f"plant {plant!r} is not driven by law {spec.law!r}; use one of {', '.join(plants)}")
+    plant_known = components.plant_params(plant)
+    _number(spec.horizon, "horizon")
+    _number(spec.dt, "dt")
+    if spec.dt > spec.horizon:
+        raise SpecError(f"dt ({spec.dt!r}) must not exceed the horizon ({spec.horizon!r})")
+    _number(spec.tolerance, "tolerance")
+    if spec.method not in METHODS:
+        raise SpecError(f"method must be one of {METHODS}, got {spec.method!r}")
+    _count(spec.chunk, "chunk")
+    _count(spec.record_every, "record_every")
+    if isinstance(spec.seed, bool) or not isinstance(spec.seed, int) or spec.seed < 0:
+        raise SpecError(f"seed must be a non-negative integer, got {spec.seed!r}")
+    if isinstance(spec.retries, bool) or not isinstance(spec.retries, int) or spec.retries < 0:
+        raise SpecError(f"retries must be a non-negative integer, got {spec.retries!r}")
+    for name, value in spec.law_params.items():
+        _check_param("law", name, law_known, value)
+    for name, value in spec.plant_params.items():
+        _check_param("plant", name, plant_known, value)
+    for axis, values in spec.grid.items():
+        if not isinstance(values, tuple) or len(values) == 0:
+            raise SpecError(f"grid axis {axis!r} is empty: give it a non-empty list of values")
+        group, _, name = axis.partition(".")
+        if axis == NOISE:
+            for v in values:
+                _check_noise(v)
+        elif axis == SEED:
+            for v in values:
+                if isinstance(v, bool) or not isinstance(v, int) or v < 0:
+                    raise SpecError(f"grid.seed values must be non-negative integers, got {v!r}")
+        elif group in ("law", "plant") and name:
+            known, fixed = (law_known, spec.law_params) if group == "law" else (plant_known, spec.plant_params)
+            for v in values:
+                _check_param(group, name, known, v)
+            if name in fixed:
+                raise SpecError(f"{group} parameter {name!r} is both fixed and swept in the grid")
+        else:
+            raise SpecError(f"unknown grid axis {axis!r}: use law.<param>, plant.<param>, noise or seed")
+    spec = CampaignSpec(**{**asdict(spec), "plant": plant, "starts": spec.starts})
+    n_states = None
+    for i, cell in enumerate(spec.cells()):
+        law_p, plant_p, _, _ = cell_parts(cell)
+        try:
+            law = components.build_law(spec.law, {**spec.law_params, **law_p})
+            model = components.build_plant(plant, {**spec.plant_params, **plant_p}, spec.law, law)
+        except (TypeError, ValueError) as exc:
+            raise SpecError(f"grid cell {i} {cell}: {exc}") from None
+        if n_states is not None and model.n_states != n_states:
+            raise SpecError(f"grid cell {i} {cell}: the plant's state size changes across the grid")
+        n_states = model.n_states
+    from nonholo_ctrl.campaign.starts import check_starts  # the start module checks its own fields
+
+    check_starts(spec.starts, n_states)
+    return spec
+
+
+def from_dict(data: dict, base: Path | None = None) -> CampaignSpec:
+    """A validated spec from a parsed TOML document; a relative start file is resolved against ``base``."""
+    data = dict(data)
+    known = set(CampaignSpec.__dataclass_fields__) - {"law_params", "plant_params", "starts", "grid"}
+    grid_raw = data.pop("grid", {})
+    starts_raw = dict(data.pop("starts", {}))
+    law_params = {k: _tuples(v) for k, v in data.pop("law_params", {}).items()}
+    plant_params = {k: _tuples(v) for k, v in data.pop("plant_params", {}).items()}
+    for key in data:
+        if key not in known:
+            raise SpecError(f"unknown spec entry {key!r}; known: {', '.join(sorted(known | {'grid', 'starts'}))}")
+    if "law" not in data:
+        raise SpecError("the spec needs a law (a registry name, e.g. law = \"circle\")")
+    grid: dict = {}
+    for key, value in grid_raw.items():
+        if isinstance(value, dict) and key in ("law", "plant"):
+            for name, values in value.items():
+                grid[f"{key}.{name}"] = values
+        else:
+            grid[key] = value
+    for key, values in grid.items():
+        if not isinstance(values, list):
+            raise SpecError(f"grid axis {key!r} must be a list of values, got {values!r}")
+        grid[key] = _tuples(values)
+    start_fields = set(StartSpec.__dataclass_fields__)
+    for key in starts_raw:
+        if key not in start_fields:
+            raise SpecError(f"unknown starts entry {key!r}; known: {', '.join(sorted(start_fields))}")
+    starts_raw = {k: _tuples(v) for k, v in starts_raw.items()}
+    if starts_raw.get("kind") == "file" and base is not None and starts_raw.get("path"):
+        path = Path(starts_raw["path"])
+        starts_raw["path"] = str(path if path.is_absolute() else (base / path).resolve())
+    try:
+        spec = CampaignSpec(**data, law_params=law_params, plant_params=plant_params, grid=grid,
+                            starts=StartSpec(**starts_raw))
+    except TypeError as exc:
+        raise SpecError(str(exc)) from None
+    return validate(spec)
+
+
+def load_spec(path) -> CampaignSpec:
+    """Read and validate a campaign spec from a TOML file."""
+    path = Path(path)
+    try:
+        data = tomllib.loads(path.read_text())
+    except OSError as exc:
+        raise SpecError(f"cannot read the spec {str(path)!r}: {exc.strerror}") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise SpecError(f"{path}: not valid TOML: {exc}") from None
+    data.setdefault("name", path.stem)
+    return from_dict(data, base=path.parent)
