@@ -64,7 +64,7 @@ def dask_client(client=None, scheduler: str | None = None, n_workers: int | None
         return
     workers = n_workers or os.cpu_count() or 1
     cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None,
-                           silence_logs=logging.WARNING)
+                           scheduler_kwargs={"dashboard": False}, silence_logs=logging.WARNING)
     try:
         with Client(cluster) as local:
             yield local

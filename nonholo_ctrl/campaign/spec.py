@@ -42,7 +42,8 @@ class CampaignSpec:
     """A campaign: ``law`` and ``plant`` (registry names) with fixed parameters, a ``grid`` of swept values
     (keys "law.<param>", "plant.<param>", "noise" (measurement σ) and "seed" (noise replicates)), the starts,
     horizon and dt, the integration ``method``, the campaign ``seed``, the starts per task (``chunk``), the
-    convergence ``tolerance``, ``record_every`` and the Dask ``retries`` per task."""
+    convergence ``tolerance``, ``record_every``, the Dask ``retries`` per task and the two grid axes of the
+    convergence heat map (``figure_axes``, default the first two swept axes)."""
 
     law: str
     plant: str = ""
@@ -59,6 +60,7 @@ class CampaignSpec:
     record_every: int = 1
     retries: int = 3
     name: str = "campaign"
+    figure_axes: tuple = ()
 
     def axes(self) -> list[str]:
         """The grid axes in their order (the last varies fastest)."""
@@ -176,7 +178,11 @@ def validate(spec: CampaignSpec) -> CampaignSpec:
                 raise SpecError(f"{group} parameter {name!r} is both fixed and swept in the grid")
         else:
             raise SpecError(f"unknown grid axis {axis!r}: use law.<param>, plant.<param>, noise or seed")
-    spec = CampaignSpec(**{**asdict(spec), "plant": plant, "starts": spec.starts})
+    for axis in spec.figure_axes:
+        if axis not in spec.grid:
+            raise SpecError(f"figure_axes entry {axis!r} is not a grid axis; grid axes: {', '.join(spec.grid)}")
+    spec = CampaignSpec(**{**asdict(spec), "plant": plant, "starts": spec.starts,
+                           "figure_axes": tuple(spec.figure_axes)})
     n_states = None
     for i, cell in enumerate(spec.cells()):
         law_p, plant_p, _, _ = cell_parts(cell)
@@ -196,7 +202,7 @@ def validate(spec: CampaignSpec) -> CampaignSpec:
 
 def from_dict(data: dict, base: Path | None = None) -> CampaignSpec:
     """A validated spec from a parsed TOML document; a relative start file is resolved against ``base``."""
-    data = dict(data)
+    data = {k: _tuples(v) if k == "figure_axes" else v for k, v in data.items()}
     known = set(CampaignSpec.__dataclass_fields__) - {"law_params", "plant_params", "starts", "grid"}
     grid_raw = data.pop("grid", {})
     starts_raw = dict(data.pop("starts", {}))

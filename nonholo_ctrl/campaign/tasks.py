@@ -91,7 +91,8 @@ def simulate_task(task: Task, q0: np.ndarray | None = None):
 
 
 def run_task(task: Task) -> dict[str, np.ndarray]:
-    """Run one task and return its columns, one value per start: ids, starts ``q0_<state>``, the posture metrics,
+    """Run one task and return its columns, one value per start: ids, starts ``q0_<state>``, final states
+    ``qf_<state>``, the posture metrics,
     ``converged`` (settled within the horizon), and for laws with a validity domain whether the start was inside
     it (starts outside are not simulated: their metrics are NaN), whether the run left it and its smallest margin."""
     law, plant = build(task)
@@ -105,6 +106,7 @@ def run_task(task: Task) -> dict[str, np.ndarray]:
     }
     for i, name in enumerate(plant.state_names):
         cols[f"q0_{name}"] = task.q0[:, i].astype(float)
+    final = np.full((n, plant.n_states), np.nan)
     metrics = {name: np.full(n, np.nan) for name in METRIC_NAMES}
     left = np.zeros(n, dtype=bool)
     min_margin = np.full(n, np.nan)
@@ -113,9 +115,12 @@ def run_task(task: Task) -> dict[str, np.ndarray]:
         for name, values in posture_metrics(res, plant.state_names, task.tolerance,
                                             goal=getattr(law, "goal", None)).items():
             metrics[name][inside] = values
+        final[inside] = res.states[-1]
         if margin_fn is not None:
             min_margin[inside] = margin_fn(res.states).min(axis=0)
             left[inside] = min_margin[inside] <= 0.0
+    for i, name in enumerate(plant.state_names):
+        cols[f"qf_{name}"] = final[:, i]
     cols.update(metrics)
     cols["converged"] = np.isfinite(metrics["settle_time"])
     cols["in_domain"] = inside
