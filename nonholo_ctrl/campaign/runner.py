@@ -63,7 +63,7 @@ def dask_client(client=None, scheduler: str | None = None, n_workers: int | None
             yield remote
         return
     workers = n_workers or os.cpu_count() or 1
-    cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None,
+    cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=":0",
                            scheduler_kwargs={"dashboard": False}, silence_logs=logging.WARNING)
     try:
         with Client(cluster) as local:
