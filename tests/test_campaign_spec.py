@@ -1,0 +1,138 @@
+"""Campaign specs fail early with one clear line; seeds, starts and the shared vectorised metrics."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from nonholo_ctrl import CircleStabilizer, PometStabilizer, Unicycle, simulate
+from nonholo_ctrl.campaign import CampaignSpec, SpecError, StartSpec, from_dict, run_campaign, task_seed
+from nonholo_ctrl.campaign.runner import campaign_starts
+from nonholo_ctrl.campaign.tasks import make_tasks, run_task
+from nonholo_ctrl.metrics import posture_metrics, sign_change_counts
+
+GOOD = {"law": "circle", "horizon": 2.0, "dt": 0.01, "grid": {"law": {"k": [2.0, 4.6]}},
+        "starts": {"kind": "ring", "n": 10}}
+
+
+def _with(**changes) -> dict:
+    return {**GOOD, **changes}
+
+
+@pytest.mark.parametrize(("data", "message"), [
+    (_with(law="spiral"), "unknown law 'spiral'"),
+    (_with(grid={"law": {"kk": [1.0]}}), "unknown law parameter 'kk'"),
+    (_with(law_params={"gama": 1.0}), "unknown law parameter 'gama'"),
+    (_with(grid={"plant": {"wheel_gain": [[1, 1]]}}), "unknown plant parameter 'wheel_gain'"),
+    (_with(dt=-0.01), "dt must be positive"),
+    (_with(horizon=0.0), "horizon must be positive"),
+    (_with(grid={"law": {"k": []}}), "grid axis 'law.k' is empty"),
+    (_with(grid={"noise": []}), "grid axis 'noise' is empty"),
+    (_with(grid={"noise": [-0.1]}), "grid.noise must be >= 0"),
+    (_with(grid={"gain": [1.0]}), "unknown grid axis 'gain'"),
+    (_with(grid={"law": {"k": [-1.0]}}), "k must be positive"),
+    (_with(plant="chained_system"), "plant 'chained_system' is not driven by law 'circle'"),
+    (_with(method="heun"), "method must be one of"),
+    (_with(chunk=0), "chunk must be a positive integer"),
+    (_with(starts={"kind": "box", "n": 5, "low": [0, 0]}), "starts.low must list 3 numbers"),
+    (_with(starts={"kind": "file", "n": 5, "path": "/nonexistent/starts.npy"}), "is not a file"),
+    (_with(starts={"kind": "cone", "n": 5}), "starts.kind must be one of"),
+    (_with(tolerance="small"), "tolerance must be a finite number"),
+    (_with(horizn=3.0), "unknown spec entry 'horizn'"),
+])
+def test_bad_spec_fails_with_one_line(data, message):
+    with pytest.raises(SpecError) as info:
+        from_dict(data)
+    text = str(info.value)
+    assert message in text and "\n" not in text
+
+
+def test_bad_spec_fails_before_any_task_runs(tmp_path):
+    bad = CampaignSpec(law="circle", grid={"law.k": ()}, starts=StartSpec(n=10))
+    with pytest.raises(SpecError, match="empty"):
+        run_campaign(bad, tmp_path / "out")
+    assert not (tmp_path / "out").exists()
+
+
+def test_cli_bad_spec_exits_2_with_one_line(tmp_path, capsys):
+    from nonholo_ctrl.cli import main
+
+    spec = tmp_path / "bad.toml"
+    spec.write_text('law = "circle"\ndt = -0.005\n[starts]\nn = 10\n')
+    assert main(["campaign", str(spec), "-o", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.count("\n") == 0 and "dt must be positive" in err
+    assert not (tmp_path / "out").exists()
+    spec.write_text('law = "circle"\n[grid.law]\nk = [1.0, 2.0\n')
+    assert main(["campaign", str(spec), "-o", str(tmp_path / "out")]) == 2
+    assert "not valid TOML" in capsys.readouterr().err
+
+
+def test_grid_cells_and_tasks():
+    spec = from_dict({**GOOD, "grid": {"noise": [0.0, 0.1], "law": {"k": [1.0, 2.0, 3.0]}},
+                      "starts": {"kind": "ring", "n": 25}, "chunk": 10})
+    cells = spec.cells()
+    assert len(cells) == 6 and cells[1] == {"noise": 0.0, "law.k": 2.0} and cells[3]["noise"] == 0.1
+    tasks = make_tasks(spec, campaign_starts(spec))
+    assert len(tasks) == 6 * 3 and [len(t.q0) for t in tasks[:3]] == [10, 10, 5]
+    assert len({t.seed for t in tasks}) == len(tasks)
+    assert tasks[4].seed == task_seed(spec.seed, 1, 1)
+    assert task_seed(3, 2, 1) == task_seed(3, 2, 1) != task_seed(3, 1, 2)
+
+
+def test_starts_are_deterministic_and_in_their_distribution(tmp_path):
+    ring = from_dict(_with(starts={"kind": "ring", "n": 500, "radius": [0.5, 1.0], "heading": [0.0, 1.0]}))
+    q = campaign_starts(ring)
+    assert np.array_equal(q, campaign_starts(ring))
+    r = np.hypot(q[:, 0], q[:, 1])
+    assert r.min() >= 0.5 and r.max() <= 1.0 and q[:, 2].min() >= 0.0 and q[:, 2].max() <= 1.0
+    box = from_dict(_with(starts={"kind": "box", "n": 200, "low": [-1, 0, -3], "high": [1, 2, 3]}))
+    q = campaign_starts(box)
+    assert np.all(q >= [-1, 0, -3]) and np.all(q <= [1, 2, 3])
+    np.save(tmp_path / "q.npy", q[:7])
+    from_file = from_dict(_with(starts={"kind": "file", "n": 7, "path": "q.npy"}), base=tmp_path)
+    assert np.array_equal(campaign_starts(from_file), q[:7])
+    trailer = from_dict({"law": "trailer", "law_params": {"lengths": [1.0]}, "horizon": 1.0, "dt": 0.05,
+                         "starts": {"kind": "ring", "n": 4, "heading": [0.2, 0.2]}})
+    assert np.allclose(campaign_starts(trailer)[:, 2:], 0.2)  # the trailer straight behind the car
+
+
+def test_trailer_task_flags_starts_outside_the_domain():
+    spec = from_dict({"law": "trailer", "law_params": {"lengths": [1.0]}, "horizon": 2.0, "dt": 0.05,
+                      "starts": {"kind": "box", "n": 2, "low": [0, 0.5, 0, 0], "high": [0, 0.5, 0, 0]}})
+    task = make_tasks(spec, np.array([[0.0, 0.5, 0.0, 0.0], [0.0, 0.5, 0.0, 2.0]]))[0]
+    cols = run_task(task)
+    assert list(cols["in_domain"]) == [True, False]  # |theta1 - theta0| = 2 > pi/2: outside
+    assert np.isfinite(cols["final_position_error"][0]) and np.isnan(cols["final_position_error"][1])
+    assert cols["min_domain_margin"][0] > 0 and not cols["left_domain"][0]
+
+
+def _naive_sign_changes(t, v, window):
+    nz = [(ti, np.sign(vi)) for ti, vi in zip(t, v, strict=True) if vi != 0]
+    times = [nz[i][0] for i in range(1, len(nz)) if nz[i][1] != nz[i - 1][1]]
+    close = [any(abs(times[i] - times[j]) < window for j in (i - 1, i + 1) if 0 <= j < len(times))
+             for i in range(len(times))]
+    return close.count(False), close.count(True)
+
+
+def test_vectorised_sign_changes_match_a_loop():
+    rng = np.random.default_rng(5)
+    t = np.arange(300) * 0.01
+    v = np.repeat(rng.choice([-1.0, 0.0, 1.0], size=(60, 8), p=[0.3, 0.3, 0.4]), 5, axis=0)
+    v[:, 0] = 0.0
+    cusps, chatter = sign_change_counts(t, v, 0.1)
+    for j in range(8):
+        assert (cusps[j], chatter[j]) == _naive_sign_changes(t, v[:, j], 0.1)
+    assert sign_change_counts(t, v[:, 0])[0] == 0
+
+
+def test_batched_metrics_equal_single_runs():
+    q0 = np.array([[0.0, 1.0, 0.0], [-0.05, 1.0, np.pi / 2], [1.0, 0.0, np.pi]])
+    for law in (CircleStabilizer(), PometStabilizer()):
+        batch = posture_metrics(simulate(Unicycle(), law, q0, 8.0, 0.01), Unicycle.state_names)
+        for j in range(3):
+            single = posture_metrics(simulate(Unicycle(), law, q0[j:j + 1], 8.0, 0.01), Unicycle.state_names)
+            for name, values in batch.items():
+                np.testing.assert_allclose(values[j], single[name][0], rtol=1e-12, atol=1e-15, err_msg=name)
+    circle = posture_metrics(simulate(Unicycle(), CircleStabilizer(), q0[:1], 20.0, 0.01), Unicycle.state_names)
+    assert 5.0 < circle["settle_time"][0] < 10.0 and circle["final_position_error"][0] < 1e-3
