@@ -54,6 +54,8 @@ def _campaign(args: argparse.Namespace) -> int:
         print(f"nonholo-ctrl campaign: bad spec {args.spec}: {exc}", file=sys.stderr)
         return 2
     out = Path(args.output)
+    import distributed  # noqa: F401  (its import sets its loggers' levels; override after it)
+
     logging.getLogger("distributed").setLevel(logging.WARNING)
     try:
         result = run_campaign(spec, out, scheduler=args.scheduler, n_workers=args.workers, progress=ProgressBar())

@@ -1,0 +1,141 @@
+"""Campaign benchmark: trajectory-steps per second serially and on 1 and 2 Dask workers, and the overhead per task
+against the chunk size (ratios measured in one run)."""
+
+from __future__ import annotations
+
+import contextlib
+import csv
+import logging
+import os
+import tempfile
+import time
+from collections.abc import Callable
+from pathlib import Path
+
+import numpy as np
+
+from nonholo_ctrl.campaign import SERIAL, dask_client, from_dict, make_tasks, run_campaign, run_task
+from nonholo_ctrl.campaign.runner import campaign_starts
+
+_SPEC = {
+    "name": "bench", "law": "circle", "horizon": 10.0, "dt": 0.01, "method": "euler", "seed": 3, "chunk": 100,
+    "grid": {"noise": [0.0, 0.01], "law": {"k": [2.3, 4.6]}},
+    "starts": {"kind": "box", "n": 400, "low": [-1, -1, -3.14], "high": [1, 1, 3.14]},
+}
+
+
+def _spec(n_starts: int, chunk: int, horizon: float):
+    return from_dict({**_SPEC, "name": f"bench-{chunk}", "horizon": horizon, "chunk": chunk,
+                      "starts": {**_SPEC["starts"], "n": n_starts}})
+
+
+def _steps(spec) -> int:
+    return len(spec.cells()) * spec.starts.n * round(spec.horizon / spec.dt)
+
+
+def _timed_run(spec, repeat: int = 1, **kwargs) -> float:
+    """Best wall time of ``repeat`` fresh runs of ``spec`` (each into a new directory)."""
+    best = float("inf")
+    for _ in range(repeat):
+        with tempfile.TemporaryDirectory() as tmp:
+            t0 = time.perf_counter()
+            run_campaign(spec, Path(tmp), **kwargs)
+            best = min(best, time.perf_counter() - t0)
+    return best
+
+
+@contextlib.contextmanager
+def _quiet_dask():
+    """Raise the level of Dask's loggers while the benchmark runs (its INFO lines would bury the table)."""
+    import distributed  # noqa: F401  (its import sets its loggers' levels; override after it)
+
+    log = logging.getLogger("distributed")
+    level = log.level
+    log.setLevel(logging.WARNING)
+    try:
+        yield
+    finally:
+        log.setLevel(level)
+
+
+def run(outdir: Path, quick: bool = False, progress: Callable[[str], None] = lambda msg: None) -> str:
+    """Run the benchmark, write ``campaign.md`` and ``campaign.csv`` into ``outdir``, return the table."""
+    with _quiet_dask():
+        return _run(Path(outdir), quick, progress)
+
+
+def _task_compute_time(chunk: int, horizon: float, repeat: int) -> float:
+    """Median seconds of one task of ``chunk`` starts computed directly (no scheduler, no files)."""
+    spec = _spec(chunk, chunk, horizon)
+    task = make_tasks(spec, campaign_starts(spec))[0]
+    times = []
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        run_task(task)
+        times.append(time.perf_counter() - t0)
+    return float(np.median(times))
+
+
+def _run(outdir: Path, quick: bool, progress: Callable[[str], None]) -> str:
+    n_starts, horizon = (100, 3.0) if quick else (400, 10.0)
+    repeat = 1 if quick else 3
+    chunks = (10, 50, 100) if quick else (10, 25, 50, 100, 200, 400)
+    main = _spec(n_starts, 50 if quick else 100, horizon)
+    warm = _spec(4, 2, 0.1)
+    # tasks of one step: their wall time per task is the cost of a task beyond its simulation
+    empty = from_dict({**_SPEC, "name": "bench-empty", "horizon": 0.01, "chunk": 10,
+                       "starts": {**_SPEC["starts"], "n": 100 if quick else 400}})
+    rows = []
+    progress("[campaign] serial")
+    _timed_run(warm, scheduler=SERIAL)  # imports and caches, as a worker's first task pays them
+    serial = _timed_run(main, repeat, scheduler=SERIAL)
+    rows.append(("serial (no Dask)", len(main.cells()) * main.n_chunks(), serial, _steps(main) / serial))
+    n_empty = len(empty.cells()) * empty.n_chunks()
+    per_task = {"serial": _timed_run(empty, repeat, scheduler=SERIAL) / n_empty}
+    for workers in (1, 2):
+        progress(f"[campaign] LocalCluster, {workers} worker(s)")
+        t0 = time.perf_counter()
+        with dask_client(n_workers=workers) as client:
+            client.wait_for_workers(workers)
+            startup = time.perf_counter() - t0
+            _timed_run(warm, client=client)
+            wall = _timed_run(main, repeat, client=client)
+            rows.append((f"{workers} worker(s) (+{startup:.1f} s cluster start-up)",
+                         len(main.cells()) * main.n_chunks(), wall, _steps(main) / wall))
+            if workers == 1:
+                per_task["dask"] = _timed_run(empty, repeat, client=client) / n_empty
+    progress("[campaign] compute time per task against the chunk size")
+    compute = {c: _task_compute_time(c, horizon, repeat) for c in chunks}
+    base = rows[0][3]
+    n_steps = round(horizon / main.dt)
+    lines = [f"Circle law, {len(main.cells())} cells x {main.starts.n} starts, {n_steps} Euler steps each "
+             f"({_steps(main):,} trajectory-steps), {main.chunk} starts per task; load average "
+             f"{os.getloadavg()[0]:.1f} on {os.cpu_count()} cores at the end.", "",
+             "| run | tasks | wall [s] | trajectory-steps/s | vs serial |", "|---|---|---|---|---|"]
+    for name, n_tasks, wall_s, rate in rows:
+        lines.append(f"| {name} | {n_tasks} | {wall_s:.2f} | {rate:,.0f} | {rate / base:.2f}x |")
+    lines += ["", f"Overhead per task (wall time per task of {n_empty} one-step tasks of 10 starts, which includes "
+              f"validation, metrics and the Parquet write): serial {1e3 * per_task['serial']:.1f} ms, "
+              f"1 Dask worker {1e3 * per_task['dask']:.1f} ms.", "",
+              f"| starts per task | compute per task [s] ({n_steps} steps) | trajectory-steps/s in the task | "
+              "Dask overhead |", "|---|---|---|---|"]
+    fractions = {}
+    for c, seconds in compute.items():
+        fractions[c] = per_task["dask"] / seconds
+        lines.append(f"| {c} | {seconds:.4f} | {c * n_steps / seconds:,.0f} | {100 * fractions[c]:.1f} % |")
+    below = [c for c, frac in fractions.items() if frac < 0.05]
+    lines += ["", (f"Smallest chunk measured with a Dask overhead under 5 %: {below[0]} starts per task "
+                   f"({n_steps} steps each)." if below else
+                   "No chunk size measured kept the overhead under 5 %: use larger chunks or longer horizons."),
+              f"Best of {repeat} run(s) per wall time, median of {repeat} per compute time; the serial run and the "
+              "workers were warmed up first (imports, caches)."]
+    table = "\n".join(lines)
+    (Path(outdir) / "campaign.md").write_text(table + "\n")
+    with open(Path(outdir) / "campaign.csv", "w", newline="") as fh:
+        writer = csv.writer(fh)
+        writer.writerow(["run", "tasks", "wall_s", "steps_per_s"])
+        writer.writerows(rows)
+        writer.writerow([])
+        writer.writerow(["chunk", "compute_per_task_s", "dask_overhead_per_task_s", "overhead_fraction"])
+        writer.writerows([(c, compute[c], per_task["dask"], fractions[c]) for c in chunks])
+    return table
