@@ -124,9 +124,11 @@ def _run(outdir: Path, quick: bool, progress: Callable[[str], None]) -> str:
         fractions[c] = per_task["dask"] / seconds
         lines.append(f"| {c} | {seconds:.4f} | {c * n_steps / seconds:,.0f} | {100 * fractions[c]:.1f} % |")
     below = [c for c, frac in fractions.items() if frac < 0.05]
-    lines += ["", (f"Smallest chunk measured with a Dask overhead under 5 %: {below[0]} starts per task "
-                   f"({n_steps} steps each)." if below else
-                   "No chunk size measured kept the overhead under 5 %: use larger chunks or longer horizons."),
+    lines += ["", f"Overhead under 5 % needs a task that computes at least 20 x {1e3 * per_task['dask']:.1f} ms = "
+              f"{20 * per_task['dask']:.2f} s; measured here for chunks of "
+              f"{', '.join(str(c) for c in below) or 'none'} starts ({n_steps} steps each). The compute time per "
+              "task grows slowly with the chunk (numpy's per-step cost dominates small batches), so larger chunks "
+              "also give more trajectory-steps per second.",
               f"Best of {repeat} run(s) per wall time, median of {repeat} per compute time; the serial run and the "
               "workers were warmed up first (imports, caches)."]
     table = "\n".join(lines)
