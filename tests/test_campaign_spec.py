@@ -30,7 +30,7 @@ def _with(**changes) -> dict:
     (_with(grid={"noise": []}), "grid axis 'noise' is empty"),
     (_with(grid={"noise": [-0.1]}), "grid.noise must be >= 0"),
     (_with(grid={"gain": [1.0]}), "unknown grid axis 'gain'"),
-    (_with(grid={"law": {"k": [-1.0]}}), "k must be positive"),
+    (_with(grid={"law": {"k": [-1.0]}}), "law.k must be > 0, got -1.0"),  # registry bounds
     (_with(plant="chained_system"), "plant 'chained_system' is not driven by law 'circle'"),
     (_with(method="heun"), "method must be one of"),
     (_with(chunk=0), "chunk must be a positive integer"),

@@ -11,7 +11,7 @@ from pathlib import Path
 import tomllib
 
 from nonholo_ctrl.campaign import components
-from nonholo_ctrl.simulate import METHODS
+from nonholo_ctrl.models.integrators import METHODS
 
 #: Grid axes that are not law or plant parameters.
 NOISE, SEED = "noise", "seed"
@@ -116,11 +116,9 @@ def _count(value, name: str) -> int:
 def _check_param(group: str, name: str, known: dict, value) -> None:
     if name not in known:
         raise SpecError(f"unknown {group} parameter {name!r}; known: {', '.join(known)}")
-    bounds = known[name].bounds
-    if bounds and isinstance(value, (int, float)) and not isinstance(value, bool):
-        lo, hi = bounds
-        if (lo is not None and value <= lo) or (hi is not None and value >= hi):
-            raise SpecError(f"{group}.{name} = {value!r} is outside its bounds {bounds}")
+    problem = components.bounds_error(known[name], value)
+    if problem:
+        raise SpecError(f"{group}.{name} {problem}")
 
 
 def _check_noise(value) -> None:
@@ -148,7 +146,7 @@ def validate(spec: CampaignSpec) -> CampaignSpec:
         raise SpecError(f"dt ({spec.dt!r}) must not exceed the horizon ({spec.horizon!r})")
     _number(spec.tolerance, "tolerance")
     if spec.method not in METHODS:
-        raise SpecError(f"method must be one of {METHODS}, got {spec.method!r}")
+        raise SpecError(f"method must be one of {tuple(METHODS)}, got {spec.method!r}")
     _count(spec.chunk, "chunk")
     _count(spec.record_every, "record_every")
     if isinstance(spec.seed, bool) or not isinstance(spec.seed, int) or spec.seed < 0:
