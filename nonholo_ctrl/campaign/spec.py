@@ -55,7 +55,7 @@ class CampaignSpec:
     dt: float = 0.005
     method: str = "exact"
     seed: int = 0
-    chunk: int = 100
+    chunk: int = 200
     tolerance: float = 1e-3
     record_every: int = 1
     retries: int = 3
