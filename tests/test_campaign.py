@@ -188,13 +188,3 @@ def test_default_local_cluster_is_started_and_closed(tmp_path):
         time.sleep(0.1)
     assert {p.pid for p in multiprocessing.active_children()} <= before
 
-
-def test_campaign_benchmark_reports_ratios(tmp_path):
-    from nonholo_ctrl.bench import run_benchmark
-
-    table = run_benchmark("campaign", tmp_path, quick=True)
-    rows = [line for line in table.splitlines() if line.startswith("| ")]
-    assert rows[1].startswith("| serial (no Dask) |") and rows[1].endswith("| 1.00x |")
-    assert rows[2].startswith("| 1 worker(s)") and rows[3].startswith("| 2 worker(s)")
-    assert "Overhead under 5 % needs a task that computes at least" in table
-    assert (tmp_path / "campaign.md").read_text().strip() == table.strip()

@@ -77,14 +77,14 @@ def _task_compute_time(chunk: int, horizon: float, repeat: int) -> float:
 
 
 def _run(outdir: Path, quick: bool, progress: Callable[[str], None]) -> str:
-    n_starts, horizon = (100, 3.0) if quick else (400, 10.0)
+    n_starts, horizon = (40, 1.0) if quick else (400, 10.0)
     repeat = 1 if quick else 3
-    chunks = (10, 50, 100) if quick else (10, 25, 50, 100, 200, 400)
-    main = _spec(n_starts, 50 if quick else 100, horizon)
+    chunks = (10, 40) if quick else (10, 25, 50, 100, 200, 400)
+    main = _spec(n_starts, 20 if quick else 100, horizon)
     warm = _spec(4, 2, 0.1)
     # tasks of one step: their wall time per task is the cost of a task beyond its simulation
     empty = from_dict({**_SPEC, "name": "bench-empty", "horizon": 0.01, "chunk": 10,
-                       "starts": {**_SPEC["starts"], "n": 100 if quick else 400}})
+                       "starts": {**_SPEC["starts"], "n": 40 if quick else 400}})
     rows = []
     progress("[campaign] serial")
     _timed_run(warm, scheduler=SERIAL)  # imports and caches, as a worker's first task pays them
