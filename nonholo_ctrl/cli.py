@@ -11,8 +11,6 @@ import sys
 import time
 from pathlib import Path
 
-from nonholo_ctrl.bench import BENCHMARKS
-
 logger = logging.getLogger("nonholo_ctrl")
 
 
@@ -54,6 +52,7 @@ class OneLineParser(argparse.ArgumentParser):
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of ``nonholo-ctrl``."""
     from nonholo_ctrl import __version__, cli_simulate
+    from nonholo_ctrl.bench import BENCHMARKS
     from nonholo_ctrl.campaign import cli as campaign_cli
 
     parser = OneLineParser(prog="nonholo-ctrl", description=__doc__)

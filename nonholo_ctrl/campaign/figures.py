@@ -8,8 +8,8 @@ from pathlib import Path
 import numpy as np
 import pyarrow as pa
 import pyarrow.compute as pc
+from matplotlib.figure import Figure
 
-from nonholo_ctrl import plots
 from nonholo_ctrl.campaign.spec import CampaignSpec
 
 
@@ -18,10 +18,15 @@ def swept_axes(spec: CampaignSpec) -> list[str]:
     return [a for a in spec.axes() if len(spec.grid[a]) > 1]
 
 
+def _figure(nrows: int, ncols: int, width: float, height: float):
+    """A figure (matplotlib's object API: no pyplot state, any backend) and its axes, flattened."""
+    fig = Figure(figsize=(width, height), layout="constrained")
+    return fig, fig.subplots(nrows, ncols, squeeze=False).ravel()
+
+
 def _save(fig, outdir: Path, name: str) -> Path:
     path = Path(outdir) / name
     fig.savefig(path, dpi=110)
-    plots.plt.close(fig)
     return path
 
 
@@ -50,8 +55,7 @@ def convergence_figure(spec: CampaignSpec, summary: pa.Table, outdir: Path) -> P
     combos = list(itertools.product(*(spec.grid[a] for a in facets))) or [()]
     ncols = min(len(combos), 3)
     nrows = -(-len(combos) // ncols)
-    fig, panels = plots.new_figure(nrows, ncols, width=4.6 * ncols, height=3.8 * nrows, layout="constrained")
-    panels = np.atleast_1d(panels)
+    fig, panels = _figure(nrows, ncols, 4.6 * ncols, 3.8 * nrows)
     finite = t50[np.isfinite(t50)]
     vmin, vmax = (float(finite.min()), float(finite.max())) if finite.size else (0.0, 1.0)
     labels = [[_label(v) for v in spec.grid[a]] for a in axes]
@@ -111,7 +115,7 @@ def nonconverged_figure(spec: CampaignSpec, results: pa.Table, summary: pa.Table
     xs, ys = np.zeros(n), np.zeros(n)
     xs[cols["start"]], ys[cols["start"]] = x0, y0
     frac = np.divide(failed, cells, out=np.zeros(n), where=cells > 0)
-    fig, ax = plots.new_figure(width=6.5, height=5.5, layout="constrained")
+    fig, (ax,) = _figure(1, 1, 6.5, 5.5)
     ok = frac == 0.0
     ax.plot(xs[ok], ys[ok], ".", color="0.75", ms=4, label="converged in every cell")
     if theta_name is not None:
