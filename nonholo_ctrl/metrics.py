@@ -2,9 +2,15 @@
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+from typing import TYPE_CHECKING
+
 import numpy as np
 
 from nonholo_ctrl.geometry import wrap_angle
+
+if TYPE_CHECKING:  # metrics sit beside simulate; only the type is needed
+    from nonholo_ctrl.simulate import SimulationResult
 
 #: Default convergence tolerance on the position and heading errors.
 TOLERANCE = 1e-3
@@ -49,7 +55,8 @@ def sign_change_counts(time: np.ndarray, v: np.ndarray,
     return cusps, np.count_nonzero(close, axis=0)
 
 
-def errors(states: np.ndarray, state_names, goal=None) -> tuple[np.ndarray, np.ndarray]:
+def errors(states: np.ndarray, state_names: Sequence[str],
+           goal: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
     """(position error, heading error) of states (..., n) against ``goal`` (..., 3) or the origin.
 
     For cart plants (states x, y, theta...) the position error is ||(x, y) - goal|| and the heading error the
@@ -67,8 +74,8 @@ def errors(states: np.ndarray, state_names, goal=None) -> tuple[np.ndarray, np.n
     return pos, head
 
 
-def posture_metrics(res, state_names, tolerance: float = TOLERANCE, chatter_window: float = CHATTER_WINDOW,
-                    goal=None) -> dict[str, np.ndarray]:
+def posture_metrics(res: SimulationResult, state_names: Sequence[str], tolerance: float = TOLERANCE,
+                    chatter_window: float = CHATTER_WINDOW, goal: np.ndarray | None = None) -> dict[str, np.ndarray]:
     """The posture-benchmark metrics of a run ``res`` (a SimulationResult), one array of shape batch per name in
     :data:`METRIC_NAMES`.
 

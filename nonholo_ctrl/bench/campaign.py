@@ -9,12 +9,12 @@ import logging
 import os
 import tempfile
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from pathlib import Path
 
 import numpy as np
 
-from nonholo_ctrl.campaign import SERIAL, dask_client, from_dict, make_tasks, run_campaign, run_task
+from nonholo_ctrl.campaign import SERIAL, CampaignSpec, dask_client, from_dict, make_tasks, run_campaign, run_task
 from nonholo_ctrl.campaign.runner import campaign_starts
 
 _SPEC = {
@@ -24,7 +24,7 @@ _SPEC = {
 }
 
 
-def _spec(n_starts: int, chunk: int, horizon: float):
+def _spec(n_starts: int, chunk: int, horizon: float) -> CampaignSpec:
     return from_dict({**_SPEC, "name": f"bench-{chunk}", "horizon": horizon, "chunk": chunk,
                       "starts": {**_SPEC["starts"], "n": n_starts}})
 
@@ -45,7 +45,7 @@ def _timed_run(spec, repeat: int = 1, **kwargs) -> float:
 
 
 @contextlib.contextmanager
-def _quiet_dask():
+def _quiet_dask() -> Iterator[None]:
     """Raise the level of Dask's loggers while the benchmark runs (its INFO lines would bury the table)."""
     import distributed  # noqa: F401  (its import sets its loggers' levels; override after it)
 
@@ -125,8 +125,10 @@ def _run(outdir: Path, quick: bool, progress: Callable[[str], None]) -> str:
         lines.append(f"| {c} | {seconds:.4f} | {c * n_steps / seconds:,.0f} | {100 * fractions[c]:.1f} % |")
     below = [c for c, frac in fractions.items() if frac < 0.05]
     lines += ["", f"Overhead under 5 % needs a task that computes at least 20 x {1e3 * per_task['dask']:.1f} ms = "
-              f"{20 * per_task['dask']:.2f} s; measured here for chunks of "
-              f"{', '.join(str(c) for c in below) or 'none'} starts ({n_steps} steps each). The compute time per "
+              f"{20 * per_task['dask']:.2f} s; "
+              + (f"measured here for chunks of {', '.join(str(c) for c in below)} starts" if below else
+                 f"no chunk measured here reached it ({chunks[-1]} starts: {100 * fractions[chunks[-1]]:.1f} %)")
+              + f" at {n_steps} steps per run. The compute time per "
               "task grows slowly with the chunk (numpy's per-step cost dominates small batches), so larger chunks "
               "also give more trajectory-steps per second.",
               f"Best of {repeat} run(s) per wall time, median of {repeat} per compute time; the serial run and the "

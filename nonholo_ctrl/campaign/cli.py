@@ -13,7 +13,7 @@ from typing import TextIO
 class ProgressBar:
     """A one-line text progress bar (tasks done / total, rate, ETA) on a stream, redrawn in place."""
 
-    def __init__(self, stream: TextIO = sys.stderr, width: int = 30):
+    def __init__(self, stream: TextIO = sys.stderr, width: int = 30) -> None:
         self.stream, self.width = stream, width
         self.start: float | None = None
         self.first = 0

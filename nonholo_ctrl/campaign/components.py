@@ -5,6 +5,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 
+from nonholo_ctrl.protocol import Controller, Plant
 from nonholo_ctrl.registry import LAWS, PLANTS, law_spec, plant_for, plant_spec
 from nonholo_ctrl.spec import Param
 
@@ -46,12 +47,12 @@ def bounds_error(param: Param, value) -> str | None:
     return f"must be {param.describe_bounds()}, got {value!r}" if below or above else None
 
 
-def build_law(name: str, params: dict):
+def build_law(name: str, params: dict) -> Controller:
     """The law ``name`` built with ``params`` (registry defaults and examples for the rest)."""
     return law_spec(name).build(**params)
 
 
-def build_plant(name: str, params: dict, law_name: str, law):
+def build_plant(name: str, params: dict, law_name: str, law: Controller) -> Plant:
     """Plant ``name`` for ``law`` with ``params``; the structural parameters the law fixes (trailer lengths, the
     chained dimension) come from the registry."""
     del law_name  # the registry finds the law's spec from the instance

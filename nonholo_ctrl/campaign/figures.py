@@ -18,7 +18,7 @@ def swept_axes(spec: CampaignSpec) -> list[str]:
     return [a for a in spec.axes() if len(spec.grid[a]) > 1]
 
 
-def _figure(nrows: int, ncols: int, width: float, height: float):
+def _figure(nrows: int, ncols: int, width: float, height: float) -> tuple[Figure, np.ndarray]:
     """A figure (matplotlib's object API: no pyplot state, any backend) and its axes, flattened."""
     fig = Figure(figsize=(width, height), layout="constrained")
     return fig, fig.subplots(nrows, ncols, squeeze=False).ravel()

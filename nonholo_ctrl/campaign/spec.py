@@ -55,7 +55,7 @@ class CampaignSpec:
     dt: float = 0.005
     method: str = "exact"
     seed: int = 0
-    chunk: int = 200
+    chunk: int = 400
     tolerance: float = 1e-3
     record_every: int = 1
     retries: int = 3
@@ -80,7 +80,7 @@ class CampaignSpec:
         return json.dumps(asdict(self), sort_keys=True, default=list)
 
 
-def _tuples(value):
+def _tuples(value: object) -> object:
     """TOML arrays -> tuples (hashable, as the constructors' tuple defaults)."""
     if isinstance(value, list):
         return tuple(_tuples(v) for v in value)

@@ -10,7 +10,8 @@ from nonholo_ctrl.campaign import components
 from nonholo_ctrl.campaign.seeds import task_seed
 from nonholo_ctrl.campaign.spec import CampaignSpec, cell_parts
 from nonholo_ctrl.metrics import METRIC_NAMES, posture_metrics
-from nonholo_ctrl.simulate import simulate
+from nonholo_ctrl.protocol import Controller, Plant
+from nonholo_ctrl.simulate import SimulationResult, simulate
 
 #: The per-start columns a task returns besides the starts ("q0_<state>") and the metrics.
 ID_COLUMNS = ("cell", "chunk", "start")
@@ -64,13 +65,13 @@ def make_tasks(spec: CampaignSpec, starts: np.ndarray) -> list[Task]:
     return tasks
 
 
-def build(task: Task):
+def build(task: Task) -> tuple[Controller, Plant]:
     """(law, plant) of a task."""
     law = components.build_law(task.law, task.law_params)
     return law, components.build_plant(task.plant, task.plant_params, task.law, law)
 
 
-def build_cell(spec: CampaignSpec, index: int):
+def build_cell(spec: CampaignSpec, index: int) -> tuple[Controller, Plant]:
     """(law, plant) of grid cell ``index`` of ``spec``."""
     law_p, plant_p, _, _ = cell_parts(spec.cells()[index])
     law = components.build_law(spec.law, {**spec.law_params, **law_p})
@@ -81,7 +82,7 @@ def _is_zero(noise) -> bool:
     return bool(np.all(np.asarray(noise, dtype=float) == 0.0))
 
 
-def simulate_task(task: Task, q0: np.ndarray | None = None):
+def simulate_task(task: Task, q0: np.ndarray | None = None) -> SimulationResult:
     """The batched ``simulate`` run of a task (starts ``q0``, default all of the task's)."""
     law, plant = build(task)
     q0 = task.q0 if q0 is None else q0
