@@ -136,3 +136,24 @@ def test_batched_metrics_equal_single_runs():
                 np.testing.assert_allclose(values[j], single[name][0], rtol=1e-12, atol=1e-15, err_msg=name)
     circle = posture_metrics(simulate(Unicycle(), CircleStabilizer(), q0[:1], 20.0, 0.01), Unicycle.state_names)
     assert 5.0 < circle["settle_time"][0] < 10.0 and circle["final_position_error"][0] < 1e-3
+
+
+def test_resume_refuses_a_directory_of_another_campaign(tmp_path):
+    spec = from_dict({**GOOD, "grid": {}, "horizon": 0.5, "starts": {"kind": "ring", "n": 4}})
+    first = run_campaign(spec, tmp_path, scheduler="serial")
+    assert (first.computed, first.skipped) == (1, 0)
+    renamed = from_dict({**GOOD, "grid": {}, "horizon": 0.5, "starts": {"kind": "ring", "n": 4}, "name": "other",
+                         "retries": 5})
+    assert run_campaign(renamed, tmp_path, scheduler="serial").skipped == 1  # name and retries change no result
+    longer = from_dict({**GOOD, "grid": {}, "horizon": 0.6, "starts": {"kind": "ring", "n": 4}})
+    with pytest.raises(SpecError, match="horizon differ"):
+        run_campaign(longer, tmp_path, scheduler="serial")
+
+
+def test_seed_replicates_and_per_signal_noise(tmp_path):
+    spec = from_dict({**GOOD, "horizon": 0.5, "grid": {"noise": [[0.01, 0.01, 0.0]], "seed": [0, 1]},
+                      "starts": {"kind": "ring", "n": 4}})
+    res = run_campaign(spec, tmp_path, scheduler="serial").results.to_pydict()
+    x = np.array(res["qf_x"]).reshape(2, 4)
+    assert not np.array_equal(x[0], x[1])  # the replicates see different noise
+    assert np.all(np.isfinite(x))

@@ -16,6 +16,8 @@ from nonholo_ctrl.campaign.spec import CampaignSpec, SpecError
 
 SPEC_FILE = "campaign.json"
 TASK_DIR = "tasks"
+#: Spec entries that do not change any result: a resumed run may change them.
+_NOT_RESULTS = frozenset({"name", "retries", "figure_axes"})
 _TASK_FILE = re.compile(r"^c(\d{5})-k(\d{5})\.parquet$")
 
 
@@ -27,8 +29,11 @@ def prepare(outdir: Path, spec: CampaignSpec) -> Path:
     recorded = outdir / SPEC_FILE
     text = spec.to_json()
     if recorded.exists():
-        if json.loads(recorded.read_text()) != json.loads(text):
-            raise SpecError(f"{outdir} holds a different campaign ({SPEC_FILE} differs): use a new directory")
+        old, new = json.loads(recorded.read_text()), json.loads(text)
+        changed = sorted(k for k in set(old) | set(new) if k not in _NOT_RESULTS and old.get(k) != new.get(k))
+        if changed:
+            raise SpecError(f"{outdir} holds a different campaign ({', '.join(changed)} differ from its "
+                            f"{SPEC_FILE}): use a new directory")
     else:
         write_atomic(recorded, text.encode())
     for tmp in (outdir / TASK_DIR).glob(".*.tmp"):
