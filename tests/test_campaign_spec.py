@@ -157,3 +157,22 @@ def test_seed_replicates_and_per_signal_noise(tmp_path):
     x = np.array(res["qf_x"]).reshape(2, 4)
     assert not np.array_equal(x[0], x[1])  # the replicates see different noise
     assert np.all(np.isfinite(x))
+
+
+def test_figures_for_a_chained_system_and_a_cart_goal(tmp_path):
+    from nonholo_ctrl.campaign.figures import write_figures
+
+    chained = from_dict({"law": "chained", "horizon": 2.0, "dt": 0.05, "method": "euler", "chunk": 5,
+                         "grid": {"law": {"K": [1.0, 2.0]}},
+                         "starts": {"kind": "box", "n": 5, "low": [-0.2] * 4, "high": [0.2] * 4}})
+    res = run_campaign(chained, tmp_path / "chained", scheduler="serial")
+    assert "qf_x4" in res.results.column_names
+    paths = write_figures(chained, res.results, res.summary, tmp_path / "chained")
+    assert [p.name for p in paths] == ["convergence.png", "non_converged.png"]
+    goal = from_dict({**GOOD, "law_params": {"goal": [1.0, -1.0, 0.5], "gamma": 2.6}, "horizon": 8.0,
+                      "grid": {}, "starts": {"kind": "ring", "n": 4}})
+    res = run_campaign(goal, tmp_path / "goal", scheduler="serial")
+    assert all(p.stat().st_size > 0 for p in write_figures(goal, res.results, res.summary, tmp_path / "goal"))
+    # errors are measured from the goal (1.4 m from the origin): every start parks there
+    assert np.max(res.results.column("final_position_error").to_numpy()) < 1e-3
+    assert np.allclose(res.results.column("qf_x").to_numpy(), 1.0, atol=1e-3)

@@ -95,17 +95,20 @@ def convergence_figure(spec: CampaignSpec, summary: pa.Table, outdir: Path) -> P
 
 
 def nonconverged_figure(spec: CampaignSpec, results: pa.Table, summary: pa.Table, outdir: Path) -> Path:
-    """``non_converged.png``: every start in the (x, y) plane, coloured by the fraction of grid cells from which it
-    did not converge (grey: converged in every cell), with its initial heading as a short line. Only the cells
-    where some but not all starts converged count (the others say nothing about where); all if there are none."""
+    """``non_converged.png``: every start in the plane of its first two states ((x, y) for carts), coloured by the
+    fraction of grid cells from which it did not converge (grey: converged in every cell), with its initial
+    heading as a short line. Only the cells where some but not all starts converged count (the others say nothing
+    about where); all if there are none."""
     frac_cell = np.asarray(summary.column("fraction_converged").to_numpy(), dtype=float)
     mixed = np.flatnonzero((frac_cell > 0.0) & (frac_cell < 1.0))
     if mixed.size:
         results = results.filter(pc.is_in(results.column("cell"), value_set=pa.array(mixed)))
     which = f"{mixed.size} cells with 0-100 % converged" if mixed.size else "all cells"
     cols = {n: results.column(n).to_numpy(zero_copy_only=False) for n in ("start", "converged", "in_domain")}
-    x0 = results.column("q0_x").to_numpy()
-    y0 = results.column("q0_y").to_numpy()
+    start_cols = [n for n in results.column_names if n.startswith("q0_")]
+    x_name, y_name = start_cols[0], start_cols[1]  # (x, y) for carts, (x1, x2) for chained systems
+    x0 = results.column(x_name).to_numpy()
+    y0 = results.column(y_name).to_numpy()
     theta_name = next((n for n in results.column_names if n.startswith("q0_theta")), None)
     n = spec.starts.n
     failed = np.zeros(n)
@@ -127,10 +130,11 @@ def nonconverged_figure(spec: CampaignSpec, results: pa.Table, summary: pa.Table
     if np.any(~ok):
         sc = ax.scatter(xs[~ok], ys[~ok], c=frac[~ok], cmap="magma_r", vmin=0.0, vmax=1.0, s=14, zorder=3)
         fig.colorbar(sc, ax=ax, label="fraction of cells not converged")
-    ax.plot([0], [0], "k+", ms=12, label="goal")
+    goal = spec.law_params.get("goal", (0.0, 0.0))
+    ax.plot([goal[0]], [goal[1]], "k+", ms=12, label="goal")
     ax.set_aspect("equal", adjustable="datalim")
-    ax.set_xlabel("x0")
-    ax.set_ylabel("y0")
+    ax.set_xlabel(f"{x_name[3:]}(0)")
+    ax.set_ylabel(f"{y_name[3:]}(0)")
     ax.grid(True, alpha=0.3)
     ax.legend(loc="upper right", fontsize=8)
     ax.set_title(f"{spec.name}: {int(np.count_nonzero(~ok))} of {n} starts fail in some cell ({which})",
