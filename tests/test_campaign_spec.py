@@ -176,3 +176,20 @@ def test_figures_for_a_chained_system_and_a_cart_goal(tmp_path):
     # errors are measured from the goal (1.4 m from the origin): every start parks there
     assert np.max(res.results.column("final_position_error").to_numpy()) < 1e-3
     assert np.allclose(res.results.column("qf_x").to_numpy(), 1.0, atol=1e-3)
+
+
+def test_progress_bar_counts_resumed_tasks_and_ends_with_a_newline():
+    import io
+
+    from nonholo_ctrl.campaign.cli import ProgressBar
+
+    out = io.StringIO()
+    bar = ProgressBar(out, width=10)
+    for done in (4, 5, 6, 10):
+        bar(done, 10)
+    text = out.getvalue()
+    assert "[####......] 4/10 tasks (4 already written)  ETA --" in text
+    assert "5/10 tasks (4 already written)  ETA --" in text  # the rate is timed from the first task of this run
+    assert "6/10 tasks (4 already written)  ETA 0 s" in text  # 4 left at (almost) no time per task
+    assert "[##########] 10/10 tasks (4 already written)  done in" in text and text.endswith("\n")
+    assert text.count("\n") == 1
