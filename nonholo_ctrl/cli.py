@@ -1,5 +1,6 @@
-"""Command line: ``nonholo-ctrl demo`` (thesis experiments), ``simulate`` (one run of any registered law) and
-``bench`` (benchmarks). Every error is reported as one line on stderr with exit status 2."""
+"""Command line: ``nonholo-ctrl demo`` (thesis experiments), ``simulate`` (one run of any registered law),
+``bench`` (benchmarks) and ``campaign`` (Monte-Carlo studies on Dask). Every error is reported as one line on
+stderr with exit status 2."""
 
 from __future__ import annotations
 
@@ -52,6 +53,7 @@ def build_parser() -> argparse.ArgumentParser:
     """The argument parser of ``nonholo-ctrl``."""
     from nonholo_ctrl import __version__, cli_simulate
     from nonholo_ctrl.bench import BENCHMARKS
+    from nonholo_ctrl.campaign import cli as campaign_cli
 
     parser = OneLineParser(prog="nonholo-ctrl", description=__doc__)
     parser.add_argument("--version", action="version", version=f"nonholo-ctrl {__version__}")
@@ -67,6 +69,7 @@ def build_parser() -> argparse.ArgumentParser:
     bench.add_argument("outdir", nargs="?", default="bench-out", help="output folder (default ./bench-out)")
     bench.add_argument("--quick", action="store_true", help="short horizon (smoke test)")
     bench.set_defaults(func=_bench)
+    campaign_cli.add_subcommands(sub)
     return parser
 
 
