@@ -1,0 +1,383 @@
+"""What the simulated rover's autopilot does with each command and setpoint: modes, arming, targets, timeouts.
+
+No I/O and no clock of its own: every handler gets the pose ``q = (x, y, theta)`` (our frame) and the time ``now``
+(seconds) from :class:`~nonholo_ctrl.mavlink.sim_rover.SimRover`, so the behaviour is a deterministic function of
+the messages and their arrival times. Two personalities:
+
+- :class:`ArduPilotRover`: Rover's GUIDED mode as in ``Rover/GCS_MAVLink_Rover.cpp`` (which setpoints are
+  accepted and what they mean), ``Rover/mode_guided.cpp`` (the GUID_TIMEOUT stop), ``Rover/defines.h`` (the
+  type_mask groups) and ``libraries/GCS_MAVLink/GCS_Common.cpp`` (DO_SET_MODE, ARM_DISARM results).
+- :class:`PX4Rover`: PX4's offboard rules from its documentation (``flight_modes/offboard``): setpoints must stream
+  at > 2 Hz before OFFBOARD is accepted, OFFBOARD is left COM_OF_LOSS_T after the last one, rovers ignore yaw and
+  yaw rate.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+from collections import deque
+from dataclasses import dataclass
+
+from nonholo_ctrl.geometry import wrap_angle
+from nonholo_ctrl.mavlink import frames
+from nonholo_ctrl.mavlink.params import ARDUPILOT_PARAMS, GRAVITY, PX4_PARAMS, ParamStore
+
+logger = logging.getLogger(__name__)
+
+# MAVLink enum values used here (common.xml), named as there.
+MAV_RESULT_ACCEPTED = 0
+MAV_RESULT_TEMPORARILY_REJECTED = 1
+MAV_RESULT_DENIED = 2
+MAV_RESULT_UNSUPPORTED = 3
+MAV_RESULT_FAILED = 4
+MAV_AUTOPILOT_ARDUPILOTMEGA = 3
+MAV_AUTOPILOT_PX4 = 12
+MAV_MODE_FLAG_CUSTOM_MODE_ENABLED = 1
+MAV_MODE_FLAG_GUIDED_ENABLED = 8
+MAV_MODE_FLAG_MANUAL_INPUT_ENABLED = 64
+MAV_MODE_FLAG_SAFETY_ARMED = 128
+MAV_STATE_STANDBY = 3
+MAV_STATE_ACTIVE = 4
+MAV_SEVERITY_CRITICAL = 2
+MAV_SEVERITY_WARNING = 4
+MAV_SEVERITY_INFO = 6
+MAV_FRAME_LOCAL_NED = 1
+MAV_FRAME_LOCAL_OFFSET_NED = 7
+MAV_FRAME_BODY_NED = 8
+MAV_FRAME_BODY_OFFSET_NED = 9
+
+# SET_POSITION_TARGET_* type_mask groups as Rover/defines.h tests them: a group is ignored if ANY of its bits is
+# set (so VY_IGNORE alone ignores the whole velocity). Bits 2, 5 and 8 (z components) play no part.
+POS_IGNORE = (1 << 0) | (1 << 1)
+VEL_IGNORE = (1 << 3) | (1 << 4)
+ACC_IGNORE = (1 << 6) | (1 << 7)
+YAW_IGNORE = 1 << 10
+YAW_RATE_IGNORE = 1 << 11
+# SET_ATTITUDE_TARGET type_mask bits (Rover/defines.h).
+ATT_YAW_RATE_IGNORE = 1 << 2
+ATT_THROTTLE_IGNORE = 1 << 6
+
+#: ArduPilot Rover mode numbers (custom_mode) this simulator models.
+ARDUPILOT_MODES = {"MANUAL": 0, "HOLD": 4, "GUIDED": 15}
+
+
+def px4_custom_mode(main: int, sub: int = 0) -> int:
+    """PX4's HEARTBEAT custom_mode: main mode in bits 16-23, sub mode in bits 24-31."""
+    return (int(main) << 16) | (int(sub) << 24)
+
+
+#: PX4 modes this simulator models, as HEARTBEAT custom_mode values.
+PX4_MODES = {"MANUAL": px4_custom_mode(1), "POSCTL": px4_custom_mode(3), "HOLD": px4_custom_mode(4, 3),
+             "OFFBOARD": px4_custom_mode(6)}
+
+
+@dataclass(frozen=True)
+class Target:
+    """A guided target in our frame: kind "rate" (speed + turn rate), "heading" (speed + heading) or "position"."""
+
+    kind: str
+    speed: float = 0.0
+    omega: float = 0.0
+    theta: float = 0.0
+    point: tuple[float, float] = (0.0, 0.0)
+    time: float = 0.0
+
+
+def _quaternion_yaw(q) -> float:
+    """Yaw (NED, clockwise from north) of a quaternion (w, x, y, z)."""
+    w, x, y, z = (float(c) for c in q)
+    return math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+
+
+class RoverAutopilot:
+    """Shared state and limits; subclasses decide which messages are accepted and what they mean."""
+
+    autopilot_type = 0
+    speed_param = ""
+    rate_param = ""
+    heading_gain_param = ""
+    lateral_g_param: str | None = None
+
+    def __init__(self, params: ParamStore):
+        self.params = params
+        self.mode = 0
+        self.armed = False
+        self.target: Target | None = None
+        self.texts: list[tuple[int, str]] = []
+
+    # -- state reported in HEARTBEAT -------------------------------------------------------------------------
+    @property
+    def guided(self) -> bool:
+        """True in the mode that obeys setpoints (GUIDED / OFFBOARD)."""
+        raise NotImplementedError
+
+    def base_mode(self) -> int:
+        """HEARTBEAT base_mode: custom mode flag, guided flag in GUIDED/OFFBOARD, armed bit."""
+        flags = MAV_MODE_FLAG_CUSTOM_MODE_ENABLED
+        if self.guided:
+            flags |= MAV_MODE_FLAG_GUIDED_ENABLED
+        if self.armed:
+            flags |= MAV_MODE_FLAG_SAFETY_ARMED
+        return flags
+
+    def system_status(self) -> int:
+        """HEARTBEAT system_status: ACTIVE when armed, STANDBY otherwise."""
+        return MAV_STATE_ACTIVE if self.armed else MAV_STATE_STANDBY
+
+    # -- commands --------------------------------------------------------------------------------------------
+    def arm_disarm(self, param1: float, now: float) -> int:
+        """MAV_CMD_COMPONENT_ARM_DISARM: 1 arms, 0 disarms (and drops the target), anything else is UNSUPPORTED."""
+        if param1 == 1.0:
+            self.armed = True
+            return MAV_RESULT_ACCEPTED
+        if param1 == 0.0:
+            self.armed = False
+            self.target = None
+            return MAV_RESULT_ACCEPTED
+        return MAV_RESULT_UNSUPPORTED
+
+    def set_mode(self, base_mode: float, custom: float, sub: float, now: float) -> int:
+        """MAV_CMD_DO_SET_MODE; returns the MAV_RESULT."""
+        raise NotImplementedError
+
+    def position_target(self, msg, q, now: float) -> bool:
+        """SET_POSITION_TARGET_LOCAL_NED; True when it set a target."""
+        raise NotImplementedError
+
+    def attitude_target(self, msg, q, now: float) -> bool:
+        """SET_ATTITUDE_TARGET; True when it set a target."""
+        return False
+
+    def update(self, q, now: float) -> None:
+        """Timeouts and arrival checks, once per loop tick before :meth:`command`."""
+        t = self.target
+        if t is not None and t.kind == "position":
+            if math.hypot(t.point[0] - q[0], t.point[1] - q[1]) <= self.arrival_radius():
+                self.target = None
+
+    def arrival_radius(self) -> float:
+        """Distance (m) within which a position target counts as reached."""
+        return 0.5
+
+    # -- the (v, omega) sent to the plant ----------------------------------------------------------------------
+    def limit(self, v: float, omega: float) -> tuple[float, float]:
+        """Apply the speed, turn-rate and lateral-acceleration limits to a command."""
+        vmax = self.params[self.speed_param]
+        v = min(max(v, -vmax), vmax)
+        rate_max = math.radians(self.params[self.rate_param])
+        if rate_max > 0.0:
+            omega = min(max(omega, -rate_max), rate_max)
+        if self.lateral_g_param is not None and self.params[self.lateral_g_param] > 0.0 and v != 0.0:
+            w_lat = self.params[self.lateral_g_param] * GRAVITY / abs(v)
+            omega = min(max(omega, -w_lat), w_lat)
+        return v, omega
+
+    def command(self, q) -> tuple[float, float]:
+        """The (v, omega) the autopilot applies now: zero unless armed, guided and holding a target."""
+        t = self.target
+        if not (self.armed and self.guided) or t is None:
+            return 0.0, 0.0
+        gain = self.params[self.heading_gain_param]
+        if t.kind == "rate":
+            return self.limit(t.speed, t.omega)
+        if t.kind == "heading":
+            return self.limit(t.speed, gain * float(wrap_angle(t.theta - q[2])))
+        bearing = math.atan2(t.point[1] - q[1], t.point[0] - q[0])
+        return self.limit(self.params[self.speed_param], gain * float(wrap_angle(bearing - q[2])))
+
+    def _heading_target(self, vx: float, vy: float, frame: int, q) -> float:
+        """Our theta of a velocity vector's direction (NED components; body frames rotate by the yaw)."""
+        yaw = math.atan2(vy, vx)
+        if frame in (MAV_FRAME_BODY_NED, MAV_FRAME_BODY_OFFSET_NED):
+            yaw += float(frames.yaw_from_theta(q[2]))
+        return float(frames.theta_from_yaw(yaw))
+
+    def _point_target(self, msg, q) -> tuple[float, float]:
+        """Our (x, y) of a position setpoint in frame 1, 7, 8 or 9 (Rover/GCS_MAVLink_Rover.cpp)."""
+        if msg.coordinate_frame in (MAV_FRAME_BODY_NED, MAV_FRAME_BODY_OFFSET_NED):
+            yaw = float(frames.yaw_from_theta(q[2]))
+            north = msg.x * math.cos(yaw) - msg.y * math.sin(yaw)
+            east = msg.x * math.sin(yaw) + msg.y * math.cos(yaw)
+            return float(q[0] + east), float(q[1] + north)
+        if msg.coordinate_frame == MAV_FRAME_LOCAL_OFFSET_NED:
+            return float(q[0] + msg.y), float(q[1] + msg.x)
+        return float(msg.y), float(msg.x)
+
+
+class ArduPilotRover(RoverAutopilot):
+    """ArduPilot Rover: MANUAL / HOLD / GUIDED, velocity, yaw-rate, heading and position targets in GUIDED."""
+
+    autopilot_type = MAV_AUTOPILOT_ARDUPILOTMEGA
+    speed_param = "WP_SPEED"
+    rate_param = "ATC_STR_RAT_MAX"
+    heading_gain_param = "ATC_STR_ANG_P"
+    lateral_g_param = "ATC_TURN_MAX_G"
+
+    def __init__(self, params: dict[str, float] | None = None):
+        super().__init__(ParamStore(ARDUPILOT_PARAMS, params))
+        self.mode = ARDUPILOT_MODES["MANUAL"]
+
+    def arrival_radius(self) -> float:
+        """WP_RADIUS."""
+        return self.params["WP_RADIUS"]
+
+    @property
+    def guided(self) -> bool:
+        """True in GUIDED (custom_mode 15)."""
+        return self.mode == ARDUPILOT_MODES["GUIDED"]
+
+    def set_mode(self, base_mode: float, custom: float, sub: float, now: float) -> int:
+        """DO_SET_MODE as GCS_Common.cpp's _set_mode_common: custom modes only; an unknown mode FAILED."""
+        if not int(base_mode) & MAV_MODE_FLAG_CUSTOM_MODE_ENABLED:
+            return MAV_RESULT_UNSUPPORTED
+        mode = int(custom)
+        if mode != custom or mode not in ARDUPILOT_MODES.values():
+            return MAV_RESULT_FAILED
+        if mode != self.mode:
+            # ModeGuided::_enter starts in the Stop sub-mode: no target until a setpoint arrives.
+            self.mode = mode
+            self.target = None
+        return MAV_RESULT_ACCEPTED
+
+    def position_target(self, msg, q, now: float) -> bool:
+        """GCS_MAVLINK_Rover::handle_set_position_target_local_ned, with its mask rules."""
+        if not self.guided:
+            return False
+        frame = msg.coordinate_frame
+        if frame not in (MAV_FRAME_LOCAL_NED, MAV_FRAME_LOCAL_OFFSET_NED, MAV_FRAME_BODY_NED,
+                         MAV_FRAME_BODY_OFFSET_NED):
+            return False
+        mask = msg.type_mask
+        pos_ignore, vel_ignore, acc_ignore = bool(mask & POS_IGNORE), bool(mask & VEL_IGNORE), bool(mask & ACC_IGNORE)
+        yaw_ignore, rate_ignore = bool(mask & YAW_IGNORE), bool(mask & YAW_RATE_IGNORE)
+        if not acc_ignore:
+            self.texts.append((MAV_SEVERITY_INFO, "Ignoring SET_POSITION_TARGET_LOCAL_NED; set ACC_IGNORE in mask"))
+            return False
+        if not pos_ignore:
+            self.target = Target("position", point=self._point_target(msg, q), time=now)
+            return True
+        speed, theta = 0.0, float(q[2])
+        if not vel_ignore:
+            speed = min(math.hypot(msg.vx, msg.vy), self.params["WP_SPEED"])
+            theta = self._heading_target(msg.vx, msg.vy, frame, q)
+        if not yaw_ignore:
+            yaw = msg.yaw + (float(frames.yaw_from_theta(q[2])) if frame in (8, 9) else 0.0)
+            theta = float(frames.theta_from_yaw(yaw))
+        # With a yaw or yaw rate beside the velocity, the sign of vx says forward or reverse.
+        if not vel_ignore and (not yaw_ignore or not rate_ignore) and msg.vx < 0.0:
+            speed = -speed
+        omega = float(frames.omega_from_yaw_rate(msg.yaw_rate))
+        if not vel_ignore and yaw_ignore and rate_ignore:
+            self.target = Target("heading", speed=speed, theta=theta, time=now)
+        elif not vel_ignore and yaw_ignore and not rate_ignore:
+            self.target = Target("rate", speed=speed, omega=omega, time=now)
+        elif not vel_ignore and not yaw_ignore and rate_ignore:
+            self.target = Target("heading", speed=speed, theta=theta, time=now)
+        elif vel_ignore and not yaw_ignore and rate_ignore:
+            self.target = Target("heading", speed=0.0, theta=theta, time=now)
+        elif vel_ignore and yaw_ignore and not rate_ignore:
+            self.target = Target("rate", speed=0.0, omega=omega, time=now)
+        else:  # every other combination (e.g. velocity + yaw + yaw rate) is consumed by no branch
+            return False
+        return True
+
+    def attitude_target(self, msg, q, now: float) -> bool:
+        """GCS_MAVLINK_Rover::handle_set_attitude_target: thrust x WP_SPEED, body yaw rate or quaternion heading."""
+        if not self.guided or msg.type_mask & ATT_THROTTLE_IGNORE:
+            return False
+        speed = self.params["WP_SPEED"] * min(max(float(msg.thrust), -1.0), 1.0)
+        if msg.type_mask & ATT_YAW_RATE_IGNORE:
+            theta = float(frames.theta_from_yaw(_quaternion_yaw(msg.q)))
+            self.target = Target("heading", speed=speed, theta=theta, time=now)
+        else:
+            self.target = Target("rate", speed=speed, omega=float(frames.omega_from_yaw_rate(msg.body_yaw_rate)),
+                                 time=now)
+        return True
+
+    def update(self, q, now: float) -> None:
+        """ModeGuided::update: stop (and say so) GUID_TIMEOUT after the last velocity/turn-rate/heading target."""
+        t = self.target
+        timeout = max(self.params["GUID_TIMEOUT"], 0.1)
+        if t is not None and t.kind in ("rate", "heading") and now - t.time > timeout:
+            self.texts.append((MAV_SEVERITY_WARNING, f"target not received last {timeout:.1f} secs, stopping"))
+            self.target = None
+        super().update(q, now)
+
+
+class PX4Rover(RoverAutopilot):
+    """PX4 rover: MANUAL / POSCTL / HOLD / OFFBOARD; offboard velocity setpoints steer to their direction."""
+
+    autopilot_type = MAV_AUTOPILOT_PX4
+    speed_param = "RO_SPEED_LIM"
+    rate_param = "RO_YAW_RATE_LIM"
+    heading_gain_param = "RO_YAW_P"
+    #: Setpoints needed in the last second (and the newest younger than 0.5 s) for the stream to count as > 2 Hz.
+    stream_count = 3
+
+    def __init__(self, params: dict[str, float] | None = None):
+        super().__init__(ParamStore(PX4_PARAMS, params))
+        self.mode = PX4_MODES["MANUAL"]
+        self._setpoint_times: deque[float] = deque(maxlen=self.stream_count)
+
+    @property
+    def guided(self) -> bool:
+        """True in OFFBOARD (main mode 6)."""
+        return self.mode == PX4_MODES["OFFBOARD"]
+
+    def streaming(self, now: float) -> bool:
+        """True when setpoints are arriving at more than 2 Hz (offboard 'proof of life')."""
+        times = self._setpoint_times
+        return len(times) == self.stream_count and now - times[0] <= 1.0 and now - times[-1] < 0.5
+
+    def set_mode(self, base_mode: float, custom: float, sub: float, now: float) -> int:
+        """DO_SET_MODE with PX4's (main, sub) in param2/param3; OFFBOARD only while setpoints stream."""
+        if not int(base_mode) & MAV_MODE_FLAG_CUSTOM_MODE_ENABLED:
+            return MAV_RESULT_UNSUPPORTED
+        mode = px4_custom_mode(int(custom), int(sub) if int(custom) == 4 else 0)
+        if mode not in PX4_MODES.values():
+            return MAV_RESULT_DENIED
+        if mode == PX4_MODES["OFFBOARD"] and not self.streaming(now):
+            logger.info("OFFBOARD refused: no setpoint stream")
+            return MAV_RESULT_TEMPORARILY_REJECTED
+        if mode != self.mode:
+            self.mode = mode
+            if not self.guided:
+                self.target = None
+        return MAV_RESULT_ACCEPTED
+
+    def position_target(self, msg, q, now: float) -> bool:
+        """Offboard setpoint in LOCAL_NED or BODY_NED: every one is proof of life; applied in OFFBOARD only."""
+        frame = msg.coordinate_frame
+        if frame not in (MAV_FRAME_LOCAL_NED, MAV_FRAME_BODY_NED):
+            return False
+        self._setpoint_times.append(now)
+        mask = msg.type_mask
+        if not mask & POS_IGNORE:
+            target = Target("position", point=self._point_target(msg, q), time=now)
+        elif not mask & VEL_IGNORE:
+            speed = min(math.hypot(msg.vx, msg.vy), self.params["RO_SPEED_LIM"])
+            target = Target("heading", speed=speed, theta=self._heading_target(msg.vx, msg.vy, frame, q), time=now)
+        else:
+            return False
+        if self.guided:
+            self.target = target
+        return self.guided
+
+    def update(self, q, now: float) -> None:
+        """Leave OFFBOARD for HOLD COM_OF_LOSS_T after the last setpoint."""
+        last = self._setpoint_times[-1] if self._setpoint_times else -math.inf
+        if self.guided and now - last > self.params["COM_OF_LOSS_T"]:
+            self.mode = PX4_MODES["HOLD"]
+            self.target = None
+            self.texts.append((MAV_SEVERITY_CRITICAL, "Offboard control lost: switching to Hold"))
+        super().update(q, now)
+
+
+def make_autopilot(name: str, params: dict[str, float] | None = None) -> RoverAutopilot:
+    """The autopilot personality ``name`` ("ardupilot" or "px4") with optional parameter overrides."""
+    if name == "ardupilot":
+        return ArduPilotRover(params)
+    if name == "px4":
+        return PX4Rover(params)
+    raise ValueError(f"autopilot must be 'ardupilot' or 'px4', got {name!r}")

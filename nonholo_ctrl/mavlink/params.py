@@ -1,0 +1,87 @@
+"""The simulated rover's parameters: autopilot names, defaults and units, readable and settable over MAVLink.
+
+ArduPilot names and defaults are those of Rover (``libraries/AR_WPNav/AR_WPNav.cpp``: WP_SPEED 2 m/s, WP_RADIUS
+2 m; ``libraries/APM_Control/AR_AttitudeControl.cpp``: ATC_STR_RAT_MAX 120 deg/s, ATC_STR_ANG_P 2.0,
+ATC_TURN_MAX_G 0.6 g; ``Rover/Parameters.cpp``: GUID_TIMEOUT 3 s). PX4 names are those of the rover modules
+(RO_SPEED_LIM, RO_YAW_RATE_LIM, our defaults) and the commander's offboard-loss timeout COM_OF_LOSS_T (1 s).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterator
+from dataclasses import dataclass
+
+#: Standard gravity (m/s^2), the unit of ATC_TURN_MAX_G.
+GRAVITY = 9.80665
+
+
+@dataclass(frozen=True)
+class RoverParam:
+    """One parameter: its wire name, default, unit, meaning and the bounds accepted by PARAM_SET."""
+
+    name: str
+    default: float
+    unit: str
+    description: str
+    low: float = 0.0
+    high: float = math.inf
+
+
+ARDUPILOT_PARAMS: tuple[RoverParam, ...] = (
+    RoverParam("WP_SPEED", 2.0, "m/s", "speed limit of GUIDED velocity setpoints, thrust scale of SET_ATTITUDE_TARGET"),
+    RoverParam("WP_RADIUS", 2.0, "m", "a position target counts as reached within this distance"),
+    RoverParam("ATC_STR_RAT_MAX", 120.0, "deg/s", "turn-rate limit (0: no limit)"),
+    RoverParam("ATC_STR_ANG_P", 2.0, "1/s", "heading error to turn rate gain", 0.0, 10.0),
+    RoverParam("ATC_TURN_MAX_G", 0.6, "g", "lateral-acceleration limit |v omega| (0: no limit)", 0.0, 10.0),
+    RoverParam("GUID_TIMEOUT", 3.0, "s", "GUIDED stops this long after the last velocity/turn-rate target", 0.1),
+)
+
+PX4_PARAMS: tuple[RoverParam, ...] = (
+    RoverParam("RO_SPEED_LIM", 2.0, "m/s", "speed limit of offboard velocity setpoints"),
+    RoverParam("RO_YAW_RATE_LIM", 120.0, "deg/s", "turn-rate limit (0: no limit)"),
+    RoverParam("RO_YAW_P", 2.0, "1/s", "heading error to turn rate gain", 0.0, 10.0),
+    RoverParam("COM_OF_LOSS_T", 1.0, "s", "OFFBOARD is left this long after the last setpoint", 0.0, 60.0),
+)
+
+
+class ParamStore:
+    """Name -> value for one autopilot's parameter table, in a fixed order (the PARAM_VALUE indices)."""
+
+    def __init__(self, table: tuple[RoverParam, ...], overrides: dict[str, float] | None = None):
+        self._table = {p.name: p for p in table}
+        self._order = [p.name for p in table]
+        self._values = {p.name: float(p.default) for p in table}
+        for name, value in (overrides or {}).items():
+            self.set(name, value)
+
+    def __contains__(self, name: object) -> bool:
+        return name in self._values
+
+    def __len__(self) -> int:
+        return len(self._order)
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(self._order)
+
+    def __getitem__(self, name: str) -> float:
+        return self._values[name]
+
+    def index(self, name: str) -> int:
+        """Position of ``name`` in the table (PARAM_VALUE.param_index)."""
+        return self._order.index(name)
+
+    def name_at(self, index: int) -> str | None:
+        """Name at ``index`` or None when out of range."""
+        return self._order[index] if 0 <= index < len(self._order) else None
+
+    def set(self, name: str, value: float) -> float:
+        """Set a parameter, refusing unknown names and values outside its bounds; return the stored value."""
+        if name not in self._table:
+            raise ValueError(f"name must be one of {self._order}, got {name!r}")
+        spec = self._table[name]
+        value = float(value)
+        if not math.isfinite(value) or not spec.low <= value <= spec.high:
+            raise ValueError(f"{name} must be in [{spec.low}, {spec.high}] {spec.unit}, got {value!r}")
+        self._values[name] = value
+        return value
