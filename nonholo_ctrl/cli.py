@@ -8,6 +8,9 @@ import sys
 import time
 from pathlib import Path
 
+from nonholo_ctrl.bench import BENCHMARKS
+from nonholo_ctrl.mavlink import cli as mavlink_cli
+
 logger = logging.getLogger("nonholo_ctrl")
 
 
@@ -47,10 +50,11 @@ def build_parser() -> argparse.ArgumentParser:
     demo.add_argument("--only", nargs="+", metavar="NAME", help="run only these experiments (e.g. chapter3)")
     demo.set_defaults(func=_demo)
     bench = sub.add_parser("bench", help="benchmarks: tables (markdown + CSV)")
-    bench.add_argument("name", choices=["posture", "blocks"], help="which benchmark")
+    bench.add_argument("name", choices=list(BENCHMARKS), help="which benchmark")
     bench.add_argument("outdir", nargs="?", default="bench-out", help="output folder (default ./bench-out)")
     bench.add_argument("--quick", action="store_true", help="short horizon (smoke test)")
     bench.set_defaults(func=_bench)
+    mavlink_cli.add_subcommands(sub)
     return parser
 
 

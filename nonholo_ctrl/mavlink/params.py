@@ -78,7 +78,7 @@ class ParamStore:
     def set(self, name: str, value: float) -> float:
         """Set a parameter, refusing unknown names and values outside its bounds; return the stored value."""
         if name not in self._table:
-            raise ValueError(f"name must be one of {self._order}, got {name!r}")
+            raise ValueError(f"parameter must be one of {self._order}, got {name!r}")
         spec = self._table[name]
         value = float(value)
         if not math.isfinite(value) or not spec.low <= value <= spec.high:

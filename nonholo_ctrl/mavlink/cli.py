@@ -1,0 +1,108 @@
+"""``nonholo-ctrl sim-rover``: run the simulated MAVLink rover on a pymavlink connection (UDP, TCP, serial)."""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import math
+import sys
+
+logger = logging.getLogger(__name__)
+
+
+def _floats(text: str, n: int, name: str) -> tuple[float, ...]:
+    """Parse ``n`` comma-separated finite numbers of option ``name``."""
+    parts = text.split(",")
+    try:
+        values = tuple(float(p) for p in parts)
+    except ValueError:
+        values = ()
+    if len(values) != n or not all(math.isfinite(v) for v in values):
+        raise ValueError(f"{name} must be {n} comma-separated numbers, got {text!r}")
+    return values
+
+
+def _number(text: str, name: str, positive: bool = False) -> float:
+    """Parse a finite number >= 0 (> 0 with ``positive``) of option ``name``."""
+    try:
+        value = float(text)
+    except ValueError:
+        value = math.nan
+    if not math.isfinite(value) or value < 0 or (positive and value == 0):
+        raise ValueError(f"{name} must be a {'positive' if positive else 'non-negative'} number, got {text!r}")
+    return value
+
+
+def _params(items: list[str]) -> dict[str, float]:
+    """NAME=VALUE pairs of --param."""
+    out = {}
+    for item in items:
+        name, sep, value = item.partition("=")
+        try:
+            out[name] = float(value) if sep else math.nan
+        except ValueError:
+            out[name] = math.nan
+        if not sep or not math.isfinite(out[name]):
+            raise ValueError(f"--param must be NAME=NUMBER, got {item!r}")
+    return out
+
+
+def build_rover(args: argparse.Namespace):
+    """The :class:`SimRover` the parsed ``sim-rover`` options describe (ValueError on a bad value)."""
+    from nonholo_ctrl.mavlink.link import read_signing_key
+    from nonholo_ctrl.mavlink.sim_rover import SimRover
+
+    start = _floats(args.start, 3, "--start")
+    home = _floats(args.home, 3, "--home")
+    noise = _number(args.noise, "--noise")
+    latency = _number(args.latency, "--latency")
+    rate = _number(args.rate, "--rate", positive=True)
+    key = read_signing_key(args.signing_key) if args.signing_key else None
+    try:
+        return SimRover(args.listen, plant=args.plant, start=start, autopilot=args.autopilot, noise=noise,
+                        latency=latency, rate=rate, signing_key=key, home=home, params=_params(args.param),
+                        seed=args.seed)
+    except OSError as exc:
+        raise ValueError(f"--listen {args.listen!r} cannot be opened: {exc}") from exc
+
+
+def _sim_rover(args: argparse.Namespace) -> int:
+    try:
+        duration = None if args.duration is None else _number(args.duration, "--duration", positive=True)
+        rover = build_rover(args)
+    except (ValueError, TypeError) as exc:
+        print(f"nonholo-ctrl sim-rover: error: {exc}", file=sys.stderr)
+        return 2
+    where = rover.address
+    url = args.listen if where is None else f"{args.listen.split(':')[0]}:{where[0]}:{where[1]}"
+    print(f"sim-rover listening on {url} ({args.autopilot}, {args.plant}, {rover.rate:g} Hz)", flush=True)
+    try:
+        rover.run(until=duration)
+    except KeyboardInterrupt:
+        pass
+    finally:
+        rover.stop()
+    return 0
+
+
+def add_subcommands(subparsers) -> None:
+    """Register ``sim-rover`` on the ``nonholo-ctrl`` sub-command parsers."""
+    p = subparsers.add_parser("sim-rover", help="simulated MAVLink 2 ground rover (ArduPilot GUIDED / PX4 OFFBOARD)",
+                              description=__doc__)
+    p.add_argument("--listen", required=True, metavar="URL",
+                   help="pymavlink connection string: udpin:127.0.0.1:14550, tcpin:0.0.0.0:5760, /dev/ttyUSB0,57600")
+    p.add_argument("--plant", choices=["unicycle", "dynamic_unicycle"], default="unicycle", help="physics")
+    p.add_argument("--start", default="0,0,0", metavar="X,Y,THETA",
+                   help="start pose: x east (m), y north (m), theta counter-clockwise from east (rad)")
+    p.add_argument("--autopilot", choices=["ardupilot", "px4"], default="ardupilot", help="personality")
+    p.add_argument("--noise", default="0", metavar="SIGMA", help="std of reported x, y (m) and heading (rad)")
+    p.add_argument("--latency", default="0", metavar="S", help="delay of every message, each direction (s)")
+    p.add_argument("--rate", default="50", metavar="HZ", help="loop rate (default 50)")
+    p.add_argument("--signing-key", metavar="FILE", help="MAVLink 2 signing key (32 bytes or 64 hex characters); "
+                   "unsigned packets are then rejected")
+    p.add_argument("--home", default="59.9139,10.7522,0", metavar="LAT,LON,ALT", help="local origin (deg, deg, m)")
+    p.add_argument("--param", action="append", default=[], metavar="NAME=VALUE",
+                   help="parameter override, e.g. WP_SPEED=1.5 (repeatable)")
+    p.add_argument("--duration", metavar="S", help="stop after S seconds of simulated time (default: run until ^C)")
+    p.add_argument("--seed", type=int, default=0, help="noise seed")
+    p.set_defaults(func=_sim_rover)
