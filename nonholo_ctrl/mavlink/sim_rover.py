@@ -107,6 +107,7 @@ class SimRover:
         self.counts: dict[str, int] = {"received": 0, "bad": 0, "foreign": 0, "handled": 0, "errors": 0}
         self.statustexts: list[tuple[float, str]] = []
         self.tick_lateness: deque[float] = deque(maxlen=1_000_000)
+        self._text_id = 0
         self._inbox: deque[tuple[float, object]] = deque()
         self._outbox: deque[tuple[float, object]] = deque()
         self._streams: dict[int, tuple[int, int] | None] = {}  # msg id -> (period in ticks, first tick) or None
@@ -153,7 +154,7 @@ class SimRover:
         self.command = self.autopilot.command(q)
         for severity, text in self.autopilot.texts:
             self.statustexts.append((now, text))
-            self._queue(now, self._mavlink.MAVLink_statustext_message(severity, text.encode()[:50]))
+            self._statustext(now, severity, text)
         self.autopilot.texts.clear()
         self._telemetry(k, now)
         while self._outbox and self._outbox[0][0] <= now + 1e-9:
@@ -393,6 +394,17 @@ class SimRover:
             q = self._measured()
             for msg_id in due:
                 self._queue(now, self._build(msg_id, now, q))
+
+    def _statustext(self, now: float, severity: int, text: str) -> None:
+        """STATUSTEXT; longer than 50 bytes it goes in chunks sharing a non-zero id (MAVLink 2 chunking)."""
+        raw = text.encode()[:50 * 255]
+        chunks = [raw[i:i + 50] for i in range(0, len(raw), 50)] or [b""]
+        if len(chunks) == 1:
+            self._queue(now, self._mavlink.MAVLink_statustext_message(severity, chunks[0], 0, 0))
+            return
+        self._text_id = self._text_id % 65535 + 1
+        for seq, chunk in enumerate(chunks):
+            self._queue(now, self._mavlink.MAVLink_statustext_message(severity, chunk, self._text_id, seq))
 
     def _heartbeat(self):
         a = self.autopilot
