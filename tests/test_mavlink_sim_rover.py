@@ -239,6 +239,11 @@ def test_command_results(make_rig):
     assert rig.of_type("SYS_STATUS", since=rig.sim.time - 1.9) == []
     ack = rig.command(MAV.MAV_CMD_SET_MESSAGE_INTERVAL, MAV.MAVLINK_MSG_ID_GLOBAL_POSITION_INT, 1e6 / 10)
     assert rig.sim.message_rate(MAV.MAVLINK_MSG_ID_GLOBAL_POSITION_INT) == pytest.approx(10.0)
+    rig.command(MAV.MAV_CMD_SET_MESSAGE_INTERVAL, MAV.MAVLINK_MSG_ID_ATTITUDE, 50_000)  # 20 Hz on a 50 Hz loop
+    t0 = rig.sim.time
+    rig.step(100)
+    assert len(rig.of_type("GLOBAL_POSITION_INT", since=t0)) == 20
+    assert len(rig.of_type("ATTITUDE", since=t0)) == 40  # 2.5 ticks apart on average: exactly 20 Hz
     assert rig.command(MAV.MAV_CMD_REQUEST_MESSAGE, MAV.MAVLINK_MSG_ID_AUTOPILOT_VERSION).result == 0
     assert rig.of_type("AUTOPILOT_VERSION")[-1][1].capabilities & MAV.MAV_PROTOCOL_CAPABILITY_MAVLINK2
     assert _heartbeats(rig)[-1].custom_mode == 4

@@ -110,7 +110,10 @@ class SimRover:
         self._text_id = 0
         self._inbox: deque[tuple[float, object]] = deque()
         self._outbox: deque[tuple[float, object]] = deque()
-        self._streams: dict[int, tuple[int, int] | None] = {}  # msg id -> (period in ticks, first tick) or None
+        # msg id -> [interval (s), start time, messages sent since start] or None when disabled; the n-th message
+        # is due at start + n * interval and goes out on the first tick at or after that (so 20 Hz on a 50 Hz
+        # loop alternates 3- and 2-tick gaps and averages 20 Hz exactly).
+        self._streams: dict[int, list[float] | None] = {}
         for msg_id in STREAMS:
             self._set_interval(msg_id, DEFAULT_INTERVAL)
         self._stop = threading.Event()
@@ -312,7 +315,7 @@ class SimRover:
         if seconds is None:
             self._streams[msg_id] = None
         else:
-            self._streams[msg_id] = (max(1, round(seconds * self.rate)), self.ticks + 1)
+            self._streams[msg_id] = [max(float(seconds), self.dt), self.time, 0]
 
     def _message_interval(self, msg_id: int, interval_us: float) -> int:
         if msg_id not in STREAMS:
@@ -329,7 +332,7 @@ class SimRover:
     def message_rate(self, msg_id: int) -> float:
         """Rate (Hz) at which message ``msg_id`` is streamed now (0 when disabled)."""
         stream = self._streams.get(msg_id)
-        return 0.0 if stream is None else self.rate / stream[0]
+        return 0.0 if stream is None else 1.0 / stream[0]
 
     def _request_message(self, msg_id: int, now: float) -> int:
         if msg_id == MSG_AUTOPILOT_VERSION:
@@ -385,8 +388,9 @@ class SimRover:
     def _telemetry(self, k: int, now: float) -> None:
         due = []
         for msg_id, stream in self._streams.items():
-            if stream is not None and k >= stream[1] - 1 and (k - stream[1] + 1) % stream[0] == 0:
+            if stream is not None and now >= stream[1] + stream[2] * stream[0] - 1e-9:
                 due.append(msg_id)
+                stream[2] = math.floor((now - stream[1]) / stream[0] + 1e-9) + 1
         period = max(1, round(self.rate))
         if k % period == 0:
             self._queue(now, self._heartbeat())
