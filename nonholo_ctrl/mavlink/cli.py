@@ -50,6 +50,7 @@ def _params(items: list[str]) -> dict[str, float]:
 def build_rover(args: argparse.Namespace):
     """The :class:`SimRover` the parsed ``sim-rover`` options describe (ValueError on a bad value)."""
     from nonholo_ctrl.mavlink.link import read_signing_key
+    from nonholo_ctrl.mavlink.params import read_param_file, table_names
     from nonholo_ctrl.mavlink.sim_rover import SimRover
 
     start = _floats(args.start, 3, "--start")
@@ -58,10 +59,17 @@ def build_rover(args: argparse.Namespace):
     latency = _number(args.latency, "--latency")
     rate = _number(args.rate, "--rate", positive=True)
     key = read_signing_key(args.signing_key) if args.signing_key else None
+    params: dict[str, float] = {}
+    if args.param_file:
+        known = table_names(args.autopilot)
+        from_file = read_param_file(args.param_file)
+        params = {name: value for name, value in from_file.items() if name in known}
+        logger.info("%s: %d of %d parameters modelled here: %s", args.param_file, len(params), len(from_file),
+                    ", ".join(f"{k}={v:g}" for k, v in params.items()))
+    params.update(_params(args.param))
     try:
         return SimRover(args.listen, plant=args.plant, start=start, autopilot=args.autopilot, noise=noise,
-                        latency=latency, rate=rate, signing_key=key, home=home, params=_params(args.param),
-                        seed=args.seed)
+                        latency=latency, rate=rate, signing_key=key, home=home, params=params, seed=args.seed)
     except OSError as exc:
         raise ValueError(f"--listen {args.listen!r} cannot be opened: {exc}") from exc
 
@@ -103,6 +111,8 @@ def add_subcommands(subparsers) -> None:
     p.add_argument("--home", default="59.9139,10.7522,0", metavar="LAT,LON,ALT", help="local origin (deg, deg, m)")
     p.add_argument("--param", action="append", default=[], metavar="NAME=VALUE",
                    help="parameter override, e.g. WP_SPEED=1.5 (repeatable)")
+    p.add_argument("--param-file", metavar="FILE", help="parameter file (hil/*.param): the names modelled here are "
+                   "applied, the others skipped")
     p.add_argument("--duration", metavar="S", help="stop after S seconds of simulated time (default: run until ^C)")
     p.add_argument("--seed", type=int, default=0, help="noise seed")
     p.set_defaults(func=_sim_rover)

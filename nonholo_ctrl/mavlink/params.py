@@ -11,6 +11,7 @@ from __future__ import annotations
 import math
 from collections.abc import Iterator
 from dataclasses import dataclass
+from pathlib import Path
 
 #: Standard gravity (m/s^2), the unit of ATC_TURN_MAX_G.
 GRAVITY = 9.80665
@@ -85,3 +86,32 @@ class ParamStore:
             raise ValueError(f"{name} must be in [{spec.low}, {spec.high}] {spec.unit}, got {value!r}")
         self._values[name] = value
         return value
+
+
+def read_param_file(path) -> dict[str, float]:
+    """NAME -> value of a parameter file (``NAME VALUE`` or ``NAME,VALUE`` per line, ``#`` comments)."""
+    try:
+        lines = Path(path).read_text().splitlines()
+    except OSError as exc:
+        raise ValueError(f"parameter file {str(path)!r} cannot be read: {exc.strerror}") from exc
+    out: dict[str, float] = {}
+    for number, line in enumerate(lines, 1):
+        text = line.split("#", 1)[0].replace(",", " ").split()
+        if not text:
+            continue
+        try:
+            if len(text) != 2:
+                raise ValueError
+            value = float(text[1])
+        except ValueError:
+            raise ValueError(f"parameter file {str(path)!r} line {number} must be NAME VALUE, got {line!r}") from None
+        out[text[0]] = value
+    return out
+
+
+def table_names(autopilot: str) -> tuple[str, ...]:
+    """Names of the parameters the simulator models for ``autopilot`` ("ardupilot" or "px4")."""
+    table = {"ardupilot": ARDUPILOT_PARAMS, "px4": PX4_PARAMS}.get(autopilot)
+    if table is None:
+        raise ValueError(f"autopilot must be 'ardupilot' or 'px4', got {autopilot!r}")
+    return tuple(p.name for p in table)
