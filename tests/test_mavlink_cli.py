@@ -1,0 +1,89 @@
+"""``nonholo-ctrl sim-rover``: a real process on an OS-assigned port; bad values give one line and exit 2."""
+
+from __future__ import annotations
+
+import math
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+from mavlink_rig import MAV, mavutil
+
+from nonholo_ctrl.cli import build_parser, main
+from nonholo_ctrl.mavlink.frames import local_from_global
+
+EXE = str(Path(sys.executable).parent / "nonholo-ctrl")
+
+
+@pytest.mark.parametrize(("args", "message"), [
+    (["--start", "1,2"], "--start must be 3 comma-separated numbers, got '1,2'"),
+    (["--start", "1,2,nan"], "--start must be 3 comma-separated numbers"),
+    (["--rate", "0"], "--rate must be a positive number, got '0'"),
+    (["--noise", "-1"], "--noise must be a non-negative number, got '-1'"),
+    (["--latency", "x"], "--latency must be a non-negative number, got 'x'"),
+    (["--home", "95,0,0"], "home must be (lat, lon, alt) with |lat| <= 90"),
+    (["--signing-key", "/nonexistent/key"], "signing key file '/nonexistent/key' cannot be read"),
+    (["--param", "WP_SPEED"], "--param must be NAME=NUMBER, got 'WP_SPEED'"),
+    (["--param", "NOPE=1"], "parameter must be one of ['WP_SPEED'"),
+    (["--param", "WP_SPEED=-2"], "WP_SPEED must be in [0.0, inf] m/s, got -2.0"),
+    (["--duration", "-5"], "--duration must be a positive number, got '-5'"),
+])
+def test_bad_values_one_line_exit_2(args, message, capsys):
+    assert main(["sim-rover", "--listen", "udpin:127.0.0.1:0", *args]) == 2
+    err = capsys.readouterr()
+    lines = err.err.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("nonholo-ctrl sim-rover: error: ") and message in lines[0]
+    assert err.out == ""
+
+
+def test_bad_signing_key_file_in_a_real_process(tmp_path):
+    key = tmp_path / "key"
+    key.write_text("too short")
+    proc = subprocess.run([EXE, "sim-rover", "--listen", "udpin:127.0.0.1:0", "--signing-key", str(key)],
+                          capture_output=True, text=True, timeout=60)
+    assert proc.returncode == 2
+    assert proc.stderr.strip().splitlines() == [
+        f"nonholo-ctrl sim-rover: error: signing key file {str(key)!r} must hold 32 raw bytes or 64 hex characters, "
+        "got 9 bytes"]
+
+
+def test_parser_registers_sim_rover_and_bench_rover():
+    args = build_parser().parse_args(["sim-rover", "--listen", "udpin:127.0.0.1:0", "--plant", "dynamic_unicycle"])
+    assert args.plant == "dynamic_unicycle" and args.autopilot == "ardupilot"
+    assert build_parser().parse_args(["bench", "rover", "--quick"]).name == "rover"
+
+
+def test_sim_rover_process_serves_a_client(tmp_path):
+    key = tmp_path / "key.hex"
+    key.write_text(bytes(range(32)).hex() + "\n")
+    proc = subprocess.Popen([EXE, "sim-rover", "--listen", "udpin:127.0.0.1:0", "--start", "3,-4,1.0",
+                             "--home", "10,20,30", "--autopilot", "px4", "--signing-key", str(key),
+                             "--duration", "20"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    conn = None
+    try:
+        line = proc.stdout.readline()
+        found = re.search(r"listening on udpin:127\.0\.0\.1:(\d+) \(px4, unicycle, 50 Hz\)", line)
+        assert found, line + proc.stderr.read() if proc.poll() is not None else line
+        conn = mavutil.mavlink_connection(f"udpout:127.0.0.1:{found.group(1)}", source_system=255)
+        conn.setup_signing(bytes(range(32)), sign_outgoing=True)
+        conn.mav.heartbeat_send(MAV.MAV_TYPE_GCS, MAV.MAV_AUTOPILOT_INVALID, 0, 0, 0)
+        hb = conn.recv_match(type="HEARTBEAT", blocking=True, timeout=10)
+        assert hb is not None and hb.autopilot == MAV.MAV_AUTOPILOT_PX4 and hb.type == MAV.MAV_TYPE_GROUND_ROVER
+        pos = conn.recv_match(type="GLOBAL_POSITION_INT", blocking=True, timeout=10)
+        north, east = local_from_global(pos.lat * 1e-7, pos.lon * 1e-7, (10.0, 20.0, 30.0))
+        assert (east, north) == pytest.approx((3.0, -4.0), abs=0.02)
+        assert pos.alt == 30_000
+        assert pos.hdg == round(math.degrees(math.pi / 2 - 1.0) * 100)
+    finally:
+        if conn is not None:
+            conn.close()
+        proc.terminate()
+        try:
+            proc.wait(timeout=10)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait(timeout=10)
+        proc.stdout.close()
+        proc.stderr.close()
