@@ -55,13 +55,17 @@ PLANTS: dict[str, Callable[[], object]] = {"unicycle": Unicycle, "dynamic_unicyc
 
 
 def make_plant(plant) -> object:
-    """A plant instance from a name in :data:`PLANTS` or an instance with ``step`` and ``n_states``."""
+    """A plant from a name in :data:`PLANTS`, or a plant instance whose states start (x, y, theta) and whose
+    input is (v, omega) (the Plant protocol of ``nonholo_ctrl.models``)."""
     if isinstance(plant, str):
         if plant not in PLANTS:
             raise ValueError(f"plant must be one of {sorted(PLANTS)}, got {plant!r}")
         return PLANTS[plant]()
-    if not hasattr(plant, "step") or not hasattr(plant, "n_states"):
-        raise TypeError(f"plant must be a name or a plant with step() and n_states, got {type(plant).__name__}")
+    names = tuple(getattr(plant, "state_names", ()))[:3]
+    if not callable(getattr(plant, "step", None)) or names != ("x", "y", "theta") or \
+            getattr(plant, "n_inputs", None) != 2:
+        raise TypeError(f"plant must have step(), states starting (x, y, theta) and 2 inputs (v, omega), "
+                        f"got {type(plant).__name__}")
     return plant
 
 
