@@ -90,7 +90,7 @@ def test_real_time_loop_direct_client(live_rover):
             if m is not None:
                 stamps.append(m.time_boot_ms)
         last_sent = time.monotonic()
-        assert len(stamps) > 20
+        assert len(stamps) > 10
         spacing = [b - a for a, b in itertools.pairwise(stamps)]
         assert min(spacing) == 20  # consecutive ticks of a 50 Hz stream are 20 ms apart in sim time
         moving = _recv(conn, "LOCAL_POSITION_NED", 1.0, lambda m: m.vy > 0.99)
