@@ -262,7 +262,8 @@ class ArduPilotRover(RoverAutopilot):
             speed = min(math.hypot(msg.vx, msg.vy), self.params["WP_SPEED"])
             theta = self._heading_target(msg.vx, msg.vy, frame, q)
         if not yaw_ignore:
-            yaw = msg.yaw + (float(frames.yaw_from_theta(q[2])) if frame in (8, 9) else 0.0)
+            body = frame in (MAV_FRAME_BODY_NED, MAV_FRAME_BODY_OFFSET_NED)
+            yaw = msg.yaw + (float(frames.yaw_from_theta(q[2])) if body else 0.0)
             theta = float(frames.theta_from_yaw(yaw))
         # With a yaw or yaw rate beside the velocity, the sign of vx says forward or reverse.
         if not vel_ignore and (not yaw_ignore or not rate_ignore) and msg.vx < 0.0:

@@ -47,8 +47,8 @@ STREAMS = (MSG_LOCAL_POSITION_NED, MSG_ATTITUDE, MSG_GLOBAL_POSITION_INT, MSG_SY
 DEFAULT_INTERVAL = 1.0
 #: Messages read per tick at most (a burst beyond that waits for the next tick).
 MAX_MESSAGES_PER_TICK = 5000
-#: MAV_PROTOCOL_CAPABILITY bits announced in AUTOPILOT_VERSION: MISSION_FLOAT-free set of what is implemented
-#: (PARAM_FLOAT 2, SET_ATTITUDE_TARGET 128, SET_POSITION_TARGET_LOCAL_NED 256, MAVLINK2 8192).
+#: MAV_PROTOCOL_CAPABILITY bits announced in AUTOPILOT_VERSION, only what is implemented:
+#: PARAM_FLOAT 2, SET_ATTITUDE_TARGET 128, SET_POSITION_TARGET_LOCAL_NED 256, MAVLINK2 8192.
 CAPABILITIES = 2 | 128 | 256 | 8192
 
 PLANTS: dict[str, Callable[[], object]] = {"unicycle": Unicycle, "dynamic_unicycle": DynamicUnicycle}
