@@ -99,7 +99,8 @@ def add_subcommands(subparsers) -> None:
                               description=__doc__)
     p.add_argument("--listen", required=True, metavar="URL",
                    help="pymavlink connection string: udpin:127.0.0.1:14550, tcpin:0.0.0.0:5760, /dev/ttyUSB0,57600")
-    p.add_argument("--plant", choices=["unicycle", "dynamic_unicycle"], default="unicycle", help="physics")
+    p.add_argument("--plant", choices=["unicycle", "dynamic_unicycle"], default="unicycle",
+                   help="physics: a registered cart plant with its registry defaults")
     p.add_argument("--start", default="0,0,0", metavar="X,Y,THETA",
                    help="start pose: x east (m), y north (m), theta counter-clockwise from east (rad)")
     p.add_argument("--autopilot", choices=["ardupilot", "px4"], default="ardupilot", help="personality")

@@ -26,7 +26,7 @@ from nonholo_ctrl._validation import as_finite_array, positive
 from nonholo_ctrl.mavlink import autopilot as ap
 from nonholo_ctrl.mavlink import frames
 from nonholo_ctrl.mavlink.link import link_address, mavutil
-from nonholo_ctrl.models.unicycle import DynamicUnicycle, Unicycle
+from nonholo_ctrl.registry import PLANTS as REGISTERED_PLANTS
 
 logger = logging.getLogger(__name__)
 
@@ -51,7 +51,8 @@ MAX_MESSAGES_PER_TICK = 5000
 #: PARAM_FLOAT 2, SET_ATTITUDE_TARGET 128, SET_POSITION_TARGET_LOCAL_NED 256, MAVLINK2 8192.
 CAPABILITIES = 2 | 128 | 256 | 8192
 
-PLANTS: dict[str, Callable[[], object]] = {"unicycle": Unicycle, "dynamic_unicycle": DynamicUnicycle}
+#: Registered plants (``nonholo_ctrl.registry.PLANTS``) the rover can drive: cart plants, input (v, omega).
+PLANTS = ("unicycle", "dynamic_unicycle")
 
 
 def make_plant(plant) -> object:
@@ -59,8 +60,8 @@ def make_plant(plant) -> object:
     input is (v, omega) (the Plant protocol of ``nonholo_ctrl.models``)."""
     if isinstance(plant, str):
         if plant not in PLANTS:
-            raise ValueError(f"plant must be one of {sorted(PLANTS)}, got {plant!r}")
-        return PLANTS[plant]()
+            raise ValueError(f"plant must be one of {list(PLANTS)}, got {plant!r}")
+        return REGISTERED_PLANTS[plant].build()
     names = tuple(getattr(plant, "state_names", ()))[:3]
     if not callable(getattr(plant, "step", None)) or names != ("x", "y", "theta") or \
             getattr(plant, "n_inputs", None) != 2:
