@@ -75,6 +75,18 @@ def test_ten_thousand_random_and_truncated_packets(guided_rig):
     assert not sim.autopilot.armed
 
 
+def test_a_truncated_datagram_does_not_swallow_the_next_one(guided_rig):
+    rig, sim = guided_rig, guided_rig.sim
+    disarm = _valid_packets(rig)[0]
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as raw:
+        raw.sendto(disarm[:10], sim.address)  # a header promising more bytes than the datagram has
+        raw.sendto(disarm, sim.address)
+    bad = sim.counts["bad"]
+    acks = [m for m in rig.step(2) if m.get_type() == "COMMAND_ACK"]
+    assert [(m.command, m.result) for m in acks] == [(MAV.MAV_CMD_COMPONENT_ARM_DISARM, MAV.MAV_RESULT_ACCEPTED)]
+    assert not sim.autopilot.armed and sim.counts["bad"] == bad + 1
+
+
 def test_garbage_on_a_tcp_stream():
     sim = SimRover("tcpin:127.0.0.1:0")
     try:

@@ -14,7 +14,6 @@ from __future__ import annotations
 
 import logging
 import math
-import select
 import threading
 import time
 from collections import deque
@@ -223,32 +222,46 @@ class SimRover:
         self.stop()
 
     # -- input ----------------------------------------------------------------------------------------------
-    def _pending(self) -> bool:
-        sock = getattr(self.link, "port", None)
-        if not hasattr(self.link, "udp_server") or sock is None:
-            return False
-        try:
-            return bool(select.select([sock], [], [], 0)[0])
-        except (OSError, ValueError):
-            return False
+    def _reset_parser(self) -> None:
+        """Forget a partial packet: on UDP every datagram holds whole packets, so a truncated one must not
+        swallow the start of the next datagram (pymavlink's parser would keep waiting for its missing bytes)."""
+        mav = self.link.mav
+        mav.buf = bytearray()
+        mav.buf_index = 0
+        mav.expected_length = self._mavlink.HEADER_LEN_V1 + 2
 
     def _receive(self, now: float) -> None:
-        for _ in range(MAX_MESSAGES_PER_TICK):
+        udp = hasattr(self.link, "udp_server")
+        count = 0
+        while count < MAX_MESSAGES_PER_TICK:
             try:
-                msg = self.link.recv_msg()
+                if udp:  # one datagram at a time, parsed on its own
+                    data = self.link.recv()
+                    if not data:
+                        return
+                    self._reset_parser()
+                    msgs = self.link.mav.parse_buffer(bytearray(data)) or []
+                    if self.link.mav.buf_len() > 0:  # a truncated packet at the end of the datagram
+                        self.counts["bad"] += 1
+                    self._reset_parser()
+                else:  # a byte stream (TCP, serial): the parser carries partial packets over
+                    msg = self.link.recv_msg()
+                    if msg is None:
+                        return
+                    msgs = [msg]
             except Exception as exc:  # a broken frame must never stop the loop
                 self.counts["bad"] += 1
+                count += 1
                 logger.debug("receive error: %s", exc)
                 continue
-            if msg is None:
-                if self._pending():
+            for msg in msgs:
+                count += 1
+                self.counts["received"] += 1
+                kind = msg.get_type()
+                if kind == "BAD_DATA" or kind.startswith("UNKNOWN"):
+                    self.counts["bad"] += 1
                     continue
-                return
-            self.counts["received"] += 1
-            if msg.get_type() in ("BAD_DATA", "UNKNOWN") or msg.get_type().startswith("UNKNOWN"):
-                self.counts["bad"] += 1
-                continue
-            self._inbox.append((now + self.latency, msg))
+                self._inbox.append((now + self.latency, msg))
 
     def _for_us(self, msg) -> bool:
         if msg.get_srcSystem() == self.sysid:
