@@ -11,6 +11,8 @@ import sys
 import time
 from pathlib import Path
 
+from nonholo_ctrl.mavlink import cli as mavlink_cli
+
 logger = logging.getLogger("nonholo_ctrl")
 
 
@@ -70,6 +72,7 @@ def build_parser() -> argparse.ArgumentParser:
     bench.add_argument("--quick", action="store_true", help="short horizon (smoke test)")
     bench.set_defaults(func=_bench)
     campaign_cli.add_subcommands(sub)
+    mavlink_cli.add_subcommands(sub)
     return parser
 
 
