@@ -10,7 +10,6 @@ from pathlib import Path
 
 import numpy as np
 
-from nonholo_ctrl.analysis import flag_domain
 from nonholo_ctrl.laws.trailer import TrailerStabilizer
 from nonholo_ctrl.registry import plant_for
 from nonholo_ctrl.simulate import simulate
@@ -21,7 +20,7 @@ def main(outdir: Path | None = None) -> None:
     stab = TrailerStabilizer(lengths=(1.0, 1.0), goal=goal, K=2.0, kappa=3.0)
     # start 0.5 m to the left of the goal, all units aligned with it
     q0 = np.array([goal[0] - 0.5 * np.sin(goal[2]), goal[1] + 0.5 * np.cos(goal[2]), goal[2], goal[2], goal[2]])
-    result = flag_domain(simulate(plant_for(stab), stab, q0, 120.0, 0.05, method="exact"), stab)
+    result = simulate(plant_for(stab), stab, q0, 120.0, 0.05, method="exact")
     q_e = stab.goal_frame(result.final())
     report = result.info["domain"]
     print(f"position error {np.hypot(q_e[0], q_e[1]):.3g} m, angle errors {np.round(q_e[2:], 6)} rad")

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import warnings
 from typing import NamedTuple
 
 import numpy as np
@@ -11,31 +12,53 @@ from nonholo_ctrl._validation import as_finite_array
 from nonholo_ctrl.laws.path_validation import _curvatures, arc_lengths, arc_pose, segment_theta_d
 
 
+class DomainWarning(UserWarning):
+    """A run reached the margin guard of its law's validity domain (the law stopped the vehicle there) or left it."""
+
+
 class DomainReport(NamedTuple):
-    """Validity-domain check of a run: ``margin`` and ``outside`` have shape (M, *batch)."""
+    """Validity-domain check of a run: ``margin``, ``outside`` and ``guarded`` have shape (M, *batch).
+
+    ``guarded``: samples at or below the law's ``margin_guard`` (where it stops the vehicle); ``outside``: samples
+    with margin <= 0, where the chained form does not hold; ``stopped_runs`` / ``left_runs``: batch members with
+    any such sample; the times are the first such sample over the batch (None if none).
+    """
 
     margin: np.ndarray
     outside: np.ndarray
     left_domain: bool
     min_margin: float
     first_exit_time: float | None
+    guard: float
+    guarded: np.ndarray
+    stopped_runs: int
+    left_runs: int
+    first_stop_time: float | None
+
+
+def _first_time(time: np.ndarray, mask: np.ndarray) -> float | None:
+    idx = np.flatnonzero(mask.reshape(len(mask), -1).any(axis=1))
+    return float(time[idx[0]]) if idx.size else None
 
 
 def domain_report(result, stabilizer) -> DomainReport:
-    """Flag every recorded sample of ``result`` (a SimulationResult) outside the validity domain of ``stabilizer``
-    (a law with ``domain_margin(q)``, e.g. :class:`~nonholo_ctrl.laws.trailer.TrailerStabilizer`)."""
+    """Flag every recorded sample of ``result`` (a SimulationResult) at the margin guard or outside the validity
+    domain of ``stabilizer`` (a law with ``domain_margin(q)`` and ``margin_guard``, e.g. the trailer law)."""
     margin = stabilizer.domain_margin(result.states)
-    outside = margin <= 0.0
-    idx = np.flatnonzero(outside.reshape(len(margin), -1).any(axis=1))
-    first = float(result.time[idx[0]]) if idx.size else None
-    return DomainReport(margin, outside, bool(idx.size), float(np.min(margin)), first)
+    guard = float(stabilizer.margin_guard)
+    outside, guarded = margin <= 0.0, margin <= guard
+    per_run = lambda mask: int(np.count_nonzero(mask.reshape(len(mask), -1).any(axis=0)))  # noqa: E731
+    return DomainReport(margin, outside, bool(outside.any()), float(np.min(margin)), _first_time(result.time, outside),
+                        guard, guarded, per_run(guarded), per_run(outside), _first_time(result.time, guarded))
 
 
-def flag_domain(result, stabilizer):
-    """Attach :func:`domain_report` to a :class:`~nonholo_ctrl.simulate.SimulationResult` as
-    ``result.info["domain"]`` and return the result."""
-    result.info["domain"] = domain_report(result, stabilizer)
-    return result
+def warn_domain(report: DomainReport) -> None:
+    """Emit a :class:`DomainWarning` when a run reached the margin guard or left the domain."""
+    if report.stopped_runs or report.left_runs:
+        warnings.warn(DomainWarning(
+            f"{report.stopped_runs} run(s) reached the validity-domain guard (margin <= {report.guard:g}; the law "
+            f"stopped the vehicle there) first at t = {report.first_stop_time}, {report.left_runs} left the domain; "
+            f"smallest margin {report.min_margin:.3g} (result.info['domain'])"), stacklevel=3)
 
 
 def nominal_path(points, step: float = 0.005) -> np.ndarray:

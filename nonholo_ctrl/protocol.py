@@ -56,6 +56,15 @@ class HasReference(Protocol):
 
 
 @runtime_checkable
+class HasDomain(Protocol):
+    """A law valid only in a domain of the state (the trailer law): its margin (> 0 inside) and its guard."""
+
+    margin_guard: float
+
+    def domain_margin(self, q) -> np.ndarray: ...
+
+
+@runtime_checkable
 class Plant(Protocol):
     """Plant model: continuous dynamics, a discrete step with the input held, and a measurement."""
 

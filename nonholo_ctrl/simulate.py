@@ -9,9 +9,10 @@ from functools import cached_property
 import numpy as np
 
 from nonholo_ctrl._validation import integer, positive
+from nonholo_ctrl.analysis import domain_report, warn_domain
 from nonholo_ctrl.geometry import ArcCoordinates, arc_coordinates
 from nonholo_ctrl.loop import ClosedLoop
-from nonholo_ctrl.protocol import HasReference
+from nonholo_ctrl.protocol import HasDomain, HasReference
 
 
 @dataclass
@@ -109,6 +110,9 @@ def simulate(
     The run ends at t_final: ceil(t_final / dt) steps, the last one shortened if dt does not divide t_final (so
     dt > t_final gives one step of t_final). More than ``max_steps`` steps, or recorded arrays over
     :data:`MAX_RECORD_BYTES`, are refused up front. ``record_every`` keeps every r-th sample (and the last).
+    For a law valid in a domain only (the trailer law), ``result.info["domain"]`` holds the
+    :class:`~nonholo_ctrl.analysis.DomainReport` of the run, and a :class:`~nonholo_ctrl.analysis.DomainWarning`
+    is emitted when a run reached the law's margin guard or left the domain.
     """
     loop = ClosedLoop(plant, controller, dt, method, noise, seed, feedback)
     t_final = positive(t_final, "t_final")
@@ -151,5 +155,9 @@ def simulate(
 
     if not (np.all(np.isfinite(states)) and np.all(np.isfinite(inputs))):
         raise FloatingPointError("the simulation produced non-finite values; check the plant, law and dt")
-    return SimulationResult(time, states, inputs, meas, cstates, refs, loop.dt,
-                            {"method": method, "feedback": feedback})
+    result = SimulationResult(time, states, inputs, meas, cstates, refs, loop.dt,
+                              {"method": method, "feedback": feedback})
+    if isinstance(controller, HasDomain):
+        result.info["domain"] = report = domain_report(result, controller)
+        warn_domain(report)
+    return result

@@ -2,10 +2,12 @@
 
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 import pytest
 
-from nonholo_ctrl.analysis import domain_report, flag_domain
+from nonholo_ctrl.analysis import DomainWarning, domain_report
 from nonholo_ctrl.experiments.chapter6 import parking_run
 from nonholo_ctrl.laws.trailer import TrailerStabilizer
 from nonholo_ctrl.registry import plant_for
@@ -67,11 +69,10 @@ def test_flags_samples_outside_domain():
     stab = TrailerStabilizer((1.0,))
     states = np.array([[0.0, 0.0, 0.0, 0.0], [0.0, 0.0, 0.5, 1.7], [0.0, 0.0, 0.0, 0.0]])
     result = SimulationResult(np.arange(3.0), states, np.zeros((3, 2)), states, np.zeros((3, 2)))
-    rep = flag_domain(result, stab).info["domain"]
-    assert rep.outside.tolist() == [False, True, False]
-    assert rep.left_domain and rep.first_exit_time == 1.0
+    rep = domain_report(result, stab)
+    assert rep.outside.tolist() == [False, True, False] and rep.guarded.tolist() == [False, True, False]
+    assert rep.left_domain and rep.first_exit_time == 1.0 and rep.left_runs == 1 and rep.stopped_runs == 1
     assert rep.min_margin == pytest.approx(np.cos(1.7))
-    assert domain_report(result, stab).left_domain
     # outside the domain the law stops the car instead of returning garbage
     xc = stab.initial_state(states[0])
     np.testing.assert_array_equal(stab.output(0.0, xc, states[1]), [0.0, 0.0])
@@ -88,3 +89,30 @@ def test_bad_input():
         TrailerStabilizer((1.0,)).initial_state([0.0, np.nan, 0.0, 0.0])
     with pytest.raises(ValueError, match="K"):
         TrailerStabilizer((1.0,), K=-2.0)
+
+
+def test_leaving_the_domain_is_reported_and_the_inputs_stay_bounded():
+    """Issue 9 item 2: two trailers, angles within +-0.5 rad, lateral offsets up to 2 m. As printed (no guard, no
+    bound) some runs leave the domain with commands of hundreds of m/s; the default law keeps every run inside,
+    bounds the commands, stops the car at the guard where needed and says so in the result and as a warning."""
+    rng = np.random.default_rng(0)
+    n = 300
+    q0 = np.column_stack([np.zeros(n), rng.uniform(-2, 2, n), rng.uniform(-0.5, 0.5, (n, 3))])
+    printed = TrailerStabilizer((1.0, 1.0), margin_guard=0.0, max_speed=1e300, max_turn_rate=1e300)
+    q0 = q0[printed.domain_margin(q0) > 0.1]
+    with pytest.warns(DomainWarning, match="left the domain"):
+        raw = simulate(plant_for(printed), printed, q0, 30.0, 0.05)
+    assert raw.info["domain"].left_runs > 0
+    assert np.abs(raw.inputs[..., 0]).max() > 50.0  # what the probe saw: the input map is singular at margin 0
+    law = TrailerStabilizer((1.0, 1.0))
+    with pytest.warns(DomainWarning, match="guard") as caught:
+        res = simulate(plant_for(law), law, q0, 30.0, 0.05)
+    rep = res.info["domain"]
+    assert rep.left_runs == 0 and rep.stopped_runs > 0 and rep.min_margin > 0.0 and "0 left" in str(caught[0].message)
+    stopped = rep.guarded.any(axis=0)
+    assert np.all(res.inputs[-1, stopped] == 0.0)  # stopped at the guard and stays there
+    assert np.abs(res.inputs[..., 0]).max() <= 5.0 and np.abs(res.inputs[..., 1]).max() <= 10.0
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # a run that stays clear of the guard warns nothing
+        calm = simulate(plant_for(law), law, [0.0, 0.5, 0.0, 0.0, 0.0], 10.0, 0.05)
+    assert calm.info["domain"].stopped_runs == 0

@@ -10,7 +10,6 @@ from pathlib import Path
 import numpy as np
 
 from nonholo_ctrl import plots
-from nonholo_ctrl.analysis import flag_domain
 from nonholo_ctrl.laws.chained import ChainedStabilizer
 from nonholo_ctrl.laws.teel_murray_walsh import TeelMurrayWalsh
 from nonholo_ctrl.laws.trailer import TrailerStabilizer
@@ -82,7 +81,7 @@ def parking_run(lengths, offset: float, t_final: float, dt: float = 0.05) -> tup
     stab = TrailerStabilizer(lengths)
     q0 = np.zeros(len(stab.lengths) + 3)
     q0[1] = offset
-    return flag_domain(simulate(plant_for(stab), stab, q0, t_final, dt, method="exact"), stab), stab
+    return simulate(plant_for(stab), stab, q0, t_final, dt, method="exact"), stab  # info["domain"]: the report
 
 
 def draw_car_trailers(ax, plant, q, alpha: float = 1.0, color: str = "C0") -> None:

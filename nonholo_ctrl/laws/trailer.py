@@ -7,7 +7,7 @@ from collections.abc import Callable, Sequence
 import numpy as np
 
 from nonholo_ctrl import chained_form, signals
-from nonholo_ctrl._validation import goal_configuration
+from nonholo_ctrl._validation import goal_configuration, non_negative, positive
 from nonholo_ctrl.geometry import to_goal_frame, wrap_angle
 from nonholo_ctrl.laws.chained import GAINS, STATE, ChainedStabilizer
 from nonholo_ctrl.laws.circle import GOAL
@@ -20,8 +20,20 @@ PARAMS = param_table(
       kind=STRUCTURAL, bounds=(0, None), shape=("n",), required=True),
     GOAL,
     *GAINS,
+    P("margin_guard", 0.1, "", "the car stops (nu = 0) where the domain margin falls to this value: G^-1 of "
+      "(5.22)-(5.23) is singular at the domain's boundary (margin 0), so the inputs grow without bound before it",
+      bounds=(0, 0.999), closed=True),
+    P("max_speed", 5.0, "m/s", "bound on |v0|: (v0, omega) is scaled down uniformly (the curvature kept) to meet "
+      "max_speed and max_turn_rate", bounds=(0, None)),
+    P("max_turn_rate", 10.0, "rad/s", "bound on |omega| (see max_speed)", bounds=(0, None)),
 )
 D = Defaults(PARAMS)
+
+
+def _shrink(value: np.ndarray, bound: float) -> np.ndarray:
+    """min(1, bound / |value|) without dividing by small numbers."""
+    over = np.abs(value) > bound
+    return np.where(over, bound / np.where(over, np.abs(value), 1.0), 1.0)
 
 
 class TrailerStabilizer(Law):
@@ -32,8 +44,15 @@ class TrailerStabilizer(Law):
     mapped to chained coordinates xi = F(z) (5.13)-(5.19), fed to ``ChainedStabilizer(n + 3, lambdas, K, kappa,
     period, f, norm)``, and its (u1, u2) mapped back by nu = G^-1(z) u (5.22)-(5.23). The controller state is that
     of the chained law. The law holds only in the validity domain (cos(theta_{i-1} - theta_i) > 0,
-    cos(theta_n - theta) > 0): ``initial_state`` refuses a start outside it; a sample outside it gets nu = 0 (the
-    car stops), which :func:`nonholo_ctrl.analysis.domain_report` flags on the run's result.
+    cos(theta_n - theta) > 0): ``initial_state`` refuses a start outside it. Near its boundary the input map G^-1
+    is singular and the commands grow without bound (up to |v0| = 206 m/s, |omega| = 2,500 rad/s measured on
+    random two-trailer starts that left the domain), so the law has a guard: a sample whose domain margin is at
+    or below ``margin_guard`` (default 0.1) gets nu = 0, the car stops inside the domain and stays there; and the
+    commands are bounded: (v0, omega) is scaled by one factor s <= 1, which keeps the curvature omega / v0, so that
+    |v0| <= ``max_speed`` and |omega| <= ``max_turn_rate`` (defaults 5 m/s and 10 rad/s: the parking runs of the
+    demo stay below 2 m/s and 5 rad/s and are unchanged). Without the bound one sample step can jump past the guard.
+    :func:`~nonholo_ctrl.simulate.simulate` reports such runs in ``result.info["domain"]`` and with a
+    :class:`~nonholo_ctrl.analysis.DomainWarning`.
     """
 
     n_states = 2
@@ -42,12 +61,17 @@ class TrailerStabilizer(Law):
     command_names = names(signals.TRAILER_COMMAND)
 
     def __init__(self, lengths, goal=D.goal, lambdas=D.lambdas, K: float = D.K, kappa: float = D.kappa,
-                 period: float = D.period, f: Sequence[Callable[[float], float]] | None = D.f, norm: int = D.norm):
+                 period: float = D.period, f: Sequence[Callable[[float], float]] | None = D.f, norm: int = D.norm,
+                 margin_guard: float = D.margin_guard, max_speed: float = D.max_speed,
+                 max_turn_rate: float = D.max_turn_rate):
         self.lengths = chained_form.check_lengths(lengths)
         self.n = len(self.lengths)
         self.n_measurements = self.n + 3
         self.measurement_names = names(signals.trailer_state(self.n))
         self.goal = goal_configuration(goal)
+        self.margin_guard = non_negative(margin_guard, "margin_guard", upper=0.999)
+        self.max_speed = positive(max_speed, "max_speed")
+        self.max_turn_rate = positive(max_turn_rate, "max_turn_rate")
         self.chained = ChainedStabilizer(self.n + 3, lambdas=lambdas, K=K, kappa=kappa, period=period, f=f,
                                          norm=norm)
 
@@ -80,17 +104,21 @@ class TrailerStabilizer(Law):
         self.chained._check_state(xc)
 
     def _terms(self, q):
-        """One pass: goal frame, domain mask, chained coordinates and input map (tan/sec evaluated once)."""
+        """One pass: goal frame, guard mask, chained coordinates and input map (tan/sec evaluated once)."""
         q_e = self.goal_frame(q)
-        inside = chained_form.domain_margin(q_e, self.n) > 0.0
+        inside = chained_form.domain_margin(q_e, self.n) > self.margin_guard
         q_safe = np.where(inside[..., None], q_e, 0.0)
         return (inside, *chained_form.chained_terms(q_safe, self.lengths))
 
     def advance(self, t: float, xc, q) -> tuple[np.ndarray, np.ndarray]:
-        """((v_0, omega), next state): nu = G^-1(z) u with u the chained law at xi = F(z); zero outside the domain."""
+        """((v_0, omega), next state): nu = G^-1(z) u with u the chained law at xi = F(z); zero at or below the
+        margin guard."""
         inside, xi, p0, tau1, j22 = self._terms(q)
         u, nxt = self.chained.advance(t, xc, xi)
-        nu = np.stack([u[..., 0] / p0, (u[..., 1] - tau1 * u[..., 0]) / j22], axis=-1)
+        v0, omega = u[..., 0] / p0, (u[..., 1] - tau1 * u[..., 0]) / j22
+        scale = np.minimum(_shrink(v0, self.max_speed), _shrink(omega, self.max_turn_rate))
+        nu = np.stack([np.clip(v0 * scale, -self.max_speed, self.max_speed),
+                       np.clip(omega * scale, -self.max_turn_rate, self.max_turn_rate)], axis=-1)
         return np.where(inside[..., None], nu, 0.0), nxt
 
     def _output(self, t: float, xc, q) -> np.ndarray:
