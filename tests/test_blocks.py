@@ -58,7 +58,7 @@ def test_params_override_changes_only_that_block():
     c2 = blocks.circle_stabilizer(DT, name="c2", **PRINTED, inputs=["x2", "y2", "theta2"], outputs=["v2", "omega2"])
     p1 = blocks.unicycle(DT, name="p1")
     p2 = blocks.unicycle(DT, name="p2", inputs=["v2", "omega2"], outputs=["x2", "y2", "theta2"])
-    assert set(c1.params) == {"c1.gamma", "c1.k", "c1.goal", "c1.deadband"}
+    assert set(c1.params) == {"c1.gamma", "c1.k", "c1.goal", "c1.deadband", "c1.terminal_exit_time"}
     loop = ct.interconnect([c1, c2, p1, p2], inputs=[], outputs=["x", "y", "theta", "x2", "y2", "theta2"])
     x0 = [*THESIS_START, *THESIS_START]
     base = run(loop, x0, 3.0)

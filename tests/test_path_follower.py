@@ -223,7 +223,7 @@ def test_controller_protocol_shapes_and_reference():
     f = PathFollower(CORRIDOR, V, EPS)
     q = np.zeros((2, 4, 3)) + np.array(Q0)
     xc = f.initial_state(q)
-    assert xc.shape == (2, 4, 6) and f.state_names[-1] == "terminal"  # the terminal flag is on by default
+    assert xc.shape == (2, 4, 7) and f.state_names[-2:] == ("terminal", "t_inside")  # terminal mode is on by default
     assert PathFollower(CORRIDOR, V, EPS, terminal_tolerance=0.0).initial_state(q).shape == (2, 4, 5)
     u = f.output(0.0, xc, q)
     assert u.shape == (2, 4, 2) and np.all(np.isfinite(u))

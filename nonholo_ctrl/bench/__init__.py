@@ -11,6 +11,7 @@ BENCHMARKS: dict[str, str] = {
     "blocks": "nonholo_ctrl.bench.blocks",
     "campaign": "nonholo_ctrl.bench.campaign",
     "kernels": "nonholo_ctrl.bench.kernels",
+    "terminal": "nonholo_ctrl.bench.terminal",
     "rover": "nonholo_ctrl.bench.rover",
 }
 

@@ -15,26 +15,41 @@ GOAL = P("goal", (0.0, 0.0, 0.0), "m, m, rad", "goal configuration (x, y, theta)
          shape=(3,))
 DEADBAND = P("deadband", 1e-9, "m", "position deadband at the goal (theta_d is ill-conditioned there, 3.4.2)",
              bounds=(0, None), closed=True)
-#: The terminal mode is entered below this fraction of the terminal tolerance and left above the tolerance.
+#: The terminal mode is entered below this fraction of the terminal tolerance.
 ENTER_FRACTION = 0.25
 TERMINAL = P("terminal_tolerance", 0.05, "m",
-             "terminal mode: entered within a quarter of this distance of the goal, left beyond it; inside, v = 0 and "
-             "only the heading is regulated (measurement noise cannot toggle it); 0 for the law as printed",
-             kind=STRUCTURAL, bounds=(0, None), closed=True)
+             "terminal mode: entered within a quarter of this distance of the goal, left when the measured distance "
+             "stays beyond it for terminal_exit_time; inside, v = 0 and only the heading is regulated; 0 for the law "
+             "as printed", kind=STRUCTURAL, bounds=(0, None), closed=True)
+EXIT_TIME = P("terminal_exit_time", 0.25, "s",
+              "how long the measured distance must stay beyond terminal_tolerance before the terminal mode is left "
+              "(a noise spike never lasts that long; a real displacement does)", bounds=(0, None), closed=True)
+#: The terminal mode's controller state.
+TERMINAL_STATE = ("terminal", "t_inside")
 PARAMS = param_table(
     P("gamma", 1.3, "1/s", "gain gamma of (3.22): a(t) = a(0) exp(-gamma kappa(t)) (3.26)", bounds=(0, None)),
     P("k", 4.6, "1/s", "gain k of (3.23): alpha(t) = alpha(0) exp(-k t) (3.26)", bounds=(0, None)),
     GOAL,
     DEADBAND,
     TERMINAL,
+    EXIT_TIME,
 )
 D = Defaults(PARAMS)
 
 
-def terminal_flag(flag, r, tolerance: float) -> np.ndarray:
-    """The terminal mode after a sample at distance r from the goal: with hysteresis, entered for
-    r < ENTER_FRACTION * tolerance and kept while r <= tolerance (``flag`` is the mode before the sample)."""
-    return np.where(np.asarray(flag) > 0.5, r <= tolerance, r < ENTER_FRACTION * tolerance)
+def terminal_mode(state, t: float, r, tolerance: float, exit_time: float) -> np.ndarray:
+    """The terminal mode (flag, t_inside) after the sample (t, r), r the measured distance to the goal.
+
+    Hysteresis in distance and in time: the mode is entered when r < ENTER_FRACTION * tolerance and left only when
+    r has stayed beyond ``tolerance`` for ``exit_time`` (t_inside is the last sample time with r <= tolerance), so
+    that noise cannot toggle it. ``state`` has shape (..., 2).
+    """
+    flag, t_in = state[..., 0] > 0.5, state[..., 1]
+    within = r <= tolerance
+    entered = ~flag & (r < ENTER_FRACTION * tolerance)
+    stays = flag & (within | (t - t_in < exit_time - 1e-9))
+    on = entered | stays
+    return np.stack([on.astype(float), np.where(within | entered, t, t_in)], axis=-1)
 
 
 def heading_only(theta_e, k: float) -> np.ndarray:
@@ -74,13 +89,14 @@ class CircleStabilizer(Law):
     Near the goal theta_d = 2 atan(y_e / x_e) is ill-conditioned (section 3.4.2): measurement noise there turns
     theta_d, and with it the heading, at random. Two settings handle it:
 
-    * ``terminal_tolerance`` (metres, default 0.05): a terminal mode with hysteresis, the law's one state
-      ("terminal"). It is entered when the measured distance to the goal falls below a quarter of the tolerance
-      and left when it exceeds the tolerance; inside, v = 0 and omega = -k wrap(theta_e), so the heading converges
+    * ``terminal_tolerance`` (metres, default 0.05): a terminal mode with hysteresis, the law's state
+      (terminal, t_inside). It is entered when the measured distance to the goal falls below a quarter of the
+      tolerance and left only when the measured distance has stayed beyond the tolerance for
+      ``terminal_exit_time`` (default 0.25 s); inside, v = 0 and omega = -k wrap(theta_e), so the heading converges
       as exp(-k t) while the position stays where it was reached (within a quarter of the tolerance, plus the
-      noise at entry). Outside it the law and its exponential rates (3.26) are unchanged. The tolerance must exceed
-      about 5 standard deviations of the position noise, or noise toggles the mode. 0 turns it off (the law is
-      then stateless).
+      noise at entry). Outside it the law and its exponential rates (3.26) are unchanged. The tolerance should
+      exceed about 5 standard deviations of the position noise, or the cart waits long before it enters. 0 turns
+      it off (the law is then stateless).
     * ``deadband`` (metres, default 1e-9): a position deadband at the goal for noise-free runs: for a goal away
       from the origin the round-off left in (x_e, y_e) after convergence would otherwise keep moving theta_d.
 
@@ -89,14 +105,15 @@ class CircleStabilizer(Law):
     """
 
     def __init__(self, gamma: float = D.gamma, k: float = D.k, goal=D.goal, deadband: float = D.deadband,
-                 terminal_tolerance: float = D.terminal_tolerance):
+                 terminal_tolerance: float = D.terminal_tolerance, terminal_exit_time: float = D.terminal_exit_time):
         self.gamma = positive(gamma, "gamma")
         self.k = positive(k, "k")
         self.goal = goal_configuration(goal)
         self.deadband = non_negative(deadband, "deadband")
         self.terminal_tolerance = non_negative(terminal_tolerance, "terminal_tolerance")
-        self.n_states = 1 if self.terminal_tolerance > 0.0 else 0
-        self.state_names = ("terminal",) if self.n_states else ()
+        self.terminal_exit_time = non_negative(terminal_exit_time, "terminal_exit_time")
+        self.state_names = TERMINAL_STATE if self.terminal_tolerance > 0.0 else ()
+        self.n_states = len(self.state_names)
 
     @classmethod
     def as_printed(cls, gamma: float = D.gamma, k: float = D.k, goal=D.goal) -> CircleStabilizer:
@@ -112,8 +129,8 @@ class CircleStabilizer(Law):
         terms = geo.goal_frame_terms(q, self.goal)
         reached = terms.r < self.deadband
         if self.n_states:
-            flag = terminal_flag(xc[..., 0], terms.r, self.terminal_tolerance)
-            return circle_terms_law(terms, self.gamma, self.k, reached | flag), flag[..., None].astype(float)
+            nxt = terminal_mode(xc, t, terms.r, self.terminal_tolerance, self.terminal_exit_time)
+            return circle_terms_law(terms, self.gamma, self.k, reached | (nxt[..., 0] > 0.5)), nxt
         return circle_terms_law(terms, self.gamma, self.k, reached), xc
 
     def _output(self, t: float, xc, q) -> np.ndarray:

@@ -19,10 +19,10 @@ Refinements of the printed switching rule (docs/thesis-notes-ch4.md):
 * inside a position deadband at p_n (default 1e-9) v = 0 and only the heading is regulated, as in
   :class:`~nonholo_ctrl.laws.circle.CircleStabilizer` (theta_d is ill-conditioned at the goal, section 3.4.2);
 * at p_n the terminal mode of :class:`~nonholo_ctrl.laws.circle.CircleStabilizer` (``terminal_tolerance``, with
-  hysteresis) keeps measurement noise from turning the heading once the cart has arrived; it is the sixth state
-  ("terminal") when the tolerance is positive.
+  hysteresis in distance and time) keeps measurement noise from turning the heading once the cart has arrived;
+  its (terminal, t_inside) are the sixth and seventh states when the tolerance is positive.
 
-Controller state xc (float, shape (*batch, 5), or (*batch, 6) with the terminal flag last): the index I
+Controller state xc (float, shape (*batch, 5), or (*batch, 7) with the terminal mode last): the index I
 (0-based: I = 0 is p_1), the time t^I of the last switch (tau = t - t^I), the start time t_0 (4.18), and the
 start time and arc length of a running stop correction (arc length 0: none). Event times rather than elapsed
 times are stored because ``update`` does not know the next sample time; :meth:`PathFollower.tau` returns tau.
@@ -34,7 +34,7 @@ import numpy as np
 
 from nonholo_ctrl import geometry as geo
 from nonholo_ctrl._validation import as_finite_array, non_negative, positive
-from nonholo_ctrl.laws.circle import DEADBAND, TERMINAL, heading_only, terminal_flag
+from nonholo_ctrl.laws.circle import DEADBAND, EXIT_TIME, TERMINAL, TERMINAL_STATE, heading_only, terminal_mode
 from nonholo_ctrl.laws.path_validation import arc_lengths, check_hold_time, path_parts, validate_sequence
 from nonholo_ctrl.protocol import Law
 from nonholo_ctrl.spec import STRUCTURAL, Defaults, LawSpec, Signal, names, param_table
@@ -55,6 +55,7 @@ PARAMS = param_table(
       shape=("n-1",)),
     DEADBAND,
     TERMINAL,
+    EXIT_TIME,
 )
 D = Defaults(PARAMS)
 #: The controller state xc.
@@ -85,14 +86,15 @@ class PathFollower(Law):
 
     def __init__(self, points, speeds, tolerances, gamma: float = D.gamma, k: float = D.k, lam: float = D.lam,
                  hold_time: float = D.hold_time, dwell=D.dwell, deadband: float = D.deadband,
-                 terminal_tolerance: float = D.terminal_tolerance):
+                 terminal_tolerance: float = D.terminal_tolerance, terminal_exit_time: float = D.terminal_exit_time):
         self.gamma = positive(gamma, "gamma")
         self.k = positive(k, "k")
         self.lam = positive(lam, "lam")
         self.hold_time = check_hold_time(hold_time)
         self.deadband = non_negative(deadband, "deadband")
         self.terminal_tolerance = non_negative(terminal_tolerance, "terminal_tolerance")
-        self.state_names = names(STATE) + (("terminal",) if self.terminal_tolerance > 0.0 else ())
+        self.terminal_exit_time = non_negative(terminal_exit_time, "terminal_exit_time")
+        self.state_names = names(STATE) + (TERMINAL_STATE if self.terminal_tolerance > 0.0 else ())
         self.n_states = len(self.state_names)
         pts, v, eps = validate_sequence(points, speeds, tolerances, gamma=self.gamma, dwell=dwell)
         n = pts.shape[0]
@@ -148,6 +150,8 @@ class PathFollower(Law):
         if np.any((index != np.rint(index)) | (index < 0) | (index > self.n_points - 1)):
             raise ValueError(f"xc[..., 0] is the point index I and must be an integer in [0, {self.n_points - 1}], "
                              f"got {np.unique(index)[:5].tolist()}")
+        if self.n_states > 5 and np.any((xc[..., 5] != 0.0) & (xc[..., 5] != 1.0)):
+            raise ValueError("xc[..., 5] is the terminal-mode flag and must be 0 or 1")
 
     def _output(self, t: float, xc: np.ndarray, q: np.ndarray) -> np.ndarray:
         return self.advance(t, xc, q)[0]
@@ -163,9 +167,10 @@ class PathFollower(Law):
             i, terms = self._coords(nxt, q)
         at_goal = (self._kind[i] == TERMINAL) & (terms.r < self.deadband)
         if self.n_states > 5:
-            flag = (self._kind[i] == TERMINAL) & terminal_flag(xc[..., 5], terms.r, self.terminal_tolerance)
-            nxt[..., 5] = flag
-            at_goal = at_goal | flag
+            mode = terminal_mode(xc[..., 5:7], t, terms.r, self.terminal_tolerance, self.terminal_exit_time)
+            nxt[..., 5] = np.where(self._kind[i] == TERMINAL, mode[..., 0], 0.0)
+            nxt[..., 6] = mode[..., 1]
+            at_goal = at_goal | (nxt[..., 5] > 0.5)
         return self._law(t, nxt, i, terms, at_goal), nxt
 
     def reference(self, xc: np.ndarray) -> np.ndarray:
