@@ -1,0 +1,108 @@
+"""modelDescription.xml (FMI 2.0 and 3.0 Co-Simulation) and buildDescription.xml (3.0) from an FmuModel."""
+
+from __future__ import annotations
+
+import xml.etree.ElementTree as ET
+
+from nonholo_ctrl.fmi._models import FmuModel
+from nonholo_ctrl.fmi._variables import CONSTANT, FIXED, INDEPENDENT, INPUT, LOCAL, OUTPUT, TUNABLE
+
+#: SI base-unit exponents of the units the registry uses
+BASE_UNITS = {"m": {"m": "1"}, "rad": {"rad": "1"}, "s": {"s": "1"}, "m/s": {"m": "1", "s": "-1"},
+              "rad/s": {"rad": "1", "s": "-1"}, "1/s": {"s": "-1"}}
+
+_CAUSALITY = {INDEPENDENT: ("independent", "continuous", None), INPUT: ("input", "continuous", None),
+              OUTPUT: ("output", "continuous", None), TUNABLE: ("parameter", "tunable", "exact"),
+              FIXED: ("parameter", "fixed", "exact"), CONSTANT: ("local", "constant", "exact")}
+
+
+def _fmt(x: float) -> str:
+    return repr(float(x))
+
+
+def _attributes(model: FmuModel, kind: int) -> tuple[str, str, str | None]:
+    if kind == LOCAL:  # a law's controller state changes only at communication points; a plant's is continuous
+        return ("local", "discrete" if model.is_law else "continuous", "calculated")
+    return _CAUSALITY[kind]
+
+
+def _units(model: FmuModel, parent: ET.Element) -> None:
+    used = sorted({v.unit for v in model.variables if v.unit})
+    defs = ET.SubElement(parent, "UnitDefinitions")
+    for unit in used:
+        ET.SubElement(ET.SubElement(defs, "Unit", name=unit), "BaseUnit", BASE_UNITS[unit])
+
+
+def _dependencies(model: FmuModel, vr: int, index_of) -> dict[str, str]:
+    if not model.is_law:
+        return {"dependencies": ""}
+    deps = [index_of(i) for i, v in enumerate(model.variables) if v.kind == INPUT]
+    return {"dependencies": " ".join(map(str, deps)), "dependenciesKind": " ".join(["dependent"] * len(deps))}
+
+
+def model_description(model: FmuModel, version: int, token: str, dt: float, stop_time: float,
+                      sources: list[str], tool: str) -> bytes:
+    """The XML text of modelDescription.xml for FMI ``version`` (2 or 3)."""
+    ident = model.name
+    common = {"modelName": ident, "description": model.description, "generationTool": tool,
+              "variableNamingConvention": "structured"}
+    cs = {"modelIdentifier": ident, "canHandleVariableCommunicationStepSize": "false"}
+    if version == 2:
+        root = ET.Element("fmiModelDescription", fmiVersion="2.0", guid=token, **common, numberOfEventIndicators="0")
+        cs_el = ET.SubElement(root, "CoSimulation", **cs, canGetAndSetFMUstate="true", canSerializeFMUstate="true",
+                              canNotUseMemoryManagementFunctions="true")
+        files = ET.SubElement(cs_el, "SourceFiles")
+        for name in sources:
+            if name.endswith(".c"):
+                ET.SubElement(files, "File", name=name)
+    else:
+        root = ET.Element("fmiModelDescription", fmiVersion="3.0", instantiationToken=token, **common)
+        ET.SubElement(root, "CoSimulation", **cs, canGetAndSetFMUState="true", canSerializeFMUState="true",
+                      hasEventMode="false", providesIntermediateUpdate="false")
+    _units(model, root)
+    ET.SubElement(root, "DefaultExperiment", startTime="0.0", stopTime=_fmt(stop_time), stepSize=_fmt(dt))
+    mv = ET.SubElement(root, "ModelVariables")
+    for vr, var in enumerate(model.variables):
+        causality, variability, initial = _attributes(model, var.kind)
+        attrs = {"name": var.name, "valueReference": str(vr), "description": var.description,
+                 "causality": causality, "variability": variability}
+        if initial is not None and var.kind not in (TUNABLE, FIXED, CONSTANT):
+            attrs["initial"] = initial
+        typed = {}
+        if var.start is not None and var.kind != INDEPENDENT:
+            typed["start"] = _fmt(var.start)
+        if var.unit:
+            typed["unit"] = var.unit
+        if version == 2:
+            ET.SubElement(ET.SubElement(mv, "ScalarVariable", attrs), "Real", typed)
+        else:
+            ET.SubElement(mv, "Float64", {**attrs, **typed})
+    ms = ET.SubElement(root, "ModelStructure")
+    outputs = [vr for vr, v in enumerate(model.variables) if v.kind == OUTPUT]
+    if version == 2:
+        outs = ET.SubElement(ms, "Outputs")
+        for vr in outputs:
+            ET.SubElement(outs, "Unknown", index=str(vr + 1), **_dependencies(model, vr, lambda i: i + 1))
+        init = ET.SubElement(ms, "InitialUnknowns")
+        for vr in outputs:
+            ET.SubElement(init, "Unknown", index=str(vr + 1))
+    else:
+        for vr in outputs:
+            ET.SubElement(ms, "Output", valueReference=str(vr), **_dependencies(model, vr, lambda i: i))
+        for vr in outputs:
+            ET.SubElement(ms, "InitialUnknown", valueReference=str(vr))
+    ET.indent(root)
+    return ET.tostring(root, encoding="UTF-8", xml_declaration=True)
+
+
+def build_description(model: FmuModel, sources: list[str]) -> bytes:
+    """sources/buildDescription.xml of FMI 3.0: one C99 source file set, libm."""
+    root = ET.Element("fmiBuildDescription", fmiVersion="3.0")
+    conf = ET.SubElement(root, "BuildConfiguration", modelIdentifier=model.name)
+    fileset = ET.SubElement(conf, "SourceFileSet", language="C99")
+    for name in sources:
+        if name.endswith(".c"):
+            ET.SubElement(fileset, "SourceFile", name=name)
+    ET.SubElement(conf, "Library", name="m")
+    ET.indent(root)
+    return ET.tostring(root, encoding="UTF-8", xml_declaration=True)

@@ -1,0 +1,39 @@
+/* The circle-based posture stabiliser (3.22)-(3.23) in the goal's frame, (4.10)-(4.11) (laws/circle.py). */
+#include "cosim.h"
+#include "nh_math.h"
+
+int model_validate(Instance *m) {
+    int bad = cs_check_positive(m, VR_gamma) + cs_check_positive(m, VR_k);
+    bad += cs_check(m, isfinite(m->v[VR_deadband]) && m->v[VR_deadband] >= 0.0, VR_deadband,
+                    "must be non-negative and finite");
+    bad += cs_check(m, isfinite(m->v[VR_goal_x]), VR_goal_x, "must be finite");
+    bad += cs_check(m, isfinite(m->v[VR_goal_y]), VR_goal_y, "must be finite");
+    bad += cs_check(m, isfinite(m->v[VR_goal_theta]), VR_goal_theta, "must be finite");
+    return bad;
+}
+
+void model_start(Instance *m) { (void)m; }
+
+/* v = -gamma b1 a, omega = gamma b1 (b2 a) - k alpha (4.10)-(4.11); inside the position deadband v = 0 and
+ * omega = -k wrap(theta_e). */
+Status model_outputs(Instance *m) {
+    const double *v = m->v;
+    double gamma = v[VR_gamma], k = v[VR_k], b1;
+    GoalTerms g = nh_goal_terms(v[VR_x], v[VR_y], v[VR_theta], v[VR_goal_x], v[VR_goal_y], v[VR_goal_theta]);
+    b1 = nh_b1(g.alpha, g.h);
+    if (g.r < v[VR_deadband]) {
+        m->v[VR_v] = 0.0;
+        m->v[VR_omega] = -k * nh_wrap(g.the);
+    } else {
+        m->v[VR_v] = -gamma * b1 * g.a;
+        m->v[VR_omega] = gamma * b1 * nh_b2a(g.the, g.h, g.sinc_h) - k * g.alpha;
+    }
+    return NH_OK;
+}
+
+Status model_step(Instance *m, double t, double h) {
+    (void)m;
+    (void)t;
+    (void)h;
+    return NH_OK;
+}

@@ -1,0 +1,128 @@
+"""Export a law or plant as a standalone FMU (FMI 2.0 or 3.0 Co-Simulation), compiled with gcc at export.
+
+The C tree is package data (``nonholo_ctrl/fmi/c``, linked as ``fmu/`` at the top of the repository): one shared
+co-simulation layer (``src/cosim.c``), thin FMI adapters (``src/fmi2Functions.c``, ``src/fmi3Functions.c``) and
+one C file per model (``models/<name>.c``). Export writes a per-FMU ``config.h`` (value references, start values,
+structural constants) and any sympy-generated C, compiles them into ``binaries/<platform>/<id>.so`` and ships
+every source in ``sources/`` so that ``fmpy compile`` rebuilds the binary elsewhere.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import logging
+import os
+import shutil
+import subprocess
+import tempfile
+import uuid
+import zipfile
+from pathlib import Path
+
+from nonholo_ctrl._validation import positive
+from nonholo_ctrl.fmi import _models, _xml
+from nonholo_ctrl.fmi._variables import FIXED, KIND_NAMES, Variable
+
+logger = logging.getLogger(__name__)
+
+C_ROOT = Path(__file__).resolve().parent / "c"
+PLATFORM = {2: "linux64", 3: "x86_64-linux"}
+CFLAGS = ("-std=c99", "-O2", "-fPIC", "-shared", "-fvisibility=hidden", "-ffp-contract=off",
+          "-Wall", "-Wextra", "-Werror")
+SHARED = ("cosim.c", "cosim.h", "nh_math.h")
+HEADERS = {2: ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h"),
+           3: ("fmi3Functions.h", "fmi3FunctionTypes.h", "fmi3PlatformTypes.h")}
+
+
+def find_compiler() -> str:
+    """The C compiler: $CC or gcc on PATH; RuntimeError in one line if there is none."""
+    cc = os.environ.get("CC") or shutil.which("gcc")
+    if not cc or not shutil.which(cc):
+        raise RuntimeError("no C compiler: FMU export needs gcc on PATH (or CC set to a C compiler)")
+    return cc
+
+
+def _config_h(model: _models.FmuModel, token: str, dt: float) -> str:
+    lines = ["/* config.h of this FMU: written by nonholo_ctrl.fmi.export (value references, starts, constants) */",
+             "#ifndef NH_CONFIG_H", "#define NH_CONFIG_H", "",
+             f'#define INSTANTIATION_TOKEN "{token}"', f"#define MODEL_DT {dt!r}",
+             f"#define NV {len(model.variables)}u", ""]
+    lines += [f"#define VR_{v.c_name} {vr}u /* {v.name} ({KIND_NAMES[v.kind]}) */"
+              for vr, v in enumerate(model.variables)]
+    names = ", ".join(f'"{v.name}"' for v in model.variables)
+    kinds = ", ".join(str(v.kind) for v in model.variables)
+    starts = ", ".join(repr(0.0 if v.start is None else float(v.start)) for v in model.variables)
+    lines += ["", f"static const char *const VAR_NAMES[NV] = {{{names}}};",
+              f"static const unsigned char VAR_KINDS[NV] = {{{kinds}}};",
+              f"static const double VAR_START[NV] = {{{starts}}};", "", *model.defines, "", "#endif", ""]
+    return "\n".join(lines)
+
+
+def _with_starts(model: _models.FmuModel, starts: dict[str, float]) -> None:
+    fixed = {v.name for v in model.variables if v.kind == FIXED}
+    unknown = set(starts) - fixed
+    if unknown:
+        raise ValueError(f"unknown start parameter(s) {sorted(unknown)} for {model.name!r}; known: {sorted(fixed)}")
+    model.variables = [Variable(v.name, v.kind, float(starts[v.name]), v.unit, v.description)
+                       if v.name in starts else v for v in model.variables]
+
+
+def write_sources(model: _models.FmuModel, version: int, token: str, dt: float, folder: Path) -> list[str]:
+    """Write every C file and header of the FMU flat into ``folder``; return the file names (.c first)."""
+    folder.mkdir(parents=True, exist_ok=True)
+    files = {name: (C_ROOT / "src" / name).read_text() for name in SHARED}
+    files[f"fmi{version}Functions.c"] = (C_ROOT / "src" / f"fmi{version}Functions.c").read_text()
+    files.update({h: (C_ROOT / "include" / h).read_text() for h in HEADERS[version]})
+    files.update({name: (C_ROOT / "models" / name).read_text() for name in model.sources})
+    files.update(model.generated)
+    files["config.h"] = _config_h(model, token, dt)
+    for name, text in files.items():
+        (folder / name).write_text(text)
+    return sorted(files, key=lambda n: (not n.endswith(".c"), n))
+
+
+def compile_binary(sources: Path, names: list[str], out: Path) -> None:
+    """gcc the .c files of ``sources`` into the shared object ``out`` (libc and libm only)."""
+    cc = find_compiler()
+    out.parent.mkdir(parents=True, exist_ok=True)
+    cmd = [cc, *CFLAGS, "-I", str(sources), "-o", str(out), *[str(sources / n) for n in names if n.endswith(".c")],
+           "-lm"]
+    proc = subprocess.run(cmd, capture_output=True, text=True, check=False)
+    if proc.returncode != 0:
+        raise RuntimeError(f"compiling {out.name} failed:\n{proc.stderr.strip()}")
+
+
+def export(name: str, path, fmi_version: int = 2, dt: float = 0.01, stop_time: float = 10.0, **params) -> Path:
+    """Write the FMU of law or plant ``name`` to ``path``; structural parameters are fixed, tunable ones exposed.
+
+    ``params`` are the constructor's keywords (the registry's parameters; a law's ``goal=(x, y, theta)``), plus
+    ``<state>_start`` for a plant's initial state. Returns the path of the written .fmu.
+    """
+    if fmi_version not in (2, 3):
+        raise ValueError(f"fmi_version must be 2 or 3, got {fmi_version!r}")
+    dt = positive(dt, "dt")
+    stop_time = positive(stop_time, "stop_time")
+    starts = {k: v for k, v in params.items() if k.endswith("_start")}
+    model, _ = _models.describe(name, **{k: v for k, v in params.items() if k not in starts})
+    _with_starts(model, starts)
+    digest = hashlib.sha1(repr((name, fmi_version, dt, [(v.name, v.kind, v.start) for v in model.variables],
+                                model.defines, sorted(model.generated.items()))).encode()).hexdigest()
+    token = "{" + str(uuid.UUID(digest[:32])) + "}"
+    path = Path(path)
+    tool = "nonholo_ctrl.fmi"
+    with tempfile.TemporaryDirectory(prefix="nonholo-fmu-") as tmp:
+        root = Path(tmp)
+        names = write_sources(model, fmi_version, token, dt, root / "sources")
+        if fmi_version == 3:
+            (root / "sources" / "buildDescription.xml").write_bytes(_xml.build_description(model, names))
+        binary = root / "binaries" / PLATFORM[fmi_version] / f"{model.name}.so"
+        compile_binary(root / "sources", names, binary)
+        (root / "modelDescription.xml").write_bytes(
+            _xml.model_description(model, fmi_version, token, dt, stop_time, names, tool))
+        path.parent.mkdir(parents=True, exist_ok=True)
+        with zipfile.ZipFile(path, "w", zipfile.ZIP_DEFLATED) as zf:
+            for file in sorted(root.rglob("*")):
+                if file.is_file():
+                    zf.write(file, file.relative_to(root).as_posix())
+    logger.info("wrote %s (FMI %d.0, %s)", path, fmi_version, model.name)
+    return path
