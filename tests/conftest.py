@@ -3,3 +3,30 @@
 import matplotlib
 
 matplotlib.use("Agg")
+
+
+import pytest  # noqa: E402
+
+
+class _FmuCache:
+    """Compiles each (name, FMI version) FMU once per test session, on first use."""
+
+    def __init__(self, folder):
+        self.folder = folder
+        self.paths = {}
+
+    def __getitem__(self, key):
+        if key not in self.paths:
+            from fmi_support import EXPORTS
+            from nonholo_ctrl.fmi import export
+
+            name, version = key
+            self.paths[key] = export(name, self.folder / f"{name}-fmi{version}.fmu", fmi_version=version,
+                                     **EXPORTS[name])
+        return self.paths[key]
+
+
+@pytest.fixture(scope="session")
+def fmus(tmp_path_factory):
+    """fmus[name, version] -> path of the FMU exported with fmi_support.EXPORTS[name] (compiled once)."""
+    return _FmuCache(tmp_path_factory.mktemp("fmus"))

@@ -1,0 +1,30 @@
+/* Pomet's smooth time-varying law as printed in section 3.4.5 (laws/baselines.py), at the FMU's time t:
+ * u1 = -y sin(theta) - x cos(theta),
+ * u2 = -a cos(theta/a) sin(theta/a) + a lam cos^2(theta/a) [-y (sin t - cos t) - (y sin + x cos) cos t sin]. */
+#include "cosim.h"
+#include "nh_math.h"
+
+int model_validate(Instance *m) {
+    int bad = cs_check_positive(m, VR_lam);
+    bad += cs_check(m, isfinite(m->v[VR_a]) && m->v[VR_a] > 2.0, VR_a, "must exceed 2 (section 3.4.5)");
+    return bad;
+}
+
+void model_start(Instance *m) { (void)m; }
+
+Status model_outputs(Instance *m) {
+    const double *v = m->v;
+    double x = v[VR_x], y = v[VR_y], th = v[VR_theta], a = v[VR_a], lam = v[VR_lam], t = cs_time(m);
+    double s = sin(th), c = cos(th), ca = cos(th / a), sa = sin(th / a), bracket;
+    m->v[VR_v] = -y * s - x * c;
+    bracket = -y * (sin(t) - cos(t)) - (y * s + x * c) * cos(t) * s;
+    m->v[VR_omega] = -a * ca * sa + a * lam * (ca * ca) * bracket;
+    return NH_OK;
+}
+
+Status model_step(Instance *m, double t, double h) {
+    (void)m;
+    (void)t;
+    (void)h;
+    return NH_OK;
+}

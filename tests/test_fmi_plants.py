@@ -1,0 +1,35 @@
+"""Plant FMUs: one doStep equals the Python ``step`` for random states and inputs."""
+
+import numpy as np
+import pytest
+from fmi_support import EXPORTS, PLANTS, VERSIONS
+
+from nonholo_ctrl.fmi import _spec
+from nonholo_ctrl.fmi.host import FmuInstance
+
+
+@pytest.mark.parametrize("version", VERSIONS)
+@pytest.mark.parametrize("name", PLANTS)
+def test_plant_step_equals_python(fmus, name, version):
+    """200 random (q, u, h): FMU state after doStep(h) = plant.step(t, q, u, h) to 1e-13."""
+    kw = {k: v for k, v in EXPORTS[name].items() if k != "dt"}
+    plant = _spec.PLANTS[name].build(**kw)
+    states = _spec.PLANTS[name].states(plant)
+    inputs = _spec.PLANTS[name].inputs(plant)
+    rng = np.random.default_rng(1)
+    inst = FmuInstance(fmus[name, version], initialize=False)
+    worst = 0.0
+    for _ in range(200):
+        q = rng.uniform(-3, 3, len(states))
+        u = rng.uniform(-2, 2, 2)
+        inst.fmu.reset()
+        if version == 2:
+            inst.fmu.setupExperiment(startTime=0.0)
+        inst.initialize(**{f"{s}_start": v for s, v in zip(states, q, strict=True)})
+        inst.set_many(inputs, u)
+        assert np.array_equal(inst.get(*states), q)
+        h = float(rng.choice([EXPORTS[name]["dt"], 0.1, 0.37]))
+        inst.fmu.doStep(currentCommunicationPoint=0.0, communicationStepSize=h)
+        worst = max(worst, float(np.max(np.abs(inst.get(*states) - plant.step(0.0, q, u, h)))))
+    assert worst <= 1e-13
+    inst.free()
