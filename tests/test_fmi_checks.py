@@ -1,0 +1,305 @@
+"""FMU conformance and robustness: fmpy validation, fmutool, libcosim, a plain C host, fmpy compile,
+simulate_fmu, bad inputs and parameters, independent instances, structural constants, FMU state."""
+
+import shutil
+import subprocess
+import sys
+import zipfile
+from pathlib import Path
+
+import numpy as np
+import pytest
+from fmi_support import CART_LAWS, EXPORTS, PLANTS, VERSIONS
+from fmpy import read_model_description, simulate_fmu
+from fmpy.validation import validate_fmu, validate_model_description
+
+from nonholo_ctrl.fmi import _spec
+from nonholo_ctrl.fmi.host import FmuInstance
+
+ALL = CART_LAWS + PLANTS
+
+
+def _law(name):
+    return _spec.LAWS[name].build(**{k: v for k, v in EXPORTS[name].items() if k != "dt"})
+
+
+@pytest.mark.parametrize("version", VERSIONS)
+@pytest.mark.parametrize("name", ALL)
+def test_fmpy_validation_is_clean(fmus, name, version):
+    """validate_fmu and the stricter model-structure / variable-name checks report nothing; XML facts hold."""
+    path = fmus[name, version]
+    assert validate_fmu(str(path)) == []
+    md = read_model_description(str(path))
+    assert validate_model_description(md, validate_variable_names=True, validate_model_structure=True) == []
+    assert md.defaultExperiment.stepSize == str(EXPORTS[name]["dt"]) or float(md.defaultExperiment.stepSize) == \
+        EXPORTS[name]["dt"]
+    assert md.coSimulation.canHandleVariableCommunicationStepSize is False
+    assert md.coSimulation.canGetAndSetFMUstate and md.coSimulation.canSerializeFMUstate
+    with zipfile.ZipFile(path) as zf:
+        names = zf.namelist()
+    platform = "linux64" if version == 2 else "x86_64-linux"
+    assert f"binaries/{platform}/{name}.so" in names
+    assert "sources/cosim.c" in names and f"sources/{name}.c" in names
+    assert ("sources/buildDescription.xml" in names) == (version == 3)
+
+
+@pytest.mark.parametrize("name", ALL)
+def test_fmutool_check_passes(fmus, name):
+    """The independent checker of fmu-manipulation-toolbox accepts each FMI 2.0 FMU."""
+    tool = shutil.which("fmutool") or str(Path(sys.executable).parent / "fmutool")
+    proc = subprocess.run([tool, "-input", str(fmus[name, 2]), "-check"], capture_output=True, text=True,
+                          timeout=120)
+    log = proc.stdout + proc.stderr
+    assert proc.returncode == 0, log
+    assert "compliant with FMI-2.0" in log and "No semantic error" in log, log
+
+
+@pytest.mark.parametrize("version", VERSIONS)
+def test_exported_symbols_are_the_fmi_api_only(fmus, version):
+    """Hidden visibility: every dynamic symbol the binary defines is an fmi2*/fmi3* function."""
+    with zipfile.ZipFile(fmus["circle", version]) as zf:
+        so = next(n for n in zf.namelist() if n.endswith(".so"))
+        data = zf.read(so)
+    tmp = Path(fmus.folder) / f"symbols{version}.so"
+    tmp.write_bytes(data)
+    out = subprocess.run(["nm", "-D", "--defined-only", str(tmp)], capture_output=True, text=True, check=True)
+    symbols = [line.split()[-1] for line in out.stdout.splitlines() if line.split()[1] in "TtDdBbRr"]
+    assert symbols and all(s.startswith(f"fmi{version}") for s in symbols), symbols
+    needed = subprocess.run(["readelf", "-d", str(tmp)], capture_output=True, text=True, check=True).stdout
+    libs = sorted(part.split("[")[1].split("]")[0] for part in needed.splitlines() if "(NEEDED)" in part)
+    assert set(libs) <= {"libc.so.6", "libm.so.6"}, libs
+
+
+def test_libcosim_loads_fmi2_fmus_and_agrees(fmus):
+    """libcosim (FMI Library) runs the circle law and the unicycle FMUs: outputs equal the Python models."""
+    from libcosimpy.CosimEnums import CosimVariableType
+    from libcosimpy.CosimExecution import CosimExecution
+    from libcosimpy.CosimObserver import CosimObserver
+    from libcosimpy.CosimSlave import CosimLocalSlave
+
+    dt = EXPORTS["circle"]["dt"]
+    execution = CosimExecution.from_step_size(step_size=int(round(dt * 1e9)))
+    law_idx = execution.add_local_slave(CosimLocalSlave(fmu_path=str(fmus["circle", 2]), instance_name="law"))
+    cart_idx = execution.add_local_slave(CosimLocalSlave(fmu_path=str(fmus["unicycle", 2]), instance_name="cart"))
+    observer = CosimObserver.create_last_value()
+    execution.add_observer(observer)
+    law_vr = {v.name: v.valueReference for v in read_model_description(str(fmus["circle", 2])).modelVariables}
+    cart_vr = {v.name: v.valueReference for v in read_model_description(str(fmus["unicycle", 2])).modelVariables}
+    q = np.array([0.9, -0.4, 1.2])
+    u = np.array([0.7, -1.1])
+    for name, value in zip(("x", "y", "theta"), q, strict=True):
+        execution.real_initial_value(law_idx, law_vr[name], float(value))
+        execution.real_initial_value(cart_idx, cart_vr[f"{name}_start"], float(value))
+    for name, value in zip(("v", "omega"), u, strict=True):
+        execution.real_initial_value(cart_idx, cart_vr[name], float(value))
+    n = 20
+    assert execution.step(n)
+    law_out = observer.last_real_values(law_idx, [law_vr["v"], law_vr["omega"]])
+    cart_out = observer.last_real_values(cart_idx, [cart_vr["x"], cart_vr["y"], cart_vr["theta"]])
+    law = _law("circle")
+    np.testing.assert_allclose(law_out, law.output(0.0, law.initial_state(q), q), rtol=0, atol=1e-12)
+    plant = _spec.PLANTS["unicycle"].build(**{k: v for k, v in EXPORTS["unicycle"].items() if k != "dt"})
+    ref = q.copy()
+    for i in range(n):
+        ref = plant.step(i * dt, ref, u, dt)
+    np.testing.assert_allclose(cart_out, ref, rtol=0, atol=1e-12)
+    _ = CosimVariableType
+
+
+C_HOST = r"""
+#include <dlfcn.h>
+#include <stdarg.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include "fmi2Functions.h"
+static void logger(fmi2ComponentEnvironment e, fmi2String name, fmi2Status s, fmi2String cat, fmi2String msg, ...) {
+    (void)e; (void)cat; fprintf(stderr, "[%s %d] %s\n", name, (int)s, msg);
+}
+#define LOAD(f) f##TYPE *f = (f##TYPE *)dlsym(lib, #f); if (!f) { fprintf(stderr, "no %s\n", #f); return 2; }
+int main(int argc, char **argv) {
+    void *lib = dlopen(argv[1], RTLD_NOW | RTLD_LOCAL);
+    fmi2CallbackFunctions cb = {logger, calloc, free, NULL, NULL};
+    fmi2ValueReference in[3], out[2];
+    fmi2Real q[3], u[2], dt = atof(argv[3]);
+    int i, steps = atoi(argv[4]);
+    if (!lib || argc < 11) { fprintf(stderr, "usage\n"); return 2; }
+    LOAD(fmi2Instantiate) LOAD(fmi2SetupExperiment) LOAD(fmi2EnterInitializationMode)
+    LOAD(fmi2ExitInitializationMode) LOAD(fmi2SetReal) LOAD(fmi2GetReal) LOAD(fmi2DoStep) LOAD(fmi2FreeInstance)
+    for (i = 0; i < 3; i++) { in[i] = (fmi2ValueReference)atoi(argv[5 + i]); q[i] = 0.5 * (i + 1) - 0.8; }
+    for (i = 0; i < 2; i++) out[i] = (fmi2ValueReference)atoi(argv[8 + i]);
+    fmi2Component c = fmi2Instantiate("host", fmi2CoSimulation, argv[2], "", &cb, fmi2False, fmi2True);
+    if (!c || fmi2SetupExperiment(c, fmi2False, 0, 0.0, fmi2False, 0) || fmi2EnterInitializationMode(c) ||
+        fmi2ExitInitializationMode(c)) return 3;
+    for (i = 0; i < steps; i++) {
+        if (fmi2SetReal(c, in, 3, q) || fmi2GetReal(c, out, 2, u) || fmi2DoStep(c, i * dt, dt, fmi2True)) return 4;
+        printf("%.17g %.17g\n", u[0], u[1]);
+        q[0] += 0.01 * u[0]; q[2] += 0.01 * u[1];  /* a crude plant: Euler in x and theta only */
+    }
+    fmi2FreeInstance(c);
+    (void)argv[10];
+    return 0;
+}
+"""
+
+
+def test_plain_c_host_steps_a_law_fmu(fmus, tmp_path):
+    """A C program (dlopen, no Python in the process) instantiates the circle FMU and steps it 50 times."""
+    path = fmus["circle", 2]
+    with zipfile.ZipFile(path) as zf:
+        zf.extractall(tmp_path / "fmu")
+    md = read_model_description(str(path))
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    (tmp_path / "host.c").write_text(C_HOST)
+    exe = tmp_path / "host"
+    subprocess.run(["gcc", "-std=c99", "-Wall", "-Wextra", "-Werror", "-I", str(tmp_path / "fmu" / "sources"),
+                    str(tmp_path / "host.c"), "-o", str(exe), "-ldl"], check=True, capture_output=True)
+    n, dt = 50, EXPORTS["circle"]["dt"]
+    proc = subprocess.run([str(exe), str(tmp_path / "fmu" / "binaries" / "linux64" / "circle.so"), md.guid, str(dt),
+                           str(n), *(str(vr[s]) for s in ("x", "y", "theta", "v", "omega")), "x"],
+                          capture_output=True, text=True, timeout=60)
+    assert proc.returncode == 0, proc.stderr
+    got = np.loadtxt(proc.stdout.splitlines())
+    law = _law("circle")
+    q = np.array([0.5 * (i + 1) - 0.8 for i in range(3)])
+    for i in range(n):
+        u = law.output(i * dt, law.initial_state(q), q)
+        np.testing.assert_allclose(got[i], u, rtol=0, atol=1e-12)
+        q = q + np.array([0.01 * u[0], 0.0, 0.01 * u[1]])
+
+
+@pytest.mark.parametrize("version", VERSIONS)
+def test_fmpy_compile_rebuilds_from_sources(fmus, tmp_path, version):
+    """The binary removed, ``fmpy compile`` (CMake, <SourceFiles> / buildDescription.xml) rebuilds a working FMU."""
+    src = fmus["circle", version]
+    bare = tmp_path / f"bare{version}.fmu"
+    with zipfile.ZipFile(src) as zin, zipfile.ZipFile(bare, "w") as zout:
+        for item in zin.infolist():
+            if not item.filename.startswith("binaries/"):
+                zout.writestr(item, zin.read(item.filename))
+    fmpy_cli = shutil.which("fmpy") or str(Path(sys.executable).parent / "fmpy")
+    proc = subprocess.run([fmpy_cli, "compile", str(bare)], capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    inst = FmuInstance(bare)
+    q = np.array([0.2, 0.6, -0.4])
+    inst.set_many(("x", "y", "theta"), q)
+    law = _law("circle")
+    np.testing.assert_allclose(inst.get("v", "omega"), law.output(0.0, law.initial_state(q), q), atol=1e-12, rtol=0)
+    inst.free()
+
+
+@pytest.mark.parametrize("version", VERSIONS)
+@pytest.mark.parametrize("name", CART_LAWS)
+def test_simulate_fmu_runs_each_law_with_input_signals_at_dt(fmus, name, version):
+    """fmpy.simulate_fmu with an input table: output rows every dt, each the law at that row's input."""
+    dt = EXPORTS[name]["dt"]
+    t = np.arange(0, 201) * dt
+    signals = np.zeros(len(t), dtype=[("time", float), ("x", float), ("y", float), ("theta", float)])
+    signals["time"], signals["x"], signals["y"], signals["theta"] = t, np.cos(t), np.sin(2 * t), 0.3 * t
+    res = simulate_fmu(str(fmus[name, version]), stop_time=t[-1], input=signals, output=["v", "omega"])
+    np.testing.assert_allclose(np.diff(res["time"]), dt, rtol=1e-9)
+    assert len(res) == len(t)
+    law = _law(name)
+    # fmpy applies the inputs of row i before doStep and reads the outputs after it: row i + 1 holds the law at
+    # time t_(i+1) for the input sampled at t_i (row 0 comes from initialisation).
+    tr = res["time"]
+    q = np.stack([np.cos(tr), np.sin(2 * tr), 0.3 * tr], axis=-1)
+    q_seen = np.concatenate([q[:1], q[:-1]])
+    ref = np.stack([law.output(ti, law.initial_state(qi), qi) for ti, qi in zip(tr, q_seen, strict=True)])
+    np.testing.assert_allclose(np.stack([res["v"], res["omega"]], -1), ref, rtol=0, atol=1e-12)
+
+
+@pytest.mark.parametrize("version", VERSIONS)
+@pytest.mark.parametrize("bad", [np.nan, np.inf, -np.inf])
+def test_non_finite_input_is_an_error_naming_the_variable(fmus, version, bad):
+    """NaN/inf in an input: doStep and the output read return Error and log 'input theta is not finite'."""
+    for action in ("get", "step"):
+        inst = FmuInstance(fmus["circle", version])
+        inst.set(x=0.1, y=0.2, theta=bad)
+        with pytest.raises(Exception, match="status 3"):
+            inst.get("v") if action == "get" else inst.step()
+        assert any("input theta is not finite" in m for m in inst.messages), inst.messages
+    plant = FmuInstance(fmus["unicycle", version])
+    plant.set(v=bad)
+    with pytest.raises(Exception, match="status 3"):
+        plant.step()
+    assert any("input v is not finite" in m for m in plant.messages)
+
+
+@pytest.mark.parametrize("version", VERSIONS)
+@pytest.mark.parametrize(("name", "param", "value"), [("circle", "k", 0.0), ("circle", "gamma", -1.0),
+                                                      ("polar", "k_beta", 1.0), ("pomet", "a", 2.0),
+                                                      ("unicycle", "wheel_gains[2]", 0.0)])
+def test_invalid_parameter_rejected_at_initialisation(fmus, version, name, param, value):
+    """exitInitializationMode returns Error and logs 'invalid parameter <name> = <value>'."""
+    inst = FmuInstance(fmus[name, version], initialize=False)
+    with pytest.raises(Exception, match="ExitInitializationMode failed"):
+        inst.initialize(**{param: value})
+    assert any(f"invalid parameter {param} = {value:.17g}" in m for m in inst.messages), inst.messages
+
+
+@pytest.mark.parametrize("version", VERSIONS)
+def test_tuning_to_an_invalid_gain_at_run_time_is_rejected(fmus, version):
+    """A tunable gain set to k <= 0 during stepping: set returns Error with the message."""
+    inst = FmuInstance(fmus["circle", version])
+    with pytest.raises(Exception, match="status 3"):
+        inst.set(k=-2.0)
+    assert any("invalid parameter k = -2" in m for m in inst.messages)
+
+
+@pytest.mark.parametrize("version", VERSIONS)
+def test_two_instances_with_different_parameters_are_independent(fmus, version):
+    """Two instances from one unzip directory (one loaded library), different k and goal: each equals its law."""
+    path = fmus["circle", version]
+    a = FmuInstance(path, name="a", init={"k": 2.0})
+    b = FmuInstance(path, name="b", unzip_dir=a.unzip_dir, init={"k": 7.0, "goal_x": -1.0})
+    q = np.array([0.4, 0.5, -0.3])
+    for inst in (a, b):
+        inst.set_many(("x", "y", "theta"), q)
+    goal = np.array(EXPORTS["circle"]["goal"])
+    la = _spec.LAWS["circle"].build(k=2.0, goal=goal)
+    lb = _spec.LAWS["circle"].build(k=7.0, goal=(-1.0, goal[1], goal[2]))
+    np.testing.assert_allclose(a.get("v", "omega"), la.output(0, la.initial_state(q), q), atol=1e-12, rtol=0)
+    np.testing.assert_allclose(b.get("v", "omega"), lb.output(0, lb.initial_state(q), q), atol=1e-12, rtol=0)
+    b.set(k=3.0)
+    np.testing.assert_allclose(a.get("v", "omega"), la.output(0, la.initial_state(q), q), atol=1e-12, rtol=0)
+    a.free()
+    b.free()
+
+
+@pytest.mark.parametrize("version", VERSIONS)
+def test_structural_constant_cannot_be_set(fmus, version):
+    """polar's reverse branch is fixed at export: setting it fails and names it; outputs cannot be set either."""
+    inst = FmuInstance(fmus["polar", version])
+    with pytest.raises(Exception, match="status 3"):
+        inst.set(reverse_reflect=1.0)
+    assert any("reverse_reflect cannot be set: it is a structural constant" in m for m in inst.messages)
+    plant = FmuInstance(fmus["unicycle", version])
+    with pytest.raises(Exception, match="status 3"):
+        plant.set(x_start=1.0)  # a fixed parameter: only before initialisation ends
+    assert any("x_start cannot be set: it is a fixed parameter" in m for m in plant.messages)
+
+
+@pytest.mark.parametrize("version", VERSIONS)
+def test_fmu_state_get_set_and_serialize_restore_a_run(fmus, version):
+    """Save the plant's state, run on, restore (directly and through serialize/deserialize): the rerun repeats."""
+    inst = FmuInstance(fmus["unicycle", version], init={"x_start": 0.2, "theta_start": 0.4})
+    f = inst.fmu
+    inst.set(v=0.8, omega=0.3)
+    for _ in range(5):
+        inst.step()
+    get_state = f.getFMUstate if version == 2 else f.getFMUState
+    set_state = f.setFMUstate if version == 2 else f.setFMUState
+    serialize = f.serializeFMUstate if version == 2 else f.serializeFMUState
+    deserialize = f.deSerializeFMUstate if version == 2 else f.deserializeFMUState
+    state = get_state()
+    blob = serialize(state)
+    saved_steps = inst.steps
+    for _ in range(7):
+        inst.step()
+    after = inst.get("x", "y", "theta", "time")
+    for restore in (state, deserialize(blob)):
+        set_state(restore)
+        inst.steps = saved_steps
+        for _ in range(7):
+            inst.step()
+        np.testing.assert_array_equal(inst.get("x", "y", "theta", "time"), after)
