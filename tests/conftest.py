@@ -5,7 +5,7 @@ import matplotlib
 matplotlib.use("Agg")
 
 
-import pytest  # noqa: E402
+import pytest
 
 
 class _FmuCache:
@@ -18,6 +18,7 @@ class _FmuCache:
     def __getitem__(self, key):
         if key not in self.paths:
             from fmi_support import EXPORTS
+
             from nonholo_ctrl.fmi import export
 
             name, version = key

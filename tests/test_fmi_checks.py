@@ -72,13 +72,12 @@ def test_exported_symbols_are_the_fmi_api_only(fmus, version):
 
 def test_libcosim_loads_fmi2_fmus_and_agrees(fmus):
     """libcosim (FMI Library) runs the circle law and the unicycle FMUs: outputs equal the Python models."""
-    from libcosimpy.CosimEnums import CosimVariableType
     from libcosimpy.CosimExecution import CosimExecution
     from libcosimpy.CosimObserver import CosimObserver
     from libcosimpy.CosimSlave import CosimLocalSlave
 
     dt = EXPORTS["circle"]["dt"]
-    execution = CosimExecution.from_step_size(step_size=int(round(dt * 1e9)))
+    execution = CosimExecution.from_step_size(step_size=round(dt * 1e9))
     law_idx = execution.add_local_slave(CosimLocalSlave(fmu_path=str(fmus["circle", 2]), instance_name="law"))
     cart_idx = execution.add_local_slave(CosimLocalSlave(fmu_path=str(fmus["unicycle", 2]), instance_name="cart"))
     observer = CosimObserver.create_last_value()
@@ -103,7 +102,6 @@ def test_libcosim_loads_fmi2_fmus_and_agrees(fmus):
     for i in range(n):
         ref = plant.step(i * dt, ref, u, dt)
     np.testing.assert_allclose(cart_out, ref, rtol=0, atol=1e-12)
-    _ = CosimVariableType
 
 
 C_HOST = r"""
