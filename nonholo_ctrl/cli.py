@@ -1,4 +1,4 @@
-"""Command line: ``nonholo-ctrl demo`` (thesis experiments) and ``nonholo-ctrl bench posture``."""
+"""Command line: ``nonholo-ctrl demo`` (thesis experiments), ``bench`` and ``fmu export``."""
 
 from __future__ import annotations
 
@@ -7,6 +7,8 @@ import logging
 import sys
 import time
 from pathlib import Path
+
+from nonholo_ctrl.fmi import cli as fmi_cli
 
 logger = logging.getLogger("nonholo_ctrl")
 
@@ -47,10 +49,11 @@ def build_parser() -> argparse.ArgumentParser:
     demo.add_argument("--only", nargs="+", metavar="NAME", help="run only these experiments (e.g. chapter3)")
     demo.set_defaults(func=_demo)
     bench = sub.add_parser("bench", help="benchmarks: tables (markdown + CSV)")
-    bench.add_argument("name", choices=["posture", "blocks"], help="which benchmark")
+    bench.add_argument("name", choices=["posture", "blocks", "fmu"], help="which benchmark")
     bench.add_argument("outdir", nargs="?", default="bench-out", help="output folder (default ./bench-out)")
     bench.add_argument("--quick", action="store_true", help="short horizon (smoke test)")
     bench.set_defaults(func=_bench)
+    fmi_cli.add_subcommands(sub)
     return parser
 
 

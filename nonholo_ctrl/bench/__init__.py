@@ -9,6 +9,7 @@ from pathlib import Path
 BENCHMARKS: dict[str, str] = {
     "posture": "nonholo_ctrl.bench.posture",
     "blocks": "nonholo_ctrl.bench.blocks",
+    "fmu": "nonholo_ctrl.bench.fmu",
 }
 
 

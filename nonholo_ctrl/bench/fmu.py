@@ -1,0 +1,92 @@
+"""Cost of one law evaluation in the circle-law FMU (raw FMI 2.0 calls through ctypes) against the numpy law.
+
+One FMU evaluation is fmi2SetReal (x, y, theta) + fmi2GetReal (v, omega) + fmi2DoStep; the numpy law is
+``CircleStabilizer.output`` on one state and on a batch (cost per state). All figures are measured in the same
+run, best of ``repeats``; the table reports ratios against the numpy single-state call.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import tempfile
+import time
+from collections.abc import Callable
+from pathlib import Path
+
+import numpy as np
+
+from nonholo_ctrl.fmi.export import export
+from nonholo_ctrl.fmi.host import FmuInstance
+from nonholo_ctrl.laws.circle import CircleStabilizer
+
+DT = 0.005
+
+
+def _best(fn: Callable[[], object], repeats: int) -> float:
+    best = float("inf")
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        fn()
+        best = min(best, time.perf_counter() - t0)
+    return best
+
+
+def measure(calls: int = 20_000, batch: int = 10_000, repeats: int = 3) -> dict[str, float]:
+    """Seconds per law evaluation: FMU via ctypes, numpy on one state, numpy per state of a batch."""
+    law = CircleStabilizer()
+    rng = np.random.default_rng(0)
+    with tempfile.TemporaryDirectory() as tmp:
+        path = export("circle", Path(tmp) / "circle.fmu", fmi_version=2, dt=DT)
+        inst = FmuInstance(path)
+        lib = inst.fmu.dll
+        comp = inst.fmu.component
+        set_real, get_real, do_step = lib.fmi2SetReal, lib.fmi2GetReal, lib.fmi2DoStep
+        vr_in = (ctypes.c_uint * 3)(*[inst.vr[n] for n in ("x", "y", "theta")])
+        vr_out = (ctypes.c_uint * 2)(inst.vr["v"], inst.vr["omega"])
+        q = (ctypes.c_double * 3)(0.3, -0.4, 0.5)
+        u = (ctypes.c_double * 2)()
+        do_step.argtypes = [ctypes.c_void_p, ctypes.c_double, ctypes.c_double, ctypes.c_int]
+        state = {"i": 0}
+
+        def fmu_calls() -> None:
+            i = state["i"]
+            for _ in range(calls):
+                set_real(comp, vr_in, 3, q)
+                get_real(comp, vr_out, 2, u)
+                do_step(comp, i * DT, DT, 1)
+                i += 1
+            state["i"] = i
+
+        fmu_cost = _best(fmu_calls, repeats) / calls
+        inst.free()
+    one = np.array([0.3, -0.4, 0.5])
+    xc1 = law.initial_state(one)
+    n_one = max(calls // 10, 100)
+
+    def numpy_one() -> None:
+        for _ in range(n_one):
+            law.output(0.0, xc1, one)
+
+    qb = rng.uniform(-1, 1, (batch, 3))
+    xcb = law.initial_state(qb)
+    return {
+        "FMU doStep via ctypes (1 state)": fmu_cost,
+        "numpy law, 1 state": _best(numpy_one, repeats) / n_one,
+        f"numpy law, batch of {batch} (per state)": _best(lambda: law.output(0.0, xcb, qb), repeats) / batch,
+    }
+
+
+def run(outdir: Path, quick: bool = False, progress: Callable[[str], None] = lambda msg: None) -> str:
+    """Measure, write ``fmu.md`` into ``outdir`` and return the table."""
+    progress("[fmu] timing the circle-law FMU against the numpy law")
+    cost = measure(calls=2_000 if quick else 20_000, batch=1_000 if quick else 10_000, repeats=1 if quick else 3)
+    base = cost["numpy law, 1 state"]
+    lines = ["| evaluation | µs per state | relative to numpy on 1 state |", "|---|---|---|"]
+    for label, sec in cost.items():
+        lines.append(f"| {label} | {sec * 1e6:.3g} | {sec / base:.3g} |")
+    lines.append("")
+    lines.append("An FMU evaluation is fmi2SetReal (3 inputs) + fmi2GetReal (2 outputs) + fmi2DoStep, called from "
+                 "Python through ctypes, so it includes three foreign-function calls.")
+    table = "\n".join(lines)
+    (Path(outdir) / "fmu.md").write_text(table + "\n")
+    return table
