@@ -134,7 +134,12 @@ LAWS: Mapping[str, Spec] = {
         _chain_names, _const("u1", "u2"), lambda o: ("",) * o.n, _const("", "")),
     "trailer": Spec(
         "trailer", TrailerStabilizer,
-        _params(Param("lengths", (1.0,), "m", "d_1..d_n of (5.1)", STRUCTURAL)),
+        _params(Param("lengths", (1.0,), "m", "d_1..d_n of (5.1)", STRUCTURAL),
+                Param("lambdas", 1.0, "1/s", "lambda_2..lambda_(n+3) of the chained law", TUNABLE, POSITIVE),
+                Param("K", 2.0, "", "saturation K of (6.57)", TUNABLE, POSITIVE),
+                Param("kappa", 3.0, "", "kappa of (6.57)", TUNABLE, POSITIVE),
+                Param("period", 6.283185307179586, "s", "period T of f (6.12)", STRUCTURAL, POSITIVE),
+                Param("norm", 1, "", "norm of (6.58): 1 or 2", STRUCTURAL)),
         _trailer_names, _const("v0", "omega"), _trailer_units, _const(*VW_UNITS), has_goal=True),
     "teel_murray_walsh": Spec(
         "teel_murray_walsh", TeelMurrayWalsh,

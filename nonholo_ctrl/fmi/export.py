@@ -29,7 +29,7 @@ C_ROOT = Path(__file__).resolve().parent / "c"
 PLATFORM = {2: "linux64", 3: "x86_64-linux"}
 CFLAGS = ("-std=c99", "-O2", "-fPIC", "-shared", "-fvisibility=hidden", "-ffp-contract=off",
           "-Wall", "-Wextra", "-Werror")
-SHARED = ("cosim.c", "cosim.h", "nh_math.h")
+SHARED = ("cosim.c", "cosim.h", "nh_math.h", "nh_chained.h", "nh_rk4.h")
 HEADERS = {2: ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h"),
            3: ("fmi3Functions.h", "fmi3FunctionTypes.h", "fmi3PlatformTypes.h")}
 

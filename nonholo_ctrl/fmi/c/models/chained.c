@@ -1,0 +1,39 @@
+/* The chained-form stabiliser (6.32)-(6.33) for dimension CHAINED_N (laws/chained.py); Gamma~ is generated. */
+#include "cosim.h"
+#include "generated.h"
+#include "nh_chained.h"
+
+static NhChained gains(const Instance *m) {
+    NhChained c = {CHAINED_N, m->v + VR_lambdas_1, m->v[VR_K], m->v[VR_kappa], CHAINED_PERIOD, CHAINED_NORM};
+    return c;
+}
+
+int model_validate(Instance *m) {
+    int bad = cs_check_positive(m, VR_K) + cs_check_positive(m, VR_kappa), j;
+    for (j = 0; j < CHAINED_N - 1; j++) bad += cs_check_positive(m, VR_lambdas_1 + (unsigned int)j);
+    return bad;
+}
+
+void model_start(Instance *m) {
+    m->v[VR_k] = 0.0; /* the first sample latches k */
+    m->v[VR_t_next] = 0.0;
+}
+
+Status model_outputs(Instance *m) {
+    NhChained c = gains(m);
+    double u[2];
+    nh_chained_output(&c, cs_time(m), m->v + VR_k, m->v + VR_x1, u);
+    m->v[VR_u1] = u[0];
+    m->v[VR_u2] = u[1];
+    return NH_OK;
+}
+
+Status model_step(Instance *m, double t, double h) {
+    NhChained c = gains(m);
+    double next[2];
+    (void)h;
+    nh_chained_switch(&c, t, m->v + VR_k, m->v + VR_x1, next);
+    m->v[VR_k] = next[0];
+    m->v[VR_t_next] = next[1];
+    return NH_OK;
+}

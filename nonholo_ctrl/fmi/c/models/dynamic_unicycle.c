@@ -1,0 +1,35 @@
+/* The torque-input cart of section 3.4.4 with the velocity loop (3.46)-(3.47), RK4 in SUBSTEPS pieces
+ * (models/unicycle.py DynamicUnicycle). State (x, y, theta, v_r, omega_r); input the desired (v, omega). */
+#include "cosim.h"
+#include "nh_math.h"
+#include "nh_rk4.h"
+
+int model_validate(Instance *m) { return cs_check_positive(m, VR_k1) + cs_check_positive(m, VR_k2); }
+
+void model_start(Instance *m) {
+    int j;
+    for (j = 0; j < 5; j++) m->v[VR_x + (unsigned int)j] = m->v[VR_x_start + (unsigned int)j];
+}
+
+Status model_outputs(Instance *m) {
+    (void)m;
+    return NH_OK;
+}
+
+static void rhs(const void *ctx, const double *q, const double *u, double *dq) {
+    const double *v = ctx;
+    dq[0] = cos(q[2]) * q[3];
+    dq[1] = sin(q[2]) * q[3];
+    dq[2] = q[4];
+    dq[3] = -v[VR_k1] * (q[3] - u[0]);
+    dq[4] = -v[VR_k2] * (q[4] - u[1]);
+}
+
+Status model_step(Instance *m, double t, double h) {
+    double u[2];
+    (void)t;
+    u[0] = m->v[VR_v];
+    u[1] = m->v[VR_omega];
+    nh_rk4(rhs, m->v, 5, m->v + VR_x, u, h, SUBSTEPS);
+    return NH_OK;
+}

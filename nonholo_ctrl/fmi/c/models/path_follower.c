@@ -1,0 +1,106 @@
+/* The path follower of section 4.3, (4.13)-(4.22), with its switching state (laws/path_follower.py).
+ * The per-point tables (kind, eps, v_a, v_b, d, dwell, tau_f) and the points are structural constants written
+ * into config.h at export; the controller state xc = (index, t_switch, t_start, t_correction, a_correction). */
+#include "cosim.h"
+#include "nh_math.h"
+
+enum { APPROACH = 0, PROFILE = 1, STOP = 2, TERMINAL = 3 };
+#define EPS_T 1e-9
+
+int model_validate(Instance *m) {
+    int bad = cs_check_positive(m, VR_gamma) + cs_check_positive(m, VR_k) + cs_check_positive(m, VR_lam);
+    bad += cs_check_positive(m, VR_hold_time);
+    bad += cs_check(m, isfinite(m->v[VR_deadband]) && m->v[VR_deadband] >= 0.0, VR_deadband,
+                    "must be non-negative and finite");
+    return bad;
+}
+
+void model_start(Instance *m) {
+    double t0 = m->t_base;
+    m->v[VR_index] = 0.0;
+    m->v[VR_t_switch] = t0;
+    m->v[VR_t_start] = t0;
+    m->v[VR_t_correction] = t0;
+    m->v[VR_a_correction] = 0.0;
+}
+
+static int point_index(const double *xc) {
+    double i = rint(xc[0]);
+    return i < 0.0 ? 0 : (i > PF_N - 1 ? PF_N - 1 : (int)i);
+}
+
+static GoalTerms terms_at(const Instance *m, int i) {
+    return nh_goal_terms(m->v[VR_x], m->v[VR_y], m->v[VR_theta], PF_POINTS[3 * i], PF_POINTS[3 * i + 1],
+                         PF_POINTS[3 * i + 2]);
+}
+
+/* The state after the switch the sample (t, q) triggers (PathFollower._switched). */
+static void switched(const Instance *m, double t, const double *xc, double *out) {
+    int i = point_index(xc), kind = PF_KIND[i], sw, correct, inside, passed, no_corr, ready;
+    GoalTerms g = terms_at(m, i);
+    double a = g.a, d_prev = PF_D[i], taup = t - xc[1] - PF_DWELL[i];
+    inside = fabs(a) <= PF_EPS[i];
+    passed = (a * d_prev < 0.0) && (fabs(a) <= 0.5 * fabs(d_prev));
+    no_corr = (xc[4] == 0.0) || (t - xc[3] >= m->v[VR_hold_time] - EPS_T);
+    ready = (taup >= PF_TAUF[i] - EPS_T) && no_corr;
+    sw = kind == APPROACH ? inside : (kind == PROFILE ? (inside || passed) : (kind == STOP ? ready && inside : 0));
+    correct = kind == STOP && ready && !inside;
+    out[0] = sw ? i + 1 : i;
+    out[1] = sw ? t : xc[1];
+    out[2] = xc[2];
+    out[3] = correct ? t : xc[3];
+    out[4] = sw ? 0.0 : (correct ? a : xc[4]);
+}
+
+/* (v, omega) for the switched state (PathFollower._law): (4.13), (4.15)-(4.20), the stop correction. */
+static void law(const Instance *m, double t, const double *xc, double *u) {
+    const double *p = m->v;
+    int i = point_index(xc), kind = PF_KIND[i], feedback, late;
+    GoalTerms g = terms_at(m, i);
+    double gam = p[VR_gamma], k = p[VR_k], lam = p[VR_lam], T = p[VR_hold_time];
+    double b1 = nh_b1(g.alpha, g.h), b2a = nh_b2a(g.the, g.h, g.sinc_h), b2 = nh_b2(&g);
+    double tau = t - xc[1], taup = tau - PF_DWELL[i], va = PF_VA[i], vb = PF_VB[i], tauf = PF_TAUF[i];
+    double f_app = 1.0 - exp(-lam * fmax(t - xc[2], 0.0)), f_term, r, cubic, s, sc, bump, f_fb, v_open, v, b2v;
+    if (PF_V_LAST != 0.0) { /* (4.20) with delta, lambda_n of the current gamma */
+        double delta = 1.0 + PF_V_LAST / (PF_D_LAST * gam);
+        double lambda_n = (PF_V_LAST * PF_V_LAST) / ((PF_D_LAST * gam + PF_V_LAST) * PF_D_LAST);
+        f_term = 1.0 - delta * exp(-lambda_n * fmax(tau, 0.0));
+    } else {
+        f_term = 1.0 - exp(-lam * fmax(taup, 0.0));
+    }
+    r = fmin(fmax(taup / tauf, 0.0), 1.0);
+    cubic = va + (vb - va) * r * r * (3.0 - 2.0 * r); /* (4.15) */
+    s = t - xc[3];
+    sc = fmin(fmax(s, 0.0), T);
+    bump = (xc[4] != 0.0 && s < T) ? -xc[4] * 6.0 * sc * (T - sc) / pow(T, 3.0) : 0.0;
+    late = taup > tauf + T;
+    feedback = kind == APPROACH || kind == TERMINAL || (kind == PROFILE && late);
+    f_fb = kind == APPROACH ? f_app : (kind == TERMINAL ? f_term : ((kind == PROFILE && late) ? 1.0 : 0.0));
+    v_open = kind == STOP ? (taup <= tauf ? cubic : bump) : (taup <= tauf ? cubic : vb);
+    v = feedback ? -gam * b1 * g.a * f_fb : v_open;
+    b2v = feedback ? -gam * b1 * f_fb * b2a : b2 * v_open;
+    u[1] = -b2v - k * g.alpha; /* (4.13) */
+    u[0] = v;
+    if (kind == TERMINAL && g.r < p[VR_deadband]) {
+        u[0] = 0.0;
+        u[1] = -k * nh_wrap(g.the);
+    }
+}
+
+Status model_outputs(Instance *m) {
+    double xc[5], u[2], t = cs_time(m);
+    switched(m, t, m->v + VR_index, xc);
+    law(m, t, xc, u);
+    m->v[VR_v] = u[0];
+    m->v[VR_omega] = u[1];
+    return NH_OK;
+}
+
+Status model_step(Instance *m, double t, double h) {
+    double xc[5];
+    int j;
+    (void)h;
+    switched(m, t, m->v + VR_index, xc);
+    for (j = 0; j < 5; j++) m->v[VR_index + (unsigned int)j] = xc[j];
+    return NH_OK;
+}

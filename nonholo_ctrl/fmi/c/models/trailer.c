@@ -1,0 +1,78 @@
+/* Parking a car with TRAILER_N trailers (laws/trailer.py): goal frame (4.2), chained form xi = F(z) of
+ * Theorem 5.1 (generated), the chained law (6.32)-(6.33) in dimension n + 3, nu = G^-1(z) u (5.22)-(5.23).
+ * Outside the validity domain nu = 0. */
+#include "cosim.h"
+#include "generated.h"
+#include "nh_chained.h"
+
+#define NQ (TRAILER_N + 3)
+
+static NhChained gains(const Instance *m) {
+    NhChained c = {NQ, m->v + VR_lambdas_1, m->v[VR_K], m->v[VR_kappa], CHAINED_PERIOD, CHAINED_NORM};
+    return c;
+}
+
+int model_validate(Instance *m) {
+    int bad = cs_check_positive(m, VR_K) + cs_check_positive(m, VR_kappa), j;
+    for (j = 0; j < NQ - 1; j++) bad += cs_check_positive(m, VR_lambdas_1 + (unsigned int)j);
+    bad += cs_check(m, isfinite(m->v[VR_goal_x]), VR_goal_x, "must be finite");
+    bad += cs_check(m, isfinite(m->v[VR_goal_y]), VR_goal_y, "must be finite");
+    bad += cs_check(m, isfinite(m->v[VR_goal_theta]), VR_goal_theta, "must be finite");
+    return bad;
+}
+
+void model_start(Instance *m) {
+    m->v[VR_k] = 0.0;
+    m->v[VR_t_next] = 0.0;
+}
+
+/* q_safe (the goal-frame q, or 0 outside the domain), xi = F(q_safe), the tan/sec terms; returns inside. */
+static int chained_point(const Instance *m, double *qs, double *xi, double *T, double *R, double *e) {
+    const double *v = m->v, *q = v + VR_x;
+    double gth = v[VR_goal_theta], c = cos(gth), s = sin(gth), dx = q[0] - v[VR_goal_x], dy = q[1] - v[VR_goal_y];
+    double th[TRAILER_N + 2], margin, mid[TRAILER_N + 1];
+    int i, inside;
+    qs[0] = c * dx + s * dy;
+    qs[1] = -s * dx + c * dy;
+    for (i = 0; i <= TRAILER_N; i++) qs[2 + i] = nh_wrap(q[2 + i] - gth);
+    margin = cos(qs[2 + TRAILER_N]);
+    for (i = 1; i <= TRAILER_N; i++) margin = fmin(margin, cos(qs[1 + i] - qs[2 + i]));
+    inside = margin > 0.0;
+    if (!inside)
+        for (i = 0; i < NQ; i++) qs[i] = 0.0;
+    for (i = 0; i <= TRAILER_N; i++) th[i] = qs[2 + i];
+    th[TRAILER_N + 1] = 0.0;
+    for (i = 0; i <= TRAILER_N; i++) {
+        double a = th[i] - th[i + 1];
+        T[i] = tan(a);
+        R[i] = 1.0 / cos(a);
+    }
+    for (i = 0; i < TRAILER_N; i++) e[i] = 1.0 / v[VR_lengths_1 + (unsigned int)i];
+    trailer_xi(T, R, e, mid);
+    xi[0] = qs[0];
+    for (i = 0; i <= TRAILER_N; i++) xi[1 + i] = mid[i];
+    xi[NQ - 1] = qs[1];
+    return inside;
+}
+
+Status model_outputs(Instance *m) {
+    NhChained c = gains(m);
+    double qs[NQ], xi[NQ], T[TRAILER_N + 1], R[TRAILER_N + 1], e[TRAILER_N], u[2], map[3];
+    int inside = chained_point(m, qs, xi, T, R, e);
+    nh_chained_output(&c, cs_time(m), m->v + VR_k, xi, u);
+    trailer_input_map(T, R, e, map); /* 1/p_0, tau_1, J_22 */
+    m->v[VR_v0] = inside ? u[0] / (1.0 / map[0]) : 0.0;
+    m->v[VR_omega] = inside ? (u[1] - map[1] * u[0]) / map[2] : 0.0;
+    return NH_OK;
+}
+
+Status model_step(Instance *m, double t, double h) {
+    NhChained c = gains(m);
+    double qs[NQ], xi[NQ], T[TRAILER_N + 1], R[TRAILER_N + 1], e[TRAILER_N], next[2];
+    (void)h;
+    chained_point(m, qs, xi, T, R, e);
+    nh_chained_switch(&c, t, m->v + VR_k, xi, next);
+    m->v[VR_k] = next[0];
+    m->v[VR_t_next] = next[1];
+    return NH_OK;
+}

@@ -1,0 +1,69 @@
+/* The chained-form stabiliser (6.32)-(6.33) with the latched k of (6.57)-(6.59) (laws/chained.py), shared by
+ * the chained and trailer FMUs. Needs chained_gamma() generated for the model's dimension. Header-only. */
+#ifndef NH_CHAINED_H
+#define NH_CHAINED_H
+
+#include "nh_math.h"
+
+#define NH_K_FLOOR 1e-12 /* |k| below this counts as k = 0 */
+#define NH_MAX_N 32
+
+typedef struct {
+    int n;             /* chained dimension */
+    const double *lam; /* lambda_2..lambda_n */
+    double K, kappa, period;
+    int norm; /* 1 or 2: the norm of (6.58) */
+} NhChained;
+
+/* f^(m)(t) of (6.12): f = (1 - cos w t) / 2, f^(m) = -w^m cos(w t + m pi / 2) / 2. */
+static inline double nh_f(const NhChained *c, int m, double t) {
+    double w = NH_TWO_PI / c->period;
+    if (m == 0) return 0.5 * (1.0 - cos(w * t));
+    return -0.5 * pow(w, (double)m) * cos(w * t + 0.5 * NH_PI * (double)m);
+}
+
+/* k(x(t_i)) of (6.57)-(6.59): sat(-[x_1 + sgn(x_1) kappa ||z||^(1/(2(n-2)))] beta, K), beta = 2 / T. */
+static inline double nh_switching_parameter(const NhChained *c, const double *x) {
+    double z = 0.0, g, k;
+    int j;
+    for (j = 1; j < c->n; j++) z += c->norm == 1 ? fabs(x[j]) : x[j] * x[j];
+    if (c->norm == 2) z = sqrt(z);
+    g = c->kappa * pow(z, 1.0 / (2.0 * (c->n - 2)));
+    k = -(x[0] + (x[0] >= 0.0 ? 1.0 : -1.0) * g) * (2.0 / c->period);
+    return fmin(fmax(k, -c->K), c->K);
+}
+
+/* The controller state (k, t_next) after the sample (t, x): switched when t reached t_next. */
+static inline void nh_chained_switch(const NhChained *c, double t, const double *xc, const double *x,
+                                     double *out) {
+    double tol = 1e-9 * fmax(1.0, fabs(t));
+    if (t >= xc[1] - tol) {
+        out[0] = nh_switching_parameter(c, x);
+        out[1] = (floor((t + tol) / c->period) + 1.0) * c->period;
+    } else {
+        out[0] = xc[0];
+        out[1] = xc[1];
+    }
+}
+
+/* (u1, u2) of (6.32)-(6.33): u1 = k f(t), u2 = sum_j Gamma~_j x_j / k^(j-2) by repeated division. */
+static inline void nh_chained_output(const NhChained *c, double t, const double *xc, const double *x, double *u) {
+    double sw[2], fd[NH_MAX_N], gam[NH_MAX_N], k, k_safe, u2, s;
+    int zero, j, r;
+    nh_chained_switch(c, t, xc, x, sw);
+    k = sw[0];
+    zero = fabs(k) < NH_K_FLOOR;
+    k_safe = zero ? 1.0 : k;
+    for (j = 0; j < c->n - 1; j++) fd[j] = nh_f(c, j, t);
+    chained_gamma(fd, c->lam, gam);
+    u2 = gam[0] * x[1];
+    for (j = 3; j <= c->n; j++) {
+        s = x[j - 1];
+        for (r = 0; r < j - 2; r++) s = s / k_safe;
+        u2 = u2 + gam[j - 2] * s;
+    }
+    u[1] = zero ? -c->lam[0] * x[1] : u2;
+    u[0] = (zero ? 0.0 : k) * nh_f(c, 0, t);
+}
+
+#endif
