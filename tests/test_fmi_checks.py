@@ -9,18 +9,18 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from fmi_support import CART_LAWS, EXPORTS, PLANTS, VERSIONS
+from fmi_support import EXPORTS, LAWS, PLANTS, VERSIONS, python_model
 from fmpy import read_model_description, simulate_fmu
 from fmpy.validation import validate_fmu, validate_model_description
 
 from nonholo_ctrl.fmi import _spec
 from nonholo_ctrl.fmi.host import FmuInstance
 
-ALL = CART_LAWS + PLANTS
+ALL = LAWS + PLANTS
 
 
 def _law(name):
-    return _spec.LAWS[name].build(**{k: v for k, v in EXPORTS[name].items() if k != "dt"})
+    return python_model(name)
 
 
 @pytest.mark.parametrize("version", VERSIONS)
@@ -186,24 +186,36 @@ def test_fmpy_compile_rebuilds_from_sources(fmus, tmp_path, version):
 
 
 @pytest.mark.parametrize("version", VERSIONS)
-@pytest.mark.parametrize("name", CART_LAWS)
+@pytest.mark.parametrize("name", LAWS)
 def test_simulate_fmu_runs_each_law_with_input_signals_at_dt(fmus, name, version):
-    """fmpy.simulate_fmu with an input table: output rows every dt, each the law at that row's input."""
+    """fmpy.simulate_fmu with an input table: output rows every dt, each the law for the input fmpy applied."""
     dt = EXPORTS[name]["dt"]
-    t = np.arange(0, 201) * dt
-    signals = np.zeros(len(t), dtype=[("time", float), ("x", float), ("y", float), ("theta", float)])
-    signals["time"], signals["x"], signals["y"], signals["theta"] = t, np.cos(t), np.sin(2 * t), 0.3 * t
-    res = simulate_fmu(str(fmus[name, version]), stop_time=t[-1], input=signals, output=["v", "omega"])
-    np.testing.assert_allclose(np.diff(res["time"]), dt, rtol=1e-9)
-    assert len(res) == len(t)
     law = _law(name)
+    names_in, names_out = _spec.LAWS[name].inputs(law), _spec.LAWS[name].outputs(law)
+    t = np.arange(0, 201) * dt
+
+    def signal(tt):  # smooth inputs, small enough to stay in the trailer law's domain
+        return np.stack([0.3 * np.cos((j + 1) * 0.5 * tt + j) for j in range(len(names_in))], axis=-1)
+
+    signals = np.zeros(len(t), dtype=[("time", float)] + [(n, float) for n in names_in])
+    signals["time"] = t
+    for j, n in enumerate(names_in):
+        signals[n] = signal(t)[:, j]
+    res = simulate_fmu(str(fmus[name, version]), stop_time=t[-1], input=signals,
+                       output=list(names_out) + (["k", "t_next"] if name in ("chained", "trailer") else []))
+    assert len(res) == len(t)
+    np.testing.assert_allclose(np.diff(res["time"]), dt, rtol=1e-9)
     # fmpy applies the inputs of row i before doStep and reads the outputs after it: row i + 1 holds the law at
-    # time t_(i+1) for the input sampled at t_i (row 0 comes from initialisation).
+    # time t_(i+1) for the input sampled at t_i and the controller state after the step (row 0: initialisation).
     tr = res["time"]
-    q = np.stack([np.cos(tr), np.sin(2 * tr), 0.3 * tr], axis=-1)
+    q = signal(tr)
     q_seen = np.concatenate([q[:1], q[:-1]])
-    ref = np.stack([law.output(ti, law.initial_state(qi), qi) for ti, qi in zip(tr, q_seen, strict=True)])
-    np.testing.assert_allclose(np.stack([res["v"], res["omega"]], -1), ref, rtol=0, atol=1e-12)
+    xc = law.initial_state(q[0])
+    ref = [law.output(tr[0], xc, q[0])]
+    for i in range(1, len(tr)):
+        xc = law.update(tr[i - 1], xc, q_seen[i])
+        ref.append(law.output(tr[i], xc, q_seen[i]))
+    np.testing.assert_allclose(np.stack([res[n] for n in names_out], -1), np.array(ref), rtol=1e-12, atol=1e-12)
 
 
 @pytest.mark.parametrize("version", VERSIONS)

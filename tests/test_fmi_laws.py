@@ -1,46 +1,129 @@
-"""Law FMUs (FMI 2.0 and 3.0, gcc-compiled, loaded by fmpy) against the Python laws."""
+"""Law FMUs (FMI 2.0 and 3.0, gcc-compiled, loaded by fmpy) against the Python laws, point-wise and in closed loop."""
 
 import numpy as np
 import pytest
-from fmi_support import CART_LAWS, EXPORTS, VERSIONS, cart_states
+from fmi_support import CART_LAWS, EXPORTS, VERSIONS, cart_states, chained_states, python_model, trailer_states
 
 from nonholo_ctrl.fmi import _spec
 from nonholo_ctrl.fmi.host import FmuInstance
+from nonholo_ctrl.simulate import simulate
 
 
-def _python_law(name):
-    kw = {k: v for k, v in EXPORTS[name].items() if k != "dt"}
-    return _spec.LAWS[name].build(**kw)
+def _outputs(inst, names_in, names_out, q) -> np.ndarray:
+    out = np.empty((len(q), len(names_out)))
+    for i, qi in enumerate(q):
+        inst.set_many(names_in, qi)
+        out[i] = inst.get(*names_out)
+    return out
+
+
+def _states(name, law) -> np.ndarray:
+    if name in CART_LAWS:
+        return cart_states(getattr(law, "goal", np.zeros(3)))
+    if name == "trailer":
+        return trailer_states(law.n, law.goal)
+    return chained_states(law.n_measurements)
 
 
 @pytest.mark.parametrize("version", VERSIONS)
-@pytest.mark.parametrize("name", CART_LAWS)
-def test_cart_law_outputs_equal_python(fmus, name, version):
-    """10^4 states (x_e = 0, alpha = -pi, the goal, 1e-15 from it): |FMU - Python| <= 1e-12 at t = 0."""
-    law = _python_law(name)
-    goal = getattr(law, "goal", np.zeros(3))
-    q = cart_states(goal)
+@pytest.mark.parametrize("name", list(_spec.LAWS))
+def test_law_outputs_equal_python(fmus, name, version):
+    """10^4 states at t = 0 (cart laws: x_e = 0, alpha = -pi, the goal, 1e-15 from it; chained laws: 0, 1e-15,
+    tiny z, x1 = 0; trailer: the goal, 1e-15 from it, outside the domain): |FMU - Python| <= 1e-12 (1 + |u|)."""
+    law = python_model(name)
+    spec = _spec.LAWS[name]
+    q = _states(name, law)
     inst = FmuInstance(fmus[name, version])
-    out = np.empty((len(q), 2))
-    for i, qi in enumerate(q):
-        inst.set_many(("x", "y", "theta"), qi)
-        out[i] = inst.get("v", "omega")
-    ref = law.output(0.0, law.initial_state(q), q)
-    assert np.max(np.abs(out - ref)) <= 1e-12
-    assert np.all(out[1000:1100, 0] == ref[1000:1100, 0])  # at and 1e-15 from the goal: identical v
+    out = _outputs(inst, spec.inputs(law), spec.outputs(law), q)
+    # the trailer law refuses to *start* outside its domain; its initial state is the chained law's (0, 0)
+    xc0 = np.zeros(q.shape[:-1] + (2,)) if name == "trailer" else law.initial_state(q)
+    ref = law.output(0.0, xc0, q)
+    close = np.all(np.abs(out - ref) <= 1e-12 * (1.0 + np.abs(ref)), axis=-1)
+    if name in CART_LAWS:
+        # On the cuts of atan2-based angles (alpha = -pi, polar's |alpha| = pi/2) one ulp decides the branch, and
+        # numpy's SIMD arctan2 and glibc's atan2 differ by an ulp on a few states: there the FMU must equal the
+        # Python law's one-sided limit (theta moved by 2e-13 to either side), on at most 0.1 % of the states.
+        cut = np.flatnonzero(~close)
+        assert len(cut) <= len(q) // 1000, len(cut)
+        for i in cut:
+            sides = [law.output(0.0, law.initial_state(q[i]), q[i] + [0, 0, d]) for d in (-2e-13, 2e-13)]
+            assert min(np.max(np.abs(out[i] - side)) for side in sides) <= 1e-10, (q[i], out[i], ref[i])
+        close[cut] = True
+        assert np.all(close[1000:1100])  # the goal and 1e-15 from it are never on a cut
+    assert np.all(close)
+    if name in ("circle", "polar", "path_follower"):
+        assert np.all(out[1000:1100, 0] == ref[1000:1100, 0])  # at and 1e-15 from the goal: the same v
+    if name == "trailer":
+        assert np.all(out[100:200] == 0.0)  # outside the validity domain the car stops
     inst.free()
 
 
 @pytest.mark.parametrize("version", VERSIONS)
-def test_time_varying_law_follows_counted_time(fmus, version):
-    """Pomet's law depends on t: after 123 steps the FMU evaluates it at t = 123 dt (counted, not summed)."""
-    law = _python_law("pomet")
-    inst = FmuInstance(fmus["pomet", version])
-    q = np.array([0.4, -0.3, 0.2])
-    inst.set_many(("x", "y", "theta"), q)
+@pytest.mark.parametrize("name", ["pomet", "teel_murray_walsh"])
+def test_time_varying_law_follows_counted_time(fmus, name, version):
+    """A time-varying law after 123 steps is evaluated at t = 123 dt (counted, not summed)."""
+    law = python_model(name)
+    spec = _spec.LAWS[name]
+    inst = FmuInstance(fmus[name, version])
+    q = np.linspace(-0.4, 0.3, law.n_measurements)
+    inst.set_many(spec.inputs(law), q)
     for _ in range(123):
         inst.step()
-    t = 123 * EXPORTS["pomet"]["dt"]
+    t = 123 * EXPORTS[name]["dt"]
     assert inst.get("time")[0] == t
-    np.testing.assert_allclose(inst.get("v", "omega"), law.output(t, law.initial_state(q), q), rtol=0, atol=1e-12)
+    np.testing.assert_allclose(inst.get(*spec.outputs(law)), law.output(t, law.initial_state(q), q), rtol=0,
+                               atol=1e-12)
     inst.free()
+
+
+CLOSED_LOOP = {  # name: (start, t_final): a path with two cusps, the run of section 6.7, 1-trailer parking
+    "path_follower": ((0.0, 0.0, 0.0), 30.0),
+    "chained": ((0.0, -0.1, 0.1, 1.0), 60.0),
+    "trailer": ((0.5, 0.7, 0.2, 0.2), 60.0),
+}
+
+
+@pytest.mark.parametrize("version", VERSIONS)
+@pytest.mark.parametrize("name", list(CLOSED_LOOP))
+def test_closed_loop_fmu_law_with_python_plant_equals_simulate(fmus, name, version):
+    """FMU law + Python plant (exact/RK4 step) over the whole run = ``simulate``: states and inputs to 1e-12 and
+    the same controller state (path index / latched k, switching times) at every sample."""
+    law = python_model(name)
+    spec = _spec.LAWS[name]
+    plant = _spec.LAWS[name].plant_for(law) if hasattr(spec, "plant_for") else _default_plant(name, law)
+    q0, t_final = CLOSED_LOOP[name]
+    dt = EXPORTS[name]["dt"]
+    res = simulate(plant, law, q0, t_final, dt)
+    inst = FmuInstance(fmus[name, version])
+    locals_ = ["index", "t_switch", "t_start", "t_correction", "a_correction"] if name == "path_follower" else \
+        ["k", "t_next"]
+    q = np.asarray(q0, dtype=float)
+    states, inputs, cstates = [], [], []
+    for i in range(len(res.time)):
+        t = i * dt
+        inst.set_many(spec.inputs(law), plant.output(q))
+        states.append(q)
+        cstates.append(inst.get(*locals_))
+        u = inst.get(*spec.outputs(law))
+        inputs.append(u)
+        if i == len(res.time) - 1:
+            break
+        inst.step()
+        q = plant.step(t, q, u, dt)
+    states, inputs, cstates = np.array(states), np.array(inputs), np.array(cstates)
+    np.testing.assert_allclose(states, res.states, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(inputs, res.inputs, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(cstates, res.controller_states, rtol=0, atol=1e-12)
+    switches = np.flatnonzero(np.diff(cstates[:, 0]) != 0)
+    assert len(switches) >= 2 and np.array_equal(switches, np.flatnonzero(np.diff(res.controller_states[:, 0]) != 0))
+    inst.free()
+
+
+def _default_plant(name, law):
+    from nonholo_ctrl.models import ChainedSystem, Unicycle
+
+    if name == "path_follower":
+        return Unicycle()
+    if name == "chained":
+        return ChainedSystem(law.n)
+    return law.plant

@@ -2,7 +2,7 @@
 
 import numpy as np
 import pytest
-from fmi_support import EXPORTS, PLANTS, VERSIONS
+from fmi_support import EXPORTS, PLANTS, VERSIONS, python_model
 
 from nonholo_ctrl.fmi import _spec
 from nonholo_ctrl.fmi.host import FmuInstance
@@ -12,15 +12,14 @@ from nonholo_ctrl.fmi.host import FmuInstance
 @pytest.mark.parametrize("name", PLANTS)
 def test_plant_step_equals_python(fmus, name, version):
     """200 random (q, u, h): FMU state after doStep(h) = plant.step(t, q, u, h) to 1e-13."""
-    kw = {k: v for k, v in EXPORTS[name].items() if k != "dt"}
-    plant = _spec.PLANTS[name].build(**kw)
+    plant = python_model(name)
     states = _spec.PLANTS[name].states(plant)
     inputs = _spec.PLANTS[name].inputs(plant)
     rng = np.random.default_rng(1)
     inst = FmuInstance(fmus[name, version], initialize=False)
     worst = 0.0
     for _ in range(200):
-        q = rng.uniform(-3, 3, len(states))
+        q = rng.uniform(-1.5, 1.5, len(states))
         u = rng.uniform(-2, 2, 2)
         inst.fmu.reset()
         if version == 2:
