@@ -1,9 +1,10 @@
 """Per-model FMU descriptions: variables, C source and the structural constants written into config.h.
 
 A description is built from a law or plant instance (the registry's ``build``) and its spec (:mod:`._spec`):
-inputs and outputs carry the spec's signal names, a law's goal becomes the tunable parameters goal_x, goal_y,
-goal_theta, tunable parameters keep their names, structural ones become constants (fixed at export), a plant's
-initial state the fixed parameters ``<state>_start``, and a law's controller state ``xc`` local variables.
+inputs and outputs carry the registry's signal names and units, a law's goal becomes the tunable parameters
+goal_x, goal_y, goal_theta, numeric tunable parameters keep their names (vectors as ``name[i]``), structural ones
+become constants (fixed at export), a plant's initial state the fixed parameters ``<state>_start``, and a law's
+controller state (its ``state_names``) local variables, advanced by doStep.
 """
 
 from __future__ import annotations
@@ -40,38 +41,49 @@ def _c_array(name: str, values, fmt: str = "%.17g", ctype: str = "double") -> st
     return f"static const {ctype} {name}[{max(flat.size, 1)}] = {{{body}}};"
 
 
-def _signals(names, units, kind: int, desc: str) -> list[Variable]:
+def _signals(names, kind: int, desc: str) -> list[Variable]:
     start = 0.0 if kind == INPUT else None
-    return [Variable(n, kind, start, u, desc) for n, u in zip(names, units, strict=True)]
+    return [Variable(n, kind, start, _spec.signal(n).unit, f"{desc}: {_spec.signal(n).description}") for n in names]
 
 
-def _tunables(spec: _spec.Spec, obj, skip=()) -> list[Variable]:
+def _numeric(value) -> bool:
+    try:
+        np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        return False
+    return value is not None
+
+
+def _tunables(spec: _spec.Spec, obj, source=None) -> list[Variable]:
+    """Numeric tunable parameters (values read from ``source``, default the instance) as FMU parameters."""
+    source = obj if source is None else source
     out: list[Variable] = []
     for p in spec.params.values():
-        if p.kind == _spec.TUNABLE and p.name not in skip and p.name != "goal":
-            out += expand(p.name, getattr(obj, p.name), TUNABLE, p.unit, p.description)
+        if p.kind == _spec.TUNABLE and p.name != "goal" and _numeric(getattr(source, p.name, None)):
+            out += expand(p.name, getattr(source, p.name), TUNABLE, p.unit, p.description)
     return out
 
 
-def _law_base(spec: _spec.Spec, obj, locals_: list[Variable], skip=()) -> list[Variable]:
+def _law_base(spec: _spec.Spec, obj, extra: list[Variable], source=None) -> list[Variable]:
     time = Variable("time", INDEPENDENT, None, "s", "simulation time")
-    ins = _signals(spec.inputs(obj), spec.units_in(obj), INPUT, "measured")
-    outs = _signals(spec.outputs(obj), spec.units_out(obj), OUTPUT, "commanded, held over the next step")
+    ins = _signals(spec.inputs(obj), INPUT, "measured")
+    outs = _signals(spec.outputs(obj), OUTPUT, "commanded, held over the next step")
     goal = []
     if spec.has_goal:
         for label, value, unit in zip(("goal_x", "goal_y", "goal_theta"), obj.goal, ("m", "m", "rad"), strict=True):
             goal.append(Variable(label, TUNABLE, float(value), unit, "goal configuration (4.2)"))
-    return [time, *ins, *outs, *goal, *_tunables(spec, obj, skip), *locals_]
+    locals_ = [Variable(n, LOCAL, None, _spec.signal(n).unit, _spec.signal(n).description) for n in spec.states(obj)]
+    return [time, *ins, *outs, *goal, *_tunables(spec, obj, source), *extra, *locals_]
 
 
 def _plant_base(spec: _spec.Spec, obj, consts: list[Variable]) -> list[Variable]:
     time = Variable("time", INDEPENDENT, None, "s", "simulation time")
-    ins = _signals(spec.inputs(obj), spec.units_in(obj), INPUT, "applied input, held over the step")
+    ins = _signals(spec.inputs(obj), INPUT, "applied input, held over the step")
     out_names = spec.outputs(obj)
-    outs = _signals(out_names, spec.units_out(obj), OUTPUT, "state")
-    units = dict(zip(out_names, spec.units_out(obj), strict=True)) | _spec.STATE_UNITS
-    extra = [Variable(s, LOCAL, None, units.get(s, ""), "state") for s in spec.states(obj) if s not in out_names]
-    starts = [Variable(f"{s}_start", FIXED, 0.0, units.get(s, ""), f"initial {s}") for s in spec.states(obj)]
+    outs = _signals(out_names, OUTPUT, "state")
+    extra = [Variable(s, LOCAL, None, _spec.signal(s).unit, _spec.signal(s).description)
+             for s in spec.states(obj) if s not in out_names]
+    starts = [Variable(f"{s}_start", FIXED, 0.0, _spec.signal(s).unit, f"initial {s}") for s in spec.states(obj)]
     return [time, *ins, *outs, *extra, *starts, *_tunables(spec, obj), *consts]
 
 
@@ -82,16 +94,16 @@ def circle(obj) -> FmuModel:
 
 
 def polar(obj) -> FmuModel:
-    """The polar-coordinate law; ``reverse`` is structural (a compile-time switch)."""
+    """The polar-coordinate law; the text parameter ``reverse`` is compiled in (a constant of the FMU)."""
     reflect = 1.0 if obj.reverse == "reflect" else 0.0
-    consts = [Variable("reverse_reflect", CONSTANT, reflect, "", "reverse branch: 0 flip, 1 reflect (structural)")]
+    consts = [Variable("reverse_reflect", CONSTANT, reflect, "", "reverse branch: 0 flip, 1 reflect (fixed)")]
     return FmuModel("polar", True, _law_base(_spec.LAWS["polar"], obj, consts), ("polar.c",),
                     defines=[f"#define REVERSE_REFLECT {int(reflect)}"],
                     description="polar-coordinate posture law (Astolfi 1996)")
 
 
 def pomet(obj) -> FmuModel:
-    """Pomet's time-varying law of section 3.4.5."""
+    """Pomet's time-varying law of section 3.4.5 in the goal frame."""
     return FmuModel("pomet", True, _law_base(_spec.LAWS["pomet"], obj, []), ("pomet.c",),
                     description="time-varying law of Pomet et al. (1992), section 3.4.5")
 
@@ -102,65 +114,50 @@ def unicycle(obj) -> FmuModel:
                     description="kinematic cart (3.1), exact zero-order-hold step")
 
 
-def _inf(x: float) -> float:
+def _finite(x: float) -> float:
     return 1e308 if np.isinf(x) else float(x)  # the last point's tolerance (never used: it is the goal)
 
 
 def path_follower(obj) -> FmuModel:
     """Section 4.3: points, speeds, tolerances and dwell are structural; the per-point tables go to config.h."""
-    n = obj.n_points
-    consts = [*expand("points", obj.points, CONSTANT, "", "points p_1..p_n (x, y, theta), structural"),
-              *expand("speeds", obj.speeds, CONSTANT, "m/s", "speeds v_1..v_(n-1), structural"),
-              *expand("tolerances", obj.tolerances, CONSTANT, "m", "tolerances eps_1..eps_(n-1), structural"),
-              *expand("dwell", obj.dwell, CONSTANT, "s", "dwell times at zero-speed points, structural")]
-    names = ("index", "t_switch", "t_start", "t_correction", "a_correction")
-    units = ("", "s", "s", "s", "m")
-    descs = ("index I of the point of attraction (0-based)", "time t^I of the last switch",
-             "start time t_0 of (4.18)", "start time of the running stop correction",
-             "arc length of the running stop correction (0: none)")
-    locals_ = [Variable(nm, LOCAL, None, u, d) for nm, u, d in zip(names, units, descs, strict=True)]
-    defines = [f"#define PF_N {n}", _c_array("PF_POINTS", obj.points),
-               _c_array("PF_KIND", obj._kind, "%d", "int"), _c_array("PF_EPS", [_inf(e) for e in obj._eps]),
+    params = _spec.LAWS["path_follower"].params
+    consts = []
+    for name in ("points", "speeds", "tolerances", "dwell"):
+        p = params[name]
+        consts += expand(name, getattr(obj, name), CONSTANT, p.unit, f"{p.description} (structural)")
+    defines = [f"#define PF_N {obj.n_points}", _c_array("PF_POINTS", obj.points),
+               _c_array("PF_KIND", obj._kind, "%d", "int"), _c_array("PF_EPS", [_finite(e) for e in obj._eps]),
                _c_array("PF_VA", obj._va), _c_array("PF_VB", obj._vb), _c_array("PF_D", obj._d),
                _c_array("PF_DWELL", obj._dwell), _c_array("PF_TAUF", obj._tauf),
                f"#define PF_V_LAST {float(obj.speeds[-1])!r}", f"#define PF_D_LAST {float(obj.arc_lengths[-1])!r}"]
-    return FmuModel("path_follower", True, _law_base(_spec.LAWS["path_follower"], obj, [*consts, *locals_]),
+    return FmuModel("path_follower", True, _law_base(_spec.LAWS["path_follower"], obj, consts),
                     ("path_follower.c",), defines=defines,
                     description="path follower with stops and reversals, section 4.3 of Sordalen (1993)")
 
 
-def _chained_parts(chained, n: int) -> tuple[list[Variable], list[Variable], list[str], dict[str, str]]:
+def _check_default_f(chained) -> None:
     if not chained.default_f:
         raise ValueError("the FMU supports the default f of (6.12) only (f=None)")
-    tun = [*expand("lambdas", chained.lambdas, TUNABLE, "1/s", "lambda_2..lambda_n of (6.17)"),
-           Variable("K", TUNABLE, chained.K, "", "saturation K of (6.57)"),
-           Variable("kappa", TUNABLE, chained.kappa, "", "kappa of (6.57)")]
-    consts = [Variable("n", CONSTANT, float(n), "", "chained dimension (structural)"),
-              Variable("period", CONSTANT, chained.period, "s", "period T of f (6.12), structural"),
-              Variable("norm", CONSTANT, float(chained.norm), "", "norm of (6.58), structural"),
-              Variable("k", LOCAL, None, "", "latched switching parameter k of (6.57)"),
-              Variable("t_next", LOCAL, None, "s", "next switching time t_(i+1)")]
-    defines = [f"#define CHAINED_N {n}", f"#define CHAINED_PERIOD {chained.period!r}",
-               f"#define CHAINED_NORM {chained.norm}"]
-    return tun, consts, defines, {"generated.h": _codegen.chained_gamma_c(n)}
 
 
 def chained(obj) -> FmuModel:
     """(6.32)-(6.33) for dimension n: Gamma~ generated with sympy's C printer."""
-    tun, consts, defines, gen = _chained_parts(obj, obj.n)
-    base = _law_base(_spec.LAWS["chained"], obj, [], skip=("lambdas", "K", "kappa"))
-    return FmuModel("chained", True, [*base, *tun, *consts], ("chained.c",), defines=defines, generated=gen,
+    _check_default_f(obj)
+    consts = [Variable("n", CONSTANT, float(obj.n), "", "chained dimension (structural)")]
+    return FmuModel("chained", True, _law_base(_spec.LAWS["chained"], obj, consts), ("chained.c",),
+                    defines=[f"#define CHAINED_N {obj.n}"],
+                    generated={"generated.h": _codegen.chained_gamma_c(obj.n)},
                     description=f"chained-form stabiliser (6.32)-(6.33), n = {obj.n}")
 
 
 def trailer(obj) -> FmuModel:
     """Car with n trailers: goal frame, generated chained form, chained law in dimension n + 3, G^-1."""
-    tun, consts, defines, gen = _chained_parts(obj.chained, obj.n + 3)
-    base = _law_base(_spec.LAWS["trailer"], obj, [], skip=("lambdas", "K", "kappa"))
-    lengths = expand("lengths", obj.lengths, CONSTANT, "m", "d_1..d_n of (5.1), structural")
-    gen = {"generated.h": gen["generated.h"] + _codegen.trailer_c(obj.n)}
-    return FmuModel("trailer", True, [*base, *tun, *lengths, *consts[1:]], ("trailer.c",),
-                    defines=defines[1:], generated=gen,
+    _check_default_f(obj.chained)
+    p = _spec.LAWS["trailer"].params["lengths"]
+    consts = expand("lengths", obj.lengths, CONSTANT, p.unit, f"{p.description} (structural)")
+    base = _law_base(_spec.LAWS["trailer"], obj, consts, source=obj.chained)
+    gen = _codegen.chained_gamma_c(obj.n + 3) + _codegen.trailer_c(obj.n)
+    return FmuModel("trailer", True, base, ("trailer.c",), generated={"generated.h": gen},
                     description=f"parking a car with {obj.n} trailer(s): Theorem 5.1 + (6.32)-(6.33)")
 
 
@@ -180,7 +177,8 @@ def dynamic_unicycle(obj) -> FmuModel:
 
 def car_trailers(obj) -> FmuModel:
     """Model (5.1) with RK4 substeps."""
-    consts = [*expand("lengths", obj.lengths, CONSTANT, "m", "d_1..d_n of (5.1), structural"),
+    p = _spec.PLANTS["car_trailers"].params["lengths"]
+    consts = [*expand("lengths", obj.lengths, CONSTANT, p.unit, f"{p.description} (structural)"),
               Variable("substeps", CONSTANT, float(obj.substeps), "", "RK4 pieces per step (structural)")]
     return FmuModel("car_trailers", False, _plant_base(_spec.PLANTS["car_trailers"], obj, consts),
                     ("car_trailers.c",), defines=[f"#define TRAILER_N {obj.n}", f"#define SUBSTEPS {obj.substeps}"],

@@ -32,8 +32,10 @@ def expand(name: str, value, kind: int, unit: str, description: str) -> list[Var
     arr = np.asarray(value, dtype=float)
     if arr.ndim == 0:
         return [Variable(name, kind, float(arr), unit, description)]
+    columns = unit.split(", ") if ", " in unit else None  # e.g. "m, m, rad" for rows of configurations
     out = []
     for idx in np.ndindex(arr.shape):
         label = ",".join(str(i + 1) for i in idx)
-        out.append(Variable(f"{name}[{label}]", kind, float(arr[idx]), unit, description))
+        u = columns[idx[-1]] if columns and len(columns) == arr.shape[-1] else ("" if columns else unit)
+        out.append(Variable(f"{name}[{label}]", kind, float(arr[idx]), u, description))
     return out

@@ -49,7 +49,8 @@ def add_subcommands(subparsers) -> None:
     exp.add_argument("name", choices=sorted(LAW_MODELS) + sorted(PLANT_MODELS), help="law or plant")
     exp.add_argument("-o", "--output", required=True, help="the .fmu file to write")
     exp.add_argument("--fmi", type=int, choices=(2, 3), default=2, help="FMI version (default 2)")
-    exp.add_argument("--dt", type=float, default=0.01, help="sample time = defaultExperiment stepSize (s)")
+    exp.add_argument("--dt", type=float, default=None,
+                     help="sample time = defaultExperiment stepSize (s); default: the registry's period of the law")
     exp.add_argument("--param", action="append", default=[], metavar="NAME=VALUE",
                      help="law/plant parameter (repeatable), e.g. k=3, goal=[1,0,0], x_start=0.5")
     exp.set_defaults(func=_export)

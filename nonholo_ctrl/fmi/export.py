@@ -20,7 +20,7 @@ import zipfile
 from pathlib import Path
 
 from nonholo_ctrl._validation import positive
-from nonholo_ctrl.fmi import _models, _xml
+from nonholo_ctrl.fmi import _models, _spec, _xml
 from nonholo_ctrl.fmi._variables import FIXED, KIND_NAMES, Variable
 
 logger = logging.getLogger(__name__)
@@ -92,14 +92,19 @@ def compile_binary(sources: Path, names: list[str], out: Path) -> None:
         raise RuntimeError(f"compiling {out.name} failed:\n{proc.stderr.strip()}")
 
 
-def export(name: str, path, fmi_version: int = 2, dt: float = 0.01, stop_time: float = 10.0, **params) -> Path:
+def export(name: str, path, fmi_version: int = 2, dt: float | None = None, stop_time: float = 10.0,
+           **params) -> Path:
     """Write the FMU of law or plant ``name`` to ``path``; structural parameters are fixed, tunable ones exposed.
 
     ``params`` are the constructor's keywords (the registry's parameters; a law's ``goal=(x, y, theta)``), plus
-    ``<state>_start`` for a plant's initial state. Returns the path of the written .fmu.
+    ``<state>_start`` for a plant's initial state. ``dt`` (the defaultExperiment stepSize) defaults to the
+    registry's sampling period of the law (0.01 s for plants). Returns the path of the written .fmu.
     """
     if fmi_version not in (2, 3):
         raise ValueError(f"fmi_version must be 2 or 3, got {fmi_version!r}")
+    if dt is None:
+        spec = _spec.LAWS.get(name) or _spec.PLANTS.get(name)
+        dt = spec.dt if spec is not None else 0.01
     dt = positive(dt, "dt")
     stop_time = positive(stop_time, "stop_time")
     starts = {k: v for k, v in params.items() if k.endswith("_start")}

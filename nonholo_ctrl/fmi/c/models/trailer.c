@@ -8,13 +8,15 @@
 #define NQ (TRAILER_N + 3)
 
 static NhChained gains(const Instance *m) {
-    NhChained c = {NQ, m->v + VR_lambdas_1, m->v[VR_K], m->v[VR_kappa], CHAINED_PERIOD, CHAINED_NORM};
+    NhChained c = {NQ, m->v + VR_lambdas_1, m->v[VR_K], m->v[VR_kappa], m->v[VR_period], (int)m->v[VR_norm]};
     return c;
 }
 
 int model_validate(Instance *m) {
     int bad = cs_check_positive(m, VR_K) + cs_check_positive(m, VR_kappa), j;
     for (j = 0; j < NQ - 1; j++) bad += cs_check_positive(m, VR_lambdas_1 + (unsigned int)j);
+    bad += cs_check_positive(m, VR_period);
+    bad += cs_check(m, m->v[VR_norm] == 1.0 || m->v[VR_norm] == 2.0, VR_norm, "must be 1 or 2");
     bad += cs_check(m, isfinite(m->v[VR_goal_x]), VR_goal_x, "must be finite");
     bad += cs_check(m, isfinite(m->v[VR_goal_y]), VR_goal_y, "must be finite");
     bad += cs_check(m, isfinite(m->v[VR_goal_theta]), VR_goal_theta, "must be finite");
