@@ -70,38 +70,44 @@ def test_exported_symbols_are_the_fmi_api_only(fmus, version):
     assert set(libs) <= {"libc.so.6", "libm.so.6"}, libs
 
 
-def test_libcosim_loads_fmi2_fmus_and_agrees(fmus):
-    """libcosim (FMI Library) runs the circle law and the unicycle FMUs: outputs equal the Python models."""
+@pytest.mark.parametrize("name", ALL)
+def test_libcosim_loads_fmi2_fmus_and_agrees(fmus, name):
+    """libcosim (FMI Library) runs each FMI 2.0 FMU for 20 steps with inputs (and a plant's start) given as its
+    initial values: the outputs equal the Python law (its state advanced 20 times) or 20 plant steps to 1e-12."""
     from libcosimpy.CosimExecution import CosimExecution
     from libcosimpy.CosimObserver import CosimObserver
     from libcosimpy.CosimSlave import CosimLocalSlave
 
-    dt = EXPORTS["circle"]["dt"]
+    dt, n = EXPORTS[name]["dt"], 20
+    model = python_model(name)
+    spec = _spec.LAWS[name] if name in _spec.LAWS else _spec.PLANTS[name]
+    names_in, names_out = spec.inputs(model), spec.outputs(model)
     execution = CosimExecution.from_step_size(step_size=round(dt * 1e9))
-    law_idx = execution.add_local_slave(CosimLocalSlave(fmu_path=str(fmus["circle", 2]), instance_name="law"))
-    cart_idx = execution.add_local_slave(CosimLocalSlave(fmu_path=str(fmus["unicycle", 2]), instance_name="cart"))
+    index = execution.add_local_slave(CosimLocalSlave(fmu_path=str(fmus[name, 2]), instance_name=name))
     observer = CosimObserver.create_last_value()
     execution.add_observer(observer)
-    law_vr = {v.name: v.valueReference for v in read_model_description(str(fmus["circle", 2])).modelVariables}
-    cart_vr = {v.name: v.valueReference for v in read_model_description(str(fmus["unicycle", 2])).modelVariables}
-    q = np.array([0.9, -0.4, 1.2])
-    u = np.array([0.7, -1.1])
-    for name, value in zip(("x", "y", "theta"), q, strict=True):
-        execution.real_initial_value(law_idx, law_vr[name], float(value))
-        execution.real_initial_value(cart_idx, cart_vr[f"{name}_start"], float(value))
-    for name, value in zip(("v", "omega"), u, strict=True):
-        execution.real_initial_value(cart_idx, cart_vr[name], float(value))
-    n = 20
+    vr = {v.name: v.valueReference for v in read_model_description(str(fmus[name, 2])).modelVariables}
+    rng = np.random.default_rng(3)
+    u = rng.uniform(-0.5, 0.5, len(names_in))
+    for label, value in zip(names_in, u, strict=True):
+        execution.real_initial_value(index, vr[label], float(value))
+    if name in _spec.PLANTS:
+        q0 = rng.uniform(-0.5, 0.5, len(spec.states(model)))
+        for label, value in zip(spec.states(model), q0, strict=True):
+            execution.real_initial_value(index, vr[f"{label}_start"], float(value))
     assert execution.step(n)
-    law_out = observer.last_real_values(law_idx, [law_vr["v"], law_vr["omega"]])
-    cart_out = observer.last_real_values(cart_idx, [cart_vr["x"], cart_vr["y"], cart_vr["theta"]])
-    law = _law("circle")
-    np.testing.assert_allclose(law_out, law.output(0.0, law.initial_state(q), q), rtol=0, atol=1e-12)
-    plant = _spec.PLANTS["unicycle"].build(**{k: v for k, v in EXPORTS["unicycle"].items() if k != "dt"})
-    ref = q.copy()
-    for i in range(n):
-        ref = plant.step(i * dt, ref, u, dt)
-    np.testing.assert_allclose(cart_out, ref, rtol=0, atol=1e-12)
+    got = np.array(observer.last_real_values(index, [vr[label] for label in names_out]))
+    if name in _spec.PLANTS:
+        ref = q0
+        for i in range(n):
+            ref = model.step(i * dt, ref, u, dt)
+        ref = model.output(ref)
+    else:
+        xc = model.initial_state(u)
+        for i in range(n):
+            xc = model.update(i * dt, xc, u)
+        ref = model.output(n * dt, xc, u)
+    np.testing.assert_allclose(got, ref, rtol=1e-12, atol=1e-12)
 
 
 C_HOST = r"""

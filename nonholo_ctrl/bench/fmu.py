@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
-from nonholo_ctrl.fmi.export import export
+from nonholo_ctrl.fmi.exporter import export
 from nonholo_ctrl.fmi.host import FmuInstance
 from nonholo_ctrl.laws.circle import CircleStabilizer
 

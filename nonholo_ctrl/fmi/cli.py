@@ -27,7 +27,7 @@ def parse_param(text: str) -> tuple[str, object]:
 
 
 def _export(args: argparse.Namespace) -> int:
-    from nonholo_ctrl.fmi.export import export
+    from nonholo_ctrl.fmi.exporter import export
 
     params = dict(parse_param(p) for p in args.param)
     try:

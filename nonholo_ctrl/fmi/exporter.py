@@ -43,7 +43,7 @@ def find_compiler() -> str:
 
 
 def _config_h(model: _models.FmuModel, token: str, dt: float) -> str:
-    lines = ["/* config.h of this FMU: written by nonholo_ctrl.fmi.export (value references, starts, constants) */",
+    lines = ["/* config.h of this FMU: written by nonholo_ctrl.fmi.exporter (value references, starts, constants) */",
              "#ifndef NH_CONFIG_H", "#define NH_CONFIG_H", "",
              f'#define INSTANTIATION_TOKEN "{token}"', f"#define MODEL_DT {dt!r}",
              f"#define NV {len(model.variables)}u", ""]
