@@ -43,6 +43,8 @@ def test_law_outputs_equal_python(fmus, name, version):
         # On the cuts of atan2-based angles (alpha = -pi, polar's |alpha| = pi/2) one ulp decides the branch, and
         # numpy's SIMD arctan2 and glibc's atan2 differ by an ulp on a few states: there the FMU must equal the
         # Python law's one-sided limit (theta moved by 2e-13 to either side), on at most 0.1 % of the states.
+        if name in ("circle", "path_follower"):  # alpha = -pi exactly on the goal's axes: no ulp can differ
+            assert np.all(close[900:1000])
         cut = np.flatnonzero(~close)
         assert len(cut) <= len(q) // 1000, len(cut)
         for i in cut:
