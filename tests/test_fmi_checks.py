@@ -15,6 +15,7 @@ from fmpy.validation import validate_fmu, validate_model_description
 
 from nonholo_ctrl.fmi import _spec
 from nonholo_ctrl.fmi.host import FmuInstance
+from nonholo_ctrl.simulate import simulate
 
 ALL = LAWS + PLANTS
 
@@ -108,6 +109,47 @@ def test_libcosim_loads_fmi2_fmus_and_agrees(fmus, name):
             xc = model.update(i * dt, xc, u)
         ref = model.output(n * dt, xc, u)
     np.testing.assert_allclose(got, ref, rtol=1e-12, atol=1e-12)
+
+
+def test_libcosim_coupled_loop_is_jacobi(fmus):
+    """Circle law and unicycle FMUs (FMI 2.0) connected in libcosim: libcosim steps both from the values exchanged
+    at the previous communication point (Jacobi), so the cart receives the law's output for the state one sample
+    earlier (for the first step, the initial exchange). That replica matches to 1e-12; ``simulate`` (the law
+    sees the current state) differs measurably."""
+    from libcosimpy.CosimEnums import CosimVariableType
+    from libcosimpy.CosimExecution import CosimExecution
+    from libcosimpy.CosimObserver import CosimObserver
+    from libcosimpy.CosimSlave import CosimLocalSlave
+
+    dt, n = EXPORTS["circle"]["dt"], 400
+    law, cart = python_model("circle"), python_model("unicycle")
+    execution = CosimExecution.from_step_size(step_size=round(dt * 1e9))
+    li = execution.add_local_slave(CosimLocalSlave(fmu_path=str(fmus["circle", 2]), instance_name="law"))
+    ci = execution.add_local_slave(CosimLocalSlave(fmu_path=str(fmus["unicycle", 2]), instance_name="cart"))
+    lv = {v.name: v.valueReference for v in read_model_description(str(fmus["circle", 2])).modelVariables}
+    cv = {v.name: v.valueReference for v in read_model_description(str(fmus["unicycle", 2])).modelVariables}
+    q0 = np.array([-0.05, 1.0, np.pi / 2]) + np.array(EXPORTS["circle"]["goal"])
+    for label, value in zip(("x", "y", "theta"), q0, strict=True):
+        execution.real_initial_value(ci, cv[f"{label}_start"], float(value))
+        execution.connect_real_variables(ci, cv[label], li, lv[label])
+    for label in ("v", "omega"):
+        execution.connect_real_variables(li, lv[label], ci, cv[label])
+    observer = CosimObserver.create_time_series()
+    execution.add_observer(observer)
+    for label in ("x", "y", "theta"):
+        observer.start_time_series(ci, cv[label], CosimVariableType.REAL)
+    assert execution.step(n)
+    got = np.stack([observer.time_series_real_samples(ci, cv[label], from_step=0, sample_count=n + 1)[2]
+                    for label in ("x", "y", "theta")], axis=-1)
+    q, u_held, jacobi = q0, law.output(0.0, law.initial_state(q0), q0), [q0]
+    for i in range(len(got) - 1):
+        q_next = cart.step(i * dt, q, u_held, dt)
+        u_held = law.output(i * dt, law.initial_state(q), q)  # what the exchange after this step delivers
+        jacobi.append(q_next)
+        q = q_next
+    np.testing.assert_allclose(got, np.array(jacobi), rtol=0, atol=1e-12)
+    sampled = simulate(cart, law, q0, (len(got) - 1) * dt, dt).states
+    assert np.max(np.abs(got - sampled)) > 1e-3
 
 
 C_HOST = r"""

@@ -62,7 +62,12 @@ def model_description(model: FmuModel, version: int, token: str, dt: float, stop
     _units(model, root)
     ET.SubElement(root, "DefaultExperiment", startTime="0.0", stopTime=_fmt(stop_time), stepSize=_fmt(dt))
     mv = ET.SubElement(root, "ModelVariables")
-    for vr, var in enumerate(model.variables):
+    # FMI 3.0 requires the independent variable; in FMI 2.0 it is optional and FMI Library rejects it without a
+    # start value (which FMI 2.0 forbids for it), so value reference 0 stays unlisted there.
+    listed = [vr for vr, var in enumerate(model.variables) if version == 3 or var.kind != INDEPENDENT]
+    position = {vr: i + 1 for i, vr in enumerate(listed)}
+    for vr in listed:
+        var = model.variables[vr]
         causality, variability, initial = _attributes(model, var.kind)
         attrs = {"name": var.name, "valueReference": str(vr), "description": var.description,
                  "causality": causality, "variability": variability}
@@ -82,10 +87,10 @@ def model_description(model: FmuModel, version: int, token: str, dt: float, stop
     if version == 2:
         outs = ET.SubElement(ms, "Outputs")
         for vr in outputs:
-            ET.SubElement(outs, "Unknown", index=str(vr + 1), **_dependencies(model, vr, lambda i: i + 1))
+            ET.SubElement(outs, "Unknown", index=str(position[vr]), **_dependencies(model, vr, position.get))
         init = ET.SubElement(ms, "InitialUnknowns")
         for vr in outputs:
-            ET.SubElement(init, "Unknown", index=str(vr + 1))
+            ET.SubElement(init, "Unknown", index=str(position[vr]))
     else:
         for vr in outputs:
             ET.SubElement(ms, "Output", valueReference=str(vr), **_dependencies(model, vr, lambda i: i))

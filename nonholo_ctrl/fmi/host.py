@@ -27,6 +27,7 @@ class FmuInstance:
         self.version = int(self.md.fmiVersion[0])
         self.unzip_dir = unzip_dir or extract(str(path))
         self.vr = {v.name: v.valueReference for v in self.md.modelVariables}
+        self.vr.setdefault("time", 0)  # value reference 0 is time in every FMU of ours (unlisted in FMI 2.0)
         self.dt = float(self.md.defaultExperiment.stepSize)
         self.messages: list[str] = []
         ident = self.md.coSimulation.modelIdentifier
