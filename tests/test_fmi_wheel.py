@@ -42,11 +42,11 @@ def test_fresh_venv_exports_circle_and_unicycle(wheel, tmp_path):
     """A fresh venv (its dependencies taken from this environment's site-packages through a .pth file, the
     project itself only from the wheel) exports circle (FMI 2 and 3) and unicycle with its CLI; fmpy validates."""
     env = tmp_path / "venv"
-    venv.create(env, with_pip=True)
+    venv.create(env, with_pip=False)  # pip runs from outside on the new interpreter (pip --python)
     py = env / "bin" / "python"
     site = Path(_run([py, "-c", "import sysconfig; print(sysconfig.get_paths()['purelib'])"]).strip())
     (site / "deps.pth").write_text(sysconfig.get_paths()["purelib"] + "\n")
-    _run([py, "-m", "pip", "install", "--no-deps", "-q", wheel])
+    _run([sys.executable, "-m", "pip", "--python", py, "install", "--no-deps", "-q", wheel])
     where = _run([py, "-c", "import nonholo_ctrl.fmi.exporter as e; print(e.C_ROOT)"], cwd=tmp_path).strip()
     assert where.startswith(str(env)), where
     cli = env / "bin" / "nonholo-ctrl"
