@@ -44,15 +44,16 @@ def test_fmpy_validation_is_clean(fmus, name, version):
     assert ("sources/buildDescription.xml" in names) == (version == 3)
 
 
-@pytest.mark.parametrize("name", ALL)
-def test_fmutool_check_passes(fmus, name):
-    """The independent checker of fmu-manipulation-toolbox accepts each FMI 2.0 FMU."""
+@pytest.mark.parametrize(("name", "version"), [(n, 2) for n in ALL] + [("circle", 3), ("trailer", 3),
+                                                                         ("car_trailers", 3)])
+def test_fmutool_check_passes(fmus, name, version):
+    """The independent checker of fmu-manipulation-toolbox accepts each FMI 2.0 FMU (and FMI 3.0 ones)."""
     tool = shutil.which("fmutool") or str(Path(sys.executable).parent / "fmutool")
-    proc = subprocess.run([tool, "-input", str(fmus[name, 2]), "-check"], capture_output=True, text=True,
+    proc = subprocess.run([tool, "-input", str(fmus[name, version]), "-check"], capture_output=True, text=True,
                           timeout=120)
     log = proc.stdout + proc.stderr
     assert proc.returncode == 0, log
-    assert "compliant with FMI-2.0" in log and "No semantic error" in log, log
+    assert f"compliant with FMI-{version}.0" in log and "No semantic error" in log, log
 
 
 @pytest.mark.parametrize("version", VERSIONS)
@@ -213,10 +214,11 @@ def test_plain_c_host_steps_a_law_fmu(fmus, tmp_path):
         q = q + np.array([0.01 * u[0], 0.0, 0.01 * u[1]])
 
 
-@pytest.mark.parametrize("version", VERSIONS)
-def test_fmpy_compile_rebuilds_from_sources(fmus, tmp_path, version):
-    """The binary removed, ``fmpy compile`` (CMake, <SourceFiles> / buildDescription.xml) rebuilds a working FMU."""
-    src = fmus["circle", version]
+@pytest.mark.parametrize(("name", "version"), [("circle", 2), ("circle", 3), ("trailer", 3)])
+def test_fmpy_compile_rebuilds_from_sources(fmus, tmp_path, name, version):
+    """The binary removed, ``fmpy compile`` (CMake, <SourceFiles> / buildDescription.xml) rebuilds a working FMU,
+    also from the sympy-generated C of the trailer law."""
+    src = fmus[name, version]
     bare = tmp_path / f"bare{version}.fmu"
     with zipfile.ZipFile(src) as zin, zipfile.ZipFile(bare, "w") as zout:
         for item in zin.infolist():
@@ -226,10 +228,12 @@ def test_fmpy_compile_rebuilds_from_sources(fmus, tmp_path, version):
     proc = subprocess.run([fmpy_cli, "compile", str(bare)], capture_output=True, text=True, timeout=300)
     assert proc.returncode == 0, proc.stdout + proc.stderr
     inst = FmuInstance(bare)
-    q = np.array([0.2, 0.6, -0.4])
-    inst.set_many(("x", "y", "theta"), q)
-    law = _law("circle")
-    np.testing.assert_allclose(inst.get("v", "omega"), law.output(0.0, law.initial_state(q), q), atol=1e-12, rtol=0)
+    law = _law(name)
+    spec = _spec.LAWS[name]
+    q = np.linspace(0.2, -0.4, law.n_measurements) + np.resize(getattr(law, "goal", 0.0), law.n_measurements)
+    inst.set_many(spec.inputs(law), q)
+    np.testing.assert_allclose(inst.get(*spec.outputs(law)), law.output(0.0, law.initial_state(q), q), atol=1e-12,
+                               rtol=1e-12)
     inst.free()
 
 
