@@ -12,6 +12,8 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 
 from nonholo_ctrl import registry, signals
+from nonholo_ctrl.laws import chained as _chained
+from nonholo_ctrl.laws import path_follower as _path_follower
 from nonholo_ctrl.spec import STRUCTURAL, TUNABLE, Signal
 
 __all__ = ["LAWS", "PLANTS", "STRUCTURAL", "TUNABLE", "Spec", "signal"]
@@ -24,9 +26,8 @@ def _known_signals() -> dict[str, Signal]:
     for group in groups:
         for s in group:
             out.setdefault(s.name, s)
-    for module in (registry.LAWS["path_follower"].cls, registry.LAWS["chained"].cls):
-        for s in getattr(__import__(module.__module__, fromlist=["STATE"]), "STATE", ()):
-            out.setdefault(s.name, s)
+    for s in (*_path_follower.STATE, *_chained.STATE):  # the controller states of the stateful laws
+        out.setdefault(s.name, s)
     return out
 
 
