@@ -330,11 +330,19 @@ def test_two_instances_with_different_parameters_are_independent(fmus, version):
 
 @pytest.mark.parametrize("version", VERSIONS)
 def test_structural_constant_cannot_be_set(fmus, version):
-    """polar's reverse branch is fixed at export: setting it fails and names it; outputs cannot be set either."""
+    """Structural constants (polar's reverse branch, the chained n, path points) are fixed at export: setting one
+    fails with a message naming it; a plant's fixed start parameters cannot be set after initialisation."""
     inst = FmuInstance(fmus["polar", version])
     with pytest.raises(Exception, match="status 3"):
         inst.set(reverse_reflect=1.0)
     assert any("reverse_reflect cannot be set: it is a structural constant" in m for m in inst.messages)
+    chained = FmuInstance(fmus["chained", version])
+    with pytest.raises(Exception, match="status 3"):
+        chained.set(n=5.0)
+    assert any("n cannot be set: it is a structural constant" in m for m in chained.messages)
+    follower = FmuInstance(fmus["path_follower", version], initialize=False)  # not even before initialisation
+    with pytest.raises(Exception, match="status 3"):
+        follower.set(**{"points[2,1]": 0.0})
     plant = FmuInstance(fmus["unicycle", version])
     with pytest.raises(Exception, match="status 3"):
         plant.set(x_start=1.0)  # a fixed parameter: only before initialisation ends
