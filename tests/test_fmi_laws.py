@@ -99,23 +99,36 @@ def test_closed_loop_fmu_law_with_python_plant_equals_simulate(fmus, name, versi
     inst = FmuInstance(fmus[name, version])
     locals_ = ["index", "t_switch", "t_start", "t_correction", "a_correction"] if name == "path_follower" else \
         ["k", "t_next"]
-    q = np.asarray(q0, dtype=float)
+    q = np.asarray(q0, dtype=float)[None]  # the plant stepped as simulate steps a single run: a batch of one
     states, inputs, cstates = [], [], []
     for i in range(len(res.time)):
         t = i * dt
-        inst.set_many(spec.inputs(law), plant.output(q))
-        states.append(q)
+        inst.set_many(spec.inputs(law), plant.output(q)[0])
+        states.append(q[0])
         cstates.append(inst.get(*locals_))
         u = inst.get(*spec.outputs(law))
         inputs.append(u)
         if i == len(res.time) - 1:
             break
         inst.step()
-        q = plant.step(t, q, u, dt)
+        q = plant.step(t, q, u[None], dt)
     states, inputs, cstates = np.array(states), np.array(inputs), np.array(cstates)
-    np.testing.assert_allclose(states, res.states, rtol=0, atol=1e-12)
-    np.testing.assert_allclose(inputs, res.inputs, rtol=0, atol=1e-12)
-    np.testing.assert_allclose(cstates, res.controller_states, rtol=0, atol=1e-12)
+    # simulate evaluates a single run as a batch of one; numpy's array and scalar paths round differently, and for
+    # the trailer law (powers, tan/sec polynomials, k^(j-2) divisions) that alone moves the 60 s run by 1.6e-11.
+    # The FMU evaluates one state, so it is held to 1e-12 against the Python law called on one state per sample,
+    # and to 1e-12 against simulate (1e-10 for the trailer law).
+    tol = 1e-10 if name == "trailer" else 1e-12
+    np.testing.assert_allclose(states, res.states, rtol=0, atol=tol)
+    np.testing.assert_allclose(inputs, res.inputs, rtol=0, atol=tol)
+    np.testing.assert_allclose(cstates, res.controller_states, rtol=0, atol=tol)
+    q, xc, single = np.asarray(q0, dtype=float)[None], law.initial_state(np.asarray(q0, dtype=float)), [q0]
+    for i in range(len(res.time) - 1):
+        y = plant.output(q)[0]
+        u = law.output(i * dt, xc, y)
+        xc = law.update(i * dt, xc, y)
+        q = plant.step(i * dt, q, u[None], dt)
+        single.append(q[0])
+    np.testing.assert_allclose(states, np.array(single), rtol=0, atol=1e-12)
     switches = np.flatnonzero(np.diff(cstates[:, 0]) != 0)
     assert len(switches) >= 2 and np.array_equal(switches, np.flatnonzero(np.diff(res.controller_states[:, 0]) != 0))
     inst.free()

@@ -15,10 +15,14 @@ from nonholo_ctrl.laws.chained_symbolic import chained_law
 
 
 class _Printer(C99CodePrinter):
-    """C99 printer that keeps integer powers as pow(x, n), as Python evaluates ``x**n`` on floats."""
+    """C99 printer for integer powers as numpy evaluates ``x**n`` on arrays: x**2 as x*x (numpy's square),
+    other powers as pow(x, n) (Python floats and numpy arrays both call pow there)."""
 
     def _print_Pow(self, expr):
         base, exp = expr.as_base_exp()
+        if exp == 2:
+            b = self._print(base)
+            return f"({b}*{b})"
         if exp.is_Integer and int(exp) > 0:
             return f"pow({self._print(base)}, {int(exp)})"
         return super()._print_Pow(expr)
