@@ -19,7 +19,7 @@ import uuid
 import zipfile
 from pathlib import Path
 
-from nonholo_ctrl._validation import positive
+from nonholo_ctrl._validation import finite, positive
 from nonholo_ctrl.fmi import _models, _spec, _xml
 from nonholo_ctrl.fmi._variables import FIXED, KIND_NAMES, Variable
 
@@ -63,8 +63,9 @@ def _with_starts(model: _models.FmuModel, starts: dict[str, float]) -> None:
     unknown = set(starts) - fixed
     if unknown:
         raise ValueError(f"unknown start parameter(s) {sorted(unknown)} for {model.name!r}; known: {sorted(fixed)}")
-    model.variables = [Variable(v.name, v.kind, float(starts[v.name]), v.unit, v.description)
-                       if v.name in starts else v for v in model.variables]
+    values = {name: finite(value, name) for name, value in starts.items()}
+    model.variables = [Variable(v.name, v.kind, values[v.name], v.unit, v.description)
+                       if v.name in values else v for v in model.variables]
 
 
 def write_sources(model: _models.FmuModel, version: int, token: str, dt: float, folder: Path) -> list[str]:
