@@ -91,15 +91,22 @@ Status cs_fail(Instance *m, const char *function) {
     return NH_ERROR;
 }
 
-static Status error(Instance *m, const char *fmt, const char *a, const char *b) {
-    cs_log(m, NH_ERROR, "logStatusError", fmt, a, b);
+/* Log an error (printf-style), put the instance into the error state and return Error. */
+static Status error(Instance *m, const char *fmt, ...) __attribute__((format(printf, 2, 3)));
+static Status error(Instance *m, const char *fmt, ...) {
+    char msg[512];
+    va_list ap;
+    va_start(ap, fmt);
+    vsnprintf(msg, sizeof msg, fmt, ap);
+    va_end(ap);
+    cs_log(m, NH_ERROR, "logStatusError", "%s", msg);
     m->state = ST_ERROR;
     return NH_ERROR;
 }
 
 Status cs_enter_initialization(Instance *m, double start_time) {
-    if (m->state != ST_INSTANTIATED) return error(m, "%s%s: enterInitializationMode only after instantiate", "", "");
-    if (!isfinite(start_time)) return error(m, "%s%s: the start time must be finite", "", "");
+    if (m->state != ST_INSTANTIATED) return error(m, "enterInitializationMode only after instantiate");
+    if (!isfinite(start_time)) return error(m, "the start time must be finite");
     m->t_base = start_time;
     m->steps = 0;
     m->v[0] = start_time;
@@ -109,7 +116,7 @@ Status cs_enter_initialization(Instance *m, double start_time) {
 }
 
 Status cs_exit_initialization(Instance *m) {
-    if (m->state != ST_INIT) return error(m, "%s%s: exitInitializationMode only in initialization mode", "", "");
+    if (m->state != ST_INIT) return error(m, "exitInitializationMode only in initialization mode");
     if (model_validate(m) != 0) {
         m->state = ST_ERROR;
         return NH_ERROR;
@@ -127,13 +134,9 @@ Status cs_terminate(Instance *m) {
 
 static Status check_inputs(Instance *m) {
     unsigned int vr;
-    char value[32];
-    for (vr = 0; vr < NV; vr++) {
-        if (VAR_KINDS[vr] == K_INPUT && !isfinite(m->v[vr])) {
-            snprintf(value, sizeof value, "%g", m->v[vr]);
-            return error(m, "input %s is not finite (%s)", VAR_NAMES[vr], value);
-        }
-    }
+    for (vr = 0; vr < NV; vr++)
+        if (VAR_KINDS[vr] == K_INPUT && !isfinite(m->v[vr]))
+            return error(m, "input %s is not finite (%g)", VAR_NAMES[vr], m->v[vr]);
     return NH_OK;
 }
 
@@ -156,7 +159,7 @@ Status cs_get(Instance *m, const unsigned int vr[], size_t n, double values[]) {
     int need = 0;
     if (m->state == ST_ERROR) return NH_ERROR;
     for (i = 0; i < n; i++) {
-        if (vr[i] >= NV) return error(m, "%s%s: value reference out of range in get", "", "");
+        if (vr[i] >= NV) return error(m, "value reference %u out of range in get (NV = %u)", vr[i], NV);
         if (VAR_KINDS[vr[i]] == K_OUTPUT) need = 1;
     }
     if (need && refresh(m) != NH_OK) return NH_ERROR;
@@ -170,7 +173,7 @@ Status cs_set(Instance *m, const unsigned int vr[], size_t n, const double value
     if (m->state == ST_ERROR || m->state == ST_TERMINATED) return NH_ERROR;
     for (i = 0; i < n; i++) {
         int kind;
-        if (vr[i] >= NV) return error(m, "%s%s: value reference out of range in set", "", "");
+        if (vr[i] >= NV) return error(m, "value reference %u out of range in set (NV = %u)", vr[i], NV);
         kind = VAR_KINDS[vr[i]];
         if (kind == K_INPUT || kind == K_TUNABLE || (kind == K_FIXED && m->state != ST_STEP)) continue;
         return error(m, "%s cannot be set: it is %s", VAR_NAMES[vr[i]],
@@ -190,18 +193,10 @@ Status cs_set(Instance *m, const unsigned int vr[], size_t n, const double value
 
 Status cs_do_step(Instance *m, double t, double h) {
     double now = cs_time(m), tol = 1e-9 * fmax(1.0, fabs(now));
-    char buf[2][32];
     Status s;
-    if (m->state != ST_STEP) return error(m, "%s%s: doStep only after exitInitializationMode", "", "");
-    if (!(h > 0.0) || !isfinite(h)) {
-        snprintf(buf[0], sizeof buf[0], "%g", h);
-        return error(m, "communication step size %s%s must be positive and finite", buf[0], "");
-    }
-    if (fabs(t - now) > tol) {
-        snprintf(buf[0], sizeof buf[0], "%.17g", t);
-        snprintf(buf[1], sizeof buf[1], "%.17g", now);
-        return error(m, "doStep at t = %s but the FMU is at t = %s", buf[0], buf[1]);
-    }
+    if (m->state != ST_STEP) return error(m, "doStep only after exitInitializationMode");
+    if (!(h > 0.0) || !isfinite(h)) return error(m, "communication step size %g must be positive and finite", h);
+    if (fabs(t - now) > tol) return error(m, "doStep at t = %.17g but the FMU is at t = %.17g", t, now);
     if (check_inputs(m) != NH_OK) return NH_ERROR;
     s = model_step(m, now, h);
     if (s >= NH_ERROR) {
@@ -221,7 +216,7 @@ Status cs_do_step(Instance *m, double t, double h) {
 
 Status cs_get_state(Instance *m, void **state) {
     Snapshot *s = *state ? (Snapshot *)*state : malloc(sizeof *s);
-    if (s == NULL) return error(m, "%s%s: out of memory", "", "");
+    if (s == NULL) return error(m, "out of memory");
     s->state = m->state;
     s->t_base = m->t_base;
     s->h = m->h;
@@ -234,7 +229,7 @@ Status cs_get_state(Instance *m, void **state) {
 
 Status cs_set_state(Instance *m, const void *state) {
     const Snapshot *s = state;
-    if (s == NULL) return error(m, "%s%s: setFMUState with a null state", "", "");
+    if (s == NULL) return error(m, "setFMUState with a null state");
     m->state = s->state;
     m->t_base = s->t_base;
     m->h = s->h;
@@ -249,16 +244,16 @@ void cs_free_state(void *state) { free(state); }
 size_t cs_state_size(void) { return sizeof(Snapshot); }
 
 Status cs_serialize(Instance *m, const void *state, unsigned char *buffer, size_t size) {
-    if (state == NULL || size < sizeof(Snapshot)) return error(m, "%s%s: serialization buffer too small", "", "");
+    if (state == NULL || size < sizeof(Snapshot)) return error(m, "serialization buffer too small");
     memcpy(buffer, state, sizeof(Snapshot));
     return NH_OK;
 }
 
 Status cs_deserialize(Instance *m, const unsigned char *buffer, size_t size, void **state) {
     void *s;
-    if (size != sizeof(Snapshot)) return error(m, "%s%s: serialized state has the wrong size", "", "");
+    if (size != sizeof(Snapshot)) return error(m, "serialized state has the wrong size");
     s = *state ? *state : malloc(sizeof(Snapshot));
-    if (s == NULL) return error(m, "%s%s: out of memory", "", "");
+    if (s == NULL) return error(m, "out of memory");
     memcpy(s, buffer, sizeof(Snapshot));
     *state = s;
     return NH_OK;
