@@ -78,7 +78,9 @@ def test_time_varying_law_follows_counted_time(fmus, name, version):
     inst.free()
 
 
-CLOSED_LOOP = {  # name: (start, t_final): a path with two cusps, the run of section 6.7, 1-trailer parking
+CLOSED_LOOP = {  # name: (start, t_final): the circle law into its terminal mode, a path with two cusps, the run of
+    # section 6.7, 1-trailer parking
+    "circle": ((-0.05 + 0.3, 1.0 - 0.2, np.pi / 2 + 0.7), 10.0),
     "path_follower": ((0.0, 0.0, 0.0), 30.0),
     "chained": ((0.0, -0.1, 0.1, 1.0), 60.0),
     "trailer": ((0.5, 0.7, 0.2, 0.2), 60.0),
@@ -97,8 +99,7 @@ def test_closed_loop_fmu_law_with_python_plant_equals_simulate(fmus, name, versi
     dt = EXPORTS[name]["dt"]
     res = simulate(plant, law, q0, t_final, dt)
     inst = FmuInstance(fmus[name, version])
-    locals_ = ["index", "t_switch", "t_start", "t_correction", "a_correction"] if name == "path_follower" else \
-        ["k", "t_next"]
+    locals_ = list(law.state_names)  # the FMU's local variables are the law's controller state
     q = np.asarray(q0, dtype=float)[None]  # the plant stepped as simulate steps a single run: a batch of one
     states, inputs, cstates = [], [], []
     for i in range(len(res.time)):
@@ -130,7 +131,10 @@ def test_closed_loop_fmu_law_with_python_plant_equals_simulate(fmus, name, versi
         single.append(q[0])
     np.testing.assert_allclose(states, np.array(single), rtol=0, atol=1e-12)
     switches = np.flatnonzero(np.diff(cstates[:, 0]) != 0)
-    assert len(switches) >= 2 and np.array_equal(switches, np.flatnonzero(np.diff(res.controller_states[:, 0]) != 0))
+    assert len(switches) >= (1 if name == "circle" else 2)
+    assert np.array_equal(switches, np.flatnonzero(np.diff(res.controller_states[:, 0]) != 0))
+    if "terminal" in locals_:  # the terminal mode (hysteresis) was entered during the run
+        assert cstates[-1, locals_.index("terminal")] == 1.0
     inst.free()
 
 

@@ -87,9 +87,18 @@ def _plant_base(spec: _spec.Spec, obj, consts: list[Variable]) -> list[Variable]
     return [time, *ins, *outs, *extra, *starts, *_tunables(spec, obj), *consts]
 
 
+def _terminal(spec: _spec.Spec, obj) -> tuple[list[Variable], list[str]]:
+    """The structural terminal tolerance as a constant and its compile-time switches (the flag is a local)."""
+    p = spec.params["terminal_tolerance"]
+    tol = float(obj.terminal_tolerance)
+    return ([Variable(p.name, CONSTANT, tol, p.unit, f"{p.description} (structural)")],
+            [f"#define HAS_TERMINAL {int(tol > 0.0)}", f"#define TERMINAL_TOL {tol!r}"])
+
+
 def circle(obj) -> FmuModel:
-    """(3.22)-(3.23) / (4.10)-(4.11)."""
-    return FmuModel("circle", True, _law_base(_spec.LAWS["circle"], obj, []), ("circle.c",),
+    """(3.22)-(3.23) / (4.10)-(4.11), with the terminal mode of the registry's law."""
+    consts, defines = _terminal(_spec.LAWS["circle"], obj)
+    return FmuModel("circle", True, _law_base(_spec.LAWS["circle"], obj, consts), ("circle.c",), defines=defines,
                     description="circle-based posture stabiliser (4.10)-(4.11) of Sordalen (1993)")
 
 
@@ -121,7 +130,7 @@ def _finite(x: float) -> float:
 def path_follower(obj) -> FmuModel:
     """Section 4.3: points, speeds, tolerances and dwell are structural; the per-point tables go to config.h."""
     params = _spec.LAWS["path_follower"].params
-    consts = []
+    consts, terminal = _terminal(_spec.LAWS["path_follower"], obj)
     for name in ("points", "speeds", "tolerances", "dwell"):
         p = params[name]
         consts += expand(name, getattr(obj, name), CONSTANT, p.unit, f"{p.description} (structural)")
@@ -129,7 +138,8 @@ def path_follower(obj) -> FmuModel:
                _c_array("PF_KIND", obj._kind, "%d", "int"), _c_array("PF_EPS", [_finite(e) for e in obj._eps]),
                _c_array("PF_VA", obj._va), _c_array("PF_VB", obj._vb), _c_array("PF_D", obj._d),
                _c_array("PF_DWELL", obj._dwell), _c_array("PF_TAUF", obj._tauf),
-               f"#define PF_V_LAST {float(obj.speeds[-1])!r}", f"#define PF_D_LAST {float(obj.arc_lengths[-1])!r}"]
+               f"#define PF_V_LAST {float(obj.speeds[-1])!r}", f"#define PF_D_LAST {float(obj.arc_lengths[-1])!r}",
+               *terminal]
     return FmuModel("path_follower", True, _law_base(_spec.LAWS["path_follower"], obj, consts),
                     ("path_follower.c",), defines=defines,
                     description="path follower with stops and reversals, section 4.3 of Sordalen (1993)")

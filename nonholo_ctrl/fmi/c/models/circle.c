@@ -1,4 +1,6 @@
-/* The circle-based posture stabiliser (3.22)-(3.23) in the goal's frame, (4.10)-(4.11) (laws/circle.py). */
+/* The circle-based posture stabiliser (3.22)-(3.23) in the goal's frame, (4.10)-(4.11) (laws/circle.py), with the
+ * position deadband and, when TERMINAL_TOL > 0 (structural), the terminal mode with hysteresis: its flag is the
+ * local variable "terminal", advanced by doStep. */
 #include "cosim.h"
 #include "nh_math.h"
 
@@ -12,16 +14,35 @@ int model_validate(Instance *m) {
     return bad;
 }
 
-void model_start(Instance *m) { (void)m; }
+void model_start(Instance *m) {
+#if HAS_TERMINAL
+    m->v[VR_terminal] = 0.0;
+#else
+    (void)m;
+#endif
+}
 
-/* v = -gamma b1 a, omega = gamma b1 (b2 a) - k alpha (4.10)-(4.11); inside the position deadband v = 0 and
+static GoalTerms terms_of(const Instance *m) {
+    const double *v = m->v;
+    return nh_goal_terms(v[VR_x], v[VR_y], v[VR_theta], v[VR_goal_x], v[VR_goal_y], v[VR_goal_theta]);
+}
+
+/* The position counts as reached: inside the deadband, or in the terminal mode after this sample. */
+static int reached(const Instance *m, const GoalTerms *g) {
+#if HAS_TERMINAL
+    if (nh_terminal_flag(m->v[VR_terminal], g->r, TERMINAL_TOL)) return 1;
+#endif
+    return g->r < m->v[VR_deadband];
+}
+
+/* v = -gamma b1 a, omega = gamma b1 (b2 a) - k alpha (4.10)-(4.11); where the position is reached v = 0 and
  * omega = -k wrap(theta_e). */
 Status model_outputs(Instance *m) {
     const double *v = m->v;
     double gamma = v[VR_gamma], k = v[VR_k], b1;
-    GoalTerms g = nh_goal_terms(v[VR_x], v[VR_y], v[VR_theta], v[VR_goal_x], v[VR_goal_y], v[VR_goal_theta]);
+    GoalTerms g = terms_of(m);
     b1 = nh_b1(g.alpha, g.h);
-    if (g.r < v[VR_deadband]) {
+    if (reached(m, &g)) {
         m->v[VR_v] = 0.0;
         m->v[VR_omega] = -k * nh_wrap(g.the);
     } else {
@@ -32,7 +53,12 @@ Status model_outputs(Instance *m) {
 }
 
 Status model_step(Instance *m, double t, double h) {
+#if HAS_TERMINAL
+    GoalTerms g = terms_of(m);
+    m->v[VR_terminal] = nh_terminal_flag(m->v[VR_terminal], g.r, TERMINAL_TOL);
+#else
     (void)m;
+#endif
     (void)t;
     (void)h;
     return NH_OK;

@@ -1,6 +1,7 @@
 /* The path follower of section 4.3, (4.13)-(4.22), with its switching state (laws/path_follower.py).
  * The per-point tables (kind, eps, v_a, v_b, d, dwell, tau_f) and the points are structural constants written
- * into config.h at export; the controller state xc = (index, t_switch, t_start, t_correction, a_correction). */
+ * into config.h at export; the controller state xc = (index, t_switch, t_start, t_correction, a_correction) and,
+ * when TERMINAL_TOL > 0, the terminal-mode flag at p_n ("terminal", with hysteresis). */
 #include "cosim.h"
 #include "nh_math.h"
 
@@ -22,6 +23,9 @@ void model_start(Instance *m) {
     m->v[VR_t_start] = t0;
     m->v[VR_t_correction] = t0;
     m->v[VR_a_correction] = 0.0;
+#if HAS_TERMINAL
+    m->v[VR_terminal] = 0.0;
+#endif
 }
 
 static int point_index(const double *xc) {
@@ -52,11 +56,12 @@ static void switched(const Instance *m, double t, const double *xc, double *out)
     out[4] = sw ? 0.0 : (correct ? a : xc[4]);
 }
 
-/* (v, omega) for the switched state (PathFollower._law): (4.13), (4.15)-(4.20), the stop correction. */
-static void law(const Instance *m, double t, const double *xc, double *u) {
+/* (v, omega) for the switched state (PathFollower._law): (4.13), (4.15)-(4.20), the stop correction; at_goal:
+ * v = 0 and the heading alone is regulated. */
+static void law(const Instance *m, double t, const double *xc, const GoalTerms *gp, int at_goal, double *u) {
     const double *p = m->v;
     int i = point_index(xc), kind = PF_KIND[i], feedback, late;
-    GoalTerms g = terms_at(m, i);
+    GoalTerms g = *gp;
     double gam = p[VR_gamma], k = p[VR_k], lam = p[VR_lam], T = p[VR_hold_time];
     double b1 = nh_b1(g.alpha, g.h), b2a = nh_b2a(g.the, g.h, g.sinc_h), b2 = nh_b2(&g);
     double tau = t - xc[1], taup = tau - PF_DWELL[i], va = PF_VA[i], vb = PF_VB[i], tauf = PF_TAUF[i];
@@ -81,26 +86,43 @@ static void law(const Instance *m, double t, const double *xc, double *u) {
     b2v = feedback ? -gam * b1 * f_fb * b2a : b2 * v_open;
     u[1] = -b2v - k * g.alpha; /* (4.13) */
     u[0] = v;
-    if (kind == TERMINAL && g.r < p[VR_deadband]) {
+    if (at_goal) {
         u[0] = 0.0;
         u[1] = -k * nh_wrap(g.the);
     }
 }
 
-Status model_outputs(Instance *m) {
-    double xc[5], u[2], t = cs_time(m);
+/* The switched state (xc[0..4]) and, at p_n, the terminal flag after the sample; returns at_goal. */
+static int advance(const Instance *m, double t, double *xc, GoalTerms *g) {
+    int i, kind, at_goal;
     switched(m, t, m->v + VR_index, xc);
-    law(m, t, xc, u);
+    i = point_index(xc);
+    kind = PF_KIND[i];
+    *g = terms_at(m, i);
+    at_goal = kind == TERMINAL && g->r < m->v[VR_deadband];
+#if HAS_TERMINAL
+    xc[5] = (kind == TERMINAL && nh_terminal_flag(m->v[VR_terminal], g->r, TERMINAL_TOL)) ? 1.0 : 0.0;
+    at_goal = at_goal || xc[5] != 0.0;
+#endif
+    return at_goal;
+}
+
+Status model_outputs(Instance *m) {
+    double xc[6], u[2], t = cs_time(m);
+    GoalTerms g;
+    int at_goal = advance(m, t, xc, &g);
+    law(m, t, xc, &g, at_goal, u);
     m->v[VR_v] = u[0];
     m->v[VR_omega] = u[1];
     return NH_OK;
 }
 
 Status model_step(Instance *m, double t, double h) {
-    double xc[5];
+    double xc[6];
+    GoalTerms g;
     int j;
     (void)h;
-    switched(m, t, m->v + VR_index, xc);
-    for (j = 0; j < 5; j++) m->v[VR_index + (unsigned int)j] = xc[j];
+    advance(m, t, xc, &g);
+    for (j = 0; j < 5 + HAS_TERMINAL; j++) m->v[VR_index + (unsigned int)j] = xc[j];
     return NH_OK;
 }

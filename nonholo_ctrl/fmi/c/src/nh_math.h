@@ -79,4 +79,9 @@ static inline double nh_b2(const GoalTerms *g) {
     return 2.0 * nh_sgn(g->xe, g->ye) * sin(g->h - g->the) / g->r;
 }
 
+/* The terminal mode with hysteresis (laws/circle.py terminal_flag): entered for r < tol / 4, kept while r <= tol. */
+static inline int nh_terminal_flag(double flag, double r, double tolerance) {
+    return flag > 0.5 ? r <= tolerance : r < 0.25 * tolerance;
+}
+
 #endif
