@@ -12,6 +12,7 @@ import time
 from pathlib import Path
 
 from nonholo_ctrl.fmi import cli as fmi_cli
+from nonholo_ctrl.mavlink import cli as mavlink_cli
 
 logger = logging.getLogger("nonholo_ctrl")
 
@@ -73,6 +74,7 @@ def build_parser() -> argparse.ArgumentParser:
     bench.set_defaults(func=_bench)
     fmi_cli.add_subcommands(sub)
     campaign_cli.add_subcommands(sub)
+    mavlink_cli.add_subcommands(sub)
     return parser
 
 
