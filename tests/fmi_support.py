@@ -63,6 +63,13 @@ def trailer_states(n_trailers: int, goal, n_samples: int = 10_000, seed: int = 0
     q[1:100] = q[0] + rng.choice([-1e-15, 0.0, 1e-15], (99, n_trailers + 3))
     q[100:200, 2:] = goal[2]
     q[100:200, 2] = goal[2] + rng.uniform(1.7, 2.5, 100)  # theta0 - theta1 > pi/2: outside, nu = 0
+    # inside the domain but at or below the margin guard (margin 0.01..0.1): nu = 0
+    q[200:300, 2:] = goal[2]
+    q[200:300, 2] = goal[2] + rng.choice([-1, 1], 100) * np.arccos(rng.uniform(0.01, 0.1, 100))
+    # far from the goal with a large hitch angle: the speed / turn-rate bound is active
+    q[300:400, :2] = goal[:2] + rng.uniform(-4, 4, (100, 2))
+    q[300:400, 2:] = goal[2]
+    q[300:400, 2] = goal[2] + rng.choice([-1, 1], 100) * rng.uniform(1.2, 1.4, 100)
     return q
 
 

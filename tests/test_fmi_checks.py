@@ -290,7 +290,9 @@ def test_non_finite_input_is_an_error_naming_the_variable(fmus, version, bad):
 @pytest.mark.parametrize("version", VERSIONS)
 @pytest.mark.parametrize(("name", "param", "value"), [("circle", "k", 0.0), ("circle", "gamma", -1.0),
                                                       ("polar", "k_beta", 1.0), ("pomet", "a", 2.0),
-                                                      ("unicycle", "wheel_gains[2]", 0.0)])
+                                                      ("unicycle", "wheel_gains[2]", 0.0),
+                                                      ("trailer", "margin_guard", 1.0), ("chained", "norm", 3.0),
+                                                      ("chained", "lambdas[2]", -1.0)])
 def test_invalid_parameter_rejected_at_initialisation(fmus, version, name, param, value):
     """exitInitializationMode returns Error and logs 'invalid parameter <name> = <value>'."""
     inst = FmuInstance(fmus[name, version], initialize=False)

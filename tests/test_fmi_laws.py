@@ -28,16 +28,19 @@ def _states(name, law) -> np.ndarray:
 @pytest.mark.parametrize("version", VERSIONS)
 @pytest.mark.parametrize("name", list(_spec.LAWS))
 def test_law_outputs_equal_python(fmus, name, version):
-    """10^4 states at t = 0 (cart laws: x_e = 0, alpha = -pi, the goal, 1e-15 from it; chained laws: 0, 1e-15,
-    tiny z, x1 = 0; trailer: the goal, 1e-15 from it, outside the domain): |FMU - Python| <= 1e-12 (1 + |u|)."""
+    """10^4 states (cart laws: x_e = 0, alpha = -pi, the goal, 1e-15 from it; chained laws: 0, 1e-15, tiny z,
+    x1 = 0; trailer: the goal, 1e-15 from it, outside the domain, below the margin guard, beyond the speed
+    bound): |FMU - Python| <= 1e-12 (1 + |u|)."""
     law = python_model(name)
     spec = _spec.LAWS[name]
     q = _states(name, law)
-    inst = FmuInstance(fmus[name, version])
+    # time-varying laws at t0 = 2 s (the FMU's start time), where f(t) != 0: u1 = k f(t) is not trivially 0
+    t0 = 0.0 if name in ("circle", "polar", "path_follower") else 2.0
+    inst = FmuInstance(fmus[name, version], start_time=t0)
     out = _outputs(inst, spec.inputs(law), spec.outputs(law), q)
     # the trailer law refuses to *start* outside its domain; its initial state is the chained law's (0, 0)
     xc0 = np.zeros(q.shape[:-1] + (2,)) if name == "trailer" else law.initial_state(q)
-    ref = law.output(0.0, xc0, q)
+    ref = law.output(t0, xc0, q)
     close = np.all(np.abs(out - ref) <= 1e-12 * (1.0 + np.abs(ref)), axis=-1)
     if name in CART_LAWS:
         # On the cuts of atan2-based angles (alpha = -pi, polar's |alpha| = pi/2) one ulp decides the branch, and
@@ -56,7 +59,8 @@ def test_law_outputs_equal_python(fmus, name, version):
     if name in ("circle", "polar", "path_follower"):
         assert np.all(out[1000:1100, 0] == ref[1000:1100, 0])  # at and 1e-15 from the goal: the same v
     if name == "trailer":
-        assert np.all(out[100:200] == 0.0)  # outside the validity domain the car stops
+        assert np.all(out[100:300] == 0.0)  # outside the domain and at or below the margin guard the car stops
+        assert np.sum(np.abs(out[:, 0]) == law.max_speed) > 10  # the speed bound is active on some states
     inst.free()
 
 

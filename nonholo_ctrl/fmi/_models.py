@@ -55,12 +55,14 @@ def _numeric(value) -> bool:
 
 
 def _tunables(spec: _spec.Spec, obj, source=None) -> list[Variable]:
-    """Numeric tunable parameters (values read from ``source``, default the instance) as FMU parameters."""
-    source = obj if source is None else source
+    """Numeric tunable parameters as FMU parameters, their values read from ``source`` (e.g. the trailer law's
+    inner chained law) where it has them, else from the instance."""
     out: list[Variable] = []
     for p in spec.params.values():
-        if p.kind == _spec.TUNABLE and p.name != "goal" and _numeric(getattr(source, p.name, None)):
-            out += expand(p.name, getattr(source, p.name), TUNABLE, p.unit, p.description)
+        holder = source if source is not None and hasattr(source, p.name) else obj
+        value = getattr(holder, p.name, None)
+        if p.kind == _spec.TUNABLE and p.name != "goal" and _numeric(value):
+            out += expand(p.name, value, TUNABLE, p.unit, p.description)
     return out
 
 

@@ -1,6 +1,7 @@
 /* Parking a car with TRAILER_N trailers (laws/trailer.py): goal frame (4.2), chained form xi = F(z) of
  * Theorem 5.1 (generated), the chained law (6.32)-(6.33) in dimension n + 3, nu = G^-1(z) u (5.22)-(5.23).
- * Outside the validity domain nu = 0. */
+ * At or below the margin guard nu = 0 (G^-1 is singular at the domain's boundary); (v0, omega) is scaled by one
+ * factor <= 1 (the curvature kept) to meet max_speed and max_turn_rate. */
 #include "cosim.h"
 #include "generated.h"
 #include "nh_chained.h"
@@ -17,6 +18,9 @@ int model_validate(Instance *m) {
     for (j = 0; j < NQ - 1; j++) bad += cs_check_positive(m, VR_lambdas_1 + (unsigned int)j);
     bad += cs_check_positive(m, VR_period);
     bad += cs_check(m, m->v[VR_norm] == 1.0 || m->v[VR_norm] == 2.0, VR_norm, "must be 1 or 2");
+    bad += cs_check(m, m->v[VR_margin_guard] >= 0.0 && m->v[VR_margin_guard] <= 0.999, VR_margin_guard,
+                    "must lie in [0, 0.999]");
+    bad += cs_check_positive(m, VR_max_speed) + cs_check_positive(m, VR_max_turn_rate);
     bad += cs_check(m, isfinite(m->v[VR_goal_x]), VR_goal_x, "must be finite");
     bad += cs_check(m, isfinite(m->v[VR_goal_y]), VR_goal_y, "must be finite");
     bad += cs_check(m, isfinite(m->v[VR_goal_theta]), VR_goal_theta, "must be finite");
@@ -28,7 +32,8 @@ void model_start(Instance *m) {
     m->v[VR_t_next] = 0.0;
 }
 
-/* q_safe (the goal-frame q, or 0 outside the domain), xi = F(q_safe), the tan/sec terms; returns inside. */
+/* q_safe (the goal-frame q, or 0 at or below the margin guard), xi = F(q_safe), the tan/sec terms; returns
+ * whether the sample lies above the guard. */
 static int chained_point(const Instance *m, double *qs, double *xi, double *T, double *R, double *e) {
     const double *v = m->v, *q = v + VR_x;
     double gth = v[VR_goal_theta], c = cos(gth), s = sin(gth), dx = q[0] - v[VR_goal_x], dy = q[1] - v[VR_goal_y];
@@ -39,7 +44,7 @@ static int chained_point(const Instance *m, double *qs, double *xi, double *T, d
     for (i = 0; i <= TRAILER_N; i++) qs[2 + i] = nh_wrap(q[2 + i] - gth);
     margin = cos(qs[2 + TRAILER_N]);
     for (i = 1; i <= TRAILER_N; i++) margin = fmin(margin, cos(qs[1 + i] - qs[2 + i]));
-    inside = margin > 0.0;
+    inside = margin > v[VR_margin_guard];
     if (!inside)
         for (i = 0; i < NQ; i++) qs[i] = 0.0;
     for (i = 0; i <= TRAILER_N; i++) th[i] = qs[2 + i];
@@ -57,14 +62,22 @@ static int chained_point(const Instance *m, double *qs, double *xi, double *T, d
     return inside;
 }
 
+/* min(1, bound / |value|) without dividing by small numbers. */
+static double shrink(double value, double bound) { return fabs(value) > bound ? bound / fabs(value) : 1.0; }
+
+static double clip(double value, double bound) { return fmin(fmax(value, -bound), bound); }
+
 Status model_outputs(Instance *m) {
     NhChained c = gains(m);
-    double qs[NQ], xi[NQ], T[TRAILER_N + 1], R[TRAILER_N + 1], e[TRAILER_N], u[2], map[3];
+    double qs[NQ], xi[NQ], T[TRAILER_N + 1], R[TRAILER_N + 1], e[TRAILER_N], u[2], map[3], v0, omega, scale;
     int inside = chained_point(m, qs, xi, T, R, e);
     nh_chained_output(&c, cs_time(m), m->v + VR_k, xi, u);
     trailer_input_map(T, R, e, map); /* 1/p_0, tau_1, J_22 */
-    m->v[VR_v0] = inside ? u[0] / (1.0 / map[0]) : 0.0;
-    m->v[VR_omega] = inside ? (u[1] - map[1] * u[0]) / map[2] : 0.0;
+    v0 = u[0] / (1.0 / map[0]);
+    omega = (u[1] - map[1] * u[0]) / map[2];
+    scale = fmin(shrink(v0, m->v[VR_max_speed]), shrink(omega, m->v[VR_max_turn_rate]));
+    m->v[VR_v0] = inside ? clip(v0 * scale, m->v[VR_max_speed]) : 0.0;
+    m->v[VR_omega] = inside ? clip(omega * scale, m->v[VR_max_turn_rate]) : 0.0;
     return NH_OK;
 }
 
