@@ -1,6 +1,6 @@
 """Command line: ``nonholo-ctrl demo`` (thesis experiments), ``simulate`` (one run of any registered law),
-``bench`` (benchmarks) and ``campaign`` (Monte-Carlo studies on Dask). Every error is reported as one line on
-stderr with exit status 2."""
+``bench`` (benchmarks), ``campaign`` (Monte-Carlo studies on Dask) and ``fmu export``. Every error is
+reported as one line on stderr with exit status 2."""
 
 from __future__ import annotations
 
@@ -11,6 +11,7 @@ import sys
 import time
 from pathlib import Path
 
+from nonholo_ctrl.fmi import cli as fmi_cli
 from nonholo_ctrl.mavlink import cli as mavlink_cli
 
 logger = logging.getLogger("nonholo_ctrl")
@@ -71,6 +72,7 @@ def build_parser() -> argparse.ArgumentParser:
     bench.add_argument("outdir", nargs="?", default="bench-out", help="output folder (default ./bench-out)")
     bench.add_argument("--quick", action="store_true", help="short horizon (smoke test)")
     bench.set_defaults(func=_bench)
+    fmi_cli.add_subcommands(sub)
     campaign_cli.add_subcommands(sub)
     mavlink_cli.add_subcommands(sub)
     return parser

@@ -18,6 +18,11 @@ CART_COMMAND = (
     Signal("v", "m/s", "tangential (forward) velocity"),
     Signal("omega", "rad/s", "angular velocity, counter-clockwise"),
 )
+#: The actual velocities (v_r, omega_r) of the torque-input cart, states of its velocity loop (3.46)-(3.47).
+CART_VELOCITIES = (
+    Signal("v_r", "m/s", "the cart's actual speed (3.46)"),
+    Signal("omega_r", "rad/s", "the cart's actual turning rate (3.47)"),
+)
 #: The input (v_0, omega) of the car with trailers (5.1).
 TRAILER_COMMAND = (
     Signal("v0", "m/s", "the car's tangential velocity"),

@@ -9,6 +9,7 @@ from pathlib import Path
 BENCHMARKS: dict[str, str] = {
     "posture": "nonholo_ctrl.bench.posture",
     "blocks": "nonholo_ctrl.bench.blocks",
+    "fmu": "nonholo_ctrl.bench.fmu",
     "campaign": "nonholo_ctrl.bench.campaign",
     "kernels": "nonholo_ctrl.bench.kernels",
     "terminal": "nonholo_ctrl.bench.terminal",

@@ -7,7 +7,7 @@ import numpy as np
 from nonholo_ctrl import geometry as geo
 from nonholo_ctrl._validation import goal_configuration, non_negative, positive
 from nonholo_ctrl.protocol import Law
-from nonholo_ctrl.spec import STRUCTURAL, Defaults, LawSpec, param_table
+from nonholo_ctrl.spec import STRUCTURAL, Defaults, LawSpec, Signal, names, param_table
 from nonholo_ctrl.spec import Param as P
 
 #: (x, y, theta) of a goal: the frame change (4.2).
@@ -25,7 +25,8 @@ EXIT_TIME = P("terminal_exit_time", 0.25, "s",
               "how long the measured distance must stay beyond terminal_tolerance before the terminal mode is left "
               "(a noise spike never lasts that long; a real displacement does)", bounds=(0, None), closed=True)
 #: The terminal mode's controller state.
-TERMINAL_STATE = ("terminal", "t_inside")
+TERMINAL_STATE = (Signal("terminal", "", "1 in the terminal mode (position reached, heading regulated alone)"),
+                  Signal("t_inside", "s", "the last sample time within the terminal tolerance"))
 PARAMS = param_table(
     P("gamma", 1.3, "1/s", "gain gamma of (3.22): a(t) = a(0) exp(-gamma kappa(t)) (3.26)", bounds=(0, None)),
     P("k", 4.6, "1/s", "gain k of (3.23): alpha(t) = alpha(0) exp(-k t) (3.26)", bounds=(0, None)),
@@ -112,7 +113,7 @@ class CircleStabilizer(Law):
         self.deadband = non_negative(deadband, "deadband")
         self.terminal_tolerance = non_negative(terminal_tolerance, "terminal_tolerance")
         self.terminal_exit_time = non_negative(terminal_exit_time, "terminal_exit_time")
-        self.state_names = TERMINAL_STATE if self.terminal_tolerance > 0.0 else ()
+        self.state_names = names(TERMINAL_STATE) if self.terminal_tolerance > 0.0 else ()
         self.n_states = len(self.state_names)
 
     @classmethod

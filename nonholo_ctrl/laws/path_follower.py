@@ -94,7 +94,7 @@ class PathFollower(Law):
         self.deadband = non_negative(deadband, "deadband")
         self.terminal_tolerance = non_negative(terminal_tolerance, "terminal_tolerance")
         self.terminal_exit_time = non_negative(terminal_exit_time, "terminal_exit_time")
-        self.state_names = names(STATE) + (TERMINAL_STATE if self.terminal_tolerance > 0.0 else ())
+        self.state_names = names(STATE + (TERMINAL_STATE if self.terminal_tolerance > 0.0 else ()))
         self.n_states = len(self.state_names)
         pts, v, eps = validate_sequence(points, speeds, tolerances, gamma=self.gamma, dwell=dwell)
         n = pts.shape[0]

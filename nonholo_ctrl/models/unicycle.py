@@ -108,7 +108,7 @@ class DynamicUnicycle(_Cart):
     """
 
     n_states = 5
-    state_names = (*names(signals.CART_STATE), "v_r", "omega_r")
+    state_names = names(signals.CART_STATE + signals.CART_VELOCITIES)
 
     def __init__(self, k1: float = DD.k1, k2: float = DD.k2, substeps: int = DD.substeps):
         self.k1 = positive(k1, "k1")
