@@ -87,7 +87,7 @@ def test_structural_and_goal_options(capsys):
     assert "final state norm" in capsys.readouterr().out
     assert main(["simulate", "--law", "path_follower", "--param", "points=-2,0,0;-1,0,0;0,0,0", "--param",
                  "speeds=0.5,0.5", "--param", "tolerances=0.01,0.01", "--start", "-3,0.5,0", "--t-final", "20"]) == 0
-    assert final_position_error(capsys.readouterr().out) < 0.05 / 4  # parked by the terminal mode
+    assert final_position_error(capsys.readouterr().out) < 0.05 / 8  # parked by the terminal mode
     assert main(["simulate", "--law", "circle", "--goal", "1,-1,0.5", "--start", "0,1,0", "--t-final", "20"]) == 0
     out = capsys.readouterr().out
-    assert "to (1, -1, 0.5)" in out and final_position_error(out) < 0.05 / 4
+    assert "to (1, -1, 0.5)" in out and final_position_error(out) < 0.05 / 8

@@ -13,15 +13,15 @@ from nonholo_ctrl.laws.circle import ENTER_FRACTION, terminal_mode
 
 def test_hysteresis_of_the_terminal_mode_in_distance_and_time():
     tol, exit_time, dt = 0.05, 0.25, 0.05
-    r = [0.02, 0.012, 0.04, 0.051, 0.04, 0.06, 0.06, 0.06, 0.06, 0.06, 0.06, 0.04]
+    r = [0.01, 0.006, 0.04, 0.051, 0.04, 0.06, 0.06, 0.06, 0.06, 0.06, 0.06, 0.04]
     state, out = np.zeros(2), []
     for i, ri in enumerate(r):
         state = terminal_mode(state, i * dt, ri, tol, exit_time)
         out.append(int(state[0]))
-    # enters below tol/4; excursions beyond tol (0.051, then 0.06 for 0.2 s) do not leave it; 0.25 s beyond it
+    # enters below tol/8; excursions beyond tol (0.051, then 0.06 for 0.2 s) do not leave it; 0.25 s beyond it
     # does; once left it is not re-entered at 0.04
     assert out == [0, 1, 1, 1, 1, 1, 1, 1, 1, 0, 0, 0]
-    assert ENTER_FRACTION == 0.25
+    assert ENTER_FRACTION == 0.125
 
 
 def test_outside_the_tolerance_the_law_is_the_printed_one():
@@ -34,7 +34,7 @@ def test_outside_the_tolerance_the_law_is_the_printed_one():
     np.testing.assert_array_equal(a.inputs[before], b.inputs[before])
 
 
-def test_noise_free_parking_stops_within_a_quarter_and_aligns_the_heading():
+def test_noise_free_parking_stops_within_an_eighth_and_aligns_the_heading():
     law = CircleStabilizer()
     res = simulate(Unicycle(), law, [-0.05, 1.0, np.pi / 2], 20.0, 0.005)
     q = res.final()

@@ -15,10 +15,11 @@ GOAL = P("goal", (0.0, 0.0, 0.0), "m, m, rad", "goal configuration (x, y, theta)
          shape=(3,))
 DEADBAND = P("deadband", 1e-9, "m", "position deadband at the goal (theta_d is ill-conditioned there, 3.4.2)",
              bounds=(0, None), closed=True)
-#: The terminal mode is entered below this fraction of the terminal tolerance.
-ENTER_FRACTION = 0.25
+#: The terminal mode is entered below this fraction of the terminal tolerance (1/4 let noise of sigma = 0.01 m stop
+#: 6 of 10,000 carts beyond a 0.05 m tolerance; 1/8 none: ``nonholo-ctrl bench terminal``).
+ENTER_FRACTION = 0.125
 TERMINAL = P("terminal_tolerance", 0.05, "m",
-             "terminal mode: entered within a quarter of this distance of the goal, left when the measured distance "
+             "terminal mode: entered within an eighth of this distance of the goal, left when the measured distance "
              "stays beyond it for terminal_exit_time; inside, v = 0 and only the heading is regulated; 0 for the law "
              "as printed", kind=STRUCTURAL, bounds=(0, None), closed=True)
 EXIT_TIME = P("terminal_exit_time", 0.25, "s",
@@ -91,10 +92,10 @@ class CircleStabilizer(Law):
     theta_d, and with it the heading, at random. Two settings handle it:
 
     * ``terminal_tolerance`` (metres, default 0.05): a terminal mode with hysteresis, the law's state
-      (terminal, t_inside). It is entered when the measured distance to the goal falls below a quarter of the
+      (terminal, t_inside). It is entered when the measured distance to the goal falls below an eighth of the
       tolerance and left only when the measured distance has stayed beyond the tolerance for
       ``terminal_exit_time`` (default 0.25 s); inside, v = 0 and omega = -k wrap(theta_e), so the heading converges
-      as exp(-k t) while the position stays where it was reached (within a quarter of the tolerance, plus the
+      as exp(-k t) while the position stays where it was reached (within an eighth of the tolerance, plus the
       noise at entry). Outside it the law and its exponential rates (3.26) are unchanged. The tolerance should
       exceed about 5 standard deviations of the position noise, or the cart waits long before it enters. 0 turns
       it off (the law is then stateless).
