@@ -57,6 +57,8 @@ SOURCES: dict[str, Source] = {
     "chapter6": Source("bash run.sh demo", _demo("chapter6")),
     "posture": Source("bash run.sh bench posture", _bench("posture"), slow=True),
     "blocks": Source("bash run.sh bench blocks", _bench("blocks"), slow=True, timing=True),
+    "terminal": Source("bash run.sh bench terminal", _bench("terminal"), slow=True),
+    "kernels": Source("bash run.sh bench kernels", _bench("kernels"), slow=True, timing=True),
 }
 
 
@@ -92,6 +94,29 @@ def cell(law: str, start: str, column: str) -> Callable[[str], str]:
     return pick
 
 
+def noise_cell(law: str, sigma: str, column: str, part: int | None = None) -> Callable[[str], str]:
+    """One cell of the terminal-mode noise table (``part`` picks one of "p50 / p99 / max")."""
+
+    def pick(text: str) -> str:
+        rows = [r for r in _table(text) if r["law"] == law and r["sigma"] == sigma]
+        if len(rows) != 1:
+            raise LookupError(f"noise table has {len(rows)} rows for {law!r}, sigma {sigma}")
+        value = rows[0][column]
+        return value if part is None else value.split(" / ")[part]
+
+    return pick
+
+
+def kernel_ratio(law: str, batch: str) -> Callable[[str], str]:
+    """before / kernel of the validate-once benchmark, one decimal."""
+
+    def pick(text: str) -> str:
+        rows = [r for r in _table(text) if r["law"] == law and r["batch"] == batch]
+        return f"{float(rows[0]['before / kernel']):.1f}"
+
+    return pick
+
+
 def span(law: str, column: str, exclude: tuple[str, ...] = ()) -> Callable[[str], str]:
     """"lo–hi": the smallest and largest cell of ``column`` over the starts of ``law`` (without ``exclude``)."""
 
@@ -112,6 +137,13 @@ CIRCLE, FAST, POMET, POLAR = ("circle (gamma 1.3, k 4.6)", "circle, speed-matche
                               "Pomet (lambda 40, a 2.1)", "polar (9, 15, -3), flip")
 PARALLEL, ROTATION = "parallel (0, 1, 0)", "rotation (0, 0, pi/2)"
 T_SETTLE, HEADING = "time to 1e-3 [s]", "final heading err."
+_POS, _HEAD = "position p50 / p99 / max [m]", "heading p50 / p99 / max [rad]"
+_NOISE_COLUMNS = (("pos50", _POS, 0), ("pos99", _POS, 1), ("posmax", _POS, 2), ("head50", _HEAD, 0),
+                  ("head99", _HEAD, 1), ("conv", "converged", None), ("toggles", "max toggles", None))
+#: the cells of the noise table the README quotes
+_QUOTED = {f"{tag}.{key}" for tag in ("printed", "s002", "s01", "s05", "s05wide")
+           for key in ("pos50", "pos99", "head50", "head99", "conv")}
+_QUOTED |= {"s01.posmax", "s01.toggles", "s05.toggles"}
 _N5 = r"- n = 5, 8 starts.*?"
 _N6 = r"- n = 6, 8 starts.*?"
 
@@ -176,6 +208,17 @@ FACTS: dict[str, tuple[str, Callable[[str], str]]] = {
     "posture.polar.others": ("posture", span(POLAR, T_SETTLE, (PARALLEL, ROTATION))),
     "posture.rotation_t": ("posture", cell(FAST, ROTATION, T_SETTLE)),
     "posture.polar.rotation_t": ("posture", cell(POLAR, ROTATION, T_SETTLE)),
+    # terminal mode under noise (10,000 starts per row)
+    **{f"terminal.{tag}.{key}": ("terminal", noise_cell(law, sigma, column, part))
+       for tag, law, sigma in (("s002", "terminal 0.05 m", "0.002"), ("s01", "terminal 0.05 m", "0.01"),
+                               ("s05", "terminal 0.05 m", "0.05"), ("printed", "as printed", "0.01"),
+                               ("s05wide", "terminal 0.25 m", "0.05"))
+       for key, column, part in _NOISE_COLUMNS if f"{tag}.{key}" in _QUOTED},
+    # validate once, then run kernels (machine-dependent ratios)
+    "kernels.trailer1": ("kernels", kernel_ratio("trailer", "1")),
+    "kernels.trailer1000": ("kernels", kernel_ratio("trailer", "1000")),
+    "kernels.pf1": ("kernels", kernel_ratio("path_follower", "1")),
+    "kernels.pf1000": ("kernels", kernel_ratio("path_follower", "1000")),
     # cost of the python-control blocks (machine-dependent: refreshed with --timings, never compared)
     "blocks.ct_us": ("blocks", rx(r"\| control\.input_output_response, 1 run \| ([0-9.]+) \|")),
     "blocks.sim_us": ("blocks", rx(r"\| nonholo_ctrl\.simulate, 1 run \| ([0-9.]+) \|")),
