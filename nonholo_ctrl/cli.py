@@ -1,5 +1,6 @@
 """Command line: ``nonholo-ctrl demo`` (thesis experiments), ``simulate`` (one run of any registered law),
-``bench`` (benchmarks) and ``campaign`` (Monte-Carlo studies on Dask). Every error is reported as one line on
+``bench`` (benchmarks), ``campaign`` (Monte-Carlo studies on Dask), ``sim-rover`` (the simulated MAVLink rover),
+``drive`` (the MAVLink bridge) and ``plot-log`` (a drive's figure). Every error is reported as one line on
 stderr with exit status 2."""
 
 from __future__ import annotations
@@ -53,7 +54,7 @@ class OneLineParser(argparse.ArgumentParser):
 
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of ``nonholo-ctrl``."""
-    from nonholo_ctrl import __version__, cli_simulate
+    from nonholo_ctrl import __version__, cli_drive, cli_simulate
     from nonholo_ctrl.bench import BENCHMARKS
     from nonholo_ctrl.campaign import cli as campaign_cli
 
@@ -73,6 +74,7 @@ def build_parser() -> argparse.ArgumentParser:
     bench.set_defaults(func=_bench)
     campaign_cli.add_subcommands(sub)
     mavlink_cli.add_subcommands(sub)
+    cli_drive.add_subcommands(sub)
     return parser
 
 

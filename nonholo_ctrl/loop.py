@@ -1,7 +1,8 @@
 """The closed-loop stepper: one schedule of measure -> switch -> output -> hold -> integrate for every front end.
 
 :func:`nonholo_ctrl.simulate` records it, the python-control blocks split it into a controller and a plant, the
-FMU master and the MAVLink bridge run it one sample at a time::
+FMU master runs it one sample at a time, and the MAVLink bridge, whose plant is the vehicle, feeds it one measured
+sample at a time (:meth:`ClosedLoop.step_measured`)::
 
     loop = ClosedLoop(Unicycle(), CircleStabilizer(), dt=0.005)
     loop.reset([-0.05, 1.0, 1.5708])
@@ -169,3 +170,22 @@ class ClosedLoop:
         self._offset += h - self.dt
         self._pending = None
         return returned
+
+    def step_measured(self, y) -> Sample:
+        """Advance one sample of the same schedule with the plant outside this process (a vehicle): ``y`` is the
+        measurement at :attr:`t` (no noise is added, nothing is integrated). The controller applies the switch
+        the sample triggers and computes the input, which the caller holds until the next sample; the returned
+        sample carries ``y`` as its plant state. Call :meth:`reset` with the first measurement first."""
+        if self.q is None:
+            raise RuntimeError("call reset(q0) before step_measured()")
+        y = as_finite_array(y, "y", last_dim=len(self.plant.output_names))
+        yb = y[None] if self._single and y.ndim == 1 else y
+        t = self.t
+        u, xc_next = self._advance(t, self.xc, yb)
+        s = Sample(t, yb, yb, self.xc, u)
+        if yb.shape == self.q.shape:  # a plant whose state is what it outputs (the cart): keep it current
+            self.q = yb
+        self.xc = xc_next
+        self.i += 1
+        self._pending = None
+        return Sample(t, *(v[0] for v in s[1:])) if self._single else s

@@ -1,0 +1,255 @@
+"""``nonholo-ctrl drive`` (the MAVLink bridge: a law drives a rover) and ``nonholo-ctrl plot-log`` (its figure).
+
+    nonholo-ctrl drive --connect udpout:127.0.0.1:14550 --law circle --goal 0,0,0 --param k=3 --log drive-out
+    nonholo-ctrl drive --connect udpin:0.0.0.0:14551 --reeds-shepp 0,0.5,0 --turning-radius 0.5
+    nonholo-ctrl drive --dry-run --start 0,1,0 --goal 0,0,0      # against the simulated rover, in this process
+    nonholo-ctrl plot-log drive-out
+
+Exit status: 0 when the goal was reached or a SIGINT / SIGTERM stopped the drive (both after zero setpoints and
+HOLD); 1 when the drive could not start or had to stop (no vehicle, a refused mode or arming with the autopilot's
+MAV_RESULT, a stale pose, a lost heartbeat); 2 for a bad option. Every error is one line on stderr.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import logging
+import signal
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from nonholo_ctrl.cli_simulate import CommandError, numbers, parse_param
+from nonholo_ctrl.registry import law_spec
+
+logger = logging.getLogger(__name__)
+
+#: Cart laws the bridge can run (their first plant is the unicycle: they measure (x, y, theta), command (v, omega)).
+PATH_LAW = "path_follower"
+
+
+def _pose(text: str, what: str) -> tuple[float, float, float]:
+    value = np.atleast_1d(numbers(text, what))
+    if value.shape != (3,):
+        raise CommandError(f"{what}: expected x,y,theta, got {text!r}")
+    return tuple(float(v) for v in value)
+
+
+def _positive(value: float | None, what: str) -> float | None:
+    if value is not None and not (np.isfinite(value) and value > 0):
+        raise CommandError(f"{what} must be a positive number, got {value!r}")
+    return value
+
+
+def read_path_file(path: str) -> dict:
+    """A path file: JSON {"points": [[x, y, theta], ...], "speeds": [...], "tolerances": [...]}."""
+    try:
+        data = json.loads(Path(path).read_text())
+        return {k: np.asarray(data[k], dtype=float) for k in ("points", "speeds", "tolerances")}
+    except (OSError, ValueError, KeyError, TypeError) as exc:
+        raise CommandError(f"--path {path}: expected JSON with points, speeds and tolerances ({exc})") from None
+
+
+def law_factory(args: argparse.Namespace, meta: dict):
+    """A callable q0 -> law for the parsed options (a path is planned from the vehicle's first pose); it records
+    the law's name and parameters in ``meta`` (written to drive.json, read by ``plot-log``)."""
+    pathy = args.path is not None or args.reeds_shepp is not None
+    name = args.law or (PATH_LAW if pathy else "circle")
+    if pathy and name != PATH_LAW:
+        raise CommandError(f"--path / --reeds-shepp drive the path follower, not --law {name}")
+    if args.path is not None and args.reeds_shepp is not None:
+        raise CommandError("give --path or --reeds-shepp, not both")
+    try:
+        spec = law_spec(name)
+    except ValueError as exc:
+        raise CommandError(f"--law: {exc}") from None
+    if "unicycle" not in spec.plants:
+        raise CommandError(f"--law {name}: the bridge drives cart laws (on the unicycle), {name} drives "
+                           f"{', '.join(spec.plants)}")
+    params = dict(parse_param(spec, item) for item in args.param)
+    if args.goal is not None:
+        if not spec.has_goal:
+            raise CommandError(f"--goal: law {name!r} takes no goal")
+        params["goal"] = _pose(args.goal, "--goal")
+    if name == PATH_LAW and not pathy and "points" not in params:
+        raise CommandError("the path follower needs --path FILE, --reeds-shepp x,y,theta or --param points=...")
+    if args.reeds_shepp is not None:
+        rs_goal = _pose(args.reeds_shepp, "--reeds-shepp")
+        radius = _positive(args.turning_radius, "--turning-radius")
+        if radius is None:
+            raise CommandError("--reeds-shepp needs --turning-radius R")
+    elif args.path is not None:
+        params.update(read_path_file(args.path))
+
+    def build(q0) -> object:
+        p = dict(params)
+        if args.reeds_shepp is not None:
+            from nonholo_ctrl.paths import reeds_shepp
+
+            planned = reeds_shepp(np.asarray(q0, dtype=float), rs_goal, radius, args.path_speed,
+                                  args.path_tolerance)
+            p.update(points=planned.points, speeds=planned.speeds, tolerances=planned.tolerances)
+        law = spec.build(**p)
+        meta["law_params"] = {k: np.asarray(v).tolist() if isinstance(v, np.ndarray | tuple) else v
+                              for k, v in p.items()}
+        return law
+
+    try:  # a law without a start-dependent path is built (and checked) now
+        if args.reeds_shepp is None:
+            built = build(None)
+            return lambda q0: built
+    except (TypeError, ValueError) as exc:
+        raise CommandError(f"--param: {exc}") from None
+    return build
+
+
+def _start_sim(args: argparse.Namespace):
+    from nonholo_ctrl.mavlink.sim_rover import SimRover
+
+    start = _pose(args.start, "--start")
+    sim = SimRover("udpin:127.0.0.1:0", start=start, autopilot=args.autopilot, rate=50.0,
+                   signing_key=_key(args))
+    sim.start()
+    return sim, f"udpout:127.0.0.1:{sim.address[1]}"
+
+
+def _key(args: argparse.Namespace) -> bytes | None:
+    from nonholo_ctrl.mavlink.link import read_signing_key
+
+    return read_signing_key(args.signing_key) if args.signing_key else None
+
+
+def run_drive(args: argparse.Namespace) -> int:
+    """Execute ``nonholo-ctrl drive``."""
+    from nonholo_ctrl.mavlink.bridge import Bridge, BridgeError
+
+    if args.connect is None and not args.dry_run:
+        raise CommandError("--connect URL is required (or --dry-run for the simulator in this process)")
+    for what in ("rate", "max_speed", "max_turn_rate", "position_tolerance", "heading_tolerance", "stale_after",
+                 "heartbeat_timeout", "timeout", "max_duration", "path_speed", "path_tolerance"):
+        _positive(getattr(args, what), "--" + what.replace("_", "-"))
+    meta: dict = {"command": sys.argv[1:]}
+    law = law_factory(args, meta)
+    key = _key(args)
+    sim = None
+    url = args.connect
+    if args.dry_run:
+        sim, url = _start_sim(args)
+    try:
+        bridge = Bridge(url, law, rate=args.rate, autopilot=args.autopilot, max_speed=args.max_speed,
+                        max_turn_rate=args.max_turn_rate, position_tolerance=args.position_tolerance,
+                        heading_tolerance=args.heading_tolerance, stale_after=args.stale_after,
+                        heartbeat_timeout=args.heartbeat_timeout, timeout=args.timeout,
+                        max_duration=args.max_duration, log_dir=args.log, signing_key=key, meta=meta)
+    except OSError as exc:
+        if sim is not None:
+            sim.stop()
+        raise CommandError(f"--connect {url!r} cannot be opened: {exc}") from None
+    previous = {s: signal.signal(s, lambda signum, frame: bridge.request_stop(signal.Signals(signum).name))
+                for s in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        result = bridge.run()
+    except BridgeError as exc:
+        print(f"nonholo-ctrl drive: error: {exc}", file=sys.stderr, flush=True)
+        return 1
+    finally:
+        for s, handler in previous.items():
+            signal.signal(s, handler)
+        if sim is not None:
+            sim.stop()
+    x, y, th = result.pose
+    print(f"drive stopped ({result.reason}) after {result.samples} samples at ({x:.4f}, {y:.4f}, {th:.4f}): "
+          f"position error {result.position_error:.3e} m, heading error {result.heading_error:.3e} rad; "
+          f"ignored {result.ignored}", flush=True)
+    return 0
+
+
+def _read_csv(path: Path) -> dict[str, np.ndarray]:
+    with path.open() as fh:
+        rows = list(csv.DictReader(fh))
+    if not rows:
+        raise CommandError(f"{path}: no rows")
+    return {k: np.array([float(r[k]) for r in rows]) for k in rows[0] if k != "kind"}
+
+
+def run_plot_log(args: argparse.Namespace) -> int:
+    """Execute ``nonholo-ctrl plot-log``: the driven path against ``simulate``'s from the same start, and the
+    setpoints over time, as ``drive.png`` in the folder (or ``--out``)."""
+    from nonholo_ctrl import plots
+    from nonholo_ctrl.registry import plant_for
+    from nonholo_ctrl.simulate import simulate
+
+    folder = Path(args.dir)
+    try:
+        meta = json.loads((folder / "drive.json").read_text())
+    except (OSError, ValueError) as exc:
+        raise CommandError(f"{folder}: no readable drive.json ({exc})") from None
+    sp = _read_csv(folder / "setpoints.csv")
+    law = law_spec(meta["law"]).build(**meta.get("law_params", {}))
+    plant = plant_for(law, "unicycle")
+    t = sp["wall_s"] - sp["wall_s"][0]
+    q0 = np.array([sp["x"][0], sp["y"][0], sp["theta"][0]])
+    horizon = max(float(sp["t"][-1]), 1.0 / meta["rate"])
+    sim = simulate(plant, law, q0, horizon, 1.0 / meta["rate"])
+    fig, axes = plots.new_figure(1, 2, width=11.0, height=4.5)
+    axes[0].plot(sp["x"], sp["y"], label="driven (poses received)")
+    axes[0].plot(sim.states[:, 0], sim.states[:, 1], "--", label=f"simulate, dt = {1.0 / meta['rate']:g} s")
+    axes[0].plot([q0[0]], [q0[1]], "o", label="start")
+    axes[0].plot([meta["goal"][0]], [meta["goal"][1]], "x", label="goal")
+    axes[0].set_xlabel("x (east) [m]")
+    axes[0].set_ylabel("y (north) [m]")
+    axes[0].set_aspect("equal", adjustable="datalim")
+    axes[0].legend(fontsize=8)
+    axes[1].step(t, sp["v"], where="post", label="v sent [m/s]")
+    axes[1].step(t, sp["omega"], where="post", label="omega sent [rad/s]")
+    axes[1].set_xlabel("t (wall clock since the first sample) [s]")
+    axes[1].set_ylabel("setpoint [m/s, rad/s]")
+    axes[1].legend(fontsize=8)
+    fig.suptitle(f"{meta['law']} over MAVLink at {meta['rate']:g} Hz ({meta['autopilot']})")
+    out = Path(args.out) if args.out else folder / "drive.png"
+    plots.save(fig, out.parent, out.name)
+    driven = np.column_stack([sp["x"], sp["y"]])
+    dist = np.min(np.linalg.norm(driven[:, None, :] - sim.states[None, :, :2], axis=-1), axis=1)
+    print(f"{out}: {len(t)} samples; driven path within {float(dist.max()):.3e} m of simulate's path")
+    return 0
+
+
+def add_subcommands(sub) -> None:
+    """Register ``drive`` and ``plot-log`` on the CLI's subparsers."""
+    p = sub.add_parser("drive", help="the MAVLink bridge: a registered cart law drives an ArduPilot / PX4 rover",
+                       description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--connect", metavar="URL", help="pymavlink connection: udpout:HOST:PORT, udpin:0.0.0.0:PORT, "
+                   "tcp:HOST:PORT, /dev/ttyUSB0,57600")
+    p.add_argument("--law", help="registry name of a cart law (default circle; path_follower with --path)")
+    p.add_argument("--goal", metavar="X,Y,THETA", help="goal of the law (our frame: x east, y north, theta ccw)")
+    p.add_argument("--param", action="append", default=[], metavar="NAME=VALUE", help="a law parameter (repeatable)")
+    p.add_argument("--path", metavar="FILE", help="follow a path: JSON with points, speeds, tolerances")
+    p.add_argument("--reeds-shepp", metavar="X,Y,THETA", help="follow the Reeds-Shepp path from the vehicle's "
+                   "first pose to this goal")
+    p.add_argument("--turning-radius", type=float, metavar="R", help="turning radius of --reeds-shepp (m)")
+    p.add_argument("--path-speed", type=float, default=0.5, help="speed along --reeds-shepp (m/s, default 0.5)")
+    p.add_argument("--path-tolerance", type=float, default=0.01, help="segment tolerance eps of --reeds-shepp "
+                   "(m, default 0.01)")
+    p.add_argument("--rate", type=float, default=50.0, help="control rate (Hz, default 50)")
+    p.add_argument("--autopilot", choices=["ardupilot", "px4"], default="ardupilot", help="vehicle's autopilot")
+    p.add_argument("--max-speed", type=float, metavar="V", help="|v| limit (m/s), besides the vehicle's WP_SPEED")
+    p.add_argument("--max-turn-rate", type=float, metavar="W", help="|omega| limit (rad/s), besides the vehicle's "
+                   "ATC_STR_RAT_MAX")
+    p.add_argument("--position-tolerance", type=float, default=0.02, help="goal reached within (m, default 0.02)")
+    p.add_argument("--heading-tolerance", type=float, default=0.02, help="and within (rad, default 0.02)")
+    p.add_argument("--stale-after", type=float, default=0.5, help="oldest pose used (s, default 0.5)")
+    p.add_argument("--heartbeat-timeout", type=float, default=3.0, help="vehicle silence that stops (s, default 3)")
+    p.add_argument("--timeout", type=float, default=10.0, help="each start-up step (s, default 10)")
+    p.add_argument("--max-duration", type=float, default=600.0, help="give up after (s, default 600)")
+    p.add_argument("--log", metavar="DIR", help="write poses.csv, setpoints.csv, drive.tlog, drive.json here")
+    p.add_argument("--signing-key", metavar="FILE", help="MAVLink 2 signing key (32 bytes or 64 hex characters)")
+    p.add_argument("--dry-run", action="store_true", help="drive the simulated rover in this process instead")
+    p.add_argument("--start", default="0,0,0", metavar="X,Y,THETA", help="start of the --dry-run simulator")
+    p.set_defaults(func=run_drive)
+    q = sub.add_parser("plot-log", help="figure of a drive: driven vs simulated path, setpoints over time")
+    q.add_argument("dir", help="a drive's --log folder")
+    q.add_argument("--out", help="PNG to write (default DIR/drive.png)")
+    q.set_defaults(func=run_plot_log)
