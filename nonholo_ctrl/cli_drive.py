@@ -143,7 +143,8 @@ def run_drive(args: argparse.Namespace) -> int:
                         max_turn_rate=args.max_turn_rate, position_tolerance=args.position_tolerance,
                         heading_tolerance=args.heading_tolerance, stale_after=args.stale_after,
                         heartbeat_timeout=args.heartbeat_timeout, timeout=args.timeout,
-                        max_duration=args.max_duration, log_dir=args.log, signing_key=key, meta=meta)
+                        max_duration=args.max_duration, log_dir=args.log, signing_key=key, meta=meta,
+                        predict=args.predict)
     except OSError as exc:
         if sim is not None:
             sim.stop()
@@ -244,6 +245,8 @@ def add_subcommands(sub) -> None:
     p.add_argument("--heartbeat-timeout", type=float, default=3.0, help="vehicle silence that stops (s, default 3)")
     p.add_argument("--timeout", type=float, default=10.0, help="each start-up step (s, default 10)")
     p.add_argument("--max-duration", type=float, default=600.0, help="give up after (s, default 600)")
+    p.add_argument("--predict", action="store_true", help="sample the law on the pose predicted one period ahead "
+                   "(compensates a vehicle that applies a setpoint at its next loop tick)")
     p.add_argument("--log", metavar="DIR", help="write poses.csv, setpoints.csv, drive.tlog, drive.json here")
     p.add_argument("--signing-key", metavar="FILE", help="MAVLink 2 signing key (32 bytes or 64 hex characters)")
     p.add_argument("--dry-run", action="store_true", help="drive the simulated rover in this process instead")

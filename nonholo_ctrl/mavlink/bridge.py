@@ -160,7 +160,8 @@ class DriveLog:
     packet) and ``drive.json`` (the law, its parameters, the rate and the limits) in a folder; or nothing."""
 
     POSE_FIELDS = ("wall_s", "kind", "time_boot_ms", "north", "east", "yaw", "accepted")
-    SETPOINT_FIELDS = ("wall_s", "sample", "t", "pose_time_boot_ms", "pose_age_s", "x", "y", "theta", "v_law",
+    SETPOINT_FIELDS = ("wall_s", "sample", "t", "pose_time_boot_ms", "pose_age_s", "x", "y", "theta", "x_law",
+                       "y_law", "theta_law", "v_law",
                        "omega_law", "v", "omega", "vx", "vy", "yaw_rate")
 
     def __init__(self, folder: str | Path | None):
@@ -224,7 +225,10 @@ class Bridge:
     ``timeout`` (s): each start-up step (heartbeat, parameter, ACK, confirming HEARTBEAT); ``max_duration`` (s):
     the drive ends (as a failure) if the goal is not reached by then; ``log_dir``: folder for
     :class:`DriveLog`; ``signing_key``: 32-byte MAVLink 2 key (outgoing signed, unsigned incoming rejected);
-    ``meta``: extra facts written to ``drive.json`` (the CLI puts the law's name and parameters there).
+    ``meta``: extra facts written to ``drive.json`` (the CLI puts the law's name and parameters there);
+    ``predict``: sample the law on the pose predicted one period ahead (the unicycle's exact step under the last
+    command sent) instead of the measured one, compensating the one-period delay of a vehicle that reads a
+    setpoint at its next loop tick after the pose it answers (as our simulator and ArduPilot's 50 Hz loop do).
     """
 
     def __init__(self, url: str, law, rate: float = 50.0, autopilot: str = "ardupilot",
@@ -232,6 +236,7 @@ class Bridge:
                  position_tolerance: float = 0.02, heading_tolerance: float = 0.02, stale_after: float = 0.5,
                  heartbeat_timeout: float = 3.0, timeout: float = 10.0, max_duration: float = 600.0,
                  log_dir: str | Path | None = None, signing_key: bytes | None = None, meta: dict | None = None,
+                 predict: bool = False,
                  sysid: int = 255, compid: int = MAV_COMP_ID_ONBOARD_COMPUTER,
                  clock: Callable[[], float] = time.monotonic):
         if autopilot not in AUTOPILOTS:
@@ -263,6 +268,8 @@ class Bridge:
         self.stale_after, self.heartbeat_timeout = float(stale_after), float(heartbeat_timeout)
         self.timeout, self.max_duration = float(timeout), float(max_duration)
         self.clock = clock
+        self.predict = bool(predict)
+        self._sent = np.zeros(2)
         self.meta = dict(meta or {})
         self.log = DriveLog(log_dir)
         self.poses = PoseTracker()
@@ -503,6 +510,7 @@ class Bridge:
         self.loop.reset(q0)
         self.poses._used = (-1, -1)  # the first pose is sampled too
         self.log.meta({**self.meta, "law": self.spec.name, "rate": self.rate, "autopilot": self.autopilot,
+                       "predict": self.predict,
                        "start": [float(c) for c in q0], "goal": [float(c) for c in self.goal],
                        "limits": [None if math.isinf(x) else x for x in self.limits], "params": self._params})
         started = last = self.clock()
@@ -537,14 +545,16 @@ class Bridge:
         if pos_err <= self.position_tolerance and head_err <= self.heading_tolerance:
             self._last = q
             return True
-        s = self.loop.step_measured(q)
+        q_law = self.plant.step(self.loop.t, q, self._sent, self.dt) if self.predict else q
+        s = self.loop.step_measured(q_law)
         v_law, w_law = float(s.u[0]), float(s.u[1])
         v, w = saturate(v_law, w_law, *self.limits)
         vx, vy, yaw_rate = self.send_command(v, w)
+        self._sent = np.array([v, w])
         self._last = q
         self.log.setpoint((f"{now:.6f}", self.loop.i - 1, f"{s.t:.6f}", ms, f"{age:.6f}", *(f"{c:.9g}" for c in q),
-                           f"{v_law:.9g}", f"{w_law:.9g}", f"{v:.9g}", f"{w:.9g}", f"{vx:.9g}", f"{vy:.9g}",
-                           f"{yaw_rate:.9g}"))
+                           *(f"{c:.9g}" for c in q_law), f"{v_law:.9g}", f"{w_law:.9g}", f"{v:.9g}", f"{w:.9g}",
+                           f"{vx:.9g}", f"{vy:.9g}", f"{yaw_rate:.9g}"))
         return False
 
     def _result(self, reason: str) -> DriveResult:
