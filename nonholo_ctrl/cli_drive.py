@@ -70,6 +70,10 @@ def law_factory(args: argparse.Namespace, meta: dict):
         raise CommandError(f"--law {name}: the bridge drives cart laws (on the unicycle), {name} drives "
                            f"{', '.join(spec.plants)}")
     params = dict(parse_param(spec, item) for item in args.param)
+    if "deadband" in spec.params and "deadband" not in params:
+        from nonholo_ctrl.mavlink.bridge import WIRE_DEADBAND
+
+        params["deadband"] = max(float(spec.params["deadband"].default), WIRE_DEADBAND)
     if args.goal is not None:
         if not spec.has_goal:
             raise CommandError(f"--goal: law {name!r} takes no goal")

@@ -171,13 +171,18 @@ class ClosedLoop:
         self._pending = None
         return returned
 
-    def step_measured(self, y) -> Sample:
+    def step_measured(self, y, i: int | None = None) -> Sample:
         """Advance one sample of the same schedule with the plant outside this process (a vehicle): ``y`` is the
         measurement at :attr:`t` (no noise is added, nothing is integrated). The controller applies the switch
         the sample triggers and computes the input, which the caller holds until the next sample; the returned
-        sample carries ``y`` as its plant state. Call :meth:`reset` with the first measurement first."""
+        sample carries ``y`` as its plant state. ``i``: the index of the sample on the schedule t0 + i dt when the
+        measurement belongs to a later one (samples the vehicle's clock skipped), at least the current index.
+        Call :meth:`reset` with the first measurement first."""
         if self.q is None:
             raise RuntimeError("call reset(q0) before step_measured()")
+        if i is not None:
+            i = integer(i, "i", minimum=self.i)
+            self.i = i
         y = as_finite_array(y, "y", last_dim=len(self.plant.output_names))
         yb = y[None] if self._single and y.ndim == 1 else y
         t = self.t

@@ -10,8 +10,10 @@ MAV_FRAME_BODY_NED with MAVSDK's ``set_velocity_body`` mask (1479), vx = v, vy =
 conversion in :mod:`nonholo_ctrl.mavlink.frames`), saturated to the given and the vehicle's limits.
 
 Timing: a sample runs as soon as a new pose (a LOCAL_POSITION_NED and an ATTITUDE newer than the last used) has
-arrived, at most one per half period, or 1.5 periods after the previous sample when no new pose came (then on the
-latest pose, if it is younger than the staleness limit). The law's own sample times are counted, t_i = i / rate.
+arrived, at most one per half period; it is sample i = round((time_boot_ms - time_boot_ms of the first pose) x
+rate) of the schedule t_i = i / rate, so a time-varying law (the path follower's hold times) keeps the vehicle's
+time even when a pose is late or lost. When no new pose has come 1.5 periods after the last sample, the last
+setpoint is sent again (the stream keeps its rate) as long as the pose is younger than the staleness limit.
 
 Safety: goal reached (position and heading within the tolerances) or :meth:`request_stop` (SIGINT / SIGTERM in the
 CLI) -> zero setpoints, HOLD, :class:`DriveResult` with ``ok``; a pose older than ``stale_after`` or no vehicle
@@ -65,6 +67,11 @@ MODES = {"ardupilot": ((ap.ARDUPILOT_MODES["GUIDED"], 0), (ap.ARDUPILOT_MODES["H
 #: Parameters read from the vehicle: (speed limit in m/s, turn-rate limit in deg/s, heading gain in 1/s or None).
 LIMIT_PARAMS = {"ardupilot": ("WP_SPEED", "ATC_STR_RAT_MAX", None),
                 "px4": ("RO_SPEED_LIM", "RO_YAW_RATE_LIM", "RO_YAW_P")}
+#: Position deadband (m) the CLI gives laws that have one: LOCAL_POSITION_NED carries float32 (a resolution of
+#: 6e-8 m at 1 m), so a pose on a path point or goal lands up to ~1e-7 m beside it, where theta_d is
+#: ill-conditioned (3.4.2) and the law's default 1e-9 m deadband would let the rounding command turn rates of
+#: 1000 rad/s (measured on a Reeds-Shepp drive).
+WIRE_DEADBAND = 1e-6
 #: Seconds of zero setpoints streamed before PX4 is asked for OFFBOARD (it wants > 2 Hz first).
 PX4_PRESTREAM = 0.5
 
@@ -270,13 +277,14 @@ class Bridge:
         self.clock = clock
         self.predict = bool(predict)
         self._sent = np.zeros(2)
-        self.meta = dict(meta or {})
+        self.meta = {} if meta is None else meta  # shared: a law built at the start adds its parameters
         self.log = DriveLog(log_dir)
         self.poses = PoseTracker()
         self.target: tuple[int, int] | None = None
         self.vehicle_heartbeat: tuple[float, object] | None = None
         self.ignored = {"foreign_heartbeat": 0}
         self.sent_setpoints = 0
+        self.resent = 0
         self._stop = threading.Event()
         self._stop_reason = ""
         self._next_heartbeat = -math.inf
@@ -506,9 +514,9 @@ class Bridge:
         self._stream_zero = False
         q0, _ = self.poses.pose()
         if self.law is None:
-            self._set_law(self._make_law(q0))
-        self.loop.reset(q0)
-        self.poses._used = (-1, -1)  # the first pose is sampled too
+            self._set_law(self._make_law(q0))  # (the vehicle stands still until the first setpoint)
+        self._ms0: int | None = None  # the loop starts at the first sample's pose
+        self.poses._used = (-1, -1)  # the latest pose is sampled first
         self.log.meta({**self.meta, "law": self.spec.name, "rate": self.rate, "autopilot": self.autopilot,
                        "predict": self.predict,
                        "start": [float(c) for c in q0], "goal": [float(c) for c in self.goal],
@@ -528,33 +536,40 @@ class Bridge:
                 self._fail(f"pose stale: no LOCAL_POSITION_NED/ATTITUDE for {age:.2f} s (limit {self.stale_after:g} s)")
             if now - started > self.max_duration:
                 self._fail(f"goal not reached within {self.max_duration:g} s")
-            due = (self.poses.fresh and now - last >= 0.5 * self.dt) or now - last >= 1.5 * self.dt
-            if not due:
+            if self.poses.fresh and now - last >= 0.5 * self.dt:
+                last = now
+                if self._sample(now):
+                    self._stop_vehicle(hold=True)
+                    return self._result("goal")
+            elif now - last >= 1.5 * self.dt:  # no new pose: keep the stream going with the last setpoint
+                last = now
+                self.send_command(*self._sent)
+                self.resent += 1
+            else:
                 self.link.select(0.002)
-                continue
-            last = now
-            if self._sample(now):
-                self._stop_vehicle(hold=True)
-                return self._result("goal")
 
     def _sample(self, now: float) -> bool:
         """One sample on the latest pose; True when the goal is reached (nothing is sent then)."""
         q, ms = self.poses.pose()
         age = self.poses.age(now)
         pos_err, head_err = self._errors(q)
+        self._last = q
         if pos_err <= self.position_tolerance and head_err <= self.heading_tolerance:
-            self._last = q
             return True
-        q_law = self.plant.step(self.loop.t, q, self._sent, self.dt) if self.predict else q
-        s = self.loop.step_measured(q_law)
+        if self._ms0 is None:
+            self._ms0 = ms
+            self.loop.reset(q)
+        # the sample of the schedule this pose belongs to, by the vehicle's clock (time_boot_ms)
+        i = max(round((ms - self._ms0) / (1000.0 * self.dt)), self.loop.i)
+        q_law = self.plant.step(i * self.dt, q, self._sent, self.dt) if self.predict else q
+        s = self.loop.step_measured(q_law, i)
         v_law, w_law = float(s.u[0]), float(s.u[1])
         v, w = saturate(v_law, w_law, *self.limits)
         vx, vy, yaw_rate = self.send_command(v, w)
         self._sent = np.array([v, w])
-        self._last = q
-        self.log.setpoint((f"{now:.6f}", self.loop.i - 1, f"{s.t:.6f}", ms, f"{age:.6f}", *(f"{c:.9g}" for c in q),
-                           *(f"{c:.9g}" for c in q_law), f"{v_law:.9g}", f"{w_law:.9g}", f"{v:.9g}", f"{w:.9g}",
-                           f"{vx:.9g}", f"{vy:.9g}", f"{yaw_rate:.9g}"))
+        self.log.setpoint((f"{now:.6f}", self.loop.i - 1, f"{s.t:.6f}", ms, f"{age:.6f}", *(f"{c:.17g}" for c in q),
+                           *(f"{c:.17g}" for c in q_law), f"{v_law:.17g}", f"{w_law:.17g}", f"{v:.17g}", f"{w:.17g}",
+                           f"{vx:.17g}", f"{vy:.17g}", f"{yaw_rate:.17g}"))
         return False
 
     def _result(self, reason: str) -> DriveResult:
@@ -562,5 +577,5 @@ class Bridge:
         if q is None:
             q = self.poses.pose()[0]
         pos_err, head_err = self._errors(q)
-        return DriveResult(reason, self.loop.i, np.asarray(q), pos_err, head_err,
+        return DriveResult(reason, self.loop.i if self._ms0 is not None else 0, np.asarray(q), pos_err, head_err,
                            {**self.poses.ignored, **self.ignored})

@@ -1,0 +1,288 @@
+"""The bridge (``nonholo-ctrl drive``) against the simulated rover in its own process, through MAVProxy, and
+against a scripted vehicle; all on loopback with OS-assigned ports, every process stopped in ``finally``.
+
+The drives run in real time (the simulator offers no faster-than-real-time mode over a socket), so they are short:
+the circle law parks from (0, 1, 0) in about 3.5 s. The rover's limits are opened (``UNLIMITED``) where the
+driven path is compared with ``simulate``'s, which knows no saturation.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import time
+
+import numpy as np
+import pytest
+from bridge_rig import (
+    UNLIMITED,
+    UNLIMITED_PARAMS,
+    Relay,
+    ScriptedVehicle,
+    drive,
+    drive_process,
+    mavproxy,
+    path_distance,
+    read_csv,
+    sim_process,
+    stop_process,
+    vehicle_state,
+)
+from mavlink_rig import MAV, free_udp_port, mavutil, wait_for
+
+from nonholo_ctrl.geometry import wrap_angle
+from nonholo_ctrl.mavlink import SimRover
+from nonholo_ctrl.registry import LAWS, plant_for
+from nonholo_ctrl.simulate import simulate
+
+KEY = bytes(range(32, 64))
+
+
+def _simulated(log, dt: float = 0.02) -> np.ndarray:
+    """simulate's path for the drive's law and rate from the drive's first pose."""
+    meta = json.loads((log / "drive.json").read_text())
+    sp = read_csv(log / "setpoints.csv")
+    law = LAWS[meta["law"]].build(**meta["law_params"])
+    q0 = np.array([sp["x"][0], sp["y"][0], sp["theta"][0]])
+    return simulate(plant_for(law), law, q0, float(sp["t"][-1]) + 1.0, dt).states
+
+
+def _check_park(proc, log, port, goal=(0.0, 0.0, 0.0)) -> float:
+    """Exit 0 at the goal, the vehicle in HOLD within 0.05 m / 0.05 rad, the driven path near simulate's."""
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    assert "drive stopped (goal)" in proc.stdout
+    pose, hb = vehicle_state(port)
+    assert hb.custom_mode == 4  # HOLD
+    assert math.hypot(pose[0] - goal[0], pose[1] - goal[1]) <= 0.05
+    assert abs(float(wrap_angle(pose[2] - goal[2]))) <= 0.05
+    sp = read_csv(log / "setpoints.csv")
+    driven = np.column_stack([sp["x"], sp["y"]])
+    dist = path_distance(driven, _simulated(log)[:, :2])
+    assert dist <= 0.05
+    return dist
+
+
+def _tlog_setpoints(log) -> list:
+    tlog = mavutil.mavlink_connection(str(log / "drive.tlog"))
+    out = []
+    while (m := tlog.recv_match(type="SET_POSITION_TARGET_LOCAL_NED")) is not None:
+        out.append(m)
+    return out
+
+
+def test_parks_from_0_1_0_and_follows_simulate(tmp_path):
+    log = tmp_path / "park"
+    with sim_process("--start", "0,1,0", *UNLIMITED) as (_, port):
+        proc = drive("--connect", f"udpout:127.0.0.1:{port}", "--law", "circle", "--goal", "0,0,0", "--predict",
+                     "--log", str(log))
+        _check_park(proc, log, port)
+    sp = read_csv(log / "setpoints.csv")
+    assert sp["v"].min() < -0.5 and np.abs(sp["omega"]).max() > 5.0  # the law ran unsaturated, reversing
+    # the tlog holds every sample's setpoint in order (vx = v, vy = 0, yaw_rate = -omega as float32), each
+    # possibly repeated (the stream keeps its rate when a pose is late), then the zero setpoints of the stop
+    sent = _tlog_setpoints(log)
+    assert all((m.coordinate_frame, m.type_mask, m.vy) == (8, 1479, 0.0) for m in sent)
+    logged = [(np.float32(v), np.float32(-w)) for v, w in zip(sp["v"], sp["omega"], strict=True)]
+    k = 0
+    for m in sent:
+        if k < len(logged) and (m.vx, m.yaw_rate) == logged[k]:
+            k += 1
+        else:
+            assert (m.vx, m.yaw_rate) in ((logged[k - 1] if k else None), (0.0, 0.0))
+    assert k == len(logged)
+    assert [(m.vx, m.yaw_rate) for m in sent[-3:]] == [(0.0, 0.0)] * 3
+    poses = read_csv(log / "poses.csv")
+    assert set(poses["kind"]) == {"LOCAL_POSITION_NED", "ATTITUDE"} and poses["accepted"].all()
+
+
+def test_reeds_shepp_with_reversals_signed_on_both_ends(tmp_path):
+    key = tmp_path / "key.hex"
+    key.write_text(KEY.hex())
+    log = tmp_path / "rs"
+    with sim_process("--start", "0,0,0", "--signing-key", str(key), *UNLIMITED) as (_, port):
+        proc = drive("--connect", f"udpout:127.0.0.1:{port}", "--reeds-shepp", "0,0.6,0", "--turning-radius",
+                     "0.5", "--path-speed", "1.0", "--predict", "--signing-key", str(key), "--log", str(log))
+        _check_park(proc, log, port, goal=(0.0, 0.6, 0.0))
+    meta = json.loads((log / "drive.json").read_text())
+    speeds = np.array(meta["law_params"]["speeds"])
+    assert (speeds > 0).any() and (speeds < 0).any()  # the path has a reversal (cusps)
+    sp = read_csv(log / "setpoints.csv")
+    assert sp["v"].max() > 0.5 and sp["v"].min() < -0.5  # and the rover drove it both ways
+    assert all(m.get_header().incompat_flags & 1 for m in _tlog_setpoints(log))  # MAVLINK_IFLAG_SIGNED
+
+
+def test_park_through_mavproxy(tmp_path):
+    log = tmp_path / "routed"
+    port = free_udp_port()
+    with sim_process("--start", "0,1,0", *UNLIMITED) as (_, sim_port), mavproxy(sim_port, port, tmp_path):
+        proc = drive("--connect", f"udpin:127.0.0.1:{port}", "--goal", "0,0,0", "--predict", "--timeout", "30",
+                     "--log", str(log))
+        _check_park(proc, log, sim_port)
+
+
+def test_limits_dry_run_and_plot_log(tmp_path):
+    """--dry-run (the simulator in this process, default limits): every setpoint within --max-speed and the
+    vehicle's ATC_STR_RAT_MAX; plot-log draws the drive."""
+    log = tmp_path / "dry"
+    proc = drive("--dry-run", "--start", "0,1,0", "--goal", "0,0,0", "--max-speed", "1.0", "--log", str(log),
+                 "--position-tolerance", "0.05", "--heading-tolerance", "0.05")
+    assert proc.returncode == 0, proc.stderr
+    sp = read_csv(log / "setpoints.csv")
+    assert np.abs(sp["v"]).max() == pytest.approx(1.0) and np.abs(sp["v_law"]).max() > 1.0
+    assert np.abs(sp["omega"]).max() == pytest.approx(math.radians(120.0))
+    assert np.abs(sp["omega_law"]).max() > math.radians(120.0)
+    plot = subprocess_run_plot(log)
+    assert plot.returncode == 0, plot.stderr
+    assert (log / "drive.png").stat().st_size > 10_000
+
+
+def subprocess_run_plot(log):
+    import subprocess
+
+    from bridge_rig import CLI
+    return subprocess.run([CLI, "plot-log", str(log)], capture_output=True, text=True, timeout=60)
+
+
+@pytest.mark.parametrize(("mode_result", "arm_result", "message"), [
+    (2, 0, "vehicle refused mode GUIDED: MAV_RESULT 2 (DENIED)"),
+    (0, 4, "vehicle refused arming: MAV_RESULT 4 (FAILED)"),
+])
+def test_refused_mode_or_arming_ends_with_the_result_code(mode_result, arm_result, message):
+    with ScriptedVehicle(mode_result=mode_result, arm_result=arm_result) as vehicle:
+        proc = drive("--connect", f"udpout:127.0.0.1:{vehicle.port}", "--goal", "0,0,0", "--timeout", "5")
+    assert proc.returncode == 1
+    assert proc.stderr.strip().splitlines()[-1] == f"nonholo-ctrl drive: error: {message}"
+    assert not vehicle.of_type("SET_POSITION_TARGET_LOCAL_NED")
+    intervals = [m for _, m in vehicle.of_type("COMMAND_LONG") if m.command == 511]
+    assert sorted((int(m.param1), m.param2) for m in intervals) == [(30, 20_000.0), (32, 20_000.0)]
+
+
+def test_gcs_heartbeats_are_not_the_vehicle():
+    """A GCS (type GCS) and an onboard computer of system 1 heartbeat; no rover does: the bridge waits, sends no
+    command, and gives up with one line."""
+    with ScriptedVehicle(hb_type=MAV.MAV_TYPE_GCS, hb_autopilot=MAV.MAV_AUTOPILOT_INVALID, sysid=255) as gcs, \
+            ScriptedVehicle(hb_type=MAV.MAV_TYPE_ONBOARD_CONTROLLER, hb_autopilot=MAV.MAV_AUTOPILOT_ARDUPILOTMEGA,
+                            compid=191) as companion:
+        for who in (gcs, companion):
+            proc = drive("--connect", f"udpout:127.0.0.1:{who.port}", "--goal", "0,0,0", "--timeout", "1.5")
+            assert proc.returncode == 1
+            assert "no HEARTBEAT from a ArduPilot ground rover" in proc.stderr
+            kinds = {m.get_type() for _, m in who.received}
+            assert kinds == {"HEARTBEAT"}  # nothing but our own heartbeat went to it
+            assert all(m.type == MAV.MAV_TYPE_ONBOARD_CONTROLLER for _, m in who.received)
+
+
+def test_stale_and_out_of_order_poses_are_never_used(tmp_path):
+    log = tmp_path / "stale"
+    with ScriptedVehicle() as vehicle:
+        bridge = drive_process("--connect", f"udpout:127.0.0.1:{vehicle.port}", "--goal", "0,0,0", "--timeout",
+                               "5", "--log", str(log))
+        try:
+            assert wait_for(lambda: vehicle.armed, 15.0)
+            vehicle.poses.set()
+            assert wait_for(lambda: len(vehicle.of_type("SET_POSITION_TARGET_LOCAL_NED")) > 10, 5.0)
+            vehicle.poses.clear()
+            time.sleep(0.05)
+            vehicle.send_pose(vehicle.ms - 100, (5.0, 5.0, 1.0))  # older than the last: must be ignored
+            vehicle.send_pose(vehicle.ms, (5.0, 5.0, 1.0))  # same stamp: ignored as well
+            last_pose = vehicle.last_pose_sent
+            _out, err = bridge.communicate(timeout=10)
+        finally:
+            stop_process(bridge)
+    exited = time.monotonic()
+    assert bridge.returncode == 1
+    assert "pose stale: no LOCAL_POSITION_NED/ATTITUDE for 0.5" in err
+    assert exited - last_pose < 0.5 + 0.5 + 0.5  # (process exit and this thread's wake-up included)
+    setpoints = vehicle.of_type("SET_POSITION_TARGET_LOCAL_NED")
+    # after the last good pose (sent ~0.05 s before last_pose) + 0.5 s only zero setpoints arrive
+    late = [m for t, m in setpoints if t > last_pose - 0.05 + 0.5 + 0.01]
+    assert late and all((m.vx, m.yaw_rate) == (0.0, 0.0) for m in late)
+    sp = read_csv(log / "setpoints.csv")
+    assert sp["pose_age_s"].max() <= 0.5 and np.abs(sp["x"]).max() < 1.0  # the (5, 5) pose never used
+    poses = read_csv(log / "poses.csv")
+    assert (poses["accepted"] == 0).sum() == 4  # the two stale LOCAL_POSITION_NED and two ATTITUDE
+
+
+def test_link_loss_stops_the_bridge_and_the_rover(tmp_path):
+    """The link is cut mid-drive (a relay stops forwarding): the bridge exits 1 within 0.5 s after the 0.5 s
+    staleness limit, and the rover stops 3 s after the last setpoint it received."""
+    rover = SimRover("udpin:127.0.0.1:0", start=(0.0, 1.0, 0.0), params=UNLIMITED_PARAMS).start()
+    last_target: list[float] = []
+    try:
+        with Relay(rover.address[1]) as relay:
+            bridge = drive_process("--connect", f"udpout:127.0.0.1:{relay.port}", "--goal", "0,0,0")
+            try:
+                assert wait_for(lambda: rover.autopilot.target is not None, 20.0)
+                time.sleep(1.0)
+                relay.cut()
+                end = time.monotonic() + 10.0
+                while bridge.poll() is None and time.monotonic() < end:
+                    if rover.autopilot.target is not None:
+                        last_target.append(rover.autopilot.target.time)
+                    time.sleep(0.005)
+                exited = time.monotonic()
+                _out, err = bridge.communicate(timeout=10)
+            finally:
+                stop_process(bridge)
+            assert bridge.returncode == 1
+            assert "pose stale" in err
+            assert 0.5 <= exited - relay.cut_at <= 0.5 + 0.5
+            assert wait_for(lambda: rover.statustexts, 6.0)
+    finally:
+        rover.stop()
+    (stopped_at, text), = rover.statustexts
+    assert text == "target not received last 3.0 secs, stopping"
+    assert 3.0 < stopped_at - max(last_target) <= 3.0 + 0.1  # simulated time, ticks of 20 ms
+    assert rover.command == (0.0, 0.0) and rover.autopilot.mode == 15
+
+
+def test_simulator_killed_bridge_exits(tmp_path):
+    log = tmp_path / "killed"
+    with sim_process("--start", "0,1,0", *UNLIMITED) as (sim, port):
+        bridge = drive_process("--connect", f"udpout:127.0.0.1:{port}", "--goal", "0,0,0", "--log", str(log))
+        try:
+            assert wait_for(lambda: (log / "setpoints.csv").exists()
+                            and len((log / "setpoints.csv").read_text().splitlines()) > 20, 20.0)
+            sim.kill()
+            killed = time.monotonic()
+            sim.wait(timeout=10)
+            _out, err = bridge.communicate(timeout=10)
+            exited = time.monotonic()
+        finally:
+            stop_process(bridge)
+    assert bridge.returncode == 1 and "pose stale" in err
+    assert exited - killed <= 0.5 + 0.5 + 0.3  # (pipe read and process exit included)
+
+
+def test_sigterm_stops_safely_px4_offboard(tmp_path):
+    """PX4: zero setpoints stream before OFFBOARD is asked for (our PX4 simulator refuses it otherwise); SIGTERM
+    mid-drive -> zero setpoints, HOLD, exit 0."""
+    rover = SimRover("udpin:127.0.0.1:0", start=(-1.0, 0.0, 0.0), autopilot="px4").start()
+    try:
+        bridge = drive_process("--connect", f"udpout:127.0.0.1:{rover.address[1]}", "--autopilot", "px4",
+                               "--goal", "0,0,0")
+        try:
+            assert wait_for(lambda: rover.autopilot.guided and rover.autopilot.armed, 20.0)
+            assert wait_for(lambda: rover.pose[0] > -0.9, 5.0)  # it moves toward the goal
+            bridge.terminate()
+            out, err = bridge.communicate(timeout=10)
+        finally:
+            stop_process(bridge)
+        assert bridge.returncode == 0, err
+        assert "drive stopped (SIGTERM)" in out
+        assert wait_for(lambda: rover.autopilot.mode == (4 << 16 | 3 << 24), 2.0)
+        assert rover.command == (0.0, 0.0)
+    finally:
+        rover.stop()
+
+
+def test_unsigned_bridge_is_ignored_by_a_signing_rover():
+    rover = SimRover("udpin:127.0.0.1:0", signing_key=KEY).start()
+    try:
+        proc = drive("--connect", f"udpout:127.0.0.1:{rover.address[1]}", "--goal", "0,0,0", "--timeout", "1.5")
+        assert proc.returncode == 1
+        assert "did not answer PARAM_REQUEST_READ for WP_SPEED, ATC_STR_RAT_MAX" in proc.stderr
+        assert rover.counts["handled"] == 0 and rover.counts["bad"] > 0
+        assert not rover.autopilot.armed and rover.autopilot.mode == 0
+    finally:
+        rover.stop()
