@@ -8,13 +8,18 @@ driven path is compared with ``simulate``'s, which knows no saturation.
 
 from __future__ import annotations
 
+import itertools
 import json
 import math
+import subprocess
+import sys
 import time
+from pathlib import Path
 
 import numpy as np
 import pytest
 from bridge_rig import (
+    CLI,
     UNLIMITED,
     UNLIMITED_PARAMS,
     Relay,
@@ -32,6 +37,7 @@ from mavlink_rig import MAV, free_udp_port, mavutil, wait_for
 
 from nonholo_ctrl.geometry import wrap_angle
 from nonholo_ctrl.mavlink import SimRover
+from nonholo_ctrl.mavlink.bridge import Bridge
 from nonholo_ctrl.registry import LAWS, plant_for
 from nonholo_ctrl.simulate import simulate
 
@@ -131,16 +137,10 @@ def test_limits_dry_run_and_plot_log(tmp_path):
     assert np.abs(sp["v"]).max() == pytest.approx(1.0) and np.abs(sp["v_law"]).max() > 1.0
     assert np.abs(sp["omega"]).max() == pytest.approx(math.radians(120.0))
     assert np.abs(sp["omega_law"]).max() > math.radians(120.0)
-    plot = subprocess_run_plot(log)
+    plot = subprocess.run([CLI, "plot-log", str(log)], capture_output=True, text=True, timeout=60)
     assert plot.returncode == 0, plot.stderr
+    assert "driven path within" in plot.stdout
     assert (log / "drive.png").stat().st_size > 10_000
-
-
-def subprocess_run_plot(log):
-    import subprocess
-
-    from bridge_rig import CLI
-    return subprocess.run([CLI, "plot-log", str(log)], capture_output=True, text=True, timeout=60)
 
 
 @pytest.mark.parametrize(("mode_result", "arm_result", "message"), [
@@ -286,3 +286,35 @@ def test_unsigned_bridge_is_ignored_by_a_signing_rover():
         assert not rover.autopilot.armed and rover.autopilot.mode == 0
     finally:
         rover.stop()
+
+
+def test_setpoints_equal_mavsdk_set_velocity_body():
+    """The bridge's SET_POSITION_TARGET_LOCAL_NED for (v, omega) equals, field for field, what MAVSDK's
+    offboard.set_velocity_body sends for the same command; both captured on a socket by a scripted vehicle."""
+    pairs = [[0.5, 0.0], [1.25, 0.75], [-0.8, -1.5], [0.0, 2.0], [0.3, -0.0625]]
+    fields = ("coordinate_frame", "type_mask", "vx", "vy", "vz", "yaw_rate", "afx", "afy", "afz", "yaw")
+
+    def captured(vehicle) -> list[tuple]:
+        got = [m for _, m in vehicle.of_type("SET_POSITION_TARGET_LOCAL_NED")]
+        firsts = [got[0]] + [b for a, b in itertools.pairwise(got) if (a.vx, a.yaw_rate) != (b.vx, b.yaw_rate)]
+        return [tuple(getattr(m, f) for f in fields) for m in firsts]
+
+    with ScriptedVehicle() as vehicle:
+        proc = subprocess.run([sys.executable, str(Path(__file__).with_name("mavsdk_setpoints.py")),
+                               str(vehicle.port), json.dumps(pairs)], capture_output=True, text=True, timeout=60)
+        assert proc.returncode == 0, proc.stdout + proc.stderr[-2000:]
+        time.sleep(0.1)
+        mavsdk = captured(vehicle)
+    with ScriptedVehicle() as vehicle:
+        bridge = Bridge(f"udpout:127.0.0.1:{vehicle.port}", LAWS["circle"].build())
+        try:
+            for v, w in pairs:
+                bridge.send_command(v, w)
+                time.sleep(0.05)
+            assert wait_for(lambda: len(vehicle.of_type("SET_POSITION_TARGET_LOCAL_NED")) == len(pairs), 5.0)
+        finally:
+            bridge.close()
+        ours = captured(vehicle)
+    assert len(mavsdk) == len(pairs)
+    assert ours == mavsdk
+    assert [(m[2], m[5]) for m in ours] == [(np.float32(v), np.float32(-w)) for v, w in pairs]

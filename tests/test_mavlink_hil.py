@@ -8,6 +8,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 from mavlink_rig import free_udp_port
 
@@ -61,7 +62,7 @@ def test_dry_runs(script, args, expect):
 
 
 def test_missing_tools_are_reported():
-    proc = _run("bridge.sh", "--connect", "udpin:0.0.0.0:14551")
+    proc = _run("bridge.sh", "--connect", "udpin:0.0.0.0:14551", NONHOLO_CTRL="/bin/false")  # a build without drive
     assert proc.returncode == 3 and "not in this version" in proc.stdout
     proc = _run("ardupilot-sitl.sh")
     assert proc.returncode == 3 and "sim_vehicle.py not found" in proc.stdout
@@ -75,11 +76,18 @@ def test_sitl_standin_runs_our_simulator():
     assert "6 of 24 parameters modelled here" in proc.stderr
 
 
-def test_rehearsal_on_the_simulator():
-    proc = _run("rehearse.sh", PORT=str(free_udp_port()))
+def test_rehearsal_on_the_simulator(tmp_path):
+    """The simulator with hil/ardupilot-rover.param, the pre-drive check, then the bridge parks it from (0, 1, 0)
+    (saturated to that file's WP_SPEED 1 m/s and ATC_STR_RAT_MAX 90 deg/s)."""
+    log = tmp_path / "log"
+    proc = _run("rehearse.sh", PORT=str(free_udp_port()), LOG=str(log))
     assert proc.stdout.count("PASS") == 5, proc.stdout + proc.stderr
     assert "WP_SPEED = 1.0" in proc.stdout and "GUID_TIMEOUT = 1.0" in proc.stdout  # from the param file
-    assert proc.returncode == 3 and "the pre-drive check passed" in proc.stdout  # no bridge yet (next issue)
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    assert "drive stopped (goal)" in proc.stdout
+    assert "limits: |v| <= 1 m/s, |omega| <= 1.5708 rad/s" in proc.stderr
+    sp = np.loadtxt(log / "setpoints.csv", delimiter=",", skiprows=1, usecols=(13, 14))  # v, omega sent
+    assert np.abs(sp[:, 0]).max() <= 1.0 and np.abs(sp[:, 1]).max() <= np.radians(90.0) + 1e-12
 
 
 def test_router_script_and_preflight_through_mavproxy(tmp_path):
