@@ -12,6 +12,7 @@ BENCHMARKS: dict[str, str] = {
     "campaign": "nonholo_ctrl.bench.campaign",
     "kernels": "nonholo_ctrl.bench.kernels",
     "rover": "nonholo_ctrl.bench.rover",
+    "bridge": "nonholo_ctrl.bench.bridge",
 }
 
 

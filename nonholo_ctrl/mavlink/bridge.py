@@ -30,6 +30,7 @@ import math
 import struct
 import threading
 import time
+from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -153,6 +154,11 @@ class PoseTracker:
         """True when both a position and an attitude newer than those last used have arrived."""
         return (self.position is not None and self.attitude is not None
                 and self.position[0] > self._used[0] and self.attitude[0] > self._used[1])
+
+    def completed(self) -> float:
+        """Arrival time of the later of the two latest messages: when the latest pose became complete."""
+        assert self.position is not None and self.attitude is not None
+        return max(self.position[3], self.attitude[2])
 
     def pose(self) -> tuple[np.ndarray, int]:
         """(our pose (x, y, theta), the position's time_boot_ms), marking both messages as used."""
@@ -285,6 +291,10 @@ class Bridge:
         self.ignored = {"foreign_heartbeat": 0}
         self.sent_setpoints = 0
         self.resent = 0
+        #: (arrival of the pose's last message, setpoint sent) per sample, on ``clock``: the benchmark's latency
+        self.timing: deque[tuple[float, float]] = deque(maxlen=1_000_000)
+        #: when each setpoint (samples, repeats, zeros) was sent, on ``clock``: the stream's period jitter
+        self.send_times: deque[float] = deque(maxlen=1_000_000)
         self._stop = threading.Event()
         self._stop_reason = ""
         self._next_heartbeat = -math.inf
@@ -344,6 +354,7 @@ class Bridge:
             ms, sysid, compid, frames.MAV_FRAME_BODY_NED, frames.TYPE_MASK_VELOCITY_YAW_RATE,
             0.0, 0.0, 0.0, vx, vy, 0.0, 0.0, 0.0, 0.0, 0.0, yaw_rate)
         self.sent_setpoints += 1
+        self.send_times.append(self.clock())
         return vx, vy, yaw_rate
 
     # -- receiving ------------------------------------------------------------------------------------------
@@ -566,6 +577,7 @@ class Bridge:
         v_law, w_law = float(s.u[0]), float(s.u[1])
         v, w = saturate(v_law, w_law, *self.limits)
         vx, vy, yaw_rate = self.send_command(v, w)
+        self.timing.append((self.poses.completed(), self.clock()))
         self._sent = np.array([v, w])
         self.log.setpoint((f"{now:.6f}", self.loop.i - 1, f"{s.t:.6f}", ms, f"{age:.6f}", *(f"{c:.17g}" for c in q),
                            *(f"{c:.17g}" for c in q_law), f"{v_law:.17g}", f"{w_law:.17g}", f"{v:.17g}", f"{w:.17g}",
