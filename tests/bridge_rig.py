@@ -151,6 +151,8 @@ class ScriptedVehicle:
         self.params = {"WP_SPEED": 2.0, "ATC_STR_RAT_MAX": 120.0} if params is None else params
         self.mode, self.armed = 0, False
         self.poses = threading.Event()
+        self.heartbeats = threading.Event()
+        self.heartbeats.set()
         self.pose = (0.0, 1.0, 0.0)  # our frame
         self.ms = 0
         self.received: list[tuple[float, object]] = []
@@ -185,7 +187,7 @@ class ScriptedVehicle:
         next_hb = next_pose = 0.0
         while not self._stop.is_set():
             now = time.monotonic()
-            if now >= next_hb and self.received:  # udpin answers the peers it has heard
+            if now >= next_hb and self.received and self.heartbeats.is_set():  # udpin answers peers it has heard
                 base = 1 | (128 if self.armed else 0) | (8 if self.mode == 15 else 0)
                 with self._lock:
                     self.conn.mav.heartbeat_send(self.hb_type, self.hb_autopilot, base, self.mode, 4)

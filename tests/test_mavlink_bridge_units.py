@@ -1,0 +1,110 @@
+"""Bridge parts without a vehicle process: the stepper's external-plant sampling, pose bookkeeping, saturation,
+the PX4 velocity-direction command; and a lost vehicle heartbeat against a scripted vehicle on loopback."""
+
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+import pytest
+from bridge_rig import ScriptedVehicle, drive_process, stop_process
+from mavlink_rig import MAV, wait_for
+
+from nonholo_ctrl.loop import ClosedLoop
+from nonholo_ctrl.mavlink.bridge import PoseTracker, final_goal, px4_velocity, saturate
+from nonholo_ctrl.paths import reeds_shepp
+from nonholo_ctrl.registry import LAWS, plant_for
+from nonholo_ctrl.simulate import simulate
+
+
+@pytest.mark.parametrize("name", ["circle", "path_follower", "pomet", "polar"])
+def test_step_measured_on_the_plants_states_reproduces_simulate(name):
+    """Feeding the exact plant states back through step_measured is simulate's run, bit for bit."""
+    law = LAWS[name].build(**LAWS[name].example)
+    plant = plant_for(law)
+    q0 = np.array([-0.4, 0.3, 0.5])
+    ref = simulate(plant, law, q0, 2.0, 0.02)
+    loop = ClosedLoop(plant, law, 0.02)
+    loop.reset(q0)
+    q, inputs = q0, []
+    for _ in range(len(ref.time) - 1):
+        s = loop.step_measured(q)
+        inputs.append(s.u)
+        q = plant.step(s.t, q, s.u, 0.02)
+    assert np.array_equal(np.array(inputs), ref.inputs[:-1])
+
+
+def test_step_measured_skips_to_a_later_sample_never_back():
+    law = LAWS["path_follower"].build(**LAWS["path_follower"].example)
+    loop = ClosedLoop(plant_for(law), law, 0.02)
+    loop.reset([-3.0, 0.5, 0.0])
+    assert loop.step_measured([-3.0, 0.5, 0.0]).t == 0.0
+    assert loop.step_measured([-3.0, 0.5, 0.0], i=5).t == pytest.approx(0.1)
+    assert loop.i == 6
+    with pytest.raises(ValueError, match="i"):
+        loop.step_measured([-3.0, 0.5, 0.0], i=2)
+
+
+class _Msg:
+    def __init__(self, kind, ms, **fields):
+        self._kind, self.time_boot_ms = kind, ms
+        self.__dict__.update(fields)
+
+    def get_type(self):
+        return self._kind
+
+
+def test_pose_tracker_ignores_old_and_repeated_stamps_and_ages():
+    p = PoseTracker()
+    assert p.age(0.0) == math.inf and not p.fresh
+    assert p.add(_Msg("LOCAL_POSITION_NED", 100, x=1.0, y=2.0), 10.0)
+    assert p.add(_Msg("ATTITUDE", 100, yaw=0.0), 10.01)
+    assert p.fresh
+    q, ms = p.pose()
+    assert ms == 100 and np.allclose(q, [2.0, 1.0, math.pi / 2])  # x east = NED y, theta = pi/2 - yaw
+    assert not p.fresh  # used
+    assert not p.add(_Msg("LOCAL_POSITION_NED", 99, x=9.0, y=9.0), 10.02)
+    assert not p.add(_Msg("ATTITUDE", 100, yaw=3.0), 10.02)
+    assert p.ignored["out_of_order"] == 2 and not p.fresh
+    assert p.age(10.5) == pytest.approx(0.5) and p.completed() == 10.01
+    assert p.add(_Msg("LOCAL_POSITION_NED", 120, x=1.5, y=2.0), 10.03)
+    assert not p.fresh  # a new position alone is not a new pose
+    assert p.add(_Msg("ATTITUDE", 120, yaw=0.1), 10.04) and p.fresh
+    assert np.allclose(p.pose()[0], [2.0, 1.5, math.pi / 2 - 0.1])
+
+
+def test_saturation_px4_direction_and_goal():
+    assert saturate(3.0, -4.0, 2.0, math.radians(120)) == (2.0, -math.radians(120))
+    assert saturate(-0.5, 0.1, math.inf, math.inf) == (-0.5, 0.1)
+    vx, vy = px4_velocity(1.0, 1.0, 2.0)  # turn left: the body vector points left (body y right: vy < 0)
+    assert (vx, vy) == pytest.approx((math.cos(0.5), -math.sin(0.5)))
+    assert px4_velocity(1.0, 100.0, 2.0) == pytest.approx((0.0, -1.0))  # at most a quarter turn
+    assert px4_velocity(-1.0, 0.0, 2.0) == (-1.0, -0.0)  # reverse points backwards (PX4 turns round)
+    path = reeds_shepp((0.0, 0.0, 0.0), (0.0, 0.6, 0.0), 0.5, 1.0)
+    law = LAWS["path_follower"].build(points=path.points, speeds=path.speeds, tolerances=path.tolerances)
+    assert np.array_equal(final_goal(law), [0.0, 0.6, 0.0])
+    assert np.array_equal(final_goal(LAWS["circle"].build(goal=(1.0, -1.0, 0.5))), [1.0, -1.0, 0.5])
+
+
+def test_lost_vehicle_heartbeat_stops_the_drive():
+    with ScriptedVehicle() as vehicle:
+        vehicle.pose = (-1.0, 0.0, 0.0)
+        bridge = drive_process("--connect", f"udpout:127.0.0.1:{vehicle.port}", "--goal", "0,0,0",
+                               "--heartbeat-timeout", "1.0", "--timeout", "5")
+        try:
+            assert wait_for(lambda: vehicle.armed, 15.0)
+            vehicle.poses.set()
+            assert wait_for(lambda: vehicle.of_type("SET_POSITION_TARGET_LOCAL_NED"), 5.0)
+            vehicle.heartbeats.clear()  # poses keep coming, the heartbeat stops
+            silent = time.monotonic()
+            _, err = bridge.communicate(timeout=10)
+            exited = time.monotonic()
+        finally:
+            stop_process(bridge)
+    assert bridge.returncode == 1
+    assert "vehicle heartbeat lost: none for 1." in err
+    assert 1.0 - 0.2 <= exited - silent <= 1.0 + 0.2 + 0.5  # the last heartbeat was up to 0.2 s before
+    last = [m for t, m in vehicle.of_type("SET_POSITION_TARGET_LOCAL_NED")][-3:]
+    assert all((m.vx, m.yaw_rate) == (0.0, 0.0) for m in last)
+    assert MAV.MAV_CMD_DO_SET_MODE in [m.command for _, m in vehicle.of_type("COMMAND_LONG")][-1:]
