@@ -234,6 +234,7 @@ class Relay:
         self.target = ("127.0.0.1", target_port)
         self.client: tuple[str, int] | None = None
         self.cut_at: float | None = None
+        self.last_from_client = -math.inf  # also after the cut: when the client stopped sending
         self._stop = threading.Event()
         self._thread = threading.Thread(target=self._run, daemon=True)
 
@@ -259,6 +260,8 @@ class Relay:
             while not self._stop.is_set():
                 for key, _ in sel.select(0.05):
                     data, addr = key.fileobj.recvfrom(65536)
+                    if key.fileobj is self.front:
+                        self.last_from_client = time.monotonic()
                     if self.cut_at is not None:
                         continue
                     if key.fileobj is self.front:

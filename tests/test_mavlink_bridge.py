@@ -11,9 +11,11 @@ from __future__ import annotations
 import itertools
 import json
 import math
+import socket
 import subprocess
 import sys
 import time
+from contextlib import closing
 from pathlib import Path
 
 import numpy as np
@@ -189,14 +191,16 @@ def test_stale_and_out_of_order_poses_are_never_used(tmp_path):
             _out, err = bridge.communicate(timeout=10)
         finally:
             stop_process(bridge)
-    exited = time.monotonic()
     assert bridge.returncode == 1
     assert "pose stale: no LOCAL_POSITION_NED/ATTITUDE for 0.5" in err
-    assert exited - last_pose < 0.5 + 0.5 + 0.5  # (process exit and this thread's wake-up included)
     setpoints = vehicle.of_type("SET_POSITION_TARGET_LOCAL_NED")
-    # after the last good pose (sent ~0.05 s before last_pose) + 0.5 s only zero setpoints arrive
+    # after the last good pose (sent ~0.05 s before last_pose) + 0.5 s only zero setpoints arrive, and the
+    # stream (the zeros, then the HOLD request) ends within 0.5 s after the staleness limit
     late = [m for t, m in setpoints if t > last_pose - 0.05 + 0.5 + 0.01]
     assert late and all((m.vx, m.yaw_rate) == (0.0, 0.0) for m in late)
+    stopped = max(t for t, m in vehicle.received if m.get_type() != "HEARTBEAT")
+    assert 0.5 <= stopped - (last_pose - 0.05) <= 0.5 + 0.5
+    assert vehicle.of_type("COMMAND_LONG")[-1][1].param2 == 4  # the HOLD request
     sp = read_csv(log / "setpoints.csv")
     assert sp["pose_age_s"].max() <= 0.5 and np.abs(sp["x"]).max() < 1.0  # the (5, 5) pose never used
     poses = read_csv(log / "poses.csv")
@@ -220,13 +224,12 @@ def test_link_loss_stops_the_bridge_and_the_rover(tmp_path):
                     if rover.autopilot.target is not None:
                         last_target.append(rover.autopilot.target.time)
                     time.sleep(0.005)
-                exited = time.monotonic()
                 _out, err = bridge.communicate(timeout=10)
             finally:
                 stop_process(bridge)
             assert bridge.returncode == 1
             assert "pose stale" in err
-            assert 0.5 <= exited - relay.cut_at <= 0.5 + 0.5
+            assert 0.5 <= relay.last_from_client - relay.cut_at <= 0.5 + 0.5  # it stopped sending in time
             assert wait_for(lambda: rover.statustexts, 6.0)
     finally:
         rover.stop()
@@ -246,12 +249,23 @@ def test_simulator_killed_bridge_exits(tmp_path):
             sim.kill()
             killed = time.monotonic()
             sim.wait(timeout=10)
+            # the simulator's port is free again: listen there for what the bridge still sends
+            with closing(socket.socket(socket.AF_INET, socket.SOCK_DGRAM)) as ear:
+                ear.bind(("127.0.0.1", port))
+                ear.settimeout(0.05)
+                heard = []
+                end = time.monotonic() + 5.0
+                while bridge.poll() is None and time.monotonic() < end:
+                    try:
+                        ear.recv(65536)
+                        heard.append(time.monotonic())
+                    except TimeoutError:
+                        pass
             _out, err = bridge.communicate(timeout=10)
-            exited = time.monotonic()
         finally:
             stop_process(bridge)
     assert bridge.returncode == 1 and "pose stale" in err
-    assert exited - killed <= 0.5 + 0.5 + 0.3  # (pipe read and process exit included)
+    assert heard and 0.5 <= heard[-1] - killed <= 0.5 + 0.5  # zero setpoints, then silence
 
 
 def test_sigterm_stops_safely_px4_offboard(tmp_path):

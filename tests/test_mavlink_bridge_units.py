@@ -108,3 +108,22 @@ def test_lost_vehicle_heartbeat_stops_the_drive():
     last = [m for t, m in vehicle.of_type("SET_POSITION_TARGET_LOCAL_NED")][-3:]
     assert all((m.vx, m.yaw_rate) == (0.0, 0.0) for m in last)
     assert MAV.MAV_CMD_DO_SET_MODE in [m.command for _, m in vehicle.of_type("COMMAND_LONG")][-1:]
+
+
+def test_pilot_taking_over_stops_the_drive():
+    """The vehicle's HEARTBEAT leaves GUIDED (a pilot switched to MANUAL): zero setpoints, exit 1."""
+    with ScriptedVehicle() as vehicle:
+        vehicle.pose = (-1.0, 0.0, 0.0)
+        bridge = drive_process("--connect", f"udpout:127.0.0.1:{vehicle.port}", "--goal", "0,0,0", "--timeout", "5")
+        try:
+            assert wait_for(lambda: vehicle.armed, 15.0)
+            vehicle.poses.set()
+            assert wait_for(lambda: vehicle.of_type("SET_POSITION_TARGET_LOCAL_NED"), 5.0)
+            vehicle.mode = 0
+            _, err = bridge.communicate(timeout=10)
+        finally:
+            stop_process(bridge)
+    assert bridge.returncode == 1
+    assert "vehicle left the drive (custom_mode 0, armed): a pilot or a failsafe took over" in err
+    last = [m for t, m in vehicle.of_type("SET_POSITION_TARGET_LOCAL_NED")][-3:]
+    assert all((m.vx, m.yaw_rate) == (0.0, 0.0) for m in last)

@@ -16,8 +16,9 @@ time even when a pose is late or lost. When no new pose has come 1.5 periods aft
 setpoint is sent again (the stream keeps its rate) as long as the pose is younger than the staleness limit.
 
 Safety: goal reached (position and heading within the tolerances) or :meth:`request_stop` (SIGINT / SIGTERM in the
-CLI) -> zero setpoints, HOLD, :class:`DriveResult` with ``ok``; a pose older than ``stale_after`` or no vehicle
-HEARTBEAT for ``heartbeat_timeout`` -> zero setpoints, :class:`BridgeError`. A setpoint is never computed from a
+CLI) -> zero setpoints, HOLD, a :class:`DriveResult`; a pose older than ``stale_after``, no vehicle HEARTBEAT for
+``heartbeat_timeout``, or a HEARTBEAT showing the vehicle disarmed or out of GUIDED / OFFBOARD (a pilot or a
+failsafe took over) -> zero setpoints, :class:`BridgeError`. A setpoint is never computed from a
 pose older than ``stale_after``; a pose message older (time_boot_ms) than the last one of its kind is ignored.
 """
 
@@ -296,6 +297,7 @@ class Bridge:
         #: when each setpoint (samples, repeats, zeros) was sent, on ``clock``: the stream's period jitter
         self.send_times: deque[float] = deque(maxlen=1_000_000)
         self._stop = threading.Event()
+        self._starting = False
         self._stop_reason = ""
         self._next_heartbeat = -math.inf
         self._stream_zero = False
@@ -417,6 +419,8 @@ class Bridge:
         """Pump until ``ready()`` returns something truthy; BridgeError after ``timeout`` (default self.timeout)."""
         end = self.clock() + (self.timeout if timeout is None else timeout)
         while True:
+            if self._starting and self._stop.is_set():
+                raise BridgeError(f"stopped ({self._stop_reason or 'signal'}) during start-up, waiting for {what}")
             found = ready()
             if found:
                 return found
@@ -427,6 +431,13 @@ class Bridge:
     # -- start-up -------------------------------------------------------------------------------------------
     def start_up(self) -> None:
         """Vehicle heartbeat, limits, message rates, mode, arming; each confirmed, BridgeError on failure."""
+        self._starting = True
+        try:
+            self._start_up()
+        finally:
+            self._starting = False
+
+    def _start_up(self) -> None:
         name = "ArduPilot" if self.autopilot == "ardupilot" else "PX4"
         self._wait_for(f"HEARTBEAT from a {name} ground rover (MAV_TYPE_GROUND_ROVER)",
                        lambda: self.vehicle_heartbeat)
@@ -488,6 +499,12 @@ class Bridge:
             raise BridgeError(f"vehicle acknowledged {what} but its next HEARTBEAT does not show it "
                               f"(custom_mode {hb[1].custom_mode}, base_mode {hb[1].base_mode})")
 
+    @property
+    def _drive_mode(self) -> int:
+        """HEARTBEAT custom_mode of GUIDED (PX4: OFFBOARD)."""
+        mode, sub = MODES[self.autopilot][0]
+        return mode if self.autopilot == "ardupilot" else ap.px4_custom_mode(mode, sub)
+
     def _set_mode(self, mode: int, sub: int, name: str) -> None:
         self._command(CMD_DO_SET_MODE, f"mode {name}", ap.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, mode, sub)
         want = mode if self.autopilot == "ardupilot" else ap.px4_custom_mode(mode, sub)
@@ -542,6 +559,11 @@ class Bridge:
             if now - self.vehicle_heartbeat[0] > self.heartbeat_timeout:
                 self._fail(f"vehicle heartbeat lost: none for {now - self.vehicle_heartbeat[0]:.2f} s "
                            f"(limit {self.heartbeat_timeout:g} s)")
+            hb = self.vehicle_heartbeat[1]
+            if not hb.base_mode & ap.MAV_MODE_FLAG_SAFETY_ARMED or hb.custom_mode != self._drive_mode:
+                self._fail(f"vehicle left the drive (custom_mode {hb.custom_mode}, "
+                           f"{'armed' if hb.base_mode & ap.MAV_MODE_FLAG_SAFETY_ARMED else 'disarmed'}): "
+                           f"a pilot or a failsafe took over")
             age = self.poses.age(now)
             if age > self.stale_after:
                 self._fail(f"pose stale: no LOCAL_POSITION_NED/ATTITUDE for {age:.2f} s (limit {self.stale_after:g} s)")
