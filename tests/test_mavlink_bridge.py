@@ -332,3 +332,22 @@ def test_setpoints_equal_mavsdk_set_velocity_body():
     assert len(mavsdk) == len(pairs)
     assert ours == mavsdk
     assert [(m[2], m[5]) for m in ours] == [(np.float32(v), np.float32(-w)) for v, w in pairs]
+
+
+def test_path_file_dry_run(tmp_path):
+    """--path FILE (JSON points, speeds, tolerances) drives the path follower to the path's end."""
+    from nonholo_ctrl.paths import from_waypoints
+
+    path = from_waypoints((0.0, 0.0, 0.0), [(0.3, 0.0), (-0.2, 2.0)], speed=0.8)
+    spec = tmp_path / "path.json"
+    spec.write_text(json.dumps({"points": path.points.tolist(), "speeds": path.speeds.tolist(),
+                                "tolerances": path.tolerances.tolist()}))
+    log = tmp_path / "path"
+    proc = drive("--dry-run", "--start", "0,0,0", "--path", str(spec), "--log", str(log))
+    assert proc.returncode == 0, proc.stderr
+    sp = read_csv(log / "setpoints.csv")
+    end = path.points[-1]
+    assert math.hypot(sp["x"][-1] - end[0], sp["y"][-1] - end[1]) <= 0.05
+    assert sp["v"].max() > 0.1 and sp["v"].min() < -0.1  # forward, then the reversal
+    meta = json.loads((log / "drive.json").read_text())
+    assert meta["law"] == "path_follower" and np.allclose(meta["goal"], end)
