@@ -120,11 +120,15 @@ def test_reeds_shepp_with_reversals_signed_on_both_ends(tmp_path):
 
 
 def test_park_through_mavproxy(tmp_path):
+    """MAVProxy between them adds a variable delay (its own Python loop): a setpoint that misses the rover's next
+    tick is a second period of delay, which --predict does not compensate. k = 2 (peak |omega| 10.7 rad/s instead
+    of 18.5) keeps the circle law's path less sensitive to that; in four runs it stayed within 4e-8 m of simulate's
+    path, the default gains within 0.016 m in two and 0.07 m in one other."""
     log = tmp_path / "routed"
     port = free_udp_port()
     with sim_process("--start", "0,1,0", *UNLIMITED) as (_, sim_port), mavproxy(sim_port, port, tmp_path):
-        proc = drive("--connect", f"udpin:127.0.0.1:{port}", "--goal", "0,0,0", "--predict", "--timeout", "30",
-                     "--log", str(log))
+        proc = drive("--connect", f"udpin:127.0.0.1:{port}", "--goal", "0,0,0", "--param", "k=2", "--predict",
+                     "--timeout", "30", "--log", str(log))
         _check_park(proc, log, sim_port)
 
 

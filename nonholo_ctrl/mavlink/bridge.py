@@ -156,6 +156,10 @@ class PoseTracker:
         return (self.position is not None and self.attitude is not None
                 and self.position[0] > self._used[0] and self.attitude[0] > self._used[1])
 
+    def offer_again(self) -> None:
+        """Count the latest messages as not used yet (the drive's first sample takes the pose start-up saw)."""
+        self._used = (-1, -1)
+
     def completed(self) -> float:
         """Arrival time of the later of the two latest messages: when the latest pose became complete."""
         assert self.position is not None and self.attitude is not None
@@ -284,6 +288,8 @@ class Bridge:
         self.clock = clock
         self.predict = bool(predict)
         self._sent = np.zeros(2)
+        self._ms0: int | None = None  # time_boot_ms of the first sample's pose: sample 0 of the schedule
+        self._last: np.ndarray | None = None
         self.meta = {} if meta is None else meta  # shared: a law built at the start adds its parameters
         self.log = DriveLog(log_dir)
         self.poses = PoseTracker()
@@ -543,8 +549,8 @@ class Bridge:
         q0, _ = self.poses.pose()
         if self.law is None:
             self._set_law(self._make_law(q0))  # (the vehicle stands still until the first setpoint)
-        self._ms0: int | None = None  # the loop starts at the first sample's pose
-        self.poses._used = (-1, -1)  # the latest pose is sampled first
+        self._ms0 = None  # the loop starts at the first sample's pose
+        self.poses.offer_again()
         self.log.meta({**self.meta, "law": self.spec.name, "rate": self.rate, "autopilot": self.autopilot,
                        "predict": self.predict,
                        "start": [float(c) for c in q0], "goal": [float(c) for c in self.goal],
@@ -607,7 +613,7 @@ class Bridge:
         return False
 
     def _result(self, reason: str) -> DriveResult:
-        q = getattr(self, "_last", None)
+        q = self._last
         if q is None:
             q = self.poses.pose()[0]
         pos_err, head_err = self._errors(q)
