@@ -14,6 +14,7 @@ BENCHMARKS: dict[str, str] = {
     "kernels": "nonholo_ctrl.bench.kernels",
     "terminal": "nonholo_ctrl.bench.terminal",
     "rover": "nonholo_ctrl.bench.rover",
+    "bridge": "nonholo_ctrl.bench.bridge",
 }
 
 
