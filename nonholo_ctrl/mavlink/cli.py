@@ -49,6 +49,7 @@ def _params(items: list[str]) -> dict[str, float]:
 
 def build_rover(args: argparse.Namespace):
     """The :class:`SimRover` the parsed ``sim-rover`` options describe (ValueError on a bad value)."""
+    from nonholo_ctrl.mavlink.fmu_plant import FmuPlant
     from nonholo_ctrl.mavlink.link import read_signing_key
     from nonholo_ctrl.mavlink.params import read_param_file, table_names
     from nonholo_ctrl.mavlink.sim_rover import SimRover
@@ -67,8 +68,15 @@ def build_rover(args: argparse.Namespace):
         logger.info("%s: %d of %d parameters modelled here: %s", args.param_file, len(params), len(from_file),
                     ", ".join(f"{k}={v:g}" for k, v in params.items()))
     params.update(_params(args.param))
+    plant = args.plant
+    if args.plant_fmu:
+        plant = FmuPlant(args.plant_fmu)
+        if abs(plant.dt * rate - 1.0) > 1e-9:
+            plant.close()
+            raise ValueError(f"--plant-fmu {args.plant_fmu}: the FMU steps by {plant.dt:g} s, --rate {rate:g} needs "
+                             f"{1.0 / rate:g} s (export it with --dt {1.0 / rate:g})")
     try:
-        return SimRover(args.listen, plant=args.plant, start=start, autopilot=args.autopilot, noise=noise,
+        return SimRover(args.listen, plant=plant, start=start, autopilot=args.autopilot, noise=noise,
                         latency=latency, rate=rate, signing_key=key, home=home, params=params, seed=args.seed)
     except OSError as exc:
         raise ValueError(f"--listen {args.listen!r} cannot be opened: {exc}") from exc
@@ -83,7 +91,8 @@ def _sim_rover(args: argparse.Namespace) -> int:
         return 2
     where = rover.address
     url = args.listen if where is None else f"{args.listen.split(':')[0]}:{where[0]}:{where[1]}"
-    print(f"sim-rover listening on {url} ({args.autopilot}, {args.plant}, {rover.rate:g} Hz)", flush=True)
+    physics = f"plant FMU {args.plant_fmu}" if args.plant_fmu else args.plant
+    print(f"sim-rover listening on {url} ({args.autopilot}, {physics}, {rover.rate:g} Hz)", flush=True)
     try:
         rover.run(until=duration)
     except KeyboardInterrupt:
@@ -101,6 +110,8 @@ def add_subcommands(subparsers) -> None:
                    help="pymavlink connection string: udpin:127.0.0.1:14550, tcpin:0.0.0.0:5760, /dev/ttyUSB0,57600")
     p.add_argument("--plant", choices=["unicycle", "dynamic_unicycle"], default="unicycle",
                    help="physics: a registered cart plant with its registry defaults")
+    p.add_argument("--plant-fmu", metavar="FILE", help="physics: a cart plant FMU (inputs v, omega; outputs x, y, "
+                   "theta; e.g. nonholo-ctrl fmu export unicycle -o cart.fmu --dt 0.02), stepped at 1 / --rate")
     p.add_argument("--start", default="0,0,0", metavar="X,Y,THETA",
                    help="start pose: x east (m), y north (m), theta counter-clockwise from east (rad)")
     p.add_argument("--autopilot", choices=["ardupilot", "px4"], default="ardupilot", help="personality")

@@ -24,6 +24,7 @@ import numpy as np
 from nonholo_ctrl._validation import as_finite_array, positive
 from nonholo_ctrl.mavlink import autopilot as ap
 from nonholo_ctrl.mavlink import frames
+from nonholo_ctrl.mavlink.fmu_plant import FmuPlant
 from nonholo_ctrl.mavlink.link import link_address, mavutil
 from nonholo_ctrl.registry import PLANTS as REGISTERED_PLANTS
 
@@ -214,6 +215,8 @@ class SimRover:
             self.link.close()
         except OSError:
             pass
+        if isinstance(self.plant, FmuPlant):
+            self.plant.close()
 
     def __enter__(self) -> SimRover:
         return self

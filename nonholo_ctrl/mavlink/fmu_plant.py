@@ -1,0 +1,105 @@
+"""A cart plant FMU (Co-Simulation) as the simulated rover's physics: ``nonholo-ctrl sim-rover --plant-fmu FILE``.
+
+The FMU must take the inputs ``v``, ``omega`` and output ``x``, ``y``, ``theta`` (the registry's names, as every
+plant FMU exported by :func:`nonholo_ctrl.fmi.export` does), with start parameters ``x_start``, ``y_start``,
+``theta_start``, and step at the rover's period (its ``defaultExperiment stepSize``). The FMU holds the plant state:
+:meth:`FmuPlant.step` advances it by one doStep; when the state it is given is not the one the FMU holds (the first
+step, or a reset of the rover's pose) the instance is started again from that state.
+"""
+
+from __future__ import annotations
+
+import shutil
+from pathlib import Path
+
+import numpy as np
+from fmpy import extract, read_model_description
+
+from nonholo_ctrl._validation import as_finite_array
+from nonholo_ctrl.fmi.host import FmuInstance
+from nonholo_ctrl.signals import CART_COMMAND, CART_STATE
+from nonholo_ctrl.spec import names
+
+STATE = names(CART_STATE)
+COMMAND = names(CART_COMMAND)
+
+
+class FmuPlant:
+    """The cart of a Co-Simulation FMU file ``path``, with the state (x, y, theta) and the input (v, omega)."""
+
+    n_states = 3
+    n_inputs = 2
+    state_names = STATE
+    input_names = COMMAND
+    output_names = STATE
+
+    def __init__(self, path):
+        self.path = Path(path)
+        if not self.path.is_file():
+            raise ValueError(f"plant FMU {str(path)!r} does not exist")
+        md = read_model_description(str(self.path))
+        by_causality: dict[str, set[str]] = {}
+        for v in md.modelVariables:
+            by_causality.setdefault(v.causality, set()).add(v.name)
+        missing = [n for n in COMMAND if n not in by_causality.get("input", set())]
+        missing += [n for n in STATE if n not in by_causality.get("output", set())]
+        missing += [f"{n}_start" for n in STATE if f"{n}_start" not in by_causality.get("parameter", set())]
+        if md.coSimulation is None or missing:
+            raise ValueError(f"{self.path.name} is not a cart plant FMU (Co-Simulation with inputs v, omega, outputs "
+                             f"x, y, theta and x_start, y_start, theta_start): missing {missing}")
+        self.dt = float(md.defaultExperiment.stepSize)
+        self._unzip: str | None = extract(str(self.path))
+        self._instance: FmuInstance | None = None
+        self._held: np.ndarray | None = None
+
+    def _start(self, t: float, q: np.ndarray) -> None:
+        self._free()
+        if self._unzip is None:
+            raise RuntimeError(f"{self.path.name}: the plant FMU has been closed")
+        self._instance = FmuInstance(self.path, name="rover_plant", unzip_dir=self._unzip, start_time=t,
+                                     initialize=False)
+        self._instance.initialize(**{f"{n}_start": float(v) for n, v in zip(STATE, q, strict=True)})
+        self._held = self._instance.get(*STATE)
+
+    def output(self, q) -> np.ndarray:
+        """Measured configuration (x, y, theta)."""
+        return q[..., :3]
+
+    def validate_state(self, q, name: str = "q") -> np.ndarray:
+        """q as a finite array of shape (3,)."""
+        q = as_finite_array(q, name, last_dim=3)
+        if q.shape != (3,):
+            raise ValueError(f"{name} must be one configuration (x, y, theta), got shape {q.shape}")
+        return q
+
+    def f(self, t: float, q, u) -> np.ndarray:
+        """Not available: a Co-Simulation FMU exposes no derivatives (use its step)."""
+        raise TypeError(f"{self.path.name} is a Co-Simulation FMU: it has no f, only step")
+
+    def step(self, t: float, q, u, dt: float) -> np.ndarray:
+        """One doStep of ``dt`` (which must be the FMU's step size) with (v, omega) = u held; returns the new state."""
+        q = self.validate_state(q)
+        if abs(dt - self.dt) > 1e-9 * self.dt:
+            raise ValueError(f"{self.path.name} steps by {self.dt:g} s, not {dt:g} s: use --rate {1.0 / self.dt:g}")
+        if self._instance is None or not np.array_equal(q, self._held):
+            self._start(t, q)
+        self._instance.set(**{n: float(v) for n, v in zip(COMMAND, np.asarray(u, dtype=float), strict=True)})
+        self._instance.step(dt)
+        self._held = self._instance.get(*STATE)
+        return self._held.copy()
+
+    def _free(self) -> None:
+        if self._instance is not None:
+            try:
+                self._instance.free()
+            finally:
+                self._instance = None
+
+    def close(self) -> None:
+        """Free the FMU instance and remove the unzipped FMU."""
+        try:
+            self._free()
+        finally:
+            if self._unzip is not None:
+                shutil.rmtree(self._unzip, ignore_errors=True)
+                self._unzip = None
