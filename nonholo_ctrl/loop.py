@@ -78,6 +78,26 @@ def check_pair(plant, controller) -> None:
                          f"{list(plant.input_names)}: the law cannot drive this plant")
 
 
+def kernel(controller):
+    """The per-sample kernel ``(t, xc, y) -> (u, xc_next)`` of a controller: a :class:`Law`'s unchecked
+    ``advance``, else the public ``output`` and ``update`` (what every front end steps a controller with)."""
+    if isinstance(controller, Law):
+        return controller.advance
+    return lambda t, xc, y: (controller.output(t, xc, y), controller.update(t, xc, y))
+
+
+def measurement_noise(entropy: int, i: int, shape: tuple) -> np.ndarray:
+    """Standard normal draws of sample ``i`` from the generator seeded by ``(entropy, i)``, shape ``shape`` (the
+    flattened batch first, so member j's draws do not depend on the batch size)."""
+    seq = np.random.SeedSequence(entropy, spawn_key=(i,))
+    return np.random.Generator(np.random.PCG64(seq)).standard_normal(shape)
+
+
+def noise_entropy(seed) -> int:
+    """The entropy the noise generators of a run with ``seed`` (None: fresh) derive from."""
+    return np.random.SeedSequence(check_seed(seed)).entropy
+
+
 class ClosedLoop:
     """A plant and a controller sampled every ``dt`` with the input held (zero-order hold).
 
@@ -102,13 +122,9 @@ class ClosedLoop:
                 raise ValueError("feedback='continuous' needs method 'euler' or 'rk4'")
         self.feedback = feedback
         self.sigma = noise_sigma(noise, len(plant.output_names))
-        self._entropy = np.random.SeedSequence(check_seed(seed)).entropy
-        if isinstance(controller, Law):
-            self._advance = controller.advance
-            self._law_output = controller._output
-        else:
-            self._advance = lambda t, xc, y: (controller.output(t, xc, y), controller.update(t, xc, y))
-            self._law_output = controller.output
+        self._entropy = noise_entropy(seed)
+        self._advance = kernel(controller)
+        self._law_output = controller._output if isinstance(controller, Law) else controller.output
         self.q: np.ndarray | None = None
 
     def reset(self, q0, t0: float = 0.0) -> None:
@@ -135,8 +151,7 @@ class ClosedLoop:
         return self.q[0] if self._single else self.q
 
     def _noise(self, shape: tuple) -> np.ndarray:
-        seq = np.random.SeedSequence(self._entropy, spawn_key=(self.i,))
-        return np.random.Generator(np.random.PCG64(seq)).standard_normal(shape)
+        return measurement_noise(self._entropy, self.i, shape)
 
     def sample(self) -> Sample:
         """The current sample (measured once: calling again before :meth:`step` returns the same)."""

@@ -17,13 +17,13 @@ class _FmuCache:
 
     def __getitem__(self, key):
         if key not in self.paths:
-            from fmi_support import EXPORTS
+            from fmi_support import EXPORTS, VARIANTS
 
             from nonholo_ctrl.fmi import export
 
             name, version = key
-            self.paths[key] = export(name, self.folder / f"{name}-fmi{version}.fmu", fmi_version=version,
-                                     **EXPORTS[name])
+            model, kwargs = VARIANTS[name] if name in VARIANTS else (name, EXPORTS[name])
+            self.paths[key] = export(model, self.folder / f"{name}-fmi{version}.fmu", fmi_version=version, **kwargs)
         return self.paths[key]
 
 

@@ -26,6 +26,23 @@ EXPORTS = {
     "car_trailers": {"dt": 0.05, "lengths": (1.0, 0.8), "substeps": 2},
     "chained_system": {"dt": 0.05, "n": 5},
 }
+
+
+def _corridor():
+    from nonholo_ctrl.experiments import chapter4
+
+    return {"dt": chapter4.DT, "points": chapter4.CORRIDOR, "speeds": chapter4.CORRIDOR_SPEEDS,
+            "tolerances": chapter4.CORRIDOR_TOLERANCES, "terminal_tolerance": 0.0}
+
+
+#: other exports of a model: variant name -> (model, export keywords) (the co-simulation tests' loops)
+VARIANTS = {
+    "corridor": ("path_follower", _corridor()),
+    "unicycle_nominal": ("unicycle", {"dt": 0.005}),
+    "chained_system4": ("chained_system", {"dt": 0.05, "n": 4}),
+    "trailer2": ("trailer", {"dt": 0.05, "lengths": (1.0, 0.8)}),
+    "circle_slow": ("circle", {"dt": 0.05, "goal": (0.3, -0.2, 0.7)}),
+}
 CART_LAWS = ("circle", "polar", "pomet", "path_follower")
 CHAINED_LAWS = ("chained", "trailer", "teel_murray_walsh")
 LAWS = CART_LAWS + CHAINED_LAWS

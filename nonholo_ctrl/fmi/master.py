@@ -1,0 +1,283 @@
+"""A fixed-step co-simulation master: :class:`System` (any number of components) and :func:`cosimulate` (a
+controller and a plant, each a Python law/plant or an FMU, any mix).
+
+Time is counted: communication point i is t_i = t0 + i dt. A component with period m dt (m an integer) takes its
+inputs and steps only at the points i with i % m == 0, with h = m dt; between them its outputs are held (the
+master reads a component's outputs only at its own points). Two orders:
+
+- ``"gauss-seidel"``: at each point the active components take their inputs in the listed order, each from the
+  outputs its sources have at that moment, and their outputs are read right after (so a direct-feedthrough
+  component passes on the value for its new inputs); then every active component steps and its outputs at the
+  new point are read. For :func:`cosimulate` the order is plant outputs at t_i -> controller (measures them,
+  outputs u_i) -> plant doStep with u_i held over [t_i, t_i+1): the schedule of
+  :class:`~nonholo_ctrl.loop.ClosedLoop` and ``simulate``.
+- ``"jacobi"``: initial values are propagated once at t0 as in a Gauss-Seidel pass (so u0 = law(q0)); then
+  every active component steps from its inputs, all outputs are read at the new point and only then passed on,
+  so during step i each component sees the others' outputs of the communication point t_i read before its
+  inputs changed (a law FMU's output after its step with the old measurement). This is libcosim's fixed-step
+  master (``tests/test_fmi_checks.py::test_libcosim_coupled_loop_is_jacobi``).
+
+Every FMU instance is freed and every unzip directory the master made is removed on every exit path.
+"""
+
+from __future__ import annotations
+
+import logging
+from collections.abc import Mapping, Sequence
+from contextlib import ExitStack
+from pathlib import Path
+
+import numpy as np
+
+from nonholo_ctrl._validation import as_finite_array, positive
+from nonholo_ctrl.fmi.components import Fmu, LawComponent, NoiseComponent, PlantComponent
+from nonholo_ctrl.protocol import Controller, HasReference, Plant
+from nonholo_ctrl.simulate import MAX_STEPS, SimulationResult
+
+logger = logging.getLogger(__name__)
+
+ORDERS = ("gauss-seidel", "jacobi")
+
+
+def _endpoint(text: str) -> tuple[str, str]:
+    if not isinstance(text, str) or "." not in text:
+        raise ValueError(f"a connection end must be 'component.variable', got {text!r}")
+    comp, var = text.split(".", 1)
+    return comp, var
+
+
+def periods_in_steps(period: float | None, dt: float, what: str) -> int:
+    """A period as a whole number of base steps dt (None: 1); ValueError unless a multiple of dt within 1e-9."""
+    if period is None:
+        return 1
+    period = positive(period, what)
+    m = round(period / dt)
+    if m < 1 or abs(m * dt - period) > 1e-9 * period:
+        raise ValueError(f"{what} = {period!r} must be a multiple of dt = {dt!r}")
+    return m
+
+
+def n_steps(t_final: float, dt: float, max_steps: int = MAX_STEPS) -> int:
+    """round(t_final / dt); ValueError unless t_final is a multiple of dt (within 1e-9 dt) and not too many."""
+    t_final, dt = positive(t_final, "t_final"), positive(dt, "dt")
+    n = round(t_final / dt)
+    if n < 1 or abs(n * dt - t_final) > 1e-9 * dt:
+        raise ValueError(f"t_final = {t_final!r} must be a multiple of dt = {dt!r} (fixed-step co-simulation)")
+    if n > max_steps:
+        raise ValueError(f"t_final / dt = {n} steps exceeds max_steps = {max_steps}")
+    return n
+
+
+class System:
+    """Components (each with ``name``, ``input_names``, ``output_names``, ``initialize``, ``set_inputs``,
+    ``outputs``, ``do_step``, ``close``) and ``connections`` {"dest.input": "source.output"}, stepped with the
+    rules of this module. ``periods`` {name: steps} makes a component slower than the base step (default 1).
+    Every input must be connected; the components are closed by :meth:`close` (or the context manager)."""
+
+    def __init__(self, components: Sequence, connections: Mapping[str, str], periods: Mapping[str, int] | None = None):
+        self.components = list(components)
+        names = [c.name for c in self.components]
+        if len(set(names)) != len(names):
+            raise ValueError(f"component names must be unique, got {names}")
+        by_name = {c.name: c for c in self.components}
+        self.sources: dict[str, list[tuple[str, int]]] = {}
+        for dest, src in dict(connections).items():
+            (dc, dv), (sc, sv) = _endpoint(dest), _endpoint(src)
+            for comp, var, kind in ((dc, dv, "input_names"), (sc, sv, "output_names")):
+                if comp not in by_name:
+                    raise ValueError(f"connection {dest!r} <- {src!r}: no component {comp!r} (have {names})")
+                if var not in getattr(by_name[comp], kind):
+                    raise ValueError(f"connection {dest!r} <- {src!r}: {comp!r} has no {kind[:-6]} {var!r} "
+                                     f"({list(getattr(by_name[comp], kind))})")
+            self.sources.setdefault(dc, [None] * len(by_name[dc].input_names))
+            self.sources[dc][by_name[dc].input_names.index(dv)] = (sc, by_name[sc].output_names.index(sv))
+        for c in self.components:
+            missing = [v for v, s in zip(c.input_names, self.sources.get(c.name, [None] * len(c.input_names)),
+                                         strict=True) if s is None]
+            if missing:
+                raise ValueError(f"inputs {missing} of {c.name!r} are not connected")
+        self.periods = {c.name: int((periods or {}).get(c.name, 1)) for c in self.components}
+        self.values: dict[str, np.ndarray] = {}
+
+    def _inputs_of(self, comp) -> np.ndarray:
+        return np.array([self.values[s][k] for s, k in self.sources.get(comp.name, [])], dtype=float)
+
+    def _set(self, comp, u: np.ndarray) -> None:
+        comp.set_inputs(u)
+        self.applied[comp.name] = u
+
+    def _take(self, comp) -> None:
+        if comp.input_names:
+            self._set(comp, self._inputs_of(comp))
+        self.values[comp.name] = comp.outputs()
+
+    def initialize(self, t0: float, values: Mapping[str, Mapping[str, float]] | None = None,
+                   order: str = "gauss-seidel") -> None:
+        """Initialise every component (``values[name]`` its parameters / start values), read the initial outputs
+        of those that need no input (FMUs, plants) and propagate them once in the listed order (initial value
+        propagation: the controller measures q0, the plant receives u0 = law(q0))."""
+        if order not in ORDERS:
+            raise ValueError(f"order must be one of {ORDERS}, got {order!r}")
+        self.order, self.t0, self.i, self._exchanged = order, float(t0), 0, True
+        self.applied: dict[str, np.ndarray] = {}
+        for c in self.components:
+            c.initialize(self.t0, (values or {}).get(c.name))
+        for c in self.components:
+            needs = getattr(c, "needs_inputs", False)
+            self.values[c.name] = np.zeros(len(c.output_names)) if needs else c.outputs()
+        for c in self.components:
+            self._take(c)
+
+    def exchange(self) -> None:
+        """Pass values at the current point to the components active there (once per point; at t0 done by
+        :meth:`initialize`): Gauss-Seidel in the listed order, Jacobi all at once."""
+        if self._exchanged:
+            return
+        active = [c for c in self.components if self.i % self.periods[c.name] == 0]
+        if self.order == "gauss-seidel":
+            for c in active:
+                self._take(c)
+        else:
+            for c, u in [(c, self._inputs_of(c)) for c in active if c.input_names]:
+                self._set(c, u)
+        self._exchanged = True
+
+    def advance(self, dt: float) -> None:
+        """Step the active components from point i to i + 1 and read their outputs there."""
+        self.exchange()
+        i = self.i
+        t = self.t0 + i * dt
+        for c in self.components:
+            if i % self.periods[c.name] == 0:
+                c.do_step(t, self.periods[c.name] * dt)
+        self.i = i + 1
+        for c in self.components:
+            if self.i % self.periods[c.name] == 0:
+                self.values[c.name] = c.outputs()
+        self._exchanged = False
+
+    def run(self, t_final: float, dt: float, record: Sequence[str] = ()) -> dict[str, np.ndarray]:
+        """Step to ``t_final`` (a multiple of dt); returns {"time": ..., "comp.var": samples} for ``record``
+        (outputs of components, at every point after the exchange)."""
+        steps = n_steps(t_final, dt)
+        where = [(_endpoint(r), r) for r in record]
+        out = {"time": self.t0 + np.arange(steps + 1) * dt, **{r: np.empty(steps + 1) for r in record}}
+        by_name = {c.name: c for c in self.components}
+        for i in range(steps + 1):
+            self.exchange()
+            for (comp, var), r in where:
+                out[r][i] = self.values[comp][by_name[comp].output_names.index(var)]
+            if i < steps:
+                self.advance(dt)
+        return out
+
+    def close(self) -> None:
+        """Close every component."""
+        for c in self.components:
+            c.close()
+
+    def __enter__(self) -> System:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+
+def _is_fmu(obj) -> bool:
+    return isinstance(obj, (str, Path, Fmu))
+
+
+def _component(obj, name: str, stack: ExitStack, connections, *, plant: bool, method: str):
+    if _is_fmu(obj):
+        fmu = obj if isinstance(obj, Fmu) else stack.enter_context(Fmu(obj, connections))
+        comp = fmu.instantiate(name)
+        stack.callback(comp.close)
+        return comp, fmu
+    if plant:
+        if not isinstance(obj, Plant):
+            raise TypeError(f"plant must be a Plant (nonholo_ctrl.protocol) or an FMU path, got {type(obj).__name__}")
+        return PlantComponent(obj, name, method), None
+    if not isinstance(obj, Controller):
+        raise TypeError(f"controller must be a Controller (nonholo_ctrl.protocol) or an FMU path, got "
+                        f"{type(obj).__name__}")
+    return LawComponent(obj, name), None
+
+
+def cosimulate(controller, plant, q0, t_final: float, dt: float, *, controller_period: float | None = None,
+               order: str = "gauss-seidel", noise=None, seed: int | None = None,
+               connections: Mapping[str, str] | None = None, method: str = "exact",
+               max_steps: int = MAX_STEPS) -> SimulationResult:
+    """Co-simulate ``controller`` against ``plant`` from the plant state ``q0`` over [0, t_final] with the base
+    step ``dt`` (t_final a multiple of dt) and return the :class:`~nonholo_ctrl.simulate.SimulationResult`.
+
+    ``controller`` and ``plant`` are each a Python law / plant or an FMU (a path or an :class:`Fmu`), any mix.
+    Signals connect by name (the registry's names); ``connections`` renames a third-party FMU's variables to
+    them ({"pos_x": "x", "yaw": "theta", ...}). An FMU plant's initial state is set on its parameters
+    ``<state>_start`` (in value-reference order); a Python plant is integrated by ``method``. The controller is
+    sampled every ``controller_period`` (a multiple of dt, default dt) and its output held; ``order`` is
+    "gauss-seidel" or "jacobi" (see the module docstring); ``noise`` (standard deviations) and ``seed`` add the
+    measurement noise of ``simulate``. ``states`` are the plant's outputs at every point (an FMU plant's hidden
+    states are not recorded); ``controller_states`` the controller's state (a law FMU's discrete locals) when the
+    sample arrived. An FMU Error raises RuntimeError naming the FMU, the time and its message.
+    """
+    if order not in ORDERS:
+        raise ValueError(f"order must be one of {ORDERS}, got {order!r}")
+    dt = positive(dt, "dt")
+    steps = n_steps(t_final, dt, max_steps)
+    m = periods_in_steps(controller_period, dt, "controller_period")
+    with ExitStack() as stack:
+        law, law_fmu = _component(controller, "controller", stack, connections, plant=False, method=method)
+        cart, cart_fmu = _component(plant, "plant", stack, connections, plant=True, method=method)
+        for comp, fmu, k in ((law, law_fmu, m), (cart, cart_fmu, 1)):
+            if fmu is not None and fmu.fixed_step and fmu.dt is not None and abs(fmu.dt - k * dt) > 1e-9 * dt:
+                raise ValueError(f"FMU {fmu.path.name} steps only with its step size {fmu.dt!r}, but {comp.name} "
+                                 f"communicates every {k * dt!r} s")
+        starts = cart_fmu.starts if cart_fmu is not None else tuple(f"{s}_start" for s in cart.state_names)
+        q0 = as_finite_array(q0, "q0")
+        if q0.shape != (len(starts),):
+            raise ValueError(f"q0 must have shape ({len(starts)},) for the plant's {list(starts)}, got {q0.shape}")
+        for name in law.input_names:
+            if name not in cart.output_names:
+                raise ValueError(f"the controller measures {name!r}, which the plant does not output "
+                                 f"({list(cart.output_names)}); pass connections= to rename")
+        for name in cart.input_names:
+            if name not in law.output_names:
+                raise ValueError(f"the plant takes {name!r}, which the controller does not output "
+                                 f"({list(law.output_names)}); pass connections= to rename")
+        components, links = [law, cart], {}
+        measured = "plant"
+        if noise is not None:
+            components.insert(0, NoiseComponent(law.input_names, noise, seed, "noise", dt * m))
+            links.update({f"noise.{n}": f"plant.{n}" for n in law.input_names})
+            measured = "noise"
+        links.update({f"controller.{n}": f"{measured}.{n}" for n in law.input_names})
+        links.update({f"plant.{n}": f"controller.{n}" for n in cart.input_names})
+        system = System(components, links, {"controller": m, "noise": m})
+        system.initialize(0.0, {"plant": dict(zip(starts, q0, strict=True))}, order)
+        return _record(system, law, cart, controller, steps, dt,
+                       {"order": order, "controller_period": m * dt, "method": method})
+
+
+def _record(system: System, law, cart, controller, steps: int, dt: float, info: dict) -> SimulationResult:
+    time = np.arange(steps + 1) * dt
+    states = np.empty((steps + 1, len(cart.output_names)))
+    inputs = np.empty((steps + 1, len(cart.input_names)))
+    meas = np.empty((steps + 1, len(law.input_names)))
+    first = law.controller_state()
+    cstates = np.empty((steps + 1, first.size))
+    for i in range(steps + 1):
+        system.exchange()
+        states[i] = system.values["plant"]
+        inputs[i] = system.applied["plant"]
+        meas[i] = system.applied["controller"]
+        cstates[i] = law.controller_state()
+        if i < steps:
+            system.advance(dt)
+    refs = None
+    if tuple(cart.output_names[:3]) == ("x", "y", "theta"):
+        refs = np.zeros((steps + 1, 3))
+        if isinstance(controller, HasReference):
+            refs[:] = controller.reference(cstates)
+    if not (np.all(np.isfinite(states)) and np.all(np.isfinite(inputs))):
+        raise FloatingPointError("the co-simulation produced non-finite values")
+    return SimulationResult(time, states, inputs, meas, cstates, refs, dt, info)
