@@ -1,5 +1,6 @@
 """python-control blocks: every registered law and plant as a discrete-time ``NonlinearIOSystem`` with named signals.
 
+``fmu(path, dt)`` wraps any Co-Simulation FMU (ours or a third party's) as such a block.
 ``law_block(name, dt, **params)`` and ``plant_block(name, dt, method, **params)`` build any entry of
 :mod:`nonholo_ctrl.registry`; the named factories (``circle_stabilizer``, ``unicycle``, ...) are aliases.
 
@@ -25,6 +26,7 @@ from nonholo_ctrl.blocks.controllers import (
     teel_murray_walsh,
     trailer_stabilizer,
 )
+from nonholo_ctrl.blocks.fmu import fmu
 from nonholo_ctrl.blocks.plants import car_trailers, chained_system, dynamic_unicycle, unicycle
 from nonholo_ctrl.blocks.signals import measurement_noise, rate_transition, saturation, wheel_gain_error
 
@@ -34,6 +36,7 @@ __all__ = [
     "chained_system",
     "circle_stabilizer",
     "dynamic_unicycle",
+    "fmu",
     "law_block",
     "measurement_noise",
     "path_follower",
