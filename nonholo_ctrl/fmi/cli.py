@@ -1,4 +1,5 @@
-"""``nonholo-ctrl fmu export NAME -o FILE.fmu [--fmi 2|3] [--dt S] [--param k=3 ...]``."""
+"""``nonholo-ctrl fmu export NAME -o FILE.fmu [--fmi 2|3] [--dt S] [--param k=3 ...]`` and
+``nonholo-ctrl fmu export-system --law circle [--plant unicycle] -o loop.ssp [--start x,y,theta] [--param ...]``."""
 
 from __future__ import annotations
 
@@ -39,6 +40,21 @@ def _export(args: argparse.Namespace) -> int:
     return 0
 
 
+def _export_system(args: argparse.Namespace) -> int:
+    from nonholo_ctrl.fmi.ssp import export_system
+
+    params = dict(parse_param(p) for p in args.param)
+    start = None if args.start is None else [float(v) for v in args.start.split(",")]
+    try:
+        path = export_system(args.law, args.plant, args.output, start=start, dt=args.dt, fmi_version=args.fmi,
+                             stop_time=args.stop_time, **params)
+    except RuntimeError as exc:
+        logger.error("nonholo-ctrl fmu export-system: %s", exc)
+        return 1
+    print(path)
+    return 0
+
+
 def add_subcommands(subparsers) -> None:
     """Register ``fmu export`` on the ``nonholo-ctrl`` sub-parsers."""
     from nonholo_ctrl.fmi._models import LAW_MODELS, PLANT_MODELS
@@ -54,3 +70,13 @@ def add_subcommands(subparsers) -> None:
     exp.add_argument("--param", action="append", default=[], metavar="NAME=VALUE",
                      help="law/plant parameter (repeatable), e.g. k=3, goal=[1,0,0], x_start=0.5")
     exp.set_defaults(func=_export)
+    ssp = sub.add_parser("export-system", help="an SSP archive of a law FMU driving a plant FMU (libcosim, fmpy)")
+    ssp.add_argument("--law", required=True, choices=sorted(LAW_MODELS), help="the law")
+    ssp.add_argument("--plant", default=None, choices=sorted(PLANT_MODELS), help="the plant (default: the law's)")
+    ssp.add_argument("-o", "--output", required=True, help="the .ssp file to write")
+    ssp.add_argument("--start", default=None, metavar="X,Y,THETA", help="the plant's initial state (comma list)")
+    ssp.add_argument("--fmi", type=int, choices=(2, 3), default=2, help="FMI version of both FMUs (default 2)")
+    ssp.add_argument("--dt", type=float, default=None, help="step of both FMUs and the master (default: the law's)")
+    ssp.add_argument("--stop-time", type=float, default=10.0, help="the default experiment's stop time (s)")
+    ssp.add_argument("--param", action="append", default=[], metavar="NAME=VALUE", help="law parameter (repeatable)")
+    ssp.set_defaults(func=_export_system)
