@@ -42,6 +42,7 @@ VARIANTS = {
     "chained_system4": ("chained_system", {"dt": 0.05, "n": 4}),
     "trailer2": ("trailer", {"dt": 0.05, "lengths": (1.0, 0.8)}),
     "circle_slow": ("circle", {"dt": 0.05, "goal": (0.3, -0.2, 0.7)}),
+    "circle_printed": ("circle", {"dt": 0.005, "goal": (0.3, -0.2, 0.7), "terminal_tolerance": 0.0}),
 }
 CART_LAWS = ("circle", "polar", "pomet", "path_follower")
 CHAINED_LAWS = ("chained", "trailer", "teel_murray_walsh")

@@ -232,10 +232,6 @@ def cosimulate(controller, plant, q0, t_final: float, dt: float, *, controller_p
             if fmu is not None and fmu.fixed_step and fmu.dt is not None and abs(fmu.dt - k * dt) > 1e-9 * dt:
                 raise ValueError(f"FMU {fmu.path.name} steps only with its step size {fmu.dt!r}, but {comp.name} "
                                  f"communicates every {k * dt!r} s")
-        starts = cart_fmu.starts if cart_fmu is not None else tuple(f"{s}_start" for s in cart.state_names)
-        q0 = as_finite_array(q0, "q0")
-        if q0.shape != (len(starts),):
-            raise ValueError(f"q0 must have shape ({len(starts)},) for the plant's {list(starts)}, got {q0.shape}")
         for name in law.input_names:
             if name not in cart.output_names:
                 raise ValueError(f"the controller measures {name!r}, which the plant does not output "
@@ -244,6 +240,11 @@ def cosimulate(controller, plant, q0, t_final: float, dt: float, *, controller_p
             if name not in law.output_names:
                 raise ValueError(f"the plant takes {name!r}, which the controller does not output "
                                  f"({list(law.output_names)}); pass connections= to rename")
+        starts = cart_fmu.starts if cart_fmu is not None else tuple(f"{s}_start" for s in cart.state_names)
+        q0 = as_finite_array(q0, "q0")
+        if q0.shape != (len(starts),):
+            raise ValueError(f"q0 must have shape ({len(starts)},) for the plant's start parameters {list(starts)} "
+                             f"(<state>_start; pass connections= to rename), got {q0.shape}")
         components, links = [law, cart], {}
         measured = "plant"
         if noise is not None:
