@@ -228,3 +228,17 @@ def test_loaded_fmu_object_and_renamed_variables(fmus):
     renamed_run = cosimulate(fmus[law_key, 2], fmus[plant_key, 2], q0, 1.0, dt, connections=rename)
     np.testing.assert_array_equal(renamed_run.states, fmu_fmu.states)
     np.testing.assert_allclose(fmu_fmu.states, a.states, rtol=0, atol=1e-12)
+
+
+def test_fmpy_wrapper_path_equals_fast_path(fmus):
+    """Instances calling through fmpy's wrappers (Fmu(fast=False)) give the same run bit for bit, and an Error
+    there (fmpy raises) is reported the same way."""
+    law_key, plant_key, law, _, q0, _, dt = _case("circle")
+    fast = cosimulate(fmus[law_key, 2], fmus[plant_key, 2], q0, 1.0, dt)
+    with Fmu(fmus[law_key, 2], fast=False) as a, Fmu(fmus[plant_key, 2], fast=False) as b:
+        slow = cosimulate(a, b, q0, 1.0, dt)
+        expected = r"'plant' \(unicycle-fmi2.fmu\): fmi2\w+ returned Error at t = 0.5 s: input v is not finite"
+        with pytest.raises(RuntimeError, match=expected):
+            cosimulate(_NanAfter(law, 0.5), b, q0, 1.0, dt)
+    np.testing.assert_array_equal(fast.states, slow.states)
+    np.testing.assert_array_equal(fast.inputs, slow.inputs)

@@ -10,6 +10,7 @@ BENCHMARKS: dict[str, str] = {
     "posture": "nonholo_ctrl.bench.posture",
     "blocks": "nonholo_ctrl.bench.blocks",
     "fmu": "nonholo_ctrl.bench.fmu",
+    "cosim": "nonholo_ctrl.bench.cosim",
     "campaign": "nonholo_ctrl.bench.campaign",
     "kernels": "nonholo_ctrl.bench.kernels",
     "terminal": "nonholo_ctrl.bench.terminal",

@@ -34,12 +34,15 @@ class Fmu:
     """A Co-Simulation FMU file, read and unzipped once: variables by causality, value references, step size.
 
     ``connections`` renames variables (FMU name -> the registry's name, e.g. ``{"pos_x": "x", "yaw": "theta"}``).
+    ``fast``: instances call get/set/doStep as the raw ctypes functions of the loaded library (argument types as
+    fmpy declares them, buffers reused, status checked here) instead of through fmpy's Python wrappers.
     Use as a context manager or call :meth:`close` to remove the unzip directory; instances made by
     :meth:`instantiate` must be closed first.
     """
 
-    def __init__(self, path, connections: Mapping[str, str] | None = None):
+    def __init__(self, path, connections: Mapping[str, str] | None = None, fast: bool = True):
         self.path = Path(path)
+        self.fast = bool(fast)
         if not self.path.is_file():
             raise ValueError(f"FMU file {str(path)!r} does not exist")
         self.md = read_model_description(str(self.path))
@@ -65,6 +68,9 @@ class Fmu:
         ex = self.md.defaultExperiment
         self.dt = float(ex.stepSize) if ex is not None and ex.stepSize is not None else None
         self.fixed_step = not self.md.coSimulation.canHandleVariableCommunicationStepSize
+        # direct feedthrough unless ModelStructure declares every output independent of the inputs
+        deps = [o.dependencies for o in self.md.outputs]
+        self.feedthrough = bool(self.inputs) and (not deps or any(d is None or len(d) > 0 for d in deps))
         self.unzip_dir: str | None = extract(str(self.path))
 
     def instantiate(self, name: str) -> FmuComponent:
@@ -94,6 +100,7 @@ class FmuComponent:
         self.fmu, self.name = fmu, name
         self.input_names = tuple(fmu.inputs if inputs is None else inputs)
         self.output_names = tuple(fmu.outputs if outputs is None else outputs)
+        self.feedthrough = fmu.feedthrough
         self.messages: list[str] = []
         self.t = 0.0
         self._failed = False
@@ -107,17 +114,18 @@ class FmuComponent:
                                    instanceName=name)
             self._call("instantiate", self.slave.instantiate, callbacks=self._callbacks, loggingOn=True)
             self.handle = self.slave.component
-            self._get_fn, self._set_fn, self._step_fn = (self.slave.fmi2GetReal, self.slave.fmi2SetReal,
-                                                         self.slave.fmi2DoStep)
+            names = ("fmi2GetReal", "fmi2SetReal", "fmi2DoStep")
         else:
             self._log_cb = fmi3LogMessageCallback(lambda env, status, cat, msg: self._log(status, msg))
             self.slave = FMU3Slave(guid=md.instantiationToken, unzipDirectory=fmu.unzip_dir, modelIdentifier=ident,
                                    instanceName=name)
             self._call("instantiate", self.slave.instantiate, loggingOn=True, logMessage=self._log_cb)
             self.handle = self.slave.component
-            self._get_fn, self._set_fn, self._step_fn = (self.slave.fmi3GetFloat64, self.slave.fmi3SetFloat64,
-                                                         self.slave.fmi3DoStep)
+            names = ("fmi3GetFloat64", "fmi3SetFloat64", "fmi3DoStep")
             self._flags = (ctypes.c_bool(), ctypes.c_bool(), ctypes.c_bool(), ctypes.c_double())
+        # (name, callable): fmpy's wrapper method, or the ctypes function fmpy loaded (argtypes set) when fast
+        self._get_fn, self._set_fn, self._step_fn = (
+            (n, getattr(self.slave.dll, n) if fmu.fast else getattr(self.slave, n)) for n in names)
         self._in_vr, self._in_buf = self._buffers(self.input_names)
         self._out_vr, self._out_buf = self._buffers(self.output_names)
         self._loc_vr, self._loc_buf = self._buffers(fmu.locals)
@@ -148,10 +156,6 @@ class FmuComponent:
             logger.warning("FMU %s: %s returned Warning at t = %.9g s", self.name, function, self.t)
         return res
 
-    def _check(self, function: str, res: int) -> None:
-        if res == 1:
-            logger.warning("FMU %s: %s returned Warning at t = %.9g s", self.name, function, self.t)
-
     def initialize(self, t0: float = 0.0, values: Mapping[str, float] | None = None) -> None:
         """Enter initialization mode at ``t0``, set ``values`` (parameters, start values, inputs), leave it."""
         self.t = float(t0)
@@ -177,10 +181,20 @@ class FmuComponent:
         self._raw(self._get_fn, vr, buf)
         return np.array(buf[:])
 
-    def _raw(self, fn, vr, buf) -> None:
+    def _invoke(self, named, *args) -> None:
+        name, fn = named
+        try:
+            res = fn(*args)
+        except FMICallException as exc:
+            raise self._fail(exc.function, exc.status) from None
+        if res > 1:
+            raise self._fail(name, res)
+        if res == 1:
+            logger.warning("FMU %s: %s returned Warning at t = %.9g s", self.name, name, self.t)
+
+    def _raw(self, named, vr, buf) -> None:
         n = len(vr)
-        args = (self.handle, vr, n, buf) if self.fmu.version == 2 else (self.handle, vr, n, buf, n)
-        self._check(fn.__name__, self._call(fn.__name__, fn, *args))
+        self._invoke(named, *((self.handle, vr, n, buf) if self.fmu.version == 2 else (self.handle, vr, n, buf, n)))
 
     def set_inputs(self, values) -> None:
         """Set the inputs (in ``input_names`` order)."""
@@ -203,10 +217,9 @@ class FmuComponent:
         """doStep from the communication point ``t`` over ``h``."""
         self.t = t
         if self.fmu.version == 2:
-            fn, args = self._step_fn, (self.handle, t, h, fmi2True)
+            self._invoke(self._step_fn, self.handle, t, h, fmi2True)
         else:
-            fn, args = self._step_fn, (self.handle, t, h, True, *(ctypes.byref(f) for f in self._flags))
-        self._check(fn.__name__, self._call(fn.__name__, fn, *args))
+            self._invoke(self._step_fn, self.handle, t, h, True, *(ctypes.byref(f) for f in self._flags))
         self.t = t + h
 
     def close(self) -> None:
@@ -236,6 +249,7 @@ class LawComponent:
         self.output_names = tuple(controller.command_names)
         self._advance = kernel(controller)
         self.needs_inputs = True  # no output before the first measurement
+        self.feedthrough = True
         self.t, self.y, self.xc, self._cache = 0.0, None, None, None
 
     def initialize(self, t0: float = 0.0, values=None) -> None:
@@ -283,6 +297,7 @@ class PlantComponent:
         self.plant, self.name = plant, name
         self.input_names, self.output_names = tuple(plant.input_names), tuple(plant.output_names)
         self.state_names = tuple(plant.state_names)
+        self.feedthrough = False
         self._integrate = integration_method(method)
         self.q = None
         self.u = np.zeros((1, len(self.input_names)))
@@ -319,6 +334,7 @@ class NoiseComponent:
         self.name, self.input_names, self.output_names = name, tuple(names), tuple(names)
         self.sigma = noise_sigma(sigma, len(self.input_names))
         self._entropy = noise_entropy(seed)
+        self.feedthrough = True
         self.dt = float(dt)
         self.t, self.y = 0.0, np.zeros(len(self.input_names))
 

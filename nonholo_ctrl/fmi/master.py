@@ -69,10 +69,12 @@ def n_steps(t_final: float, dt: float, max_steps: int = MAX_STEPS) -> int:
 
 
 class System:
-    """Components (each with ``name``, ``input_names``, ``output_names``, ``initialize``, ``set_inputs``,
-    ``outputs``, ``do_step``, ``close``) and ``connections`` {"dest.input": "source.output"}, stepped with the
-    rules of this module. ``periods`` {name: steps} makes a component slower than the base step (default 1).
-    Every input must be connected; the components are closed by :meth:`close` (or the context manager)."""
+    """Components and ``connections`` {"dest.input": "source.output"}, stepped with the rules of this module.
+
+    A component has ``name``, ``input_names``, ``output_names``, ``initialize``, ``set_inputs``, ``outputs``,
+    ``do_step``, ``close`` and ``feedthrough`` (whether its outputs depend on its inputs; default True).
+    ``periods`` {name: steps} makes a component slower than the base step (default 1). Every input must be
+    connected; the components are closed by :meth:`close` (or the context manager)."""
 
     def __init__(self, components: Sequence, connections: Mapping[str, str], periods: Mapping[str, int] | None = None):
         self.components = list(components)
@@ -109,7 +111,8 @@ class System:
     def _take(self, comp) -> None:
         if comp.input_names:
             self._set(comp, self._inputs_of(comp))
-        self.values[comp.name] = comp.outputs()
+        if getattr(comp, "feedthrough", True) or comp.name not in self.values:
+            self.values[comp.name] = comp.outputs()  # outputs without feedthrough were read after the step
 
     def initialize(self, t0: float, values: Mapping[str, Mapping[str, float]] | None = None,
                    order: str = "gauss-seidel") -> None:
