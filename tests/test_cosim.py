@@ -242,3 +242,24 @@ def test_fmpy_wrapper_path_equals_fast_path(fmus):
             cosimulate(_NanAfter(law, 0.5), b, q0, 1.0, dt)
     np.testing.assert_array_equal(fast.states, slow.states)
     np.testing.assert_array_equal(fast.inputs, slow.inputs)
+
+
+def test_status_warning_is_logged_and_error_raised(fmus, caplog):
+    """A Warning status is logged with the instance, the function and the time, and the run goes on; an Error
+    status raises (the FMI function stubbed to return the status)."""
+    with Fmu(fmus["unicycle", 2]) as fmu:
+        comp = fmu.instantiate("cart")
+        try:
+            comp.initialize(0.0, {"x_start": 1.0})
+            name, step = comp._step_fn
+            comp._step_fn = (name, lambda *args: step(*args) or 1)
+            with caplog.at_level(logging.WARNING, logger="nonholo_ctrl.fmi.components"):
+                comp.do_step(0.0, 0.005)
+            assert "FMU cart: fmi2DoStep returned Warning at t = 0 s" in caplog.text
+            assert comp.t == 0.005 and comp.outputs()[0] == 1.0
+            comp._step_fn = (name, lambda *args: 3)
+            with pytest.raises(RuntimeError, match=r"FMU 'cart' \(unicycle-fmi2.fmu\): fmi2DoStep returned Error at "
+                                                   r"t = 0.005 s: no message logged"):
+                comp.do_step(0.005, 0.005)
+        finally:
+            comp.close()

@@ -59,3 +59,17 @@ def test_fmu_block_outputs_repeatable_and_never_advance(fmus):
     x2 = plant.dynamics(DT, x1, u)
     np.testing.assert_array_equal(plant.output(0.0, Q0, [0.0, 0.0]), y0)  # back to an earlier state
     np.testing.assert_allclose(x2, cart.step(DT, cart.step(0.0, Q0, u, DT), u, DT), rtol=0, atol=1e-13)
+
+
+def test_fmu_block_frees_its_instance(fmus):
+    """Dropping the block frees the FMU instance and removes its unzip directory."""
+    import gc
+    import os
+
+    plant = blocks.fmu(fmus["unicycle", 2], name="unicycle")
+    live = plant.updfcn.__closure__
+    folder = next(c.cell_contents for c in live if hasattr(c.cell_contents, "file")).file.unzip_dir
+    assert os.path.isdir(folder)
+    del plant, live
+    gc.collect()
+    assert not os.path.exists(folder)

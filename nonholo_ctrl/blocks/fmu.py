@@ -108,15 +108,24 @@ class _FmuBlockState:
 
     def close(self) -> None:
         """Free the saved states and the instance, remove the unzip directory."""
-        inst = getattr(self, "inst", None)
-        if inst is not None and inst.slave is not None:
-            for state in getattr(self, "saved", {}).values():
-                try:
-                    self._free(state)
-                except RuntimeError:
-                    pass
-            inst.close()
-        self.file.close()
+        if getattr(self, "inst", None) is not None:
+            _release(self.inst, self.file, getattr(self, "saved", {}))
+        else:
+            self.file.close()
+
+
+def _release(inst, file, saved) -> None:
+    """Free the saved FMU states and the instance, remove the unzip directory (never raises)."""
+    if inst.slave is not None:
+        free = inst.slave.freeFMUstate if file.version == 2 else inst.slave.freeFMUState
+        for state in saved.values():
+            try:
+                inst._call("freeFMUstate", free, state)
+            except RuntimeError:
+                pass
+        saved.clear()
+        inst.close()
+    file.close()
 
 
 def fmu(path, dt: float | None = None, *, name: str | None = None, start: Mapping[str, float] | None = None,
@@ -127,7 +136,8 @@ def fmu(path, dt: float | None = None, *, name: str | None = None, start: Mappin
     Inputs and outputs are the FMU's variables (``connections`` renames them, FMU name -> signal name); states
     are the FMU's outputs (``block.x0``: their values after ``start`` was applied in initialization mode); the
     FMU's tunable parameters are block parameters ``"<name>.<variable>"`` (e.g. ``"cart.wheel_gains[0]"``).
-    The instance is freed (and its directory removed) when the block is garbage collected.
+    The instance is freed (and its directory removed) when the block (and every copy python-control made of it)
+    is garbage collected.
     """
     from nonholo_ctrl.fmi.components import Fmu
 
@@ -159,5 +169,6 @@ def fmu(path, dt: float | None = None, *, name: str | None = None, start: Mappin
                       states=[f"{n}" for n in inst.output_names], name=label, dt=dt,
                       params={f"{label}.{p}": v for p, v in live.params.items()})
     system.x0 = live.x0.copy()
-    weakref.finalize(system, live.close)
+    # freed when the last system sharing these functions (python-control may copy a block) is gone
+    weakref.finalize(live, _release, live.inst, live.file, live.saved)
     return system

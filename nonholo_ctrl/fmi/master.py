@@ -215,8 +215,9 @@ def cosimulate(controller, plant, q0, t_final: float, dt: float, *, controller_p
 
     ``controller`` and ``plant`` are each a Python law / plant or an FMU (a path or an :class:`Fmu`), any mix.
     Signals connect by name (the registry's names); ``connections`` renames a third-party FMU's variables to
-    them ({"pos_x": "x", "yaw": "theta", ...}). An FMU plant's initial state is set on its parameters
-    ``<state>_start`` (in value-reference order); a Python plant is integrated by ``method``. The controller is
+    them ({"pos_x": "x", "yaw": "theta", ...}; for FMUs given as paths, an :class:`Fmu` carries its own). An
+    FMU plant's initial state is set on its parameters ``<state>_start`` (in value-reference order); a Python
+    plant is integrated by ``method``. The controller is
     sampled every ``controller_period`` (a multiple of dt, default dt) and its output held; ``order`` is
     "gauss-seidel" or "jacobi" (see the module docstring); ``noise`` (standard deviations) and ``seed`` add the
     measurement noise of ``simulate``. ``states`` are the plant's outputs at every point (an FMU plant's hidden
