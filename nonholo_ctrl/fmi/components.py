@@ -129,6 +129,16 @@ class FmuComponent:
         self._in_vr, self._in_buf = self._buffers(self.input_names)
         self._out_vr, self._out_buf = self._buffers(self.output_names)
         self._loc_vr, self._loc_buf = self._buffers(fmu.locals)
+        # argument tuples built once: the per-step calls reuse them (and the buffers in them)
+        self._in_args = self._args(self._in_vr, self._in_buf)
+        self._out_args = self._args(self._out_vr, self._out_buf)
+        self._loc_args = self._args(self._loc_vr, self._loc_buf)
+        self._out_view = np.ctypeslib.as_array(self._out_buf) if self._out_buf._length_ else np.zeros(0)
+        self._step_tail = (fmi2True,) if fmu.version == 2 else (True, *(ctypes.byref(f) for f in self._flags))
+
+    def _args(self, vr, buf) -> tuple:
+        n = len(vr)
+        return (self.handle, vr, n, buf) if self.fmu.version == 2 else (self.handle, vr, n, buf, n)
 
     def _buffers(self, names) -> tuple:
         n = len(names)
@@ -193,33 +203,29 @@ class FmuComponent:
             logger.warning("FMU %s: %s returned Warning at t = %.9g s", self.name, name, self.t)
 
     def _raw(self, named, vr, buf) -> None:
-        n = len(vr)
-        self._invoke(named, *((self.handle, vr, n, buf) if self.fmu.version == 2 else (self.handle, vr, n, buf, n)))
+        self._invoke(named, *self._args(vr, buf))
 
     def set_inputs(self, values) -> None:
         """Set the inputs (in ``input_names`` order)."""
         if self._in_buf._length_:
             self._in_buf[:] = [float(v) for v in values]
-            self._raw(self._set_fn, self._in_vr, self._in_buf)
+            self._invoke(self._set_fn, *self._in_args)
 
     def outputs(self) -> np.ndarray:
         """The outputs (in ``output_names`` order) at the current communication point."""
-        self._raw(self._get_fn, self._out_vr, self._out_buf)
-        return np.array(self._out_buf[:])
+        self._invoke(self._get_fn, *self._out_args)
+        return self._out_view.copy()
 
     def controller_state(self) -> np.ndarray:
         """The discrete local variables (a law FMU's controller state)."""
         if self._loc_buf._length_:
-            self._raw(self._get_fn, self._loc_vr, self._loc_buf)
+            self._invoke(self._get_fn, *self._loc_args)
         return np.array(self._loc_buf[:])
 
     def do_step(self, t: float, h: float) -> None:
         """doStep from the communication point ``t`` over ``h``."""
         self.t = t
-        if self.fmu.version == 2:
-            self._invoke(self._step_fn, self.handle, t, h, fmi2True)
-        else:
-            self._invoke(self._step_fn, self.handle, t, h, True, *(ctypes.byref(f) for f in self._flags))
+        self._invoke(self._step_fn, self.handle, t, h, *self._step_tail)
         self.t = t + h
 
     def close(self) -> None:

@@ -99,10 +99,21 @@ class System:
             if missing:
                 raise ValueError(f"inputs {missing} of {c.name!r} are not connected")
         self.periods = {c.name: int((periods or {}).get(c.name, 1)) for c in self.components}
+        self._gather: dict[str, list[tuple[str, np.ndarray]]] = {}
+        for name, srcs in self.sources.items():
+            groups = {s for s, _ in srcs}
+            self._gather[name] = ([(srcs[0][0], np.array([k for _, k in srcs]))] if len(groups) == 1 else
+                                  [(s, np.array([k for t, k in srcs if t == s])) for s in groups])
         self.values: dict[str, np.ndarray] = {}
 
     def _inputs_of(self, comp) -> np.ndarray:
-        return np.array([self.values[s][k] for s, k in self.sources.get(comp.name, [])], dtype=float)
+        gather = self._gather.get(comp.name)
+        if gather is None:
+            return np.zeros(0)
+        if len(gather) == 1:  # every input from one component: one fancy index
+            src, idx = gather[0]
+            return self.values[src][idx]
+        return np.array([self.values[s][k] for s, k in self.sources[comp.name]], dtype=float)
 
     def _set(self, comp, u: np.ndarray) -> None:
         comp.set_inputs(u)
