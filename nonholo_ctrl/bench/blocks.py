@@ -6,7 +6,6 @@ figures are ratios measured in the same run, best of ``repeats``.
 
 from __future__ import annotations
 
-import time
 from collections.abc import Callable
 from pathlib import Path
 
@@ -14,21 +13,13 @@ import control as ct
 import numpy as np
 
 from nonholo_ctrl import blocks
+from nonholo_ctrl.bench.timing import best_time
 from nonholo_ctrl.laws.circle import CircleStabilizer
 from nonholo_ctrl.models.unicycle import Unicycle
 from nonholo_ctrl.simulate import simulate
 
 DT = 0.005
 START = (-0.05, 1.0, np.pi / 2)
-
-
-def _best(fn: Callable[[], object], repeats: int) -> float:
-    best = float("inf")
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        fn()
-        best = min(best, time.perf_counter() - t0)
-    return best
 
 
 def measure(t_final: float = 5.0, batch: int = 1000, repeats: int = 3) -> dict[str, float]:
@@ -40,11 +31,11 @@ def measure(t_final: float = 5.0, batch: int = 1000, repeats: int = 3) -> dict[s
     q0 = np.random.default_rng(0).uniform([-1, -1, -np.pi], [1, 1, np.pi], size=(batch, 3))
     law, cart = CircleStabilizer(terminal_tolerance=0.0), Unicycle()
     return {
-        "control.input_output_response, 1 run": _best(
+        "control.input_output_response, 1 run": best_time(
             lambda: ct.input_output_response(loop, timepts, 0.0, initial_state=START), repeats) / steps,
-        "nonholo_ctrl.simulate, 1 run": _best(lambda: simulate(cart, law, START, t_final, DT), repeats) / steps,
+        "nonholo_ctrl.simulate, 1 run": best_time(lambda: simulate(cart, law, START, t_final, DT), repeats) / steps,
         f"nonholo_ctrl.simulate, batch of {batch}":
-            _best(lambda: simulate(cart, law, q0, t_final, DT), repeats) / steps,
+            best_time(lambda: simulate(cart, law, q0, t_final, DT), repeats) / steps,
     }
 
 

@@ -10,10 +10,10 @@ functions, buffers reused); ``cosimulate`` of the same FMUs with instances calli
 from __future__ import annotations
 
 import tempfile
-import time
 from collections.abc import Callable
 from pathlib import Path
 
+from nonholo_ctrl.bench.timing import best_time
 from nonholo_ctrl.fmi.components import Fmu
 from nonholo_ctrl.fmi.exporter import export
 from nonholo_ctrl.fmi.master import cosimulate
@@ -23,15 +23,6 @@ from nonholo_ctrl.simulate import simulate
 
 DT = 0.005
 Q0 = (-0.05, 1.0, 1.5707963267948966)  # the thesis start
-
-
-def _best(fn: Callable[[], object], repeats: int) -> float:
-    best = float("inf")
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        fn()
-        best = min(best, time.perf_counter() - t0)
-    return best
 
 
 def _bare_loop(law: Fmu, cart: Fmu, steps: int) -> Callable[[], None]:
@@ -92,12 +83,12 @@ def measure(steps: int = 20_000, repeats: int = 3) -> dict[str, float]:
         with Fmu(law_path, fast=False) as lw, Fmu(cart_path, fast=False) as cw, \
                 Fmu(law_path) as lf, Fmu(cart_path) as cf:
             seconds = {
-                "simulate (Python law and plant)": _best(lambda: simulate(cart, law, Q0, t_final, DT), repeats),
-                "FMU <-> FMU loop, fmpy's getReal/setReal/doStep": _best(_fmpy_loop(lw, cw, steps), repeats),
-                "FMU <-> FMU loop, fast path (ctypes, reused buffers)": _best(_bare_loop(lf, cf, steps), repeats),
-                "cosimulate FMU <-> FMU, fmpy's wrapper functions": _best(
+                "simulate (Python law and plant)": best_time(lambda: simulate(cart, law, Q0, t_final, DT), repeats),
+                "FMU <-> FMU loop, fmpy's getReal/setReal/doStep": best_time(_fmpy_loop(lw, cw, steps), repeats),
+                "FMU <-> FMU loop, fast path (ctypes, reused buffers)": best_time(_bare_loop(lf, cf, steps), repeats),
+                "cosimulate FMU <-> FMU, fmpy's wrapper functions": best_time(
                     lambda: cosimulate(lw, cw, Q0, t_final, DT), repeats),
-                "cosimulate FMU <-> FMU, fast path (default)": _best(
+                "cosimulate FMU <-> FMU, fast path (default)": best_time(
                     lambda: cosimulate(lf, cf, Q0, t_final, DT), repeats),
             }
     return {label: steps / sec for label, sec in seconds.items()}

@@ -9,26 +9,17 @@ from __future__ import annotations
 
 import ctypes
 import tempfile
-import time
 from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
 
+from nonholo_ctrl.bench.timing import best_time
 from nonholo_ctrl.fmi.exporter import export
 from nonholo_ctrl.fmi.host import FmuInstance
 from nonholo_ctrl.laws.circle import CircleStabilizer
 
 DT = 0.005
-
-
-def _best(fn: Callable[[], object], repeats: int) -> float:
-    best = float("inf")
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        fn()
-        best = min(best, time.perf_counter() - t0)
-    return best
 
 
 def measure(calls: int = 20_000, batch: int = 10_000, repeats: int = 3) -> dict[str, float]:
@@ -57,7 +48,7 @@ def measure(calls: int = 20_000, batch: int = 10_000, repeats: int = 3) -> dict[
                 i += 1
             state["i"] = i
 
-        fmu_cost = _best(fmu_calls, repeats) / calls
+        fmu_cost = best_time(fmu_calls, repeats) / calls
         inst.free()
     one = np.array([0.3, -0.4, 0.5])
     xc1 = law.initial_state(one)
@@ -71,8 +62,8 @@ def measure(calls: int = 20_000, batch: int = 10_000, repeats: int = 3) -> dict[
     xcb = law.initial_state(qb)
     return {
         "FMU doStep via ctypes (1 state)": fmu_cost,
-        "numpy law, 1 state": _best(numpy_one, repeats) / n_one,
-        f"numpy law, batch of {batch} (per state)": _best(lambda: law.output(0.0, xcb, qb), repeats) / batch,
+        "numpy law, 1 state": best_time(numpy_one, repeats) / n_one,
+        f"numpy law, batch of {batch} (per state)": best_time(lambda: law.output(0.0, xcb, qb), repeats) / batch,
     }
 
 
