@@ -37,7 +37,10 @@ def laws() -> dict[str, object]:
     """The compared laws. "circle, speed-matched" raises the circle law's gains until its peak speed from
     (0, 1, 0) is just below the polar law's (9 m/s; gamma 3.9 gives 8.87): the polar defaults are far more
     aggressive than the thesis's gains."""
-    thesis, matched, pomet = CircleStabilizer.as_printed(), CircleStabilizer.as_printed(3.9, 15.0), PometStabilizer()
+    # the circle law without its terminal mode (its 1e-9 m deadband kept): the benchmark's 1e-3 criterion needs the
+    # exponential convergence of (3.26), which the terminal mode stops at an eighth of its tolerance
+    thesis, matched = CircleStabilizer(terminal_tolerance=0.0), CircleStabilizer(3.9, 15.0, terminal_tolerance=0.0)
+    pomet = PometStabilizer()
     flip, reflect = PolarStabilizer(reverse="flip"), PolarStabilizer(reverse="reflect")
     polar = f"polar ({flip.k_rho:g}, {flip.k_alpha:g}, {flip.k_beta:g})"
     return {
