@@ -14,7 +14,9 @@ done in the relative angles a_m = theta_{m-1} - theta_m (m = 1..n), a_{n+1} = th
 R_m = 1/cos a_m and e_j = 1/d_j: then 1/p_i = prod_{m>i} R_m, f_i = e_i T_i / p_i, 1/c_i is a monomial, and
 d T_m / d a_m = R_m^2, d R_m / d a_m = R_m T_m, d/d theta_j = d/d a_{j+1} - d/d a_j, so every xi_i and tau_i is a
 polynomial with integer coefficients in (T, R, e) (sympy's sparse polynomial ring). The polynomials are compiled
-to vectorised numpy with ``lambdify`` (in chunks of terms, so large n compile too) and cached (:func:`derivation`).
+to straight-line programs (:mod:`nonholo_ctrl.straight_line`: vectorised numpy, and the same operations printed as
+C for the FMUs) and cached (:func:`derivation`, :func:`kernel`). T_m and R_m are evaluated as sin a_m / cos a_m and
+1 / cos a_m: numpy's float64 sin and cos are glibc's, its tan is not (one ulp apart on about 0.5 % of angles).
 
 The inverse is solved through the triangular structure of the Jacobian: c_i and tau_i depend on theta_{i-1..n}
 only, so each row i is solved exactly for its diagonal variable, from the bottom up:
@@ -42,30 +44,26 @@ import numpy as np
 import sympy as sp
 from sympy.polys.rings import ring
 
+from nonholo_ctrl import straight_line
 from nonholo_ctrl._validation import as_finite_array
 
-_CHUNK = 200  # terms per compiled sum (keeps the generated source shallow)
 #: Shortest and longest trailer length d_i accepted (m).
 MIN_LENGTH, MAX_LENGTH = 1e-3, 1e3
 
 
 class CompiledPolynomial:
-    """A sparse integer polynomial compiled to numpy: call with the generator values (arrays broadcast)."""
+    """A sparse integer polynomial compiled to a :class:`~nonholo_ctrl.straight_line.Program`: call with the
+    generator values (arrays broadcast)."""
 
     def __init__(self, poly, symbols: tuple):
         self.expr_terms = [
             sp.Integer(int(c)) * sp.Mul(*[s**e for s, e in zip(symbols, m, strict=True)]) for m, c in poly.terms()
         ]
-        chunks = [sp.Add(*self.expr_terms[i : i + _CHUNK]) for i in range(0, len(self.expr_terms), _CHUNK)]
         self.n_terms = len(self.expr_terms)
-        self._func = sp.lambdify(symbols, chunks or [sp.Integer(0)], modules="numpy")
+        self._func = straight_line.program([self.expr()], symbols).function()
 
     def __call__(self, *values) -> np.ndarray:
-        parts = self._func(*values)
-        out = parts[0]
-        for part in parts[1:]:
-            out = out + part
-        return np.asarray(out, dtype=float)
+        return np.asarray(self._func(*values)[0], dtype=float)
 
     def expr(self) -> sp.Expr:
         """The polynomial as a sympy expression in T, R, e."""
@@ -140,10 +138,25 @@ def derivation(n: int) -> ChainedFormDerivation:
 
 
 def _relative(q, n: int) -> tuple[list, list]:
-    """T_m = tan a_m and R_m = 1/cos a_m of the relative angles a_m of q (m = 1..n+1)."""
+    """T_m = tan a_m = sin a_m / cos a_m and R_m = 1/cos a_m of the relative angles a_m of q (m = 1..n+1)."""
     th = [q[..., 2 + i] for i in range(n + 1)] + [0.0]
     a = [th[m - 1] - th[m] for m in range(1, n + 2)]
-    return [np.tan(v) for v in a], [1.0 / np.cos(v) for v in a]
+    cos = [np.cos(v) for v in a]
+    return [np.sin(v) / c for v, c in zip(a, cos, strict=True)], [1.0 / c for c in cos]
+
+
+@lru_cache(maxsize=32)
+def kernel(n: int) -> straight_line.Program:
+    """The trailer law's kernel for n trailers as one program in (T, R, e): xi_2..xi_{n+2}, then 1/p_0, tau_1 and
+    J_22 of (5.22)-(5.23), common sub-expressions shared (:func:`chained_terms`; the trailer FMU prints it as C)."""
+    der = derivation(n)
+    exprs = [p.expr() for p in der.xi] + [der.inv_p0.expr(), der.tau[0].expr(), der.j22.expr()]
+    return straight_line.program(exprs, der.symbols)
+
+
+@lru_cache(maxsize=32)
+def _kernel_function(n: int):
+    return kernel(n).function()
 
 
 def domain_margin(q, n: int) -> np.ndarray:
@@ -241,15 +254,13 @@ def chained_terms(q, lengths: tuple) -> tuple[np.ndarray, np.ndarray, np.ndarray
     The kernel of the trailer law: xi = F(z) and the input map of (5.22)-(5.23) share the relative angles.
     """
     n = len(lengths)
-    der = derivation(n)
     T, R = _relative(q, n)
     e = [1.0 / v for v in lengths]
     shape = q.shape[:-1]
-    xi = np.stack([q[..., 0], *[np.broadcast_to(p(*T, *R, *e), shape) for p in der.xi], q[..., 1]], axis=-1)
-    p0 = 1.0 / np.broadcast_to(der.inv_p0(*T, *R, *e), shape)
-    tau1 = np.broadcast_to(der.tau[0](*T, *R, *e), shape)
-    j22 = np.broadcast_to(der.j22(*T, *R, *e), shape)
-    return xi, p0, tau1, j22
+    *mid, inv_p0, tau1, j22 = (np.broadcast_to(np.asarray(v, dtype=float), shape)
+                               for v in _kernel_function(n)(*T, *R, *e))
+    xi = np.stack([q[..., 0], *mid, q[..., 1]], axis=-1)
+    return xi, 1.0 / inv_p0, tau1, j22
 
 
 def inputs_to_chained(q, nu, lengths) -> np.ndarray:

@@ -118,11 +118,9 @@ def test_closed_loop_fmu_law_with_python_plant_equals_simulate(fmus, name, versi
         inst.step()
         q = plant.step(t, q, u[None], dt)
     states, inputs, cstates = np.array(states), np.array(inputs), np.array(cstates)
-    # simulate evaluates a single run as a batch of one; numpy's array and scalar paths round differently, and for
-    # the trailer law (powers, tan/sec polynomials, k^(j-2) divisions) that alone moves the 60 s run by 1.6e-11.
-    # The FMU evaluates one state, so it is held to 1e-12 against the Python law called on one state per sample,
-    # and to 1e-12 against simulate (1e-10 for the trailer law).
-    tol = 1e-10 if name == "trailer" else 1e-12
+    # The symbolic parts are one program for numpy and C (nonholo_ctrl.straight_line), tan is sin/cos and the
+    # root of (6.57) is glibc's pow on both sides: the FMU follows simulate's run, switching at the same samples.
+    tol = 1e-12
     np.testing.assert_allclose(states, res.states, rtol=0, atol=tol)
     np.testing.assert_allclose(inputs, res.inputs, rtol=0, atol=tol)
     np.testing.assert_allclose(cstates, res.controller_states, rtol=0, atol=tol)

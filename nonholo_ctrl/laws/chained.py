@@ -77,6 +77,15 @@ def p4_constants(f: Callable[[float], float], period: float, j: int, samples: in
     return eta, float(np.max(np.abs(cumulative - eta * t)))
 
 
+_POW = np.frompyfunc(math.pow, 2, 1)
+
+
+def libm_pow(x, y) -> np.ndarray:
+    """x**y element-wise by glibc's ``pow`` (``math.pow``), as C computes it; numpy's vectorised power differs
+    from it in the last bit on about 5 % of arguments."""
+    return np.asarray(_POW(x, y), dtype=float)
+
+
 #: |k| below this counts as k = 0: x_j / k^(j-2) would overflow (k < 1e-12 needs ||z|| < 1e-48 from (6.57)).
 K_FLOOR = 1e-12
 
@@ -146,11 +155,20 @@ class ChainedStabilizer(Law):
         return p4_constants(self.f_derivatives[0], self.period, j)[0]
 
     def switching_parameter(self, q) -> np.ndarray:
-        """k(x(t_i)) of (6.57)-(6.59): sat(-[x_1 + sgn(x_1) kappa ||z||^(1/(2(n-2)))] beta, K), sgn(0) = 1."""
+        """k(x(t_i)) of (6.57)-(6.59): sat(-[x_1 + sgn(x_1) kappa ||z||^(1/(2(n-2)))] beta, K), sgn(0) = 1.
+
+        ||z|| is summed from x_2 to x_n in order and the root is glibc's ``pow`` (:data:`libm_pow`), the
+        operations of the FMUs' C: numpy's pairwise sums and its vectorised power round differently.
+        """
         q = np.asarray(q, dtype=float)
         x1 = q[..., 0]
-        z = np.linalg.norm(q[..., 1:], ord=self.norm, axis=-1)
-        g = self.kappa * z**self.exponent
+        terms = np.abs(q[..., 1:]) if self.norm == 1 else q[..., 1:] * q[..., 1:]
+        z = terms[..., 0]
+        for j in range(1, self.n - 1):
+            z = z + terms[..., j]
+        if self.norm == 2:
+            z = np.sqrt(z)
+        g = self.kappa * libm_pow(z, self.exponent)
         return np.clip(-(x1 + np.where(x1 >= 0.0, 1.0, -1.0) * g) * self.beta, -self.K, self.K)
 
     def _check_state(self, xc: np.ndarray) -> None:
@@ -160,7 +178,9 @@ class ChainedStabilizer(Law):
     def _switched(self, t: float, xc: np.ndarray, q: np.ndarray) -> np.ndarray:
         tol = 1e-9 * max(1.0, abs(t))
         due = t >= xc[..., 1] - tol
-        k = np.where(due, self.switching_parameter(q), xc[..., 0])
+        k = np.array(xc[..., 0], dtype=float)  # (6.57) is evaluated for the members that switch only
+        if np.any(due):
+            k[due] = self.switching_parameter(q[due])
         t_next = np.where(due, (math.floor((t + tol) / self.period) + 1) * self.period, xc[..., 1])
         return np.stack([k, np.broadcast_to(t_next, k.shape)], axis=-1)
 

@@ -25,6 +25,8 @@ from functools import lru_cache
 
 import sympy as sp
 
+from nonholo_ctrl import straight_line
+
 #: Largest chained dimension n supported. The derivation time grows about 3-5x per step of n (measured, one core,
 #: cold cache: n = 6 0.2 s, 7 0.7 s, 8 2.3 s, 9 12 s, 10 35 s); n = 11 and 12 end in a RecursionError while Python
 #: compiles the generated code (after minutes), so larger n are refused at once. A car with m trailers needs n = m + 3.
@@ -51,7 +53,8 @@ class ChainedLaw:
     lam: tuple  # lam2..lamn
     s_d: tuple  # s_2^d..s_n^d, the scaled x^d of (6.14)-(6.18): x_j^d = k^(j-2) s_j^d
     gamma: tuple  # Gamma~_2..Gamma~_n, polynomials in f and lam
-    gamma_func: object  # numpy function (*f, *lam) -> list of n-1 values
+    gamma_program: straight_line.Program  # Gamma~ in (*f, *lam), the same operations as the FMUs' C
+    gamma_func: object  # the program as a function (*f, *lam) -> list of n-1 values
 
     def u2_expr(self) -> sp.Expr:
         """u2 of (6.31) as a sympy expression in the scaled states."""
@@ -90,8 +93,9 @@ def chained_law(n: int) -> ChainedLaw:
         raise AssertionError("u2 needs more derivatives of f than expected")
     gamma = tuple(sp.expand(sp.diff(u2_expr, sj)) for sj in s)
     f_used = f[: n - 1]
-    func = sp.lambdify((*f_used, *lam), list(gamma), modules="numpy", cse=True)
-    return ChainedLaw(n, f_used, s, lam, tuple(sd[i].as_expr() for i in range(2, n + 1)), gamma, func)
+    prog = straight_line.program(gamma, (*f_used, *lam))
+    return ChainedLaw(n, f_used, s, lam, tuple(sd[i].as_expr() for i in range(2, n + 1)), gamma, prog,
+                      prog.function())
 
 
 @dataclass(frozen=True)

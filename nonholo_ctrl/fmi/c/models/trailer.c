@@ -32,12 +32,13 @@ void model_start(Instance *m) {
     m->v[VR_t_next] = 0.0;
 }
 
-/* q_safe (the goal-frame q, or 0 at or below the margin guard), xi = F(q_safe), the tan/sec terms; returns
- * whether the sample lies above the guard. */
-static int chained_point(const Instance *m, double *qs, double *xi, double *T, double *R, double *e) {
+/* q_safe (the goal-frame q, or 0 at or below the margin guard), xi = F(q_safe) and map = (1/p_0, tau_1, J_22)
+ * from the generated kernel; tan a = sin a / cos a as in chained_form._relative. Returns whether the sample lies
+ * above the guard. */
+static int chained_point(const Instance *m, double *xi, double *map) {
     const double *v = m->v, *q = v + VR_x;
     double gth = v[VR_goal_theta], c = cos(gth), s = sin(gth), dx = q[0] - v[VR_goal_x], dy = q[1] - v[VR_goal_y];
-    double th[TRAILER_N + 2], margin, mid[TRAILER_N + 1];
+    double qs[NQ], th[TRAILER_N + 2], margin, T[TRAILER_N + 1], R[TRAILER_N + 1], e[TRAILER_N], out[TRAILER_N + 4];
     int i, inside;
     qs[0] = c * dx + s * dy;
     qs[1] = -s * dx + c * dy;
@@ -50,15 +51,16 @@ static int chained_point(const Instance *m, double *qs, double *xi, double *T, d
     for (i = 0; i <= TRAILER_N; i++) th[i] = qs[2 + i];
     th[TRAILER_N + 1] = 0.0;
     for (i = 0; i <= TRAILER_N; i++) {
-        double a = th[i] - th[i + 1];
-        T[i] = tan(a);
-        R[i] = 1.0 / cos(a);
+        double a = th[i] - th[i + 1], ca = cos(a);
+        T[i] = sin(a) / ca;
+        R[i] = 1.0 / ca;
     }
     for (i = 0; i < TRAILER_N; i++) e[i] = 1.0 / v[VR_lengths_1 + (unsigned int)i];
-    trailer_xi(T, R, e, mid);
+    trailer_terms(T, R, e, out);
     xi[0] = qs[0];
-    for (i = 0; i <= TRAILER_N; i++) xi[1 + i] = mid[i];
+    for (i = 0; i <= TRAILER_N; i++) xi[1 + i] = out[i];
     xi[NQ - 1] = qs[1];
+    for (i = 0; i < 3; i++) map[i] = out[TRAILER_N + 1 + i];
     return inside;
 }
 
@@ -69,10 +71,9 @@ static double clip(double value, double bound) { return fmin(fmax(value, -bound)
 
 Status model_outputs(Instance *m) {
     NhChained c = gains(m);
-    double qs[NQ], xi[NQ], T[TRAILER_N + 1], R[TRAILER_N + 1], e[TRAILER_N], u[2], map[3], v0, omega, scale;
-    int inside = chained_point(m, qs, xi, T, R, e);
+    double xi[NQ], u[2], map[3], v0, omega, scale; /* map: 1/p_0, tau_1, J_22 */
+    int inside = chained_point(m, xi, map);
     nh_chained_output(&c, cs_time(m), m->v + VR_k, xi, u);
-    trailer_input_map(T, R, e, map); /* 1/p_0, tau_1, J_22 */
     v0 = u[0] / (1.0 / map[0]);
     omega = (u[1] - map[1] * u[0]) / map[2];
     scale = fmin(shrink(v0, m->v[VR_max_speed]), shrink(omega, m->v[VR_max_turn_rate]));
@@ -83,9 +84,9 @@ Status model_outputs(Instance *m) {
 
 Status model_step(Instance *m, double t, double h) {
     NhChained c = gains(m);
-    double qs[NQ], xi[NQ], T[TRAILER_N + 1], R[TRAILER_N + 1], e[TRAILER_N], next[2];
+    double xi[NQ], map[3], next[2];
     (void)h;
-    chained_point(m, qs, xi, T, R, e);
+    chained_point(m, xi, map);
     nh_chained_switch(&c, t, m->v + VR_k, xi, next);
     m->v[VR_k] = next[0];
     m->v[VR_t_next] = next[1];

@@ -1,0 +1,149 @@
+"""One program for a list of sympy expressions, evaluated by numpy and printed as C with the same operations.
+
+The laws' symbolic parts (the chained law's Gamma~ of (6.33), the trailer chained form of Theorem 5.1) are
+polynomials. :func:`program` eliminates their common sub-expressions once (``sympy.cse``) and prints every
+assignment with sympy's C99 code printer, restricted so that each line is also valid Python: integer powers are
+written as products (x**3 as x*x*x), integers as exact float literals, and no library function appears. Python
+(:meth:`Program.function`, vectorised over numpy arrays) and the FMUs (:meth:`Program.c_function`) then evaluate the
+identical sequence of IEEE-754 additions, multiplications and divisions, so they agree to the last bit; ``lambdify``
+and ``pow`` do not (numpy's ``x**3`` on arrays and glibc's ``pow`` differ in the last bit on some inputs, and the
+trailer law's switching amplified such bits to 1.6e-11 m over the 60 s parking run of the FMU tests).
+
+Sums longer than :data:`CHUNK` terms are accumulated in partial sums, which keeps every line within the nesting
+depth CPython's compiler accepts.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+
+import sympy as sp
+from sympy.printing.c import C99CodePrinter
+
+#: Terms per partial sum (CPython's compiler refuses flat sums of about 3,000 terms).
+CHUNK = 200
+#: Largest power written out as a product.
+MAX_POWER = 64
+_EXACT_INT = 2**53
+
+
+class _Printer(C99CodePrinter):
+    """sympy's C99 printer restricted to + - * / on doubles, so its output is C and Python at once."""
+
+    def _print_Pow(self, expr):
+        base, exp = expr.as_base_exp()
+        b = self.parenthesize(base, 100)  # a product's factor: symbols and parenthesised sub-expressions
+        return "(" + "*".join([b] * int(exp)) + ")"
+
+    def _print_Integer(self, expr):
+        if abs(int(expr)) >= _EXACT_INT:
+            raise ValueError(f"the integer {expr} has no exact double")
+        return f"{int(expr)}.0"
+
+    def _print_Rational(self, expr):
+        return f"({self._print(sp.Integer(expr.p))}/{self._print(sp.Integer(expr.q))})"
+
+
+
+def _check_polynomial(expr: sp.Expr) -> None:
+    """ValueError unless expr is built of symbols, integers, rationals, +, * and positive integer powers."""
+    for node in sp.preorder_traversal(expr):
+        if isinstance(node, sp.Pow):
+            if not (node.exp.is_Integer and 0 < int(node.exp) <= MAX_POWER):
+                raise ValueError(f"only integer powers 1..{MAX_POWER} are printed (as products), got {node}")
+        elif not isinstance(node, sp.Add | sp.Mul | sp.Symbol | sp.Integer | sp.Rational):
+            raise ValueError(f"a program holds polynomials only (+, *, integer powers), got {node}")
+
+
+@dataclass(frozen=True)
+class Program:
+    """Straight-line code: ``assignments`` (name, code) in order, then the ``outputs`` (code), in ``args``;
+    ``unused`` are the arguments no line reads."""
+
+    args: tuple[str, ...]
+    assignments: tuple[tuple[str, str], ...]
+    outputs: tuple[str, ...]
+    unused: tuple[str, ...] = ()
+
+    def python_source(self, name: str = "program") -> str:
+        """A Python function ``name(*args)`` returning the list of outputs."""
+        lines = [f"def {name}({', '.join(self.args)}):"]
+        lines += [f"    {target} = {code}" for target, code in self.assignments]
+        lines.append(f"    return [{', '.join(self.outputs)}]")
+        return "\n".join(lines) + "\n"
+
+    def function(self) -> Callable[..., list]:
+        """The program as a Python function of the argument values (numpy arrays broadcast, floats work)."""
+        namespace: dict = {}
+        exec(compile(self.python_source(), "<nonholo_ctrl.straight_line>", "exec"), namespace)
+        return namespace["program"]
+
+    def c_function(self, name: str, arrays: dict[str, int], out: str) -> str:
+        """A static C function ``name(const double *a, ..., double *out)``: ``arrays`` maps each array argument
+        to how many of ``args`` it holds, in order."""
+        if sum(arrays.values()) != len(self.args):
+            raise ValueError(f"the arrays hold {sum(arrays.values())} values, the program takes {len(self.args)}")
+        params = ", ".join(f"const double *{a}" for a in arrays)
+        lines = [f"static void {name}({params}, double *{out}) {{"]
+        names = iter(self.args)
+        for arr, size in arrays.items():
+            for i in range(size):
+                lines.append(f"    const double {next(names)} = {arr}[{i}];")
+        lines += [f"    const double {target} = {code};" for target, code in self.assignments]
+        lines += [f"    {out}[{i}] = {code};" for i, code in enumerate(self.outputs)]
+        lines += [f"    (void){a};" for a in self.unused]
+        lines.append("}")
+        return "\n".join(lines)
+
+
+def _sum_lines(printer: _Printer, expr: sp.Expr, fresh: Callable[[], str]) -> tuple[list, str]:
+    """Code for expr, with a sum of more than CHUNK terms split into partial sums: (assignments, final code)."""
+    if not (expr.is_Add and len(expr.args) > CHUNK):
+        return [], printer.doprint(expr)
+    terms = printer._as_ordered_terms(expr, order=None)
+    lines, acc = [], None
+    for i in range(0, len(terms), CHUNK):
+        part = printer.doprint(sp.Add(*terms[i: i + CHUNK], evaluate=False))
+        code = part if acc is None else f"{acc} + ({part})"
+        acc = fresh()
+        lines.append((acc, code))
+    return lines[:-1], lines[-1][1]
+
+
+def program(exprs: Sequence[sp.Expr], args: Sequence[sp.Symbol], cse: bool = True) -> Program:
+    """The straight-line program computing ``exprs`` from ``args`` (common sub-expressions eliminated if ``cse``).
+
+    The expressions must be polynomials with integer or rational coefficients and powers up to
+    :data:`MAX_POWER` (ValueError otherwise).
+    """
+    names = [str(a) for a in args]
+    if len(set(names)) != len(names):
+        raise ValueError(f"argument names must be distinct, got {names}")
+    taken = set(names)
+    counter = iter(range(10**9))
+
+    def fresh() -> str:
+        while True:
+            name = f"_t{next(counter)}"
+            if name not in taken:
+                return name
+
+    exprs = [sp.sympify(e) for e in exprs]
+    for e in exprs:
+        _check_polynomial(e)
+    symbols = sp.numbered_symbols("_c")
+    subs, reduced = sp.cse(list(exprs), symbols=symbols) if cse else ([], list(exprs))
+    printer = _Printer()
+    assignments: list[tuple[str, str]] = []
+    for sym, expr in subs:
+        head, code = _sum_lines(printer, expr, fresh)
+        assignments += head + [(str(sym), code)]
+    outputs = []
+    for expr in reduced:
+        head, code = _sum_lines(printer, sp.sympify(expr), fresh)
+        assignments += head
+        outputs.append(code)
+    used = set().union(*(sp.sympify(e).free_symbols for e in [*reduced, *(e for _, e in subs)]))
+    unused = tuple(str(a) for a in args if a not in used)
+    return Program(tuple(names), tuple(assignments), tuple(outputs), unused)
