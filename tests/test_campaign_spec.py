@@ -195,3 +195,16 @@ def test_progress_bar_counts_resumed_tasks_and_ends_with_a_newline():
     assert "6/10 tasks (4 already written)  ETA 0 s" in text  # 4 left at (almost) no time per task
     assert "[##########] 10/10 tasks (4 already written)  done in" in text and text.endswith("\n")
     assert text.count("\n") == 1
+
+
+def test_progress_bar_writes_to_the_stderr_current_when_it_is_made(monkeypatch):
+    """The default stream is sys.stderr at construction (pytest's capture, a redirect), not at import."""
+    import io
+    import sys
+
+    from nonholo_ctrl.campaign.cli import ProgressBar
+
+    out = io.StringIO()
+    monkeypatch.setattr(sys, "stderr", out)
+    ProgressBar(width=4)(2, 4)
+    assert "[##..] 2/4 tasks" in out.getvalue()

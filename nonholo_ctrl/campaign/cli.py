@@ -11,10 +11,11 @@ from typing import TextIO
 
 
 class ProgressBar:
-    """A one-line text progress bar (tasks done / total, rate, ETA) on a stream, redrawn in place."""
+    """A one-line text progress bar (tasks done / total, rate, ETA) on a stream (default: ``sys.stderr`` as it is
+    when the bar is made, not when this module was imported), redrawn in place."""
 
-    def __init__(self, stream: TextIO = sys.stderr, width: int = 30) -> None:
-        self.stream, self.width = stream, width
+    def __init__(self, stream: TextIO | None = None, width: int = 30) -> None:
+        self.stream, self.width = sys.stderr if stream is None else stream, width
         self.start: float | None = None
         self.first = 0
         self.clock: tuple[float, int] | None = None  # (time, done) at the first task finished in this run

@@ -11,30 +11,12 @@ from pathlib import Path
 import tomllib
 
 from nonholo_ctrl.campaign import components
+from nonholo_ctrl.campaign.errors import SpecError
+from nonholo_ctrl.campaign.starts import StartSpec, check_starts
 from nonholo_ctrl.models.integrators import METHODS
 
 #: Grid axes that are not law or plant parameters.
 NOISE, SEED = "noise", "seed"
-START_KINDS = ("box", "ring", "file")
-
-
-class SpecError(ValueError):
-    """A campaign specification that cannot run; the message is one line naming the bad entry."""
-
-
-@dataclass(frozen=True)
-class StartSpec:
-    """A distribution of starts: ``kind`` "box" (uniform in [low, high] per state), "ring" ((x, y) uniform in
-    the annulus radius[0] <= r <= radius[1], heading uniform in ``heading``, further angle states equal to the
-    heading, other states 0) or "file" (a .npy or .csv array of shape (n, n_states) at ``path``)."""
-
-    kind: str = "ring"
-    n: int = 100
-    low: tuple = ()
-    high: tuple = ()
-    radius: tuple = (1.0, 1.0)
-    heading: tuple = (-math.pi, math.pi)
-    path: str = ""
 
 
 @dataclass(frozen=True)
@@ -192,8 +174,6 @@ def validate(spec: CampaignSpec) -> CampaignSpec:
         if n_states is not None and model.n_states != n_states:
             raise SpecError(f"grid cell {i} {cell}: the plant's state size changes across the grid")
         n_states = model.n_states
-    from nonholo_ctrl.campaign.starts import check_starts  # the start module checks its own fields
-
     check_starts(spec.starts, n_states)
     return spec
 

@@ -2,12 +2,31 @@
 
 from __future__ import annotations
 
+import math
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
+from nonholo_ctrl.campaign.errors import SpecError
 from nonholo_ctrl.campaign.seeds import starts_rng
-from nonholo_ctrl.campaign.spec import START_KINDS, SpecError, StartSpec
+
+START_KINDS = ("box", "ring", "file")
+
+
+@dataclass(frozen=True)
+class StartSpec:
+    """A distribution of starts: ``kind`` "box" (uniform in [low, high] per state), "ring" ((x, y) uniform in
+    the annulus radius[0] <= r <= radius[1], heading uniform in ``heading``, further angle states equal to the
+    heading, other states 0) or "file" (a .npy or .csv array of shape (n, n_states) at ``path``)."""
+
+    kind: str = "ring"
+    n: int = 100
+    low: tuple = ()
+    high: tuple = ()
+    radius: tuple = (1.0, 1.0)
+    heading: tuple = (-math.pi, math.pi)
+    path: str = ""
 
 
 def _pair(value, name: str) -> tuple[float, float]:
