@@ -274,15 +274,18 @@ def test_simulate_fmu_runs_each_law_with_input_signals_at_dt(fmus, name, version
 @pytest.mark.parametrize("bad", [np.nan, np.inf, -np.inf])
 def test_non_finite_input_is_an_error_naming_the_variable(fmus, version, bad):
     """NaN/inf in an input: doStep and the output read return Error and log 'input theta is not finite'."""
+    get, step = ("fmi2GetReal", "fmi2DoStep") if version == 2 else ("fmi3GetFloat64", "fmi3DoStep")
     for action in ("get", "step"):
         inst = FmuInstance(fmus["circle", version])
         inst.set(x=0.1, y=0.2, theta=bad)
-        with pytest.raises(Exception, match="status 3"):
+        function = get if action == "get" else step
+        with pytest.raises(RuntimeError, match=f"{function} returned Error at t = 0 s: .*input theta is not finite"):
             inst.get("v") if action == "get" else inst.step()
         assert any("input theta is not finite" in m for m in inst.messages), inst.messages
+        inst.free()
     plant = FmuInstance(fmus["unicycle", version])
     plant.set(v=bad)
-    with pytest.raises(Exception, match="status 3"):
+    with pytest.raises(RuntimeError, match=f"{step} returned Error"):
         plant.step()
     assert any("input v is not finite" in m for m in plant.messages)
 
@@ -296,7 +299,7 @@ def test_non_finite_input_is_an_error_naming_the_variable(fmus, version, bad):
 def test_invalid_parameter_rejected_at_initialisation(fmus, version, name, param, value):
     """exitInitializationMode returns Error and logs 'invalid parameter <name> = <value>'."""
     inst = FmuInstance(fmus[name, version], initialize=False)
-    with pytest.raises(Exception, match="ExitInitializationMode failed"):
+    with pytest.raises(RuntimeError, match="ExitInitializationMode returned Error"):
         inst.initialize(**{param: value})
     assert any(f"invalid parameter {param} = {value:.17g}" in m for m in inst.messages), inst.messages
 
@@ -305,7 +308,7 @@ def test_invalid_parameter_rejected_at_initialisation(fmus, version, name, param
 def test_tuning_to_an_invalid_gain_at_run_time_is_rejected(fmus, version):
     """A tunable gain set to k <= 0 during stepping: set returns Error with the message."""
     inst = FmuInstance(fmus["circle", version])
-    with pytest.raises(Exception, match="status 3"):
+    with pytest.raises(RuntimeError, match="returned Error"):
         inst.set(k=-2.0)
     assert any("invalid parameter k = -2" in m for m in inst.messages)
 
@@ -335,18 +338,18 @@ def test_structural_constant_cannot_be_set(fmus, version):
     """Structural constants (polar's reverse branch, the chained n, path points) are fixed at export: setting one
     fails with a message naming it; a plant's fixed start parameters cannot be set after initialisation."""
     inst = FmuInstance(fmus["polar", version])
-    with pytest.raises(Exception, match="status 3"):
+    with pytest.raises(RuntimeError, match="returned Error"):
         inst.set(reverse_reflect=1.0)
     assert any("reverse_reflect cannot be set: it is a structural constant" in m for m in inst.messages)
     chained = FmuInstance(fmus["chained", version])
-    with pytest.raises(Exception, match="status 3"):
+    with pytest.raises(RuntimeError, match="returned Error"):
         chained.set(n=5.0)
     assert any("n cannot be set: it is a structural constant" in m for m in chained.messages)
     follower = FmuInstance(fmus["path_follower", version], initialize=False)  # not even before initialisation
-    with pytest.raises(Exception, match="status 3"):
+    with pytest.raises(RuntimeError, match="returned Error"):
         follower.set(**{"points[2,1]": 0.0})
     plant = FmuInstance(fmus["unicycle", version])
-    with pytest.raises(Exception, match="status 3"):
+    with pytest.raises(RuntimeError, match="returned Error"):
         plant.set(x_start=1.0)  # a fixed parameter: only before initialisation ends
     assert any("x_start cannot be set: it is a fixed parameter" in m for m in plant.messages)
 

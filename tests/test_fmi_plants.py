@@ -22,8 +22,6 @@ def test_plant_step_equals_python(fmus, name, version):
         q = rng.uniform(-1.5, 1.5, len(states))
         u = rng.uniform(-2, 2, 2)
         inst.fmu.reset()
-        if version == 2:
-            inst.fmu.setupExperiment(startTime=0.0)
         inst.initialize(**{f"{s}_start": v for s, v in zip(states, q, strict=True)})
         inst.set_many(inputs, u)
         assert np.array_equal(inst.get(*states), q)

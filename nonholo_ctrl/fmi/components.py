@@ -37,10 +37,12 @@ class Fmu:
     ``fast``: instances call get/set/doStep as the raw ctypes functions of the loaded library (argument types as
     fmpy declares them, buffers reused, status checked here) instead of through fmpy's Python wrappers.
     Use as a context manager or call :meth:`close` to remove the unzip directory; instances made by
-    :meth:`instantiate` must be closed first.
+    :meth:`instantiate` must be closed first. ``unzip_dir``: a directory this FMU is already unzipped in (another
+    ``Fmu``'s), shared and left in place by :meth:`close`.
     """
 
-    def __init__(self, path, connections: Mapping[str, str] | None = None, fast: bool = True):
+    def __init__(self, path, connections: Mapping[str, str] | None = None, fast: bool = True,
+                 unzip_dir: str | None = None):
         self.path = Path(path)
         self.fast = bool(fast)
         if not self.path.is_file():
@@ -71,7 +73,8 @@ class Fmu:
         # direct feedthrough unless ModelStructure declares every output independent of the inputs
         deps = [o.dependencies for o in self.md.outputs]
         self.feedthrough = bool(self.inputs) and (not deps or any(d is None or len(d) > 0 for d in deps))
-        self.unzip_dir: str | None = extract(str(self.path))
+        self._owns_unzip = unzip_dir is None
+        self.unzip_dir: str | None = extract(str(self.path)) if unzip_dir is None else str(unzip_dir)
 
     def instantiate(self, name: str) -> FmuComponent:
         """A new instance (not yet initialised) sharing this unzip directory."""
@@ -80,10 +83,10 @@ class Fmu:
         return FmuComponent(self, name)
 
     def close(self) -> None:
-        """Remove the unzip directory."""
-        if self.unzip_dir is not None:
+        """Remove the unzip directory (unless it was given)."""
+        if self.unzip_dir is not None and self._owns_unzip:
             shutil.rmtree(self.unzip_dir, ignore_errors=True)
-            self.unzip_dir = None
+        self.unzip_dir = None
 
     def __enter__(self) -> Fmu:
         return self

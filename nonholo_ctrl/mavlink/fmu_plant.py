@@ -9,14 +9,12 @@ step, or a reset of the rover's pose) the instance is started again from that st
 
 from __future__ import annotations
 
-import shutil
 from pathlib import Path
 
 import numpy as np
-from fmpy import extract, read_model_description
 
 from nonholo_ctrl._validation import as_finite_array
-from nonholo_ctrl.fmi.host import FmuInstance
+from nonholo_ctrl.fmi.components import Fmu, FmuComponent
 from nonholo_ctrl.signals import CART_COMMAND, CART_STATE
 from nonholo_ctrl.spec import names
 
@@ -37,28 +35,25 @@ class FmuPlant:
         self.path = Path(path)
         if not self.path.is_file():
             raise ValueError(f"plant FMU {str(path)!r} does not exist")
-        md = read_model_description(str(self.path))
-        by_causality: dict[str, set[str]] = {}
-        for v in md.modelVariables:
-            by_causality.setdefault(v.causality, set()).add(v.name)
-        missing = [n for n in COMMAND if n not in by_causality.get("input", set())]
-        missing += [n for n in STATE if n not in by_causality.get("output", set())]
-        missing += [f"{n}_start" for n in STATE if f"{n}_start" not in by_causality.get("parameter", set())]
-        if md.coSimulation is None or missing:
+        self._file = Fmu(self.path)
+        f = self._file
+        missing = [n for n in COMMAND if n not in f.inputs] + [n for n in STATE if n not in f.outputs]
+        missing += [f"{n}_start" for n in STATE if f"{n}_start" not in f.starts]
+        if missing or f.dt is None:
+            self._file.close()
             raise ValueError(f"{self.path.name} is not a cart plant FMU (Co-Simulation with inputs v, omega, outputs "
-                             f"x, y, theta and x_start, y_start, theta_start): missing {missing}")
-        self.dt = float(md.defaultExperiment.stepSize)
-        self._unzip: str | None = extract(str(self.path))
-        self._instance: FmuInstance | None = None
+                             f"x, y, theta, x_start, y_start, theta_start and a step size): missing "
+                             f"{missing or ['defaultExperiment stepSize']}")
+        self.dt = f.dt
+        self._instance: FmuComponent | None = None
         self._held: np.ndarray | None = None
 
     def _start(self, t: float, q: np.ndarray) -> None:
         self._free()
-        if self._unzip is None:
+        if self._file.unzip_dir is None:
             raise RuntimeError(f"{self.path.name}: the plant FMU has been closed")
-        self._instance = FmuInstance(self.path, name="rover_plant", unzip_dir=self._unzip, start_time=t,
-                                     initialize=False)
-        self._instance.initialize(**{f"{n}_start": float(v) for n, v in zip(STATE, q, strict=True)})
+        self._instance = self._file.instantiate("rover_plant")
+        self._instance.initialize(t, {f"{n}_start": float(v) for n, v in zip(STATE, q, strict=True)})
         self._held = self._instance.get(*STATE)
 
     def output(self, q) -> np.ndarray:
@@ -83,15 +78,15 @@ class FmuPlant:
             raise ValueError(f"{self.path.name} steps by {self.dt:g} s, not {dt:g} s: use --rate {1.0 / self.dt:g}")
         if self._instance is None or not np.array_equal(q, self._held):
             self._start(t, q)
-        self._instance.set(**{n: float(v) for n, v in zip(COMMAND, np.asarray(u, dtype=float), strict=True)})
-        self._instance.step(dt)
+        self._instance.set({n: float(v) for n, v in zip(COMMAND, np.asarray(u, dtype=float), strict=True)})
+        self._instance.do_step(t, dt)
         self._held = self._instance.get(*STATE)
         return self._held.copy()
 
     def _free(self) -> None:
         if self._instance is not None:
             try:
-                self._instance.free()
+                self._instance.close()
             finally:
                 self._instance = None
 
@@ -100,6 +95,4 @@ class FmuPlant:
         try:
             self._free()
         finally:
-            if self._unzip is not None:
-                shutil.rmtree(self._unzip, ignore_errors=True)
-                self._unzip = None
+            self._file.close()
