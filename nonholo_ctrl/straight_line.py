@@ -23,8 +23,9 @@ from sympy.printing.c import C99CodePrinter
 
 #: Terms per partial sum (CPython's compiler refuses flat sums of about 3,000 terms).
 CHUNK = 200
-#: Largest power written out as a product.
-MAX_POWER = 64
+#: Largest power written out as a product (the chained law for n = MAX_N = 10 holds f**73: 72 roundings there,
+#: at most 36 ulp, against 1 for pow).
+MAX_POWER = 128
 _EXACT_INT = 2**53
 
 

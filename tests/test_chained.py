@@ -241,3 +241,21 @@ def test_bad_input():
         ChainedSystem(1)
     with pytest.raises(ValueError, match="c1"):
         TeelMurrayWalsh(c1=-1.0)
+
+
+@pytest.mark.slow
+def test_largest_dimension_derives_and_its_gamma_is_exact():
+    """n = MAX_N = 10 (about 35 s): Gamma~ holds f**73, written as a product; the compiled program equals the
+    polynomials evaluated in exact rationals to 1e-13 relative, and the law runs."""
+    from nonholo_ctrl.laws.chained_symbolic import MAX_N
+
+    law = chained_law(MAX_N)
+    assert max(int(p.exp) for g in law.gamma for p in g.atoms(sp.Pow)) == 73
+    point = [0.7, -0.4, 1.3, 0.2, -0.9, 0.5, 0.1, -0.3, 0.8] + [1.0, 0.5, 2.0, 1.5, 0.75, 1.25, 3.0, 0.6, 0.9]
+    values = law.gamma_func(*point)
+    subs = dict(zip((*law.f, *law.lam), map(sp.Rational, point), strict=True))
+    exact = [float(g.subs(subs)) for g in law.gamma]
+    np.testing.assert_allclose(values, exact, rtol=1e-13, atol=0)
+    stab = ChainedStabilizer(MAX_N)
+    q = np.linspace(-0.3, 0.4, MAX_N)
+    assert np.all(np.isfinite(stab.output(1.0, stab.initial_state(q), q)))

@@ -47,7 +47,7 @@ def test_long_sums_are_split_and_compile():
     assert value == pytest.approx(exact, rel=1e-12)
 
 
-@pytest.mark.parametrize("bad", [sp.sin(x), x**-1, sp.sqrt(x), sp.Float(0.1) * x, 2**60 * x, x**65])
+@pytest.mark.parametrize("bad", [sp.sin(x), x**-1, sp.sqrt(x), sp.Float(0.1) * x, 2**60 * x, x**129])
 def test_program_refuses_what_c_and_python_would_evaluate_differently(bad):
     with pytest.raises(ValueError):
         straight_line.program([bad + y], (x, y))
