@@ -28,8 +28,8 @@ import sympy as sp
 from nonholo_ctrl import straight_line
 
 #: Largest chained dimension n supported. The derivation time grows about 3-5x per step of n (measured, one core,
-#: cold cache: n = 6 0.2 s, 7 0.7 s, 8 2.3 s, 9 12 s, 10 35 s); n = 11 and 12 end in a RecursionError while Python
-#: compiles the generated code (after minutes), so larger n are refused at once. A car with m trailers needs n = m + 3.
+#: cold cache: n = 6 0.2 s, 7 0.7 s, 8 3.9 s, 9 11 s, 10 35 s, 11 105 s), so larger n are refused at once rather than
+#: left to run for minutes. A car with m trailers needs n = m + 3.
 MAX_N = 10
 
 
@@ -38,8 +38,8 @@ def _check_n(n) -> int:
     if isinstance(n, (bool, str, bytes)) or not isinstance(n, numbers.Real) or int(n) != n or n < 3:
         raise ValueError(f"n must be an integer >= 3 (the chained dimension), got {n!r}")
     if n > MAX_N:
-        raise ValueError(f"n must be at most MAX_N = {MAX_N} (n = 10 derives in about 35 s, larger n exhaust "
-                         f"Python's recursion limit), got {n!r}")
+        raise ValueError(f"n must be at most MAX_N = {MAX_N} (n = 10 derives in about 35 s, n = 11 in about "
+                         f"105 s), got {n!r}")
     return int(n)
 
 
