@@ -148,3 +148,26 @@ def _default_plant(name, law):
     if name == "chained":
         return ChainedSystem(law.n)
     return law.plant
+
+
+@pytest.mark.parametrize("version", VERSIONS)
+def test_path_follower_fmu_bounds_the_turn_rate_as_python(fmus, version):
+    """Measurement noise (sigma = 1e-3) makes the cart reach points of the Reeds-Shepp path while the speed profile
+    still runs, where b2 ~ 1 / |q - p_I|: the FMU, fed simulate's noisy measurements, gives simulate's inputs and
+    controller states to 1e-12, with |omega| at max_turn_rate on some samples."""
+    law = python_model("path_follower")
+    spec = _spec.LAWS["path_follower"]
+    dt = EXPORTS["path_follower"]["dt"]
+    res = simulate(_default_plant("path_follower", law), law, (0.0, 0.0, 0.0), 20.0, dt, noise=1e-3, seed=0)
+    inst = FmuInstance(fmus["path_follower", version])
+    inputs, cstates = [], []
+    for y in res.measurements[:-1]:
+        inst.set_many(spec.inputs(law), y)
+        cstates.append(inst.get(*law.state_names))
+        inputs.append(inst.get(*spec.outputs(law)))
+        inst.step()
+    inst.free()
+    inputs = np.array(inputs)
+    np.testing.assert_allclose(inputs, res.inputs[: len(inputs)], rtol=0, atol=1e-12)
+    np.testing.assert_allclose(np.array(cstates), res.controller_states[: len(inputs)], rtol=0, atol=1e-12)
+    assert np.sum(np.abs(inputs[:, 1]) == law.max_turn_rate) >= 5

@@ -231,3 +231,45 @@ def test_controller_protocol_shapes_and_reference():
     assert np.all(f.update(0.0, xc, q) == xc)  # far from p1: no switch at t = 0
     at_p1 = np.broadcast_to(CORRIDOR[0], q.shape)
     assert np.all(f.update(0.0, xc, at_p1)[..., 0] == 1)
+
+
+def _reeds_shepp_follower(**gains) -> PathFollower:
+    from nonholo_ctrl.paths import reeds_shepp
+
+    path = reeds_shepp(start=(0, 0, 0), goal=(0, 1, 0), turning_radius=1.0, speed=0.5, tolerance=0.001)
+    return PathFollower.from_path(path, **gains)
+
+
+def test_turn_rate_bound_keeps_the_curvature_and_the_arrival():
+    """With measurement noise (sigma = 1e-3) on a Reeds-Shepp path with two cusps the cart reaches points while the
+    speed profile still runs: unbounded, (4.13) then commands over 100 rad/s; with the default bound |omega| <= 20
+    rad/s, omega / v equals the unbounded law's on every bounded sample, and both arrive within 0.02 m in 60 s."""
+    law, free = _reeds_shepp_follower(), _reeds_shepp_follower(max_turn_rate=1e300)
+    assert law.max_turn_rate == 20.0
+    for seed in (0, 1):
+        res = simulate(Unicycle(), law, (0, 0, 0), 60.0, 0.01, noise=1e-3, seed=seed)
+        ref = simulate(Unicycle(), free, (0, 0, 0), 60.0, 0.01, noise=1e-3, seed=seed)
+        assert np.abs(res.inputs[:, 1]).max() <= 20.0
+        assert np.abs(ref.inputs[:, 1]).max() > 100.0
+        for r in (res, ref):
+            assert np.linalg.norm(r.states[-1, :2] - law.points[-1, :2]) < 0.02
+        bounded = np.flatnonzero(np.abs(res.inputs[:, 1]) == 20.0)
+        assert len(bounded) >= 5
+        unbounded = np.array([free.output(res.time[j], res.controller_states[j], res.measurements[j])
+                              for j in bounded])
+        assert np.all(np.abs(unbounded[:, 1]) > 20.0)
+        v, w = res.inputs[bounded, 0], res.inputs[bounded, 1]
+        np.testing.assert_allclose(v * unbounded[:, 1], w * unbounded[:, 0], rtol=1e-12, atol=1e-15)  # same curvature
+
+
+def test_default_turn_rate_bound_is_inactive_in_the_thesis_runs():
+    """The chapter-4 corridor with noise and with unbalanced wheels peak at 12.9 and 13.3 rad/s (at 26.6 s and
+    50.1 s of the demo's 100 s): with the default bound (20 rad/s) their first 55 s equal the unbounded runs bit for
+    bit."""
+    from nonholo_ctrl.experiments import chapter4 as c4
+
+    for plant, noise in ((Unicycle(), 0.002), (Unicycle(wheel_gains=(1.2, 1.0)), 0.0)):
+        runs = [simulate(plant, c4.corridor_follower(**gains), c4.CORRIDOR_Q0, 55.0, c4.DT, method="euler",
+                         noise=noise, seed=4) for gains in ({}, {"max_turn_rate": 1e300})]
+        assert 12.0 < np.abs(runs[0].inputs[:, 1]).max() < 20.0
+        assert np.array_equal(runs[0].states, runs[1].states)

@@ -18,6 +18,11 @@ Refinements of the printed switching rule (docs/thesis-notes-ch4.md):
   (4.18), since (4.20) degenerates there (delta = 1, lambda = 0);
 * inside a position deadband at p_n (default 1e-9) v = 0 and only the heading is regulated, as in
   :class:`~nonholo_ctrl.laws.circle.CircleStabilizer` (theta_d is ill-conditioned at the goal, section 3.4.2);
+* |omega| is bounded by ``max_turn_rate`` (default 20 rad/s) by scaling (v, omega) with one factor, which keeps
+  the curvature: b2 of (4.13) grows like 1 / |q - p_I|, and with measurement noise the cart can reach p_I while
+  the open-loop speed profile still runs (measured on a Reeds-Shepp path with sigma = 1e-3: up to 485 rad/s, and
+  1e8 rad/s for a sample exactly at p_I); Theorem 4.1's bound pi max|v_i| / min eps_i holds only while
+  |a| >= eps_I;
 * at p_n the terminal mode of :class:`~nonholo_ctrl.laws.circle.CircleStabilizer` (``terminal_tolerance``, with
   hysteresis in distance and time) keeps measurement noise from turning the heading once the cart has arrived;
   its (terminal, t_inside) are the sixth and seventh states when the tolerance is positive.
@@ -34,6 +39,7 @@ import numpy as np
 
 from nonholo_ctrl import geometry as geo
 from nonholo_ctrl._validation import as_finite_array, non_negative, positive
+from nonholo_ctrl.laws.bounds import bound_commands
 from nonholo_ctrl.laws.circle import DEADBAND, EXIT_TIME, TERMINAL, TERMINAL_STATE, heading_only, terminal_mode
 from nonholo_ctrl.laws.path_validation import arc_lengths, check_hold_time, path_parts, validate_sequence
 from nonholo_ctrl.protocol import Law
@@ -56,6 +62,9 @@ PARAMS = param_table(
     DEADBAND,
     TERMINAL,
     EXIT_TIME,
+    P("max_turn_rate", 20.0, "rad/s", "bound on |omega|: (v, omega) is scaled down by one factor, which keeps the "
+      "curvature (the circle (4.5) followed). b2 of (4.13) grows like 1 / |q - p_I| near the point of attraction, "
+      "so a cart that reaches p_I while the speed profile still runs was commanded up to 1e8 rad/s", bounds=(0, None)),
 )
 D = Defaults(PARAMS)
 #: The controller state xc.
@@ -78,7 +87,9 @@ class PathFollower(Law):
 
     ``gamma``, ``k``: gains of (4.10)-(4.13); ``lam``: lambda of (4.18); ``hold_time``: T of (4.17);
     ``dwell``: stand-still times at zero-speed points (n - 1 entries, or None); ``deadband``: position deadband
-    at p_n. The sequence is checked by :func:`validate_sequence`; nothing is modified silently.
+    at p_n; ``max_turn_rate``: bound on |omega| (default 20 rad/s), met by scaling (v, omega) by one factor
+    (the curvature kept), above every run of the thesis's experiments (peak 13.3 rad/s). The sequence is checked
+    by :func:`validate_sequence`; nothing is modified silently.
     """
 
     n_inputs = 2
@@ -86,8 +97,10 @@ class PathFollower(Law):
 
     def __init__(self, points, speeds, tolerances, gamma: float = D.gamma, k: float = D.k, lam: float = D.lam,
                  hold_time: float = D.hold_time, dwell=D.dwell, deadband: float = D.deadband,
-                 terminal_tolerance: float = D.terminal_tolerance, terminal_exit_time: float = D.terminal_exit_time):
+                 terminal_tolerance: float = D.terminal_tolerance, terminal_exit_time: float = D.terminal_exit_time,
+                 max_turn_rate: float = D.max_turn_rate):
         self.gamma = positive(gamma, "gamma")
+        self.max_turn_rate = positive(max_turn_rate, "max_turn_rate")
         self.k = positive(k, "k")
         self.lam = positive(lam, "lam")
         self.hold_time = check_hold_time(hold_time)
@@ -256,7 +269,7 @@ class PathFollower(Law):
         omega = -b2v - self.k * alpha  # (4.13)
         v = np.where(at_goal, 0.0, v)
         omega = np.where(at_goal, heading_only(th_e, self.k), omega)
-        return np.stack([v, omega], axis=-1)
+        return np.stack(bound_commands(v, omega, np.inf, self.max_turn_rate), axis=-1)
 
 
 SPEC = LawSpec("path_follower", PathFollower, PARAMS,

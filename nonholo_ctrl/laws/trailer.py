@@ -9,6 +9,7 @@ import numpy as np
 from nonholo_ctrl import chained_form, signals
 from nonholo_ctrl._validation import goal_configuration, non_negative, positive
 from nonholo_ctrl.geometry import to_goal_frame, wrap_angle
+from nonholo_ctrl.laws.bounds import bound_commands
 from nonholo_ctrl.laws.chained import GAINS, STATE, ChainedStabilizer
 from nonholo_ctrl.laws.circle import GOAL
 from nonholo_ctrl.protocol import Law
@@ -28,12 +29,6 @@ PARAMS = param_table(
     P("max_turn_rate", 10.0, "rad/s", "bound on |omega| (see max_speed)", bounds=(0, None)),
 )
 D = Defaults(PARAMS)
-
-
-def _shrink(value: np.ndarray, bound: float) -> np.ndarray:
-    """min(1, bound / |value|) without dividing by small numbers."""
-    over = np.abs(value) > bound
-    return np.where(over, bound / np.where(over, np.abs(value), 1.0), 1.0)
 
 
 class TrailerStabilizer(Law):
@@ -116,9 +111,7 @@ class TrailerStabilizer(Law):
         inside, xi, p0, tau1, j22 = self._terms(q)
         u, nxt = self.chained.advance(t, xc, xi)
         v0, omega = u[..., 0] / p0, (u[..., 1] - tau1 * u[..., 0]) / j22
-        scale = np.minimum(_shrink(v0, self.max_speed), _shrink(omega, self.max_turn_rate))
-        nu = np.stack([np.clip(v0 * scale, -self.max_speed, self.max_speed),
-                       np.clip(omega * scale, -self.max_turn_rate, self.max_turn_rate)], axis=-1)
+        nu = np.stack(bound_commands(v0, omega, self.max_speed, self.max_turn_rate), axis=-1)
         return np.where(inside[..., None], nu, 0.0), nxt
 
     def _output(self, t: float, xc, q) -> np.ndarray:

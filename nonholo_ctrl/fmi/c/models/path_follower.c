@@ -10,7 +10,7 @@ enum { APPROACH = 0, PROFILE = 1, STOP = 2, TERMINAL = 3 };
 
 int model_validate(Instance *m) {
     int bad = cs_check_positive(m, VR_gamma) + cs_check_positive(m, VR_k) + cs_check_positive(m, VR_lam);
-    bad += cs_check_positive(m, VR_hold_time);
+    bad += cs_check_positive(m, VR_hold_time) + cs_check_positive(m, VR_max_turn_rate);
 #if HAS_TERMINAL
     bad += cs_check(m, isfinite(m->v[VR_terminal_exit_time]) && m->v[VR_terminal_exit_time] >= 0.0,
                     VR_terminal_exit_time, "must be non-negative and finite");
@@ -62,7 +62,7 @@ static void switched(const Instance *m, double t, const double *xc, double *out)
 }
 
 /* (v, omega) for the switched state (PathFollower._law): (4.13), (4.15)-(4.20), the stop correction; at_goal:
- * v = 0 and the heading alone is regulated. */
+ * v = 0 and the heading alone is regulated; then scaled to |omega| <= max_turn_rate. */
 static void law(const Instance *m, double t, const double *xc, const GoalTerms *gp, int at_goal, double *u) {
     const double *p = m->v;
     int i = point_index(xc), kind = PF_KIND[i], feedback, late;
@@ -95,6 +95,7 @@ static void law(const Instance *m, double t, const double *xc, const GoalTerms *
         u[0] = 0.0;
         u[1] = -k * nh_wrap(g.the);
     }
+    nh_bound_commands(&u[0], &u[1], INFINITY, p[VR_max_turn_rate]); /* the curvature kept */
 }
 
 /* The switched state (xc[0..4]) and, at p_n, the terminal mode (xc[5..6]) after the sample; returns at_goal. */

@@ -64,21 +64,16 @@ static int chained_point(const Instance *m, double *xi, double *map) {
     return inside;
 }
 
-/* min(1, bound / |value|) without dividing by small numbers. */
-static double shrink(double value, double bound) { return fabs(value) > bound ? bound / fabs(value) : 1.0; }
-
-static double clip(double value, double bound) { return fmin(fmax(value, -bound), bound); }
-
 Status model_outputs(Instance *m) {
     NhChained c = gains(m);
-    double xi[NQ], u[2], map[3], v0, omega, scale; /* map: 1/p_0, tau_1, J_22 */
+    double xi[NQ], u[2], map[3], v0, omega; /* map: 1/p_0, tau_1, J_22 */
     int inside = chained_point(m, xi, map);
     nh_chained_output(&c, cs_time(m), m->v + VR_k, xi, u);
     v0 = u[0] / (1.0 / map[0]);
     omega = (u[1] - map[1] * u[0]) / map[2];
-    scale = fmin(shrink(v0, m->v[VR_max_speed]), shrink(omega, m->v[VR_max_turn_rate]));
-    m->v[VR_v0] = inside ? clip(v0 * scale, m->v[VR_max_speed]) : 0.0;
-    m->v[VR_omega] = inside ? clip(omega * scale, m->v[VR_max_turn_rate]) : 0.0;
+    nh_bound_commands(&v0, &omega, m->v[VR_max_speed], m->v[VR_max_turn_rate]);
+    m->v[VR_v0] = inside ? v0 : 0.0;
+    m->v[VR_omega] = inside ? omega : 0.0;
     return NH_OK;
 }
 

@@ -79,6 +79,17 @@ static inline double nh_b2(const GoalTerms *g) {
     return 2.0 * nh_sgn(g->xe, g->ye) * sin(g->h - g->the) / g->r;
 }
 
+/* min(1, bound / |value|) without dividing by small numbers (laws/bounds.py shrink). */
+static inline double nh_shrink(double value, double bound) { return fabs(value) > bound ? bound / fabs(value) : 1.0; }
+
+/* laws/bounds.py bound_commands: (v, omega) scaled by one factor <= 1 (the curvature kept) to meet the bounds, then
+ * clipped to them; a bound may be INFINITY. */
+static inline void nh_bound_commands(double *v, double *omega, double max_speed, double max_turn_rate) {
+    double scale = fmin(nh_shrink(*v, max_speed), nh_shrink(*omega, max_turn_rate));
+    *v = fmin(fmax(*v * scale, -max_speed), max_speed);
+    *omega = fmin(fmax(*omega * scale, -max_turn_rate), max_turn_rate);
+}
+
 /* The terminal mode (laws/circle.py terminal_mode) after the sample (t, r): entered for r < tol / 8, left once r has
  * stayed beyond tol for exit_time; t_inside is the last sample time with r <= tol. Writes the new (flag, t_inside). */
 static inline void nh_terminal_mode(double flag, double t_inside, double t, double r, double tol, double exit_time,
