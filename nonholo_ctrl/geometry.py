@@ -141,6 +141,12 @@ def goal_frame_terms(q, goal) -> GoalFrameTerms:
     return GoalFrameTerms(q_e, h, a, r, sinc_h, th_d, wrap_angle(q_e[..., 2] - th_d))
 
 
+def goal_distance(q, goal) -> np.ndarray:
+    """||(x_e, y_e)||, the r of :func:`goal_frame_terms` (the same operations), without the other terms."""
+    q_e = to_goal_frame(q, goal)
+    return np.hypot(q_e[..., 0], q_e[..., 1])
+
+
 def arc_coordinates(q, goal=(0.0, 0.0, 0.0)) -> ArcCoordinates:
     """(a, alpha, theta_d) of (3.8)-(3.12) for q of shape (..., 3), in the frame of ``goal`` (4.2)-(4.9)."""
     q = as_finite_array(q, "q", last_dim=3)

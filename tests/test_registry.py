@@ -98,6 +98,24 @@ def test_every_law_builds_a_block_steps_and_runs_from_the_cli(name, tmp_path, ca
     np.testing.assert_allclose(data[0, 1:1 + plant.n_states], q0)
 
 
+@pytest.mark.parametrize("name", list(LAWS))
+def test_public_output_and_update_are_the_fused_advance(name):
+    """Along a closed-loop run with noise (switches, the terminal mode), output and update, each computed on its
+    own, equal advance's two parts bit for bit (update skips the input where a law can)."""
+    spec = law_spec(name)
+    law = spec.build()
+    t_final = max(400 * spec.dt, 10.0)
+    res = simulate(plant_for(law), law, STARTS[spec.plants[0]], t_final, spec.dt, noise=0.01, seed=1)
+    for i in range(len(res.time) - 1):  # as batches of one, as simulate evaluates a single run
+        t, xc, y = res.time[i], res.controller_states[i][None], res.measurements[i][None]
+        u, nxt = law.advance(t, xc, y)
+        np.testing.assert_array_equal(law.output(t, xc, y), u)
+        np.testing.assert_array_equal(law.update(t, xc, y), nxt)
+        np.testing.assert_array_equal(u[0], res.inputs[i])
+    if name == "circle":  # the run enters the terminal mode, so update's distance-only path decided a switch
+        assert np.any(np.diff(res.controller_states[:, 0]) != 0)
+
+
 @pytest.mark.parametrize("name", list(PLANTS))
 def test_every_plant_builds_a_block_with_the_registry_names(name):
     spec = plant_spec(name)

@@ -126,20 +126,29 @@ class CircleStabilizer(Law):
         if self.n_states and np.any((xc[..., 0] != 0.0) & (xc[..., 0] != 1.0)):
             raise ValueError("xc[..., 0] is the terminal-mode flag and must be 0 or 1")
 
+    def _next(self, t: float, xc, r) -> np.ndarray:
+        """The next state (the terminal mode) for the distance r to the goal."""
+        if self.n_states:
+            return terminal_mode(xc, t, r, self.terminal_tolerance, self.terminal_exit_time)
+        return xc
+
     def advance(self, t: float, xc, q) -> tuple[np.ndarray, np.ndarray]:
         """((v, omega), next state): the goal-frame terms are evaluated once per sample."""
         terms = geo.goal_frame_terms(q, self.goal)
         reached = terms.r < self.deadband
+        nxt = self._next(t, xc, terms.r)
         if self.n_states:
-            nxt = terminal_mode(xc, t, terms.r, self.terminal_tolerance, self.terminal_exit_time)
-            return circle_terms_law(terms, self.gamma, self.k, reached | (nxt[..., 0] > 0.5)), nxt
-        return circle_terms_law(terms, self.gamma, self.k, reached), xc
+            reached = reached | (nxt[..., 0] > 0.5)
+        return circle_terms_law(terms, self.gamma, self.k, reached), nxt
 
     def _output(self, t: float, xc, q) -> np.ndarray:
         return self.advance(t, xc, q)[0]
 
     def _update(self, t: float, xc, q) -> np.ndarray:
-        return self.advance(t, xc, q)[1]
+        """The next state alone: only the distance to the goal is computed."""
+        if not self.n_states:
+            return xc
+        return self._next(t, xc, geo.goal_distance(q, self.goal))
 
     def reference(self, xc: np.ndarray) -> np.ndarray:
         """The goal, broadcast over the batch of xc."""

@@ -170,10 +170,15 @@ class PathFollower(Law):
         return self.advance(t, xc, q)[0]
 
     def _update(self, t: float, xc: np.ndarray, q: np.ndarray) -> np.ndarray:
-        return self.advance(t, xc, q)[1]
+        return self._next(t, xc, q)[0]
 
     def advance(self, t: float, xc: np.ndarray, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """((v, omega), next state): the goal-frame terms are evaluated once, again only for a sample that switches."""
+        nxt, i, terms, at_goal = self._next(t, xc, q)
+        return self._law(t, nxt, i, terms, at_goal), nxt
+
+    def _next(self, t: float, xc: np.ndarray, q: np.ndarray) -> tuple:
+        """(next state, its point index, the goal-frame terms at that point, at_goal) after the sample (t, q)."""
         i, terms = self._coords(xc, q)
         nxt, switch = self._switched(t, xc, i, terms)
         if np.any(switch):
@@ -184,7 +189,7 @@ class PathFollower(Law):
             nxt[..., 5] = np.where(self._kind[i] == TERMINAL, mode[..., 0], 0.0)
             nxt[..., 6] = mode[..., 1]
             at_goal = at_goal | (nxt[..., 5] > 0.5)
-        return self._law(t, nxt, i, terms, at_goal), nxt
+        return nxt, i, terms, at_goal
 
     def reference(self, xc: np.ndarray) -> np.ndarray:
         """The current point of attraction p_I, shape (*batch, 3)."""
