@@ -15,6 +15,7 @@ depth CPython's compiler accepts.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
@@ -45,15 +46,31 @@ class _Printer(C99CodePrinter):
     def _print_Rational(self, expr):
         return f"({self._print(sp.Integer(expr.p))}/{self._print(sp.Integer(expr.q))})"
 
+    def _print_Pi(self, expr):
+        return repr(math.pi)  # C's M_PI needs a feature macro under -std=c99
+
+    def _print_Function(self, expr):  # only the LIBM functions pass _check
+        return f"{type(expr).__name__}({', '.join(self._print(a) for a in expr.args)})"
+
+    _print_sin = _print_cos = _print_exp = _print_log = _print_Function
 
 
-def _check_polynomial(expr: sp.Expr) -> None:
-    """ValueError unless expr is built of symbols, integers, rationals, +, * and positive integer powers."""
+#: Functions a scalar program may call, evaluated by glibc in both languages (``math`` in Python).
+LIBM = {"sin": sp.sin, "cos": sp.cos, "exp": sp.exp, "log": sp.log}
+
+
+def _check(expr: sp.Expr, functions: tuple[str, ...]) -> None:
+    """ValueError unless expr is built of symbols, integers, rationals, pi, +, *, positive integer powers and the
+    allowed ``functions``."""
+    allowed = tuple(LIBM[f] for f in functions)
     for node in sp.preorder_traversal(expr):
         if isinstance(node, sp.Pow):
             if not (node.exp.is_Integer and 0 < int(node.exp) <= MAX_POWER):
                 raise ValueError(f"only integer powers 1..{MAX_POWER} are printed (as products), got {node}")
-        elif not isinstance(node, sp.Add | sp.Mul | sp.Symbol | sp.Integer | sp.Rational):
+        elif isinstance(node, sp.Function):
+            if not isinstance(node, allowed):
+                raise ValueError(f"a program may call {', '.join(functions) or 'no function'}, got {node}")
+        elif not (isinstance(node, sp.Add | sp.Mul | sp.Symbol | sp.Integer | sp.Rational) or node is sp.pi):
             raise ValueError(f"a program holds polynomials only (+, *, integer powers), got {node}")
 
 
@@ -66,6 +83,7 @@ class Program:
     assignments: tuple[tuple[str, str], ...]
     outputs: tuple[str, ...]
     unused: tuple[str, ...] = ()
+    functions: tuple[str, ...] = ()  # the LIBM functions it calls: then it takes floats, not arrays
 
     def python_source(self, name: str = "program") -> str:
         """A Python function ``name(*args)`` returning the list of outputs."""
@@ -75,8 +93,9 @@ class Program:
         return "\n".join(lines) + "\n"
 
     def function(self) -> Callable[..., list]:
-        """The program as a Python function of the argument values (numpy arrays broadcast, floats work)."""
-        namespace: dict = {}
+        """The program as a Python function of the argument values (numpy arrays broadcast, floats work; a program
+        that calls :data:`LIBM` functions takes floats, as ``math`` does)."""
+        namespace: dict = {name: getattr(math, name) for name in self.functions}
         exec(compile(self.python_source(), "<nonholo_ctrl.straight_line>", "exec"), namespace)
         return namespace["program"]
 
@@ -112,11 +131,13 @@ def _sum_lines(printer: _Printer, expr: sp.Expr, fresh: Callable[[], str]) -> tu
     return lines[:-1], lines[-1][1]
 
 
-def program(exprs: Sequence[sp.Expr], args: Sequence[sp.Symbol], cse: bool = True) -> Program:
+def program(exprs: Sequence[sp.Expr], args: Sequence[sp.Symbol], cse: bool = True,
+            functions: Sequence[str] = ()) -> Program:
     """The straight-line program computing ``exprs`` from ``args`` (common sub-expressions eliminated if ``cse``).
 
-    The expressions must be polynomials with integer or rational coefficients and powers up to
-    :data:`MAX_POWER` (ValueError otherwise).
+    The expressions must be polynomials with integer or rational coefficients, pi, and powers up to
+    :data:`MAX_POWER`, calling no function but the ``functions`` named (from :data:`LIBM`; the program then
+    takes floats): ValueError otherwise.
     """
     names = [str(a) for a in args]
     if len(set(names)) != len(names):
@@ -130,9 +151,13 @@ def program(exprs: Sequence[sp.Expr], args: Sequence[sp.Symbol], cse: bool = Tru
             if name not in taken:
                 return name
 
+    functions = tuple(functions)
+    unknown = [f for f in functions if f not in LIBM]
+    if unknown:
+        raise ValueError(f"unknown functions {unknown}; a program may call {', '.join(LIBM)}")
     exprs = [sp.sympify(e) for e in exprs]
     for e in exprs:
-        _check_polynomial(e)
+        _check(e, functions)
     symbols = sp.numbered_symbols("_c")
     subs, reduced = sp.cse(list(exprs), symbols=symbols) if cse else ([], list(exprs))
     printer = _Printer()
@@ -147,4 +172,4 @@ def program(exprs: Sequence[sp.Expr], args: Sequence[sp.Symbol], cse: bool = Tru
         outputs.append(code)
     used = set().union(*(sp.sympify(e).free_symbols for e in [*reduced, *(e for _, e in subs)]))
     unused = tuple(str(a) for a in args if a not in used)
-    return Program(tuple(names), tuple(assignments), tuple(outputs), unused)
+    return Program(tuple(names), tuple(assignments), tuple(outputs), unused, functions)

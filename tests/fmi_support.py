@@ -43,6 +43,9 @@ VARIANTS = {
     "trailer2": ("trailer", {"dt": 0.05, "lengths": (1.0, 0.8)}),
     "circle_slow": ("circle", {"dt": 0.05, "goal": (0.3, -0.2, 0.7)}),
     "circle_printed": ("circle", {"dt": 0.005, "goal": (0.3, -0.2, 0.7), "terminal_tolerance": 0.0}),
+    # f of (6.11) given as an expression in t (P1-P4 with period 2 pi; beta = 4 / (3 pi))
+    "chained_f": ("chained", {"dt": 0.05, "n": 4, "f": "sin(t/2)**4"}),
+    "trailer_f": ("trailer", {"dt": 0.05, "lengths": (1.0,), "goal": (0.5, -0.3, 0.2), "f": "sin(t/2)**4"}),
 }
 CART_LAWS = ("circle", "polar", "pomet", "path_follower")
 CHAINED_LAWS = ("chained", "trailer", "teel_murray_walsh")

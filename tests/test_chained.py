@@ -197,20 +197,47 @@ def test_tmw_law_values():
     np.testing.assert_allclose(law.evaluate(t, q), [u1, u2], rtol=1e-14)
 
 
+def _sin4(period: float) -> list:
+    """f = sin^4(pi t / T) and its first two derivatives, by hand (P1-P4 with period T)."""
+    w = math.pi / period
+    return [lambda t: np.sin(w * t) ** 4,
+            lambda t: 4 * w * np.sin(w * t) ** 3 * np.cos(w * t),
+            lambda t: 4 * w**2 * (3 * np.sin(w * t) ** 2 * np.cos(w * t) ** 2 - np.sin(w * t) ** 4)]
+
+
 def test_custom_f():
     """A different f with P1-P4 (f = sin^4(pi t / T)) works; beta comes from quadrature."""
     period = 4.0
-    w = math.pi / period
-    fs = [lambda t: np.sin(w * t) ** 4,
-          lambda t: 4 * w * np.sin(w * t) ** 3 * np.cos(w * t),
-          lambda t: 4 * w**2 * (3 * np.sin(w * t) ** 2 * np.cos(w * t) ** 2 - np.sin(w * t) ** 4)]
-    law = ChainedStabilizer(4, period=period, f=fs)
+    law = ChainedStabilizer(4, period=period, f=_sin4(period))
     assert law.beta == pytest.approx(1 / (3 * period / 8), rel=1e-10)
     r = simulate(ChainedSystem(4), law, [0.0, -0.1, 0.1, 1.0], 120.0, 0.01, method="exact", record_every=10)
     z = np.linalg.norm(r.states[:, 1:], axis=1)
     print(f"custom f: ||z(120)|| = {z[-1]:.3g}, |x1(120)| = {abs(r.states[-1, 0]):.3g}")
     assert z[-1] < 1e-3 * z[0]
     assert np.abs(r.states[-len(r.time) // 10 :, 0]).max() < 0.1
+
+
+def test_custom_f_as_an_expression_equals_the_callables():
+    """f = sin^4(pi t / 4) given as text (and as a sympy expression): f, f', f'' from sympy equal the hand-written
+    derivatives to 1e-15, beta is the same, and a 30 s run equals the run with the callables to 1e-12."""
+    period = 4.0
+    by_hand = ChainedStabilizer(4, period=period, f=_sin4(period))
+    text = ChainedStabilizer(4, period=period, f="sin(pi*t/4)**4")
+    expr = ChainedStabilizer(4, period=period, f=sp.sin(sp.pi * sp.Symbol("t") / 4) ** 4)
+    assert text.f_program == expr.f_program and str(text.f_expr) == "sin(pi*t/4)**4"
+    for t in np.linspace(0.0, 8.0, 33):
+        np.testing.assert_allclose(text.f_values(t), by_hand.f_values(t), rtol=1e-14, atol=1e-15)
+    assert text.beta == pytest.approx(by_hand.beta, rel=1e-12)
+    q0 = [0.0, -0.1, 0.1, 1.0]
+    runs = [simulate(ChainedSystem(4), law, q0, 30.0, 0.05, method="exact") for law in (text, by_hand)]
+    np.testing.assert_allclose(runs[0].states, runs[1].states, rtol=0, atol=1e-12)
+
+
+@pytest.mark.parametrize(("f", "match"), [("sin(u)", "in t alone"), ("sin(t)", "P2"), ("cos(t/2)**2", "P3"),
+                                          ("abs(sin(t/2))", "cannot be compiled"), ("sin(t/2", "expression in t")])
+def test_bad_custom_f_is_refused_naming_it(f, match):
+    with pytest.raises(ValueError, match=match):
+        ChainedStabilizer(4, f=f)
 
 
 def test_bad_input():

@@ -378,3 +378,24 @@ def test_fmu_state_get_set_and_serialize_restore_a_run(fmus, version):
         for _ in range(7):
             inst.step()
         np.testing.assert_array_equal(inst.get("x", "y", "theta", "time"), after)
+
+
+def test_export_cli_takes_f_as_an_expression_and_refuses_callables(tmp_path, capsys):
+    """``--param f=...`` exports the chained law with that f (named in the description, validated); f as Python
+    callables is refused in one line, and a bad f names P2."""
+    from fmpy import read_model_description
+    from fmpy.validation import validate_fmu
+
+    from nonholo_ctrl.cli import main
+    from nonholo_ctrl.fmi import export
+    from nonholo_ctrl.laws.chained import default_f
+
+    out = tmp_path / "chained_f.fmu"
+    assert main(["fmu", "export", "chained", "-o", str(out), "--param", "n=4", "--param", "f=sin(t/2)**4"]) == 0
+    assert validate_fmu(str(out)) == []
+    assert read_model_description(str(out)).description.endswith("n = 4, f = sin(t/2)**4")
+    with pytest.raises(SystemExit) as exc:
+        main(["fmu", "export", "chained", "-o", str(out), "--param", "n=4", "--param", "f=sin(t)"])
+    assert exc.value.code == 2 and "P2" in capsys.readouterr().err
+    with pytest.raises(ValueError, match="f given as Python callables cannot be exported"):
+        export("chained", tmp_path / "x.fmu", n=4, f=default_f())

@@ -171,3 +171,43 @@ def test_path_follower_fmu_bounds_the_turn_rate_as_python(fmus, version):
     np.testing.assert_allclose(inputs, res.inputs[: len(inputs)], rtol=0, atol=1e-12)
     np.testing.assert_allclose(np.array(cstates), res.controller_states[: len(inputs)], rtol=0, atol=1e-12)
     assert np.sum(np.abs(inputs[:, 1]) == law.max_turn_rate) >= 5
+
+
+@pytest.mark.parametrize("version", VERSIONS)
+@pytest.mark.parametrize("variant", ["chained_f", "trailer_f"])
+def test_custom_f_given_as_an_expression_exports_and_equals_simulate(fmus, variant, version):
+    """f = sin(t/2)^4 given as text: the FMU evaluates the same program of f, f', f'' in C (libm sin/cos), beta from
+    the export, so the closed loop equals simulate to 1e-12 with the same switching samples; the period it was
+    checked with cannot be changed at initialisation."""
+    from fmi_support import VARIANTS
+
+    name, kwargs = VARIANTS[variant]
+    law = _spec.LAWS[name].build(**{k: v for k, v in kwargs.items() if k != "dt"})
+    chained = law if name == "chained" else law.chained
+    assert chained.f_values(1.3)[0] == pytest.approx(np.sin(0.65) ** 4, rel=1e-15)
+    assert chained.beta == pytest.approx(4 / (3 * np.pi), rel=1e-12)
+    spec = _spec.LAWS[name]
+    plant = _default_plant(name, law) if name == "chained" else spec.plant_for(law)
+    q0 = CLOSED_LOOP[name][0]
+    res = simulate(plant, law, q0, 40.0, kwargs["dt"])
+    inst = FmuInstance(fmus[variant, version])
+    q = np.asarray(q0, dtype=float)[None]
+    states, cstates = [], []
+    for i in range(len(res.time)):
+        inst.set_many(spec.inputs(law), plant.output(q)[0])
+        states.append(q[0])
+        cstates.append(inst.get(*law.state_names))
+        u = inst.get(*spec.outputs(law))
+        if i == len(res.time) - 1:
+            break
+        inst.step()
+        q = plant.step(i * kwargs["dt"], q, u[None], kwargs["dt"])
+    inst.free()
+    np.testing.assert_allclose(np.array(states), res.states, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(np.array(cstates), res.controller_states, rtol=0, atol=1e-12)
+    assert len(np.flatnonzero(np.diff(res.controller_states[:, 0]) != 0)) >= 2
+    other = FmuInstance(fmus[variant, version], initialize=False)
+    with pytest.raises(RuntimeError, match="ExitInitializationMode returned Error"):
+        other.initialize(period=3.0)
+    assert any("invalid parameter period = 3: is fixed at export with the custom f" in m for m in other.messages)
+    other.free()

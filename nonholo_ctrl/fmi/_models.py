@@ -147,30 +147,42 @@ def path_follower(obj) -> FmuModel:
                     description="path follower with stops and reversals, section 4.3 of Sordalen (1993)")
 
 
-def _check_default_f(chained) -> None:
-    if not chained.default_f:
-        raise ValueError("the FMU supports the default f of (6.12) only (f=None)")
+def _f_parts(chained) -> tuple[list[str], str]:
+    """config.h lines and generated C for the law's f: none for (6.12); for an f given as an expression in t its
+    program (chained_f), beta and the period it was checked with (fixed at export)."""
+    if chained.default_f:
+        return [], ""
+    if chained.f_program is None:
+        raise ValueError("f given as Python callables cannot be exported: give f as an expression in t "
+                         "(e.g. f=\"sin(t/2)**4\"), which the FMU evaluates as compiled C")
+    defines = ["#define NH_CUSTOM_F 1", f"#define NH_BETA {chained.beta!r}", f"#define NH_F_PERIOD {chained.period!r}"]
+    return defines, _codegen.chained_f_c(chained)
+
+
+def _f_text(chained) -> str:
+    return "" if chained.default_f else f", f = {chained.f_expr}"
 
 
 def chained(obj) -> FmuModel:
-    """(6.32)-(6.33) for dimension n: Gamma~ generated with sympy's C printer."""
-    _check_default_f(obj)
+    """(6.32)-(6.33) for dimension n: Gamma~ (and a custom f) generated with sympy's C printer."""
+    f_defines, f_code = _f_parts(obj)
     consts = [Variable("n", CONSTANT, float(obj.n), "", "chained dimension (structural)")]
     return FmuModel("chained", True, _law_base(_spec.LAWS["chained"], obj, consts), ("chained.c",),
-                    defines=[f"#define CHAINED_N {obj.n}"],
-                    generated={"generated.h": _codegen.chained_gamma_c(obj.n)},
-                    description=f"chained-form stabiliser (6.32)-(6.33), n = {obj.n}")
+                    defines=[f"#define CHAINED_N {obj.n}", *f_defines],
+                    generated={"generated.h": _codegen.chained_gamma_c(obj.n) + f_code},
+                    description=f"chained-form stabiliser (6.32)-(6.33), n = {obj.n}{_f_text(obj)}")
 
 
 def trailer(obj) -> FmuModel:
     """Car with n trailers: goal frame, generated chained form, chained law in dimension n + 3, G^-1."""
-    _check_default_f(obj.chained)
+    f_defines, f_code = _f_parts(obj.chained)
     p = _spec.LAWS["trailer"].params["lengths"]
     consts = expand("lengths", obj.lengths, CONSTANT, p.unit, f"{p.description} (structural)")
     base = _law_base(_spec.LAWS["trailer"], obj, consts, source=obj.chained)
-    gen = _codegen.chained_gamma_c(obj.n + 3) + _codegen.trailer_c(obj.n)
-    return FmuModel("trailer", True, base, ("trailer.c",), generated={"generated.h": gen},
-                    description=f"parking a car with {obj.n} trailer(s): Theorem 5.1 + (6.32)-(6.33)")
+    gen = _codegen.chained_gamma_c(obj.n + 3) + f_code + _codegen.trailer_c(obj.n)
+    return FmuModel("trailer", True, base, ("trailer.c",), defines=f_defines, generated={"generated.h": gen},
+                    description=f"parking a car with {obj.n} trailer(s): Theorem 5.1 + (6.32)-(6.33)"
+                                f"{_f_text(obj.chained)}")
 
 
 def teel_murray_walsh(obj) -> FmuModel:

@@ -9,11 +9,13 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Sequence
+from functools import lru_cache
 
 import numpy as np
+import sympy as sp
 from scipy.integrate import quad
 
-from nonholo_ctrl import signals
+from nonholo_ctrl import signals, straight_line
 from nonholo_ctrl._validation import as_finite_array, positive
 from nonholo_ctrl.laws.chained_symbolic import _check_n, chained_law
 from nonholo_ctrl.protocol import Law
@@ -29,7 +31,8 @@ GAINS = (
     P("K", 2.0, "", "saturation level K of the switching parameter k (6.57)", bounds=(0, None)),
     P("kappa", 3.0, "", "kappa of (6.57)", bounds=(0, None)),
     P("period", TWO_PI, "s", "period T of f (6.12) and of the switching times t_i = i T", bounds=(0, None)),
-    P("f", None, "", "f and its derivatives (P1-P4), None for (6.12)", kind=STRUCTURAL),
+    P("f", None, "", "f (P1-P4): None for (6.12), an expression in t (e.g. \"sin(t/2)**4\"; exportable as an FMU), "
+      "or the callables f, f', f'', ...", kind=STRUCTURAL),
     P("norm", 1, "", "norm of z in (6.58)", choices=(1, 2), integer=True),
 )
 PARAMS = param_table(
@@ -75,6 +78,46 @@ def p4_constants(f: Callable[[float], float], period: float, j: int, samples: in
     values = np.asarray(f(t), dtype=float) ** m
     cumulative = np.concatenate([[0.0], np.cumsum(0.5 * (values[1:] + values[:-1]) * np.diff(t))])
     return eta, float(np.max(np.abs(cumulative - eta * t)))
+
+
+T = sp.Symbol("t")
+
+
+def symbolic_f(f, order: int) -> tuple[sp.Expr, straight_line.Program]:
+    """f given as a sympy expression (or its text) in ``t``, e.g. ``"sin(t/2)**4"``: the expression and one
+    program computing f, f', ..., f^(order) (sin, cos, exp, log allowed; the FMUs print the same program as C).
+    ValueError naming f if the text does not parse or holds symbols other than t."""
+    try:
+        expr = sp.sympify(f, locals={"t": T}) if isinstance(f, str) else f
+    except (sp.SympifyError, SyntaxError, TypeError) as exc:
+        raise ValueError(f"f must be an expression in t, got {f!r}: {exc}") from None
+    if not isinstance(expr, sp.Expr) or not expr.free_symbols <= {T}:
+        raise ValueError(f"f must be an expression in t alone, got {f!r}")
+    derivatives = [sp.diff(expr, T, m) for m in range(order + 1)]
+    try:
+        prog = straight_line.program(derivatives, (T,), functions=tuple(straight_line.LIBM))
+    except ValueError as exc:
+        raise ValueError(f"f = {f!r} cannot be compiled: {exc}") from None
+    return expr, prog
+
+
+@lru_cache(maxsize=64)
+def _program_function(prog: straight_line.Program):
+    return prog.function()
+
+
+def _program_derivatives(prog: straight_line.Program) -> tuple[Callable, ...]:
+    """f, f', ... of a program as callables that take floats or arrays (element-wise)."""
+
+    def derivative(m: int) -> Callable:
+        def value(t):
+            t = np.asarray(t, dtype=float)
+            out = np.array([_program_function(prog)(float(x))[m] for x in t.ravel()])
+            return out.reshape(t.shape) if t.ndim else float(out[0])
+
+        return value
+
+    return tuple(derivative(m) for m in range(len(prog.outputs)))
 
 
 _POW = np.frompyfunc(math.pow, 2, 1)
@@ -129,10 +172,14 @@ class ChainedStabilizer(Law):
         self.norm = norm
         self.law = chained_law(self.n)
         self.default_f = f is None
+        self.f_expr = self.f_program = None
         if f is None:
             self.f_derivatives = default_f(self.period)[: self.n - 1]
             self.beta = 2.0 / self.period  # 1 / int_0^T (1 - cos)/2 = 2 / T
         else:
+            if isinstance(f, str | sp.Expr):
+                self.f_expr, self.f_program = symbolic_f(f, self.n - 2)
+                f = _program_derivatives(self.f_program)
             self.f_derivatives = self._check_f(f)
             self.beta = 1.0 / quad(self.f_derivatives[0], 0.0, self.period, limit=200)[0]
         self.exponent = 1.0 / (2.0 * (self.n - 2))
@@ -184,9 +231,20 @@ class ChainedStabilizer(Law):
         t_next = np.where(due, (math.floor((t + tol) / self.period) + 1) * self.period, xc[..., 1])
         return np.stack([k, np.broadcast_to(t_next, k.shape)], axis=-1)
 
-    def gamma(self, t: float) -> np.ndarray:
-        """Gamma~(t) = (Gamma_2, Gamma_3 k, ..., Gamma_n k^(n-2)) of (6.33): u2 = sum_j Gamma~_j x_j / k^(j-2)."""
-        fs = [float(g(t)) for g in self.f_derivatives]
+    def f_values(self, t: float) -> list[float]:
+        """f(t), f'(t), ..., f^(n-2)(t) (a symbolic f: its one program, as the FMUs evaluate it)."""
+        if self.f_program is not None:
+            return [float(v) for v in self._f_function(float(t))]
+        return [float(g(t)) for g in self.f_derivatives]
+
+    @property
+    def _f_function(self):
+        return _program_function(self.f_program)
+
+    def gamma(self, t: float, fs: Sequence[float] | None = None) -> np.ndarray:
+        """Gamma~(t) = (Gamma_2, Gamma_3 k, ..., Gamma_n k^(n-2)) of (6.33): u2 = sum_j Gamma~_j x_j / k^(j-2)
+        (``fs``: the values of f and its derivatives at t, if already computed)."""
+        fs = self.f_values(t) if fs is None else fs
         return np.array([float(v) for v in self.law.gamma_func(*fs, *self.lambdas)])
 
     def _output(self, t: float, xc, q) -> np.ndarray:
@@ -204,7 +262,8 @@ class ChainedStabilizer(Law):
         """(u1, u2) of (6.32)-(6.33) for the latched k."""
         zero = np.abs(k) < K_FLOOR
         k_safe = np.where(zero, 1.0, k)
-        gam = self.gamma(t)
+        fs = self.f_values(t)
+        gam = self.gamma(t, fs)
         u2 = gam[0] * q[..., 1]
         for j in range(3, self.n + 1):  # s_j = x_j / k^(j-2) by repeated division: no power of k is formed
             s = q[..., j - 1]
@@ -212,7 +271,7 @@ class ChainedStabilizer(Law):
                 s = s / k_safe
             u2 = u2 + gam[j - 2] * s
         u2 = np.where(zero, -self.lambdas[0] * q[..., 1], u2)
-        u1 = np.where(zero, 0.0, k) * float(self.f_derivatives[0](t))
+        u1 = np.where(zero, 0.0, k) * fs[0]
         return np.stack([u1, u2], axis=-1)
 
 

@@ -13,6 +13,9 @@ int model_validate(Instance *m) {
     for (j = 0; j < CHAINED_N - 1; j++) bad += cs_check_positive(m, VR_lambdas_1 + (unsigned int)j);
     bad += cs_check_positive(m, VR_period);
     bad += cs_check(m, m->v[VR_norm] == 1.0 || m->v[VR_norm] == 2.0, VR_norm, "must be 1 or 2");
+#ifdef NH_CUSTOM_F /* P3 and beta were checked and computed for this period */
+    bad += cs_check(m, m->v[VR_period] == NH_F_PERIOD, VR_period, "is fixed at export with the custom f");
+#endif
     return bad;
 }
 

@@ -22,14 +22,36 @@ static inline double nh_f(const NhChained *c, int m, double t) {
     return -0.5 * pow(w, (double)m) * cos(w * t + 0.5 * NH_PI * (double)m);
 }
 
-/* k(x(t_i)) of (6.57)-(6.59): sat(-[x_1 + sgn(x_1) kappa ||z||^(1/(2(n-2)))] beta, K), beta = 2 / T. */
+/* f, f', ..., f^(n-2) at t into fd: (6.12), or with NH_CUSTOM_F the generated chained_f (the law's f given as an
+ * expression in t at export, ChainedStabilizer.f_program). */
+static inline void nh_f_values(const NhChained *c, double t, double *fd) {
+#ifdef NH_CUSTOM_F
+    (void)c;
+    chained_f(&t, fd);
+#else
+    int j;
+    for (j = 0; j < c->n - 1; j++) fd[j] = nh_f(c, j, t);
+#endif
+}
+
+/* beta of (6.59): 1 / int_0^T f; 2 / T for (6.12), the exported quadrature NH_BETA for a custom f. */
+static inline double nh_beta(const NhChained *c) {
+#ifdef NH_CUSTOM_F
+    (void)c;
+    return NH_BETA;
+#else
+    return 2.0 / c->period;
+#endif
+}
+
+/* k(x(t_i)) of (6.57)-(6.59): sat(-[x_1 + sgn(x_1) kappa ||z||^(1/(2(n-2)))] beta, K). */
 static inline double nh_switching_parameter(const NhChained *c, const double *x) {
     double z = 0.0, g, k;
     int j;
     for (j = 1; j < c->n; j++) z += c->norm == 1 ? fabs(x[j]) : x[j] * x[j];
     if (c->norm == 2) z = sqrt(z);
     g = c->kappa * pow(z, 1.0 / (2.0 * (c->n - 2)));
-    k = -(x[0] + (x[0] >= 0.0 ? 1.0 : -1.0) * g) * (2.0 / c->period);
+    k = -(x[0] + (x[0] >= 0.0 ? 1.0 : -1.0) * g) * nh_beta(c);
     return fmin(fmax(k, -c->K), c->K);
 }
 
@@ -54,7 +76,7 @@ static inline void nh_chained_output(const NhChained *c, double t, const double 
     k = sw[0];
     zero = fabs(k) < NH_K_FLOOR;
     k_safe = zero ? 1.0 : k;
-    for (j = 0; j < c->n - 1; j++) fd[j] = nh_f(c, j, t);
+    nh_f_values(c, t, fd);
     chained_gamma(fd, c->lam, gam);
     u2 = gam[0] * x[1];
     for (j = 3; j <= c->n; j++) {
@@ -63,7 +85,7 @@ static inline void nh_chained_output(const NhChained *c, double t, const double 
         u2 = u2 + gam[j - 2] * s;
     }
     u[1] = zero ? -c->lam[0] * x[1] : u2;
-    u[0] = (zero ? 0.0 : k) * nh_f(c, 0, t);
+    u[0] = (zero ? 0.0 : k) * fd[0];
 }
 
 #endif
