@@ -51,6 +51,8 @@ def parse_param(spec, item: str) -> tuple[str, object]:
         raise CommandError(f"--param {item}: {spec.name} has no parameter {name!r}; its parameters are "
                            f"{', '.join(spec.params)}")
     p: Param = spec.params[name]
+    if p.text:
+        return name, text
     if p.choices:
         for choice in p.choices:
             if text == str(choice):

@@ -25,7 +25,8 @@ class Param:
     "tunable" (a gain or goal: may change between runs or at run time, an FMU parameter) or "structural" (fixes
     sizes or generated code: n, lengths, path points; fixed when a block or an FMU is built). ``bounds`` = (lo, hi)
     with None for unbounded; ``closed`` says whether the bounds themselves are allowed. ``shape`` is () for a
-    number, (m,) for a fixed-size vector such as a goal, ("n",) for a vector whose size is structural.
+    number, (m,) for a fixed-size vector such as a goal, ("n",) for a vector whose size is structural. ``text``:
+    the value may be written as text on the command line (an expression such as the chained law's f).
     """
 
     name: str
@@ -39,6 +40,7 @@ class Param:
     shape: tuple = ()
     choices: tuple = ()
     required: bool = False
+    text: bool = False
 
     def __post_init__(self) -> None:
         if self.kind not in (TUNABLE, STRUCTURAL):

@@ -49,6 +49,7 @@ def test_circle_run_writes_csv_and_plot_and_reports_the_error(tmp_path):
     (("--law", "chained", "--start", "0,1,0"), "q0"),
     (("--law", "chained", "--goal", "1,1,0", "--start", "0,0,0,0"), "--goal"),
     (("--law", "circle", "--start", "0,1,0", "--method", "heun"), "method"),
+    (("--law", "chained", "--param", "n=4", "--param", "f=sin(t)", "--start", "0,-0.1,0.1,1"), "P2"),
 ])
 def test_bad_values_fail_with_one_line_and_status_2(args, needle, capsys):
     with pytest.raises(SystemExit) as exc:
@@ -79,6 +80,18 @@ def test_list_and_version(capsys):
 
 def final_position_error(out: str) -> float:
     return float(re.search(r"final position error ([0-9.e+-]+)", out).group(1))
+
+
+def test_f_as_an_expression(capsys):
+    """The chained law's f given as text on the command line: the run equals the Python law built with it."""
+    from nonholo_ctrl import ChainedStabilizer
+    from nonholo_ctrl.models import ChainedSystem
+
+    assert main(["simulate", "--law", "chained", "--param", "n=4", "--param", "f=sin(t/2)**4", "--start",
+                 "0,-0.1,0.1,1", "--t-final", "30"]) == 0
+    out = capsys.readouterr().out
+    ref = simulate(ChainedSystem(4), ChainedStabilizer(4, f="sin(t/2)**4"), [0, -0.1, 0.1, 1], 30.0, 0.05)
+    assert f"final state norm {np.linalg.norm(ref.states[-1]):.3e}" in out
 
 
 def test_structural_and_goal_options(capsys):

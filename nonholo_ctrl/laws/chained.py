@@ -32,7 +32,7 @@ GAINS = (
     P("kappa", 3.0, "", "kappa of (6.57)", bounds=(0, None)),
     P("period", TWO_PI, "s", "period T of f (6.12) and of the switching times t_i = i T", bounds=(0, None)),
     P("f", None, "", "f (P1-P4): None for (6.12), an expression in t (e.g. \"sin(t/2)**4\"; exportable as an FMU), "
-      "or the callables f, f', f'', ...", kind=STRUCTURAL),
+      "or the callables f, f', f'', ...", kind=STRUCTURAL, text=True),
     P("norm", 1, "", "norm of z in (6.58)", choices=(1, 2), integer=True),
 )
 PARAMS = param_table(
