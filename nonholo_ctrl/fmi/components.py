@@ -137,6 +137,8 @@ class FmuComponent:
         self._out_args = self._args(self._out_vr, self._out_buf)
         self._loc_args = self._args(self._loc_vr, self._loc_buf)
         self._out_view = np.ctypeslib.as_array(self._out_buf) if self._out_buf._length_ else np.zeros(0)
+        self._in_view = np.ctypeslib.as_array(self._in_buf) if self._in_buf._length_ else np.zeros(0)
+        self._loc_view = np.ctypeslib.as_array(self._loc_buf) if self._loc_buf._length_ else np.zeros(0)
         self._step_tail = (fmi2True,) if fmu.version == 2 else (True, *(ctypes.byref(f) for f in self._flags))
 
     def _args(self, vr, buf) -> tuple:
@@ -211,7 +213,7 @@ class FmuComponent:
     def set_inputs(self, values) -> None:
         """Set the inputs (in ``input_names`` order)."""
         if self._in_buf._length_:
-            self._in_buf[:] = [float(v) for v in values]
+            self._in_view[:] = values  # into the ctypes buffer (float conversion and size checked by numpy)
             self._invoke(self._set_fn, *self._in_args)
 
     def outputs(self) -> np.ndarray:
@@ -223,7 +225,7 @@ class FmuComponent:
         """The discrete local variables (a law FMU's controller state)."""
         if self._loc_buf._length_:
             self._invoke(self._get_fn, *self._loc_args)
-        return np.array(self._loc_buf[:])
+        return self._loc_view.copy()
 
     def do_step(self, t: float, h: float) -> None:
         """doStep from the communication point ``t`` over ``h``."""

@@ -105,6 +105,13 @@ class System:
             self._gather[name] = ([(srcs[0][0], np.array([k for _, k in srcs]))] if len(groups) == 1 else
                                   [(s, np.array([k for t, k in srcs if t == s])) for s in groups])
         self.values: dict[str, np.ndarray] = {}
+        # Gauss-Seidel reads a direct-feedthrough component's outputs again right after its new inputs; when every
+        # component fed by it comes later in the order, the read after its step is never used and is skipped
+        order = {c.name: k for k, c in enumerate(self.components)}
+        consumers = {c.name: [d for d, srcs in self.sources.items() if any(s == c.name for s, _ in srcs)]
+                     for c in self.components}
+        self._reread = {c.name: bool(c.input_names) and getattr(c, "feedthrough", True)
+                        and all(order[d] > order[c.name] for d in consumers[c.name]) for c in self.components}
 
     def _inputs_of(self, comp) -> np.ndarray:
         gather = self._gather.get(comp.name)
@@ -166,7 +173,8 @@ class System:
                 c.do_step(t, self.periods[c.name] * dt)
         self.i = i + 1
         for c in self.components:
-            if self.i % self.periods[c.name] == 0:
+            # Gauss-Seidel reads a direct-feedthrough component's outputs again after its new inputs (_take)
+            if self.i % self.periods[c.name] == 0 and not (self.order == "gauss-seidel" and self._reread[c.name]):
                 self.values[c.name] = c.outputs()
         self._exchanged = False
 
