@@ -9,7 +9,7 @@ from hypothesis import strategies as st
 
 from nonholo_ctrl import geometry as geo
 from nonholo_ctrl.analysis import distance_to_polyline, nominal_path
-from nonholo_ctrl.laws.path_follower import PathFollower
+from nonholo_ctrl.laws.path_follower import STOP, PathFollower
 from nonholo_ctrl.laws.path_validation import (
     arc_lengths,
     split_segments,
@@ -273,3 +273,25 @@ def test_default_turn_rate_bound_is_inactive_in_the_thesis_runs():
                          noise=noise, seed=4) for gains in ({}, {"max_turn_rate": 1e300})]
         assert 12.0 < np.abs(runs[0].inputs[:, 1]).max() < 20.0
         assert np.array_equal(runs[0].states, runs[1].states)
+
+
+def test_heading_alone_while_waiting_at_a_stop():
+    """Arrived within eps_I of a zero-speed point while the profile runs out, the follower regulates the heading
+    alone (omega = -k wrap(theta - theta_I)): on the demo's parallel parking the turn rate stays below 1.5 rad/s
+    (with (4.13) there, theta_d's ill-conditioning near p_I gave spikes of 5.1 rad/s before each cusp)."""
+    from nonholo_ctrl.experiments import chapter4 as c4
+    from nonholo_ctrl.paths import reeds_shepp
+
+    path = reeds_shepp(c4.PARKING_START, c4.PARKING_GOAL, turning_radius=1.0, speed=0.5, tolerance=0.001)
+    law = PathFollower.from_path(path, terminal_tolerance=0.0)
+    res = simulate(Unicycle(), law, c4.PARKING_START, 25.0, c4.DT, method="euler")
+    assert np.abs(res.inputs[:, 1]).max() < 1.5
+    waiting = 0
+    for j in range(len(res.time) - 1):
+        u, nxt = law.advance(res.time[j], res.controller_states[j][None], res.states[j][None])
+        i = int(nxt[0, 0])
+        terms = geo.goal_frame_terms(res.states[j], law.points[i])
+        if law._kind[i] == STOP and abs(terms.a) <= law._eps[i]:  # a zero-speed point, inside its window
+            waiting += 1
+            assert u[0, 1] == -law.k * geo.wrap_angle(terms.q_e[2])
+    assert waiting >= 2 * len(path.cusps)

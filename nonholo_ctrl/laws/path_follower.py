@@ -11,6 +11,9 @@ Refinements of the printed switching rule (docs/thesis-notes-ch4.md):
   (tau >= tau_f); if the cart then lies outside the tolerance it re-approaches with the smooth stop-to-stop
   bump v = -a_c 6 s (T - s) / T^3 over T = hold_time instead of the hold/fallback of (4.17), whose first sample
   would make v jump by gamma |a|. The speed is therefore continuous through every stop and cusp;
+* arrived within eps_I of a zero-speed point while the profile runs out, the follower regulates the heading alone,
+  omega = -k wrap(theta - theta_I), as at p_n: theta_d is ill-conditioned that close to p_I, and (4.13) gave turn
+  rates of 5.1 rad/s just before each cusp of the demo's parallel parking (now below 1.5 rad/s);
 * at a moving point the follower also switches when the sample passed the point (a changed sign with respect
   to d_{I-1} while |a| <= |d_{I-1}| / 2), because one sample step |v| dt can exceed the window 2 eps_I;
 * a dwell T_i at a zero-speed point p_i holds v at 0 for T_i after the cart has arrived (the v_i(t) variant at
@@ -272,8 +275,11 @@ class PathFollower(Law):
         v = np.where(feedback, -g * b1 * a * f_fb, v_open)
         b2v = np.where(feedback, -g * b1 * f_fb * b2a, b2 * v_open)
         omega = -b2v - self.k * alpha  # (4.13)
+        # arrived at a zero-speed point (|a| <= eps_I) while the profile runs out: theta_d is ill-conditioned there,
+        # so the heading alone is regulated to p_I's (as at p_n)
+        waiting = (kind == STOP) & (np.abs(a) <= self._eps[i])
+        omega = np.where(at_goal | waiting, heading_only(th_e, self.k), omega)
         v = np.where(at_goal, 0.0, v)
-        omega = np.where(at_goal, heading_only(th_e, self.k), omega)
         return np.stack(bound_commands(v, omega, np.inf, self.max_turn_rate), axis=-1)
 
 

@@ -91,10 +91,9 @@ static void law(const Instance *m, double t, const double *xc, const GoalTerms *
     b2v = feedback ? -gam * b1 * f_fb * b2a : b2 * v_open;
     u[1] = -b2v - k * g.alpha; /* (4.13) */
     u[0] = v;
-    if (at_goal) {
-        u[0] = 0.0;
-        u[1] = -k * nh_wrap(g.the);
-    }
+    /* arrived at a zero-speed point while the profile runs out: the heading alone is regulated (as at p_n) */
+    if (at_goal || (kind == STOP && fabs(g.a) <= PF_EPS[i])) u[1] = -k * nh_wrap(g.the);
+    if (at_goal) u[0] = 0.0;
     nh_bound_commands(&u[0], &u[1], INFINITY, p[VR_max_turn_rate]); /* the curvature kept */
 }
 
