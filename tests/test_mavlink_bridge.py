@@ -272,6 +272,24 @@ def test_simulator_killed_bridge_exits(tmp_path):
     assert heard and 0.5 <= heard[-1] - killed <= 0.5 + 0.5  # zero setpoints, then silence
 
 
+def test_px4_offboard_parks_through_the_velocity_direction(tmp_path):
+    """PX4 rovers steer to the velocity's direction and ignore yaw rate: the bridge turns (v, 0) by
+    omega / RO_YAW_P (px4_velocity). From a start the circle law drives forwards only, the simulated PX4 rover parks
+    within 0.05 m and 0.05 rad and ends in HOLD; the body-frame vy of the setpoints carries the turning."""
+    log = tmp_path / "px4"
+    with sim_process("--start", "-2,1,0.3", "--autopilot", "px4") as (_, port):
+        proc = drive("--connect", f"udpout:127.0.0.1:{port}", "--autopilot", "px4", "--goal", "0,0,0",
+                     "--timeout", "40", "--log", str(log))
+        assert proc.returncode == 0, proc.stdout + proc.stderr
+        assert "drive stopped (goal)" in proc.stdout
+        pose, hb = vehicle_state(port)
+        assert hb.custom_mode == (4 << 16 | 3 << 24)  # AUTO.LOITER: PX4's hold
+        assert math.hypot(pose[0], pose[1]) <= 0.05 and abs(float(wrap_angle(pose[2]))) <= 0.05
+    sent = _tlog_setpoints(log)
+    assert max(abs(m.vy) for m in sent) > 0.05  # the direction, not the yaw rate, turns the rover
+    assert all(m.vx >= 0.0 for m in sent)  # forwards only (PX4 would turn round for a backward vector)
+
+
 def test_sigterm_stops_safely_px4_offboard(tmp_path):
     """PX4: zero setpoints stream before OFFBOARD is asked for (our PX4 simulator refuses it otherwise); SIGTERM
     mid-drive -> zero setpoints, HOLD, exit 0."""
