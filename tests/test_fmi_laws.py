@@ -152,8 +152,8 @@ def _default_plant(name, law):
 
 @pytest.mark.parametrize("version", VERSIONS)
 def test_path_follower_fmu_bounds_the_turn_rate_as_python(fmus, version):
-    """Measurement noise (sigma = 1e-3) makes the cart reach points of the Reeds-Shepp path while the speed profile
-    still runs, where b2 ~ 1 / |q - p_I|: the FMU, fed simulate's noisy measurements, gives simulate's inputs and
+    """Measurement noise (sigma = 1e-3) puts samples millimetres from points of the Reeds-Shepp path, where
+    b2 ~ 1 / |q - p_I|: the FMU, fed simulate's noisy measurements, gives simulate's inputs and
     controller states to 1e-12, with |omega| at max_turn_rate on some samples."""
     law = python_model("path_follower")
     spec = _spec.LAWS["path_follower"]

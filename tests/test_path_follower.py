@@ -241,8 +241,8 @@ def _reeds_shepp_follower(**gains) -> PathFollower:
 
 
 def test_turn_rate_bound_keeps_the_curvature_and_the_arrival():
-    """With measurement noise (sigma = 1e-3) on a Reeds-Shepp path with two cusps the cart reaches points while the
-    speed profile still runs: unbounded, (4.13) then commands over 100 rad/s; with the default bound |omega| <= 20
+    """With measurement noise (sigma = 1e-3) on a Reeds-Shepp path with two cusps samples land millimetres from the
+    points: unbounded, (4.13) then commands over 100 rad/s; with the default bound |omega| <= 20
     rad/s, omega / v equals the unbounded law's on every bounded sample, and both arrive within 0.02 m in 60 s."""
     law, free = _reeds_shepp_follower(), _reeds_shepp_follower(max_turn_rate=1e300)
     assert law.max_turn_rate == 20.0

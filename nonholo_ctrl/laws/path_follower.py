@@ -22,10 +22,10 @@ Refinements of the printed switching rule (docs/thesis-notes-ch4.md):
 * inside a position deadband at p_n (default 1e-9) v = 0 and only the heading is regulated, as in
   :class:`~nonholo_ctrl.laws.circle.CircleStabilizer` (theta_d is ill-conditioned at the goal, section 3.4.2);
 * |omega| is bounded by ``max_turn_rate`` (default 20 rad/s) by scaling (v, omega) with one factor, which keeps
-  the curvature: b2 of (4.13) grows like 1 / |q - p_I|, and with measurement noise the cart can reach p_I while
-  the open-loop speed profile still runs (measured on a Reeds-Shepp path with sigma = 1e-3: up to 485 rad/s, and
-  1e8 rad/s for a sample exactly at p_I); Theorem 4.1's bound pi max|v_i| / min eps_i holds only while
-  |a| >= eps_I;
+  the curvature: b2 of (4.13) grows like 1 / |q - p_I|, and with measurement noise samples land a few
+  millimetres from a point passed at speed, or just outside the window of a stop (measured on a Reeds-Shepp path
+  with sigma = 1e-3: 278-535 rad/s in six seeds); Theorem 4.1's bound pi max|v_i| / min eps_i (3,142 rad/s for
+  eps = 1e-3) is no practical limit;
 * at p_n the terminal mode of :class:`~nonholo_ctrl.laws.circle.CircleStabilizer` (``terminal_tolerance``, with
   hysteresis in distance and time) keeps measurement noise from turning the heading once the cart has arrived;
   its (terminal, t_inside) are the sixth and seventh states when the tolerance is positive.
@@ -66,8 +66,8 @@ PARAMS = param_table(
     TERMINAL,
     EXIT_TIME,
     P("max_turn_rate", 20.0, "rad/s", "bound on |omega|: (v, omega) is scaled down by one factor, which keeps the "
-      "curvature (the circle (4.5) followed). b2 of (4.13) grows like 1 / |q - p_I| near the point of attraction, "
-      "so a cart that reaches p_I while the speed profile still runs was commanded up to 1e8 rad/s", bounds=(0, None)),
+      "curvature (the circle (4.5) followed). b2 of (4.13) grows like 1 / |q - p_I| near the point of attraction: "
+      "with measurement noise (sigma = 1e-3) the unbounded law commanded up to 535 rad/s", bounds=(0, None)),
 )
 D = Defaults(PARAMS)
 #: The controller state xc.
