@@ -3,11 +3,13 @@
 The laws' symbolic parts (the chained law's Gamma~ of (6.33), the trailer chained form of Theorem 5.1) are
 polynomials. :func:`program` eliminates their common sub-expressions once (``sympy.cse``) and prints every
 assignment with sympy's C99 code printer, restricted so that each line is also valid Python: integer powers are
-written as products (x**3 as x*x*x), integers as exact float literals, and no library function appears. Python
-(:meth:`Program.function`, vectorised over numpy arrays) and the FMUs (:meth:`Program.c_function`) then evaluate the
-identical sequence of IEEE-754 additions, multiplications and divisions, so they agree to the last bit; ``lambdify``
-and ``pow`` do not (numpy's ``x**3`` on arrays and glibc's ``pow`` differ in the last bit on some inputs, and the
-trailer law's switching amplified such bits to 1.6e-11 m over the 60 s parking run of the FMU tests).
+written as products (x**3 as x*x*x, x**-2 as 1/(x*x)), integers as exact float literals, pi as a literal. No library
+function appears, except in scalar programs (a custom f of (6.11)) the :data:`LIBM` functions, which Python takes
+from ``math``, i.e. from glibc as C does. Python (:meth:`Program.function`, vectorised over numpy arrays) and the
+FMUs (:meth:`Program.c_function`) then evaluate the identical sequence of IEEE-754 operations, so they agree to the
+last bit; ``lambdify`` and ``pow`` do not (numpy's ``x**3`` on arrays and glibc's ``pow`` differ in the last bit
+on some inputs, and the trailer law's switching amplified such bits to 1.6e-11 m over the 60 s parking run of the
+FMU tests).
 
 Sums longer than :data:`CHUNK` terms are accumulated in partial sums, which keeps every line within the nesting
 depth CPython's compiler accepts.
@@ -36,7 +38,8 @@ class _Printer(C99CodePrinter):
     def _print_Pow(self, expr):
         base, exp = expr.as_base_exp()
         b = self.parenthesize(base, 100)  # a product's factor: symbols and parenthesised sub-expressions
-        return "(" + "*".join([b] * int(exp)) + ")"
+        product = "(" + "*".join([b] * abs(int(exp))) + ")"
+        return product if exp > 0 else f"(1.0/{product})"
 
     def _print_Integer(self, expr):
         if abs(int(expr)) >= _EXACT_INT:
@@ -65,8 +68,9 @@ def _check(expr: sp.Expr, functions: tuple[str, ...]) -> None:
     allowed = tuple(LIBM[f] for f in functions)
     for node in sp.preorder_traversal(expr):
         if isinstance(node, sp.Pow):
-            if not (node.exp.is_Integer and 0 < int(node.exp) <= MAX_POWER):
-                raise ValueError(f"only integer powers 1..{MAX_POWER} are printed (as products), got {node}")
+            if not (node.exp.is_Integer and 0 < abs(int(node.exp)) <= MAX_POWER):
+                raise ValueError(f"only integer powers up to {MAX_POWER} in size are printed (as products and "
+                                 f"their reciprocals), got {node}")
         elif isinstance(node, sp.Function):
             if not isinstance(node, allowed):
                 raise ValueError(f"a program may call {', '.join(functions) or 'no function'}, got {node}")

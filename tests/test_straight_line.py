@@ -24,7 +24,7 @@ def test_program_values_equal_exact_evaluation():
     """Polynomials with rational coefficients, evaluated on numpy arrays, agree with sympy's exact rational value
     to 1e-14 relative."""
     rng = np.random.default_rng(1)
-    exprs = [_random_polynomial(rng, 30), sp.Rational(3, 7) * x * y - sp.Rational(1, 2), x**7 * z, y]
+    exprs = [_random_polynomial(rng, 30), sp.Rational(3, 7) * x * y - sp.Rational(1, 2), x**7 * z, y, x / (y * y + 1)]
     f = straight_line.program(exprs, (x, y, z)).function()
     pts = rng.uniform(-1.5, 1.5, (50, 3))
     got = np.array([np.broadcast_to(v, (50,)) for v in f(*pts.T)])
@@ -47,7 +47,8 @@ def test_long_sums_are_split_and_compile():
     assert value == pytest.approx(exact, rel=1e-12)
 
 
-@pytest.mark.parametrize("bad", [sp.sin(x), x**-1, sp.sqrt(x), sp.Float(0.1) * x, 2**60 * x, x**129])
+@pytest.mark.parametrize("bad", [sp.sin(x), x ** sp.Rational(1, 3), sp.sqrt(x), sp.Float(0.1) * x, 2**60 * x,
+                                 x**129, x**-129])
 def test_program_refuses_what_c_and_python_would_evaluate_differently(bad):
     with pytest.raises(ValueError):
         straight_line.program([bad + y], (x, y))
@@ -65,7 +66,8 @@ def test_unused_arguments_are_listed_and_names_must_differ():
 
 def _compiled(tmp_path, prog: straight_line.Program):
     src = tmp_path / "prog.c"
-    src.write_text(prog.c_function("prog", {"a": len(prog.args)}, "out").replace("static void", "void"))
+    src.write_text("#include <math.h>\n" + prog.c_function("prog", {"a": len(prog.args)}, "out")
+                   .replace("static void", "void"))
     lib = tmp_path / "prog.so"
     flags = [f for f in CFLAGS if f != "-fvisibility=hidden"]
     subprocess.run([find_compiler(), *flags, "-o", str(lib), str(src), "-lm"], check=True)
@@ -101,6 +103,22 @@ def test_c_and_numpy_give_the_same_bits(tmp_path, name):
         func(a, out)
         c[i] = out[:]
     assert np.array_equal(c, py)
+
+
+def test_scalar_program_with_libm_functions_gives_c_bits(tmp_path):
+    """A program calling sin, cos, exp and log (a custom f and its derivatives): Python (math) and gcc give the same
+    bits on 2,000 arguments."""
+    t = sp.Symbol("t")
+    f = sp.sin(t / 2) ** 4 * sp.exp(-sp.cos(sp.pi * t)) + sp.log(2 + sp.cos(t))
+    prog = straight_line.program([sp.diff(f, t, m) for m in range(3)], (t,), functions=("sin", "cos", "exp", "log"))
+    func, py = _compiled(tmp_path, prog), prog.function()
+    a, out = (ctypes.c_double * 1)(), (ctypes.c_double * 3)()
+    for x in np.random.default_rng(5).uniform(-20.0, 20.0, 2000):
+        a[0] = x
+        func(a, out)
+        assert list(out) == py(float(x))
+    with pytest.raises(ValueError, match="unknown functions"):
+        straight_line.program([t], (t,), functions=("tan",))
 
 
 def test_libm_pow_is_glibcs_pow():
