@@ -103,20 +103,25 @@ def test_parks_from_0_1_0_and_follows_simulate(tmp_path):
     assert set(poses["kind"]) == {"LOCAL_POSITION_NED", "ATTITUDE"} and poses["accepted"].all()
 
 
-def test_reeds_shepp_with_reversals_signed_on_both_ends(tmp_path):
+@pytest.mark.parametrize(("goal", "radius"), [((0.0, 0.6, 0.0), 0.5), ((0.0, 0.5, 0.0), 0.5)])
+def test_reeds_shepp_with_reversals_signed_on_both_ends(tmp_path, goal, radius):
+    """Parallel parking with two cusps. To (0, 0.5, 0) a float32 pose landed on a cusp point and the follower
+    commanded 1,117 rad/s, until it regulated the heading alone inside a stop's window (now about 2 rad/s)."""
     key = tmp_path / "key.hex"
     key.write_text(KEY.hex())
     log = tmp_path / "rs"
     with sim_process("--start", "0,0,0", "--signing-key", str(key), *UNLIMITED) as (_, port):
-        proc = drive("--connect", f"udpout:127.0.0.1:{port}", "--reeds-shepp", "0,0.6,0", "--turning-radius",
-                     "0.5", "--path-speed", "1.0", "--predict", "--signing-key", str(key), "--log", str(log))
-        _check_park(proc, log, port, goal=(0.0, 0.6, 0.0))
+        proc = drive("--connect", f"udpout:127.0.0.1:{port}", "--reeds-shepp", ",".join(map(str, goal)),
+                     "--turning-radius", str(radius), "--path-speed", "1.0", "--predict", "--signing-key", str(key),
+                     "--log", str(log))
+        _check_park(proc, log, port, goal=goal)
     meta = json.loads((log / "drive.json").read_text())
     speeds = np.array(meta["law_params"]["speeds"])
     assert (speeds > 0).any() and (speeds < 0).any()  # the path has a reversal (cusps)
     sp = read_csv(log / "setpoints.csv")
     assert sp["v"].max() > 0.5 and sp["v"].min() < -0.5  # and the rover drove it both ways
     assert all(m.get_header().incompat_flags & 1 for m in _tlog_setpoints(log))  # MAVLINK_IFLAG_SIGNED
+    assert np.abs(sp["omega"]).max() < 5.0
 
 
 def test_park_through_mavproxy(tmp_path):
