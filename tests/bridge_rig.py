@@ -10,7 +10,6 @@ import csv
 import math
 import os
 import selectors
-import signal
 import socket
 import subprocess
 import sys
@@ -20,7 +19,7 @@ from contextlib import contextmanager
 from pathlib import Path
 
 import numpy as np
-from mavlink_rig import MAV, mavutil
+from mavlink_rig import MAV, mavutil, stop_process
 
 BIN = Path(sys.executable).parent
 CLI = str(BIN / "nonholo-ctrl")
@@ -28,17 +27,6 @@ MAVPROXY = str(BIN / "mavproxy.py")
 #: Rover limits wide enough that the laws run unsaturated (the path then equals simulate's); 0 = no limit.
 UNLIMITED = ["--param", "WP_SPEED=10", "--param", "ATC_STR_RAT_MAX=0", "--param", "ATC_TURN_MAX_G=0"]
 UNLIMITED_PARAMS = {"WP_SPEED": 10.0, "ATC_STR_RAT_MAX": 0.0, "ATC_TURN_MAX_G": 0.0}
-
-
-def stop_process(proc: subprocess.Popen) -> None:
-    """SIGTERM, then SIGKILL after 10 s."""
-    if proc.poll() is None:
-        proc.send_signal(signal.SIGTERM)
-        try:
-            proc.wait(timeout=10)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            proc.wait(timeout=10)
 
 
 def _first_line(proc: subprocess.Popen, timeout: float) -> str:

@@ -10,6 +10,7 @@ from __future__ import annotations
 import math
 import os
 import socket
+import subprocess
 import time
 from contextlib import closing
 
@@ -130,3 +131,14 @@ def wait_for(pred, timeout: float, interval: float = 0.01):
         time.sleep(interval)
         value = pred()
     return value
+
+
+def stop_process(proc: subprocess.Popen) -> None:
+    """SIGTERM (if still running), then SIGKILL after 10 s."""
+    if proc.poll() is None:
+        proc.terminate()
+        try:
+            proc.wait(timeout=10)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait(timeout=10)

@@ -9,7 +9,7 @@ import sys
 from pathlib import Path
 
 import pytest
-from mavlink_rig import MAV, mavutil
+from mavlink_rig import MAV, mavutil, stop_process
 
 from nonholo_ctrl.cli import build_parser, main
 from nonholo_ctrl.mavlink.frames import local_from_global
@@ -79,11 +79,6 @@ def test_sim_rover_process_serves_a_client(tmp_path):
     finally:
         if conn is not None:
             conn.close()
-        proc.terminate()
-        try:
-            proc.wait(timeout=10)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            proc.wait(timeout=10)
+        stop_process(proc)
         proc.stdout.close()
         proc.stderr.close()

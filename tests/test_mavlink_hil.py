@@ -10,7 +10,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from mavlink_rig import free_udp_port
+from mavlink_rig import free_udp_port, stop_process
 
 from nonholo_ctrl.mavlink import SimRover
 from nonholo_ctrl.mavlink.params import read_param_file, table_names
@@ -105,10 +105,5 @@ def test_router_script_and_preflight_through_mavproxy(tmp_path):
         assert "FAIL  WP_SPEED = 3.0 (must be in (0, 1] m/s)" in lines  # the check catches a fast rover
         assert sum(line.startswith("PASS") for line in lines) == 4
     finally:
-        router.terminate()
-        try:
-            router.wait(timeout=10)
-        except subprocess.TimeoutExpired:
-            router.kill()
-            router.wait(timeout=10)
+        stop_process(router)
         sim.stop()

@@ -18,7 +18,7 @@ import time
 from pathlib import Path
 
 import pytest
-from mavlink_rig import MAV, mavutil, wait_for
+from mavlink_rig import MAV, mavutil, stop_process, wait_for
 
 from nonholo_ctrl.mavlink import SimRover
 from nonholo_ctrl.mavlink.frames import local_from_global
@@ -26,16 +26,6 @@ from nonholo_ctrl.mavlink.link import link_address
 
 HERE = Path(__file__).resolve().parent
 MAVPROXY = Path(sys.executable).parent / "mavproxy.py"
-
-
-def _stop(proc: subprocess.Popen) -> None:
-    if proc.poll() is None:
-        proc.terminate()
-        try:
-            proc.wait(timeout=10)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            proc.wait(timeout=10)
 
 
 @pytest.fixture
@@ -134,7 +124,7 @@ def test_mavproxy_routes_between_rover_and_client(live_rover, tmp_path):
         assert rover.counts["handled"] >= 4 + 10
         assert rover.counts["errors"] == 0
     finally:
-        _stop(proc)
+        stop_process(proc)
         log.close()
         client.close()
 
