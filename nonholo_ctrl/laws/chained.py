@@ -103,6 +103,8 @@ def symbolic_f(f, order: int) -> tuple[sp.Expr, straight_line.Program]:
 
 @lru_cache(maxsize=64)
 def _program_function(prog: straight_line.Program):
+    """The program's Python function, compiled once per program (a law pickled to a Dask worker carries only its
+    program)."""
     return prog.function()
 
 
@@ -234,12 +236,8 @@ class ChainedStabilizer(Law):
     def f_values(self, t: float) -> list[float]:
         """f(t), f'(t), ..., f^(n-2)(t) (a symbolic f: its one program, as the FMUs evaluate it)."""
         if self.f_program is not None:
-            return [float(v) for v in self._f_function(float(t))]
+            return [float(v) for v in _program_function(self.f_program)(float(t))]
         return [float(g(t)) for g in self.f_derivatives]
-
-    @property
-    def _f_function(self):
-        return _program_function(self.f_program)
 
     def gamma(self, t: float, fs: Sequence[float] | None = None) -> np.ndarray:
         """Gamma~(t) = (Gamma_2, Gamma_3 k, ..., Gamma_n k^(n-2)) of (6.33): u2 = sum_j Gamma~_j x_j / k^(j-2)

@@ -14,7 +14,7 @@ int model_validate(Instance *m) {
     return bad;
 }
 
-void model_start(Instance *m) { (void)m; }
+NH_STATELESS_LAW
 
 Status model_outputs(Instance *m) {
     const double *v = m->v;
@@ -25,12 +25,5 @@ Status model_outputs(Instance *m) {
     beta = nh_wrap(v[VR_goal_theta] - th - alpha);
     m->v[VR_v] = (backwards ? -1.0 : 1.0) * v[VR_k_rho] * rho;
     m->v[VR_omega] = v[VR_k_alpha] * alpha + v[VR_k_beta] * beta;
-    return NH_OK;
-}
-
-Status model_step(Instance *m, double t, double h) {
-    (void)m;
-    (void)t;
-    (void)h;
     return NH_OK;
 }

@@ -14,7 +14,7 @@ int model_validate(Instance *m) {
     return bad;
 }
 
-void model_start(Instance *m) { (void)m; }
+NH_STATELESS_LAW
 
 Status model_outputs(Instance *m) {
     const double *v = m->v;
@@ -26,12 +26,5 @@ Status model_outputs(Instance *m) {
     m->v[VR_v] = -y * s - x * c;
     bracket = -y * (sin(t) - cos(t)) - (y * s + x * c) * cos(t) * s;
     m->v[VR_omega] = -a * ca * sa + a * lam * (ca * ca) * bracket;
-    return NH_OK;
-}
-
-Status model_step(Instance *m, double t, double h) {
-    (void)m;
-    (void)t;
-    (void)h;
     return NH_OK;
 }

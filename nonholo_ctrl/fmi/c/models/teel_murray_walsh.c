@@ -9,7 +9,7 @@ int model_validate(Instance *m) {
     return cs_check_positive(m, VR_c1) + cs_check_positive(m, VR_c2) + cs_check_positive(m, VR_eps);
 }
 
-void model_start(Instance *m) { (void)m; }
+NH_STATELESS_LAW
 
 Status model_outputs(Instance *m) {
     const double *v = m->v;
@@ -18,12 +18,5 @@ Status model_outputs(Instance *m) {
     s = sat(hypot(xi3, xi4), eps);
     m->v[VR_u1] = -x1 - (s * s) * (sin(t) - cos(t));
     m->v[VR_u2] = -x2 - v[VR_c1] * sat(xi3, eps) * cos(t) - v[VR_c2] * sat(xi4, eps) * cos(2.0 * t);
-    return NH_OK;
-}
-
-Status model_step(Instance *m, double t, double h) {
-    (void)m;
-    (void)t;
-    (void)h;
     return NH_OK;
 }

@@ -71,4 +71,14 @@ Status model_outputs(Instance *m);
 /* Advance the internal state over [t, t + h) with the inputs held. */
 Status model_step(Instance *m, double t, double h);
 
+/* model_start and model_step of a law without internal state (its outputs depend on the inputs and time only). */
+#define NH_STATELESS_LAW                                                                                        \
+    void model_start(Instance *m) { (void)m; }                                                                 \
+    Status model_step(Instance *m, double t, double h) {                                                       \
+        (void)m;                                                                                               \
+        (void)t;                                                                                               \
+        (void)h;                                                                                               \
+        return NH_OK;                                                                                          \
+    }
+
 #endif
