@@ -1,5 +1,7 @@
 #!/usr/bin/env bash
-# One entry point: creates ./.venv on first use, installs the project with its test extra, then runs a job.
+# One entry point: creates ./.venv on first use, installs what the job needs, then runs it.
+# The demo installs the project alone (its runtime dependencies); every other job adds the test extra (the
+# independent peers: MAVProxy, MAVSDK, DroneKit, libcosim, fmutool, pythonfmu, ...).
 #   bash run.sh demo [OUTDIR] [--quick]   the thesis experiments: figures + summary (default ./nonholo-out)
 #   bash run.sh test [PYTEST ARGS]        the default test suite (what CI runs)
 #   bash run.sh slow                      the long studies marked 'slow'
@@ -11,15 +13,20 @@ venv="${NONHOLO_VENV:-.venv}"
 if [ ! -x "$venv/bin/python" ]; then
     python3 -m venv "$venv"
 fi
-stamp="$venv/.installed-$(cat pyproject.toml | sha1sum | cut -c1-12)"
-if [ ! -f "$stamp" ]; then
-    "$venv/bin/python" -m pip install -q --upgrade pip
-    "$venv/bin/python" -m pip install -q -e '.[test]'
-    touch "$stamp"
-fi
-export MPLBACKEND=Agg
 job="${1:-}"
 shift || true
+case "$job" in
+    demo) extra=base; target='.' ;;
+    *) extra=test; target='.[test]' ;;
+esac
+stamp="$venv/.installed-$(sha1sum < pyproject.toml | cut -c1-12)"
+# the test install contains the base install
+if [ ! -f "$stamp-$extra" ] && [ ! -f "$stamp-test" ]; then
+    "$venv/bin/python" -m pip install -q --upgrade pip
+    "$venv/bin/python" -m pip install -q -e "$target"
+    touch "$stamp-$extra"
+fi
+export MPLBACKEND=Agg
 case "$job" in
     demo)  exec "$venv/bin/nonholo-ctrl" demo "$@" ;;
     test)  exec "$venv/bin/python" -m pytest -q "$@" ;;

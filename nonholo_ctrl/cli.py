@@ -19,19 +19,32 @@ logger = logging.getLogger("nonholo_ctrl")
 
 
 def _progress(start: float):
+    """A progress reporter: one line per step with the time since ``start`` and the previous step's duration."""
+    last = [start]
+
     def report(msg: str) -> None:
-        print(f"[{time.perf_counter() - start:7.1f} s] {msg}", file=sys.stderr, flush=True)
+        now = time.perf_counter()
+        took = f" (previous step {now - last[0]:.1f} s)" if last[0] != start else ""
+        last[0] = now
+        print(f"[{now - start:7.1f} s] {msg}{took}", file=sys.stderr, flush=True)
 
     return report
+
+
+def _progress_done(start: float) -> str:
+    """``(in N s)``: the total time since ``start``."""
+    return f"(in {time.perf_counter() - start:.1f} s)"
 
 
 def _demo(args: argparse.Namespace) -> int:
     from nonholo_ctrl.experiments import run_all
 
     out = Path(args.outdir)
-    summary = run_all(out, quick=args.quick, progress=_progress(time.perf_counter()), only=args.only)
+    start = time.perf_counter()
+    summary = run_all(out, quick=args.quick, progress=_progress(start), only=args.only)
     print(summary)
-    print(f"\nFigures and summary.md written to {out.resolve()}", file=sys.stderr)
+    report = _progress_done(start)
+    print(f"\nFigures and summary.md written to {out.resolve()} {report}", file=sys.stderr)
     return 0
 
 

@@ -1,12 +1,16 @@
 """Every complete Python snippet of the README (a ```python block) runs as written: a user copies them.
 
 Fragments that need files or a cluster the reader has (```py blocks) are not run here; their calls are tested in
-the test files of their parts.
+the test files of their parts. The ```bash commands that run here in seconds (FMU export, simulate) run too.
 """
 
 from __future__ import annotations
 
+import os
 import re
+import shlex
+import subprocess
+import sys
 from pathlib import Path
 
 import pytest
@@ -23,3 +27,36 @@ def test_readme_snippet_runs(index, tmp_path, monkeypatch):
 
 def test_there_are_snippets():
     assert len(SNIPPETS) >= 4
+
+
+def _shell_commands(prefixes: tuple[str, ...]) -> list[str]:
+    """The README's ```bash lines (continuations joined, comments dropped) that start with one of ``prefixes``."""
+    commands = []
+    for block in re.findall(r"```bash\n(.*?)```", README.read_text(), re.S):
+        for line in block.replace("\\\n", " ").splitlines():
+            line = line.split("  #")[0].strip()
+            if line.startswith(prefixes):
+                commands.append(line)
+    return commands
+
+
+#: The shell commands that run here in seconds, in a scratch folder (the rest need a cluster, a vehicle or a port).
+RUNNABLE = ("nonholo-ctrl fmu export ", "nonholo-ctrl simulate ")
+SHELL = _shell_commands(RUNNABLE)
+
+
+def test_there_are_shell_commands():
+    assert len(SHELL) >= 9
+
+
+@pytest.mark.parametrize("command", SHELL)
+def test_readme_shell_command_runs(command, tmp_path):
+    argv = shlex.split(command)
+    script = Path(sys.executable).with_name("nonholo-ctrl")
+    done = subprocess.run([str(script), *argv[1:]], cwd=tmp_path, capture_output=True, text=True, timeout=300,
+                          env={**os.environ, "MPLBACKEND": "Agg"})
+    assert done.returncode == 0, done.stderr
+    for flag in ("-o", "--csv", "--plot"):
+        if flag in argv:
+            out = tmp_path / argv[argv.index(flag) + 1]
+            assert out.is_file() and out.stat().st_size > 0, out

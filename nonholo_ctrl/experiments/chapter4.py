@@ -138,9 +138,10 @@ def run(outdir: FsPath, quick: bool, progress: Callable[[str], None]) -> list[st
         f"{np.abs(np.diff(v)).max():.2e}, closest approach to the cusps {', '.join(f'{x:.1e}' for x in cusp_dist)}, "
         f"final configuration error {config_error(rr.states[-1], PARKING_GOAL):.2e}.")
 
-    progress("corridor with measurement noise and unbalanced wheels")
     noise, gains = 0.002, (1.2, 1.0)
+    progress(f"corridor with measurement noise sigma = {noise}")
     rn = simulate(Unicycle(), follower, CORRIDOR_Q0, t_corr, DT, method="euler", noise=noise, seed=4)
+    progress(f"corridor with unbalanced wheels {gains}, from q0 and from p1")
     rw = simulate(Unicycle(wheel_gains=gains), follower, CORRIDOR_Q0, t_corr, DT, method="euler")
     rp = simulate(Unicycle(wheel_gains=gains), follower, CORRIDOR[0], t_corr, DT, method="euler")
     mn, mp = _path_metrics(follower, rn), _path_metrics(follower, rp)
