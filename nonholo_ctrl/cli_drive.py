@@ -16,6 +16,7 @@ import argparse
 import csv
 import json
 import logging
+import math
 import signal
 import sys
 from pathlib import Path
@@ -23,6 +24,7 @@ from pathlib import Path
 import numpy as np
 
 from nonholo_ctrl.cli_simulate import CommandError, numbers, parse_param
+from nonholo_ctrl.laws.bounds import BoundedController
 from nonholo_ctrl.registry import law_spec
 
 logger = logging.getLogger(__name__)
@@ -198,6 +200,9 @@ def run_plot_log(args: argparse.Namespace) -> int:
     t = sp["wall_s"] - sp["wall_s"][0]
     q0 = np.array([sp["x"][0], sp["y"][0], sp["theta"][0]])
     horizon = max(float(sp["t"][-1]), 1.0 / meta["rate"])
+    limits = [math.inf if x is None else float(x) for x in meta.get("limits", [None, None])]
+    if not all(math.isinf(x) for x in limits):  # the vehicle's limits were in force: simulate with them
+        law = BoundedController(law, *limits)
     sim = simulate(plant, law, q0, horizon, 1.0 / meta["rate"])
     fig, axes = plots.new_figure(1, 2, width=11.0, height=4.5)
     axes[0].plot(sp["x"], sp["y"], label="driven (poses received)")
@@ -218,7 +223,9 @@ def run_plot_log(args: argparse.Namespace) -> int:
     plots.save(fig, out.parent, out.name)
     driven = np.column_stack([sp["x"], sp["y"]])
     dist = np.min(np.linalg.norm(driven[:, None, :] - sim.states[None, :, :2], axis=-1), axis=1)
-    print(f"{out}: {len(t)} samples; driven path within {float(dist.max()):.3e} m of simulate's path")
+    bounded = "" if all(math.isinf(x) for x in limits) else (
+        f", with the drive's limits |v| <= {limits[0]:g} m/s, |omega| <= {limits[1]:g} rad/s")
+    print(f"{out}: {len(t)} samples; driven path within {float(dist.max()):.3e} m of simulate's path{bounded}")
     return 0
 
 

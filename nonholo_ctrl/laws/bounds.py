@@ -19,3 +19,40 @@ def bound_commands(v: np.ndarray, omega: np.ndarray, max_speed: float, max_turn_
     rounding can exceed): |v| <= max_speed, |omega| <= max_turn_rate, omega / v unchanged. Bounds may be inf."""
     scale = np.minimum(shrink(v, max_speed), shrink(omega, max_turn_rate))
     return (np.clip(v * scale, -max_speed, max_speed), np.clip(omega * scale, -max_turn_rate, max_turn_rate))
+
+
+class BoundedController:
+    """A cart law whose (v, omega) outputs pass through :func:`bound_commands`: what a vehicle with these limits
+    does with the law's commands (the MAVLink bridge bounds its setpoints the same way). Its state and update are
+    the law's; every other attribute (``goal``, ``reference``, ...) is read from the law."""
+
+    def __init__(self, law, max_speed: float, max_turn_rate: float):
+        for name, value in (("max_speed", max_speed), ("max_turn_rate", max_turn_rate)):
+            if not (value > 0):  # inf allowed: no limit
+                raise ValueError(f"{name} must be positive (inf: no limit), got {value!r}")
+        self.law, self.max_speed, self.max_turn_rate = law, float(max_speed), float(max_turn_rate)
+
+    def __getattr__(self, name: str):
+        if name == "law":  # not yet set (unpickling): avoid recursion
+            raise AttributeError(name)
+        return getattr(self.law, name)
+
+    def _bound(self, u: np.ndarray) -> np.ndarray:
+        v, omega = bound_commands(u[..., 0], u[..., 1], self.max_speed, self.max_turn_rate)
+        return np.stack([v, omega], axis=-1)
+
+    def output(self, t: float, xc: np.ndarray, q: np.ndarray) -> np.ndarray:
+        """The law's output, bounded keeping the curvature."""
+        return self._bound(np.asarray(self.law.output(t, xc, q), dtype=float))
+
+    def update(self, t: float, xc: np.ndarray, q: np.ndarray) -> np.ndarray:
+        """The law's next state (the bound does not change it)."""
+        return self.law.update(t, xc, q)
+
+    def advance(self, t: float, xc: np.ndarray, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Bounded output and next state from one evaluation of the law."""
+        if hasattr(self.law, "advance"):
+            u, xc_next = self.law.advance(t, xc, q)
+        else:
+            u, xc_next = self.law.output(t, xc, q), self.law.update(t, xc, q)
+        return self._bound(np.asarray(u, dtype=float)), xc_next
