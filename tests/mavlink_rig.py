@@ -134,7 +134,7 @@ def wait_for(pred, timeout: float, interval: float = 0.01):
 
 
 def stop_process(proc: subprocess.Popen) -> None:
-    """SIGTERM (if still running), then SIGKILL after 10 s."""
+    """SIGTERM (if still running), then SIGKILL after 10 s; its pipes are closed."""
     if proc.poll() is None:
         proc.terminate()
         try:
@@ -142,3 +142,6 @@ def stop_process(proc: subprocess.Popen) -> None:
         except subprocess.TimeoutExpired:
             proc.kill()
             proc.wait(timeout=10)
+    for pipe in (proc.stdin, proc.stdout, proc.stderr):
+        if pipe is not None:
+            pipe.close()

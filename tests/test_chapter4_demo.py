@@ -15,7 +15,7 @@ def test_chapter4_quick_run(tmp_path):
     lines = chapter4.run(tmp_path, True, messages.append)
     for name in FIGURES:
         assert (tmp_path / name).stat().st_size > 10_000
-    assert len(messages) == 3
+    assert len(messages) == 4  # one line per step: corridor, parking, noise, wheels
     text = "\n".join(lines)
     assert "d = [-1.0, -1.570796, -2.0, -1.570796, -1.0]" in text
     dist = float(re.search(r"max distance to the nominal path ([0-9.e+-]+), max \|alpha\|", text).group(1))

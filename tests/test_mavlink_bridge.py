@@ -72,10 +72,13 @@ def _check_park(proc, log, port, goal=(0.0, 0.0, 0.0)) -> float:
 
 def _tlog_setpoints(log) -> list:
     tlog = mavutil.mavlink_connection(str(log / "drive.tlog"))
-    out = []
-    while (m := tlog.recv_match(type="SET_POSITION_TARGET_LOCAL_NED")) is not None:
-        out.append(m)
-    return out
+    try:
+        out = []
+        while (m := tlog.recv_match(type="SET_POSITION_TARGET_LOCAL_NED")) is not None:
+            out.append(m)
+        return out
+    finally:
+        tlog.close()
 
 
 def test_parks_from_0_1_0_and_follows_simulate(tmp_path):
