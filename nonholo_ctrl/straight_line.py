@@ -159,7 +159,10 @@ def program(exprs: Sequence[sp.Expr], args: Sequence[sp.Symbol], cse: bool = Tru
     unknown = [f for f in functions if f not in LIBM]
     if unknown:
         raise ValueError(f"unknown functions {unknown}; a program may call {', '.join(LIBM)}")
-    exprs = [sp.sympify(e) for e in exprs]
+    bad = [e for e in exprs if not isinstance(e, sp.Expr | int | float)]
+    if bad:  # text never becomes an expression here: nonholo_ctrl.expressions parses it
+        raise TypeError(f"exprs must be sympy expressions or numbers, got {bad[0]!r:.60}")
+    exprs = [e if isinstance(e, sp.Expr) else sp.Float(e) if isinstance(e, float) else sp.Integer(e) for e in exprs]
     for e in exprs:
         _check(e, functions)
     symbols = sp.numbered_symbols("_c")
@@ -171,9 +174,9 @@ def program(exprs: Sequence[sp.Expr], args: Sequence[sp.Symbol], cse: bool = Tru
         assignments += head + [(str(sym), code)]
     outputs = []
     for expr in reduced:
-        head, code = _sum_lines(printer, sp.sympify(expr), fresh)
+        head, code = _sum_lines(printer, expr, fresh)
         assignments += head
         outputs.append(code)
-    used = set().union(*(sp.sympify(e).free_symbols for e in [*reduced, *(e for _, e in subs)]))
+    used = set().union(*(e.free_symbols for e in [*reduced, *(e for _, e in subs)]))
     unused = tuple(str(a) for a in args if a not in used)
     return Program(tuple(names), tuple(assignments), tuple(outputs), unused, functions)

@@ -233,8 +233,11 @@ def test_custom_f_as_an_expression_equals_the_callables():
     np.testing.assert_allclose(runs[0].states, runs[1].states, rtol=0, atol=1e-12)
 
 
-@pytest.mark.parametrize(("f", "match"), [("sin(u)", "in t alone"), ("sin(t)", "P2"), ("cos(t/2)**2", "P3"),
-                                          ("abs(sin(t/2))", "cannot be compiled"), ("sin(t/2", "expression in t")])
+@pytest.mark.parametrize(("f", "match"), [("sin(u)", "f: column 5: name 'u' is not allowed"),
+                                          ("sin(t)", "P2"), ("cos(t/2)**2", "P3"), ("0", "P4"),
+                                          ("exp(exp(exp(exp(100*t))))", "finite over one period"),
+                                          ("abs(sin(t/2))", "cannot be compiled"),
+                                          ("sin(t/2", "f: column 4: '\\(' was never closed")])
 def test_bad_custom_f_is_refused_naming_it(f, match):
     with pytest.raises(ValueError, match=match):
         ChainedStabilizer(4, f=f)

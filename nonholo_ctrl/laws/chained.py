@@ -15,7 +15,7 @@ import numpy as np
 import sympy as sp
 from scipy.integrate import quad
 
-from nonholo_ctrl import signals, straight_line
+from nonholo_ctrl import expressions, signals, straight_line
 from nonholo_ctrl._validation import as_finite_array, positive
 from nonholo_ctrl.laws.chained_symbolic import _check_n, chained_law
 from nonholo_ctrl.protocol import Law
@@ -81,19 +81,30 @@ def p4_constants(f: Callable[[float], float], period: float, j: int, samples: in
 
 
 T = sp.Symbol("t")
+#: Largest derivative of a custom f, in sympy operations (``count_ops``): nested functions grow with every
+#: derivative (sin(sin(sin(sin(t)))) has 3,553 operations at order 7), and f needs n - 2 of them.
+MAX_DERIVATIVE_OPS = 2500
 
 
 def symbolic_f(f, order: int) -> tuple[sp.Expr, straight_line.Program]:
-    """f given as a sympy expression (or its text) in ``t``, e.g. ``"sin(t/2)**4"``: the expression and one
-    program computing f, f', ..., f^(order) (sin, cos, exp, log allowed; the FMUs print the same program as C).
-    ValueError naming f if the text does not parse or holds symbols other than t."""
-    try:
-        expr = sp.sympify(f, locals={"t": T}) if isinstance(f, str) else f
-    except (sp.SympifyError, SyntaxError, TypeError) as exc:
-        raise ValueError(f"f must be an expression in t, got {f!r}: {exc}") from None
-    if not isinstance(expr, sp.Expr) or not expr.free_symbols <= {T}:
+    """f given as a sympy expression in ``t`` or as text of :mod:`nonholo_ctrl.expressions`, e.g.
+    ``"sin(t/2)**4"``: the expression and one program computing f, f', ..., f^(order) (sin, cos, exp, log allowed;
+    the FMUs print the same program as C). ValueError naming f if the text is not an expression in t, or a
+    derivative grows beyond MAX_DERIVATIVE_OPS operations."""
+    if isinstance(f, str):
+        expr = expressions.parse(f, {"t": T}, what="f")
+    elif isinstance(f, sp.Expr):
+        expr = f
+    else:
+        raise TypeError(f"f must be text or a sympy expression in t, got {type(f).__name__}")
+    if not expr.free_symbols <= {T}:
         raise ValueError(f"f must be an expression in t alone, got {f!r}")
-    derivatives = [sp.diff(expr, T, m) for m in range(order + 1)]
+    derivatives = [expr]
+    for m in range(1, order + 1):
+        derivatives.append(sp.diff(derivatives[-1], T))
+        if sp.count_ops(derivatives[-1]) > MAX_DERIVATIVE_OPS:
+            raise ValueError(f"f = {f!r}: its derivative of order {m} has more than {MAX_DERIVATIVE_OPS} "
+                             f"operations (the law needs f up to order {order})")
     try:
         prog = straight_line.program(derivatives, (T,), functions=tuple(straight_line.LIBM))
     except ValueError as exc:
@@ -190,11 +201,17 @@ class ChainedStabilizer(Law):
         if callable(f) or len(f) < self.n - 1 or not all(callable(g) for g in f):
             raise ValueError(f"f must be a sequence of at least {self.n - 1} callables (f, f', ...), got {f!r}")
         t = np.linspace(0.0, self.period, 2001)
-        values = np.asarray(f[0](t), dtype=float)
+        try:
+            values = np.asarray(f[0](t), dtype=float)
+            ends = abs(float(f[0](0.0))), abs(float(f[0](self.period)))
+        except (ArithmeticError, ValueError) as exc:  # math.exp overflow, 1/0, log of a negative number
+            raise ValueError(f"f must be finite over one period (P2), got {type(exc).__name__}: {exc}") from None
         if not np.all(np.isfinite(values)) or values.min() < -1e-9 or values.max() > 1.0 + 1e-9:
             raise ValueError("f must satisfy P2 (0 <= f <= 1) over one period")
-        if abs(float(f[0](0.0))) > 1e-9 or abs(float(f[0](self.period))) > 1e-9:
+        if max(ends) > 1e-9:
             raise ValueError("f must satisfy P3 (f(t_i) = 0 at t_i = i * period)")
+        if values.max() <= 0.0:
+            raise ValueError("f must not vanish over a whole period (P4: its mean is positive)")
         return tuple(f[: self.n - 1])
 
     def eta(self, j: int) -> float:
