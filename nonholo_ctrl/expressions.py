@@ -29,7 +29,7 @@ FUNCTIONS: Mapping[str, tuple[Callable, int]] = {
 CONSTANTS: Mapping[str, sp.Expr] = {"pi": sp.pi, "E": sp.E}
 #: Longest text accepted, in characters.
 MAX_LENGTH = 1000
-#: Deepest nesting of operations and calls (parentheses alone do not count).
+#: Deepest nesting of operations and calls (parentheses alone do not count, nor does a chain such as a + b - c).
 MAX_DEPTH = 32
 #: Largest numeric exponent in size (``t**1000`` passes, ``t**1001`` and ``2**1e6`` do not).
 MAX_EXPONENT = 1000
@@ -37,6 +37,7 @@ MAX_EXPONENT = 1000
 MAX_BITS = 1024
 
 _BINARY = {ast.Add: "+", ast.Sub: "-", ast.Mult: "*", ast.Div: "/", ast.Pow: "**"}
+_GROUP = {ast.Add: 0, ast.Sub: 0, ast.Mult: 1, ast.Div: 1}  # operators of one precedence level
 _HINTS = {ast.BitXor: "use ** for powers", ast.FloorDiv: "use /", ast.Mod: "no % operator",
           ast.MatMult: "use *"}
 _NAMES = {  # what each refused node is called in the error line
@@ -71,11 +72,12 @@ class _Builder:
     def __init__(self, text: str, what: str, variables: dict[str, sp.Symbol], functions: Mapping, lead: int):
         self.text, self.what, self.variables, self.functions = text, what, variables, functions
         self.lead = lead  # columns of leading blanks stripped before parsing
+        self.shown = repr(text if len(text) <= 80 else text[:77] + "...")
 
     def fail(self, node: ast.AST | None, message: str, column: int | None = None) -> ExpressionError:
         if column is None:
             column = getattr(node, "col_offset", 0)
-        return ExpressionError(f"{self.what}: column {column + self.lead + 1}: {message} in {self.text!r}")
+        return ExpressionError(f"{self.what}: column {column + self.lead + 1}: {message} in {self.shown}")
 
     def token(self, node: ast.AST) -> str:
         segment = ast.get_source_segment(self.text, node) or type(node).__name__
@@ -157,26 +159,32 @@ class _Builder:
         raise self.fail(node, f"name {node.id!r} is not allowed ({self.allowed()})")
 
     def binary(self, node: ast.BinOp, depth: int) -> sp.Expr:
-        op = type(node.op)
-        if op not in _BINARY:
-            column = self.after(node.left)
-            hint = _HINTS.get(op, "only + - * / **")
-            raise self.fail(node, f"operator {self.text[column:column + 2].strip()!r} is not allowed ({hint})",
-                            column)
-        left = self.build(node.left, depth + 1)
-        right = self.build(node.right, depth + 1)
-        if op is ast.Pow:
-            self.check_power(node, left, right)
-            value = left**right
-        elif op is ast.Add:
-            value = left + right
-        elif op is ast.Sub:
-            value = left - right
-        elif op is ast.Mult:
-            value = left * right
-        else:
-            value = left / right
-        return self.number(node, value)
+        chain = [node]  # a + b - c + ... (or a * b / c ...) is one level of nesting however long, built in a loop
+        while (_GROUP.get(type(chain[-1].op)) is not None and isinstance(chain[-1].left, ast.BinOp)
+               and _GROUP.get(type(chain[-1].left.op)) == _GROUP[type(chain[-1].op)]):
+            chain.append(chain[-1].left)
+        value = self.build(chain[-1].left, depth + 1)
+        for link in reversed(chain):
+            op = type(link.op)
+            if op not in _BINARY:
+                column = self.after(link.left)
+                hint = _HINTS.get(op, "only + - * / **")
+                raise self.fail(link, f"operator {self.text[column:column + 2].strip()!r} is not allowed ({hint})",
+                                column)
+            right = self.build(link.right, depth + 1)
+            if op is ast.Pow:
+                self.check_power(link, value, right)
+                value = value**right
+            elif op is ast.Add:
+                value = value + right
+            elif op is ast.Sub:
+                value = value - right
+            elif op is ast.Mult:
+                value = value * right
+            else:
+                value = value / right
+            value = self.number(link, value)
+        return value
 
     def check_power(self, node: ast.BinOp, base: sp.Expr, exponent: sp.Expr) -> None:
         """Refuse a power before sympy evaluates it: a numeric exponent within MAX_EXPONENT, and a numeric base

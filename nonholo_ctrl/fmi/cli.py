@@ -10,11 +10,22 @@ import logging
 logger = logging.getLogger(__name__)
 
 
-def parse_param(text: str) -> tuple[str, object]:
-    """``name=value``: value as JSON (numbers, lists such as [[0,0,0],[1,0,0]]), comma list of floats or text."""
+def _text_params(name: str) -> frozenset[str]:
+    """The parameters of law or plant ``name`` whose value is text (an expression such as the chained law's f)."""
+    from nonholo_ctrl.registry import LAWS, PLANTS
+
+    spec = LAWS.get(name) or PLANTS.get(name)
+    return frozenset(p.name for p in spec.params.values() if p.text) if spec else frozenset()
+
+
+def parse_param(text: str, text_names: frozenset[str] = frozenset()) -> tuple[str, object]:
+    """``name=value``: value as JSON (numbers, lists such as [[0,0,0],[1,0,0]]), comma list of floats or text;
+    the value of a parameter in ``text_names`` stays text (f=0 is the expression 0, not a number)."""
     if "=" not in text:
         raise ValueError(f"--param must be name=value, got {text!r}")
     name, raw = text.split("=", 1)
+    if name.strip() in text_names:
+        return name.strip(), raw
     try:
         value = json.loads(raw)
     except json.JSONDecodeError:
@@ -28,11 +39,14 @@ def parse_param(text: str) -> tuple[str, object]:
 
 
 def _export(args: argparse.Namespace) -> int:
+    from nonholo_ctrl import expressions
     from nonholo_ctrl.fmi.exporter import export
 
-    params = dict(parse_param(p) for p in args.param)
+    params = dict(parse_param(p, _text_params(args.name)) for p in args.param)
     try:
         path = export(args.name, args.output, fmi_version=args.fmi, dt=args.dt, **params)
+    except expressions.ExpressionError as exc:
+        raise ValueError(f"--param: {exc}") from None
     except RuntimeError as exc:  # no compiler, or it failed: one line (the compiler's messages follow, if any)
         logger.error("nonholo-ctrl fmu export: %s", exc)
         return 1
@@ -43,7 +57,7 @@ def _export(args: argparse.Namespace) -> int:
 def _export_system(args: argparse.Namespace) -> int:
     from nonholo_ctrl.fmi.ssp import export_system
 
-    params = dict(parse_param(p) for p in args.param)
+    params = dict(parse_param(p, _text_params(args.law)) for p in args.param)
     start = None if args.start is None else [float(v) for v in args.start.split(",")]
     try:
         path = export_system(args.law, args.plant, args.output, start=start, dt=args.dt, fmi_version=args.fmi,

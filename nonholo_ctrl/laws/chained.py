@@ -183,7 +183,6 @@ class ChainedStabilizer(Law):
         if norm not in (1, 2):
             raise ValueError(f"norm must be 1 or 2, got {norm!r}")
         self.norm = norm
-        self.law = chained_law(self.n)
         self.default_f = f is None
         self.f_expr = self.f_program = None
         if f is None:
@@ -196,9 +195,10 @@ class ChainedStabilizer(Law):
             self.f_derivatives = self._check_f(f)
             self.beta = 1.0 / quad(self.f_derivatives[0], 0.0, self.period, limit=200)[0]
         self.exponent = 1.0 / (2.0 * (self.n - 2))
+        self.law = chained_law(self.n)  # after f: a bad f is refused before the derivation (35 s for n = 10)
 
     def _check_f(self, f) -> tuple:
-        if callable(f) or len(f) < self.n - 1 or not all(callable(g) for g in f):
+        if callable(f) or not isinstance(f, Sequence) or len(f) < self.n - 1 or not all(callable(g) for g in f):
             raise ValueError(f"f must be a sequence of at least {self.n - 1} callables (f, f', ...), got {f!r}")
         t = np.linspace(0.0, self.period, 2001)
         try:
