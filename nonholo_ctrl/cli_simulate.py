@@ -6,11 +6,15 @@
 
 Parameters are given as ``--param name=value``: numbers, ``a,b,c`` for vectors, ``x,y,theta;x,y,theta`` for
 point lists (path points). Structural parameters that are required and not given take the registry's example.
+Every ``--start`` value must be finite and within +-1e6 (MAX_START, in the state's unit: m, rad). The ``--csv``
+and ``--plot`` paths are checked before the run: their folder must exist and take a new file.
 """
 
 from __future__ import annotations
 
 import argparse
+import os
+import tempfile
 from pathlib import Path
 
 import numpy as np
@@ -22,9 +26,60 @@ from nonholo_ctrl.registry import LAWS, PLANTS, law_spec, plant_for
 from nonholo_ctrl.simulate import SimulationResult, simulate
 from nonholo_ctrl.spec import Param
 
+#: The command line's state range: every --start value is finite and at most this in size (m, rad).
+MAX_START = 1e6
+
 
 class CommandError(ValueError):
     """A bad command-line value: reported as one line, exit status 2."""
+
+
+def check_output(text: str, option: str) -> Path:
+    """The path of an output ``option`` (--csv, --plot), checked before any work: its folder exists and takes a
+    new file (probed with a temporary file, removed), an existing file at it can be opened for writing, and it is
+    not a folder. CommandError naming the option otherwise."""
+    path = Path(text)
+    folder = path.parent
+    if path.is_dir():
+        raise CommandError(f"{option} {text}: is a folder, not a file")
+    if not folder.is_dir():
+        what = "is not a folder" if folder.exists() else "does not exist"
+        raise CommandError(f"{option} {text}: the folder {str(folder)!r} {what}")
+    try:
+        if path.exists():
+            with open(path, "ab"):  # opening for append changes nothing
+                pass
+        else:
+            fd, probe = tempfile.mkstemp(dir=folder, prefix=".nonholo-ctrl-probe-")
+            os.close(fd)
+            os.unlink(probe)
+    except OSError as exc:
+        raise CommandError(f"{option} {text}: cannot write there: {exc.strerror}") from None
+    return path
+
+
+def check_plot_format(path: Path) -> None:
+    """CommandError naming --plot if matplotlib cannot write the file's format (taken from its suffix)."""
+    from matplotlib.backend_bases import FigureCanvasBase
+
+    formats = FigureCanvasBase.get_supported_filetypes()
+    if path.suffix and path.suffix[1:].lower() not in formats:
+        raise CommandError(f"--plot {path}: format {path.suffix[1:]!r} is not supported; use one of "
+                           f"{', '.join(sorted(formats))}")
+
+
+def check_start(text: str, plant) -> np.ndarray:
+    """The --start values: as many as the plant has states, each finite and within +-MAX_START."""
+    start = np.atleast_1d(numbers(text, "--start")).reshape(-1)
+    if start.size != plant.n_states:
+        raise CommandError(f"--start {text}: {type(plant).__name__} takes {plant.n_states} numbers "
+                           f"{','.join(plant.state_names)}, got {start.size}")
+    bad = np.flatnonzero(~(np.abs(start) <= MAX_START))  # NaN fails the comparison too
+    if bad.size:
+        i = int(bad[0])
+        raise CommandError(f"--start {text}: {plant.state_names[i]} = {start[i]:g} is outside the accepted range "
+                           f"[-{MAX_START:g}, {MAX_START:g}]")
+    return start
 
 
 def numbers(text: str, what: str) -> np.ndarray:
@@ -137,6 +192,10 @@ def run(args: argparse.Namespace) -> int:
         spec = law_spec(args.law)
     except ValueError as exc:
         raise CommandError(f"--law: {exc}") from None
+    outputs = {option: check_output(text, option) for option, text in (("--csv", args.csv), ("--plot", args.plot))
+               if text}
+    if "--plot" in outputs:
+        check_plot_format(outputs["--plot"])
     params = dict(parse_param(spec, item) for item in args.param)
     if args.goal is not None:
         if not spec.has_goal:
@@ -152,19 +211,22 @@ def run(args: argparse.Namespace) -> int:
         raise CommandError(f"--plant: {exc}") from None
     if args.start is None:
         raise CommandError(f"--start is required: {plant.n_states} numbers {','.join(plant.state_names)}")
-    start = numbers(args.start, "--start").reshape(-1)
+    start = check_start(args.start, plant)
     dt = spec.dt if args.dt is None else args.dt
     try:
         result = simulate(plant, law, start, args.t_final, dt, method=args.method, noise=args.noise, seed=args.seed,
                           record_every=args.record_every)
-    except (TypeError, ValueError) as exc:
+    except (TypeError, ValueError, FloatingPointError) as exc:
         raise CommandError(str(exc)) from None
     title = (f"{spec.name} on {type(plant).__name__} from ({', '.join(f'{v:g}' for v in start)}), "
              f"{args.method}, dt = {dt:g} s")
-    if args.csv:
-        write_csv(Path(args.csv), result, plant, law)
-    if args.plot:
-        write_plot(Path(args.plot), result, plant, law, title)
+    writers = {"--csv": lambda path: write_csv(path, result, plant, law),
+               "--plot": lambda path: write_plot(path, result, plant, law, title)}
+    for option, path in outputs.items():
+        try:
+            writers[option](path)
+        except OSError as exc:  # a full disk, or the folder changed during the run
+            raise CommandError(f"{option} {path}: cannot write: {exc.strerror or exc}") from None
     print(f"{title}: t = {result.time[-1]:g} s, {final_error(result, law)}")
     return 0
 
@@ -176,7 +238,8 @@ def add_subcommands(sub) -> None:
     p.add_argument("--list", action="store_true", help="print the registered laws and plants with their parameters")
     p.add_argument("--law", help="registry name of the law (circle, path_follower, chained, trailer, ...)")
     p.add_argument("--plant", help="registry name of the plant (default: the law's first)")
-    p.add_argument("--start", help="initial plant state, comma-separated (x,y,theta for a cart)")
+    p.add_argument("--start", help="initial plant state, comma-separated (x,y,theta for a cart); each value "
+                                   f"finite and within +-{MAX_START:g}")
     p.add_argument("--goal", help="goal x,y,theta for laws with a goal")
     p.add_argument("--param", action="append", default=[], metavar="NAME=VALUE", help="a law parameter (repeatable)")
     p.add_argument("--t-final", type=float, default=20.0, help="horizon in seconds (default 20)")

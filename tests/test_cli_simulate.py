@@ -43,10 +43,10 @@ def test_circle_run_writes_csv_and_plot_and_reports_the_error(tmp_path):
     (("--law", "nosuch", "--start", "0,0,0"), "nosuch"),
     (("--law", "circle", "--param", "k=-1", "--start", "0,1,0"), "k must be positive"),
     (("--law", "circle", "--param", "gain=2", "--start", "0,1,0"), "no parameter 'gain'"),
-    (("--law", "circle", "--start", "0,1"), "q0"),
+    (("--law", "circle", "--start", "0,1"), "--start 0,1: Unicycle takes 3 numbers x,y,theta, got 2"),
     (("--law", "circle", "--start", "0,1,x"), "--start"),
     (("--law", "circle", "--start", "0,1,0", "--dt", "0"), "dt"),
-    (("--law", "chained", "--start", "0,1,0"), "q0"),
+    (("--law", "chained", "--start", "0,1,0"), "--start 0,1,0: ChainedSystem takes 4 numbers"),
     (("--law", "chained", "--goal", "1,1,0", "--start", "0,0,0,0"), "--goal"),
     (("--law", "circle", "--start", "0,1,0", "--method", "heun"), "method"),
     (("--law", "chained", "--param", "n=4", "--param", "f=sin(t)", "--start", "0,-0.1,0.1,1"), "P2"),
@@ -104,3 +104,56 @@ def test_structural_and_goal_options(capsys):
     assert main(["simulate", "--law", "circle", "--goal", "1,-1,0.5", "--start", "0,1,0", "--t-final", "20"]) == 0
     out = capsys.readouterr().out
     assert "to (1, -1, 0.5)" in out and final_position_error(out) < 0.05 / 8
+
+
+def _outputs(tmp_path: Path) -> list[tuple[tuple[str, ...], str]]:
+    """(arguments, expected line) of output paths the run cannot write, all known before it starts."""
+    (tmp_path / "file.txt").write_text("x")
+    (tmp_path / "folder").mkdir()
+    missing, under_file = tmp_path / "nope" / "out.csv", tmp_path / "file.txt" / "out.png"
+    return [
+        (("--csv", str(missing)), f"--csv {missing}: the folder '{missing.parent}' does not exist"),
+        (("--plot", str(missing.with_suffix(".png"))), f"--plot {missing.with_suffix('.png')}: the folder"),
+        (("--plot", str(under_file)), f"--plot {under_file}: the folder '{under_file.parent}' is not a folder"),
+        (("--csv", str(tmp_path / "folder")), f"--csv {tmp_path / 'folder'}: is a folder, not a file"),
+        (("--csv", "/proc/nonholo-ctrl.csv"), "--csv /proc/nonholo-ctrl.csv: cannot write there: No such file"),
+        (("--csv", "/proc/version"), "--csv /proc/version: cannot write there: "),  # EINVAL as root
+        (("--plot", str(tmp_path / "out.xyz")), f"--plot {tmp_path / 'out.xyz'}: format 'xyz' is not supported"),
+        (("--start", "1e308,0,0"), "--start 1e308,0,0: x = 1e+308 is outside the accepted range [-1e+06, 1e+06]"),
+        (("--start", "0,nan,0"), "--start 0,nan,0: y = nan is outside the accepted range"),
+        (("--start", "0,0,-inf"), "--start 0,0,-inf: theta = -inf is outside the accepted range"),
+        (("--start", "0,1000000.5,0"), "--start 0,1000000.5,0: y = 1e+06 is outside the accepted range"),
+    ]
+
+
+def test_unwritable_outputs_and_starts_out_of_range_are_refused_before_the_run(tmp_path, capsys, monkeypatch):
+    import nonholo_ctrl.cli_simulate as cli_simulate
+
+    runs = []
+    monkeypatch.setattr(cli_simulate, "simulate", lambda *a, **k: runs.append(a))
+    for args, line in _outputs(tmp_path):
+        start = () if "--start" in args else ("--start", "0,1,0")
+        with pytest.raises(SystemExit) as exc:
+            main(["simulate", "--law", "circle", *start, *args, "--t-final", "0.01"])
+        lines = capsys.readouterr().err.strip().splitlines()
+        assert exc.value.code == 2 and len(lines) == 1 and lines[0].startswith(f"nonholo-ctrl: error: {line}"), lines
+    assert runs == []
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["file.txt", "folder"]
+
+
+def test_start_range_boundary_runs_and_a_failed_write_is_one_line(tmp_path, capsys, monkeypatch):
+    out = tmp_path / "out.csv"
+    assert main(["simulate", "--law", "circle", "--start", "1e6,-1e6,0", "--t-final", "0.01", "--csv", str(out)]) == 0
+    assert np.loadtxt(out, delimiter=",", skiprows=1)[0, 1:3].tolist() == [1e6, -1e6]
+    capsys.readouterr()
+
+    def full(*args, **kwargs):
+        raise OSError(28, "No space left on device")
+
+    monkeypatch.setattr(np, "savetxt", full)
+    with pytest.raises(SystemExit) as exc:
+        main(["simulate", "--law", "circle", "--start", "0,1,0", "--t-final", "0.01", "--csv", str(out)])
+    lines = capsys.readouterr().err.strip().splitlines()
+    assert exc.value.code == 2 and lines == [f"nonholo-ctrl: error: --csv {out}: cannot write: No space left on device"]
+    with pytest.raises(ValueError, match="q0"):
+        simulate(Unicycle(), CircleStabilizer(), [np.nan, 0.0, 0.0], 0.01, 0.005)
