@@ -4,7 +4,8 @@ The laws' symbolic parts (the chained law's Gamma~ of (6.33), the trailer chaine
 polynomials. :func:`program` eliminates their common sub-expressions once (``sympy.cse``) and prints every
 assignment with sympy's C99 code printer, restricted so that each line is also valid Python: integer powers are
 written as products (x**3 as x*x*x, x**-2 as 1/(x*x)), integers as exact float literals, pi as a literal. No library
-function appears, except in scalar programs (a custom f of (6.11)) the :data:`LIBM` functions, which Python takes
+function appears, except in scalar programs (a custom f of (6.11)) the :data:`LIBM` functions (sin, cos, tan, their
+inverses, sinh, cosh, tanh, exp, log, sqrt), which Python takes
 from ``math``, i.e. from glibc as C does. Python (:meth:`Program.function`, vectorised over numpy arrays) and the
 FMUs (:meth:`Program.c_function`) then evaluate the identical sequence of IEEE-754 operations, so they agree to the
 last bit; ``lambdify`` and ``pow`` do not (numpy's ``x**3`` on arrays and glibc's ``pow`` differ in the last bit
@@ -38,7 +39,9 @@ class _Printer(C99CodePrinter):
     def _print_Pow(self, expr):
         base, exp = expr.as_base_exp()
         b = self.parenthesize(base, 100)  # a product's factor: symbols and parenthesised sub-expressions
-        product = "(" + "*".join([b] * abs(int(exp))) + ")"
+        # x**(k/2) (only with sqrt allowed, see _check): the integer part as a product, times sqrt(x)
+        factors = [b] * (abs(int(exp.p)) // int(exp.q)) + ([f"sqrt({self._print(base)})"] if exp.q == 2 else [])
+        product = "(" + "*".join(factors) + ")"
         return product if exp > 0 else f"(1.0/{product})"
 
     def _print_Integer(self, expr):
@@ -55,22 +58,28 @@ class _Printer(C99CodePrinter):
     def _print_Function(self, expr):  # only the LIBM functions pass _check
         return f"{type(expr).__name__}({', '.join(self._print(a) for a in expr.args)})"
 
-    _print_sin = _print_cos = _print_exp = _print_log = _print_Function
+    _print_sin = _print_cos = _print_tan = _print_asin = _print_acos = _print_atan = _print_atan2 = _print_Function
+    _print_sinh = _print_cosh = _print_tanh = _print_exp = _print_log = _print_Function
 
 
-#: Functions a scalar program may call, evaluated by glibc in both languages (``math`` in Python).
-LIBM = {"sin": sp.sin, "cos": sp.cos, "exp": sp.exp, "log": sp.log}
+#: Functions a scalar program may call, evaluated by glibc in both languages (``math`` in Python); sqrt is the
+#: power x**(1/2) of sympy, printed as a call (x**(k/2) as a product of x and one sqrt(x)).
+LIBM = {"sin": sp.sin, "cos": sp.cos, "tan": sp.tan, "asin": sp.asin, "acos": sp.acos, "atan": sp.atan,
+        "atan2": sp.atan2, "sinh": sp.sinh, "cosh": sp.cosh, "tanh": sp.tanh, "exp": sp.exp, "log": sp.log,
+        "sqrt": sp.sqrt}
 
 
 def _check(expr: sp.Expr, functions: tuple[str, ...]) -> None:
     """ValueError unless expr is built of symbols, integers, rationals, pi, +, *, positive integer powers and the
     allowed ``functions``."""
-    allowed = tuple(LIBM[f] for f in functions)
+    allowed = tuple(LIBM[f] for f in functions if f != "sqrt")
     for node in sp.preorder_traversal(expr):
         if isinstance(node, sp.Pow):
-            if not (node.exp.is_Integer and 0 < abs(int(node.exp)) <= MAX_POWER):
+            exp = node.exp
+            half = "sqrt" in functions and exp.is_Rational and exp.q == 2
+            if not ((exp.is_Integer or half) and 0 < abs(exp) <= MAX_POWER):
                 raise ValueError(f"only integer powers up to {MAX_POWER} in size are printed (as products and "
-                                 f"their reciprocals), got {node}")
+                                 f"their reciprocals; halves too with sqrt), got {node}")
         elif isinstance(node, sp.Function):
             if not isinstance(node, allowed):
                 raise ValueError(f"a program may call {', '.join(functions) or 'no function'}, got {node}")

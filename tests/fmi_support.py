@@ -46,6 +46,9 @@ VARIANTS = {
     # f of (6.11) given as an expression in t (P1-P4 with period 2 pi; beta = 4 / (3 pi))
     "chained_f": ("chained", {"dt": 0.05, "n": 4, "f": "sin(t/2)**4"}),
     "trailer_f": ("trailer", {"dt": 0.05, "lengths": (1.0,), "goal": (0.5, -0.3, 0.2), "f": "sin(t/2)**4"}),
+    # an f calling tanh and sqrt (libm in C, math in Python), P1-P4 with period 2 pi
+    "chained_f_libm": ("chained", {"dt": 0.05, "n": 4, "f": "(tanh(2*sin(t/2)**2)/tanh(2) + "
+                                                           "(sqrt(1 + sin(t/2)**2) - 1)/(sqrt(2) - 1))/2"}),
 }
 CART_LAWS = ("circle", "polar", "pomet", "path_follower")
 CHAINED_LAWS = ("chained", "trailer", "teel_murray_walsh")

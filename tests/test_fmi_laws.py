@@ -3,6 +3,7 @@
 import numpy as np
 import pytest
 from fmi_support import CART_LAWS, EXPORTS, VERSIONS, cart_states, chained_states, python_model, trailer_states
+from scipy.integrate import quad
 
 from nonholo_ctrl.fmi import _spec
 from nonholo_ctrl.fmi.host import FmuInstance
@@ -173,19 +174,33 @@ def test_path_follower_fmu_bounds_the_turn_rate_as_python(fmus, version):
     assert np.sum(np.abs(inputs[:, 1]) == law.max_turn_rate) >= 5
 
 
+def _f_libm(t):
+    s = np.sin(t / 2) ** 2
+    return (np.tanh(2 * s) / np.tanh(2) + (np.sqrt(1 + s) - 1) / (np.sqrt(2) - 1)) / 2
+
+
+#: f of each custom-f variant in numpy, and its beta = 1 / int_0^2pi f
+CUSTOM_F = {
+    "chained_f": (lambda t: np.sin(t / 2) ** 4, 4 / (3 * np.pi)),
+    "trailer_f": (lambda t: np.sin(t / 2) ** 4, 4 / (3 * np.pi)),
+    "chained_f_libm": (_f_libm, 1 / quad(_f_libm, 0, 2 * np.pi, epsabs=1e-14)[0]),
+}
+
+
 @pytest.mark.parametrize("version", VERSIONS)
-@pytest.mark.parametrize("variant", ["chained_f", "trailer_f"])
+@pytest.mark.parametrize("variant", list(CUSTOM_F))
 def test_custom_f_given_as_an_expression_exports_and_equals_simulate(fmus, variant, version):
-    """f = sin(t/2)^4 given as text: the FMU evaluates the same program of f, f', f'' in C (libm sin/cos), beta from
-    the export, so the closed loop equals simulate to 1e-12 with the same switching samples; the period it was
-    checked with cannot be changed at initialisation."""
+    """f given as text (sin(t/2)^4; one calling tanh and sqrt): the FMU evaluates the same program of f, f', f'' in
+    C (libm), beta from the export, so the closed loop equals simulate to 1e-12 with the same switching samples;
+    the period it was checked with cannot be changed at initialisation."""
     from fmi_support import VARIANTS
 
     name, kwargs = VARIANTS[variant]
     law = _spec.LAWS[name].build(**{k: v for k, v in kwargs.items() if k != "dt"})
     chained = law if name == "chained" else law.chained
-    assert chained.f_values(1.3)[0] == pytest.approx(np.sin(0.65) ** 4, rel=1e-15)
-    assert chained.beta == pytest.approx(4 / (3 * np.pi), rel=1e-12)
+    f, beta = CUSTOM_F[variant]
+    assert chained.f_values(1.3)[0] == pytest.approx(f(1.3), rel=1e-15)
+    assert chained.beta == pytest.approx(beta, rel=1e-12)
     spec = _spec.LAWS[name]
     plant = _default_plant(name, law) if name == "chained" else spec.plant_for(law)
     q0 = CLOSED_LOOP[name][0]

@@ -118,7 +118,30 @@ def test_scalar_program_with_libm_functions_gives_c_bits(tmp_path):
         func(a, out)
         assert list(out) == py(float(x))
     with pytest.raises(ValueError, match="unknown functions"):
-        straight_line.program([t], (t,), functions=("tan",))
+        straight_line.program([t], (t,), functions=("abs",))
+
+
+def test_scalar_program_with_every_libm_function_gives_c_bits(tmp_path):
+    """tan, asin, acos, atan, atan2, sinh, cosh, tanh and sqrt (as x**(k/2): sqrt(x) times a product) in a custom f
+    and its first three derivatives: Python (math) and gcc give the same bits on 2,000 arguments in (-1, 1)."""
+    t = sp.Symbol("t")
+    f = (sp.tan(t / 3) + sp.asin(t / 2) * sp.acos(t / 3) + sp.atan(t) ** 2 + sp.atan2(t, 2 + t**2)
+         + sp.sinh(t) * sp.cosh(t / 2) + sp.tanh(2 * t) + sp.sqrt(2 + t) ** 3 + 1 / sp.sqrt(3 - t))
+    derivatives = [sp.diff(f, t, m) for m in range(4)]
+    prog = straight_line.program(derivatives, (t,), functions=tuple(straight_line.LIBM))
+    source = prog.python_source()
+    for name in ("tan(", "asin(", "acos(", "atan(", "atan2(", "sinh(", "cosh(", "tanh(", "sqrt("):
+        assert name in source, name
+    func, py = _compiled(tmp_path, prog), prog.function()
+    a, out = (ctypes.c_double * 1)(), (ctypes.c_double * 4)()
+    for x in np.random.default_rng(7).uniform(-0.99, 0.99, 2000):
+        a[0] = x
+        func(a, out)
+        assert list(out) == py(float(x))
+    exact = [float(d.subs(t, sp.Rational(1, 3)).evalf(30)) for d in derivatives]
+    np.testing.assert_allclose(py(1 / 3), exact, rtol=1e-12)
+    with pytest.raises(ValueError, match="only integer powers"):
+        straight_line.program([sp.sqrt(t)], (t,), functions=("sin",))
 
 
 def test_libm_pow_is_glibcs_pow():

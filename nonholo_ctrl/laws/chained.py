@@ -88,9 +88,9 @@ MAX_DERIVATIVE_OPS = 2500
 
 def symbolic_f(f, order: int) -> tuple[sp.Expr, straight_line.Program]:
     """f given as a sympy expression in ``t`` or as text of :mod:`nonholo_ctrl.expressions`, e.g.
-    ``"sin(t/2)**4"``: the expression and one program computing f, f', ..., f^(order) (sin, cos, exp, log allowed;
-    the FMUs print the same program as C). ValueError naming f if the text is not an expression in t, or a
-    derivative grows beyond MAX_DERIVATIVE_OPS operations."""
+    ``"sin(t/2)**4"``: the expression and one program computing f, f', ..., f^(order) (calling the functions of
+    :data:`~nonholo_ctrl.straight_line.LIBM`; the FMUs print the same program as C). ValueError naming f if the text
+    is not an expression in t, or a derivative grows beyond MAX_DERIVATIVE_OPS operations."""
     if isinstance(f, str):
         expr = expressions.parse(f, {"t": T}, what="f")
     elif isinstance(f, sp.Expr):
