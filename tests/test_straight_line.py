@@ -105,43 +105,42 @@ def test_c_and_numpy_give_the_same_bits(tmp_path, name):
     assert np.array_equal(c, py)
 
 
-def test_scalar_program_with_libm_functions_gives_c_bits(tmp_path):
-    """A program calling sin, cos, exp and log (a custom f and its derivatives): Python (math) and gcc give the same
-    bits on 2,000 arguments."""
-    t = sp.Symbol("t")
-    f = sp.sin(t / 2) ** 4 * sp.exp(-sp.cos(sp.pi * t)) + sp.log(2 + sp.cos(t))
-    prog = straight_line.program([sp.diff(f, t, m) for m in range(3)], (t,), functions=("sin", "cos", "exp", "log"))
+_t = sp.Symbol("t")
+SCALAR = {  # name: (f, the functions the program may call, argument range, highest derivative)
+    "sin cos exp log": (sp.sin(_t / 2) ** 4 * sp.exp(-sp.cos(sp.pi * _t)) + sp.log(2 + sp.cos(_t)),
+                        ("sin", "cos", "exp", "log"), 20.0, 2),
+    # sqrt as x**(k/2): sqrt(x) times a product
+    "every libm function": (sp.tan(_t / 3) + sp.asin(_t / 2) * sp.acos(_t / 3) + sp.atan(_t) ** 2
+                            + sp.atan2(_t, 2 + _t**2) + sp.sinh(_t) * sp.cosh(_t / 2) + sp.tanh(2 * _t)
+                            + sp.sqrt(2 + _t) ** 3 + 1 / sp.sqrt(3 - _t) + sp.exp(sp.sin(_t)) * sp.log(2 + sp.cos(_t)),
+                            tuple(straight_line.LIBM), 0.99, 3),
+}
+
+
+@pytest.mark.parametrize("name", list(SCALAR))
+def test_scalar_program_with_libm_functions_gives_c_bits(tmp_path, name):
+    """A program calling libm functions (a custom f and its derivatives): Python (math) and gcc give the same bits
+    on 2,000 arguments, and the values of sympy's exact evaluation to 1e-12; every allowed function is called."""
+    f, functions, span, order = SCALAR[name]
+    derivatives = [sp.diff(f, _t, m) for m in range(order + 1)]
+    prog = straight_line.program(derivatives, (_t,), functions=functions)
+    for function in functions:
+        assert f"{function}(" in prog.python_source(), function
     func, py = _compiled(tmp_path, prog), prog.function()
-    a, out = (ctypes.c_double * 1)(), (ctypes.c_double * 3)()
-    for x in np.random.default_rng(5).uniform(-20.0, 20.0, 2000):
+    a, out = (ctypes.c_double * 1)(), (ctypes.c_double * (order + 1))()
+    for x in np.random.default_rng(5).uniform(-span, span, 2000):
         a[0] = x
         func(a, out)
         assert list(out) == py(float(x))
-    with pytest.raises(ValueError, match="unknown functions"):
-        straight_line.program([t], (t,), functions=("abs",))
-
-
-def test_scalar_program_with_every_libm_function_gives_c_bits(tmp_path):
-    """tan, asin, acos, atan, atan2, sinh, cosh, tanh and sqrt (as x**(k/2): sqrt(x) times a product) in a custom f
-    and its first three derivatives: Python (math) and gcc give the same bits on 2,000 arguments in (-1, 1)."""
-    t = sp.Symbol("t")
-    f = (sp.tan(t / 3) + sp.asin(t / 2) * sp.acos(t / 3) + sp.atan(t) ** 2 + sp.atan2(t, 2 + t**2)
-         + sp.sinh(t) * sp.cosh(t / 2) + sp.tanh(2 * t) + sp.sqrt(2 + t) ** 3 + 1 / sp.sqrt(3 - t))
-    derivatives = [sp.diff(f, t, m) for m in range(4)]
-    prog = straight_line.program(derivatives, (t,), functions=tuple(straight_line.LIBM))
-    source = prog.python_source()
-    for name in ("tan(", "asin(", "acos(", "atan(", "atan2(", "sinh(", "cosh(", "tanh(", "sqrt("):
-        assert name in source, name
-    func, py = _compiled(tmp_path, prog), prog.function()
-    a, out = (ctypes.c_double * 1)(), (ctypes.c_double * 4)()
-    for x in np.random.default_rng(7).uniform(-0.99, 0.99, 2000):
-        a[0] = x
-        func(a, out)
-        assert list(out) == py(float(x))
-    exact = [float(d.subs(t, sp.Rational(1, 3)).evalf(30)) for d in derivatives]
+    exact = [float(d.subs(_t, sp.Rational(1, 3)).evalf(30)) for d in derivatives]
     np.testing.assert_allclose(py(1 / 3), exact, rtol=1e-12)
+
+
+def test_scalar_programs_refuse_unknown_functions_and_half_powers_without_sqrt():
+    with pytest.raises(ValueError, match="unknown functions"):
+        straight_line.program([_t], (_t,), functions=("abs",))
     with pytest.raises(ValueError, match="only integer powers"):
-        straight_line.program([sp.sqrt(t)], (t,), functions=("sin",))
+        straight_line.program([sp.sqrt(_t)], (_t,), functions=("sin",))
 
 
 def test_libm_pow_is_glibcs_pow():
