@@ -248,7 +248,10 @@ def parse(text: str, variables: Iterable[str] | Mapping[str, sp.Symbol] = ("t",)
         tree = ast.parse(text.strip(), mode="eval")
     except SyntaxError as exc:
         column = (exc.offset or 1) + lead
-        raise ExpressionError(f"{what}: column {column}: {exc.msg} in {text!r}") from None
+        near = text[column - 1: column + 9].split(" ", 1)[0]
+        shown = repr(text if len(text) <= 80 else text[:77] + "...")
+        raise ExpressionError(f"{what}: column {column}: {exc.msg}{f' at {near!r}' if near else ''} in {shown}") \
+            from None
     except (ValueError, RecursionError, MemoryError) as exc:
         raise ExpressionError(f"{what}: cannot be parsed ({type(exc).__name__}) in {text[:60]!r}") from None
     builder = _Builder(text.strip(), what, table, {f: FUNCTIONS[f] for f in names}, lead)
