@@ -220,9 +220,9 @@ class _Builder:
 
 def _check_characters(text: str, what: str) -> None:
     for i, ch in enumerate(text):
-        if not (" " <= ch <= "~"):
+        if not (" " <= ch <= "~") or ch == "#":  # a comment would hide text from the error lines
             raise ExpressionError(f"{what}: column {i + 1}: character {ch!r} is not allowed (printable ASCII "
-                                  f"only) in {text[:60]!r}")
+                                  f"without '#') in {text[:60]!r}")
 
 
 def parse(text: str, variables: Iterable[str] | Mapping[str, sp.Symbol] = ("t",), what: str = "expression",

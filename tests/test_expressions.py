@@ -54,7 +54,7 @@ HOSTILE = [
     "t % 1", "t ^ 2", "t << 1", "'touch SENTINEL'", "b'x'", "...", "None", "True + t", "1j * t", "1e999 * t",
     "sin(x=t)", "sin(*[t])", "sin(**{'x': t})", "await t", "yield t", "import os", f"t; {RUN}",
     "u", "x + t", "t(0)", "pi(1)", "sin(t, t)", "atan2(t)", "", "   ", "sin(t) )", "1/0", "sqrt(-1) + t",
-    "log(0)",
+    "log(0)", f"(1-cos(t))/2 # {RUN}",
 ]
 #: A few for the LocalCluster run (each costs a task round trip).
 CLUSTER = [RUN, f"{RUN} or (1-cos(t))/2", "().__class__.__bases__[0].__subclasses__()", "9**9**9",
@@ -114,6 +114,7 @@ def test_the_corpus_is_hostile_under_sympys_parser(tmp_path, monkeypatch):
     ("t**1001", 4, f"the exponent '1001' is larger than {MAX_EXPONENT}"),
     ("(9**100)**100", 1, f"'(9**100)**100' gives a number beyond 2**{MAX_BITS}"),
     ("1 + \uff53in(t)", 5, "character '\uff53' is not allowed"),
+    ("t # comment", 3, "character '#' is not allowed"),
     ("t + (lambda: 1)", 6, "lambda 'lambda: 1' is not allowed"),
     ("sin(t/2", 4, "'(' was never closed"),
     ("1/0", 1, "'1/0' is not a finite real number"),
