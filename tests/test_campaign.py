@@ -171,7 +171,7 @@ def test_cli_against_a_running_scheduler(client, tmp_path, capsys):
     out = tmp_path / "out"
     assert main(["campaign", str(spec_file), "-o", str(out), "--scheduler", client.scheduler_info()["address"]]) == 0
     captured = capsys.readouterr()
-    assert "8/8 tasks" in captured.err and "| law.k | law.gamma | converged |" in captured.out
+    assert "8/8 tasks" in captured.err and "| law.k [1/s] | law.gamma [1/s] | converged [fraction] |" in captured.out
     assert sum(line.startswith("| ") for line in captured.out.splitlines()) == 1 + 4
     for name in ("summary.md", "summary.parquet", "convergence.png", "non_converged.png", "campaign.json"):
         assert (out / name).stat().st_size > 0

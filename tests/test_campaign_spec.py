@@ -7,6 +7,7 @@ import pytest
 
 from nonholo_ctrl import CircleStabilizer, PometStabilizer, Unicycle, simulate
 from nonholo_ctrl.campaign import CampaignSpec, SpecError, StartSpec, from_dict, run_campaign, task_seed
+from nonholo_ctrl.campaign.errors import FolderError
 from nonholo_ctrl.campaign.runner import campaign_starts
 from nonholo_ctrl.campaign.tasks import make_tasks, run_task
 from nonholo_ctrl.metrics import posture_metrics, sign_change_counts
@@ -147,7 +148,7 @@ def test_resume_refuses_a_directory_of_another_campaign(tmp_path):
                          "retries": 5})
     assert run_campaign(renamed, tmp_path, scheduler="serial").skipped == 1  # name and retries change no result
     longer = from_dict({**GOOD, "grid": {}, "horizon": 0.6, "starts": {"kind": "ring", "n": 4}})
-    with pytest.raises(SpecError, match="horizon differ"):
+    with pytest.raises(FolderError, match="horizon differ"):
         run_campaign(longer, tmp_path, scheduler="serial")
 
 

@@ -1,5 +1,10 @@
 """``nonholo-ctrl campaign SPEC.toml -o DIR [--scheduler URL]``: run a campaign with a progress bar, then print
-the summary table and write the figures."""
+the summary table and write the figures.
+
+Exit status: 0 done; 2 bad input (spec, options, a size limit); 3 the folder refused (another campaign's results,
+in use by another run, or --no-overwrite); 4 some tasks failed on every retry (the others finished); 5 a file
+could not be written (full disk, unwritable folder; finished tasks kept); 6 the scheduler was not reached;
+128 + the signal number when interrupted (130 Ctrl-C, 143 SIGTERM)."""
 
 from __future__ import annotations
 
@@ -42,35 +47,74 @@ class ProgressBar:
         self.stream.flush()
 
 
+#: Exit codes of ``nonholo-ctrl campaign`` (also in the README's campaign section).
+EXIT_OK, EXIT_BAD_INPUT, EXIT_FOLDER, EXIT_TASKS_FAILED, EXIT_WRITE, EXIT_SCHEDULER = 0, 2, 3, 4, 5, 6
+
+
+def _positive(kind: type, what: str):
+    def parse(text: str):
+        try:
+            value = kind(text)
+        except ValueError:
+            value = None
+        if value is None or not (0 < value < float("inf")):
+            raise argparse.ArgumentTypeError(f"must be {what}, got {text!r}")
+        return value
+    return parse
+
+
 def _campaign(args: argparse.Namespace) -> int:
     import logging
 
+    from nonholo_ctrl.campaign.errors import FolderError, Interrupted, SchedulerError, SpecError, WriteError
     from nonholo_ctrl.campaign.figures import write_figures
     from nonholo_ctrl.campaign.runner import run_campaign
-    from nonholo_ctrl.campaign.spec import SpecError, load_spec
+    from nonholo_ctrl.campaign.spec import load_spec
+
+    def fail(code: int, message: str) -> int:
+        print(f"nonholo-ctrl campaign: {message}", file=sys.stderr)
+        return code
 
     try:
         spec = load_spec(args.spec)
     except SpecError as exc:
-        print(f"nonholo-ctrl campaign: bad spec {args.spec}: {exc}", file=sys.stderr)
-        return 2
+        return fail(EXIT_BAD_INPUT, f"bad spec {args.spec}: {exc}")
     out = Path(args.output)
     import distributed  # noqa: F401  (its import sets its loggers' levels; override after it)
 
     logging.getLogger("distributed").setLevel(logging.WARNING)
+    kept = f"; every task written before is kept in {out}"
     try:
-        result = run_campaign(spec, out, scheduler=args.scheduler, n_workers=args.workers, progress=ProgressBar())
+        result = run_campaign(spec, out, scheduler=args.scheduler, n_workers=args.workers, progress=ProgressBar(),
+                              force=args.force, no_overwrite=args.no_overwrite, dashboard=args.dashboard,
+                              scheduler_timeout=args.scheduler_timeout)
     except SpecError as exc:
-        print(f"nonholo-ctrl campaign: {exc}", file=sys.stderr)
-        return 2
-    except KeyboardInterrupt:
+        return fail(EXIT_BAD_INPUT, str(exc))
+    except FolderError as exc:
+        return fail(EXIT_FOLDER, f"-o {out}: {exc}")
+    except WriteError as exc:
+        return fail(EXIT_WRITE, f"{exc}{kept}")
+    except SchedulerError as exc:
+        return fail(EXIT_SCHEDULER, f"--scheduler: {exc} (--scheduler-timeout {args.scheduler_timeout:g})")
+    except ValueError as exc:
+        return fail(EXIT_BAD_INPUT, f"--scheduler: {exc}")
+    except KeyboardInterrupt as exc:
+        signum = exc.signum if isinstance(exc, Interrupted) else 2
         print(f"\ninterrupted: finished tasks are kept in {out}; rerun the same command to resume", file=sys.stderr)
-        return 130
-    figures = write_figures(spec, result.results, result.summary, out)
+        return 128 + signum
+    try:
+        figures = write_figures(spec, result.results, result.summary, out) if result.results is not None else []
+    except WriteError as exc:
+        return fail(EXIT_WRITE, f"{exc}{kept} (the summary too)")
     print(result.markdown())
-    print(f"\n{result.computed} tasks computed, {result.skipped} already written; results in {out.resolve()} "
-          f"(tasks/*.parquet, summary.parquet, summary.md, {', '.join(p.name for p in figures)})", file=sys.stderr)
-    return 0
+    damaged = f", {result.damaged} task files could not be reused and were recomputed" if result.damaged else ""
+    print(f"\n{result.computed} tasks computed, {result.skipped} already written{damaged}; results in "
+          f"{out.resolve()} (tasks/*.parquet, summary.parquet, summary.md, failures.parquet"
+          f"{''.join(', ' + p.name for p in figures)})", file=sys.stderr)
+    if result.failed:
+        return fail(EXIT_TASKS_FAILED, f"{result.failed} of {result.computed} tasks failed on every retry "
+                                       f"(listed under the table and in failures.parquet); the others finished")
+    return EXIT_OK
 
 
 def add_subcommands(subparsers) -> None:
@@ -79,10 +123,18 @@ def add_subcommands(subparsers) -> None:
                               description=__doc__)
     p.add_argument("spec", help="the campaign spec (TOML)")
     p.add_argument("-o", "--output", required=True, metavar="DIR",
-                   help="result folder; rerunning into it resumes (skips the tasks already written)")
+                   help="result folder; rerunning into it resumes (reuses the task files made by this spec)")
     p.add_argument("--scheduler", metavar="URL", default=None,
                    help="a running Dask scheduler (tcp://HOST:8786), or 'serial' for no Dask; default: a "
-                        "LocalCluster on this machine's cores, started and closed by the run")
-    p.add_argument("--workers", type=int, default=None, metavar="N",
+                        "LocalCluster on 127.0.0.1 with this machine's cores, started and closed by the run")
+    p.add_argument("--scheduler-timeout", type=_positive(float, "a positive number of seconds"), default=10.0,
+                   metavar="S", help="seconds to reach --scheduler before giving up (default 10)")
+    p.add_argument("--workers", type=_positive(int, "a positive integer"), default=None, metavar="N",
                    help="worker processes of the default LocalCluster (default: the number of cores)")
+    p.add_argument("--dashboard", action="store_true",
+                   help="start the LocalCluster's Dask dashboard (on 127.0.0.1; needs bokeh)")
+    p.add_argument("--force", action="store_true",
+                   help="take over a folder holding another campaign's results (they are recomputed)")
+    p.add_argument("--no-overwrite", action="store_true",
+                   help="refuse, naming it, instead of recomputing a task file that cannot be reused")
     p.set_defaults(func=_campaign)

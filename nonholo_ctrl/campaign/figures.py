@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import io
 import itertools
 from pathlib import Path
 
@@ -11,6 +12,7 @@ import pyarrow.compute as pc
 from matplotlib.figure import Figure
 
 from nonholo_ctrl.campaign.spec import CampaignSpec
+from nonholo_ctrl.campaign.store import write_atomic
 
 
 def swept_axes(spec: CampaignSpec) -> list[str]:
@@ -25,8 +27,11 @@ def _figure(nrows: int, ncols: int, width: float, height: float) -> tuple[Figure
 
 
 def _save(fig, outdir: Path, name: str) -> Path:
+    """Write ``fig`` as PNG ``outdir/name`` atomically (no partial file on a full disk: a WriteError)."""
     path = Path(outdir) / name
-    fig.savefig(path, dpi=110)
+    buffer = io.BytesIO()
+    fig.savefig(buffer, format="png", dpi=110)
+    write_atomic(path, buffer.getvalue())
     return path
 
 

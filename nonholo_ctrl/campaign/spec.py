@@ -12,7 +12,8 @@ import tomllib
 
 from nonholo_ctrl.campaign import components
 from nonholo_ctrl.campaign.errors import SpecError
-from nonholo_ctrl.campaign.starts import StartSpec, check_starts
+from nonholo_ctrl.campaign.limits import LIMITS, Limits, check_counts, check_memory
+from nonholo_ctrl.campaign.starts import StartSpec, check_n, check_starts
 from nonholo_ctrl.models.integrators import METHODS
 
 #: Grid axes that are not law or plant parameters.
@@ -110,9 +111,10 @@ def _check_noise(value) -> None:
             raise SpecError(f"grid.noise must be >= 0, got {value!r}")
 
 
-def validate(spec: CampaignSpec) -> CampaignSpec:
-    """Check ``spec`` completely (names, numbers, every cell's law and plant can be built, the starts) and return
-    it with the default plant filled in; raise :class:`SpecError` with one line on the first problem."""
+def validate(spec: CampaignSpec, limits: Limits = LIMITS) -> CampaignSpec:
+    """Check ``spec`` completely (names, numbers, sizes against ``limits`` before anything is built, every cell's
+    law and plant can be built, the starts) and return it with the default plant filled in; raise
+    :class:`SpecError` with one line on the first problem."""
     try:
         law_known = components.law_params(spec.law)
         plants = components.law_plants(spec.law)
@@ -131,6 +133,10 @@ def validate(spec: CampaignSpec) -> CampaignSpec:
         raise SpecError(f"method must be one of {tuple(METHODS)}, got {spec.method!r}")
     _count(spec.chunk, "chunk")
     _count(spec.record_every, "record_every")
+    if not isinstance(spec.grid, dict):
+        raise SpecError(f"grid must be a table of axes, got {spec.grid!r}")
+    check_counts({a: v if isinstance(v, tuple) else (v,) for a, v in spec.grid.items()}, check_n(spec.starts),
+                 spec.chunk, spec.horizon, spec.dt, limits)
     if isinstance(spec.seed, bool) or not isinstance(spec.seed, int) or spec.seed < 0:
         raise SpecError(f"seed must be a non-negative integer, got {spec.seed!r}")
     if isinstance(spec.retries, bool) or not isinstance(spec.retries, int) or spec.retries < 0:
@@ -173,13 +179,17 @@ def validate(spec: CampaignSpec) -> CampaignSpec:
             raise SpecError(f"grid cell {i} {cell}: {exc}") from None
         if n_states is not None and model.n_states != n_states:
             raise SpecError(f"grid cell {i} {cell}: the plant's state size changes across the grid")
-        n_states = model.n_states
+        n_states, n_inputs = model.n_states, model.n_inputs
+    n_samples = math.ceil(spec.horizon / spec.dt / spec.record_every) + 1
+    check_memory(math.prod(len(v) for v in spec.grid.values()), spec.starts.n, spec.chunk, n_samples, n_states,
+                 n_inputs, limits)
     check_starts(spec.starts, n_states)
     return spec
 
 
-def from_dict(data: dict, base: Path | None = None) -> CampaignSpec:
-    """A validated spec from a parsed TOML document; a relative start file is resolved against ``base``."""
+def from_dict(data: dict, base: Path | None = None, limits: Limits = LIMITS) -> CampaignSpec:
+    """A validated spec (within ``limits``) from a parsed TOML document; a relative start file is resolved against
+    ``base``."""
     data = {k: _tuples(v) if k == "figure_axes" else v for k, v in data.items()}
     known = set(CampaignSpec.__dataclass_fields__) - {"law_params", "plant_params", "starts", "grid"}
     grid_raw = data.pop("grid", {})
@@ -215,11 +225,11 @@ def from_dict(data: dict, base: Path | None = None) -> CampaignSpec:
                             starts=StartSpec(**starts_raw))
     except TypeError as exc:
         raise SpecError(str(exc)) from None
-    return validate(spec)
+    return validate(spec, limits)
 
 
-def load_spec(path) -> CampaignSpec:
-    """Read and validate a campaign spec from a TOML file."""
+def load_spec(path, limits: Limits = LIMITS) -> CampaignSpec:
+    """Read and validate a campaign spec (within ``limits``) from a TOML file."""
     path = Path(path)
     try:
         data = tomllib.loads(path.read_text())
@@ -228,4 +238,4 @@ def load_spec(path) -> CampaignSpec:
     except tomllib.TOMLDecodeError as exc:
         raise SpecError(f"{path}: not valid TOML: {exc}") from None
     data.setdefault("name", path.stem)
-    return from_dict(data, base=path.parent)
+    return from_dict(data, base=path.parent, limits=limits)

@@ -49,12 +49,18 @@ def _read_file(path: str) -> np.ndarray:
     return np.atleast_2d(np.asarray(arr, dtype=float))
 
 
+def check_n(starts: StartSpec) -> int:
+    """``starts.n``, a positive integer (SpecError otherwise)."""
+    if isinstance(starts.n, bool) or not isinstance(starts.n, int) or starts.n < 1:
+        raise SpecError(f"starts.n must be a positive integer, got {starts.n!r}")
+    return starts.n
+
+
 def check_starts(starts: StartSpec, n_states: int) -> None:
     """Raise :class:`SpecError` if ``starts`` cannot give (n, n_states) finite starts."""
     if starts.kind not in START_KINDS:
         raise SpecError(f"starts.kind must be one of {START_KINDS}, got {starts.kind!r}")
-    if isinstance(starts.n, bool) or not isinstance(starts.n, int) or starts.n < 1:
-        raise SpecError(f"starts.n must be a positive integer, got {starts.n!r}")
+    check_n(starts)
     if starts.kind == "box":
         for name in ("low", "high"):
             value = getattr(starts, name)

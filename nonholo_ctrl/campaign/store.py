@@ -1,54 +1,198 @@
-"""A campaign directory: the recorded spec, one Parquet file per task (written atomically) and the summary."""
+"""A campaign directory: the recorded spec, its lock, one Parquet file per task (written atomically, stamped with
+its provenance and checked before it is reused) and the summary."""
 
 from __future__ import annotations
 
+import contextlib
+import fcntl
 import json
+import logging
 import os
 import re
+import signal
+import socket
+import threading
 import uuid
+from collections.abc import Iterable, Iterator
 from pathlib import Path
 
 import numpy as np
 import pyarrow as pa
 import pyarrow.parquet as pq
 
-from nonholo_ctrl.campaign.spec import CampaignSpec, SpecError
+from nonholo_ctrl import __version__
+from nonholo_ctrl.campaign import provenance
+from nonholo_ctrl.campaign.errors import FolderError, Interrupted, WriteError
+from nonholo_ctrl.campaign.spec import CampaignSpec
+from nonholo_ctrl.campaign.tasks import Task
+
+logger = logging.getLogger(__name__)
 
 SPEC_FILE = "campaign.json"
 TASK_DIR = "tasks"
-#: Spec entries that do not change any result: a resumed run may change them.
-_NOT_RESULTS = frozenset({"name", "retries", "figure_axes"})
+LOCK_FILE = ".campaign.lock"
 _TASK_FILE = re.compile(r"^c(\d{5})-k(\d{5})\.parquet$")
+#: What reading a damaged Parquet file raises (pyarrow's errors are ValueError or OSError subclasses).
+_UNREADABLE = (pa.ArrowException, OSError, ValueError, KeyError, IndexError, TypeError)
 
 
-def prepare(outdir: Path, spec: CampaignSpec) -> Path:
-    """Create ``outdir`` (and its task folder) for ``spec``, or check that it already holds the same campaign;
-    stale temporary files of an interrupted run are removed."""
+def _one_line(exc: BaseException) -> str:
+    text = str(exc).strip().splitlines()
+    return f"{type(exc).__name__}: {text[0]}" if text else type(exc).__name__
+
+
+def write_error(exc: OSError, path: Path) -> WriteError:
+    """The one-line :class:`WriteError` of an ``OSError`` met writing ``path``."""
+    return WriteError(f"cannot write {path}: {exc.strerror or exc}", exc.errno)
+
+
+def make_folder(outdir: Path) -> Path:
+    """Create ``outdir`` and its task folder (WriteError, one line, if that is impossible)."""
     outdir = Path(outdir)
-    (outdir / TASK_DIR).mkdir(parents=True, exist_ok=True)
-    recorded = outdir / SPEC_FILE
-    text = spec.to_json()
-    if recorded.exists():
-        old, new = json.loads(recorded.read_text()), json.loads(text)
-        changed = sorted(k for k in set(old) | set(new) if k not in _NOT_RESULTS and old.get(k) != new.get(k))
-        if changed:
-            raise SpecError(f"{outdir} holds a different campaign ({', '.join(changed)} differ from its "
-                            f"{SPEC_FILE}): use a new directory")
-    else:
-        write_atomic(recorded, text.encode())
-    for tmp in (outdir / TASK_DIR).glob(".*.tmp"):
-        tmp.unlink(missing_ok=True)
+    try:
+        (outdir / TASK_DIR).mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise write_error(exc, outdir) from None
     return outdir
 
 
+@contextlib.contextmanager
+def _signals_raise() -> Iterator[None]:
+    """While held (main thread only): SIGTERM and SIGHUP, where they still have their default action, raise
+    :class:`Interrupted` so every ``finally`` runs (the lock is released, the cluster closed)."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def handler(signum, frame) -> None:
+        raise Interrupted(signum)
+
+    saved = {}
+    for sig in (signal.SIGTERM, signal.SIGHUP):
+        if signal.getsignal(sig) is signal.SIG_DFL:
+            saved[sig] = signal.signal(sig, handler)
+    try:
+        yield
+    finally:
+        for sig, old in saved.items():
+            signal.signal(sig, old)
+
+
+@contextlib.contextmanager
+def locked(outdir: Path) -> Iterator[Path]:
+    """Hold ``outdir``'s lock file (an exclusive ``flock``) while the campaign runs; FolderError naming the
+    holder's pid if another run holds it. The kernel drops the lock when its process ends however it ends, so a
+    lock file left by a dead process is simply taken over; on any exit of the block the file is removed."""
+    path = Path(outdir) / LOCK_FILE
+    while True:
+        try:
+            fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o644)
+        except OSError as exc:
+            raise write_error(exc, path) from None
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            holder = os.pread(fd, 200, 0).decode(errors="replace").strip() or "unknown"
+            os.close(fd)
+            raise FolderError(f"{outdir} is in use by another campaign (pid {holder} holds {path}): wait for it "
+                              f"to end or use another folder") from None
+        try:  # the previous holder may have removed the file between our open and flock: lock the new one
+            same = os.fstat(fd).st_ino == os.stat(path).st_ino
+        except FileNotFoundError:
+            same = False
+        if same:
+            break
+        os.close(fd)
+    try:
+        os.ftruncate(fd, 0)
+        os.pwrite(fd, f"{os.getpid()} on {socket.gethostname()}\n".encode(), 0)
+        with _signals_raise():
+            yield path
+    finally:
+        with contextlib.suppress(OSError):
+            path.unlink()
+        os.close(fd)
+
+
+def _record(spec: CampaignSpec, digest: str) -> dict:
+    return {"spec": json.loads(spec.to_json()), "spec_hash": digest, "version": __version__}
+
+
+def _read_record(path: Path) -> dict | None:
+    try:
+        record = json.loads(path.read_text())
+    except (OSError, ValueError) as exc:
+        logger.warning("%s is unreadable (%s): judging the folder by its task files", path, _one_line(exc))
+        return None
+    if not isinstance(record, dict) or not isinstance(record.get("spec"), dict) or "spec_hash" not in record:
+        logger.warning("%s is not a campaign record: judging the folder by its task files", path)
+        return None
+    return record
+
+
+def task_files(outdir: Path) -> list[Path]:
+    """Every task file (``tasks/c<cell>-k<chunk>.parquet``) in ``outdir``, sorted."""
+    folder = Path(outdir) / TASK_DIR
+    return sorted(p for p in folder.iterdir() if _TASK_FILE.match(p.name)) if folder.is_dir() else []
+
+
+def _foreign_task(outdir: Path, digest: str) -> tuple[Path, str] | None:
+    """The first task file whose metadata say another spec wrote it, with that spec's hash."""
+    for path in task_files(outdir):
+        try:
+            record = provenance.read_stamp(pq.read_schema(path).metadata)
+        except _UNREADABLE:
+            continue  # damaged: found and recomputed by inspect()
+        if record is not None and record.get("spec_hash") != digest:
+            return path, str(record.get("spec_hash"))
+    return None
+
+
+def prepare(outdir: Path, spec: CampaignSpec, digest: str, force: bool = False) -> None:
+    """Check that ``outdir`` (created, locked) may take ``spec`` (hash ``digest``) and record it there.
+
+    A folder whose ``campaign.json`` holds another spec, or (without a readable ``campaign.json``) a task file made
+    by another spec, is refused (FolderError) unless ``force``; stale temporary files are removed."""
+    recorded = Path(outdir) / SPEC_FILE
+    old = _read_record(recorded) if recorded.exists() else None
+    if old is not None and old["spec_hash"] != digest:
+        new = provenance.result_entries(spec)
+        new = json.loads(json.dumps(new, sort_keys=True, default=list))
+        changed = sorted(k for k in set(old["spec"]) | set(new)
+                         if k not in provenance.NOT_RESULTS and old["spec"].get(k) != new.get(k)) or ["the starts"]
+        if not force:
+            raise FolderError(f"{outdir} holds a different campaign ({', '.join(changed)} differ from its "
+                              f"{SPEC_FILE}): use a new folder, or --force to recompute it")
+        logger.warning("%s held a different campaign (%s differ): --force, its task files are checked one by one",
+                       outdir, ", ".join(changed))
+    if old is None:
+        foreign = _foreign_task(outdir, digest)
+        if foreign is not None and not force:
+            raise FolderError(f"{outdir} has no {SPEC_FILE} and holds another campaign's results "
+                              f"({foreign[0].relative_to(outdir)} was made by spec {foreign[1][:12]}, this spec is "
+                              f"{digest[:12]}): use a new folder, or --force to recompute them")
+    if old is None or old["spec_hash"] != digest:
+        write_atomic(recorded, (json.dumps(_record(spec, digest), sort_keys=True, indent=1) + "\n").encode())
+    for folder in (Path(outdir), Path(outdir) / TASK_DIR):
+        for tmp in folder.glob(".*.tmp"):
+            tmp.unlink(missing_ok=True)
+
+
 def write_atomic(path: Path, data: bytes) -> None:
-    """Write ``data`` to ``path`` through a temporary file in the same folder and a rename."""
+    """Write ``data`` to ``path`` through a temporary file in the same folder, fsync and a rename; on any OSError
+    (full disk, unwritable folder) the temporary file is removed and a one-line WriteError raised."""
+    path = Path(path)
     tmp = path.with_name(f".{path.name}.{uuid.uuid4().hex}.tmp")
-    with open(tmp, "wb") as fh:
-        fh.write(data)
-        fh.flush()
-        os.fsync(fh.fileno())
-    os.replace(tmp, path)
+    try:
+        with open(tmp, "wb") as fh:
+            fh.write(data)
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, path)
+    except OSError as exc:
+        with contextlib.suppress(OSError):
+            tmp.unlink(missing_ok=True)
+        raise write_error(exc, path) from None
 
 
 def to_table(columns: dict[str, np.ndarray]) -> pa.Table:
@@ -56,32 +200,60 @@ def to_table(columns: dict[str, np.ndarray]) -> pa.Table:
     return pa.table({name: pa.array(values) for name, values in columns.items()})
 
 
-def write_task(outdir: Path, key: str, columns: dict[str, np.ndarray]) -> Path:
-    """Write one task's results as ``tasks/<key>.parquet``, atomically."""
-    path = Path(outdir) / TASK_DIR / f"{key}.parquet"
+def table_bytes(table: pa.Table) -> bytes:
+    """``table`` as Parquet bytes (with page checksums)."""
     sink = pa.BufferOutputStream()
-    pq.write_table(to_table(columns), sink)
-    write_atomic(path, sink.getvalue().to_pybytes())
+    pq.write_table(table, sink, write_page_checksum=True)
+    return sink.getvalue().to_pybytes()
+
+
+def task_path(outdir: Path, task: Task) -> Path:
+    """``tasks/<key>.parquet`` of ``task`` in ``outdir``."""
+    return Path(outdir) / TASK_DIR / f"{task.key}.parquet"
+
+
+def write_task(outdir: Path, task: Task, columns: dict[str, np.ndarray], digest: str) -> Path:
+    """Write one task's results, stamped with their provenance, as ``tasks/<key>.parquet``, atomically."""
+    path = task_path(outdir, task)
+    write_atomic(path, table_bytes(provenance.stamp(to_table(columns), task, digest)))
     return path
 
 
-def done_tasks(outdir: Path) -> set[tuple[int, int]]:
-    """(cell, chunk) of every task file already written in ``outdir``."""
-    folder = Path(outdir) / TASK_DIR
-    if not folder.is_dir():
-        return set()
-    found = set()
-    for p in folder.iterdir():
-        m = _TASK_FILE.match(p.name)
-        if m:
-            found.add((int(m.group(1)), int(m.group(2))))
-    return found
+def read_task(path: Path, task: Task, digest: str) -> tuple[pa.Table | None, str | None]:
+    """(table, None) if ``path`` is a readable task file made by exactly ``task`` of spec ``digest`` with intact
+    data, else (None, why not)."""
+    try:
+        table = pq.read_table(path, page_checksum_verification=True)
+    except _UNREADABLE as exc:
+        return None, f"unreadable ({_one_line(exc)})"
+    reason = provenance.mismatch(table, task, digest)
+    return (None, reason) if reason else (table.replace_schema_metadata(None), None)
 
 
-def read_results(outdir: Path) -> pa.Table:
-    """All task files of ``outdir`` as one table, sorted by (cell, start)."""
-    files = sorted(p for p in (Path(outdir) / TASK_DIR).iterdir() if _TASK_FILE.match(p.name))
-    if not files:
-        raise FileNotFoundError(f"no task results in {outdir}")
-    table = pa.concat_tables([pq.read_table(p) for p in files])
-    return table.sort_by([("cell", "ascending"), ("start", "ascending")])
+def inspect(outdir: Path, tasks: Iterable[Task], digest: str) -> tuple[set[str], list[tuple[Path, str]]]:
+    """(keys of the tasks whose file can be reused, [(file, why not)] of the task files present that cannot)."""
+    usable, unusable = set(), []
+    for task in tasks:
+        path = task_path(outdir, task)
+        if not path.exists():
+            continue
+        _, reason = read_task(path, task, digest)
+        if reason is None:
+            usable.add(task.key)
+        else:
+            unusable.append((path, reason))
+    return usable, unusable
+
+
+def read_results(outdir: Path, tasks: Iterable[Task], digest: str) -> pa.Table | None:
+    """The files of ``tasks`` as one table sorted by (cell, start), each checked again (RuntimeError naming a file
+    that changed since it was written or checked); None if there are none."""
+    tables = []
+    for task in tasks:
+        table, reason = read_task(task_path(outdir, task), task, digest)
+        if reason is not None:
+            raise RuntimeError(f"{task_path(outdir, task)} changed during the run: {reason}")
+        tables.append(table)
+    if not tables:
+        return None
+    return pa.concat_tables(tables).sort_by([("cell", "ascending"), ("start", "ascending")])

@@ -1,0 +1,97 @@
+"""What produced a task file, as hashes: the spec's, the task's (its law, plant and parameters, starts, seed, the
+spec's hash, the package version) and its data's; written into the Parquet metadata and checked on resume."""
+
+from __future__ import annotations
+
+import hashlib
+import json
+from dataclasses import asdict, fields
+
+import numpy as np
+import pyarrow as pa
+
+from nonholo_ctrl import __version__
+from nonholo_ctrl.campaign.spec import CampaignSpec
+from nonholo_ctrl.campaign.tasks import Task
+
+#: The Parquet key-value metadata key of a task file's provenance (a JSON object).
+KEY = b"nonholo_ctrl.provenance"
+#: Spec entries that do not change any result: a resumed run may change them.
+NOT_RESULTS = frozenset({"name", "retries", "figure_axes"})
+
+
+def _sha256(*parts: bytes) -> str:
+    h = hashlib.sha256()
+    for part in parts:
+        h.update(len(part).to_bytes(8, "little"))
+        h.update(part)
+    return h.hexdigest()
+
+
+def _canonical(obj) -> bytes:
+    return json.dumps(obj, sort_keys=True, default=list, allow_nan=True).encode()
+
+
+def _array(a: np.ndarray) -> bytes:
+    a = np.ascontiguousarray(a)
+    return f"{a.dtype.str}{a.shape}".encode() + a.tobytes()
+
+
+def result_entries(spec: CampaignSpec) -> dict:
+    """The spec's entries that change results (all but ``name``, ``retries`` and ``figure_axes``)."""
+    return {k: v for k, v in asdict(spec).items() if k not in NOT_RESULTS}
+
+
+def spec_hash(spec: CampaignSpec, starts: np.ndarray) -> str:
+    """SHA-256 of the spec's result entries and of the starts it draws (a start file's content counts)."""
+    return _sha256(_canonical(result_entries(spec)), _array(np.asarray(starts, dtype=float)))
+
+
+def task_hash(task: Task, spec_digest: str) -> str:
+    """SHA-256 of exactly what produces a task's rows: its cell and chunk, law, plant and their parameters, noise,
+    seed, horizon, dt, method, tolerance, record_every, its starts, the spec's hash and the package version."""
+    described = {f.name: getattr(task, f.name) for f in fields(task) if f.name != "q0"}
+    described.update(spec=spec_digest, version=__version__)
+    return _sha256(_canonical(described), _array(np.asarray(task.q0, dtype=float)))
+
+
+def data_hash(table: pa.Table) -> str:
+    """SHA-256 of a table's column names, types and values (independent of its metadata and file layout)."""
+    parts = []
+    for name, column in zip(table.column_names, table.columns, strict=True):
+        parts += [name.encode(), str(column.type).encode(), _array(column.to_numpy(zero_copy_only=False))]
+    return _sha256(*parts)
+
+
+def stamp(table: pa.Table, task: Task, spec_digest: str) -> pa.Table:
+    """``table`` with its provenance (task key, task, spec and data hashes, version) in its schema metadata."""
+    record = {"key": task.key, "task_hash": task_hash(task, spec_digest), "spec_hash": spec_digest,
+              "version": __version__, "data_sha256": data_hash(table)}
+    return table.replace_schema_metadata({KEY: json.dumps(record, sort_keys=True).encode()})
+
+
+def read_stamp(metadata: dict | None) -> dict | None:
+    """The provenance record of a file's schema metadata (None if it has none or it is not valid)."""
+    raw = (metadata or {}).get(KEY)
+    try:
+        record = json.loads(raw) if raw is not None else None
+    except ValueError:
+        return None
+    return record if isinstance(record, dict) else None
+
+
+def mismatch(table: pa.Table, task: Task, spec_digest: str) -> str | None:
+    """Why ``table`` (read from ``task``'s file) cannot stand for ``task`` of the spec hashed ``spec_digest``
+    (None if it can): no provenance, made by another spec, task or version, or data that fail their checksum."""
+    record = read_stamp(table.schema.metadata)
+    if record is None:
+        return "no provenance in its metadata"
+    if record.get("spec_hash") != spec_digest:
+        return f"made by another spec ({str(record.get('spec_hash'))[:12]}, this one is {spec_digest[:12]})"
+    if record.get("version") != __version__:
+        return f"made by nonholo_ctrl {record.get('version')}, this is {__version__}"
+    if record.get("task_hash") != task_hash(task, spec_digest) or record.get("key") != task.key:
+        return f"made for another task ({record.get('key')})"
+    if record.get("data_sha256") != data_hash(table):
+        return "its data fail their checksum"
+    return None
