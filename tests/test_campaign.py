@@ -12,6 +12,7 @@ import time
 import numpy as np
 import pyarrow.parquet as pq
 import pytest
+from campaign_support import assert_bit_identical
 
 from nonholo_ctrl import CircleStabilizer, Unicycle, simulate
 from nonholo_ctrl.campaign import SERIAL, from_dict, run_campaign, task_seed
@@ -55,18 +56,6 @@ def spec():
 @pytest.fixture(scope="module")
 def serial(spec, tmp_path_factory):
     return run_campaign(spec, tmp_path_factory.mktemp("serial"), scheduler=SERIAL)
-
-
-def assert_bit_identical(a, b) -> None:
-    """Two result tables with the same columns and the same bits in every value (NaN included)."""
-    assert a.column_names == b.column_names
-    assert a.num_rows == b.num_rows
-    for name in a.column_names:
-        x, y = a.column(name).to_numpy(), b.column(name).to_numpy()
-        assert x.dtype == y.dtype, name
-        if x.dtype.kind == "f":
-            x, y = x.view(np.uint64), y.view(np.uint64)
-        assert np.array_equal(x, y), name
 
 
 def task_files(outdir) -> list[str]:
