@@ -24,6 +24,7 @@ class ProgressBar:
         self.start: float | None = None
         self.first = 0
         self.clock: tuple[float, int] | None = None  # (time, done) at the first task finished in this run
+        self.open = False  # a line drawn and not yet ended
 
     def __call__(self, done: int, total: int) -> None:
         """Redraw for ``done`` of ``total`` tasks (the ETA uses the rate since the first task this run finished,
@@ -42,9 +43,17 @@ class ProgressBar:
             eta = "ETA --"
         resumed = f" ({self.first} already written)" if self.first else ""
         self.stream.write(f"\r[{'#' * filled}{'.' * (self.width - filled)}] {done}/{total} tasks{resumed}  {eta}  ")
+        self.open = True
         if done >= total:
-            self.stream.write("\n")
+            self.end()
         self.stream.flush()
+
+    def end(self) -> None:
+        """End the bar's line (if one is drawn), so that what follows starts on a line of its own."""
+        if self.open:
+            self.stream.write("\n")
+            self.stream.flush()
+            self.open = False
 
 
 #: Exit codes of ``nonholo-ctrl campaign`` (also in the README's campaign section).
@@ -71,7 +80,10 @@ def _campaign(args: argparse.Namespace) -> int:
     from nonholo_ctrl.campaign.runner import run_campaign
     from nonholo_ctrl.campaign.spec import load_spec
 
+    bar = ProgressBar()
+
     def fail(code: int, message: str) -> int:
+        bar.end()
         print(f"nonholo-ctrl campaign: {message}", file=sys.stderr)
         return code
 
@@ -85,7 +97,7 @@ def _campaign(args: argparse.Namespace) -> int:
     logging.getLogger("distributed").setLevel(logging.WARNING)
     kept = f"; every task written before is kept in {out}"
     try:
-        result = run_campaign(spec, out, scheduler=args.scheduler, n_workers=args.workers, progress=ProgressBar(),
+        result = run_campaign(spec, out, scheduler=args.scheduler, n_workers=args.workers, progress=bar,
                               force=args.force, no_overwrite=args.no_overwrite, dashboard=args.dashboard,
                               scheduler_timeout=args.scheduler_timeout)
     except SpecError as exc:
@@ -100,7 +112,8 @@ def _campaign(args: argparse.Namespace) -> int:
         return fail(EXIT_BAD_INPUT, f"--scheduler: {exc}")
     except KeyboardInterrupt as exc:
         signum = exc.signum if isinstance(exc, Interrupted) else 2
-        print(f"\ninterrupted: finished tasks are kept in {out}; rerun the same command to resume", file=sys.stderr)
+        bar.end()
+        print(f"interrupted: finished tasks are kept in {out}; rerun the same command to resume", file=sys.stderr)
         return 128 + signum
     try:
         figures = write_figures(spec, result.results, result.summary, out) if result.results is not None else []

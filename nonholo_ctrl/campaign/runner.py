@@ -94,8 +94,9 @@ def dask_client(client=None, scheduler: str | None = None, n_workers: int | None
             yield remote
         return
     workers = n_workers or os.cpu_count() or 1
+    # the scheduler's HTTP server (health and metrics; the dashboard only if asked) always listens: on loopback
     cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, host="127.0.0.1",
-                           dashboard_address="127.0.0.1:0" if dashboard else None,
+                           dashboard_address="127.0.0.1:0", scheduler_kwargs={"dashboard": dashboard},
                            worker_dashboard_address=None, silence_logs=logging.WARNING)
     try:
         with Client(cluster) as local:

@@ -122,7 +122,7 @@ def headers(spec: CampaignSpec) -> dict[str, str]:
     out.update({
         "failed": "failed [starts]", "fraction_converged": "converged [fraction]", "t50": "t50 [s]",
         "t90": "t90 [s]",
-        "median_final_position_error": _with_unit("median final pos. err." if is_cart else "median final |x|",
+        "median_final_position_error": _with_unit("median final pos. err." if is_cart else "median final norm(x)",
                                                   state_unit),
         "median_final_heading_error": "median final heading err. [rad]",
         "median_effort": f"median effort [{effort}]",
