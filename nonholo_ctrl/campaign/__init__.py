@@ -2,22 +2,30 @@
 
 A campaign (:class:`CampaignSpec`, usually read with :func:`load_spec` from TOML) is cut into tasks, one grid cell
 × one chunk of starts each run as one batched ``simulate``; :func:`run_campaign` runs them on a Dask client
-(a ``LocalCluster`` by default), writes one Parquet file per task and a per-cell summary, and resumes from what a
-previous run into the same directory wrote.
+(a loopback-only ``LocalCluster`` by default), writes one Parquet file per task stamped with its provenance and a
+per-cell summary, and resumes from the task files a previous run of the same spec wrote (any other is recomputed).
+Sizes are checked against :data:`LIMITS` before any work.
 """
 
+from nonholo_ctrl.campaign.errors import FolderError, SchedulerError, WriteError
+from nonholo_ctrl.campaign.limits import LIMITS, Limits
 from nonholo_ctrl.campaign.runner import SERIAL, CampaignResult, campaign_starts, dask_client, run_campaign
 from nonholo_ctrl.campaign.seeds import task_seed
 from nonholo_ctrl.campaign.spec import CampaignSpec, SpecError, StartSpec, from_dict, load_spec, validate
 from nonholo_ctrl.campaign.tasks import Task, make_tasks, run_task, simulate_task
 
 __all__ = [
+    "LIMITS",
     "SERIAL",
     "CampaignResult",
     "CampaignSpec",
+    "FolderError",
+    "Limits",
+    "SchedulerError",
     "SpecError",
     "StartSpec",
     "Task",
+    "WriteError",
     "campaign_starts",
     "dask_client",
     "from_dict",
