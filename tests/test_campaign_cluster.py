@@ -114,8 +114,8 @@ def test_cli_unreachable_or_malformed_scheduler_is_one_line(tmp_path, capsys):
     assert "Traceback" not in err and not (out / LOCK_FILE).exists()
     assert main(["campaign", str(spec), "-o", str(out), "--scheduler", "foo:bar"]) == 2
     err = capsys.readouterr().err
-    assert err.splitlines()[-1].startswith("nonholo-ctrl campaign: --scheduler: scheduler 'foo:bar' is not a Dask "
-                                           "scheduler address (tcp://HOST:PORT)")
+    assert err.splitlines()[-1].startswith("nonholo-ctrl campaign: scheduler (--scheduler) 'foo:bar' is not a "
+                                           "Dask scheduler address (tcp://HOST:PORT)")
     with pytest.raises(SystemExit):
         main(["campaign", str(spec), "-o", str(out), "--scheduler-timeout", "0"])
     assert "argument --scheduler-timeout: must be a positive number of seconds, got '0'" in capsys.readouterr().err

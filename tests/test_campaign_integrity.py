@@ -10,6 +10,7 @@ import logging
 import os
 import shutil
 import signal
+import socket
 import subprocess
 import sys
 import time
@@ -180,10 +181,14 @@ def test_the_lock_is_released_on_an_exception_and_a_dead_holder_s_lock_is_taken_
     assert not (tmp_path / LOCK_FILE).exists()
 
 
-def _cli(*args: str, preexec=None, **kwargs) -> subprocess.Popen:
+def _cli(*args: str, preexec=None, ready: bool = False) -> subprocess.Popen:
+    """``nonholo-ctrl campaign ARGS`` in a subprocess; with ``ready`` it imports everything first and starts the
+    command when a line arrives on its stdin."""
     env = {**os.environ, "PYTHONPATH": str(REPO)}
-    return subprocess.Popen([sys.executable, "-m", "nonholo_ctrl.cli", "campaign", *args], env=env,
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, preexec_fn=preexec, **kwargs)
+    start = (["-c", "import sys, distributed; from nonholo_ctrl.cli import main; print('ready', flush=True); "
+                    "sys.stdin.readline(); sys.exit(main(sys.argv[1:]))"] if ready else ["-m", "nonholo_ctrl.cli"])
+    return subprocess.Popen([sys.executable, *start, "campaign", *args], env=env, stdin=subprocess.PIPE,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, preexec_fn=preexec)
 
 
 def _spec_file(tmp_path: Path, **changes) -> Path:
@@ -197,26 +202,34 @@ def _spec_file(tmp_path: Path, **changes) -> Path:
     return path
 
 
-def test_sigterm_ends_the_cli_run_releasing_the_lock_and_keeping_finished_tasks(clean, tmp_path):
-    spec_file = _spec_file(tmp_path, horizon=4.0, chunk=2)   # 30 tasks of about 0.1 s each
+def test_cli_second_run_refused_and_sigterm_ends_the_first_releasing_the_lock(clean, tmp_path):
+    spec_file = _spec_file(tmp_path, horizon=8.0, chunk=2)   # 30 tasks of about 0.2 s each
     out = tmp_path / "out"
+    second = _cli(str(spec_file), "-o", str(out), "--scheduler", "serial", ready=True)
+    assert second.stdout.readline() == "ready\n"   # imported: it starts at once when told
     proc = _cli(str(spec_file), "-o", str(out), "--scheduler", "serial")
     try:
         deadline = time.monotonic() + scaled(60)
         while len(files(out)) < 2 and time.monotonic() < deadline and proc.poll() is None:
             time.sleep(0.02)
         assert proc.poll() is None and (out / LOCK_FILE).exists()
+        _, second_err = second.communicate("go\n", timeout=scaled(60))   # a second process, same folder
+        assert second.returncode == 3 and proc.poll() is None
+        assert second_err == (f"nonholo-ctrl campaign: -o {out}: {out} is in use by another campaign (pid "
+                              f"{proc.pid} on {socket.gethostname()} holds {out / LOCK_FILE}): wait for it to end or "
+                              f"use another folder\n")
         proc.send_signal(signal.SIGTERM)
         _, err = proc.communicate(timeout=scaled(60))
     finally:
-        if proc.poll() is None:
-            proc.kill()
-            proc.communicate()
+        for p in (proc, second):
+            if p.poll() is None:
+                p.kill()
+                p.communicate()
     assert proc.returncode == 128 + signal.SIGTERM
     assert "interrupted: finished tasks are kept" in err
     kept = len(files(out))
     assert 2 <= kept < 30 and not (out / LOCK_FILE).exists() and not temporaries(out)
-    resumed = run_campaign(from_dict({**SPEC, "horizon": 4.0, "chunk": 2}), out, scheduler=SERIAL)
+    resumed = run_campaign(from_dict({**SPEC, "horizon": 8.0, "chunk": 2}), out, scheduler=SERIAL)
     assert (resumed.computed, resumed.skipped, resumed.damaged) == (30 - kept, kept, 0)
 
 
@@ -310,3 +323,23 @@ def test_cli_exit_code_says_some_tasks_failed(tmp_path):
     assert err.strip().splitlines()[-1] == ("nonholo-ctrl campaign: 2 of 4 tasks failed on every retry (listed "
                                             "under the table and in failures.parquet); the others finished")
     assert "| 3 | 6 | – |" in out and (tmp_path / "out" / "convergence.png").stat().st_size > 0
+
+
+def test_cli_mislabel_scenario_refuses_in_one_line_then_force_recomputes(tmp_path, capsys):
+    from nonholo_ctrl.cli import main
+
+    out = tmp_path / "out"
+    assert main(["campaign", str(_spec_file(tmp_path)), "-o", str(out), "--scheduler", "serial"]) == 0
+    (out / SPEC_FILE).unlink()
+    other = _spec_file(tmp_path, grid={"law": {"k": [1.0, 2.0, 3.0]}})
+    capsys.readouterr()
+    assert main(["campaign", str(other), "-o", str(out), "--scheduler", "serial"]) == 3
+    err = capsys.readouterr().err
+    assert err.splitlines()[-1].startswith(f"nonholo-ctrl campaign: -o {out}: {out} has no campaign.json and holds "
+                                           f"another campaign's results (tasks/c00000-k00000.parquet was made by")
+    assert "Traceback" not in err
+    assert main(["campaign", str(other), "-o", str(out), "--scheduler", "serial", "--force"]) == 0
+    captured = capsys.readouterr()
+    assert f"{N_TASKS} tasks computed, 0 already written, {N_TASKS} task files could not be reused" in captured.err
+    rows = [line for line in captured.out.splitlines() if line.startswith("| ") and "[" not in line]
+    assert [row.split(" | ")[0] for row in rows] == ["| 1", "| 2", "| 3"]

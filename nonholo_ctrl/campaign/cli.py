@@ -95,6 +95,14 @@ def _campaign(args: argparse.Namespace) -> int:
     import distributed  # noqa: F401  (its import sets its loggers' levels; override after it)
 
     logging.getLogger("distributed").setLevel(logging.WARNING)
+
+    def end_bar(record: logging.LogRecord) -> bool:  # a log line during the run starts on a line of its own
+        bar.end()
+        return True
+
+    handlers = logging.getLogger().handlers
+    for handler in handlers:
+        handler.addFilter(end_bar)
     kept = f"; every task written before is kept in {out}"
     try:
         result = run_campaign(spec, out, scheduler=args.scheduler, n_workers=args.workers, progress=bar,
@@ -108,13 +116,16 @@ def _campaign(args: argparse.Namespace) -> int:
         return fail(EXIT_WRITE, f"{exc}{kept}")
     except SchedulerError as exc:
         return fail(EXIT_SCHEDULER, f"--scheduler: {exc} (--scheduler-timeout {args.scheduler_timeout:g})")
-    except ValueError as exc:
-        return fail(EXIT_BAD_INPUT, f"--scheduler: {exc}")
+    except ValueError as exc:  # the one left: a --scheduler that is not an address
+        return fail(EXIT_BAD_INPUT, str(exc))
     except KeyboardInterrupt as exc:
         signum = exc.signum if isinstance(exc, Interrupted) else 2
         bar.end()
         print(f"interrupted: finished tasks are kept in {out}; rerun the same command to resume", file=sys.stderr)
         return 128 + signum
+    finally:
+        for handler in handlers:
+            handler.removeFilter(end_bar)
     try:
         figures = write_figures(spec, result.results, result.summary, out) if result.results is not None else []
     except WriteError as exc:

@@ -70,8 +70,8 @@ def _connect(scheduler: str, timeout: float):
     try:
         return Client(scheduler, timeout=timeout)
     except ValueError as exc:
-        raise ValueError(f"scheduler {scheduler!r} is not a Dask scheduler address (tcp://HOST:PORT): "
-                         f"{exc}") from None
+        raise ValueError(f"scheduler (--scheduler) {scheduler!r} is not a Dask scheduler address "
+                         f"(tcp://HOST:PORT): {exc}") from None
     except (OSError, TimeoutError) as exc:
         raise SchedulerError(f"cannot reach the Dask scheduler {scheduler!r} within {timeout:g} s "
                              f"({type(exc).__name__})") from None
@@ -213,9 +213,9 @@ def run_campaign(spec: CampaignSpec, outdir, *, client=None, scheduler: str | No
             failures.append(record)
             finished()
 
-        progress(skipped, len(tasks))
         logger.info("campaign %s: %d tasks, %d already written, %d task files recomputed", spec.name, len(tasks),
                     skipped, len(unusable))
+        progress(skipped, len(tasks))
         if todo and scheduler == SERIAL and client is None:
             _run_serial(todo, spec.retries, write, fail)
         elif todo:
