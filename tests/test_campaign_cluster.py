@@ -119,3 +119,35 @@ def test_cli_unreachable_or_malformed_scheduler_is_one_line(tmp_path, capsys):
     with pytest.raises(SystemExit):
         main(["campaign", str(spec), "-o", str(out), "--scheduler-timeout", "0"])
     assert "argument --scheduler-timeout: must be a positive number of seconds, got '0'" in capsys.readouterr().err
+
+
+def test_full_disk_during_a_dask_run_keeps_the_finished_tasks_and_closes_the_cluster(tmp_path, monkeypatch):
+    import errno
+    import multiprocessing
+    import os
+    import time
+
+    from nonholo_ctrl.campaign import store
+
+    spec = from_dict({"law": "circle", "horizon": 0.5, "dt": 0.01, "chunk": 2, "starts": {"kind": "ring", "n": 12}})
+    real_fsync, calls = os.fsync, []
+
+    def full_after_three(fd: int) -> None:   # campaign.json, then two task files
+        calls.append(fd)
+        if len(calls) > 3:
+            raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
+        real_fsync(fd)
+
+    before = {p.pid for p in multiprocessing.active_children()}
+    monkeypatch.setattr(store.os, "fsync", full_after_three)
+    with pytest.raises(store.WriteError, match=r"^cannot write .*\.parquet: No space left on device$"):
+        run_campaign(spec, tmp_path, n_workers=1)
+    monkeypatch.setattr(store.os, "fsync", real_fsync)
+    assert len(store.task_files(tmp_path)) == 2 and not (tmp_path / LOCK_FILE).exists()
+    assert not [p for p in tmp_path.rglob("*") if p.name.endswith(".tmp")]
+    deadline = time.monotonic() + scaled(10)
+    while {p.pid for p in multiprocessing.active_children()} - before and time.monotonic() < deadline:
+        time.sleep(0.1)
+    assert {p.pid for p in multiprocessing.active_children()} <= before   # the LocalCluster is closed
+    resumed = run_campaign(spec, tmp_path, scheduler="serial")
+    assert (resumed.computed, resumed.skipped) == (4, 2)

@@ -14,6 +14,7 @@ import socket
 import subprocess
 import sys
 import time
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -75,6 +76,10 @@ def test_every_task_file_carries_its_provenance_and_a_data_checksum(clean):
     assert spec_hash(other, campaign_starts(other)) != digest
     assert spec_hash(spec, starts + np.array([0.0, 0.0, 1e-15])) != digest
     assert task_hash(tasks[0], digest) != task_hash(make_tasks(spec_with(seed=6), starts)[0], digest)
+    # numpy values (the Python API) hash as their plain values
+    as_numpy = replace(tasks[0], law_params={k: np.float64(v) for k, v in tasks[0].law_params.items()},
+                       noise=np.array(tasks[0].noise))
+    assert task_hash(as_numpy, digest) == task_hash(tasks[0], digest)
     assert not temporaries(clean.outdir) and not (clean.outdir / LOCK_FILE).exists()
 
 

@@ -28,8 +28,17 @@ def _sha256(*parts: bytes) -> str:
     return h.hexdigest()
 
 
+def _plain(value):
+    """JSON form of what json does not know: numpy scalars and arrays, tuples inside dataclasses, sets."""
+    if hasattr(value, "tolist"):
+        return value.tolist()
+    if isinstance(value, (set, frozenset)):
+        return sorted(value, key=repr)
+    return list(value) if isinstance(value, tuple) else repr(value)
+
+
 def _canonical(obj) -> bytes:
-    return json.dumps(obj, sort_keys=True, default=list, allow_nan=True).encode()
+    return json.dumps(obj, sort_keys=True, default=_plain, allow_nan=True).encode()
 
 
 def _array(a: np.ndarray) -> bytes:
