@@ -208,7 +208,7 @@ def _spec_file(tmp_path: Path, **changes) -> Path:
 
 
 def test_cli_second_run_refused_and_sigterm_ends_the_first_releasing_the_lock(clean, tmp_path):
-    spec_file = _spec_file(tmp_path, horizon=8.0, chunk=2)   # 30 tasks of about 0.2 s each
+    spec_file = _spec_file(tmp_path, horizon=60.0, chunk=2)   # 30 tasks of 6,000 steps, 0.3 s each when idle
     out = tmp_path / "out"
     second = _cli(str(spec_file), "-o", str(out), "--scheduler", "serial", ready=True)
     assert second.stdout.readline() == "ready\n"   # imported: it starts at once when told
@@ -234,8 +234,10 @@ def test_cli_second_run_refused_and_sigterm_ends_the_first_releasing_the_lock(cl
     assert "interrupted: finished tasks are kept" in err
     kept = len(files(out))
     assert 2 <= kept < 30 and not (out / LOCK_FILE).exists() and not temporaries(out)
-    resumed = run_campaign(from_dict({**SPEC, "horizon": 8.0, "chunk": 2}), out, scheduler=SERIAL)
-    assert (resumed.computed, resumed.skipped, resumed.damaged) == (30 - kept, kept, 0)
+    spec = from_dict({**SPEC, "horizon": 60.0, "chunk": 2})   # what a rerun would reuse: every file kept, intact
+    starts = campaign_starts(spec)
+    usable, unusable = store_module.inspect(out, make_tasks(spec, starts), spec_hash(spec, starts))
+    assert (len(usable), unusable) == (kept, [])
 
 
 def test_a_full_disk_ends_in_one_line_keeping_every_finished_task(clean, tmp_path, monkeypatch):
@@ -348,3 +350,17 @@ def test_cli_mislabel_scenario_refuses_in_one_line_then_force_recomputes(tmp_pat
     assert f"{N_TASKS} tasks computed, 0 already written, {N_TASKS} task files could not be reused" in captured.err
     rows = [line for line in captured.out.splitlines() if line.startswith("| ") and "[" not in line]
     assert [row.split(" | ")[0] for row in rows] == ["| 1", "| 2", "| 3"]
+
+
+def test_a_start_file_counts_by_content_not_by_path(tmp_path):
+    starts = campaign_starts(spec_with())
+    np.save(tmp_path / "a.npy", starts)
+    np.save(tmp_path / "b.npy", starts)                 # the same starts under another name
+    np.save(tmp_path / "c.npy", starts * 1.001)         # other starts
+    by_file = {name: {**SPEC, "starts": {"kind": "file", "n": 20, "path": str(tmp_path / name)}}
+               for name in ("a.npy", "b.npy", "c.npy")}
+    first = run_campaign(from_dict(by_file["a.npy"]), tmp_path / "out", scheduler=SERIAL)
+    same = run_campaign(from_dict(by_file["b.npy"]), tmp_path / "out", scheduler=SERIAL)
+    assert (first.computed, same.computed, same.skipped) == (N_TASKS, 0, N_TASKS)
+    with pytest.raises(FolderError, match=r"holds a different campaign \(the starts differ"):
+        run_campaign(from_dict(by_file["c.npy"]), tmp_path / "out", scheduler=SERIAL)

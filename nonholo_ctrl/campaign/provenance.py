@@ -47,12 +47,15 @@ def _array(a: np.ndarray) -> bytes:
 
 
 def result_entries(spec: CampaignSpec) -> dict:
-    """The spec's entries that change results (all but ``name``, ``retries`` and ``figure_axes``)."""
-    return {k: v for k, v in asdict(spec).items() if k not in NOT_RESULTS}
+    """The spec's entries that change results, as plain JSON values (all but ``name``, ``retries``,
+    ``figure_axes`` and the path of a start file, whose content counts instead)."""
+    entries = {k: v for k, v in asdict(spec).items() if k not in NOT_RESULTS}
+    entries["starts"] = {k: v for k, v in entries["starts"].items() if k != "path"}
+    return json.loads(_canonical(entries))
 
 
 def spec_hash(spec: CampaignSpec, starts: np.ndarray) -> str:
-    """SHA-256 of the spec's result entries and of the starts it draws (a start file's content counts)."""
+    """SHA-256 of the spec's result entries and of the starts it draws (a start file's content, not its path)."""
     return _sha256(_canonical(result_entries(spec)), _array(np.asarray(starts, dtype=float)))
 
 

@@ -115,7 +115,8 @@ def locked(outdir: Path) -> Iterator[Path]:
 
 
 def _record(spec: CampaignSpec, digest: str) -> dict:
-    return {"spec": json.loads(spec.to_json()), "spec_hash": digest, "version": __version__}
+    return {"spec": json.loads(spec.to_json()), "result_entries": provenance.result_entries(spec),
+            "spec_hash": digest, "version": __version__}
 
 
 def _read_record(path: Path) -> dict | None:
@@ -124,7 +125,8 @@ def _read_record(path: Path) -> dict | None:
     except (OSError, ValueError) as exc:
         logger.warning("%s is unreadable (%s): judging the folder by its task files", path, _one_line(exc))
         return None
-    if not isinstance(record, dict) or not isinstance(record.get("spec"), dict) or "spec_hash" not in record:
+    if not isinstance(record, dict) or not isinstance(record.get("result_entries"), dict) \
+            or "spec_hash" not in record:
         logger.warning("%s is not a campaign record: judging the folder by its task files", path)
         return None
     return record
@@ -156,10 +158,8 @@ def prepare(outdir: Path, spec: CampaignSpec, digest: str, force: bool = False) 
     recorded = Path(outdir) / SPEC_FILE
     old = _read_record(recorded) if recorded.exists() else None
     if old is not None and old["spec_hash"] != digest:
-        new = provenance.result_entries(spec)
-        new = json.loads(json.dumps(new, sort_keys=True, default=list))
-        changed = sorted(k for k in set(old["spec"]) | set(new)
-                         if k not in provenance.NOT_RESULTS and old["spec"].get(k) != new.get(k)) or ["the starts"]
+        new, before = provenance.result_entries(spec), old["result_entries"]
+        changed = sorted(k for k in set(before) | set(new) if before.get(k) != new.get(k)) or ["the starts"]
         if not force:
             raise FolderError(f"{outdir} holds a different campaign ({', '.join(changed)} differ from its "
                               f"{SPEC_FILE}): use a new folder, or --force to recompute it")
