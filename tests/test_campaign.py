@@ -12,6 +12,7 @@ import time
 import numpy as np
 import pyarrow.parquet as pq
 import pytest
+from campaign_support import assert_bit_identical
 
 from nonholo_ctrl import CircleStabilizer, Unicycle, simulate
 from nonholo_ctrl.campaign import SERIAL, from_dict, run_campaign, task_seed
@@ -55,18 +56,6 @@ def spec():
 @pytest.fixture(scope="module")
 def serial(spec, tmp_path_factory):
     return run_campaign(spec, tmp_path_factory.mktemp("serial"), scheduler=SERIAL)
-
-
-def assert_bit_identical(a, b) -> None:
-    """Two result tables with the same columns and the same bits in every value (NaN included)."""
-    assert a.column_names == b.column_names
-    assert a.num_rows == b.num_rows
-    for name in a.column_names:
-        x, y = a.column(name).to_numpy(), b.column(name).to_numpy()
-        assert x.dtype == y.dtype, name
-        if x.dtype.kind == "f":
-            x, y = x.view(np.uint64), y.view(np.uint64)
-        assert np.array_equal(x, y), name
 
 
 def task_files(outdir) -> list[str]:
@@ -171,7 +160,7 @@ def test_cli_against_a_running_scheduler(client, tmp_path, capsys):
     out = tmp_path / "out"
     assert main(["campaign", str(spec_file), "-o", str(out), "--scheduler", client.scheduler_info()["address"]]) == 0
     captured = capsys.readouterr()
-    assert "8/8 tasks" in captured.err and "| law.k | law.gamma | converged |" in captured.out
+    assert "8/8 tasks" in captured.err and "| law.k [1/s] | law.gamma [1/s] | converged [fraction] |" in captured.out
     assert sum(line.startswith("| ") for line in captured.out.splitlines()) == 1 + 4
     for name in ("summary.md", "summary.parquet", "convergence.png", "non_converged.png", "campaign.json"):
         assert (out / name).stat().st_size > 0
