@@ -3,6 +3,7 @@
 
 import logging
 import os
+import re
 
 import numpy as np
 import pytest
@@ -184,22 +185,41 @@ class _NanAfter:
         return self.law.update(t, xc, q)
 
 
+def _nan_step_error(cart, q0, dt) -> str:
+    """The RuntimeError text of a plant instance of ``cart`` stepped at t = 0 with a NaN speed."""
+    inst = cart.instantiate("plant")
+    try:
+        inst.initialize(0.0, dict(zip(cart.starts, q0, strict=True)))
+        inst.set_inputs([np.nan, 0.0])
+        with pytest.raises(RuntimeError) as err:
+            inst.do_step(0.0, dt)
+    finally:
+        inst.close()
+    return str(err.value)
+
+
 def test_fmu_error_stops_the_run_and_frees_everything(fmus, monkeypatch, caplog):
-    """A NaN input makes the plant FMU return Error at t = 1 s: RuntimeError naming the FMU, the time and its
-    logged message; both instances freed, no unzip directory left (also for an FMU that fails to load)."""
+    """A controller whose output turns NaN at t = 1 s is reported as the producer (FloatingPointError naming it,
+    the variable and the time) before the plant FMU receives it; the same NaN given to the plant FMU by hand makes
+    it return Error: RuntimeError naming the FMU, the time and its logged message; every instance freed, no unzip
+    directory left (also for an FMU that fails to load)."""
     made, closed = [], []
     extract = comps.extract
     monkeypatch.setattr(comps, "extract", lambda path: made.append(extract(path)) or made[-1])
     close = comps.FmuComponent.close
     monkeypatch.setattr(comps.FmuComponent, "close", lambda self: closed.append(self.name) or close(self))
     law_key, plant_key, law, _, q0, _, dt = _case("circle")
-    with caplog.at_level(logging.ERROR), pytest.raises(RuntimeError) as err:
+    with pytest.raises(FloatingPointError) as err:
         cosimulate(_NanAfter(law, 1.0), fmus[plant_key, 2], q0, 2.0, dt)
     text = str(err.value)
-    assert "'plant'" in text and "unicycle-fmi2.fmu" in text and "t = 1 s" in text
-    assert "not finite (nan)" in text
+    assert text.startswith("'controller' produced a non-finite output at t = 1 s: 'v' = ") and "'plant'" not in text
     assert closed == ["plant"]
-    assert len(made) == 1 and not any(os.path.exists(d) for d in made)
+    with Fmu(fmus[plant_key, 2]) as cart, caplog.at_level(logging.ERROR):
+        text = _nan_step_error(cart, q0, dt)
+    assert "'plant'" in text and "unicycle-fmi2.fmu" in text and "t = 0 s" in text
+    assert "not finite (nan)" in text
+    closed.remove("plant")
+    assert len(made) == 2 and not any(os.path.exists(d) for d in made)
     with pytest.raises(ValueError, match="multiple of dt"):
         cosimulate(fmus[law_key, 2], fmus[plant_key, 2], q0, 1.0, 0.003)
     assert sorted(closed) == ["plant"]  # refused before anything was instantiated
@@ -237,9 +257,8 @@ def test_fmpy_wrapper_path_equals_fast_path(fmus):
     fast = cosimulate(fmus[law_key, 2], fmus[plant_key, 2], q0, 1.0, dt)
     with Fmu(fmus[law_key, 2], fast=False) as a, Fmu(fmus[plant_key, 2], fast=False) as b:
         slow = cosimulate(a, b, q0, 1.0, dt)
-        expected = r"'plant' \(unicycle-fmi2.fmu\): fmi2\w+ returned Error at t = 0.5 s: input v is not finite"
-        with pytest.raises(RuntimeError, match=expected):
-            cosimulate(_NanAfter(law, 0.5), b, q0, 1.0, dt)
+        expected = r"'plant' \(unicycle-fmi2.fmu\): fmi2\w+ returned Error at t = 0 s: input v is not finite"
+        assert re.search(expected, _nan_step_error(b, q0, dt))
     np.testing.assert_array_equal(fast.states, slow.states)
     np.testing.assert_array_equal(fast.inputs, slow.inputs)
 

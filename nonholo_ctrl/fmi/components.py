@@ -6,14 +6,24 @@ block. Every component has named inputs and outputs and the same four operations
 FMU calls go through fmpy's ctypes functions with buffers allocated once; every status is checked: a Warning is
 logged, an Error (or Fatal, Discard) raises :class:`RuntimeError` naming the instance, the FMI function, the time and
 the messages the FMU logged. ``close`` frees the instance and removes the unzip directory an :class:`Fmu` owns.
+
+Variable types (:data:`TYPES`): FMI 2 Real, Integer, Enumeration, Boolean, String and FMI 3 Float32, Float64,
+Int8 ... UInt64, Enumeration, Boolean, String are exchanged as inputs, outputs, parameters and start values; FMI 3
+Binary and Clock variables (and arrays) are refused by name when an instance would have to exchange them. A
+component whose inputs (outputs) are all Real / Float64 takes (gives) a float array through one reused buffer (the
+fast path); any other mix goes through one buffer per type and gives an object array of Python floats, ints, bools
+and strs.
 """
 
 from __future__ import annotations
 
 import ctypes
 import logging
+import math
+import os
 import shutil
 from collections.abc import Mapping
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -30,10 +40,118 @@ logger = logging.getLogger(__name__)
 STATUS = ("OK", "Warning", "Discard", "Error", "Fatal", "Pending")
 
 
+@dataclass(frozen=True)
+class FmiType:
+    """An FMI variable type as the master exchanges it: ``kind`` float / int / bool / string, ``bits`` and
+    ``signed`` (numbers), the ctypes element type, the numpy dtype a recording uses and ``function``, the FMI
+    getter/setter suffix (``fmi2GetInteger``, ``fmi3SetUInt16``...)."""
+
+    name: str
+    kind: str
+    bits: int
+    signed: bool
+    ctype: type
+    dtype: object
+    function: str
+
+
+def _t(name, kind, bits, signed, ctype, dtype, function=None):
+    return FmiType(name, kind, bits, signed, ctype, np.dtype(dtype), function or name)
+
+
+_INT = {f"{'U' if u else ''}Int{b}": _t(f"{'U' if u else ''}Int{b}", "int", b, not u,
+                                        getattr(ctypes, f"c_{'u' if u else ''}int{b}"), f"{'u' if u else ''}int{b}")
+        for b in (8, 16, 32, 64) for u in (False, True)}
+#: the variable types the master exchanges, per FMI version (Enumeration as the integer type FMI gets it with)
+TYPES = {
+    2: {"Real": _t("Real", "float", 64, True, ctypes.c_double, np.float64),
+        "Integer": _t("Integer", "int", 32, True, ctypes.c_int32, np.int32),
+        "Enumeration": _t("Enumeration", "int", 32, True, ctypes.c_int32, np.int32, "Integer"),
+        "Boolean": _t("Boolean", "bool", 1, False, ctypes.c_int32, np.bool_),
+        "String": _t("String", "string", 0, False, ctypes.c_char_p, object)},
+    3: {"Float32": _t("Float32", "float", 32, True, ctypes.c_float, np.float32),
+        "Float64": _t("Float64", "float", 64, True, ctypes.c_double, np.float64),
+        **_INT,
+        "Enumeration": _t("Enumeration", "int", 64, True, ctypes.c_int64, np.int64, "Int64"),
+        "Boolean": _t("Boolean", "bool", 1, False, ctypes.c_bool, np.bool_),
+        "String": _t("String", "string", 0, False, ctypes.c_char_p, object)},
+}
+#: what a Python component's signals are (a float each)
+FLOAT64 = TYPES[3]["Float64"]
+SUPPORTED = ("FMI 2 Real, Integer, Enumeration, Boolean, String; FMI 3 Float32, Float64, Int8, UInt8, Int16, UInt16, "
+             "Int32, UInt32, Int64, UInt64, Enumeration, Boolean, String (scalars)")
+_MANTISSA = {32: 24, 64: 53}
+
+
+def converts(src: FmiType, dst: FmiType) -> bool:
+    """Whether every value of ``src`` is a value of ``dst``: the same kind, or a widening that keeps every value (an
+    integer into a wider integer or into a float whose mantissa holds it, Float32 into Float64), as SSP 1.0 lets an
+    Integer output drive a Real input. Float -> integer, Float64 -> Float32, Int64 -> Float64 (above 2**53), Boolean
+    <-> numbers and String <-> anything else are lossy or undefined and refused."""
+    if src.kind == dst.kind and src.kind in ("bool", "string"):
+        return True
+    if src.kind == "float":
+        return dst.kind == "float" and src.bits <= dst.bits
+    if src.kind != "int":
+        return False
+    if dst.kind == "float":
+        return src.bits - src.signed <= _MANTISSA[dst.bits]
+    if dst.kind != "int":
+        return False
+    if src.signed == dst.signed:
+        return src.bits <= dst.bits
+    return not src.signed and src.bits < dst.bits
+
+
+def coerce(ftype: FmiType, value, where: str):
+    """``value`` as a Python value of ``ftype`` (ints also from integral floats, booleans from bools or 0 / 1);
+    TypeError or ValueError naming ``where``, the type and the value when it is not one."""
+    kind = ftype.kind
+    if isinstance(value, np.ndarray) and value.shape == ():
+        value = value.item()
+    if kind == "string":
+        if not isinstance(value, str):
+            raise TypeError(f"{where} is a {ftype.name}: give a str, got {value!r}")
+        return value
+    if isinstance(value, (str, bytes)) or not isinstance(value, (int, float, np.integer, np.floating, np.bool_)):
+        raise TypeError(f"{where} is a {ftype.name}: give a number, got {value!r}")
+    if kind == "float":
+        return float(value)
+    if kind == "bool":
+        if value in (0, 1):
+            return bool(value)
+        raise ValueError(f"{where} is a Boolean: give True / False (or 0 / 1), got {value!r}")
+    if isinstance(value, (float, np.floating)):
+        if not (math.isfinite(value) and float(value).is_integer()):
+            raise ValueError(f"{where} is an {ftype.name}: give an integer, got {value!r}")
+        value = int(value)
+    value = int(value)
+    lo, hi = (-(1 << (ftype.bits - 1)), (1 << (ftype.bits - 1)) - 1) if ftype.signed else (0, (1 << ftype.bits) - 1)
+    if not lo <= value <= hi:
+        raise ValueError(f"{where} is an {ftype.name} ({lo} ... {hi}), got {value!r}")
+    return value
+
+
+def _parse_start(ftype: FmiType | None, text):
+    if ftype is None or text is None:
+        return None
+    if ftype.kind == "string":
+        return str(text)
+    if ftype.kind == "bool":
+        return str(text).strip().lower() in ("true", "1")
+    try:
+        return float(text) if ftype.kind == "float" else int(text)
+    except ValueError:
+        return None
+
+
 class Fmu:
     """A Co-Simulation FMU file, read and unzipped once: variables by causality, value references, step size.
 
-    ``connections`` renames variables (FMU name -> the registry's name, e.g. ``{"pos_x": "x", "yaw": "theta"}``).
+    ``connections`` renames variables (FMU name -> the registry's name, e.g. ``{"pos_x": "x", "yaw": "theta"}``);
+    a name the FMU does not have is refused (``partial=True``: left to the caller, which shares one mapping
+    between FMUs; :attr:`unmatched` lists them). ``types`` gives each variable's :class:`FmiType` (None for a type
+    the master does not exchange, :attr:`type_names` its name in the file).
     ``fast``: instances call get/set/doStep as the raw ctypes functions of the loaded library (argument types as
     fmpy declares them, buffers reused, status checked here) instead of through fmpy's Python wrappers.
     Use as a context manager or call :meth:`close` to remove the unzip directory; instances made by
@@ -42,9 +160,11 @@ class Fmu:
     """
 
     def __init__(self, path, connections: Mapping[str, str] | None = None, fast: bool = True,
-                 unzip_dir: str | None = None):
+                 unzip_dir: str | None = None, partial: bool = False):
         self.path = Path(path)
         self.fast = bool(fast)
+        self.unzip_dir: str | None = None
+        self._owns_unzip = False
         if not self.path.is_file():
             raise ValueError(f"FMU file {str(path)!r} does not exist")
         self.md = read_model_description(str(self.path))
@@ -52,18 +172,31 @@ class Fmu:
             raise ValueError(f"{self.path.name} is not a Co-Simulation FMU")
         self.version = int(self.md.fmiVersion[0])
         rename = dict(connections or {})
+        own = {v.name for v in self.md.modelVariables}
+        self.unmatched = tuple(k for k in rename if k not in own)
+        if self.unmatched and not partial:
+            raise ValueError(f"connections: {self.path.name} has no variables {list(self.unmatched)} "
+                             f"(its variables: {sorted(own)})")
+        table = TYPES[self.version]
         self.vr: dict[str, int] = {}
         self.causality: dict[str, str] = {}
         self.variability: dict[str, str] = {}
-        self.start: dict[str, float] = {}
+        self.types: dict[str, FmiType | None] = {}
+        self.type_names: dict[str, str] = {}
+        self.start: dict[str, object] = {}
         for v in self.md.modelVariables:
             name = rename.get(v.name, v.name)
             self.vr[name], self.causality[name], self.variability[name] = v.valueReference, v.causality, v.variability
-            if v.start is not None and v.type in ("Real", "Float64"):
-                self.start[name] = float(v.start)
+            scalar = not getattr(v, "dimensions", None)
+            self.types[name] = table.get(v.type) if scalar else None
+            self.type_names[name] = v.type if scalar else f"{v.type} array"
+            start = _parse_start(self.types[name], v.start)
+            if start is not None:
+                self.start[name] = start
         self.inputs = tuple(n for n, c in self.causality.items() if c == "input")
         self.outputs = tuple(n for n, c in self.causality.items() if c == "output")
-        self.locals = tuple(n for n, c in self.causality.items() if c == "local" and self.variability[n] == "discrete")
+        self.locals = tuple(n for n, c in self.causality.items() if c == "local" and self.variability[n] == "discrete"
+                            and self.types[n] is not None and self.types[n].kind == "float")
         self.tunable = tuple(n for n, c in self.causality.items()
                              if c == "parameter" and self.variability[n] == "tunable")
         self.starts = tuple(n for n, c in self.causality.items() if c == "parameter" and n.endswith("_start"))
@@ -74,7 +207,18 @@ class Fmu:
         deps = [o.dependencies for o in self.md.outputs]
         self.feedthrough = bool(self.inputs) and (not deps or any(d is None or len(d) > 0 for d in deps))
         self._owns_unzip = unzip_dir is None
-        self.unzip_dir: str | None = extract(str(self.path)) if unzip_dir is None else str(unzip_dir)
+        self.unzip_dir = extract(str(self.path)) if unzip_dir is None else str(unzip_dir)
+
+    def type_of(self, name: str, what: str = "variable") -> FmiType:
+        """The :class:`FmiType` of variable ``name``; ValueError if the FMU has none, TypeError naming the FMU,
+        the variable, its type and the supported types if the master does not exchange it."""
+        if name not in self.vr:
+            raise ValueError(f"{self.path.name} has no variable {name!r}")
+        ftype = self.types.get(name, TYPES[self.version]["Real" if self.version == 2 else "Float64"])
+        if ftype is None:
+            raise TypeError(f"{self.path.name}: {what} {name!r} is of type {self.type_names[name]}, which the "
+                            f"co-simulation master does not exchange (supported: {SUPPORTED})")
+        return ftype
 
     def instantiate(self, name: str) -> FmuComponent:
         """A new instance (not yet initialised) sharing this unzip directory."""
@@ -95,14 +239,49 @@ class Fmu:
         self.close()
 
 
+class _Group:
+    """The variables of one FMI type among a component's inputs or outputs: their positions, value references,
+    one reused buffer and the FMI getter / setter of the type."""
+
+    def __init__(self, comp: FmuComponent, ftype: FmiType, positions, vrs):
+        n = len(vrs)
+        self.ftype, self.positions = ftype, np.array(positions, dtype=np.intp)
+        self.vr, self.buf = (ctypes.c_uint32 * n)(*vrs), (ftype.ctype * n)()
+        self.get, self.set = comp._function("Get", ftype), comp._function("Set", ftype)
+        self.args = comp._args(self.vr, self.buf)
+
+    def values(self) -> list:
+        """The buffer as Python values of the type."""
+        kind = self.ftype.kind
+        if kind == "string":
+            return [b.decode("utf-8", errors="replace") if b is not None else "" for b in self.buf]
+        if kind == "bool":
+            return [bool(b) for b in self.buf]
+        return list(self.buf)
+
+    def fill(self, values) -> None:
+        """Put ``values`` (already of the type) into the buffer."""
+        kind = self.ftype.kind
+        if kind == "string":
+            self.buf[:] = [str(v).encode("utf-8") for v in values]
+        elif kind == "float":
+            self.buf[:] = [float(v) for v in values]
+        else:
+            self.buf[:] = [int(v) for v in values]
+
+
 class FmuComponent:
     """One FMU instance with checked calls; ``initialize(t0, values)`` sets parameters / start values in
-    initialization mode."""
+    initialization mode. ``input_types`` / ``output_types``: the :class:`FmiType` of each input / output."""
 
     def __init__(self, fmu: Fmu, name: str, inputs=None, outputs=None):
         self.fmu, self.name = fmu, name
+        self.slave = None
         self.input_names = tuple(fmu.inputs if inputs is None else inputs)
         self.output_names = tuple(fmu.outputs if outputs is None else outputs)
+        # refused by name before anything is loaded
+        self.input_types = tuple(fmu.type_of(n, "input") for n in self.input_names)
+        self.output_types = tuple(fmu.type_of(n, "output") for n in self.output_names)
         self.feedthrough = fmu.feedthrough
         self.messages: list[str] = []
         self.t = 0.0
@@ -113,22 +292,20 @@ class FmuComponent:
             self._callbacks = fmi2CallbackFunctions()
             self._callbacks.logger = self._log_cb
             self._callbacks.allocateMemory = ctypes.cast(None, type(self._callbacks.allocateMemory))
-            self.slave = FMU2Slave(guid=md.guid, unzipDirectory=fmu.unzip_dir, modelIdentifier=ident,
-                                   instanceName=name)
+            self.slave = self._load(FMU2Slave, guid=md.guid, unzipDirectory=fmu.unzip_dir, modelIdentifier=ident,
+                                    instanceName=name)
             self._call("instantiate", self.slave.instantiate, callbacks=self._callbacks, loggingOn=True)
-            self.handle = self.slave.component
-            names = ("fmi2GetReal", "fmi2SetReal", "fmi2DoStep")
         else:
             self._log_cb = fmi3LogMessageCallback(lambda env, status, cat, msg: self._log(status, msg))
-            self.slave = FMU3Slave(guid=md.instantiationToken, unzipDirectory=fmu.unzip_dir, modelIdentifier=ident,
-                                   instanceName=name)
+            self.slave = self._load(FMU3Slave, guid=md.instantiationToken, unzipDirectory=fmu.unzip_dir,
+                                    modelIdentifier=ident, instanceName=name)
             self._call("instantiate", self.slave.instantiate, loggingOn=True, logMessage=self._log_cb)
-            self.handle = self.slave.component
-            names = ("fmi3GetFloat64", "fmi3SetFloat64", "fmi3DoStep")
             self._flags = (ctypes.c_bool(), ctypes.c_bool(), ctypes.c_bool(), ctypes.c_double())
+        self.handle = self.slave.component
         # (name, callable): fmpy's wrapper method, or the ctypes function fmpy loaded (argtypes set) when fast
-        self._get_fn, self._set_fn, self._step_fn = (
-            (n, getattr(self.slave.dll, n) if fmu.fast else getattr(self.slave, n)) for n in names)
+        self._real = TYPES[fmu.version]["Real" if fmu.version == 2 else "Float64"]
+        self._get_fn, self._set_fn = self._function("Get", self._real), self._function("Set", self._real)
+        self._step_fn = self._named(f"fmi{fmu.version}DoStep")
         self._in_vr, self._in_buf = self._buffers(self.input_names)
         self._out_vr, self._out_buf = self._buffers(self.output_names)
         self._loc_vr, self._loc_buf = self._buffers(fmu.locals)
@@ -140,6 +317,37 @@ class FmuComponent:
         self._in_view = np.ctypeslib.as_array(self._in_buf) if self._in_buf._length_ else np.zeros(0)
         self._loc_view = np.ctypeslib.as_array(self._loc_buf) if self._loc_buf._length_ else np.zeros(0)
         self._step_tail = (fmi2True,) if fmu.version == 2 else (True, *(ctypes.byref(f) for f in self._flags))
+        # every other type mix: one buffer per type (None: the Float64 fast path)
+        self._in_groups = self._groups(self.input_names, self.input_types)
+        self._out_groups = self._groups(self.output_names, self.output_types)
+        self._out_dtype = float if all(t.kind == "float" for t in self.output_types) else object
+
+    def _load(self, cls, **kwargs):
+        """fmpy's slave of ``cls``; fmpy changes into the binary's folder to load it and does not come back when
+        loading fails: the working directory is restored and the failure raised as RuntimeError naming the FMU."""
+        cwd = os.getcwd()
+        try:
+            return cls(**kwargs)
+        except Exception as exc:
+            raise RuntimeError(f"FMU {self.name!r} ({self.fmu.path.name}): its binary could not be loaded: "
+                               f"{exc}") from None
+        finally:
+            if os.getcwd() != cwd:
+                os.chdir(cwd)
+
+    def _named(self, function: str) -> tuple:
+        return function, getattr(self.slave.dll, function) if self.fmu.fast else getattr(self.slave, function)
+
+    def _function(self, direction: str, ftype: FmiType) -> tuple:
+        return self._named(f"fmi{self.fmu.version}{direction}{ftype.function}")
+
+    def _groups(self, names, types) -> list[_Group] | None:
+        if all(t.kind == "float" and t.bits == 64 for t in types):
+            return None
+        by_type: dict[FmiType, list[int]] = {}
+        for k, t in enumerate(types):
+            by_type.setdefault(t, []).append(k)
+        return [_Group(self, t, pos, [self.fmu.vr[names[k]] for k in pos]) for t, pos in by_type.items()]
 
     def _args(self, vr, buf) -> tuple:
         n = len(vr)
@@ -171,7 +379,7 @@ class FmuComponent:
             logger.warning("FMU %s: %s returned Warning at t = %.9g s", self.name, function, self.t)
         return res
 
-    def initialize(self, t0: float = 0.0, values: Mapping[str, float] | None = None) -> None:
+    def initialize(self, t0: float = 0.0, values: Mapping[str, object] | None = None) -> None:
         """Enter initialization mode at ``t0``, set ``values`` (parameters, start values, inputs), leave it."""
         self.t = float(t0)
         if self.fmu.version == 2:
@@ -183,18 +391,34 @@ class FmuComponent:
             self.set(values)
         self._call("exitInitializationMode", self.slave.exitInitializationMode)
 
-    def set(self, values: Mapping[str, float]) -> None:
-        """Set variables by name."""
+    def _where(self, name: str) -> str:
+        return f"FMU {self.name!r} ({self.fmu.path.name}) variable {name!r}"
+
+    def _typed(self, names) -> tuple[list[FmiType], list[_Group]]:
+        types = [self.fmu.type_of(n) for n in names]
+        return types, self._groups(names, types) or [_Group(self, self._real, range(len(names)),
+                                                             [self.fmu.vr[n] for n in names])]
+
+    def set(self, values: Mapping[str, object]) -> None:
+        """Set variables by name; each value is checked against the variable's type (:func:`coerce`)."""
         names = list(values)
-        vr, buf = self._buffers(names)
-        buf[:] = [float(values[n]) for n in names]
-        self._raw(self._set_fn, vr, buf)
+        unknown = [n for n in names if n not in self.fmu.vr]
+        if unknown:
+            raise ValueError(f"FMU {self.name!r} ({self.fmu.path.name}) has no variables {unknown}")
+        types, groups = self._typed(names)
+        coerced = [coerce(t, values[n], self._where(n)) for n, t in zip(names, types, strict=True)]
+        for g in groups:
+            g.fill([coerced[k] for k in g.positions])
+            self._invoke(g.set, *g.args)
 
     def get(self, *names: str) -> np.ndarray:
-        """Values of the variables ``names``."""
-        vr, buf = self._buffers(names)
-        self._raw(self._get_fn, vr, buf)
-        return np.array(buf[:])
+        """Values of the variables ``names`` (a float array if all are floats, else an object array)."""
+        types, groups = self._typed(names)
+        out = np.empty(len(names), dtype=float if all(t.kind == "float" for t in types) else object)
+        for g in groups:
+            self._invoke(g.get, *g.args)
+            out[g.positions] = g.values()
+        return out
 
     def _invoke(self, named, *args) -> None:
         name, fn = named
@@ -211,18 +435,28 @@ class FmuComponent:
         self._invoke(named, *self._args(vr, buf))
 
     def set_inputs(self, values) -> None:
-        """Set the inputs (in ``input_names`` order)."""
-        if self._in_buf._length_:
+        """Set the inputs (in ``input_names`` order; values of their types, as the master's connections give)."""
+        if self._in_groups is not None:
+            for g in self._in_groups:
+                g.fill([values[k] for k in g.positions])
+                self._invoke(g.set, *g.args)
+        elif self._in_buf._length_:
             self._in_view[:] = values  # into the ctypes buffer (float conversion and size checked by numpy)
             self._invoke(self._set_fn, *self._in_args)
 
     def outputs(self) -> np.ndarray:
         """The outputs (in ``output_names`` order) at the current communication point."""
-        self._invoke(self._get_fn, *self._out_args)
-        return self._out_view.copy()
+        if self._out_groups is None:
+            self._invoke(self._get_fn, *self._out_args)
+            return self._out_view.copy()
+        out = np.empty(len(self.output_names), dtype=self._out_dtype)
+        for g in self._out_groups:
+            self._invoke(g.get, *g.args)
+            out[g.positions] = g.values()
+        return out
 
     def controller_state(self) -> np.ndarray:
-        """The discrete local variables (a law FMU's controller state)."""
+        """The discrete local Real / Float variables (a law FMU's controller state)."""
         if self._loc_buf._length_:
             self._invoke(self._get_fn, *self._loc_args)
         return self._loc_view.copy()

@@ -17,12 +17,20 @@ master reads a component's outputs only at its own points). Two orders:
   inputs changed (a law FMU's output after its step with the old measurement). This is libcosim's fixed-step
   master (``tests/test_fmi_checks.py::test_libcosim_coupled_loop_is_jacobi``).
 
+Signals keep their FMI types (:data:`~nonholo_ctrl.fmi.components.TYPES`; Python components' signals are
+Float64): a connection is accepted when every value of the output is a value of the input
+(:func:`~nonholo_ctrl.fmi.components.converts`: the same type, or a widening such as Integer -> Real, Int16 ->
+Float32, UInt8 -> Int16, Float32 -> Float64) and refused in one line naming both ends otherwise. Every output is
+checked when it is read: a NaN or an infinity raises :class:`FloatingPointError` naming the component (FMU file)
+and variable that produced it and the time, before any component receives it.
+
 Every FMU instance is freed and every unzip directory the master made is removed on every exit path.
 """
 
 from __future__ import annotations
 
 import logging
+import math
 from collections.abc import Mapping, Sequence
 from contextlib import ExitStack
 from pathlib import Path
@@ -30,7 +38,7 @@ from pathlib import Path
 import numpy as np
 
 from nonholo_ctrl._validation import as_finite_array, positive
-from nonholo_ctrl.fmi.components import Fmu, LawComponent, NoiseComponent, PlantComponent
+from nonholo_ctrl.fmi.components import FLOAT64, FmiType, Fmu, LawComponent, NoiseComponent, PlantComponent, converts
 from nonholo_ctrl.protocol import Controller, HasReference, Plant
 from nonholo_ctrl.simulate import MAX_STEPS, SimulationResult
 
@@ -44,6 +52,19 @@ def _endpoint(text: str) -> tuple[str, str]:
         raise ValueError(f"a connection end must be 'component.variable', got {text!r}")
     comp, var = text.split(".", 1)
     return comp, var
+
+
+def signal_types(comp, kind: str) -> tuple[FmiType, ...]:
+    """The :class:`~nonholo_ctrl.fmi.components.FmiType` of each of ``comp``'s ``kind`` ("input" / "output")
+    signals: an FMU component's own, Float64 for a Python component."""
+    names = getattr(comp, f"{kind}_names")
+    return tuple(getattr(comp, f"{kind}_types", None) or (FLOAT64,) * len(names))
+
+
+def describe(comp) -> str:
+    """``'name'`` of a component, with its FMU file if it is an FMU instance."""
+    fmu = getattr(comp, "fmu", None)
+    return f"{comp.name!r} ({fmu.path.name})" if fmu is not None else repr(comp.name)
 
 
 def periods_in_steps(period: float | None, dt: float, what: str) -> int:
@@ -91,6 +112,14 @@ class System:
                 if var not in getattr(by_name[comp], kind):
                     raise ValueError(f"connection {dest!r} <- {src!r}: {comp!r} has no {kind[:-6]} {var!r} "
                                      f"({list(getattr(by_name[comp], kind))})")
+            d_type = signal_types(by_name[dc], "input")[by_name[dc].input_names.index(dv)]
+            s_type = signal_types(by_name[sc], "output")[by_name[sc].output_names.index(sv)]
+            if not converts(s_type, d_type):
+                raise TypeError(f"connection {dest!r} <- {src!r}: input {dv!r} of {describe(by_name[dc])} is "
+                                f"{d_type.name}, output {sv!r} of {describe(by_name[sc])} is {s_type.name}; "
+                                f"{s_type.name} -> {d_type.name} would lose or change values (supported: the same "
+                                f"type, or a widening that keeps every value: Int -> wider Int or Float, Float32 "
+                                f"-> Float64)")
             self.sources.setdefault(dc, [None] * len(by_name[dc].input_names))
             self.sources[dc][by_name[dc].input_names.index(dv)] = (sc, by_name[sc].output_names.index(sv))
         for c in self.components:
@@ -105,6 +134,16 @@ class System:
             self._gather[name] = ([(srcs[0][0], np.array([k for _, k in srcs]))] if len(groups) == 1 else
                                   [(s, np.array([k for t, k in srcs if t == s])) for s in groups])
         self.values: dict[str, np.ndarray] = {}
+        # a gather of several sources: a float array unless an input takes another type
+        self._dtype = {c.name: float if all(t.kind == "float" for t in signal_types(c, "input")) else object
+                       for c in self.components}
+        # outputs checked for NaN / inf when read: all (None: every output a float) or the float ones
+        self._floats = {}
+        for c in self.components:
+            kinds = [t.kind for t in signal_types(c, "output")]
+            self._floats[c.name] = None if all(k == "float" for k in kinds) else \
+                np.array([k == "float" for k in kinds], dtype=bool)
+        self.t = 0.0
         # Gauss-Seidel reads a direct-feedthrough component's outputs again right after its new inputs; when every
         # component fed by it comes later in the order, the read after its step is never used and is skipped
         order = {c.name: k for k, c in enumerate(self.components)}
@@ -120,7 +159,25 @@ class System:
         if len(gather) == 1:  # every input from one component: one fancy index
             src, idx = gather[0]
             return self.values[src][idx]
-        return np.array([self.values[s][k] for s, k in self.sources[comp.name]], dtype=float)
+        return np.array([self.values[s][k] for s, k in self.sources[comp.name]], dtype=self._dtype[comp.name])
+
+    def _read(self, comp) -> None:
+        """Read ``comp``'s outputs into ``values``; FloatingPointError naming the producer if one is not finite."""
+        y = comp.outputs()
+        floats = self._floats[comp.name]
+        if floats is None:
+            if not math.isfinite(sum(y.tolist())):  # a sum overflowing to inf is confirmed below
+                self._check(comp, y, range(len(y)))
+        elif floats.any():
+            self._check(comp, y, np.flatnonzero(floats))
+        self.values[comp.name] = y
+
+    def _check(self, comp, y, positions) -> None:
+        bad = [(comp.output_names[k], y[k]) for k in positions if not math.isfinite(y[k])]
+        if bad:
+            where = ", ".join(f"{n!r} = {v!r}" for n, v in bad)
+            raise FloatingPointError(f"{describe(comp)} produced a non-finite output at t = {self.t:.9g} s: {where} "
+                                     f"(stopped before any component received it)")
 
     def _set(self, comp, u: np.ndarray) -> None:
         comp.set_inputs(u)
@@ -130,7 +187,7 @@ class System:
         if comp.input_names:
             self._set(comp, self._inputs_of(comp))
         if getattr(comp, "feedthrough", True) or comp.name not in self.values:
-            self.values[comp.name] = comp.outputs()  # outputs without feedthrough were read after the step
+            self._read(comp)  # outputs without feedthrough were read after the step
 
     def initialize(self, t0: float, values: Mapping[str, Mapping[str, float]] | None = None,
                    order: str = "gauss-seidel") -> None:
@@ -140,12 +197,16 @@ class System:
         if order not in ORDERS:
             raise ValueError(f"order must be one of {ORDERS}, got {order!r}")
         self.order, self.t0, self.i, self._exchanged = order, float(t0), 0, True
+        self.t = self.t0
         self.applied: dict[str, np.ndarray] = {}
+        self.values.clear()
         for c in self.components:
             c.initialize(self.t0, (values or {}).get(c.name))
         for c in self.components:
-            needs = getattr(c, "needs_inputs", False)
-            self.values[c.name] = np.zeros(len(c.output_names)) if needs else c.outputs()
+            if getattr(c, "needs_inputs", False):
+                self.values[c.name] = np.zeros(len(c.output_names))
+            else:
+                self._read(c)
         for c in self.components:
             self._take(c)
 
@@ -172,19 +233,26 @@ class System:
             if i % self.periods[c.name] == 0:
                 c.do_step(t, self.periods[c.name] * dt)
         self.i = i + 1
+        self.t = self.t0 + self.i * dt
         for c in self.components:
             # Gauss-Seidel reads a direct-feedthrough component's outputs again after its new inputs (_take)
             if self.i % self.periods[c.name] == 0 and not (self.order == "gauss-seidel" and self._reread[c.name]):
-                self.values[c.name] = c.outputs()
+                self._read(c)
         self._exchanged = False
 
     def run(self, t_final: float, dt: float, record: Sequence[str] = ()) -> dict[str, np.ndarray]:
         """Step to ``t_final`` (a multiple of dt); returns {"time": ..., "comp.var": samples} for ``record``
-        (outputs of components, at every point after the exchange)."""
+        (outputs of components, at every point after the exchange), each in the numpy dtype of its FMI type
+        (float64, float32, int8 ... uint64, bool; object for strings)."""
         steps = n_steps(t_final, dt)
         where = [(_endpoint(r), r) for r in record]
-        out = {"time": self.t0 + np.arange(steps + 1) * dt, **{r: np.empty(steps + 1) for r in record}}
         by_name = {c.name: c for c in self.components}
+        out = {"time": self.t0 + np.arange(steps + 1) * dt}
+        for (comp, var), r in where:
+            if comp not in by_name or var not in by_name[comp].output_names:
+                raise ValueError(f"record: {r!r} is not an output of a component ({list(by_name)})")
+            ftype = signal_types(by_name[comp], "output")[by_name[comp].output_names.index(var)]
+            out[r] = np.empty(steps + 1, dtype=ftype.dtype)
         for i in range(steps + 1):
             self.exchange()
             for (comp, var), r in where:
@@ -211,7 +279,7 @@ def _is_fmu(obj) -> bool:
 
 def _component(obj, name: str, stack: ExitStack, connections, *, plant: bool, method: str):
     if _is_fmu(obj):
-        fmu = obj if isinstance(obj, Fmu) else stack.enter_context(Fmu(obj, connections))
+        fmu = obj if isinstance(obj, Fmu) else stack.enter_context(Fmu(obj, connections, partial=True))
         comp = fmu.instantiate(name)
         stack.callback(comp.close)
         return comp, fmu
@@ -241,7 +309,11 @@ def cosimulate(controller, plant, q0, t_final: float, dt: float, *, controller_p
     "gauss-seidel" or "jacobi" (see the module docstring); ``noise`` (standard deviations) and ``seed`` add the
     measurement noise of ``simulate``. ``states`` are the plant's outputs at every point (an FMU plant's hidden
     states are not recorded); ``controller_states`` the controller's state (a law FMU's discrete locals) when the
-    sample arrived. An FMU Error raises RuntimeError naming the FMU, the time and its message.
+    sample arrived. Integer, Boolean and String signals connect by the rules of :class:`System`; ``states``,
+    ``inputs`` and ``measurements`` are float arrays when every value is a float exactly (integers up to 32 bits,
+    booleans as 0 / 1), object arrays otherwise (strings, 64-bit integers). A ``connections`` key no FMU given as
+    a path has is refused. An FMU Error raises RuntimeError naming the FMU, the time and its message; a non-finite
+    output FloatingPointError naming its producer, variable and time.
     """
     if order not in ORDERS:
         raise ValueError(f"order must be one of {ORDERS}, got {order!r}")
@@ -251,6 +323,12 @@ def cosimulate(controller, plant, q0, t_final: float, dt: float, *, controller_p
     with ExitStack() as stack:
         law, law_fmu = _component(controller, "controller", stack, connections, plant=False, method=method)
         cart, cart_fmu = _component(plant, "plant", stack, connections, plant=True, method=method)
+        renamed = [f for obj, f in ((controller, law_fmu), (plant, cart_fmu))
+                   if f is not None and not isinstance(obj, Fmu)]
+        unknown = [k for k in (connections or {}) if all(k in f.unmatched for f in renamed)]
+        if unknown:
+            have = sorted({v.name for f in renamed for v in f.md.modelVariables})
+            raise ValueError(f"connections: no FMU given as a path has the variables {unknown} (theirs: {have})")
         for comp, fmu, k in ((law, law_fmu, m), (cart, cart_fmu, 1)):
             if fmu is not None and fmu.fixed_step and fmu.dt is not None and abs(fmu.dt - k * dt) > 1e-9 * dt:
                 raise ValueError(f"FMU {fmu.path.name} steps only with its step size {fmu.dt!r}, but {comp.name} "
@@ -282,11 +360,17 @@ def cosimulate(controller, plant, q0, t_final: float, dt: float, *, controller_p
                        {"order": order, "controller_period": m * dt, "method": method})
 
 
+def _column_dtype(types) -> type:
+    """float64 when every value of ``types`` is a float64 exactly (floats, booleans, integers up to 32 bits), else
+    object (Int64, UInt64, String)."""
+    return float if all(t.kind in ("float", "bool") or (t.kind == "int" and t.bits <= 32) for t in types) else object
+
+
 def _record(system: System, law, cart, controller, steps: int, dt: float, info: dict) -> SimulationResult:
     time = np.arange(steps + 1) * dt
-    states = np.empty((steps + 1, len(cart.output_names)))
-    inputs = np.empty((steps + 1, len(cart.input_names)))
-    meas = np.empty((steps + 1, len(law.input_names)))
+    states = np.empty((steps + 1, len(cart.output_names)), dtype=_column_dtype(signal_types(cart, "output")))
+    inputs = np.empty((steps + 1, len(cart.input_names)), dtype=_column_dtype(signal_types(cart, "input")))
+    meas = np.empty((steps + 1, len(law.input_names)), dtype=_column_dtype(signal_types(law, "input")))
     first = law.controller_state()
     cstates = np.empty((steps + 1, first.size))
     for i in range(steps + 1):
@@ -302,6 +386,4 @@ def _record(system: System, law, cart, controller, steps: int, dt: float, info: 
         refs = np.zeros((steps + 1, 3))
         if isinstance(controller, HasReference):
             refs[:] = controller.reference(cstates)
-    if not (np.all(np.isfinite(states)) and np.all(np.isfinite(inputs))):
-        raise FloatingPointError("the co-simulation produced non-finite values")
     return SimulationResult(time, states, inputs, meas, cstates, refs, dt, info)
