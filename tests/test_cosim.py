@@ -253,7 +253,7 @@ def test_loaded_fmu_object_and_renamed_variables(fmus):
 def test_fmpy_wrapper_path_equals_fast_path(fmus):
     """Instances calling through fmpy's wrappers (Fmu(fast=False)) give the same run bit for bit, and an Error
     there (fmpy raises) is reported the same way."""
-    law_key, plant_key, law, _, q0, _, dt = _case("circle")
+    law_key, plant_key, _, _, q0, _, dt = _case("circle")
     fast = cosimulate(fmus[law_key, 2], fmus[plant_key, 2], q0, 1.0, dt)
     with Fmu(fmus[law_key, 2], fast=False) as a, Fmu(fmus[plant_key, 2], fast=False) as b:
         slow = cosimulate(a, b, q0, 1.0, dt)
