@@ -184,8 +184,12 @@ class Fmu:
         self.types: dict[str, FmiType | None] = {}
         self.type_names: dict[str, str] = {}
         self.start: dict[str, object] = {}
+        # settable before initialization mode (FMI 2 / 3: inputs, and non-constants with initial exact or approx)
+        self.early: dict[str, bool] = {}
         for v in self.md.modelVariables:
             name = rename.get(v.name, v.name)
+            self.early[name] = v.causality == "input" or (v.variability != "constant"
+                                                          and v.initial in ("exact", "approx"))
             self.vr[name], self.causality[name], self.variability[name] = v.valueReference, v.causality, v.variability
             scalar = not getattr(v, "dimensions", None)
             self.types[name] = table.get(v.type) if scalar else None
@@ -380,15 +384,31 @@ class FmuComponent:
         return res
 
     def initialize(self, t0: float = 0.0, values: Mapping[str, object] | None = None) -> None:
-        """Enter initialization mode at ``t0``, set ``values`` (parameters, start values, inputs), leave it."""
+        """Set ``values`` (parameters, start values, inputs), go through initialization mode at ``t0``."""
+        self.enter(t0, values)
+        self.exit()
+
+    def enter(self, t0: float = 0.0, values: Mapping[str, object] | None = None) -> None:
+        """Set ``values`` as fmpy's ``simulate_fmu`` sets start values: those settable in the instantiated state
+        (inputs, parameters and start values with initial exact / approx) before entering initialization mode at
+        ``t0``, the others in it. The instance stays in initialization mode (inputs may be set, outputs read)
+        until :meth:`exit`."""
+        values = dict(values or {})
+        early = {k: v for k, v in values.items() if self.fmu.early.get(k, False)}
+        if early:
+            self.set(early)
         self.t = float(t0)
         if self.fmu.version == 2:
             self._call("fmi2SetupExperiment", self.slave.setupExperiment, startTime=self.t)
             self._call("fmi2EnterInitializationMode", self.slave.enterInitializationMode)
         else:
             self._call("fmi3EnterInitializationMode", self.slave.enterInitializationMode, startTime=self.t)
-        if values:
-            self.set(values)
+        late = {k: v for k, v in values.items() if k not in early}
+        if late:
+            self.set(late)
+
+    def exit(self) -> None:
+        """Leave initialization mode."""
         self._call("exitInitializationMode", self.slave.exitInitializationMode)
 
     def _where(self, name: str) -> str:
@@ -495,16 +515,16 @@ class LawComponent:
         self._advance = kernel(controller)
         self.needs_inputs = True  # no output before the first measurement
         self.feedthrough = True
-        self.t, self.y, self.xc, self._cache = 0.0, None, None, None
+        self.t, self.y, self.xc, self._cache, self._stepped = 0.0, None, None, None, False
 
     def initialize(self, t0: float = 0.0, values=None) -> None:
-        """Start at ``t0``; the controller state is set from the first measurement."""
-        self.t, self.y, self.xc, self._cache = float(t0), None, None, None
+        """Start at ``t0``; the controller state is set from the measurement held at the first step."""
+        self.t, self.y, self.xc, self._cache, self._stepped = float(t0), None, None, None, False
 
     def set_inputs(self, values) -> None:
-        """Set the measurement."""
+        """Set the measurement (before the first step: also the controller state it starts from)."""
         self.y = np.asarray(values, dtype=float).reshape(1, -1)
-        if self.xc is None:
+        if not self._stepped:
             self.xc = np.asarray(self.controller.initial_state(self.y), dtype=float)
         self._cache = None
 
@@ -527,7 +547,7 @@ class LawComponent:
         """Take the switched state of the sample at ``t``."""
         self.t = t
         self.xc = self._evaluate()[1]
-        self._cache = None
+        self._cache, self._stepped = None, True
         self.t = t + h
 
     def close(self) -> None:

@@ -191,17 +191,26 @@ class System:
 
     def initialize(self, t0: float, values: Mapping[str, Mapping[str, float]] | None = None,
                    order: str = "gauss-seidel") -> None:
-        """Initialise every component (``values[name]`` its parameters / start values), read the initial outputs
-        of those that need no input (FMUs, plants) and propagate them once in the listed order (initial value
-        propagation: the controller measures q0, the plant receives u0 = law(q0))."""
+        """Initialise every component (``values[name]`` its parameters / start values, set as fmpy's
+        ``simulate_fmu`` sets start values) and propagate the initial values in the listed order twice: in
+        initialization mode (an FMU takes its initial inputs there, as fmpy's ``simulate_fmu`` gives them) and
+        after it (the outputs an FMU computes on leaving it): the controller measures q0, the plant receives
+        u0 = law(q0). The outputs of a component that needs inputs first (a Python law) are read after them."""
         if order not in ORDERS:
             raise ValueError(f"order must be one of {ORDERS}, got {order!r}")
         self.order, self.t0, self.i, self._exchanged = order, float(t0), 0, True
         self.t = self.t0
         self.applied: dict[str, np.ndarray] = {}
-        self.values.clear()
         for c in self.components:
-            c.initialize(self.t0, (values or {}).get(c.name))
+            getattr(c, "enter", c.initialize)(self.t0, (values or {}).get(c.name))
+        self._propagate()
+        for c in self.components:
+            if hasattr(c, "exit"):
+                c.exit()
+        self._propagate()
+
+    def _propagate(self) -> None:
+        self.values.clear()
         for c in self.components:
             if getattr(c, "needs_inputs", False):
                 self.values[c.name] = np.zeros(len(c.output_names))
