@@ -4,15 +4,18 @@ The block's inputs and outputs are the FMU's (renamed by ``connections``), its s
 key under which the FMU's full state is kept), its parameters the FMU's tunable parameters under
 ``"<name>.<variable>"``. python-control evaluates output functions several times per sample, the first time
 with zero inputs, and may pass any state: the block saves the FMU state (``fmi2GetFMUstate`` /
-``fmi3GetFMUState``) after every step under the outputs it produced and restores it before every evaluation, so
-the same (t, x, u) always gives the same outputs, and only the update function calls ``doStep``. A state the
-FMU never produced (the ``initial_state`` of a simulation) is set through the FMU's ``<output>_start``
-parameters (our plant FMUs' convention) after a reset. Uses the FMU component of :mod:`nonholo_ctrl.fmi` (the
-block is python-control over the co-simulation master's FMU adapter).
+``fmi3GetFMUState``) after every step under the parameters and the outputs it produced and restores it before
+every evaluation, so the same (t, x, u, params) always gives the same outputs, and only the update function calls
+``doStep``. The block's initial state ``x0`` (and a run with other parameter values from it) starts from the FMU's
+own initialisation, with ``start`` and the parameters set as fmpy's ``simulate_fmu(start_values=...)`` sets them;
+any other state the FMU never produced is set through the FMU's ``<output>_start`` parameters (our plant FMUs'
+convention) after a reset. Uses the FMU component of :mod:`nonholo_ctrl.fmi` (the block is python-control over
+the co-simulation master's FMU adapter).
 """
 
 from __future__ import annotations
 
+import math
 import weakref
 from collections import OrderedDict
 from collections.abc import Mapping
@@ -24,34 +27,81 @@ from nonholo_ctrl.blocks._core import sample_time
 
 #: how many saved FMU states a block keeps (python-control needs the current and the next one)
 KEEP_STATES = 8
+#: causalities ``start=`` may set
+SETTABLE = ("parameter", "structuralParameter", "input")
+
+
+def _checked_start(file, start: Mapping | None) -> dict:
+    """``start`` checked against the FMU: known, settable variables, values of their types, floats finite."""
+    from nonholo_ctrl.fmi.components import coerce
+
+    values = {}
+    for name, value in dict(start or {}).items():
+        if name not in file.vr:
+            raise ValueError(f"start: {file.path.name} has no variable {name!r}")
+        if file.causality[name] not in SETTABLE:
+            raise ValueError(f"start: {name!r} of {file.path.name} is an {file.causality[name]}; start= sets "
+                             f"parameters and inputs")
+        ftype = file.type_of(name, "start value")
+        value = coerce(ftype, value, f"start {name!r} of {file.path.name}")
+        if ftype.kind == "float" and not math.isfinite(value):
+            raise ValueError(f"start: {name!r} of {file.path.name} must be finite, got {value!r}")
+        values[name] = value
+    return values
 
 
 class _FmuBlockState:
-    """The live instance of one block and its saved FMU states, keyed by the outputs they produce."""
+    """The live instance of one block and its saved FMU states, keyed by the parameters and outputs they hold."""
 
-    def __init__(self, path, name: str, dt: float, start: Mapping[str, float] | None, connections):
-        from nonholo_ctrl.fmi.components import Fmu
+    def __init__(self, path, name: str, dt: float, start: Mapping | None, connections):
+        from nonholo_ctrl.fmi.components import Fmu, FmuComponent
 
         self.file = Fmu(path, connections)
-        self.dt = dt
+        self.dt, self.label = dt, name
+        self.inst = None
         try:
-            self.inst = self.file.instantiate(name)
-            self.start = {k: float(v) for k, v in (start or {}).items()}
-            unknown = [k for k in self.start if k not in self.file.vr]
-            if unknown:
-                raise ValueError(f"start: {self.file.path.name} has no variables {unknown}")
+            self.start = _checked_start(self.file, start)
+            f = self.file
+            # String variables are no signals (python-control carries floats): a String input is held at its
+            # start value, a String output is not a block output
+            inputs = [n for n in f.inputs if f.type_of(n, "input").kind != "string"]
+            outputs = [n for n in f.outputs if f.type_of(n, "output").kind != "string"]
+            self.inst = FmuComponent(f, name, inputs, outputs)
             self.inst.initialize(0.0, self.start)
+            self.types = {p: f.type_of(p, "parameter") for p in f.tunable}
+            got = self.inst.get(*f.tunable) if f.tunable else []
+            self.defaults = dict(zip(f.tunable, (_plain(v) for v in got), strict=True))
         except Exception:
             self.close()
             raise
-        self.params = {p: float(self.file.start.get(p, 0.0)) for p in self.file.tunable}
-        self.saved: OrderedDict[bytes, object] = OrderedDict()
-        self.current: bytes | None = None
-        self.x0 = self.inst.outputs()
+        self.params = dict(self.defaults)
+        self._float_in = all(t.kind == "float" and t.bits == 64 for t in self.inst.input_types)
+        self.saved: OrderedDict[tuple, object] = OrderedDict()
+        self.current: tuple | None = None
+        self.x0 = self.outputs()
+        self._x0_key = self.x0.tobytes()
         self._save(self.x0)
 
-    def _key(self, x) -> bytes:
-        return np.asarray(x, dtype=float).tobytes()
+    def _pkey(self) -> tuple:
+        return tuple(self.params.values())
+
+    def _key(self, x) -> tuple:
+        return self._pkey(), np.asarray(x, dtype=float).tobytes()
+
+    def outputs(self) -> np.ndarray:
+        """The outputs as floats (Integer values, Boolean 0 / 1)."""
+        return np.asarray(self.inst.outputs(), dtype=float)
+
+    def set_inputs(self, u) -> None:
+        """Set the inputs from python-control's floats (an Integer input must be integral, a Boolean 0 or 1)."""
+        from nonholo_ctrl.fmi.components import coerce
+
+        u = np.asarray(u, dtype=float).reshape(-1)
+        if self._float_in:
+            self.inst.set_inputs(u)
+            return
+        self.inst.set_inputs([coerce(t, v, f"input {n!r} of FMU block {self.label!r}") for n, t, v in
+                              zip(self.inst.input_names, self.inst.input_types, u.tolist(), strict=True)])
 
     def _get_state(self):
         getter = self.inst.slave.getFMUstate if self.file.version == 2 else self.inst.slave.getFMUState
@@ -71,7 +121,8 @@ class _FmuBlockState:
         self.inst._call("freeFMUstate", free, state)
 
     def restore(self, t: float, x) -> None:
-        """Bring the FMU to the state that produced the outputs ``x`` (reset and start values if unknown)."""
+        """Bring the FMU to the state that produced the outputs ``x`` under the current parameters: a saved one,
+        the FMU's own initialisation for the block's initial state, else the ``<output>_start`` parameters."""
         key = self._key(x)
         if key == self.current:
             return
@@ -80,31 +131,35 @@ class _FmuBlockState:
             self.inst._call("setFMUstate", setter, self.saved[key])
             self.saved.move_to_end(key)
         else:
-            starts = [f"{n}_start" for n in self.inst.output_names]
-            if not all(s in self.file.vr for s in starts):
-                raise ValueError(f"state {np.asarray(x).tolist()} was not produced by FMU block "
-                                 f"{self.inst.name!r} and the FMU has no {starts} to start from: set start values "
-                                 f"with start= and use the block's initial state")
+            values = {**self.start, **{p: v for p, v in self.params.items() if v != self.defaults[p]}}
+            if key[1] != self._x0_key:
+                starts = [f"{n}_start" for n in self.inst.output_names]
+                if not all(s in self.file.vr for s in starts):
+                    raise ValueError(f"state {np.asarray(x).tolist()} was not produced by FMU block {self.label!r} "
+                                     f"and the FMU has no {starts} to start from: start from the block's initial "
+                                     f"state x0 (the FMU's own initialisation; set start values with start=)")
+                values.update(zip(starts, np.asarray(x, dtype=float).tolist(), strict=True))
             self.inst._call("reset", self.inst.slave.reset)
-            self.inst.initialize(t, {**self.start, **self.params, **dict(zip(starts, np.asarray(x, dtype=float),
-                                                                            strict=True))})
+            self.inst.initialize(t, values)
             self._save(x)
         self.current = key
 
-    def apply(self, params: Mapping | None, prefix: str) -> None:
-        """Set tunable parameters that differ from the instance's."""
-        changed = {}
-        for p in self.params:
-            value = (params or {}).get(f"{prefix}.{p}", None)
-            if value is not None and float(value) != self.params[p]:
-                changed[p] = float(value)
-        if changed:
-            self.inst.set(changed)
-            self.params.update(changed)
-            self.current = None  # the saved states hold the old values: restore again before evaluating
-            for state in self.saved.values():
-                self._free(state)
-            self.saved.clear()
+    def apply(self, params: Mapping | None) -> None:
+        """Take the tunable parameter values of ``params`` (keys ``"<name>.<variable>"``; the others keep the
+        values the block started with); a key of this block that is no tunable parameter is refused."""
+        from nonholo_ctrl.fmi.components import coerce
+
+        prefix = f"{self.label}."
+        wanted = dict(self.defaults)
+        for key, value in (params or {}).items():
+            if not (isinstance(key, str) and key.startswith(prefix)):
+                continue
+            p = key[len(prefix):]
+            if p not in self.types:
+                raise ValueError(f"params: {key!r}: {self.file.path.name} has no tunable parameter {p!r} "
+                                 f"(tunable: {list(self.types)}; fixed parameters are set with start=)")
+            wanted[p] = coerce(self.types[p], value, f"params {key!r}")
+        self.params = wanted
 
     def close(self) -> None:
         """Free the saved states and the instance, remove the unzip directory."""
@@ -112,6 +167,11 @@ class _FmuBlockState:
             _release(self.inst, self.file, getattr(self, "saved", {}))
         else:
             self.file.close()
+
+
+def _plain(value):
+    """A numpy scalar as the Python value."""
+    return value.item() if isinstance(value, np.generic) else value
 
 
 def _release(inst, file, saved) -> None:
@@ -128,16 +188,23 @@ def _release(inst, file, saved) -> None:
     file.close()
 
 
-def fmu(path, dt: float | None = None, *, name: str | None = None, start: Mapping[str, float] | None = None,
+def fmu(path, dt: float | None = None, *, name: str | None = None, start: Mapping | None = None,
         connections: Mapping[str, str] | None = None) -> ct.NonlinearIOSystem:
     """The Co-Simulation FMU ``path`` as a discrete-time ``NonlinearIOSystem`` advancing one ``doStep(dt)`` per
     sample (``dt`` defaults to the FMU's step size).
 
-    Inputs and outputs are the FMU's variables (``connections`` renames them, FMU name -> signal name); states
-    are the FMU's outputs (``block.x0``: their values after ``start`` was applied in initialization mode); the
-    FMU's tunable parameters are block parameters ``"<name>.<variable>"`` (e.g. ``"cart.wheel_gains[0]"``).
-    The instance is freed (and its directory removed) when the block (and every copy python-control made of it)
-    is garbage collected.
+    Inputs and outputs are the FMU's variables (``connections`` renames them, FMU name -> signal name), carried
+    as floats: Integer / IntN / UIntN values as floats (exact up to 2**53; an Integer input must be given an
+    integral value), Boolean as 0.0 / 1.0; String inputs are no block inputs (held at their start value, which
+    ``start`` may set) and String outputs no block outputs. States are the FMU's outputs (``block.x0``: their
+    values after the FMU's own initialisation with ``start``). ``start`` sets start values of parameters and
+    inputs (any FMI type; NaN or inf refused); the FMU's tunable parameters are block parameters
+    ``"<name>.<variable>"`` (e.g. ``"cart.wheel_gains[0]"``, ``params={"bb.e": 0.5}`` at simulation time), and
+    ``block.params`` reports the values the FMU runs with. A run from ``x0`` with other parameter values starts
+    from the FMU's own initialisation with them (as fmpy's ``simulate_fmu(start_values=...)``); a run from
+    another initial state needs the FMU's ``<output>_start`` parameters (our plant FMUs), a third-party FMU
+    without them starts only from ``x0``. The instance is freed (and its directory removed) when the block (and
+    every copy python-control made of it) is garbage collected, and on every refusal.
     """
     from nonholo_ctrl.fmi.components import Fmu
 
@@ -149,25 +216,27 @@ def fmu(path, dt: float | None = None, *, name: str | None = None, start: Mappin
     inst = live.inst
 
     def outfcn(t, x, u, params):
+        live.apply(params)
         live.restore(t, x)
-        live.apply(params, label)
-        live.restore(t, x)
-        inst.set_inputs(np.asarray(u, dtype=float).reshape(-1))
-        return inst.outputs()
+        live.set_inputs(u)
+        return live.outputs()
 
     def updfcn(t, x, u, params):
+        live.apply(params)
         live.restore(t, x)
-        live.apply(params, label)
-        live.restore(t, x)
-        inst.set_inputs(np.asarray(u, dtype=float).reshape(-1))
+        live.set_inputs(u)
         inst.do_step(float(t), dt)
-        x_next = inst.outputs()
+        x_next = live.outputs()
         live._save(x_next)
         return x_next
 
-    system = ct.nlsys(updfcn, outfcn, inputs=list(inst.input_names), outputs=list(inst.output_names),
-                      states=[f"{n}" for n in inst.output_names], name=label, dt=dt,
-                      params={f"{label}.{p}": v for p, v in live.params.items()})
+    try:
+        system = ct.nlsys(updfcn, outfcn, inputs=list(inst.input_names), outputs=list(inst.output_names),
+                          states=list(inst.output_names), name=label, dt=dt,
+                          params={f"{label}.{p}": v for p, v in live.defaults.items()})
+    except Exception:
+        live.close()
+        raise
     system.x0 = live.x0.copy()
     # freed when the last system sharing these functions (python-control may copy a block) is gone
     weakref.finalize(live, _release, live.inst, live.file, live.saved)
