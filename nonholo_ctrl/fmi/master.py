@@ -134,16 +134,11 @@ class System:
             self._gather[name] = ([(srcs[0][0], np.array([k for _, k in srcs]))] if len(groups) == 1 else
                                   [(s, np.array([k for t, k in srcs if t == s])) for s in groups])
         self.values: dict[str, np.ndarray] = {}
+        self.applied: dict[str, np.ndarray] = {}
         # a gather of several sources: a float array unless an input takes another type
         self._dtype = {c.name: float if all(t.kind == "float" for t in signal_types(c, "input")) else object
                        for c in self.components}
-        # outputs checked for NaN / inf when read: all (None: every output a float) or the float ones
-        self._floats = {}
-        for c in self.components:
-            kinds = [t.kind for t in signal_types(c, "output")]
-            self._floats[c.name] = None if all(k == "float" for k in kinds) else \
-                np.array([k == "float" for k in kinds], dtype=bool)
-        self.t = 0.0
+        self.t0, self.i, self._dt = 0.0, 0, 0.0
         # Gauss-Seidel reads a direct-feedthrough component's outputs again right after its new inputs; when every
         # component fed by it comes later in the order, the read after its step is never used and is skipped
         order = {c.name: k for k, c in enumerate(self.components)}
@@ -151,6 +146,15 @@ class System:
                      for c in self.components}
         self._reread = {c.name: bool(c.input_names) and getattr(c, "feedthrough", True)
                         and all(order[d] > order[c.name] for d in consumers[c.name]) for c in self.components}
+        # the per-point work as closures built once (the fast path: no lookups per call)
+        self._readers = {c.name: self._reader(c) for c in self.components}
+        self._takes = [(self._taker(c), self.periods[c.name]) for c in self.components]
+        self._steps = [(c.do_step, self.periods[c.name]) for c in self.components]
+
+    @property
+    def t(self) -> float:
+        """The current communication point t0 + i dt."""
+        return self.t0 + self.i * self._dt
 
     def _inputs_of(self, comp) -> np.ndarray:
         gather = self._gather.get(comp.name)
@@ -161,16 +165,28 @@ class System:
             return self.values[src][idx]
         return np.array([self.values[s][k] for s, k in self.sources[comp.name]], dtype=self._dtype[comp.name])
 
-    def _read(self, comp) -> None:
-        """Read ``comp``'s outputs into ``values``; FloatingPointError naming the producer if one is not finite."""
-        y = comp.outputs()
-        floats = self._floats[comp.name]
-        if floats is None:
-            if not math.isfinite(sum(y.tolist())):  # a sum overflowing to inf is confirmed below
-                self._check(comp, y, range(len(y)))
-        elif floats.any():
-            self._check(comp, y, np.flatnonzero(floats))
-        self.values[comp.name] = y
+    def _reader(self, comp):
+        """A function reading ``comp``'s outputs into ``values``; FloatingPointError naming the producer, the
+        variable and the time if one is not finite (every output of a float component summed: a sum overflowing
+        to inf is confirmed value by value)."""
+        outputs, name, values, isfinite = comp.outputs, comp.name, self.values, math.isfinite
+        kinds = [t.kind for t in signal_types(comp, "output")]
+        if all(k == "float" for k in kinds):
+            every = range(len(kinds))
+
+            def read() -> None:
+                y = outputs()
+                if not isfinite(sum(y.tolist())):
+                    self._check(comp, y, every)
+                values[name] = y
+        else:
+            floats = [k for k, kind in enumerate(kinds) if kind == "float"]
+
+            def read() -> None:
+                y = outputs()
+                self._check(comp, y, floats)
+                values[name] = y
+        return read
 
     def _check(self, comp, y, positions) -> None:
         bad = [(comp.output_names[k], y[k]) for k in positions if not math.isfinite(y[k])]
@@ -183,11 +199,34 @@ class System:
         comp.set_inputs(u)
         self.applied[comp.name] = u
 
-    def _take(self, comp) -> None:
-        if comp.input_names:
-            self._set(comp, self._inputs_of(comp))
-        if getattr(comp, "feedthrough", True) or comp.name not in self.values:
-            self._read(comp)  # outputs without feedthrough were read after the step
+    def _taker(self, comp):
+        """A function giving ``comp`` its inputs from ``values`` and reading its outputs if they depend on them
+        (outputs without feedthrough were read after the step)."""
+        name, values, applied, read, set_inputs = comp.name, self.values, self.applied, self._readers[comp.name], \
+            comp.set_inputs
+        feedthrough = getattr(comp, "feedthrough", True)
+        gather = self._gather.get(name)
+        if not comp.input_names or gather is None:
+            def inputs():
+                return None
+        elif len(gather) == 1:
+            src, idx = gather[0]
+
+            def inputs():
+                return values[src][idx]
+        else:
+            def inputs():
+                return self._inputs_of(comp)
+        has_inputs = bool(comp.input_names)
+
+        def take() -> None:
+            if has_inputs:
+                u = inputs()
+                set_inputs(u)
+                applied[name] = u
+            if feedthrough or name not in values:
+                read()
+        return take
 
     def initialize(self, t0: float, values: Mapping[str, Mapping[str, float]] | None = None,
                    order: str = "gauss-seidel") -> None:
@@ -199,8 +238,10 @@ class System:
         if order not in ORDERS:
             raise ValueError(f"order must be one of {ORDERS}, got {order!r}")
         self.order, self.t0, self.i, self._exchanged = order, float(t0), 0, True
-        self.t = self.t0
-        self.applied: dict[str, np.ndarray] = {}
+        self.applied.clear()
+        # the reads after a step: Gauss-Seidel skips those it repeats after the new inputs (_take) anyway
+        self._after = [(self._readers[c.name], self.periods[c.name]) for c in self.components
+                       if not (order == "gauss-seidel" and self._reread[c.name])]
         for c in self.components:
             getattr(c, "enter", c.initialize)(self.t0, (values or {}).get(c.name))
         self._propagate()
@@ -215,20 +256,22 @@ class System:
             if getattr(c, "needs_inputs", False):
                 self.values[c.name] = np.zeros(len(c.output_names))
             else:
-                self._read(c)
-        for c in self.components:
-            self._take(c)
+                self._readers[c.name]()
+        for take, _ in self._takes:
+            take()
 
     def exchange(self) -> None:
         """Pass values at the current point to the components active there (once per point; at t0 done by
         :meth:`initialize`): Gauss-Seidel in the listed order, Jacobi all at once."""
         if self._exchanged:
             return
-        active = [c for c in self.components if self.i % self.periods[c.name] == 0]
+        i = self.i
         if self.order == "gauss-seidel":
-            for c in active:
-                self._take(c)
+            for take, m in self._takes:
+                if i % m == 0:
+                    take()
         else:
+            active = [c for c in self.components if i % self.periods[c.name] == 0]
             for c, u in [(c, self._inputs_of(c)) for c in active if c.input_names]:
                 self._set(c, u)
         self._exchanged = True
@@ -238,15 +281,14 @@ class System:
         self.exchange()
         i = self.i
         t = self.t0 + i * dt
-        for c in self.components:
-            if i % self.periods[c.name] == 0:
-                c.do_step(t, self.periods[c.name] * dt)
-        self.i = i + 1
-        self.t = self.t0 + self.i * dt
-        for c in self.components:
-            # Gauss-Seidel reads a direct-feedthrough component's outputs again after its new inputs (_take)
-            if self.i % self.periods[c.name] == 0 and not (self.order == "gauss-seidel" and self._reread[c.name]):
-                self._read(c)
+        for do_step, m in self._steps:
+            if i % m == 0:
+                do_step(t, m * dt)
+        self.i = i = i + 1
+        self._dt = dt
+        for read, m in self._after:
+            if i % m == 0:
+                read()
         self._exchanged = False
 
     def run(self, t_final: float, dt: float, record: Sequence[str] = ()) -> dict[str, np.ndarray]:
@@ -382,14 +424,16 @@ def _record(system: System, law, cart, controller, steps: int, dt: float, info: 
     meas = np.empty((steps + 1, len(law.input_names)), dtype=_column_dtype(signal_types(law, "input")))
     first = law.controller_state()
     cstates = np.empty((steps + 1, first.size))
+    exchange, advance, controller_state = system.exchange, system.advance, law.controller_state
+    values, applied = system.values, system.applied
     for i in range(steps + 1):
-        system.exchange()
-        states[i] = system.values["plant"]
-        inputs[i] = system.applied["plant"]
-        meas[i] = system.applied["controller"]
-        cstates[i] = law.controller_state()
+        exchange()
+        states[i] = values["plant"]
+        inputs[i] = applied["plant"]
+        meas[i] = applied["controller"]
+        cstates[i] = controller_state()
         if i < steps:
-            system.advance(dt)
+            advance(dt)
     refs = None
     if tuple(cart.output_names[:3]) == ("x", "y", "theta"):
         refs = np.zeros((steps + 1, 3))
