@@ -33,12 +33,16 @@ NS = ('xmlns:ssd="http://ssp-standard.org/SSP1/SystemStructureDescription" '
       'xmlns:osp="http://opensimulationplatform.com/SSP/OSPAnnotations"')
 
 
+#: the SSC connector type of each kind of FMI variable type
+_SSC = {"float": "Real", "int": "Integer", "bool": "Boolean", "string": "String"}
+
+
 def _component(name: str, source: str, fmu: Fmu, parameters: dict[str, float]) -> list[str]:
     lines = [f"      <ssd:Component name={quoteattr(name)} type=\"application/x-fmu-sharedlibrary\" "
              f"source={quoteattr(source)}>", "        <ssd:Connectors>"]
     for kind, names in (("input", fmu.inputs), ("output", fmu.outputs)):
-        lines += [f"          <ssd:Connector name={quoteattr(n)} kind=\"{kind}\"><ssc:Real/></ssd:Connector>"
-                  for n in names]
+        lines += [f"          <ssd:Connector name={quoteattr(n)} kind=\"{kind}\"><ssc:{_SSC[fmu.type_of(n).kind]}/>"
+                  "</ssd:Connector>" for n in names]
     lines.append("        </ssd:Connectors>")
     if parameters:
         lines += ["        <ssd:ParameterBindings>", "          <ssd:ParameterBinding>",
