@@ -75,8 +75,8 @@ def _assert_columns(ours, ref, names):
 @pytest.mark.parametrize("version", VERSIONS)
 def test_typed_loop_equals_fmpy(typed_fmus, version):
     """cosimulate of the typed controller and plant: every column (Integer, Boolean, String, Real) equals the
-    models replayed in Python, and each FMU's non-String outputs equal fmpy.simulate_fmu of that FMU alone fed
-    the inputs it received, bit for bit (fmpy records no String and its Input sets none)."""
+    models replayed in Python (in either order), and each FMU's non-String outputs equal fmpy.simulate_fmu of that
+    FMU alone fed the inputs it received, bit for bit (fmpy records no String and its Input sets none)."""
     ctrl, plant = typed_fmus["controller", version], typed_fmus["plant", version]
     res = cosimulate(ctrl, plant, [POS0], T, DT)
     steps = round(T / DT)
@@ -84,6 +84,9 @@ def test_typed_loop_equals_fmpy(typed_fmus, version):
     assert res.states.dtype == object and res.states.shape == (steps + 1, 4)
     assert [list(r) for r in res.states] == [r[0] for r in rows]
     assert [list(r) for r in res.inputs] == [r[1] for r in rows]
+    # the models' outputs change only in doStep: Jacobi (every input from the point before the steps) is the same run
+    jacobi = cosimulate(ctrl, plant, [POS0], T, DT, order="jacobi")
+    assert jacobi.states.tolist() == res.states.tolist() and jacobi.inputs.tolist() == res.inputs.tolist()
     assert res.states[-1, 0] > 1000 and res.states[-1, 2] == res.inputs[-2, 2].upper() != res.states[-2, 2]
     assert len({r[1] for r in res.states}) == 2  # odd took both values
     with Fmu(ctrl) as cf, Fmu(plant) as pf:
