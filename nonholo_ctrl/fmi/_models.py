@@ -29,10 +29,24 @@ class FmuModel:
     defines: list[str] = field(default_factory=list)  # extra lines of config.h (structural constants)
     generated: dict[str, str] = field(default_factory=dict)  # extra source files written at export: name -> text
     description: str = ""
+    #: tunable parameters a law's outputs never read at initialization (not listed as initial dependencies)
+    init_free: tuple[str, ...] = ()
 
     def names(self, kind: int) -> list[str]:
         """Names of the variables of one kind."""
         return [v.name for v in self.variables if v.kind == kind]
+
+    def output_dependencies(self, output: str) -> list[str]:
+        """The knowns ``output`` depends on at a communication point: a law's every input (direct feedthrough),
+        none for a plant (its outputs are its state, advanced by doStep)."""
+        return self.names(INPUT) if self.is_law else []
+
+    def initial_dependencies(self, output: str) -> list[str]:
+        """The knowns ``output`` depends on in initialization mode: a law's inputs and the tunable parameters its
+        output function reads at the start (all but ``init_free``); a plant's output ``s`` on ``s_start``."""
+        if not self.is_law:
+            return [f"{output}_start"] if f"{output}_start" in self.names(FIXED) else []
+        return self.names(INPUT) + [n for n in self.names(TUNABLE) if n not in self.init_free]
 
 
 def _c_array(name: str, values, fmt: str = "%.17g", ctype: str = "double") -> str:
@@ -101,7 +115,8 @@ def circle(obj) -> FmuModel:
     """(3.22)-(3.23) / (4.10)-(4.11), with the terminal mode of the registry's law."""
     consts, defines = _terminal(_spec.LAWS["circle"], obj)
     return FmuModel("circle", True, _law_base(_spec.LAWS["circle"], obj, consts), ("circle.c",), defines=defines,
-                    description="circle-based posture stabiliser (4.10)-(4.11) of Sordalen (1993)")
+                    description="circle-based posture stabiliser (4.10)-(4.11) of Sordalen (1993)",
+                    init_free=("terminal_exit_time",))  # read only to leave the terminal mode, off at the start
 
 
 def polar(obj) -> FmuModel:
@@ -144,7 +159,9 @@ def path_follower(obj) -> FmuModel:
                *terminal]
     return FmuModel("path_follower", True, _law_base(_spec.LAWS["path_follower"], obj, consts),
                     ("path_follower.c",), defines=defines,
-                    description="path follower with stops and reversals, section 4.3 of Sordalen (1993)")
+                    description="path follower with stops and reversals, section 4.3 of Sordalen (1993)",
+                    # at the start no correction runs (hold_time) and the terminal mode is off (its exit time)
+                    init_free=("hold_time", "terminal_exit_time"))
 
 
 def _f_parts(chained) -> tuple[list[str], str]:
@@ -159,6 +176,11 @@ def _f_parts(chained) -> tuple[list[str], str]:
     return defines, _codegen.chained_f_c(chained)
 
 
+def _period_free(chained) -> tuple[str, ...]:
+    """With a custom f the period is fixed at export (only f's own program is evaluated): no output reads it."""
+    return () if chained.default_f else ("period",)
+
+
 def _f_text(chained) -> str:
     return "" if chained.default_f else f", f = {chained.f_expr}"
 
@@ -170,7 +192,8 @@ def chained(obj) -> FmuModel:
     return FmuModel("chained", True, _law_base(_spec.LAWS["chained"], obj, consts), ("chained.c",),
                     defines=[f"#define CHAINED_N {obj.n}", *f_defines],
                     generated={"generated.h": _codegen.chained_gamma_c(obj.n) + f_code},
-                    description=f"chained-form stabiliser (6.32)-(6.33), n = {obj.n}{_f_text(obj)}")
+                    description=f"chained-form stabiliser (6.32)-(6.33), n = {obj.n}{_f_text(obj)}",
+                    init_free=_period_free(obj))
 
 
 def trailer(obj) -> FmuModel:
@@ -182,7 +205,7 @@ def trailer(obj) -> FmuModel:
     gen = _codegen.chained_gamma_c(obj.n + 3) + f_code + _codegen.trailer_c(obj.n)
     return FmuModel("trailer", True, base, ("trailer.c",), defines=f_defines, generated={"generated.h": gen},
                     description=f"parking a car with {obj.n} trailer(s): Theorem 5.1 + (6.32)-(6.33)"
-                                f"{_f_text(obj.chained)}")
+                                f"{_f_text(obj.chained)}", init_free=_period_free(obj.chained))
 
 
 def teel_murray_walsh(obj) -> FmuModel:

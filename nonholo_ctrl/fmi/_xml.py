@@ -33,11 +33,14 @@ def _units(model: FmuModel, parent: ET.Element) -> None:
         ET.SubElement(ET.SubElement(defs, "Unit", name=unit), "BaseUnit", BASE_UNITS[unit])
 
 
-def _dependencies(model: FmuModel, vr: int, index_of) -> dict[str, str]:
-    if not model.is_law:
-        return {"dependencies": ""}
-    deps = [index_of(i) for i, v in enumerate(model.variables) if v.kind == INPUT]
-    return {"dependencies": " ".join(map(str, deps)), "dependenciesKind": " ".join(["dependent"] * len(deps))}
+def _dependencies(model: FmuModel, names: list[str], index_of) -> dict[str, str]:
+    """The dependencies (indices in FMI 2.0, value references in 3.0) and dependenciesKind attributes."""
+    vr = {v.name: i for i, v in enumerate(model.variables)}
+    deps = [index_of(vr[n]) for n in names]
+    out = {"dependencies": " ".join(map(str, deps))}
+    if deps:
+        out["dependenciesKind"] = " ".join(["dependent"] * len(deps))
+    return out
 
 
 def model_description(model: FmuModel, version: int, token: str, dt: float, stop_time: float,
@@ -87,15 +90,19 @@ def model_description(model: FmuModel, version: int, token: str, dt: float, stop
     if version == 2:
         outs = ET.SubElement(ms, "Outputs")
         for vr in outputs:
-            ET.SubElement(outs, "Unknown", index=str(position[vr]), **_dependencies(model, vr, position.get))
+            deps = model.output_dependencies(model.variables[vr].name)
+            ET.SubElement(outs, "Unknown", index=str(position[vr]), **_dependencies(model, deps, position.get))
         init = ET.SubElement(ms, "InitialUnknowns")
         for vr in outputs:
-            ET.SubElement(init, "Unknown", index=str(position[vr]))
+            deps = model.initial_dependencies(model.variables[vr].name)
+            ET.SubElement(init, "Unknown", index=str(position[vr]), **_dependencies(model, deps, position.get))
     else:
         for vr in outputs:
-            ET.SubElement(ms, "Output", valueReference=str(vr), **_dependencies(model, vr, lambda i: i))
+            deps = model.output_dependencies(model.variables[vr].name)
+            ET.SubElement(ms, "Output", valueReference=str(vr), **_dependencies(model, deps, int))
         for vr in outputs:
-            ET.SubElement(ms, "InitialUnknown", valueReference=str(vr))
+            deps = model.initial_dependencies(model.variables[vr].name)
+            ET.SubElement(ms, "InitialUnknown", valueReference=str(vr), **_dependencies(model, deps, int))
     ET.indent(root)
     return ET.tostring(root, encoding="UTF-8", xml_declaration=True)
 
