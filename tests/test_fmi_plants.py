@@ -11,7 +11,8 @@ from nonholo_ctrl.fmi.host import FmuInstance
 @pytest.mark.parametrize("version", VERSIONS)
 @pytest.mark.parametrize("name", PLANTS)
 def test_plant_step_equals_python(fmus, name, version):
-    """200 random (q, u, h): FMU state after doStep(h) = plant.step(t, q, u, h) to 1e-13."""
+    """200 random (q, u): FMU state after doStep(dt) = plant.step(t, q, u, dt) to 1e-13 (the FMUs step only with
+    their dt: canHandleVariableCommunicationStepSize is false, another h is an Error, test_fmi_semantics)."""
     plant = python_model(name)
     states = _spec.PLANTS[name].states(plant)
     inputs = _spec.PLANTS[name].inputs(plant)
@@ -25,7 +26,7 @@ def test_plant_step_equals_python(fmus, name, version):
         inst.initialize(**{f"{s}_start": v for s, v in zip(states, q, strict=True)})
         inst.set_many(inputs, u)
         assert np.array_equal(inst.get(*states), q)
-        h = float(rng.choice([EXPORTS[name]["dt"], 0.1, 0.37]))
+        h = float(EXPORTS[name]["dt"])
         inst.fmu.doStep(currentCommunicationPoint=0.0, communicationStepSize=h)
         worst = max(worst, float(np.max(np.abs(inst.get(*states) - plant.step(0.0, q, u, h)))))
     assert worst <= 1e-13

@@ -17,6 +17,10 @@ import numpy as np
 from nonholo_ctrl.fmi import _codegen, _spec
 from nonholo_ctrl.fmi._variables import CONSTANT, FIXED, INDEPENDENT, INPUT, LOCAL, OUTPUT, TUNABLE, Variable, expand
 
+#: |goal_x|, |goal_y| (m) and |goal_theta| (rad) of a law FMU: beyond, the goal-frame terms of (4.2) lose every
+#: digit of the vehicle's offset (and overflow towards 1e308); the XML's min/max, refused by the FMU
+GOAL_LIMIT = 1e6
+
 
 @dataclass
 class FmuModel:
@@ -76,7 +80,7 @@ def _tunables(spec: _spec.Spec, obj, source=None) -> list[Variable]:
         holder = source if source is not None and hasattr(source, p.name) else obj
         value = getattr(holder, p.name, None)
         if p.kind == _spec.TUNABLE and p.name != "goal" and _numeric(value):
-            out += expand(p.name, value, TUNABLE, p.unit, p.description)
+            out += expand(p.name, value, TUNABLE, p.unit, p.description, p.bounds)
     return out
 
 
@@ -87,7 +91,8 @@ def _law_base(spec: _spec.Spec, obj, extra: list[Variable], source=None) -> list
     goal = []
     if spec.has_goal:
         for label, value, unit in zip(("goal_x", "goal_y", "goal_theta"), obj.goal, ("m", "m", "rad"), strict=True):
-            goal.append(Variable(label, TUNABLE, float(value), unit, "goal configuration (4.2)"))
+            goal.append(Variable(label, TUNABLE, float(value), unit, "goal configuration (4.2)", -GOAL_LIMIT,
+                                 GOAL_LIMIT))
     locals_ = [Variable(n, LOCAL, None, _spec.signal(n).unit, _spec.signal(n).description) for n in spec.states(obj)]
     return [time, *ins, *outs, *goal, *_tunables(spec, obj, source), *extra, *locals_]
 

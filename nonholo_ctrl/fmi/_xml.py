@@ -5,7 +5,7 @@ from __future__ import annotations
 import xml.etree.ElementTree as ET
 
 from nonholo_ctrl.fmi._models import FmuModel
-from nonholo_ctrl.fmi._variables import CONSTANT, FIXED, INDEPENDENT, INPUT, LOCAL, OUTPUT, TUNABLE
+from nonholo_ctrl.fmi._variables import CONSTANT, FIXED, INDEPENDENT, INPUT, LOCAL, OUTPUT, TUNABLE, TYPES
 
 #: SI base-unit exponents of the units the registry uses
 BASE_UNITS = {"m": {"m": "1"}, "rad": {"rad": "1"}, "s": {"s": "1"}, "m/s": {"m": "1", "s": "-1"},
@@ -18,6 +18,12 @@ _CAUSALITY = {INDEPENDENT: ("independent", "continuous", None), INPUT: ("input",
 
 def _fmt(x: float) -> str:
     return repr(float(x))
+
+
+def _value(type_: str, x: float) -> str:
+    if type_ == "Boolean":
+        return "true" if x else "false"
+    return str(int(x)) if type_ == "Integer" else _fmt(x)
 
 
 def _attributes(model: FmuModel, kind: int) -> tuple[str, str, str | None]:
@@ -72,19 +78,24 @@ def model_description(model: FmuModel, version: int, token: str, dt: float, stop
     for vr in listed:
         var = model.variables[vr]
         causality, variability, initial = _attributes(model, var.kind)
+        if var.type != "Real" and variability == "continuous":
+            variability = "discrete"  # FMI: Integer and Boolean variables are never continuous
         attrs = {"name": var.name, "valueReference": str(vr), "description": var.description,
                  "causality": causality, "variability": variability}
         if initial is not None and var.kind not in (TUNABLE, FIXED, CONSTANT):
             attrs["initial"] = initial
         typed = {}
         if var.start is not None and var.kind != INDEPENDENT:
-            typed["start"] = _fmt(var.start)
-        if var.unit:
+            typed["start"] = _value(var.type, var.start)
+        if var.unit and var.type == "Real":
             typed["unit"] = var.unit
+        for key, bound in (("min", var.minimum), ("max", var.maximum)):
+            if bound is not None and var.type != "Boolean":
+                typed[key] = _value(var.type, bound)
         if version == 2:
-            ET.SubElement(ET.SubElement(mv, "ScalarVariable", attrs), "Real", typed)
+            ET.SubElement(ET.SubElement(mv, "ScalarVariable", attrs), TYPES[var.type][0], typed)
         else:
-            ET.SubElement(mv, "Float64", {**attrs, **typed})
+            ET.SubElement(mv, TYPES[var.type][1], {**attrs, **typed})
     ms = ET.SubElement(root, "ModelStructure")
     outputs = [vr for vr, v in enumerate(model.variables) if v.kind == OUTPUT]
     if version == 2:

@@ -9,6 +9,7 @@ every source in ``sources/`` so that ``fmpy compile`` rebuilds the binary elsewh
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import logging
 import os
@@ -21,7 +22,7 @@ from pathlib import Path
 
 from nonholo_ctrl._validation import finite, positive
 from nonholo_ctrl.fmi import _models, _spec, _xml
-from nonholo_ctrl.fmi._variables import FIXED, KIND_NAMES, Variable
+from nonholo_ctrl.fmi._variables import FIXED, KIND_NAMES, TYPES
 
 logger = logging.getLogger(__name__)
 
@@ -51,10 +52,16 @@ def _config_h(model: _models.FmuModel, token: str, dt: float) -> str:
               for vr, v in enumerate(model.variables)]
     names = ", ".join(f'"{v.name}"' for v in model.variables)
     kinds = ", ".join(str(v.kind) for v in model.variables)
+    types = ", ".join(str(TYPES[v.type][2]) for v in model.variables)
     starts = ", ".join(repr(0.0 if v.start is None else float(v.start)) for v in model.variables)
-    lines += ["", f"static const char *const VAR_NAMES[NV] = {{{names}}};",
+    lows = ", ".join("-HUGE_VAL" if v.minimum is None else repr(float(v.minimum)) for v in model.variables)
+    highs = ", ".join("HUGE_VAL" if v.maximum is None else repr(float(v.maximum)) for v in model.variables)
+    lines += ["", "#include <math.h>", f"static const char *const VAR_NAMES[NV] = {{{names}}};",
               f"static const unsigned char VAR_KINDS[NV] = {{{kinds}}};",
-              f"static const double VAR_START[NV] = {{{starts}}};", "", *model.defines, "", "#endif", ""]
+              f"static const unsigned char VAR_TYPES[NV] = {{{types}}};",
+              f"static const double VAR_START[NV] = {{{starts}}};",
+              f"static const double VAR_MIN[NV] = {{{lows}}};", f"static const double VAR_MAX[NV] = {{{highs}}};",
+              "", *model.defines, "", "#endif", ""]
     return "\n".join(lines)
 
 
@@ -64,8 +71,8 @@ def _with_starts(model: _models.FmuModel, starts: dict[str, float]) -> None:
     if unknown:
         raise ValueError(f"unknown start parameter(s) {sorted(unknown)} for {model.name!r}; known: {sorted(fixed)}")
     values = {name: finite(value, name) for name, value in starts.items()}
-    model.variables = [Variable(v.name, v.kind, values[v.name], v.unit, v.description)
-                       if v.name in values else v for v in model.variables]
+    model.variables = [dataclasses.replace(v, start=values[v.name]) if v.name in values else v
+                       for v in model.variables]
 
 
 def write_sources(model: _models.FmuModel, version: int, token: str, dt: float, folder: Path) -> list[str]:

@@ -33,9 +33,12 @@ void model_start(Instance *m) {
 #endif
 }
 
+/* The current point's index from xc[0], clamped to [0, PF_N - 1]; a NaN (never written by this FMU, but a
+ * restored state is checked only for finiteness by cs_set_state) counts as 0: it never indexes out of bounds. */
 static int point_index(const double *xc) {
     double i = rint(xc[0]);
-    return i < 0.0 ? 0 : (i > PF_N - 1 ? PF_N - 1 : (int)i);
+    if (!(i >= 0.0)) return 0;
+    return i > PF_N - 1 ? PF_N - 1 : (int)i;
 }
 
 static GoalTerms terms_at(const Instance *m, int i) {

@@ -1,4 +1,5 @@
-/* FMI 2.0 Co-Simulation: a thin adapter from the fmi2 API onto the shared layer (cosim.c). */
+/* FMI 2.0 Co-Simulation: a thin adapter from the fmi2 API onto the shared layer (cosim.c). Every function that
+ * takes an instance returns fmi2Error for one that is NULL or not live (cs_alive) and checks its pointers. */
 #include <stdarg.h>
 #include <string.h>
 
@@ -6,7 +7,9 @@
 #include "fmi2Functions.h"
 
 #define M ((Instance *)c)
-#define UNSUPPORTED(fn) return (fmi2Status)cs_fail(M, #fn)
+#define LIVE() NH_REQUIRE_LIVE(M, fmi2Error)
+#define NEED(ptr, what) NH_REQUIRE_POINTER(M, ptr, what, fmi2Error)
+#define UNSUPPORTED(fn) NH_UNSUPPORTED(M, #fn, fmi2Status, fmi2Error)
 
 static void emit2(const Instance *m, Status status, const char *category, const char *message) {
     ((fmi2CallbackLogger)m->callback)(m->env, m->name, (fmi2Status)status, category, message);
@@ -17,8 +20,8 @@ const char *fmi2GetVersion(void) { return fmi2Version; }
 
 fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean loggingOn, size_t nCategories,
                                const fmi2String categories[]) {
-    (void)nCategories;
-    (void)categories;
+    LIVE();
+    if (nCategories > 0 && categories == NULL) NEED(categories, "the category array");
     M->logging_on = loggingOn;
     return fmi2OK;
 }
@@ -54,6 +57,7 @@ fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean toleranceDefined, fm
     (void)tolerance;
     (void)stopTimeDefined;
     (void)stopTime;
+    LIVE();
     if (M->state != ST_INSTANTIATED) return (fmi2Status)cs_fail(M, "fmi2SetupExperiment after initialization");
     M->t_base = startTime;
     M->v[0] = startTime;
@@ -61,63 +65,85 @@ fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean toleranceDefined, fm
 }
 
 fmi2Status fmi2EnterInitializationMode(fmi2Component c) {
+    LIVE();
     return (fmi2Status)cs_enter_initialization(M, M->t_base);
 }
-fmi2Status fmi2ExitInitializationMode(fmi2Component c) { return (fmi2Status)cs_exit_initialization(M); }
-fmi2Status fmi2Terminate(fmi2Component c) { return (fmi2Status)cs_terminate(M); }
-fmi2Status fmi2Reset(fmi2Component c) { return (fmi2Status)cs_reset(M); }
+fmi2Status fmi2ExitInitializationMode(fmi2Component c) { LIVE(); return (fmi2Status)cs_exit_initialization(M); }
+fmi2Status fmi2Terminate(fmi2Component c) { LIVE(); return (fmi2Status)cs_terminate(M); }
+fmi2Status fmi2Reset(fmi2Component c) { LIVE(); return (fmi2Status)cs_reset(M); }
 
 fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Real value[]) {
-    return (fmi2Status)cs_get(M, vr, nvr, value);
+    LIVE();
+    return (fmi2Status)cs_get(M, "fmi2GetReal", T_REAL, vr, nvr, value);
 }
 fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2Real value[]) {
-    return (fmi2Status)cs_set(M, vr, nvr, value);
+    LIVE();
+    return (fmi2Status)cs_set(M, "fmi2SetReal", T_REAL, vr, nvr, value);
+}
+
+/* Integer and Boolean variables are stored as doubles: one value at a time through cs_get / cs_set. */
+static fmi2Status get_int(fmi2Component c, const char *fn, int type, const fmi2ValueReference vr[], size_t nvr,
+                          int value[]) {
+    size_t i;
+    double d;
+    LIVE();
+    if (cs_check_arrays(M, fn, vr, nvr, value) != NH_OK) return fmi2Error;
+    for (i = 0; i < nvr; i++) {
+        Status s = cs_get(M, fn, type, &vr[i], 1, &d);
+        if (s != NH_OK) return (fmi2Status)s;
+        value[i] = (int)d;
+    }
+    return fmi2OK;
+}
+static fmi2Status set_int(fmi2Component c, const char *fn, int type, const fmi2ValueReference vr[], size_t nvr,
+                          const int value[]) {
+    size_t i;
+    LIVE();
+    if (cs_check_arrays(M, fn, vr, nvr, value) != NH_OK) return fmi2Error;
+    for (i = 0; i < nvr; i++) {
+        double d = type == T_BOOLEAN ? (value[i] != 0) : (double)value[i];
+        Status s = cs_set(M, fn, type, &vr[i], 1, &d);
+        if (s != NH_OK) return (fmi2Status)s;
+    }
+    return fmi2OK;
 }
 fmi2Status fmi2GetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Integer value[]) {
-    (void)vr;
-    (void)value;
-    if (nvr == 0) return fmi2OK;
-    UNSUPPORTED(fmi2GetInteger);
+    return get_int(c, "fmi2GetInteger", T_INTEGER, vr, nvr, value);
 }
 fmi2Status fmi2GetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Boolean value[]) {
-    (void)vr;
-    (void)value;
-    if (nvr == 0) return fmi2OK;
-    UNSUPPORTED(fmi2GetBoolean);
+    return get_int(c, "fmi2GetBoolean", T_BOOLEAN, vr, nvr, value);
+}
+fmi2Status fmi2SetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2Integer value[]) {
+    return set_int(c, "fmi2SetInteger", T_INTEGER, vr, nvr, value);
+}
+fmi2Status fmi2SetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2Boolean value[]) {
+    return set_int(c, "fmi2SetBoolean", T_BOOLEAN, vr, nvr, value);
 }
 fmi2Status fmi2GetString(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2String value[]) {
     (void)vr;
     (void)value;
+    LIVE();
     if (nvr == 0) return fmi2OK;
     UNSUPPORTED(fmi2GetString);
-}
-fmi2Status fmi2SetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2Integer value[]) {
-    (void)vr;
-    (void)value;
-    if (nvr == 0) return fmi2OK;
-    UNSUPPORTED(fmi2SetInteger);
-}
-fmi2Status fmi2SetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2Boolean value[]) {
-    (void)vr;
-    (void)value;
-    if (nvr == 0) return fmi2OK;
-    UNSUPPORTED(fmi2SetBoolean);
 }
 fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2String value[]) {
     (void)vr;
     (void)value;
+    LIVE();
     if (nvr == 0) return fmi2OK;
     UNSUPPORTED(fmi2SetString);
 }
 
 fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *FMUstate) {
+    LIVE();
     return (fmi2Status)cs_get_state(M, (void **)FMUstate);
 }
 fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate FMUstate) {
+    LIVE();
     return (fmi2Status)cs_set_state(M, FMUstate);
 }
 fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *FMUstate) {
-    (void)c;
+    LIVE();
     if (FMUstate != NULL) {
         cs_free_state(*FMUstate);
         *FMUstate = NULL;
@@ -125,16 +151,19 @@ fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *FMUstate) {
     return fmi2OK;
 }
 fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate FMUstate, size_t *size) {
-    (void)c;
     (void)FMUstate;
+    LIVE();
+    NEED(size, "the size pointer");
     *size = cs_state_size();
     return fmi2OK;
 }
 fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate FMUstate, fmi2Byte serializedState[], size_t size) {
+    LIVE();
     return (fmi2Status)cs_serialize(M, FMUstate, (unsigned char *)serializedState, size);
 }
 fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte serializedState[], size_t size,
                                    fmi2FMUstate *FMUstate) {
+    LIVE();
     return (fmi2Status)cs_deserialize(M, (const unsigned char *)serializedState, size, (void **)FMUstate);
 }
 
@@ -170,6 +199,7 @@ fmi2Status fmi2GetRealOutputDerivatives(fmi2Component c, const fmi2ValueReferenc
 fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint, fmi2Real communicationStepSize,
                       fmi2Boolean noSetFMUStatePriorToCurrentPoint) {
     (void)noSetFMUStatePriorToCurrentPoint;
+    LIVE();
     return (fmi2Status)cs_do_step(M, currentCommunicationPoint, communicationStepSize);
 }
 fmi2Status fmi2CancelStep(fmi2Component c) { UNSUPPORTED(fmi2CancelStep); }
@@ -179,7 +209,9 @@ fmi2Status fmi2GetStatus(fmi2Component c, const fmi2StatusKind s, fmi2Status *va
     UNSUPPORTED(fmi2GetStatus);
 }
 fmi2Status fmi2GetRealStatus(fmi2Component c, const fmi2StatusKind s, fmi2Real *value) {
+    LIVE();
     if (s == fmi2LastSuccessfulTime) {
+        NEED(value, "the value pointer");
         *value = cs_time(M);
         return fmi2OK;
     }

@@ -1,6 +1,7 @@
 /* FMI 3.0 Co-Simulation: a thin adapter from the fmi3 API onto the shared layer (cosim.c).
  * Built as a shared object the functions carry no prefix; define FMI3_FUNCTION_PREFIX (and not
  * FMI3_OVERRIDE_FUNCTION_PREFIX) to prefix them for static linking. */
+#include <stdio.h>
 #include <string.h>
 
 #include "cosim.h"
@@ -11,7 +12,21 @@
 #include "fmi3Functions.h"
 
 #define M ((Instance *)instance)
-#define UNSUPPORTED(fn) return (fmi3Status)cs_fail(M, #fn)
+#define LIVE() NH_REQUIRE_LIVE(M, fmi3Error)
+#define NEED(ptr, what) NH_REQUIRE_POINTER(M, ptr, what, fmi3Error)
+#define UNSUPPORTED(fn) NH_UNSUPPORTED(M, #fn, fmi3Status, fmi3Error)
+
+/* A getter or setter of a type this FMU has no variables of: Error naming the value reference (n > 0). */
+static fmi3Status wrong_type(fmi3Instance instance, const char *fn, const fmi3ValueReference vr[], size_t n,
+                             const void *values) {
+    char what[200];
+    LIVE();
+    if (cs_check_arrays(M, fn, vr, n, values) != NH_OK) return fmi3Error;
+    if (n == 0) return fmi3OK;
+    snprintf(what, sizeof what, "value reference %u is not a variable of this type (this FMU has Float64, Int32 "
+             "and Boolean variables only)", vr[0]);
+    return (fmi3Status)cs_refuse(M, fn, what);
+}
 
 static void emit3(const Instance *m, Status status, const char *category, const char *message) {
     ((fmi3LogMessageCallback)m->callback)(m->env, (fmi3Status)status, category, message);
@@ -23,6 +38,7 @@ fmi3Status fmi3SetDebugLogging(fmi3Instance instance, fmi3Boolean loggingOn, siz
                                const fmi3String categories[]) {
     (void)nCategories;
     (void)categories;
+    LIVE();
     M->logging_on = loggingOn;
     return fmi3OK;
 }
@@ -89,38 +105,39 @@ fmi3Status fmi3EnterInitializationMode(fmi3Instance instance, fmi3Boolean tolera
     (void)tolerance;
     (void)stopTimeDefined;
     (void)stopTime;
+    LIVE();
     return (fmi3Status)cs_enter_initialization(M, startTime);
 }
-fmi3Status fmi3ExitInitializationMode(fmi3Instance instance) { return (fmi3Status)cs_exit_initialization(M); }
+fmi3Status fmi3ExitInitializationMode(fmi3Instance instance) { LIVE(); return (fmi3Status)cs_exit_initialization(M); }
 fmi3Status fmi3EnterEventMode(fmi3Instance instance) { UNSUPPORTED(fmi3EnterEventMode); }
-fmi3Status fmi3Terminate(fmi3Instance instance) { return (fmi3Status)cs_terminate(M); }
-fmi3Status fmi3Reset(fmi3Instance instance) { return (fmi3Status)cs_reset(M); }
+fmi3Status fmi3Terminate(fmi3Instance instance) { LIVE(); return (fmi3Status)cs_terminate(M); }
+fmi3Status fmi3Reset(fmi3Instance instance) { LIVE(); return (fmi3Status)cs_reset(M); }
 
 fmi3Status fmi3GetFloat64(fmi3Instance instance, const fmi3ValueReference valueReferences[],
                           size_t nValueReferences, fmi3Float64 values[], size_t nValues) {
+    LIVE();
     if (nValues != nValueReferences) UNSUPPORTED(fmi3GetFloat64 with arrays);
-    return (fmi3Status)cs_get(M, valueReferences, nValueReferences, values);
+    return (fmi3Status)cs_get(M, "fmi3GetFloat64", T_REAL, valueReferences, nValueReferences, values);
 }
 fmi3Status fmi3SetFloat64(fmi3Instance instance, const fmi3ValueReference valueReferences[],
                           size_t nValueReferences, const fmi3Float64 values[], size_t nValues) {
+    LIVE();
     if (nValues != nValueReferences) UNSUPPORTED(fmi3SetFloat64 with arrays);
-    return (fmi3Status)cs_set(M, valueReferences, nValueReferences, values);
+    return (fmi3Status)cs_set(M, "fmi3SetFloat64", T_REAL, valueReferences, nValueReferences, values);
 }
 fmi3Status fmi3GetFloat32(fmi3Instance instance, const fmi3ValueReference valueReferences[],
                           size_t nValueReferences, fmi3Float32 values[], size_t nValues) {
     (void)valueReferences;
     (void)values;
     (void)nValues;
-    if (nValueReferences == 0) return fmi3OK;
-    UNSUPPORTED(fmi3GetFloat32);
+    return wrong_type(instance, "fmi3GetFloat32", valueReferences, nValueReferences, values);
 }
 fmi3Status fmi3SetFloat32(fmi3Instance instance, const fmi3ValueReference valueReferences[],
                           size_t nValueReferences, const fmi3Float32 values[], size_t nValues) {
     (void)valueReferences;
     (void)values;
     (void)nValues;
-    if (nValueReferences == 0) return fmi3OK;
-    UNSUPPORTED(fmi3SetFloat32);
+    return wrong_type(instance, "fmi3SetFloat32", valueReferences, nValueReferences, values);
 }
 
 fmi3Status fmi3GetInt8(fmi3Instance instance, const fmi3ValueReference valueReferences[],
@@ -128,16 +145,14 @@ fmi3Status fmi3GetInt8(fmi3Instance instance, const fmi3ValueReference valueRefe
     (void)valueReferences;
     (void)values;
     (void)nValues;
-    if (nValueReferences == 0) return fmi3OK;
-    UNSUPPORTED(fmi3GetInt8);
+    return wrong_type(instance, "fmi3GetInt8", valueReferences, nValueReferences, values);
 }
 fmi3Status fmi3SetInt8(fmi3Instance instance, const fmi3ValueReference valueReferences[],
                           size_t nValueReferences, const fmi3Int8 values[], size_t nValues) {
     (void)valueReferences;
     (void)values;
     (void)nValues;
-    if (nValueReferences == 0) return fmi3OK;
-    UNSUPPORTED(fmi3SetInt8);
+    return wrong_type(instance, "fmi3SetInt8", valueReferences, nValueReferences, values);
 }
 
 fmi3Status fmi3GetUInt8(fmi3Instance instance, const fmi3ValueReference valueReferences[],
@@ -145,16 +160,14 @@ fmi3Status fmi3GetUInt8(fmi3Instance instance, const fmi3ValueReference valueRef
     (void)valueReferences;
     (void)values;
     (void)nValues;
-    if (nValueReferences == 0) return fmi3OK;
-    UNSUPPORTED(fmi3GetUInt8);
+    return wrong_type(instance, "fmi3GetUInt8", valueReferences, nValueReferences, values);
 }
 fmi3Status fmi3SetUInt8(fmi3Instance instance, const fmi3ValueReference valueReferences[],
                           size_t nValueReferences, const fmi3UInt8 values[], size_t nValues) {
     (void)valueReferences;
     (void)values;
     (void)nValues;
-    if (nValueReferences == 0) return fmi3OK;
-    UNSUPPORTED(fmi3SetUInt8);
+    return wrong_type(instance, "fmi3SetUInt8", valueReferences, nValueReferences, values);
 }
 
 fmi3Status fmi3GetInt16(fmi3Instance instance, const fmi3ValueReference valueReferences[],
@@ -162,16 +175,14 @@ fmi3Status fmi3GetInt16(fmi3Instance instance, const fmi3ValueReference valueRef
     (void)valueReferences;
     (void)values;
     (void)nValues;
-    if (nValueReferences == 0) return fmi3OK;
-    UNSUPPORTED(fmi3GetInt16);
+    return wrong_type(instance, "fmi3GetInt16", valueReferences, nValueReferences, values);
 }
 fmi3Status fmi3SetInt16(fmi3Instance instance, const fmi3ValueReference valueReferences[],
                           size_t nValueReferences, const fmi3Int16 values[], size_t nValues) {
     (void)valueReferences;
     (void)values;
     (void)nValues;
-    if (nValueReferences == 0) return fmi3OK;
-    UNSUPPORTED(fmi3SetInt16);
+    return wrong_type(instance, "fmi3SetInt16", valueReferences, nValueReferences, values);
 }
 
 fmi3Status fmi3GetUInt16(fmi3Instance instance, const fmi3ValueReference valueReferences[],
@@ -179,33 +190,59 @@ fmi3Status fmi3GetUInt16(fmi3Instance instance, const fmi3ValueReference valueRe
     (void)valueReferences;
     (void)values;
     (void)nValues;
-    if (nValueReferences == 0) return fmi3OK;
-    UNSUPPORTED(fmi3GetUInt16);
+    return wrong_type(instance, "fmi3GetUInt16", valueReferences, nValueReferences, values);
 }
 fmi3Status fmi3SetUInt16(fmi3Instance instance, const fmi3ValueReference valueReferences[],
                           size_t nValueReferences, const fmi3UInt16 values[], size_t nValues) {
     (void)valueReferences;
     (void)values;
     (void)nValues;
-    if (nValueReferences == 0) return fmi3OK;
-    UNSUPPORTED(fmi3SetUInt16);
+    return wrong_type(instance, "fmi3SetUInt16", valueReferences, nValueReferences, values);
+}
+
+/* Int32 and Boolean variables are stored as doubles: read and written one value at a time through cs_get / cs_set,
+ * converted by a store / load function of the FMI type. */
+static void store_int32(void *a, size_t i, double d) { ((fmi3Int32 *)a)[i] = (fmi3Int32)d; }
+static void store_boolean(void *a, size_t i, double d) { ((fmi3Boolean *)a)[i] = d != 0.0; }
+static double load_int32(const void *a, size_t i) { return (double)((const fmi3Int32 *)a)[i]; }
+static double load_boolean(const void *a, size_t i) { return ((const fmi3Boolean *)a)[i] ? 1.0 : 0.0; }
+
+static fmi3Status get_each(fmi3Instance instance, const char *fn, int type, const fmi3ValueReference vr[], size_t n,
+                           size_t nValues, void *values, void (*store)(void *, size_t, double)) {
+    size_t i;
+    double d;
+    LIVE();
+    if (nValues != n) return (fmi3Status)cs_refuse(M, fn, "arrays are not supported (nValues != nValueReferences)");
+    if (cs_check_arrays(M, fn, vr, n, values) != NH_OK) return fmi3Error;
+    for (i = 0; i < n; i++) {
+        Status st = cs_get(M, fn, type, &vr[i], 1, &d);
+        if (st != NH_OK) return (fmi3Status)st;
+        store(values, i, d);
+    }
+    return fmi3OK;
+}
+
+static fmi3Status set_each(fmi3Instance instance, const char *fn, int type, const fmi3ValueReference vr[], size_t n,
+                           size_t nValues, const void *values, double (*load)(const void *, size_t)) {
+    size_t i;
+    LIVE();
+    if (nValues != n) return (fmi3Status)cs_refuse(M, fn, "arrays are not supported (nValues != nValueReferences)");
+    if (cs_check_arrays(M, fn, vr, n, values) != NH_OK) return fmi3Error;
+    for (i = 0; i < n; i++) {
+        double d = load(values, i);
+        Status st = cs_set(M, fn, type, &vr[i], 1, &d);
+        if (st != NH_OK) return (fmi3Status)st;
+    }
+    return fmi3OK;
 }
 
 fmi3Status fmi3GetInt32(fmi3Instance instance, const fmi3ValueReference valueReferences[],
                           size_t nValueReferences, fmi3Int32 values[], size_t nValues) {
-    (void)valueReferences;
-    (void)values;
-    (void)nValues;
-    if (nValueReferences == 0) return fmi3OK;
-    UNSUPPORTED(fmi3GetInt32);
+    return get_each(instance, "fmi3GetInt32", T_INTEGER, valueReferences, nValueReferences, nValues, values, store_int32);
 }
 fmi3Status fmi3SetInt32(fmi3Instance instance, const fmi3ValueReference valueReferences[],
                           size_t nValueReferences, const fmi3Int32 values[], size_t nValues) {
-    (void)valueReferences;
-    (void)values;
-    (void)nValues;
-    if (nValueReferences == 0) return fmi3OK;
-    UNSUPPORTED(fmi3SetInt32);
+    return set_each(instance, "fmi3SetInt32", T_INTEGER, valueReferences, nValueReferences, nValues, values, load_int32);
 }
 
 fmi3Status fmi3GetUInt32(fmi3Instance instance, const fmi3ValueReference valueReferences[],
@@ -213,16 +250,14 @@ fmi3Status fmi3GetUInt32(fmi3Instance instance, const fmi3ValueReference valueRe
     (void)valueReferences;
     (void)values;
     (void)nValues;
-    if (nValueReferences == 0) return fmi3OK;
-    UNSUPPORTED(fmi3GetUInt32);
+    return wrong_type(instance, "fmi3GetUInt32", valueReferences, nValueReferences, values);
 }
 fmi3Status fmi3SetUInt32(fmi3Instance instance, const fmi3ValueReference valueReferences[],
                           size_t nValueReferences, const fmi3UInt32 values[], size_t nValues) {
     (void)valueReferences;
     (void)values;
     (void)nValues;
-    if (nValueReferences == 0) return fmi3OK;
-    UNSUPPORTED(fmi3SetUInt32);
+    return wrong_type(instance, "fmi3SetUInt32", valueReferences, nValueReferences, values);
 }
 
 fmi3Status fmi3GetInt64(fmi3Instance instance, const fmi3ValueReference valueReferences[],
@@ -230,16 +265,14 @@ fmi3Status fmi3GetInt64(fmi3Instance instance, const fmi3ValueReference valueRef
     (void)valueReferences;
     (void)values;
     (void)nValues;
-    if (nValueReferences == 0) return fmi3OK;
-    UNSUPPORTED(fmi3GetInt64);
+    return wrong_type(instance, "fmi3GetInt64", valueReferences, nValueReferences, values);
 }
 fmi3Status fmi3SetInt64(fmi3Instance instance, const fmi3ValueReference valueReferences[],
                           size_t nValueReferences, const fmi3Int64 values[], size_t nValues) {
     (void)valueReferences;
     (void)values;
     (void)nValues;
-    if (nValueReferences == 0) return fmi3OK;
-    UNSUPPORTED(fmi3SetInt64);
+    return wrong_type(instance, "fmi3SetInt64", valueReferences, nValueReferences, values);
 }
 
 fmi3Status fmi3GetUInt64(fmi3Instance instance, const fmi3ValueReference valueReferences[],
@@ -247,33 +280,23 @@ fmi3Status fmi3GetUInt64(fmi3Instance instance, const fmi3ValueReference valueRe
     (void)valueReferences;
     (void)values;
     (void)nValues;
-    if (nValueReferences == 0) return fmi3OK;
-    UNSUPPORTED(fmi3GetUInt64);
+    return wrong_type(instance, "fmi3GetUInt64", valueReferences, nValueReferences, values);
 }
 fmi3Status fmi3SetUInt64(fmi3Instance instance, const fmi3ValueReference valueReferences[],
                           size_t nValueReferences, const fmi3UInt64 values[], size_t nValues) {
     (void)valueReferences;
     (void)values;
     (void)nValues;
-    if (nValueReferences == 0) return fmi3OK;
-    UNSUPPORTED(fmi3SetUInt64);
+    return wrong_type(instance, "fmi3SetUInt64", valueReferences, nValueReferences, values);
 }
 
 fmi3Status fmi3GetBoolean(fmi3Instance instance, const fmi3ValueReference valueReferences[],
                           size_t nValueReferences, fmi3Boolean values[], size_t nValues) {
-    (void)valueReferences;
-    (void)values;
-    (void)nValues;
-    if (nValueReferences == 0) return fmi3OK;
-    UNSUPPORTED(fmi3GetBoolean);
+    return get_each(instance, "fmi3GetBoolean", T_BOOLEAN, valueReferences, nValueReferences, nValues, values, store_boolean);
 }
 fmi3Status fmi3SetBoolean(fmi3Instance instance, const fmi3ValueReference valueReferences[],
                           size_t nValueReferences, const fmi3Boolean values[], size_t nValues) {
-    (void)valueReferences;
-    (void)values;
-    (void)nValues;
-    if (nValueReferences == 0) return fmi3OK;
-    UNSUPPORTED(fmi3SetBoolean);
+    return set_each(instance, "fmi3SetBoolean", T_BOOLEAN, valueReferences, nValueReferences, nValues, values, load_boolean);
 }
 
 fmi3Status fmi3GetString(fmi3Instance instance, const fmi3ValueReference valueReferences[],
@@ -281,16 +304,14 @@ fmi3Status fmi3GetString(fmi3Instance instance, const fmi3ValueReference valueRe
     (void)valueReferences;
     (void)values;
     (void)nValues;
-    if (nValueReferences == 0) return fmi3OK;
-    UNSUPPORTED(fmi3GetString);
+    return wrong_type(instance, "fmi3GetString", valueReferences, nValueReferences, values);
 }
 fmi3Status fmi3SetString(fmi3Instance instance, const fmi3ValueReference valueReferences[],
                           size_t nValueReferences, const fmi3String values[], size_t nValues) {
     (void)valueReferences;
     (void)values;
     (void)nValues;
-    if (nValueReferences == 0) return fmi3OK;
-    UNSUPPORTED(fmi3SetString);
+    return wrong_type(instance, "fmi3SetString", valueReferences, nValueReferences, values);
 }
 
 fmi3Status fmi3GetBinary(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences,
@@ -299,8 +320,7 @@ fmi3Status fmi3GetBinary(fmi3Instance instance, const fmi3ValueReference valueRe
     (void)valueSizes;
     (void)values;
     (void)nValues;
-    if (nValueReferences == 0) return fmi3OK;
-    UNSUPPORTED(fmi3GetBinary);
+    return wrong_type(instance, "fmi3GetBinary", valueReferences, nValueReferences, values);
 }
 fmi3Status fmi3SetBinary(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences,
                          const size_t valueSizes[], const fmi3Binary values[], size_t nValues) {
@@ -308,22 +328,19 @@ fmi3Status fmi3SetBinary(fmi3Instance instance, const fmi3ValueReference valueRe
     (void)valueSizes;
     (void)values;
     (void)nValues;
-    if (nValueReferences == 0) return fmi3OK;
-    UNSUPPORTED(fmi3SetBinary);
+    return wrong_type(instance, "fmi3SetBinary", valueReferences, nValueReferences, values);
 }
 fmi3Status fmi3GetClock(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences,
                         fmi3Clock values[]) {
     (void)valueReferences;
     (void)values;
-    if (nValueReferences == 0) return fmi3OK;
-    UNSUPPORTED(fmi3GetClock);
+    return wrong_type(instance, "fmi3GetClock", valueReferences, nValueReferences, values);
 }
 fmi3Status fmi3SetClock(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences,
                         const fmi3Clock values[]) {
     (void)valueReferences;
     (void)values;
-    if (nValueReferences == 0) return fmi3OK;
-    UNSUPPORTED(fmi3SetClock);
+    return wrong_type(instance, "fmi3SetClock", valueReferences, nValueReferences, values);
 }
 
 fmi3Status fmi3GetNumberOfVariableDependencies(fmi3Instance instance, fmi3ValueReference valueReference,
@@ -346,13 +363,15 @@ fmi3Status fmi3GetVariableDependencies(fmi3Instance instance, fmi3ValueReference
 }
 
 fmi3Status fmi3GetFMUState(fmi3Instance instance, fmi3FMUState *FMUState) {
+    LIVE();
     return (fmi3Status)cs_get_state(M, (void **)FMUState);
 }
 fmi3Status fmi3SetFMUState(fmi3Instance instance, fmi3FMUState FMUState) {
+    LIVE();
     return (fmi3Status)cs_set_state(M, FMUState);
 }
 fmi3Status fmi3FreeFMUState(fmi3Instance instance, fmi3FMUState *FMUState) {
-    (void)instance;
+    LIVE();
     if (FMUState != NULL) {
         cs_free_state(*FMUState);
         *FMUState = NULL;
@@ -360,17 +379,20 @@ fmi3Status fmi3FreeFMUState(fmi3Instance instance, fmi3FMUState *FMUState) {
     return fmi3OK;
 }
 fmi3Status fmi3SerializedFMUStateSize(fmi3Instance instance, fmi3FMUState FMUState, size_t *size) {
-    (void)instance;
     (void)FMUState;
+    LIVE();
+    NEED(size, "the size pointer");
     *size = cs_state_size();
     return fmi3OK;
 }
 fmi3Status fmi3SerializeFMUState(fmi3Instance instance, fmi3FMUState FMUState, fmi3Byte serializedState[],
                                  size_t size) {
+    LIVE();
     return (fmi3Status)cs_serialize(M, FMUState, (unsigned char *)serializedState, size);
 }
 fmi3Status fmi3DeserializeFMUState(fmi3Instance instance, const fmi3Byte serializedState[], size_t size,
                                    fmi3FMUState *FMUState) {
+    LIVE();
     return (fmi3Status)cs_deserialize(M, (const unsigned char *)serializedState, size, (void **)FMUState);
 }
 
@@ -529,12 +551,14 @@ fmi3Status fmi3GetNominalsOfContinuousStates(fmi3Instance instance, fmi3Float64 
     UNSUPPORTED(fmi3GetNominalsOfContinuousStates);
 }
 fmi3Status fmi3GetNumberOfEventIndicators(fmi3Instance instance, size_t *nEventIndicators) {
-    (void)instance;
+    LIVE();
+    NEED(nEventIndicators, "nEventIndicators");
     *nEventIndicators = 0;
     return fmi3OK;
 }
 fmi3Status fmi3GetNumberOfContinuousStates(fmi3Instance instance, size_t *nContinuousStates) {
-    (void)instance;
+    LIVE();
+    NEED(nContinuousStates, "nContinuousStates");
     *nContinuousStates = 0;
     return fmi3OK;
 }
@@ -557,6 +581,7 @@ fmi3Status fmi3DoStep(fmi3Instance instance, fmi3Float64 currentCommunicationPoi
                       fmi3Float64 *lastSuccessfulTime) {
     Status s;
     (void)noSetFMUStatePriorToCurrentPoint;
+    LIVE();
     s = cs_do_step(M, currentCommunicationPoint, communicationStepSize);
     if (eventHandlingNeeded) *eventHandlingNeeded = fmi3False;
     if (terminateSimulation) *terminateSimulation = fmi3False;
