@@ -349,11 +349,16 @@ static Status check_snapshot(Instance *m, const char *function, const Snapshot *
         return cs_refuse(m, function, "the FMU state has an invalid mode");
     if (!isfinite(s->t_base) || s->h != MODEL_DT || s->steps < 0 || s->steps > (1LL << 52))
         return cs_refuse(m, function, "the FMU state has an invalid time, step size or step count");
-    for (vr = 1; vr < NV; vr++)
+    for (vr = 1; vr < NV; vr++) {
         if (!isfinite(s->v[vr])) {
             snprintf(what, sizeof what, "the FMU state has %s = %g (not finite)", VAR_NAMES[vr], s->v[vr]);
             return cs_refuse(m, function, what);
         }
+        if (VAR_KINDS[vr] == K_CONSTANT && s->v[vr] != VAR_START[vr]) {
+            snprintf(what, sizeof what, "the FMU state changes the structural constant %s", VAR_NAMES[vr]);
+            return cs_refuse(m, function, what);
+        }
+    }
     return NH_OK;
 }
 
