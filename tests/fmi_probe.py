@@ -317,6 +317,24 @@ def probe_bad_values(host: Host) -> dict:
     return _record(host, cases=cases)
 
 
+def probe_overflow(host: Host) -> dict:
+    """A plant started at 1.795e308 in its first state with every input 1e308: doStep either stays finite (OK) or
+    is discarded (the state stays at t, a log line names the variable); the outputs read after it."""
+    starts = [n for n in host.of("parameter") if n.endswith("_start")]
+    if not starts:
+        return _record(host, skipped=True)
+    c, status = host.ready({starts[0]: 1.795e308})
+    host.set(c, {n: 1e308 for n in host.of("input")})
+    step = host.step(c, 0.0, host.dt)
+    get, values = host.get(c, host.of("output"))
+    real_status = ctypes.c_double()
+    if host.version == 2:
+        host.fn("GetRealStatus")(c, 2, ctypes.byref(real_status))  # fmi2LastSuccessfulTime
+    host.free(c)
+    return _record(host, skipped=False, init=status, step=step, get=get, outputs=dict(zip(host.of("output"), values,
+                   strict=True)), last_successful_time=real_status.value, start_parameter=starts[0])
+
+
 def probe_many_instances(host: Host) -> dict:
     """200 live instances stepped together, freed in reverse order: each keeps its own time."""
     handles = [host.ready()[0] for _ in range(200)]
@@ -368,7 +386,7 @@ def probe_repeated_runs(host: Host, runs: int = 500) -> dict:
 
 PROBES = {"null_instance": probe_null_instance, "null_arrays": probe_null_arrays, "freed": probe_freed,
           "corrupt_state": probe_corrupt_state, "call_order": probe_call_order, "steps": probe_steps,
-          "bad_values": probe_bad_values, "many_instances": probe_many_instances,
+          "bad_values": probe_bad_values, "overflow": probe_overflow, "many_instances": probe_many_instances,
           "repeated_runs": probe_repeated_runs}
 
 

@@ -45,10 +45,10 @@ def _run(probes, name, version, probe):
 @pytest.mark.parametrize("version", VERSIONS)
 @pytest.mark.parametrize("name", ALL)
 def test_no_probe_crashes(probes, name, version):
-    """All nine probes run to their end in one process (return code 0: no SIGSEGV, no abort)."""
+    """All ten probes run to their end in one process (return code 0: no SIGSEGV, no abort)."""
     rc, started, results, stderr = probes(name, version)
     assert rc == 0, (started, stderr)
-    assert len(results) == 9 and set(started) == set(results)
+    assert len(results) == 10 and set(started) == set(results)
 
 
 @pytest.mark.parametrize("version", VERSIONS)
@@ -163,6 +163,25 @@ def test_plants_refuse_non_finite_starts(probes, name, version):
         assert cases[case]["statuses"][:2] == [0, ERROR], case
         start = case.split(":")[1].split("=")[0]
         assert any(f"invalid parameter {start} = " in m and "must be finite" in m for m in cases[case]["messages"])
+
+
+@pytest.mark.parametrize("version", VERSIONS)
+@pytest.mark.parametrize("name", ["unicycle", "dynamic_unicycle", "car_trailers", "chained_system"])
+def test_a_step_that_overflows_is_discarded(probes, name, version):
+    """A plant at 1.795e308 driven by inputs of 1e308: doStep returns Discard with a log line naming the state that
+    would overflow and leaves the state at t (the chained system: x1 + u1 h = 1.845e308 overflows), or stays
+    finite with OK; the outputs read after it are finite."""
+    res = _run(probes, name, version, "overflow")
+    assert res["init"] == 0 and res["step"] in (0, 2) and res["get"] == 0
+    assert all(math.isfinite(v) for v in res["outputs"].values())
+    if name == "chained_system":
+        assert res["step"] == 2
+    if res["step"] == 2:
+        assert any("doStep discarded at t = 0" in m and "would be" in m for m in res["messages"]), res["messages"]
+        state = res["start_parameter"].removesuffix("_start")
+        assert res["outputs"][state] == 1.795e308  # not advanced
+        if version == 2:
+            assert res["last_successful_time"] == 0.0
 
 
 @pytest.mark.parametrize("version", VERSIONS)
