@@ -1,13 +1,67 @@
 """``nonholo-ctrl fmu export NAME -o FILE.fmu [--fmi 2|3] [--dt S] [--param k=3 ...]`` and
-``nonholo-ctrl fmu export-system --law circle [--plant unicycle] -o loop.ssp [--start x,y,theta] [--param ...]``."""
+``nonholo-ctrl fmu export-system --law circle [--plant unicycle] -o loop.ssp [--start x,y,theta] [--param ...]``.
+
+Exit status: 0 written; 2 for bad input (one line on stderr naming the option: ``-o`` under a regular file, onto
+a directory or into a place that cannot be written, ``--dt`` below 1e-6 s, a bad ``--param``) and for a machine
+without a C compiler; 1 when the compiler fails on the generated C (a defect of ours: its messages follow).
+"""
 
 from __future__ import annotations
 
 import argparse
 import json
 import logging
+import os
+from pathlib import Path
 
 logger = logging.getLogger(__name__)
+
+
+def check_output(text: str) -> Path:
+    """The ``-o`` path, or ValueError naming ``-o`` when it cannot be written: an existing directory, a path
+    under a regular file, a folder this process may not write (nothing is created here)."""
+    path = Path(text)
+    if path.is_dir():
+        raise ValueError(f"-o {text}: is an existing directory; give the file to write, e.g. {path / 'name.fmu'}")
+    folder = path.parent
+    while not folder.exists() and folder != folder.parent:
+        folder = folder.parent
+    if not folder.is_dir():
+        raise ValueError(f"-o {text}: {folder} is a regular file, not a folder")
+    if not os.access(folder, os.W_OK | os.X_OK):
+        raise ValueError(f"-o {text}: the folder {folder} is not writable (read-only or no permission)")
+    return path
+
+
+def _dt(text: str) -> float:
+    """``--dt``: a float of at least DT_MIN (argparse's one-line error otherwise)."""
+    from nonholo_ctrl.fmi.exporter import check_dt
+
+    try:
+        return check_dt(float(text), "--dt")
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc) if "--dt" in str(exc) else f"not a number: {text!r}") from None
+
+
+def _run(command: str, output: str, write) -> int:
+    """Run ``write(path)`` for ``-o output``: print the path (0); one line and 2 for a missing compiler or an
+    unwritable ``-o``, 1 when compiling fails."""
+    from nonholo_ctrl.fmi.exporter import NoCompilerError
+
+    path = check_output(output)
+    try:
+        written = write(path)
+    except NoCompilerError as exc:
+        logger.error("nonholo-ctrl %s: %s", command, exc)
+        return 2
+    except RuntimeError as exc:  # the compiler failed: one line, then its messages
+        logger.error("nonholo-ctrl %s: %s", command, exc)
+        return 1
+    except OSError as exc:
+        logger.error("nonholo-ctrl %s: -o %s: cannot write it: %s", command, output, exc.strerror or exc)
+        return 2
+    print(written)
+    return 0
 
 
 def parse_param(text: str) -> tuple[str, object]:
@@ -31,13 +85,8 @@ def _export(args: argparse.Namespace) -> int:
     from nonholo_ctrl.fmi.exporter import export
 
     params = dict(parse_param(p) for p in args.param)
-    try:
-        path = export(args.name, args.output, fmi_version=args.fmi, dt=args.dt, **params)
-    except RuntimeError as exc:  # no compiler, or it failed: one line (the compiler's messages follow, if any)
-        logger.error("nonholo-ctrl fmu export: %s", exc)
-        return 1
-    print(path)
-    return 0
+    return _run("fmu export", args.output,
+                lambda path: export(args.name, path, fmi_version=args.fmi, dt=args.dt, **params))
 
 
 def _export_system(args: argparse.Namespace) -> int:
@@ -45,14 +94,9 @@ def _export_system(args: argparse.Namespace) -> int:
 
     params = dict(parse_param(p) for p in args.param)
     start = None if args.start is None else [float(v) for v in args.start.split(",")]
-    try:
-        path = export_system(args.law, args.plant, args.output, start=start, dt=args.dt, fmi_version=args.fmi,
-                             stop_time=args.stop_time, **params)
-    except RuntimeError as exc:
-        logger.error("nonholo-ctrl fmu export-system: %s", exc)
-        return 1
-    print(path)
-    return 0
+    return _run("fmu export-system", args.output,
+                lambda path: export_system(args.law, args.plant, path, start=start, dt=args.dt,
+                                           fmi_version=args.fmi, stop_time=args.stop_time, **params))
 
 
 def add_subcommands(subparsers) -> None:
@@ -65,7 +109,7 @@ def add_subcommands(subparsers) -> None:
     exp.add_argument("name", choices=sorted(LAW_MODELS) + sorted(PLANT_MODELS), help="law or plant")
     exp.add_argument("-o", "--output", required=True, help="the .fmu file to write")
     exp.add_argument("--fmi", type=int, choices=(2, 3), default=2, help="FMI version (default 2)")
-    exp.add_argument("--dt", type=float, default=None,
+    exp.add_argument("--dt", type=_dt, default=None,
                      help="sample time = defaultExperiment stepSize (s); default: the registry's period of the law")
     exp.add_argument("--param", action="append", default=[], metavar="NAME=VALUE",
                      help="law/plant parameter (repeatable), e.g. k=3, goal=[1,0,0], x_start=0.5")
@@ -76,7 +120,7 @@ def add_subcommands(subparsers) -> None:
     ssp.add_argument("-o", "--output", required=True, help="the .ssp file to write")
     ssp.add_argument("--start", default=None, metavar="X,Y,THETA", help="the plant's initial state (comma list)")
     ssp.add_argument("--fmi", type=int, choices=(2, 3), default=2, help="FMI version of both FMUs (default 2)")
-    ssp.add_argument("--dt", type=float, default=None, help="step of both FMUs and the master (default: the law's)")
+    ssp.add_argument("--dt", type=_dt, default=None, help="step of both FMUs and the master (default: the law's)")
     ssp.add_argument("--stop-time", type=float, default=10.0, help="the default experiment's stop time (s)")
     ssp.add_argument("--param", action="append", default=[], metavar="NAME=VALUE", help="law parameter (repeatable)")
     ssp.set_defaults(func=_export_system)

@@ -35,12 +35,47 @@ HEADERS = {2: ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h"),
            3: ("fmi3Functions.h", "fmi3FunctionTypes.h", "fmi3PlatformTypes.h")}
 
 
+#: the smallest sample time an FMU is exported with (s): communication points are compared to 1e-9 relative, and
+#: no controller here samples faster than 1 MHz
+DT_MIN = 1e-6
+
+
+class NoCompilerError(RuntimeError):
+    """No C compiler on PATH (or $CC is not one): an FMU cannot be exported on this machine."""
+
+
 def find_compiler() -> str:
-    """The C compiler: $CC or gcc on PATH; RuntimeError in one line if there is none."""
+    """The C compiler: $CC or gcc on PATH; :class:`NoCompilerError` in one line if there is none."""
     cc = os.environ.get("CC") or shutil.which("gcc")
     if not cc or not shutil.which(cc):
-        raise RuntimeError("no C compiler: FMU export needs gcc on PATH (or CC set to a C compiler)")
+        raise NoCompilerError("no C compiler: FMU export needs gcc on PATH (or CC set to a C compiler)")
     return cc
+
+
+def check_dt(dt: float, name: str = "dt") -> float:
+    """``dt`` as a float in [DT_MIN, inf): ValueError naming ``name`` otherwise."""
+    dt = positive(dt, name)
+    if dt < DT_MIN:
+        raise ValueError(f"{name} must be at least {DT_MIN:g} s (communication points are compared to 1e-9 "
+                         f"relative), got {dt!r}")
+    return dt
+
+
+def _write_zip(root: Path, path: Path) -> None:
+    """Zip the files under ``root`` into ``path`` through a temporary file beside it (renamed into place: a
+    failure leaves nothing half-written)."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".part", dir=path.parent)
+    try:
+        with os.fdopen(fd, "wb") as f, zipfile.ZipFile(f, "w", zipfile.ZIP_DEFLATED) as zf:
+            for file in sorted(root.rglob("*")):
+                if file.is_file():
+                    zf.write(file, file.relative_to(root).as_posix())
+        os.chmod(tmp, 0o644)
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
 
 
 def _config_h(model: _models.FmuModel, token: str, dt: float) -> str:
@@ -106,14 +141,15 @@ def export(name: str, path, fmi_version: int = 2, dt: float | None = None, stop_
 
     ``params`` are the constructor's keywords (the registry's parameters; a law's ``goal=(x, y, theta)``), plus
     ``<state>_start`` for a plant's initial state. ``dt`` (the defaultExperiment stepSize) defaults to the
-    registry's sampling period of the law (0.01 s for plants). Returns the path of the written .fmu.
+    registry's sampling period of the law (0.01 s for plants), at least :data:`DT_MIN`. The file is written through
+    a temporary file in its folder and renamed into place. Returns the path of the written .fmu.
     """
     if fmi_version not in (2, 3):
         raise ValueError(f"fmi_version must be 2 or 3, got {fmi_version!r}")
     if dt is None:
         spec = _spec.LAWS.get(name) or _spec.PLANTS.get(name)
         dt = spec.dt if spec is not None else 0.01
-    dt = positive(dt, "dt")
+    dt = check_dt(dt)
     stop_time = positive(stop_time, "stop_time")
     starts = {k: v for k, v in params.items() if k.endswith("_start")}
     model, _ = _models.describe(name, **{k: v for k, v in params.items() if k not in starts})
@@ -132,10 +168,6 @@ def export(name: str, path, fmi_version: int = 2, dt: float | None = None, stop_
         compile_binary(root / "sources", names, binary)
         (root / "modelDescription.xml").write_bytes(
             _xml.model_description(model, fmi_version, token, dt, stop_time, names, tool))
-        path.parent.mkdir(parents=True, exist_ok=True)
-        with zipfile.ZipFile(path, "w", zipfile.ZIP_DEFLATED) as zf:
-            for file in sorted(root.rglob("*")):
-                if file.is_file():
-                    zf.write(file, file.relative_to(root).as_posix())
+        _write_zip(root, path)
     logger.info("wrote %s (FMI %d.0, %s)", path, fmi_version, model.name)
     return path
