@@ -31,3 +31,12 @@ class _FmuCache:
 def fmus(tmp_path_factory):
     """fmus[name, version] -> path of the FMU exported with fmi_support.EXPORTS[name] (compiled once)."""
     return _FmuCache(tmp_path_factory.mktemp("fmus"))
+
+
+@pytest.fixture(scope="session")
+def bouncing_ball(tmp_path_factory):
+    """bouncing_ball[version] -> path of the bouncing-ball test FMU (tests/fmus/bouncing_ball), compiled once."""
+    from fmus.bouncing_ball.build import build
+
+    folder = tmp_path_factory.mktemp("bouncing_ball")
+    return {version: build(folder / f"bouncing_ball-fmi{version}.fmu", version) for version in (2, 3)}

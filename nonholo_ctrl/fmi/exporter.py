@@ -149,12 +149,21 @@ def export(name: str, path, fmi_version: int = 2, dt: float | None = None, stop_
     if dt is None:
         spec = _spec.LAWS.get(name) or _spec.PLANTS.get(name)
         dt = spec.dt if spec is not None else 0.01
-    dt = check_dt(dt)
-    stop_time = positive(stop_time, "stop_time")
     starts = {k: v for k, v in params.items() if k.endswith("_start")}
     model, _ = _models.describe(name, **{k: v for k, v in params.items() if k not in starts})
     _with_starts(model, starts)
-    digest = hashlib.sha1(repr((name, fmi_version, dt, [(v.name, v.kind, v.start) for v in model.variables],
+    return export_model(model, path, fmi_version, dt, stop_time)
+
+
+def export_model(model: _models.FmuModel, path, fmi_version: int = 2, dt: float = 0.01,
+                 stop_time: float = 10.0) -> Path:
+    """Compile and write the FMU of ``model`` (any :class:`~nonholo_ctrl.fmi._models.FmuModel`: its C in
+    ``sources`` under the C tree's models/ or in ``generated``) to ``path``; see :func:`export`."""
+    if fmi_version not in (2, 3):
+        raise ValueError(f"fmi_version must be 2 or 3, got {fmi_version!r}")
+    dt = check_dt(dt)
+    stop_time = positive(stop_time, "stop_time")
+    digest = hashlib.sha1(repr((model.name, fmi_version, dt, [(v.name, v.kind, v.start) for v in model.variables],
                                 model.defines, sorted(model.generated.items()))).encode()).hexdigest()
     token = "{" + str(uuid.UUID(digest[:32])) + "}"
     path = Path(path)
