@@ -54,9 +54,9 @@ def test_no_probe_crashes(probes, name, version):
 @pytest.mark.parametrize("version", VERSIONS)
 @pytest.mark.parametrize("name", ALL)
 def test_null_instance_is_an_error_in_every_function(probes, name, version):
-    """Every exported function that takes an instance returns Error for NULL (58 in FMI 3.0, 30 in 2.0)."""
+    """Every exported function that takes an instance returns Error for NULL (70 in FMI 3.0, 30 in 2.0)."""
     statuses = _run(probes, name, version, "null_instance")["statuses"]
-    assert len(statuses) >= (28 if version == 2 else 55)
+    assert len(statuses) == (30 if version == 2 else 70)
     assert set(statuses.values()) == {ERROR}, {k: v for k, v in statuses.items() if v != ERROR}
 
 
