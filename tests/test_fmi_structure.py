@@ -11,6 +11,10 @@ ALL = sorted(EXPORTS) + sorted(VARIANTS)
 #: knowns an initial output reads only after a switch at the first sample, which these exports' starts never
 #: trigger (the path follower's p_0 is never within its tolerance at t0): declared, not measurable here
 BRANCH_ONLY = {"path_follower": {"gamma", "lam", "deadband"}}
+#: laws whose initial outputs are not compared one by one: the path follower (BRANCH_ONLY) and the trailer law,
+#: whose (v0, omega) is scaled by one factor (the curvature kept), so that v0 reads omega's gains only where the
+#: turn-rate bound is active
+SHARED_BOUND = {"path_follower", "trailer"}
 
 
 def _model(name):
@@ -33,7 +37,8 @@ def measurements(fmus):
 @pytest.mark.parametrize("name", ALL)
 def test_declared_dependencies_equal_measured(fmus, measurements, name, version):
     """Perturbing each input (step mode) and each input and parameter (initialization mode) over 24 random states,
-    start times and step counts changes exactly the outputs that declare it; every declared known is used."""
+    start times and step counts changes only outputs that declare it, every declared known changes some output,
+    and for the plants and the laws but two each output's measured set equals its declared one."""
     out_decl, init_decl = declared(fmus[name, version])
     out_meas, init_meas, refused = measurements(name)
     assert refused == set()
@@ -48,6 +53,8 @@ def test_declared_dependencies_equal_measured(fmus, measurements, name, version)
     assert init_used == set().union(*init_decl.values())
     if _model(name) in ("unicycle", "dynamic_unicycle", "car_trailers", "chained_system"):
         assert init_meas == init_decl and all(not d for d in out_decl.values())
+    elif _model(name) not in SHARED_BOUND:  # every law output: exactly what it reads
+        assert init_meas == init_decl and out_meas == out_decl
 
 
 LOOPS = [("circle", "unicycle"), ("polar", "unicycle"), ("pomet", "unicycle"), ("path_follower", "unicycle"),

@@ -35,6 +35,8 @@ class FmuModel:
     description: str = ""
     #: tunable parameters a law's outputs never read at initialization (not listed as initial dependencies)
     init_free: tuple[str, ...] = ()
+    #: output -> tunable parameters that output never reads (its formula does not contain them)
+    unread: dict[str, tuple[str, ...]] = field(default_factory=dict)
 
     def names(self, kind: int) -> list[str]:
         """Names of the variables of one kind."""
@@ -47,10 +49,12 @@ class FmuModel:
 
     def initial_dependencies(self, output: str) -> list[str]:
         """The knowns ``output`` depends on in initialization mode: a law's inputs and the tunable parameters its
-        output function reads at the start (all but ``init_free``); a plant's output ``s`` on ``s_start``."""
+        output function reads at the start (all but ``init_free`` and the output's ``unread``); a plant's output
+        ``s`` on ``s_start``."""
         if not self.is_law:
             return [f"{output}_start"] if f"{output}_start" in self.names(FIXED) else []
-        return self.names(INPUT) + [n for n in self.names(TUNABLE) if n not in self.init_free]
+        skip = set(self.init_free) | set(self.unread.get(output, ()))
+        return self.names(INPUT) + [n for n in self.names(TUNABLE) if n not in skip]
 
 
 def _c_array(name: str, values, fmt: str = "%.17g", ctype: str = "double") -> str:
@@ -121,7 +125,8 @@ def circle(obj) -> FmuModel:
     consts, defines = _terminal(_spec.LAWS["circle"], obj)
     return FmuModel("circle", True, _law_base(_spec.LAWS["circle"], obj, consts), ("circle.c",), defines=defines,
                     description="circle-based posture stabiliser (4.10)-(4.11) of Sordalen (1993)",
-                    init_free=("terminal_exit_time",))  # read only to leave the terminal mode, off at the start
+                    init_free=("terminal_exit_time",),  # read only to leave the terminal mode, off at the start
+                    unread={"v": ("k",)})  # v = -gamma b1 a (4.10), 0 once reached
 
 
 def polar(obj) -> FmuModel:
@@ -130,13 +135,15 @@ def polar(obj) -> FmuModel:
     consts = [Variable("reverse_reflect", CONSTANT, reflect, "", "reverse branch: 0 flip, 1 reflect (fixed)")]
     return FmuModel("polar", True, _law_base(_spec.LAWS["polar"], obj, consts), ("polar.c",),
                     defines=[f"#define REVERSE_REFLECT {int(reflect)}"],
-                    description="polar-coordinate posture law (Astolfi 1996)")
+                    description="polar-coordinate posture law (Astolfi 1996)",
+                    unread={"v": ("goal_theta", "k_alpha", "k_beta"), "omega": ("k_rho",)})  # v = +-k_rho rho
 
 
 def pomet(obj) -> FmuModel:
     """Pomet's time-varying law of section 3.4.5 in the goal frame."""
     return FmuModel("pomet", True, _law_base(_spec.LAWS["pomet"], obj, []), ("pomet.c",),
-                    description="time-varying law of Pomet et al. (1992), section 3.4.5")
+                    description="time-varying law of Pomet et al. (1992), section 3.4.5",
+                    unread={"v": ("a", "lam")})  # u1 = -y sin(theta) - x cos(theta)
 
 
 def unicycle(obj) -> FmuModel:
@@ -194,11 +201,13 @@ def chained(obj) -> FmuModel:
     """(6.32)-(6.33) for dimension n: Gamma~ (and a custom f) generated with sympy's C printer."""
     f_defines, f_code = _f_parts(obj)
     consts = [Variable("n", CONSTANT, float(obj.n), "", "chained dimension (structural)")]
-    return FmuModel("chained", True, _law_base(_spec.LAWS["chained"], obj, consts), ("chained.c",),
+    variables = _law_base(_spec.LAWS["chained"], obj, consts)
+    lambdas = tuple(v.name for v in variables if v.name.startswith("lambdas["))
+    return FmuModel("chained", True, variables, ("chained.c",),
                     defines=[f"#define CHAINED_N {obj.n}", *f_defines],
                     generated={"generated.h": _codegen.chained_gamma_c(obj.n) + f_code},
                     description=f"chained-form stabiliser (6.32)-(6.33), n = {obj.n}{_f_text(obj)}",
-                    init_free=_period_free(obj))
+                    init_free=_period_free(obj), unread={"u1": lambdas})  # u1 = k f(t) (6.32)
 
 
 def trailer(obj) -> FmuModel:
@@ -216,7 +225,8 @@ def trailer(obj) -> FmuModel:
 def teel_murray_walsh(obj) -> FmuModel:
     """(6.86)-(6.87), chained dimension 4."""
     return FmuModel("teel_murray_walsh", True, _law_base(_spec.LAWS["teel_murray_walsh"], obj, []),
-                    ("teel_murray_walsh.c",), description="Teel-Murray-Walsh law (6.86)-(6.87)")
+                    ("teel_murray_walsh.c",), description="Teel-Murray-Walsh law (6.86)-(6.87)",
+                    unread={"u1": ("c1", "c2")})  # (6.86): u1 reads eps only
 
 
 def dynamic_unicycle(obj) -> FmuModel:
