@@ -17,6 +17,10 @@ import numpy as np
 from nonholo_ctrl.fmi import _codegen, _spec
 from nonholo_ctrl.fmi._variables import CONSTANT, FIXED, INDEPENDENT, INPUT, LOCAL, OUTPUT, TUNABLE, Variable, expand
 
+#: |goal_x|, |goal_y| (m) and |goal_theta| (rad) of a law FMU: beyond, the goal-frame terms of (4.2) lose every
+#: digit of the vehicle's offset (and overflow towards 1e308); the XML's min/max, refused by the FMU
+GOAL_LIMIT = 1e6
+
 
 @dataclass
 class FmuModel:
@@ -29,10 +33,28 @@ class FmuModel:
     defines: list[str] = field(default_factory=list)  # extra lines of config.h (structural constants)
     generated: dict[str, str] = field(default_factory=dict)  # extra source files written at export: name -> text
     description: str = ""
+    #: tunable parameters a law's outputs never read at initialization (not listed as initial dependencies)
+    init_free: tuple[str, ...] = ()
+    #: output -> tunable parameters that output never reads (its formula does not contain them)
+    unread: dict[str, tuple[str, ...]] = field(default_factory=dict)
 
     def names(self, kind: int) -> list[str]:
         """Names of the variables of one kind."""
         return [v.name for v in self.variables if v.kind == kind]
+
+    def output_dependencies(self, output: str) -> list[str]:
+        """The knowns ``output`` depends on at a communication point: a law's every input (direct feedthrough),
+        none for a plant (its outputs are its state, advanced by doStep)."""
+        return self.names(INPUT) if self.is_law else []
+
+    def initial_dependencies(self, output: str) -> list[str]:
+        """The knowns ``output`` depends on in initialization mode: a law's inputs and the tunable parameters its
+        output function reads at the start (all but ``init_free`` and the output's ``unread``); a plant's output
+        ``s`` on ``s_start``."""
+        if not self.is_law:
+            return [f"{output}_start"] if f"{output}_start" in self.names(FIXED) else []
+        skip = set(self.init_free) | set(self.unread.get(output, ()))
+        return self.names(INPUT) + [n for n in self.names(TUNABLE) if n not in skip]
 
 
 def _c_array(name: str, values, fmt: str = "%.17g", ctype: str = "double") -> str:
@@ -62,7 +84,7 @@ def _tunables(spec: _spec.Spec, obj, source=None) -> list[Variable]:
         holder = source if source is not None and hasattr(source, p.name) else obj
         value = getattr(holder, p.name, None)
         if p.kind == _spec.TUNABLE and p.name != "goal" and _numeric(value):
-            out += expand(p.name, value, TUNABLE, p.unit, p.description)
+            out += expand(p.name, value, TUNABLE, p.unit, p.description, p.bounds)
     return out
 
 
@@ -73,7 +95,8 @@ def _law_base(spec: _spec.Spec, obj, extra: list[Variable], source=None) -> list
     goal = []
     if spec.has_goal:
         for label, value, unit in zip(("goal_x", "goal_y", "goal_theta"), obj.goal, ("m", "m", "rad"), strict=True):
-            goal.append(Variable(label, TUNABLE, float(value), unit, "goal configuration (4.2)"))
+            goal.append(Variable(label, TUNABLE, float(value), unit, "goal configuration (4.2)", -GOAL_LIMIT,
+                                 GOAL_LIMIT))
     locals_ = [Variable(n, LOCAL, None, _spec.signal(n).unit, _spec.signal(n).description) for n in spec.states(obj)]
     return [time, *ins, *outs, *goal, *_tunables(spec, obj, source), *extra, *locals_]
 
@@ -101,7 +124,9 @@ def circle(obj) -> FmuModel:
     """(3.22)-(3.23) / (4.10)-(4.11), with the terminal mode of the registry's law."""
     consts, defines = _terminal(_spec.LAWS["circle"], obj)
     return FmuModel("circle", True, _law_base(_spec.LAWS["circle"], obj, consts), ("circle.c",), defines=defines,
-                    description="circle-based posture stabiliser (4.10)-(4.11) of Sordalen (1993)")
+                    description="circle-based posture stabiliser (4.10)-(4.11) of Sordalen (1993)",
+                    init_free=("terminal_exit_time",),  # read only to leave the terminal mode, off at the start
+                    unread={"v": ("k",)})  # v = -gamma b1 a (4.10), 0 once reached
 
 
 def polar(obj) -> FmuModel:
@@ -110,13 +135,15 @@ def polar(obj) -> FmuModel:
     consts = [Variable("reverse_reflect", CONSTANT, reflect, "", "reverse branch: 0 flip, 1 reflect (fixed)")]
     return FmuModel("polar", True, _law_base(_spec.LAWS["polar"], obj, consts), ("polar.c",),
                     defines=[f"#define REVERSE_REFLECT {int(reflect)}"],
-                    description="polar-coordinate posture law (Astolfi 1996)")
+                    description="polar-coordinate posture law (Astolfi 1996)",
+                    unread={"v": ("goal_theta", "k_alpha", "k_beta"), "omega": ("k_rho",)})  # v = +-k_rho rho
 
 
 def pomet(obj) -> FmuModel:
     """Pomet's time-varying law of section 3.4.5 in the goal frame."""
     return FmuModel("pomet", True, _law_base(_spec.LAWS["pomet"], obj, []), ("pomet.c",),
-                    description="time-varying law of Pomet et al. (1992), section 3.4.5")
+                    description="time-varying law of Pomet et al. (1992), section 3.4.5",
+                    unread={"v": ("a", "lam")})  # u1 = -y sin(theta) - x cos(theta)
 
 
 def unicycle(obj) -> FmuModel:
@@ -144,7 +171,9 @@ def path_follower(obj) -> FmuModel:
                *terminal]
     return FmuModel("path_follower", True, _law_base(_spec.LAWS["path_follower"], obj, consts),
                     ("path_follower.c",), defines=defines,
-                    description="path follower with stops and reversals, section 4.3 of Sordalen (1993)")
+                    description="path follower with stops and reversals, section 4.3 of Sordalen (1993)",
+                    # at the start no correction runs (hold_time) and the terminal mode is off (its exit time)
+                    init_free=("hold_time", "terminal_exit_time"))
 
 
 def _f_parts(chained) -> tuple[list[str], str]:
@@ -159,6 +188,11 @@ def _f_parts(chained) -> tuple[list[str], str]:
     return defines, _codegen.chained_f_c(chained)
 
 
+def _period_free(chained) -> tuple[str, ...]:
+    """With a custom f the period is fixed at export (only f's own program is evaluated): no output reads it."""
+    return () if chained.default_f else ("period",)
+
+
 def _f_text(chained) -> str:
     return "" if chained.default_f else f", f = {chained.f_expr}"
 
@@ -167,10 +201,13 @@ def chained(obj) -> FmuModel:
     """(6.32)-(6.33) for dimension n: Gamma~ (and a custom f) generated with sympy's C printer."""
     f_defines, f_code = _f_parts(obj)
     consts = [Variable("n", CONSTANT, float(obj.n), "", "chained dimension (structural)")]
-    return FmuModel("chained", True, _law_base(_spec.LAWS["chained"], obj, consts), ("chained.c",),
+    variables = _law_base(_spec.LAWS["chained"], obj, consts)
+    lambdas = tuple(v.name for v in variables if v.name.startswith("lambdas["))
+    return FmuModel("chained", True, variables, ("chained.c",),
                     defines=[f"#define CHAINED_N {obj.n}", *f_defines],
                     generated={"generated.h": _codegen.chained_gamma_c(obj.n) + f_code},
-                    description=f"chained-form stabiliser (6.32)-(6.33), n = {obj.n}{_f_text(obj)}")
+                    description=f"chained-form stabiliser (6.32)-(6.33), n = {obj.n}{_f_text(obj)}",
+                    init_free=_period_free(obj), unread={"u1": lambdas})  # u1 = k f(t) (6.32)
 
 
 def trailer(obj) -> FmuModel:
@@ -182,13 +219,14 @@ def trailer(obj) -> FmuModel:
     gen = _codegen.chained_gamma_c(obj.n + 3) + f_code + _codegen.trailer_c(obj.n)
     return FmuModel("trailer", True, base, ("trailer.c",), defines=f_defines, generated={"generated.h": gen},
                     description=f"parking a car with {obj.n} trailer(s): Theorem 5.1 + (6.32)-(6.33)"
-                                f"{_f_text(obj.chained)}")
+                                f"{_f_text(obj.chained)}", init_free=_period_free(obj.chained))
 
 
 def teel_murray_walsh(obj) -> FmuModel:
     """(6.86)-(6.87), chained dimension 4."""
     return FmuModel("teel_murray_walsh", True, _law_base(_spec.LAWS["teel_murray_walsh"], obj, []),
-                    ("teel_murray_walsh.c",), description="Teel-Murray-Walsh law (6.86)-(6.87)")
+                    ("teel_murray_walsh.c",), description="Teel-Murray-Walsh law (6.86)-(6.87)",
+                    unread={"u1": ("c1", "c2")})  # (6.86): u1 reads eps only
 
 
 def dynamic_unicycle(obj) -> FmuModel:
