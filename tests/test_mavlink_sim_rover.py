@@ -232,7 +232,7 @@ def test_command_results(make_rig):
     assert rig.command(MAV.MAV_CMD_DO_SET_MODE, 1, 4).result == MAV.MAV_RESULT_ACCEPTED  # HOLD
     assert rig.command(MAV.MAV_CMD_COMPONENT_ARM_DISARM, 2).result == MAV.MAV_RESULT_UNSUPPORTED
     assert rig.command(MAV.MAV_CMD_NAV_TAKEOFF).result == MAV.MAV_RESULT_UNSUPPORTED
-    assert rig.command(MAV.MAV_CMD_SET_MESSAGE_INTERVAL, 24, 1e5).result == MAV.MAV_RESULT_FAILED  # GPS_RAW_INT
+    assert rig.command(MAV.MAV_CMD_SET_MESSAGE_INTERVAL, 27, 1e5).result == MAV.MAV_RESULT_FAILED  # RAW_IMU
     ack = rig.command(MAV.MAV_CMD_SET_MESSAGE_INTERVAL, MAV.MAVLINK_MSG_ID_SYS_STATUS, -1)
     assert ack.result == MAV.MAV_RESULT_ACCEPTED and rig.sim.message_rate(MAV.MAVLINK_MSG_ID_SYS_STATUS) == 0
     rig.step(100)

@@ -21,31 +21,39 @@ from dataclasses import dataclass
 
 from nonholo_ctrl.geometry import wrap_angle
 from nonholo_ctrl.mavlink import frames
+from nonholo_ctrl.mavlink.link import mavutil
 from nonholo_ctrl.mavlink.params import ARDUPILOT_PARAMS, GRAVITY, PX4_PARAMS, ParamStore
 
 logger = logging.getLogger(__name__)
 
-# MAVLink enum values used here (common.xml), named as there.
-MAV_RESULT_ACCEPTED = 0
-MAV_RESULT_TEMPORARILY_REJECTED = 1
-MAV_RESULT_DENIED = 2
-MAV_RESULT_UNSUPPORTED = 3
-MAV_RESULT_FAILED = 4
-MAV_AUTOPILOT_ARDUPILOTMEGA = 3
-MAV_AUTOPILOT_PX4 = 12
-MAV_MODE_FLAG_CUSTOM_MODE_ENABLED = 1
-MAV_MODE_FLAG_GUIDED_ENABLED = 8
-MAV_MODE_FLAG_MANUAL_INPUT_ENABLED = 64
-MAV_MODE_FLAG_SAFETY_ARMED = 128
-MAV_STATE_STANDBY = 3
-MAV_STATE_ACTIVE = 4
-MAV_SEVERITY_CRITICAL = 2
-MAV_SEVERITY_WARNING = 4
-MAV_SEVERITY_INFO = 6
-MAV_FRAME_LOCAL_NED = 1
-MAV_FRAME_LOCAL_OFFSET_NED = 7
-MAV_FRAME_BODY_NED = 8
-MAV_FRAME_BODY_OFFSET_NED = 9
+# MAVLink enum values used here, from pymavlink's dialect (common.xml), named as there.
+_MAV = mavutil().mavlink
+MAV_RESULT_ACCEPTED = _MAV.MAV_RESULT_ACCEPTED
+MAV_RESULT_TEMPORARILY_REJECTED = _MAV.MAV_RESULT_TEMPORARILY_REJECTED
+MAV_RESULT_DENIED = _MAV.MAV_RESULT_DENIED
+MAV_RESULT_UNSUPPORTED = _MAV.MAV_RESULT_UNSUPPORTED
+MAV_RESULT_FAILED = _MAV.MAV_RESULT_FAILED
+MAV_AUTOPILOT_ARDUPILOTMEGA = _MAV.MAV_AUTOPILOT_ARDUPILOTMEGA
+MAV_AUTOPILOT_PX4 = _MAV.MAV_AUTOPILOT_PX4
+MAV_MODE_FLAG_CUSTOM_MODE_ENABLED = _MAV.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED
+MAV_MODE_FLAG_GUIDED_ENABLED = _MAV.MAV_MODE_FLAG_GUIDED_ENABLED
+MAV_MODE_FLAG_MANUAL_INPUT_ENABLED = _MAV.MAV_MODE_FLAG_MANUAL_INPUT_ENABLED
+MAV_MODE_FLAG_SAFETY_ARMED = _MAV.MAV_MODE_FLAG_SAFETY_ARMED
+MAV_STATE_STANDBY = _MAV.MAV_STATE_STANDBY
+MAV_STATE_ACTIVE = _MAV.MAV_STATE_ACTIVE
+MAV_SEVERITY_CRITICAL = _MAV.MAV_SEVERITY_CRITICAL
+MAV_SEVERITY_WARNING = _MAV.MAV_SEVERITY_WARNING
+MAV_SEVERITY_INFO = _MAV.MAV_SEVERITY_INFO
+MAV_FRAME_LOCAL_NED = _MAV.MAV_FRAME_LOCAL_NED
+MAV_FRAME_LOCAL_OFFSET_NED = _MAV.MAV_FRAME_LOCAL_OFFSET_NED
+MAV_FRAME_BODY_NED = _MAV.MAV_FRAME_BODY_NED
+MAV_FRAME_BODY_OFFSET_NED = _MAV.MAV_FRAME_BODY_OFFSET_NED
+#: Frames of SET_POSITION_TARGET_GLOBAL_INT that Rover accepts (``handle_set_position_target_global_int``).
+GLOBAL_FRAMES = (_MAV.MAV_FRAME_GLOBAL, _MAV.MAV_FRAME_GLOBAL_INT, _MAV.MAV_FRAME_GLOBAL_RELATIVE_ALT,
+                 _MAV.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT, _MAV.MAV_FRAME_GLOBAL_TERRAIN_ALT,
+                 _MAV.MAV_FRAME_GLOBAL_TERRAIN_ALT_INT)
+#: Deceleration (m/s^2) of the position controller's approach, v <= sqrt(2 a d) (ours, not an ArduPilot value).
+POSITION_DECEL = 1.0
 
 # SET_POSITION_TARGET_* type_mask groups as Rover/defines.h tests them: a group is ignored if ANY of its bits is
 # set (so VY_IGNORE alone ignores the whole velocity). Bits 2, 5 and 8 (z components) play no part.
@@ -77,7 +85,7 @@ class Target:
     """A guided target in our frame: kind "rate" (speed + turn rate), "heading" (speed + heading) or "position"."""
 
     kind: str
-    speed: float = 0.0
+    speed: float = 0.0  # position targets: the speed limit (0: the autopilot's default)
     omega: float = 0.0
     theta: float = 0.0
     point: tuple[float, float] = (0.0, 0.0)
@@ -94,6 +102,8 @@ class RoverAutopilot:
     """Shared state and limits; subclasses decide which messages are accepted and what they mean."""
 
     autopilot_type = 0
+    #: AUTOPILOT_VERSION capabilities: only what this personality implements.
+    capabilities = 0
     speed_param = ""
     rate_param = ""
     heading_gain_param = ""
@@ -104,6 +114,8 @@ class RoverAutopilot:
         self.mode = 0
         self.armed = False
         self.target: Target | None = None
+        #: Our (x, y) of the last position target, kept after arrival (what POSITION_TARGET_GLOBAL_INT reports).
+        self.destination: tuple[float, float] | None = None
         self.texts: list[tuple[int, str]] = []
 
     # -- state reported in HEARTBEAT -------------------------------------------------------------------------
@@ -141,9 +153,31 @@ class RoverAutopilot:
         """MAV_CMD_DO_SET_MODE; returns the MAV_RESULT."""
         raise NotImplementedError
 
+    @property
+    def moving(self) -> bool:
+        """True when the autopilot obeys its target now: armed, in GUIDED / OFFBOARD."""
+        return self.armed and self.guided
+
     def position_target(self, msg, q, now: float) -> bool:
         """SET_POSITION_TARGET_LOCAL_NED; True when it set a target."""
         raise NotImplementedError
+
+    def global_target(self, msg, point: tuple[float, float], q, now: float) -> bool:
+        """SET_POSITION_TARGET_GLOBAL_INT whose lat/lon is our ``point``; True when it set a target."""
+        return False
+
+    def reposition(self, point: tuple[float, float], speed: float, change_mode: bool, now: float) -> int:
+        """MAV_CMD_DO_REPOSITION to our ``point`` (``speed`` > 0 sets the speed limit); returns the MAV_RESULT."""
+        return MAV_RESULT_UNSUPPORTED
+
+    def guided_goto(self, point: tuple[float, float], now: float) -> bool:
+        """MISSION_ITEM(_INT) with current = 2 (a guided waypoint); True when accepted."""
+        return False
+
+    def _go_to(self, point: tuple[float, float], now: float, speed: float = 0.0) -> None:
+        self.target = Target("position", speed=max(float(speed), 0.0), point=(float(point[0]), float(point[1])),
+                             time=now)
+        self.destination = self.target.point
 
     def attitude_target(self, msg, q, now: float) -> bool:
         """SET_ATTITUDE_TARGET; True when it set a target."""
@@ -154,7 +188,7 @@ class RoverAutopilot:
         t = self.target
         if t is not None and t.kind == "position":
             if math.hypot(t.point[0] - q[0], t.point[1] - q[1]) <= self.arrival_radius():
-                self.target = None
+                self.target = None  # arrived: stop, keep reporting the destination
 
     def arrival_radius(self) -> float:
         """Distance (m) within which a position target counts as reached."""
@@ -176,20 +210,29 @@ class RoverAutopilot:
     def command(self, q) -> tuple[float, float]:
         """The (v, omega) the autopilot applies now: zero unless armed, guided and holding a target."""
         t = self.target
-        if not (self.armed and self.guided) or t is None:
+        if not self.moving or t is None:
             return 0.0, 0.0
         gain = self.params[self.heading_gain_param]
         if t.kind == "rate":
             return self.limit(t.speed, t.omega)
         if t.kind == "heading":
             return self.limit(t.speed, gain * float(wrap_angle(t.theta - q[2])))
-        bearing = math.atan2(t.point[1] - q[1], t.point[0] - q[0])
-        return self.limit(self.params[self.speed_param], gain * float(wrap_angle(bearing - q[2])))
+        return self.position_command(t, q)
 
-    def _heading_target(self, vx: float, vy: float, frame: int, q) -> float:
-        """Our theta of a velocity vector's direction (NED components; body frames rotate by the yaw)."""
+    def position_command(self, t: Target, q) -> tuple[float, float]:
+        """The position controller: turn rate P x heading error e to the bearing of the point; speed the limit
+        (the target's, else the speed parameter) times max(cos e, 0) (a turn on the spot when the point is
+        abeam or behind), at most sqrt(2 a d) with a = POSITION_DECEL so it slows down over the last metres."""
+        dx, dy = t.point[0] - q[0], t.point[1] - q[1]
+        error = float(wrap_angle(math.atan2(dy, dx) - q[2]))
+        vmax = t.speed if t.speed > 0.0 else self.params[self.speed_param]
+        v = min(vmax, math.sqrt(2.0 * POSITION_DECEL * math.hypot(dx, dy))) * max(math.cos(error), 0.0)
+        return self.limit(v, self.params[self.heading_gain_param] * error)
+
+    def _heading_target(self, vx: float, vy: float, body: bool, q) -> float:
+        """Our theta of a velocity vector's direction (NED components; ``body``: rotated by the yaw)."""
         yaw = math.atan2(vy, vx)
-        if frame in (MAV_FRAME_BODY_NED, MAV_FRAME_BODY_OFFSET_NED):
+        if body:
             yaw += float(frames.yaw_from_theta(q[2]))
         return float(frames.theta_from_yaw(yaw))
 
@@ -209,6 +252,12 @@ class ArduPilotRover(RoverAutopilot):
     """ArduPilot Rover: MANUAL / HOLD / GUIDED, velocity, yaw-rate, heading and position targets in GUIDED."""
 
     autopilot_type = MAV_AUTOPILOT_ARDUPILOTMEGA
+    capabilities = (_MAV.MAV_PROTOCOL_CAPABILITY_MISSION_FLOAT | _MAV.MAV_PROTOCOL_CAPABILITY_MISSION_INT
+                    | _MAV.MAV_PROTOCOL_CAPABILITY_COMMAND_INT | _MAV.MAV_PROTOCOL_CAPABILITY_PARAM_FLOAT
+                    | _MAV.MAV_PROTOCOL_CAPABILITY_SET_ATTITUDE_TARGET
+                    | _MAV.MAV_PROTOCOL_CAPABILITY_SET_POSITION_TARGET_LOCAL_NED
+                    | _MAV.MAV_PROTOCOL_CAPABILITY_SET_POSITION_TARGET_GLOBAL_INT
+                    | _MAV.MAV_PROTOCOL_CAPABILITY_MAVLINK2)
     speed_param = "WP_SPEED"
     rate_param = "ATC_STR_RAT_MAX"
     heading_gain_param = "ATC_STR_ANG_P"
@@ -237,7 +286,7 @@ class ArduPilotRover(RoverAutopilot):
         if mode != self.mode:
             # ModeGuided::_enter starts in the Stop sub-mode: no target until a setpoint arrives.
             self.mode = mode
-            self.target = None
+            self.target = self.destination = None
         return MAV_RESULT_ACCEPTED
 
     def position_target(self, msg, q, now: float) -> bool:
@@ -248,21 +297,49 @@ class ArduPilotRover(RoverAutopilot):
         if frame not in (MAV_FRAME_LOCAL_NED, MAV_FRAME_LOCAL_OFFSET_NED, MAV_FRAME_BODY_NED,
                          MAV_FRAME_BODY_OFFSET_NED):
             return False
+        point = None if msg.type_mask & POS_IGNORE else self._point_target(msg, q)
+        return self._setpoint(msg, point, frame in (MAV_FRAME_BODY_NED, MAV_FRAME_BODY_OFFSET_NED), q, now,
+                              "SET_POSITION_TARGET_LOCAL_NED")
+
+    def global_target(self, msg, point: tuple[float, float], q, now: float) -> bool:
+        """GCS_MAVLINK_Rover::handle_set_position_target_global_int: the same mask rules, NED velocities."""
+        if not self.guided or msg.coordinate_frame not in GLOBAL_FRAMES:
+            return False
+        return self._setpoint(msg, point, False, q, now, "SET_POSITION_TARGET_GLOBAL_INT")
+
+    def reposition(self, point: tuple[float, float], speed: float, change_mode: bool, now: float) -> int:
+        """GCS_MAVLINK_Rover::handle_command_int_do_reposition: DENIED outside GUIDED unless the change-mode
+        flag is set (then GUIDED is entered), speed > 0 sets the speed, then the destination."""
+        if not self.guided and not change_mode:
+            return MAV_RESULT_DENIED
+        if not self.guided:
+            self.set_mode(MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, ARDUPILOT_MODES["GUIDED"], 0, now)
+        self._go_to(point, now, speed)
+        return MAV_RESULT_ACCEPTED
+
+    def guided_goto(self, point: tuple[float, float], now: float) -> bool:
+        """GCS_MAVLINK_Rover::handle_guided_request: only in GUIDED."""
+        if not self.guided:
+            return False
+        self._go_to(point, now)
+        return True
+
+    def _setpoint(self, msg, point, body: bool, q, now: float, name: str) -> bool:
+        """The mask rules of Rover's SET_POSITION_TARGET_* handlers; ``point`` None when position is ignored."""
         mask = msg.type_mask
-        pos_ignore, vel_ignore, acc_ignore = bool(mask & POS_IGNORE), bool(mask & VEL_IGNORE), bool(mask & ACC_IGNORE)
+        vel_ignore, acc_ignore = bool(mask & VEL_IGNORE), bool(mask & ACC_IGNORE)
         yaw_ignore, rate_ignore = bool(mask & YAW_IGNORE), bool(mask & YAW_RATE_IGNORE)
         if not acc_ignore:
-            self.texts.append((MAV_SEVERITY_INFO, "Ignoring SET_POSITION_TARGET_LOCAL_NED; set ACC_IGNORE in mask"))
+            self.texts.append((MAV_SEVERITY_INFO, f"Ignoring {name}; set ACC_IGNORE in mask"))
             return False
-        if not pos_ignore:
-            self.target = Target("position", point=self._point_target(msg, q), time=now)
+        if point is not None:
+            self._go_to(point, now)
             return True
         speed, theta = 0.0, float(q[2])
         if not vel_ignore:
             speed = min(math.hypot(msg.vx, msg.vy), self.params["WP_SPEED"])
-            theta = self._heading_target(msg.vx, msg.vy, frame, q)
+            theta = self._heading_target(msg.vx, msg.vy, body, q)
         if not yaw_ignore:
-            body = frame in (MAV_FRAME_BODY_NED, MAV_FRAME_BODY_OFFSET_NED)
             yaw = msg.yaw + (float(frames.yaw_from_theta(q[2])) if body else 0.0)
             theta = float(frames.theta_from_yaw(yaw))
         # With a yaw or yaw rate beside the velocity, the sign of vx says forward or reverse.
@@ -310,6 +387,11 @@ class PX4Rover(RoverAutopilot):
     """PX4 rover: MANUAL / POSCTL / HOLD / OFFBOARD; offboard velocity setpoints steer to their direction."""
 
     autopilot_type = MAV_AUTOPILOT_PX4
+    capabilities = (_MAV.MAV_PROTOCOL_CAPABILITY_MISSION_FLOAT | _MAV.MAV_PROTOCOL_CAPABILITY_MISSION_INT
+                    | _MAV.MAV_PROTOCOL_CAPABILITY_COMMAND_INT | _MAV.MAV_PROTOCOL_CAPABILITY_PARAM_FLOAT
+                    | _MAV.MAV_PROTOCOL_CAPABILITY_SET_POSITION_TARGET_LOCAL_NED
+                    | _MAV.MAV_PROTOCOL_CAPABILITY_SET_POSITION_TARGET_GLOBAL_INT
+                    | _MAV.MAV_PROTOCOL_CAPABILITY_MAVLINK2)
     speed_param = "RO_SPEED_LIM"
     rate_param = "RO_YAW_RATE_LIM"
     heading_gain_param = "RO_YAW_P"
@@ -325,6 +407,12 @@ class PX4Rover(RoverAutopilot):
     def guided(self) -> bool:
         """True in OFFBOARD (main mode 6)."""
         return self.mode == PX4_MODES["OFFBOARD"]
+
+    @property
+    def moving(self) -> bool:
+        """Armed, and in OFFBOARD, or in Hold with a DO_REPOSITION destination (PX4's navigator repositions)."""
+        repositioning = self.mode == PX4_MODES["HOLD"] and self.target is not None and self.target.kind == "position"
+        return self.armed and (self.guided or repositioning)
 
     def streaming(self, now: float) -> bool:
         """True when setpoints are arriving at more than 2 Hz (offboard 'proof of life')."""
@@ -344,7 +432,7 @@ class PX4Rover(RoverAutopilot):
         if mode != self.mode:
             self.mode = mode
             if not self.guided:
-                self.target = None
+                self.target = self.destination = None
         return MAV_RESULT_ACCEPTED
 
     def position_target(self, msg, q, now: float) -> bool:
@@ -352,17 +440,37 @@ class PX4Rover(RoverAutopilot):
         frame = msg.coordinate_frame
         if frame not in (MAV_FRAME_LOCAL_NED, MAV_FRAME_BODY_NED):
             return False
+        point = None if msg.type_mask & POS_IGNORE else self._point_target(msg, q)
+        return self._offboard(msg, point, frame == MAV_FRAME_BODY_NED, q, now)
+
+    def global_target(self, msg, point: tuple[float, float], q, now: float) -> bool:
+        """Offboard SET_POSITION_TARGET_GLOBAL_INT (GLOBAL_INT or GLOBAL_RELATIVE_ALT_INT): as the local one."""
+        if msg.coordinate_frame not in (_MAV.MAV_FRAME_GLOBAL_INT, _MAV.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT):
+            return False
+        return self._offboard(msg, None if msg.type_mask & POS_IGNORE else point, False, q, now)
+
+    def reposition(self, point: tuple[float, float], speed: float, change_mode: bool, now: float) -> int:
+        """DO_REPOSITION: with the change-mode flag (or already in Hold) Hold is entered and the navigator drives
+        to the point; otherwise DENIED."""
+        if not change_mode and self.mode != PX4_MODES["HOLD"]:
+            return MAV_RESULT_DENIED
+        self.mode = PX4_MODES["HOLD"]
+        self._go_to(point, now, speed)
+        return MAV_RESULT_ACCEPTED
+
+    def _offboard(self, msg, point, body: bool, q, now: float) -> bool:
+        """Every offboard setpoint is proof of life; position or velocity applied in OFFBOARD only."""
         self._setpoint_times.append(now)
-        mask = msg.type_mask
-        if not mask & POS_IGNORE:
-            target = Target("position", point=self._point_target(msg, q), time=now)
-        elif not mask & VEL_IGNORE:
+        if point is not None:
+            target = Target("position", point=point, time=now)
+        elif not msg.type_mask & VEL_IGNORE:
             speed = min(math.hypot(msg.vx, msg.vy), self.params["RO_SPEED_LIM"])
-            target = Target("heading", speed=speed, theta=self._heading_target(msg.vx, msg.vy, frame, q), time=now)
+            target = Target("heading", speed=speed, theta=self._heading_target(msg.vx, msg.vy, body, q), time=now)
         else:
             return False
         if self.guided:
             self.target = target
+            self.destination = point if point is not None else self.destination
         return self.guided
 
     def update(self, q, now: float) -> None:

@@ -47,6 +47,21 @@ def _params(items: list[str]) -> dict[str, float]:
     return out
 
 
+#: Where sim-rover listens unless told otherwise: loopback only.
+DEFAULT_LISTEN = "udpin:127.0.0.1:14550"
+_NETWORK_KINDS = ("udpin", "udpout", "udp", "udpbcast", "tcpin", "tcp")
+
+
+def _check_listen(url: str) -> None:
+    """A network URL's port must be an integer in [0, 65535] (a serial device or file passes through)."""
+    kind, sep, rest = url.partition(":")
+    if not sep or kind not in _NETWORK_KINDS:
+        return
+    host, sep, port = rest.rpartition(":")
+    if not sep or not host or not port.isdigit() or int(port) > 65535:
+        raise ValueError(f"--listen must be {kind}:HOST:PORT with PORT in 0..65535, got {url!r}")
+
+
 def build_rover(args: argparse.Namespace):
     """The :class:`SimRover` the parsed ``sim-rover`` options describe (ValueError on a bad value)."""
     from nonholo_ctrl.mavlink.fmu_plant import FmuPlant
@@ -54,6 +69,7 @@ def build_rover(args: argparse.Namespace):
     from nonholo_ctrl.mavlink.params import read_param_file, table_names
     from nonholo_ctrl.mavlink.sim_rover import SimRover
 
+    _check_listen(args.listen)
     start = _floats(args.start, 3, "--start")
     home = _floats(args.home, 3, "--home")
     noise = _number(args.noise, "--noise")
@@ -78,8 +94,9 @@ def build_rover(args: argparse.Namespace):
     try:
         return SimRover(args.listen, plant=plant, start=start, autopilot=args.autopilot, noise=noise,
                         latency=latency, rate=rate, signing_key=key, home=home, params=params, seed=args.seed)
-    except OSError as exc:
-        raise ValueError(f"--listen {args.listen!r} cannot be opened: {exc}") from exc
+    except (OSError, OverflowError) as exc:
+        reason = exc.strerror if isinstance(exc, OSError) and exc.strerror else exc
+        raise ValueError(f"--listen {args.listen!r} cannot be opened: {reason}") from exc
 
 
 def _sim_rover(args: argparse.Namespace) -> int:
@@ -92,7 +109,8 @@ def _sim_rover(args: argparse.Namespace) -> int:
     where = rover.address
     url = args.listen if where is None else f"{args.listen.split(':')[0]}:{where[0]}:{where[1]}"
     physics = f"plant FMU {args.plant_fmu}" if args.plant_fmu else args.plant
-    print(f"sim-rover listening on {url} ({args.autopilot}, {physics}, {rover.rate:g} Hz)", flush=True)
+    verb = "listening on" if where is not None else "on"
+    print(f"sim-rover {verb} {url} ({args.autopilot}, {physics}, {rover.rate:g} Hz)", flush=True)
     try:
         rover.run(until=duration)
     except KeyboardInterrupt:
@@ -106,8 +124,10 @@ def add_subcommands(subparsers) -> None:
     """Register ``sim-rover`` on the ``nonholo-ctrl`` sub-command parsers."""
     p = subparsers.add_parser("sim-rover", help="simulated MAVLink 2 ground rover (ArduPilot GUIDED / PX4 OFFBOARD)",
                               description=__doc__)
-    p.add_argument("--listen", required=True, metavar="URL",
-                   help="pymavlink connection string: udpin:127.0.0.1:14550, tcpin:0.0.0.0:5760, /dev/ttyUSB0,57600")
+    p.add_argument("--listen", default=DEFAULT_LISTEN, metavar="URL",
+                   help=f"pymavlink connection string (default {DEFAULT_LISTEN}, loopback only): "
+                   "udpin:127.0.0.1:0 (an OS-assigned port), tcpin:127.0.0.1:5760, udpout:127.0.0.1:14550, "
+                   "/dev/ttyUSB0,57600; give another host's or 0.0.0.0 to listen beyond this machine")
     p.add_argument("--plant", choices=["unicycle", "dynamic_unicycle"], default="unicycle",
                    help="physics: a registered cart plant with its registry defaults")
     p.add_argument("--plant-fmu", metavar="FILE", help="physics: a cart plant FMU (inputs v, omega; outputs x, y, "
@@ -120,7 +140,8 @@ def add_subcommands(subparsers) -> None:
     p.add_argument("--rate", default="50", metavar="HZ", help="loop rate (default 50)")
     p.add_argument("--signing-key", metavar="FILE", help="MAVLink 2 signing key (32 bytes or 64 hex characters); "
                    "unsigned packets are then rejected")
-    p.add_argument("--home", default="59.9139,10.7522,0", metavar="LAT,LON,ALT", help="local origin (deg, deg, m)")
+    p.add_argument("--home", default="59.9139,10.7522,20", metavar="LAT,LON,ALT",
+                   help="local origin and home (deg, deg, m above mean sea level)")
     p.add_argument("--param", action="append", default=[], metavar="NAME=VALUE",
                    help="parameter override, e.g. WP_SPEED=1.5 (repeatable)")
     p.add_argument("--param-file", metavar="FILE", help="parameter file (hil/*.param): the names modelled here are "

@@ -12,8 +12,10 @@ for tests); :meth:`SimRover.run` paces ticks on a clock (injectable ``clock`` an
 
 from __future__ import annotations
 
+import errno
 import logging
 import math
+import socket
 import threading
 import time
 from collections import deque
@@ -26,30 +28,39 @@ from nonholo_ctrl.mavlink import autopilot as ap
 from nonholo_ctrl.mavlink import frames
 from nonholo_ctrl.mavlink.fmu_plant import FmuPlant
 from nonholo_ctrl.mavlink.link import link_address, mavutil
+from nonholo_ctrl.mavlink.mission import GLOBAL_FRAMES as MISSION_GLOBAL_FRAMES
+from nonholo_ctrl.mavlink.mission import MissionStore
+from nonholo_ctrl.mavlink.streams import StreamSchedule
 from nonholo_ctrl.registry import PLANTS as REGISTERED_PLANTS
 
 logger = logging.getLogger(__name__)
 
-MAV_TYPE_GROUND_ROVER = 10
-MAV_PARAM_TYPE_REAL32 = 9
-MSG_SYS_STATUS = 1
-MSG_ATTITUDE = 30
-MSG_LOCAL_POSITION_NED = 32
-MSG_GLOBAL_POSITION_INT = 33
-MSG_AUTOPILOT_VERSION = 148
-CMD_DO_SET_MODE = 176
-CMD_COMPONENT_ARM_DISARM = 400
-CMD_SET_MESSAGE_INTERVAL = 511
-CMD_REQUEST_MESSAGE = 512
-CMD_REQUEST_AUTOPILOT_CAPABILITIES = 520
-#: Telemetry streams and their default interval (s): 1 Hz, as the issue asks.
-STREAMS = (MSG_LOCAL_POSITION_NED, MSG_ATTITUDE, MSG_GLOBAL_POSITION_INT, MSG_SYS_STATUS)
-DEFAULT_INTERVAL = 1.0
+_MAV = mavutil().mavlink
 #: Messages read per tick at most (a burst beyond that waits for the next tick).
 MAX_MESSAGES_PER_TICK = 5000
-#: MAV_PROTOCOL_CAPABILITY bits announced in AUTOPILOT_VERSION, only what is implemented:
-#: PARAM_FLOAT 2, SET_ATTITUDE_TARGET 128, SET_POSITION_TARGET_LOCAL_NED 256, MAVLINK2 8192.
-CAPABILITIES = 2 | 128 | 256 | 8192
+#: A UDP client silent for this long (s, simulated time) is sent nothing more, as a GCS link would drop it;
+#: the most recently heard client is always kept.
+CLIENT_TIMEOUT = 5.0
+UDP_MAX_PACKET_LEN = 65535
+#: SYS_STATUS sensors reported present, enabled and healthy (those a GCS checks before arming a rover).
+SENSORS = (_MAV.MAV_SYS_STATUS_SENSOR_3D_GYRO | _MAV.MAV_SYS_STATUS_SENSOR_3D_ACCEL
+           | _MAV.MAV_SYS_STATUS_SENSOR_3D_MAG | _MAV.MAV_SYS_STATUS_SENSOR_ABSOLUTE_PRESSURE
+           | _MAV.MAV_SYS_STATUS_SENSOR_GPS | _MAV.MAV_SYS_STATUS_SENSOR_ANGULAR_RATE_CONTROL
+           | _MAV.MAV_SYS_STATUS_SENSOR_ATTITUDE_STABILIZATION | _MAV.MAV_SYS_STATUS_SENSOR_YAW_POSITION
+           | _MAV.MAV_SYS_STATUS_SENSOR_XY_POSITION_CONTROL | _MAV.MAV_SYS_STATUS_SENSOR_MOTOR_OUTPUTS
+           | _MAV.MAV_SYS_STATUS_AHRS)
+#: EKF_STATUS_REPORT flags of a healthy, GPS-aided estimate.
+EKF_FLAGS = (_MAV.EKF_ATTITUDE | _MAV.EKF_VELOCITY_HORIZ | _MAV.EKF_VELOCITY_VERT | _MAV.EKF_POS_HORIZ_REL
+             | _MAV.EKF_POS_HORIZ_ABS | _MAV.EKF_POS_VERT_ABS | _MAV.EKF_PRED_POS_HORIZ_REL
+             | _MAV.EKF_PRED_POS_HORIZ_ABS)
+#: Default home (lat, lon, alt): Oslo, 20 m above mean sea level (a zero altitude reads as "no fix" to DroneKit).
+DEFAULT_HOME = (59.9139, 10.7522, 20.0)
+#: POSITION_TARGET_* type_mask bits (common.xml POSITION_TARGET_TYPEMASK).
+_IGNORE_POS = 0b111
+_IGNORE_VEL = 0b111 << 3
+_IGNORE_ACC = 0b111 << 6
+_IGNORE_YAW = 1 << 10
+_IGNORE_RATE = 1 << 11
 
 #: Registered plants (``nonholo_ctrl.registry.PLANTS``) the rover can drive: cart plants, input (v, omega).
 PLANTS = ("unicycle", "dynamic_unicycle")
@@ -82,7 +93,7 @@ class SimRover:
 
     def __init__(self, url: str, plant="unicycle", start=(0.0, 0.0, 0.0), autopilot: str = "ardupilot",
                  noise: float = 0.0, latency: float = 0.0, rate: float = 50.0, signing_key: bytes | None = None,
-                 home=(59.9139, 10.7522, 0.0), params: dict[str, float] | None = None, seed: int | None = 0,
+                 home=DEFAULT_HOME, params: dict[str, float] | None = None, seed: int | None = 0,
                  sysid: int = 1, compid: int = 1, clock: Callable[[], float] = time.monotonic,
                  sleep: Callable[[float], None] = time.sleep):
         self.plant = make_plant(plant)
@@ -115,17 +126,16 @@ class SimRover:
         self._text_id = 0
         self._inbox: deque[tuple[float, object]] = deque()
         self._outbox: deque[tuple[float, object]] = deque()
-        # msg id -> [interval (s), start time, messages sent since start] or None when disabled; the n-th message
-        # is due at start + n * interval and goes out on the first tick at or after that (so 20 Hz on a 50 Hz
-        # loop alternates 3- and 2-tick gaps and averages 20 Hz exactly).
-        self._streams: dict[int, list[float] | None] = {}
-        for msg_id in STREAMS:
-            self._set_interval(msg_id, DEFAULT_INTERVAL)
+        self.streams = StreamSchedule(self.dt)
+        self.mission = MissionStore(home_first=self.autopilot.autopilot_type == ap.MAV_AUTOPILOT_ARDUPILOTMEGA)
+        self._clients: dict[tuple, float] = {}  # UDP client address -> simulated time last heard
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
         mu = mavutil()
         self._mavlink = mu.mavlink
+        _refuse_busy_udp_port(url)
         self.link = mu.mavlink_connection(url, source_system=self.sysid, source_component=self.compid, input=True)
+        self._udp_server = bool(getattr(self.link, "udp_server", False))
         if signing_key is not None:
             key = bytes(signing_key)
             if len(key) != 32:
@@ -141,8 +151,16 @@ class SimRover:
 
     @property
     def address(self) -> tuple[str, int] | None:
-        """(host, port) the link listens on, for udpin/tcpin URLs (the OS-assigned port with port 0)."""
+        """(host, port) the link listens on, for udpin/tcpin URLs (the OS-assigned port with port 0); None for
+        links that do not listen (udpout, tcp, serial)."""
+        if hasattr(self.link, "udp_server") and not self._udp_server:
+            return None
         return link_address(self.link)
+
+    @property
+    def clients(self) -> list[tuple]:
+        """UDP client addresses the rover sends to now (heard within CLIENT_TIMEOUT, or the latest one)."""
+        return sorted(self.link.clients) if self._udp_server else []
 
     @property
     def pose(self) -> np.ndarray:
@@ -234,12 +252,37 @@ class SimRover:
         mav.expected_length = self._mavlink.HEADER_LEN_V1 + 2
 
     def _receive(self, now: float) -> None:
-        udp = hasattr(self.link, "udp_server")
+        try:
+            self._read(now, hasattr(self.link, "udp_server"))
+        finally:
+            if self._udp_server:
+                self._expire_clients(now)
+
+    def _recv_datagram(self, now: float) -> bytes:
+        """One datagram (b"" when none), noting its sender as an active client on a UDP server."""
+        if not self._udp_server:
+            return self.link.recv()
+        try:
+            data, addr = self.link.port.recvfrom(UDP_MAX_PACKET_LEN)
+        except (BlockingIOError, InterruptedError, ConnectionRefusedError):
+            return b""
+        self._clients.pop(addr, None)
+        self._clients[addr] = now  # insertion order: the most recently heard is last
+        return data
+
+    def _expire_clients(self, now: float) -> None:
+        """Send only to clients heard within CLIENT_TIMEOUT, and always to the most recently heard one."""
+        clients = self._clients
+        for addr in [a for a, t in clients.items() if now - t > CLIENT_TIMEOUT][:max(len(clients) - 1, 0)]:
+            del clients[addr]
+        self.link.clients = set(clients)
+
+    def _read(self, now: float, udp: bool) -> None:
         count = 0
         while count < MAX_MESSAGES_PER_TICK:
             try:
                 if udp:  # one datagram at a time, parsed on its own
-                    data = self.link.recv()
+                    data = self._recv_datagram(now)
                     if not data:
                         return
                     self._reset_parser()
@@ -291,6 +334,12 @@ class SimRover:
                 self._ack(msg, 11, result)
             elif kind == "SET_POSITION_TARGET_LOCAL_NED":
                 self.autopilot.position_target(msg, q, now)
+            elif kind == "SET_POSITION_TARGET_GLOBAL_INT":
+                self.autopilot.global_target(msg, self._local(msg.lat_int * 1e-7, msg.lon_int * 1e-7), q, now)
+            elif kind == "REQUEST_DATA_STREAM":
+                self.streams.request_data_stream(msg.req_stream_id, msg.req_message_rate, msg.start_stop, now)
+            elif kind.startswith("MISSION_"):
+                self._mission(msg, now)
             elif kind == "SET_ATTITUDE_TARGET":
                 self.autopilot.attitude_target(msg, q, now)
             elif kind == "PARAM_REQUEST_LIST":
@@ -312,16 +361,21 @@ class SimRover:
     def _command(self, msg, now: float) -> None:
         cmd = msg.command
         p1, p2, p3 = msg.param1, msg.param2, msg.param3
-        if cmd == CMD_DO_SET_MODE:
+        if cmd == _MAV.MAV_CMD_DO_SET_MODE:
             result = self.autopilot.set_mode(p1, p2, p3, now)
-        elif cmd == CMD_COMPONENT_ARM_DISARM:
+        elif cmd == _MAV.MAV_CMD_COMPONENT_ARM_DISARM:
             result = self.autopilot.arm_disarm(p1, now)
-        elif cmd == CMD_SET_MESSAGE_INTERVAL:
-            result = self._message_interval(int(p1), p2)
-        elif cmd == CMD_REQUEST_MESSAGE:
+        elif cmd == _MAV.MAV_CMD_SET_MESSAGE_INTERVAL:
+            ok = self.streams.message_interval(int(p1), p2, now)
+            result = ap.MAV_RESULT_ACCEPTED if ok else ap.MAV_RESULT_FAILED
+        elif cmd == _MAV.MAV_CMD_REQUEST_MESSAGE:
             result = self._request_message(int(p1), now)
-        elif cmd == CMD_REQUEST_AUTOPILOT_CAPABILITIES:
-            result = self._request_message(MSG_AUTOPILOT_VERSION, now)
+        elif cmd == _MAV.MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES:
+            result = self._request_message(_MAV.MAVLINK_MSG_ID_AUTOPILOT_VERSION, now)
+        elif cmd == _MAV.MAV_CMD_GET_HOME_POSITION:
+            result = self._request_message(_MAV.MAVLINK_MSG_ID_HOME_POSITION, now)
+        elif cmd == _MAV.MAV_CMD_DO_REPOSITION:
+            result = self._reposition(msg, now)
         else:
             result = ap.MAV_RESULT_UNSUPPORTED
         self._ack(msg, cmd, result)
@@ -331,37 +385,57 @@ class SimRover:
                                                         msg.get_srcComponent())
         self._queue(self.time, ack)
 
-    # -- message intervals (GCS_Common.cpp's set_message_interval rules) -------------------------------------
-    def _set_interval(self, msg_id: int, seconds: float | None) -> None:
-        if seconds is None:
-            self._streams[msg_id] = None
+    def _reposition(self, msg, now: float) -> int:
+        """MAV_CMD_DO_REPOSITION: lat/lon in x, y (1e7 integers in COMMAND_INT, degrees in COMMAND_LONG's
+        param5/6); 0, 0 is DENIED as in Rover's handle_command_int_do_reposition."""
+        if msg.get_type() == "COMMAND_INT":
+            lat, lon = msg.x * 1e-7, msg.y * 1e-7
         else:
-            self._streams[msg_id] = [max(float(seconds), self.dt), self.time, 0]
+            lat, lon = msg.param5, msg.param6
+        if (lat == 0 and lon == 0) or not (math.isfinite(lat) and math.isfinite(lon)) or abs(lat) > 90 \
+                or abs(lon) > 180:
+            return ap.MAV_RESULT_DENIED
+        change_mode = bool(int(msg.param2) & _MAV.MAV_DO_REPOSITION_FLAGS_CHANGE_MODE) \
+            if math.isfinite(msg.param2) else False
+        speed = msg.param1 if math.isfinite(msg.param1) else 0.0
+        return self.autopilot.reposition(self._local(lat, lon), speed, change_mode, now)
 
-    def _message_interval(self, msg_id: int, interval_us: float) -> int:
-        if msg_id not in STREAMS:
-            return ap.MAV_RESULT_FAILED
-        us = int(interval_us)
-        if us == 0:
-            self._set_interval(msg_id, DEFAULT_INTERVAL)
-        elif us == -1:
-            self._set_interval(msg_id, None)
-        else:
-            self._set_interval(msg_id, min(max(us, 1000), 60_000_000) * 1e-6)
-        return ap.MAV_RESULT_ACCEPTED
+    def _local(self, lat: float, lon: float) -> tuple[float, float]:
+        """Our (x, y) of a latitude, longitude (the flat-Earth offset from home)."""
+        north, east = frames.local_from_global(lat, lon, self.home)
+        return float(east), float(north)
+
+    def _mission(self, msg, now: float) -> None:
+        """The mission protocol (:mod:`~nonholo_ctrl.mavlink.mission`); an item with current = 2 is a guided goto
+        (GCS_MAVLINK::handle_mission_item: MISSION_ACK ACCEPTED, or ERROR when not in GUIDED)."""
+        target = (msg.get_srcSystem(), msg.get_srcComponent())
+        if msg.get_type() in ("MISSION_ITEM", "MISSION_ITEM_INT") and msg.current == 2:
+            mission_type = int(getattr(msg, "mission_type", 0) or 0)
+            if msg.frame not in MISSION_GLOBAL_FRAMES:
+                result = _MAV.MAV_MISSION_UNSUPPORTED_FRAME
+            else:
+                scale = 1e-7 if msg.get_type() == "MISSION_ITEM_INT" else 1.0
+                point = self._local(msg.x * scale, msg.y * scale)
+                ok = self.autopilot.guided_goto(point, now)
+                result = _MAV.MAV_MISSION_ACCEPTED if ok else _MAV.MAV_MISSION_ERROR
+            self._queue(now, self._mavlink.MAVLink_mission_ack_message(*target, result, mission_type))
+            return
+        for reply in self.mission.handle(msg, target, self.home):
+            self._queue(now, reply)
 
     def message_rate(self, msg_id: int) -> float:
         """Rate (Hz) at which message ``msg_id`` is streamed now (0 when disabled)."""
-        stream = self._streams.get(msg_id)
-        return 0.0 if stream is None else 1.0 / stream[0]
+        return self.streams.rate(msg_id)
 
     def _request_message(self, msg_id: int, now: float) -> int:
-        if msg_id == MSG_AUTOPILOT_VERSION:
+        if msg_id == _MAV.MAVLINK_MSG_ID_AUTOPILOT_VERSION:
             self._queue(now, self._mavlink.MAVLink_autopilot_version_message(
-                CAPABILITIES, 0, 0, 0, 0, b"\0" * 8, b"\0" * 8, b"\0" * 8, 0, 0, 0))
+                self.autopilot.capabilities, 0, 0, 0, 0, b"\0" * 8, b"\0" * 8, b"\0" * 8, 0, 0, 0))
             return ap.MAV_RESULT_ACCEPTED
-        if msg_id in STREAMS:
-            self._queue(now, self._build(msg_id, now, self._measured()))
+        if msg_id in self.streams:
+            msg = self._build(msg_id, now, self._measured())
+            if msg is not None:
+                self._queue(now, msg)
             return ap.MAV_RESULT_ACCEPTED
         return ap.MAV_RESULT_FAILED
 
@@ -369,7 +443,7 @@ class SimRover:
     def _param_value(self, name: str) -> None:
         params = self.autopilot.params
         self._queue(self.time, self._mavlink.MAVLink_param_value_message(
-            name.encode(), params[name], MAV_PARAM_TYPE_REAL32, len(params), params.index(name)))
+            name.encode(), params[name], _MAV.MAV_PARAM_TYPE_REAL32, len(params), params.index(name)))
 
     def _param_set(self, msg) -> None:
         name = msg.param_id
@@ -407,18 +481,16 @@ class SimRover:
         return float(self.command[0]), float(self.command[1])
 
     def _telemetry(self, k: int, now: float) -> None:
-        due = []
-        for msg_id, stream in self._streams.items():
-            if stream is not None and now >= stream[1] + stream[2] * stream[0] - 1e-9:
-                due.append(msg_id)
-                stream[2] = math.floor((now - stream[1]) / stream[0] + 1e-9) + 1
+        due = self.streams.due(now)
         period = max(1, round(self.rate))
         if k % period == 0:
             self._queue(now, self._heartbeat())
         if due:
             q = self._measured()
             for msg_id in due:
-                self._queue(now, self._build(msg_id, now, q))
+                msg = self._build(msg_id, now, q)
+                if msg is not None:
+                    self._queue(now, msg)
 
     def _statustext(self, now: float, severity: int, text: str) -> None:
         """STATUSTEXT; longer than 50 bytes it goes in chunks sharing a non-zero id (MAVLink 2 chunking)."""
@@ -433,24 +505,94 @@ class SimRover:
 
     def _heartbeat(self):
         a = self.autopilot
-        return self._mavlink.MAVLink_heartbeat_message(MAV_TYPE_GROUND_ROVER, a.autopilot_type, a.base_mode(),
+        return self._mavlink.MAVLink_heartbeat_message(_MAV.MAV_TYPE_GROUND_ROVER, a.autopilot_type, a.base_mode(),
                                                       a.mode, a.system_status(), 3)
 
     def _build(self, msg_id: int, now: float, q: np.ndarray):
+        """The telemetry message ``msg_id`` at ``now`` for the measured pose ``q`` (None when there is nothing
+        to report, e.g. no position target)."""
         ms = round(now * 1000.0) & 0xFFFFFFFF
         north, east, yaw = (float(c) for c in frames.ned_from_pose(q))
         v, omega = self._velocity()
         vn, ve = (float(c) for c in frames.ned_velocity(q[2], v))
         yaw_rate = float(frames.yaw_rate_from_omega(omega))
+        lat, lon = frames.global_from_local(north, east, self.home)
+        lat_e7, lon_e7, alt_mm = round(lat * 1e7), round(lon * 1e7), round(self.home[2] * 1000.0)
+        heading_cd = round(math.degrees(yaw) * 100.0) % 36000
         mav = self._mavlink
-        if msg_id == MSG_LOCAL_POSITION_NED:
+        if msg_id == _MAV.MAVLINK_MSG_ID_LOCAL_POSITION_NED:
             return mav.MAVLink_local_position_ned_message(ms, north, east, 0.0, vn, ve, 0.0)
-        if msg_id == MSG_ATTITUDE:
+        if msg_id == _MAV.MAVLINK_MSG_ID_ATTITUDE:
             return mav.MAVLink_attitude_message(ms, 0.0, 0.0, yaw, 0.0, 0.0, yaw_rate)
-        if msg_id == MSG_GLOBAL_POSITION_INT:
-            lat, lon = frames.global_from_local(north, east, self.home)
-            hdg = round(math.degrees(yaw) * 100.0) % 36000
-            return mav.MAVLink_global_position_int_message(
-                ms, round(lat * 1e7), round(lon * 1e7), round(self.home[2] * 1000.0), 0,
-                round(vn * 100.0), round(ve * 100.0), 0, hdg)
-        return mav.MAVLink_sys_status_message(0, 0, 0, 0, 12600, -1, -1, 0, 0, 0, 0, 0, 0)
+        if msg_id == _MAV.MAVLINK_MSG_ID_GLOBAL_POSITION_INT:
+            return mav.MAVLink_global_position_int_message(ms, lat_e7, lon_e7, alt_mm, 0, round(vn * 100.0),
+                                                           round(ve * 100.0), 0, heading_cd)
+        if msg_id == _MAV.MAVLINK_MSG_ID_GPS_RAW_INT:
+            course = round(math.degrees(math.atan2(ve, vn)) * 100.0) % 36000 if v != 0.0 else heading_cd
+            return mav.MAVLink_gps_raw_int_message(round(now * 1e6), _MAV.GPS_FIX_TYPE_3D_FIX, lat_e7, lon_e7,
+                                                   alt_mm, 100, 150, round(abs(v) * 100.0), course, 12)
+        if msg_id == _MAV.MAVLINK_MSG_ID_VFR_HUD:
+            throttle = round(100.0 * min(abs(v) / max(self.autopilot.params[self.autopilot.speed_param], 1e-9), 1))
+            return mav.MAVLink_vfr_hud_message(abs(v), abs(v), round(math.degrees(yaw)) % 360, throttle,
+                                               self.home[2], 0.0)
+        if msg_id == _MAV.MAVLINK_MSG_ID_EKF_STATUS_REPORT:
+            return mav.MAVLink_ekf_status_report_message(EKF_FLAGS, 0.01, 0.01, 0.01, 0.01, 0.0)
+        if msg_id == _MAV.MAVLINK_MSG_ID_HOME_POSITION:
+            return mav.MAVLink_home_position_message(round(self.home[0] * 1e7), round(self.home[1] * 1e7), alt_mm,
+                                                     0.0, 0.0, 0.0, (1.0, 0.0, 0.0, 0.0), 0.0, 0.0, 0.0,
+                                                     round(now * 1e6))
+        if msg_id == _MAV.MAVLINK_MSG_ID_POSITION_TARGET_LOCAL_NED:
+            return self._position_target_local(ms, q)
+        if msg_id == _MAV.MAVLINK_MSG_ID_POSITION_TARGET_GLOBAL_INT:
+            point = self.autopilot.destination
+            if point is None:
+                return None
+            t_lat, t_lon = frames.global_from_local(point[1], point[0], self.home)
+            mask = _IGNORE_VEL | _IGNORE_ACC | _IGNORE_YAW | _IGNORE_RATE
+            return mav.MAVLink_position_target_global_int_message(
+                ms, _MAV.MAV_FRAME_GLOBAL_INT, mask, round(t_lat * 1e7), round(t_lon * 1e7), 0.0,
+                0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+        return mav.MAVLink_sys_status_message(SENSORS, SENSORS, SENSORS, 0, 12600, -1, -1, 0, 0, 0, 0, 0, 0)
+
+    def _position_target_local(self, ms: int, q: np.ndarray):
+        """POSITION_TARGET_LOCAL_NED of the guided target, in GUIDED / OFFBOARD only (MAV_FRAME_LOCAL_NED):
+        a position target as x, y (velocity ignored); a speed target as the velocity (vx, vy) of that signed
+        speed along the current heading with the yaw (heading targets) or yaw rate (turn-rate targets); no
+        target (stopped) as zero velocity and zero yaw rate."""
+        a = self.autopilot
+        if not a.guided:
+            return None
+        t = a.target
+        mav = self._mavlink
+        frame = _MAV.MAV_FRAME_LOCAL_NED
+        if t is not None and t.kind == "position":
+            mask = _IGNORE_VEL | _IGNORE_ACC | _IGNORE_YAW | _IGNORE_RATE
+            return mav.MAVLink_position_target_local_ned_message(ms, frame, mask, t.point[1], t.point[0], 0.0,
+                                                                 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+        speed = 0.0 if t is None else t.speed
+        vn, ve = (float(c) for c in frames.ned_velocity(q[2], speed))
+        if t is not None and t.kind == "heading":
+            yaw = float(frames.yaw_from_theta(t.theta))
+            return mav.MAVLink_position_target_local_ned_message(
+                ms, frame, _IGNORE_POS | _IGNORE_ACC | _IGNORE_RATE, 0.0, 0.0, 0.0, vn, ve, 0.0, 0.0, 0.0, 0.0,
+                yaw, 0.0)
+        rate = 0.0 if t is None else float(frames.yaw_rate_from_omega(t.omega))
+        return mav.MAVLink_position_target_local_ned_message(
+            ms, frame, _IGNORE_POS | _IGNORE_ACC | _IGNORE_YAW, 0.0, 0.0, 0.0, vn, ve, 0.0, 0.0, 0.0, 0.0, 0.0, rate)
+
+
+def _refuse_busy_udp_port(url: str) -> None:
+    """Raise OSError(EADDRINUSE) when a udpin URL names a fixed UDP port another socket holds (pymavlink binds
+    with SO_REUSEADDR, which would silently share the port with a second rover)."""
+    kind, _, rest = url.partition(":")
+    host, _, port = rest.rpartition(":")
+    if kind != "udpin" or not port.isdigit() or int(port) == 0:
+        return
+    probe = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    try:
+        probe.bind((host, int(port)))
+    except OSError as exc:
+        if exc.errno == errno.EADDRINUSE:
+            raise OSError(errno.EADDRINUSE, f"UDP port {port} is already in use") from None
+    finally:
+        probe.close()
