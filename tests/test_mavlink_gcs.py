@@ -132,12 +132,12 @@ def test_status_messages_a_gcs_checks(make_rig):  # noqa: F811
     assert ekf.flags & MAV.EKF_PRED_POS_HORIZ_ABS and ekf.flags & MAV.EKF_POS_HORIZ_ABS
     assert not ekf.flags & (MAV.EKF_UNINITIALIZED | MAV.EKF_CONST_POS_MODE | MAV.EKF_GPS_GLITCHING)
     sys = last["SYS_STATUS"][1]
-    assert sys.onboard_control_sensors_present == sys.onboard_control_sensors_enabled \
-        == sys.onboard_control_sensors_health
+    assert sys.onboard_control_sensors_present == sys.onboard_control_sensors_enabled
+    assert sys.onboard_control_sensors_health == sys.onboard_control_sensors_present | MAV.MAV_SYS_STATUS_GEOFENCE
     for bit in (MAV.MAV_SYS_STATUS_SENSOR_3D_GYRO, MAV.MAV_SYS_STATUS_SENSOR_3D_ACCEL, MAV.MAV_SYS_STATUS_SENSOR_3D_MAG,
                 MAV.MAV_SYS_STATUS_SENSOR_GPS, MAV.MAV_SYS_STATUS_AHRS):
         assert sys.onboard_control_sensors_health & bit
-    assert not sys.onboard_control_sensors_present & MAV.MAV_SYS_STATUS_GEOFENCE
+    assert not sys.onboard_control_sensors_present & MAV.MAV_SYS_STATUS_GEOFENCE  # no fence, none breached
     # HOME_POSITION on GET_HOME_POSITION and on REQUEST_MESSAGE
     for cmd, params in ((MAV.MAV_CMD_GET_HOME_POSITION, ()), (MAV.MAV_CMD_REQUEST_MESSAGE, (242,))):
         n = len(rig.of_type("HOME_POSITION"))

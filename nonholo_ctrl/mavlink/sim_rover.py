@@ -42,13 +42,14 @@ MAX_MESSAGES_PER_TICK = 5000
 #: the most recently heard client is always kept.
 CLIENT_TIMEOUT = 5.0
 UDP_MAX_PACKET_LEN = 65535
-#: SYS_STATUS sensors reported present, enabled and healthy (those a GCS checks before arming a rover).
+#: SYS_STATUS sensors reported present, enabled and healthy (those a GCS checks before arming a rover); the
+#: geofence is absent but healthy (not breached), as ArduPilot reports it (GCS_Common.cpp sensor flags).
 SENSORS = (_MAV.MAV_SYS_STATUS_SENSOR_3D_GYRO | _MAV.MAV_SYS_STATUS_SENSOR_3D_ACCEL
            | _MAV.MAV_SYS_STATUS_SENSOR_3D_MAG | _MAV.MAV_SYS_STATUS_SENSOR_ABSOLUTE_PRESSURE
            | _MAV.MAV_SYS_STATUS_SENSOR_GPS | _MAV.MAV_SYS_STATUS_SENSOR_ANGULAR_RATE_CONTROL
            | _MAV.MAV_SYS_STATUS_SENSOR_ATTITUDE_STABILIZATION | _MAV.MAV_SYS_STATUS_SENSOR_YAW_POSITION
            | _MAV.MAV_SYS_STATUS_SENSOR_XY_POSITION_CONTROL | _MAV.MAV_SYS_STATUS_SENSOR_MOTOR_OUTPUTS
-           | _MAV.MAV_SYS_STATUS_AHRS)
+           | _MAV.MAV_SYS_STATUS_AHRS | _MAV.MAV_SYS_STATUS_PREARM_CHECK)
 #: EKF_STATUS_REPORT flags of a healthy, GPS-aided estimate.
 EKF_FLAGS = (_MAV.EKF_ATTITUDE | _MAV.EKF_VELOCITY_HORIZ | _MAV.EKF_VELOCITY_VERT | _MAV.EKF_POS_HORIZ_REL
              | _MAV.EKF_POS_HORIZ_ABS | _MAV.EKF_POS_VERT_ABS | _MAV.EKF_PRED_POS_HORIZ_REL
@@ -552,7 +553,8 @@ class SimRover:
             return mav.MAVLink_position_target_global_int_message(
                 ms, _MAV.MAV_FRAME_GLOBAL_INT, mask, round(t_lat * 1e7), round(t_lon * 1e7), 0.0,
                 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
-        return mav.MAVLink_sys_status_message(SENSORS, SENSORS, SENSORS, 0, 12600, -1, -1, 0, 0, 0, 0, 0, 0)
+        health = SENSORS | _MAV.MAV_SYS_STATUS_GEOFENCE
+        return mav.MAVLink_sys_status_message(SENSORS, SENSORS, health, 0, 12600, -1, -1, 0, 0, 0, 0, 0, 0)
 
     def _position_target_local(self, ms: int, q: np.ndarray):
         """POSITION_TARGET_LOCAL_NED of the guided target, in GUIDED / OFFBOARD only (MAV_FRAME_LOCAL_NED):
