@@ -9,22 +9,12 @@ the DroneKit guide's ``send_ned_velocity`` (SET_POSITION_TARGET_LOCAL_NED, LOCAL
 
 from __future__ import annotations
 
-import json
 import math
 import sys
 import time
 
+from mavsdk_client import run_main, wait
 from timing import scaled
-
-
-def wait(pred, timeout: float, interval: float = 0.05):
-    """Poll ``pred`` until truthy or ``timeout`` (s) passes; return its last value."""
-    end = time.monotonic() + timeout
-    value = pred()
-    while not value and time.monotonic() < end:
-        time.sleep(interval)
-        value = pred()
-    return value
 
 
 def main(port: int, lat: float, lon: float) -> dict:
@@ -45,9 +35,9 @@ def main(port: int, lat: float, lon: float) -> dict:
         out["home"] = None if home is None else [home.lat, home.lon, home.alt]
         out["mission_count"] = cmds.count
         vehicle.mode = VehicleMode("GUIDED")
-        out["guided"] = bool(wait(lambda: vehicle.mode.name == "GUIDED", scaled(10)))
+        out["guided"] = bool(wait(lambda: vehicle.mode.name == "GUIDED", scaled(10), until=bool))
         vehicle.armed = True
-        out["armed"] = bool(wait(lambda: vehicle.armed, scaled(10)))
+        out["armed"] = bool(wait(lambda: vehicle.armed, scaled(10), until=bool))
         vehicle.simple_goto(LocationGlobalRelative(lat, lon, 0.0))
 
         def distance() -> float:
@@ -56,7 +46,7 @@ def main(port: int, lat: float, lon: float) -> dict:
             de = (here.lon - lon) * 111_319.5 * math.cos(math.radians(lat))
             return math.hypot(dn, de)
 
-        out["reached"] = bool(wait(lambda: distance() < 2.5 and vehicle.groundspeed < 0.05, scaled(40)))
+        out["reached"] = bool(wait(lambda: distance() < 2.5 and vehicle.groundspeed < 0.05, scaled(40), until=bool))
         out["distance"] = distance()
         msg = vehicle.message_factory.set_position_target_local_ned_encode(
             0, 0, 0, mavutil.mavlink.MAV_FRAME_LOCAL_NED, 0b0000111111000111, 0, 0, 0, 1.0, 0.0, 0, 0, 0, 0, 0, 0)
@@ -66,7 +56,7 @@ def main(port: int, lat: float, lon: float) -> dict:
         vehicle.send_mavlink(msg)
         last = time.monotonic()
         out["moving_after_setpoints"] = vehicle.groundspeed
-        out["stopped"] = bool(wait(lambda: vehicle.groundspeed == 0.0, scaled(10), interval=0.01))
+        out["stopped"] = bool(wait(lambda: vehicle.groundspeed == 0.0, scaled(10), until=bool))
         out["stopped_after"] = time.monotonic() - last
         out["mode_after_stop"] = vehicle.mode.name
         return out
@@ -75,10 +65,4 @@ def main(port: int, lat: float, lon: float) -> dict:
 
 
 if __name__ == "__main__":
-    try:
-        result = main(int(sys.argv[1]), float(sys.argv[2]), float(sys.argv[3]))
-    except Exception as exc:  # report, do not hang
-        print(json.dumps({"error": f"{type(exc).__name__}: {exc}"}), flush=True)
-        sys.exit(1)
-    print(json.dumps(result), flush=True)
-    sys.exit(1 if "error" in result else 0)
+    run_main(main, int(sys.argv[1]), float(sys.argv[2]), float(sys.argv[3]))

@@ -63,11 +63,16 @@ def wait(read, timeout: float, want=True, until=None):
     return value
 
 
-if __name__ == "__main__":
+def run_main(main, *args) -> None:
+    """Run a client's ``main(*args)``, print its result (or {"error": ...}) as one JSON line and exit 0 or 1."""
     try:
-        result = main(int(sys.argv[1]))
+        result = main(*args)
     except Exception as exc:  # report, do not hang
         print(json.dumps({"error": f"{type(exc).__name__}: {exc}"}), flush=True)
         sys.exit(1)
     print(json.dumps(result), flush=True)
     sys.exit(1 if "error" in result else 0)
+
+
+if __name__ == "__main__":
+    run_main(main, int(sys.argv[1]))

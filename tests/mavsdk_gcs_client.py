@@ -7,12 +7,11 @@ what MAVSDK saw; a failure prints {"error": ...} and exits 1. Every wait is boun
 
 from __future__ import annotations
 
-import json
 import math
 import sys
 import time
 
-from mavsdk_client import wait
+from mavsdk_client import run_main, wait
 from timing import scaled
 
 
@@ -74,10 +73,4 @@ def main(port: int, lat: float, lon: float) -> dict:
 
 
 if __name__ == "__main__":
-    try:
-        result = main(int(sys.argv[1]), float(sys.argv[2]), float(sys.argv[3]))
-    except Exception as exc:  # report, do not hang
-        print(json.dumps({"error": f"{type(exc).__name__}: {exc}"}), flush=True)
-        sys.exit(1)
-    print(json.dumps(result), flush=True)
-    sys.exit(1 if "error" in result else 0)
+    run_main(main, int(sys.argv[1]), float(sys.argv[2]), float(sys.argv[3]))

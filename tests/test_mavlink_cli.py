@@ -4,14 +4,16 @@ from __future__ import annotations
 
 import math
 import re
+import socket
 import subprocess
 import sys
 from pathlib import Path
 
 import pytest
-from mavlink_rig import MAV, mavutil, stop_process
+from mavlink_rig import MAV, free_udp_port, mavutil, stop_process
 
 from nonholo_ctrl.cli import build_parser, main
+from nonholo_ctrl.mavlink import SimRover
 from nonholo_ctrl.mavlink.frames import local_from_global
 
 EXE = str(Path(sys.executable).parent / "nonholo-ctrl")
@@ -29,6 +31,9 @@ EXE = str(Path(sys.executable).parent / "nonholo-ctrl")
     (["--param", "NOPE=1"], "parameter must be one of ['WP_SPEED'"),
     (["--param", "WP_SPEED=-2"], "WP_SPEED must be in [0.0, inf] m/s, got -2.0"),
     (["--duration", "-5"], "--duration must be a positive number, got '-5'"),
+    (["--listen", "udpin:127.0.0.1:99999"], "--listen must be udpin:HOST:PORT with PORT in 0..65535, got "
+                                            "'udpin:127.0.0.1:99999'"),
+    (["--listen", "tcpin:127.0.0.1:x"], "--listen must be tcpin:HOST:PORT with PORT in 0..65535"),
 ])
 def test_bad_values_one_line_exit_2(args, message, capsys):
     assert main(["sim-rover", "--listen", "udpin:127.0.0.1:0", *args]) == 2
@@ -79,6 +84,53 @@ def test_sim_rover_process_serves_a_client(tmp_path):
     finally:
         if conn is not None:
             conn.close()
+        stop_process(proc)
+        proc.stdout.close()
+        proc.stderr.close()
+
+
+def test_a_busy_udp_port_is_refused(capsys):
+    first = SimRover("udpin:127.0.0.1:0")  # pymavlink binds with SO_REUSEADDR, as a second rover would
+    try:
+        port = first.address[1]
+        assert main(["sim-rover", "--listen", f"udpin:127.0.0.1:{port}", "--duration", "0.1"]) == 2
+        err = capsys.readouterr()
+        assert err.err.strip().splitlines() == [
+            f"nonholo-ctrl sim-rover: error: --listen 'udpin:127.0.0.1:{port}' cannot be opened: UDP port {port} "
+            "is already in use"]
+        assert err.out == ""
+    finally:
+        first.stop()
+
+
+def test_udpout_names_its_destination(capsys):
+    port = free_udp_port()
+    assert main(["sim-rover", "--listen", f"udpout:127.0.0.1:{port}", "--duration", "0.1"]) == 0
+    out = capsys.readouterr().out.strip().splitlines()
+    assert out == [f"sim-rover on udpout:127.0.0.1:{port} (ardupilot, unicycle, 50 Hz)"]
+
+
+def test_sim_rover_opens_loopback_sockets_only():
+    """The default --listen is loopback; the process's sockets (psutil) are all on 127.0.0.1."""
+    psutil = pytest.importorskip("psutil")
+    assert build_parser().parse_args(["sim-rover"]).listen == "udpin:127.0.0.1:14550"
+    probe = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    try:
+        probe.bind(("127.0.0.1", 14550))
+        args = []  # the default is free: run with it
+    except OSError:
+        args = ["--listen", "udpin:127.0.0.1:0"]  # busy here: the same code path on an OS-assigned port
+    finally:
+        probe.close()
+    proc = subprocess.Popen([EXE, "sim-rover", *args, "--duration", "30"], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True)
+    try:
+        line = proc.stdout.readline()
+        assert "listening on udpin:127.0.0.1:" in line, line + (proc.stderr.read() if proc.poll() is not None else "")
+        sockets = psutil.Process(proc.pid).net_connections(kind="inet")
+        assert sockets, "no socket open"
+        assert {(c.laddr.ip, c.type) for c in sockets} == {("127.0.0.1", socket.SOCK_DGRAM)}
+    finally:
         stop_process(proc)
         proc.stdout.close()
         proc.stderr.close()
