@@ -95,11 +95,11 @@ def test_mavproxy_wp_list_and_streamrate(live_rover, tmp_path):  # noqa: F811
         # measured at the client, in the rover's own time stamps: 10 ATTITUDE per simulated second
         stamps: list[int] = []
         end = time.monotonic() + scaled(10)
-        while time.monotonic() < end and (not stamps or stamps[-1] - stamps[0] < 2000):
+        while time.monotonic() < end and (len(stamps) < 3 or stamps[-1] - stamps[2] < 2000):
             m = _recv(client, "ATTITUDE", 0.5)
             if m is not None:
                 stamps.append(m.time_boot_ms)
-        window = [s for s in stamps if s - stamps[0] < 2000]
+        window = [s for s in stamps[2:] if s - stamps[2] < 2000]  # the first two may predate the change
         assert len(window) == 20, stamps
         text = log_path.read_text()
         assert "fence breach" not in text and "GPS lock" in text
