@@ -5,11 +5,17 @@ No I/O and no clock of its own: every handler gets the pose ``q = (x, y, theta)`
 the messages and their arrival times. Two personalities:
 
 - :class:`ArduPilotRover`: Rover's GUIDED mode as in ``Rover/GCS_MAVLink_Rover.cpp`` (which setpoints are
-  accepted and what they mean), ``Rover/mode_guided.cpp`` (the GUID_TIMEOUT stop), ``Rover/defines.h`` (the
-  type_mask groups) and ``libraries/GCS_MAVLink/GCS_Common.cpp`` (DO_SET_MODE, ARM_DISARM results).
+  accepted and what they mean: ``handle_set_position_target_local_ned`` / ``_global_int``,
+  ``handle_command_int_do_reposition``, ``handle_guided_request``), ``Rover/mode_guided.cpp`` (the GUID_TIMEOUT
+  stop, ``set_desired_location``), ``Rover/defines.h`` (the type_mask groups) and
+  ``libraries/GCS_MAVLink/GCS_Common.cpp`` (DO_SET_MODE, ARM_DISARM results).
 - :class:`PX4Rover`: PX4's offboard rules from its documentation (``flight_modes/offboard``): setpoints must stream
   at > 2 Hz before OFFBOARD is accepted, OFFBOARD is left COM_OF_LOSS_T after the last one, rovers ignore yaw and
-  yaw rate.
+  yaw rate; DO_REPOSITION drives to the point in Hold (the navigator's reposition).
+
+Position targets are driven by :meth:`RoverAutopilot.position_command`, a simple ArduPilot-like controller (the
+behaviour of ``libraries/AR_WPNav/AR_WPNav.cpp``, not its S-curves): P heading control to the bearing of the
+point, speed max(cos e, 0) of the limit and at most sqrt(2 a d), stop within the arrival radius.
 """
 
 from __future__ import annotations

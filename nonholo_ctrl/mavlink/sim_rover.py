@@ -5,6 +5,11 @@ message and handle those due (commands, setpoints, parameters); run the autopilo
 command u_k = (v, omega); send the telemetry due at t_k (pose q_k, velocity u_k); integrate q_{k+1} =
 plant.step(t_k, q_k, u_k, 1 / rate). A setpoint read at tick k therefore acts on [t_k, t_k+1) and later.
 
+On a UDP server link the rover answers only active clients: every datagram's sender is one, and a client silent
+for CLIENT_TIMEOUT seconds of simulated time is dropped (the most recently heard one always stays), as a GCS link
+would be. Which telemetry goes out when is :class:`~nonholo_ctrl.mavlink.streams.StreamSchedule`'s; the mission
+protocol is :class:`~nonholo_ctrl.mavlink.mission.MissionStore`'s.
+
 :meth:`SimRover.step_once` runs one tick and :meth:`SimRover.advance` many, as fast as possible (deterministic,
 for tests); :meth:`SimRover.run` paces ticks on a clock (injectable ``clock`` and ``sleep``), and
 :meth:`SimRover.start` runs that in a thread.
