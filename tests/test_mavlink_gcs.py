@@ -285,6 +285,29 @@ def test_guided_position_targets_are_reached(make_rig, how):  # noqa: F811
     assert (east, north) == pytest.approx(point, abs=0.02 if exact else 0.5)  # a float32 degree is 0.42 m here
 
 
+def test_global_int_velocity_and_acceleration_rules(make_rig):  # noqa: F811
+    rig = make_rig(start=(0.0, 0.0, 0.0), home=HOME)
+    rig.guided_and_armed()
+    mav = rig.client.mav
+    # velocity only (position ignored), NED: 1 m/s north -> steer to north at 1 m/s
+    mav.set_position_target_global_int_send(0, 1, 1, MAV.MAV_FRAME_GLOBAL_INT, 0b110111000111, 0, 0, 0, 1.0, 0.0,
+                                            0, 0, 0, 0, 0, 0)
+    rig.step(1)
+    t = rig.sim.autopilot.target
+    assert (t.kind, t.speed, t.theta) == ("heading", 1.0, pytest.approx(math.pi / 2))
+    # acceleration not ignored: dropped, with ArduPilot's text
+    lat, lon = _latlon_e7(5.0, 5.0)
+    mav.set_position_target_global_int_send(0, 1, 1, MAV.MAV_FRAME_GLOBAL_INT, 0b110000111000, lat, lon, 0, 0, 0,
+                                            0, 0, 0, 0, 0, 0)
+    rig.step(2)
+    assert rig.sim.autopilot.target.kind == "heading"
+    assert rig.sim.statustexts[-1][1] == "Ignoring SET_POSITION_TARGET_GLOBAL_INT; set ACC_IGNORE in mask"
+    mav.set_position_target_global_int_send(0, 1, 1, MAV.MAV_FRAME_LOCAL_NED, 0b110111111000, lat, lon, 0, 0, 0,
+                                            0, 0, 0, 0, 0, 0)  # not a global frame: ignored
+    rig.step(1)
+    assert rig.sim.autopilot.target.kind == "heading"
+
+
 def test_guided_goto_refused_outside_guided(make_rig):  # noqa: F811
     rig = make_rig(home=HOME)
     mav = rig.client.mav

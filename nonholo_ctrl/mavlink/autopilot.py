@@ -311,6 +311,7 @@ class ArduPilotRover(RoverAutopilot):
         """GCS_MAVLINK_Rover::handle_set_position_target_global_int: the same mask rules, NED velocities."""
         if not self.guided or msg.coordinate_frame not in GLOBAL_FRAMES:
             return False
+        point = None if msg.type_mask & POS_IGNORE else point
         return self._setpoint(msg, point, False, q, now, "SET_POSITION_TARGET_GLOBAL_INT")
 
     def reposition(self, point: tuple[float, float], speed: float, change_mode: bool, now: float) -> int:
