@@ -283,6 +283,11 @@ def test_guided_position_targets_are_reached(make_rig, how):  # noqa: F811
     assert (target.lat_int, target.lon_int) == (lat, lon) or not exact
     north, east = local_from_global(target.lat_int * 1e-7, target.lon_int * 1e-7, HOME)
     assert (east, north) == pytest.approx(point, abs=0.02 if exact else 0.5)  # a float32 degree is 0.42 m here
+    rig.velocity(0.5, 0.0)  # a speed target has no destination: the report stops
+    rig.step(2)
+    n = len(rig.of_type("POSITION_TARGET_GLOBAL_INT"))
+    rig.step(20)
+    assert len(rig.of_type("POSITION_TARGET_GLOBAL_INT")) == n
 
 
 def test_global_int_velocity_and_acceleration_rules(make_rig):  # noqa: F811

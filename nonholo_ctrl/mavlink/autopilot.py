@@ -365,6 +365,7 @@ class ArduPilotRover(RoverAutopilot):
             self.target = Target("rate", speed=0.0, omega=omega, time=now)
         else:  # every other combination (e.g. velocity + yaw + yaw rate) is consumed by no branch
             return False
+        self.destination = None  # a speed target has no desired location (Mode::get_desired_location)
         return True
 
     def attitude_target(self, msg, q, now: float) -> bool:
@@ -378,6 +379,7 @@ class ArduPilotRover(RoverAutopilot):
         else:
             self.target = Target("rate", speed=speed, omega=float(frames.omega_from_yaw_rate(msg.body_yaw_rate)),
                                  time=now)
+        self.destination = None
         return True
 
     def update(self, q, now: float) -> None:
@@ -477,7 +479,7 @@ class PX4Rover(RoverAutopilot):
             return False
         if self.guided:
             self.target = target
-            self.destination = point if point is not None else self.destination
+            self.destination = point
         return self.guided
 
     def update(self, q, now: float) -> None:
