@@ -48,6 +48,8 @@ def main(port: int, lat: float, lon: float) -> dict:
 
         out["reached"] = bool(wait(lambda: distance() < 2.5 and vehicle.groundspeed < 0.05, scaled(40), until=bool))
         out["distance"] = distance()
+        here = vehicle.location.global_frame
+        out["arrived_at"] = [here.lat, here.lon]
         msg = vehicle.message_factory.set_position_target_local_ned_encode(
             0, 0, 0, mavutil.mavlink.MAV_FRAME_LOCAL_NED, 0b0000111111000111, 0, 0, 0, 1.0, 0.0, 0, 0, 0, 0, 0, 0)
         for _ in range(3):

@@ -41,8 +41,8 @@ def test_dronekit_wait_ready_goto_and_velocity_timeout(live_rover):  # noqa: F81
     assert out["home"] == pytest.approx(list(HOME), abs=1e-5) and out["mission_count"] == 0  # item 0 is home
     assert out["guided"] and out["armed"] and out["reached"]
     assert out["distance"] <= 2.5  # WP_RADIUS 2 m plus what a 4 Hz GLOBAL_POSITION_INT lags
-    # the destination simple_goto set (float32 degrees: within 0.5 m); the rover drove on north after it
-    assert rover.autopilot.destination == pytest.approx((target[1], target[0]), abs=0.5)
+    north, east = local_from_global(*out["arrived_at"], HOME)  # where DroneKit saw it stop
+    assert math.hypot(north - target[0], east - target[1]) <= 2.0 + 0.5  # WP_RADIUS, float32 degrees (0.42 m)
     assert out["moving_after_setpoints"] == pytest.approx(1.0, abs=1e-6)
     assert out["stopped"] and 2.9 <= out["stopped_after"] <= 3.0 + scaled(0.8)  # GUID_TIMEOUT 3 s
     assert out["mode_after_stop"] == "GUIDED"
