@@ -7,6 +7,7 @@
 #   bash run.sh slow                      the long studies marked 'slow'
 #   bash run.sh bench posture [OUTDIR]    benchmarks
 #   bash run.sh readme [--check] [--timings] [SOURCE ...]   rerun the commands the README quotes, rewrite its numbers
+#   bash run.sh docs [SPHINX ARGS]        the Sphinx site (API, gallery, CLI reference) into docs/_build/html, -W
 set -euo pipefail
 cd "$(dirname "$0")"
 venv="${NONHOLO_VENV:-.venv}"
@@ -17,11 +18,12 @@ job="${1:-}"
 shift || true
 case "$job" in
     demo) extra=base; target='.' ;;
+    docs) extra=docs; target='.[test,docs]' ;;
     *) extra=test; target='.[test]' ;;
 esac
 stamp="$venv/.installed-$(sha1sum < pyproject.toml | cut -c1-12)"
-# the test install contains the base install
-if [ ! -f "$stamp-$extra" ] && [ ! -f "$stamp-test" ]; then
+# the test install contains the base install, the docs install the test install
+if [ ! -f "$stamp-$extra" ] && [ ! -f "$stamp-docs" ] && { [ "$extra" = docs ] || [ ! -f "$stamp-test" ]; }; then
     "$venv/bin/python" -m pip install -q --upgrade pip
     "$venv/bin/python" -m pip install -q -e "$target"
     touch "$stamp-$extra"
@@ -33,5 +35,6 @@ case "$job" in
     slow)  exec "$venv/bin/python" -m pytest -q -m slow "$@" ;;
     bench) exec "$venv/bin/nonholo-ctrl" bench "$@" ;;
     readme) exec "$venv/bin/python" tests/readme_numbers.py "$@" ;;
-    *) echo "usage: bash run.sh demo|test|slow|bench|readme ..." >&2; exit 2 ;;
+    docs)  exec "$venv/bin/python" -m sphinx -b html -W --keep-going docs docs/_build/html "$@" ;;
+    *) echo "usage: bash run.sh demo|test|slow|bench|readme|docs ..." >&2; exit 2 ;;
 esac

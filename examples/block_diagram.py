@@ -1,4 +1,8 @@
-"""A block diagram with python-control: circle law at Ts = 0.05 s, cart at 0.005 s, noise, saturation, a gust.
+"""
+Block diagram with python-control
+=================================
+
+A block diagram with python-control: circle law at Ts = 0.05 s, cart at 0.005 s, noise, saturation, a gust.
 
     cart (x, y, theta) -> noise (x_meas, ...) -> circle law (v_cmd, omega_cmd) -> hold every 10 samples
     -> saturation (v_sat, omega_sat) -> summing junction (omega = omega_sat + omega_gust) -> cart
@@ -8,6 +12,7 @@ Run: ``python examples/block_diagram.py [OUTDIR]``; writes block_diagram.png (py
 
 from __future__ import annotations
 
+import os
 import sys
 from pathlib import Path
 
@@ -21,6 +26,8 @@ import numpy as np
 from nonholo_ctrl import blocks
 
 DT = 0.005  # plant period; the controller runs at 10 * DT through the rate transition
+QUICK = os.environ.get("NONHOLO_EXAMPLES_QUICK") == "1"  # short horizons (the docs gallery sets it)
+T_FINAL = 5.0 if QUICK else 10.0
 
 
 def build(dt: float = DT, hold: int = 10) -> ct.InterconnectedSystem:
@@ -36,7 +43,7 @@ def build(dt: float = DT, hold: int = 10) -> ct.InterconnectedSystem:
                            outputs=["x", "y", "theta", "v_sat", "omega"], name="closed_loop")
 
 
-def simulate(t_final: float = 10.0, dt: float = DT) -> ct.TimeResponseData:
+def simulate(t_final: float = T_FINAL, dt: float = DT) -> ct.TimeResponseData:
     """Run the diagram from the thesis start with a 0.5 rad/s gust on omega during t in [3, 3.5)."""
     loop = build(dt)
     time = np.arange(0.0, t_final + dt / 2, dt)

@@ -1,4 +1,8 @@
-"""Park the cart with the circle law (chapter 3) from the thesis's start and from a batch of random starts.
+"""
+Posture stabilisation with the circle law
+=========================================
+
+Park the cart with the circle law (chapter 3) from the thesis's start and from a batch of random starts.
 
 Run: ``python examples/posture_stabilization.py [OUTDIR]``; writes posture_stabilization.png.
 """

@@ -1,4 +1,8 @@
-"""A pymavlink session with the simulated rover, run deterministically, printing what it measures.
+"""
+A pymavlink session with the simulated rover
+============================================
+
+A pymavlink session with the simulated rover, run deterministically, printing what it measures.
 
     python examples/sim_rover_session.py
 
