@@ -22,8 +22,14 @@ class CarTrailers:
 
     State q = (x, y, theta_0, theta_1, ..., theta_n): (x, y) the centre of the rear trailer's axle, theta_0 the
     car's heading, theta_i trailer i's heading. Input nu = (v_0, omega): the car's speed and turning rate.
-    ``lengths`` = (d_1, ..., d_n): d_i the distance from trailer i's axle to that of unit i-1 (the car for i = 1).
-    ``substeps`` RK4 pieces per ``step`` (no closed form exists).
+
+    Parameters
+    ----------
+    lengths : sequence of float
+        (d_1, ..., d_n): d_i the distance from trailer i's axle to that of unit i-1 (the car for i = 1), m;
+        n >= 1, each in [MIN_LENGTH, MAX_LENGTH] of :mod:`nonholo_ctrl.chained_form`.
+    substeps : int, default 1
+        RK4 pieces per ``step`` (no closed form exists); >= 1.
     """
 
     n_inputs = 2

@@ -15,7 +15,13 @@ PARAMS = param_table(Param("n", None, "", "chained dimension n of (6.10)", kind=
 
 
 class ChainedSystem:
-    """Chained system (6.10) of dimension n >= 2 with input u = (u1, u2); the state is measured exactly."""
+    """Chained system (6.10) of dimension n >= 2 with input u = (u1, u2); the state is measured exactly.
+
+    Parameters
+    ----------
+    n : int
+        The dimension n of (6.10); >= 2.
+    """
 
     n_inputs = 2
     input_names = names(signals.CHAINED_COMMAND)

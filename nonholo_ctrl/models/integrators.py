@@ -10,12 +10,52 @@ Dynamics = Callable[[float, np.ndarray, np.ndarray], np.ndarray]
 
 
 def euler_step(f: Dynamics, t: float, q: np.ndarray, u: np.ndarray, dt: float) -> np.ndarray:
-    """One explicit Euler step q + dt f(t, q, u)."""
+    """One explicit Euler step q + dt f(t, q, u).
+
+    Parameters
+    ----------
+    f : callable
+        The right-hand side ``f(t, q, u) -> dq/dt``.
+    t : float
+        Time at the start of the step, s.
+    q : numpy.ndarray
+        State at ``t``, shape ``(..., n_states)``.
+    u : numpy.ndarray
+        Input held over the step, shape ``(..., n_inputs)``.
+    dt : float
+        Step length, s.
+
+    Returns
+    -------
+    numpy.ndarray
+        The state at ``t + dt``.
+    """
     return q + dt * f(t, q, u)
 
 
 def rk4_step(f: Dynamics, t: float, q: np.ndarray, u: np.ndarray, dt: float, substeps: int = 1) -> np.ndarray:
-    """Classical Runge-Kutta steps of total length dt with u held constant, in ``substeps`` pieces."""
+    """Classical Runge-Kutta steps of total length dt with u held constant, in ``substeps`` pieces.
+
+    Parameters
+    ----------
+    f : callable
+        The right-hand side ``f(t, q, u) -> dq/dt``.
+    t : float
+        Time at the start of the step, s.
+    q : numpy.ndarray
+        State at ``t``, shape ``(..., n_states)``.
+    u : numpy.ndarray
+        Input held over the step, shape ``(..., n_inputs)``.
+    dt : float
+        Total step length, s.
+    substeps : int, default 1
+        Number of RK4 pieces of length ``dt / substeps``.
+
+    Returns
+    -------
+    numpy.ndarray
+        The state at ``t + dt``.
+    """
     h = dt / substeps
     for i in range(substeps):
         ti = t + i * h
@@ -46,7 +86,23 @@ METHODS: dict[str, Callable[..., np.ndarray]] = {"exact": _exact, "euler": _eule
 
 
 def method(name: str) -> Callable[..., np.ndarray]:
-    """The step function ``(plant, t, q, u, dt) -> q_next`` of a method of :data:`METHODS`."""
+    """The step function ``(plant, t, q, u, dt) -> q_next`` of a method of :data:`METHODS`.
+
+    Parameters
+    ----------
+    name : {"exact", "euler", "rk4"}
+        The integration method.
+
+    Returns
+    -------
+    callable
+        ``step(plant, t, q, u, dt) -> q_next``.
+
+    Raises
+    ------
+    ValueError
+        If ``name`` is not a key of :data:`METHODS`.
+    """
     try:
         return METHODS[name]
     except (KeyError, TypeError):

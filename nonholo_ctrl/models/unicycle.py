@@ -43,8 +43,20 @@ class _Cart:
 class Unicycle(_Cart):
     """Kinematic cart (3.1): q = (x, y, theta), u = (v, omega).
 
-    ``axle_half_length`` is c_r of (3.1)-(3.3). ``wheel_gains`` = (lambda_1, lambda_2) model unbalanced wheels
-    (section 3.4.3): the applied input is M Lambda M^-1 times the computed input, M the wheel map of (3.3).
+    ``wheel_gains`` = (lambda_1, lambda_2) model unbalanced wheels (section 3.4.3): the applied input is
+    M Lambda M^-1 times the computed input, M the wheel map of (3.3).
+
+    Parameters
+    ----------
+    axle_half_length : float, default 1.0
+        c_r of (3.1)-(3.3): half the distance between the wheels, m; > 0.
+    wheel_gains : tuple of 2 float, default (1.0, 1.0)
+        Wheel gains (lambda_1, lambda_2) of the model error of 3.4.3; both > 0.
+
+    Raises
+    ------
+    ValueError
+        If ``axle_half_length`` is not positive or ``wheel_gains`` is not two positive numbers.
     """
 
     n_states = 3
@@ -105,6 +117,15 @@ class DynamicUnicycle(_Cart):
 
     State (x, y, theta, v_r, omega_r); input the desired (v, omega) of a kinematic law; the plant applies
     u_1 = -k1 (v_r - v), u_2 = -k2 (omega_r - omega). The controller measures (x, y, theta).
+
+    Parameters
+    ----------
+    k1 : float, default 10.0
+        Velocity-loop gain k_1 of (3.46), 1/s; > 0.
+    k2 : float, default 10.0
+        Turning-rate-loop gain k_2 of (3.47), 1/s; > 0.
+    substeps : int, default 1
+        RK4 pieces per ``step``; >= 1.
     """
 
     n_states = 5
