@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import numpy.typing as npt
 
 from nonholo_ctrl import geometry as geo
 from nonholo_ctrl._validation import goal_configuration, non_negative, positive
@@ -39,12 +40,30 @@ PARAMS = param_table(
 D = Defaults(PARAMS)
 
 
-def terminal_mode(state, t: float, r, tolerance: float, exit_time: float) -> np.ndarray:
+def terminal_mode(state: np.ndarray, t: float, r: np.ndarray, tolerance: float, exit_time: float) -> np.ndarray:
     """The terminal mode (flag, t_inside) after the sample (t, r), r the measured distance to the goal.
 
     Hysteresis in distance and in time: the mode is entered when r < ENTER_FRACTION * tolerance and left only when
     r has stayed beyond ``tolerance`` for ``exit_time`` (t_inside is the last sample time with r <= tolerance), so
-    that noise cannot toggle it. ``state`` has shape (..., 2).
+    that noise cannot toggle it.
+
+    Parameters
+    ----------
+    state : numpy.ndarray
+        The mode before the sample, (flag, t_inside), shape ``(..., 2)``.
+    t : float
+        Sample time, s.
+    r : array_like
+        Measured distance to the goal, m, shape ``(...)``.
+    tolerance : float
+        The terminal tolerance, m.
+    exit_time : float
+        How long r must stay beyond ``tolerance`` before the mode is left, s.
+
+    Returns
+    -------
+    numpy.ndarray
+        The mode after the sample, shape ``(..., 2)``.
     """
     flag, t_in = state[..., 0] > 0.5, state[..., 1]
     within = r <= tolerance
@@ -54,14 +73,42 @@ def terminal_mode(state, t: float, r, tolerance: float, exit_time: float) -> np.
     return np.stack([on.astype(float), np.where(within | entered, t, t_in)], axis=-1)
 
 
-def heading_only(theta_e, k: float) -> np.ndarray:
-    """omega = -k wrap(theta_e): the heading regulated alone, at the rate of (3.26), once the position is reached."""
+def heading_only(theta_e: npt.ArrayLike, k: float) -> np.ndarray:
+    """omega = -k wrap(theta_e): the heading regulated alone, at the rate of (3.26), once the position is reached.
+
+    Parameters
+    ----------
+    theta_e : array_like
+        Heading error in the goal frame, rad.
+    k : float
+        The gain k of (3.23), 1/s.
+
+    Returns
+    -------
+    numpy.ndarray
+        omega in rad/s.
+    """
     return -k * geo.wrap_angle(theta_e)
 
 
-def circle_terms_law(terms: geo.GoalFrameTerms, gamma: float, k: float, reached) -> np.ndarray:
+def circle_terms_law(terms: geo.GoalFrameTerms, gamma: float, k: float, reached: np.ndarray) -> np.ndarray:
     """(v, omega) of (4.10)-(4.11) from the goal-frame terms; where ``reached`` is true, v = 0 and the heading alone
-    is regulated."""
+    is regulated.
+
+    Parameters
+    ----------
+    terms : GoalFrameTerms
+        The goal-frame terms of :func:`nonholo_ctrl.geometry.goal_frame_terms`.
+    gamma, k : float
+        The gains of (3.22)-(3.23), 1/s.
+    reached : array_like of bool
+        Where the position counts as reached, shape ``(...)``.
+
+    Returns
+    -------
+    numpy.ndarray
+        (v, omega) in (m/s, rad/s), shape ``(..., 2)``.
+    """
     q_e, h, a, _, sinc_h, _, alpha = terms
     th_e = q_e[..., 2]
     b1 = geo.b1(alpha, h)
@@ -70,13 +117,30 @@ def circle_terms_law(terms: geo.GoalFrameTerms, gamma: float, k: float, reached)
     return np.stack([v, omega], axis=-1)
 
 
-def circle_law(q, goal, gamma: float, k: float, deadband: float = 0.0) -> np.ndarray:
+def circle_law(q: npt.ArrayLike, goal: npt.ArrayLike, gamma: float, k: float, deadband: float = 0.0) -> np.ndarray:
     """(v, omega) of (4.10)-(4.11): v = -gamma b1 a, omega = -b2 v - k alpha = gamma b1 (b2 a) - k alpha.
 
     Everything is evaluated in the goal frame (4.2) with b1 and b2 a in their bounded forms (Lemma 3.2).
     Inside the position deadband ``||(x_e, y_e)|| < deadband`` the position counts as reached: v = 0 and
     omega = -k wrap(theta_e), i.e. theta_d is taken as 0 there (see :class:`CircleStabilizer`).
-    Returns an array of shape (..., 2).
+
+    Parameters
+    ----------
+    q : array_like
+        Configurations (x, y, theta) in (m, m, rad), shape ``(..., 3)``.
+    goal : array_like
+        Goal configuration (x, y, theta), shape ``(3,)`` or ``(..., 3)``.
+    gamma : float
+        Gain gamma of (3.22), 1/s.
+    k : float
+        Gain k of (3.23), 1/s.
+    deadband : float, default 0.0
+        Position deadband at the goal, m.
+
+    Returns
+    -------
+    numpy.ndarray
+        (v, omega) in (m/s, rad/s), shape ``(..., 2)``.
     """
     terms = geo.goal_frame_terms(q, goal)
     return circle_terms_law(terms, gamma, k, terms.r < deadband)
@@ -89,25 +153,40 @@ class CircleStabilizer(Law):
     alpha(t) = alpha(0) exp(-k t) (3.26).
 
     Near the goal theta_d = 2 atan(y_e / x_e) is ill-conditioned (section 3.4.2): measurement noise there turns
-    theta_d, and with it the heading, at random. Two settings handle it:
-
-    * ``terminal_tolerance`` (metres, default 0.05): a terminal mode with hysteresis, the law's state
-      (terminal, t_inside). It is entered when the measured distance to the goal falls below an eighth of the
-      tolerance and left only when the measured distance has stayed beyond the tolerance for
-      ``terminal_exit_time`` (default 0.25 s); inside, v = 0 and omega = -k wrap(theta_e), so the heading converges
-      as exp(-k t) while the position stays where it was reached (within an eighth of the tolerance, plus the
-      noise at entry). Outside it the law and its exponential rates (3.26) are unchanged. The tolerance should
-      exceed about 5 standard deviations of the position noise, or the cart waits long before it enters. 0 turns
-      it off (the law is then stateless).
-    * ``deadband`` (metres, default 1e-9): a position deadband at the goal for noise-free runs: for a goal away
-      from the origin the round-off left in (x_e, y_e) after convergence would otherwise keep moving theta_d.
-
+    theta_d, and with it the heading, at random. ``terminal_tolerance`` and ``deadband`` handle it.
     :meth:`as_printed` gives the law exactly as printed (no terminal mode, no deadband): the thesis reproductions
     use it. A law is callable: ``v, omega = law(q)`` evaluates it at the first sample.
+
+    Parameters
+    ----------
+    gamma : float, default 1.3
+        Gain gamma of (3.22), 1/s: a(t) = a(0) exp(-gamma kappa(t)); > 0.
+    k : float, default 4.6
+        Gain k of (3.23), 1/s: alpha(t) = alpha(0) exp(-k t); > 0.
+    goal : array_like of 3 float, default (0, 0, 0)
+        Goal configuration (x, y, theta) in (m, m, rad); the law acts in its frame (4.2).
+    deadband : float, default 1e-9
+        Position deadband at the goal, m, for noise-free runs: for a goal away from the origin the round-off left
+        in (x_e, y_e) after convergence would otherwise keep moving theta_d. 0 for the law as printed.
+    terminal_tolerance : float, default 0.05
+        A terminal mode with hysteresis, m, the law's state (terminal, t_inside). It is entered when the measured
+        distance to the goal falls below an eighth of the tolerance and left only when the measured distance has
+        stayed beyond the tolerance for ``terminal_exit_time``; inside, v = 0 and omega = -k wrap(theta_e), so the
+        heading converges as exp(-k t) while the position stays where it was reached. Outside it the law and its
+        exponential rates (3.26) are unchanged. The tolerance should exceed about 5 standard deviations of the
+        position noise, or the cart waits long before it enters. 0 turns it off (the law is then stateless).
+    terminal_exit_time : float, default 0.25
+        How long the measured distance must stay beyond ``terminal_tolerance`` before the terminal mode is left, s.
+
+    Raises
+    ------
+    ValueError
+        If a gain is not positive, a tolerance or time is negative, or ``goal`` is not three finite numbers.
     """
 
-    def __init__(self, gamma: float = D.gamma, k: float = D.k, goal=D.goal, deadband: float = D.deadband,
-                 terminal_tolerance: float = D.terminal_tolerance, terminal_exit_time: float = D.terminal_exit_time):
+    def __init__(self, gamma: float = D.gamma, k: float = D.k, goal: npt.ArrayLike = D.goal,
+                 deadband: float = D.deadband, terminal_tolerance: float = D.terminal_tolerance,
+                 terminal_exit_time: float = D.terminal_exit_time):
         self.gamma = positive(gamma, "gamma")
         self.k = positive(k, "k")
         self.goal = goal_configuration(goal)
@@ -118,8 +197,23 @@ class CircleStabilizer(Law):
         self.n_states = len(self.state_names)
 
     @classmethod
-    def as_printed(cls, gamma: float = D.gamma, k: float = D.k, goal=D.goal) -> CircleStabilizer:
-        """The law exactly as printed (3.22)-(3.23)/(4.10)-(4.11): no terminal mode, no deadband."""
+    def as_printed(cls, gamma: float = D.gamma, k: float = D.k, goal: npt.ArrayLike = D.goal) -> CircleStabilizer:
+        """The law exactly as printed (3.22)-(3.23)/(4.10)-(4.11): no terminal mode, no deadband.
+
+        Parameters
+        ----------
+        gamma : float, default 1.3
+            Gain gamma of (3.22), 1/s.
+        k : float, default 4.6
+            Gain k of (3.23), 1/s.
+        goal : array_like of 3 float, default (0, 0, 0)
+            Goal configuration (x, y, theta).
+
+        Returns
+        -------
+        CircleStabilizer
+            The stateless law with ``deadband=0`` and ``terminal_tolerance=0``.
+        """
         return cls(gamma, k, goal, deadband=0.0, terminal_tolerance=0.0)
 
     def _check_state(self, xc: np.ndarray) -> None:
