@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import numpy.typing as npt
 
 from nonholo_ctrl import geometry as geo
 from nonholo_ctrl._validation import finite, goal_configuration, positive
@@ -41,15 +42,31 @@ class _GoalLaw(StatelessLaw):
 class PometStabilizer(_GoalLaw):
     """The smooth time-varying law of Pomet et al. (1992) as printed in section 3.4.5, in the goal frame (4.2).
 
-    u1 = -y sin(theta) - x cos(theta),
-    u2 = -a cos(theta/a) sin(theta/a)
-         + a lam cos^2(theta/a) [-y (sin t - cos t) - (y sin(theta) + x cos(theta)) cos(t) sin(theta)],
-    with a > 2 (``a``; not the arc length of (3.11)) and lam = 40 as in the thesis. The law is not 2 pi-periodic
-    in theta: it steers theta to 0 itself, not to 2 pi n. (x, y, theta) are those of the goal frame (4.2), with
-    the heading error theta - theta_goal not wrapped.
+    ::
+
+        u1 = -y sin(theta) - x cos(theta),
+        u2 = -a cos(theta/a) sin(theta/a)
+             + a lam cos^2(theta/a) [-y (sin t - cos t) - (y sin(theta) + x cos(theta)) cos(t) sin(theta)]
+
+    The law is not 2 pi-periodic in theta: it steers theta to 0 itself, not to 2 pi n. (x, y, theta) are those of
+    the goal frame (4.2), with the heading error theta - theta_goal not wrapped.
+
+    Parameters
+    ----------
+    lam : float, default 40.0
+        Gain lambda (40 in the thesis); > 0.
+    a : float, default 2.1
+        The constant a > 2 of the law (not the arc length of (3.11)).
+    goal : array_like of 3 float, default (0, 0, 0)
+        Goal configuration (x, y, theta) in (m, m, rad).
+
+    Raises
+    ------
+    ValueError
+        If ``lam`` is not positive, ``a`` <= 2 or ``goal`` is not three finite numbers.
     """
 
-    def __init__(self, lam: float = DP.lam, a: float = DP.a, goal=DP.goal):
+    def __init__(self, lam: float = DP.lam, a: float = DP.a, goal: npt.ArrayLike = DP.goal):
         self.lam = positive(lam, "lam")
         self.a = positive(a, "a")
         if self.a <= 2.0:
@@ -74,15 +91,32 @@ class PolarStabilizer(_GoalLaw):
     bearing of the goal relative to the heading, beta = wrap(theta_g - theta - alpha):
     v = k_rho rho, omega = k_alpha alpha + k_beta beta. Sign convention: alpha, beta measured
     counter-clockwise, k_rho > 0, k_beta < 0, k_alpha > k_rho (local stability of the linearisation).
-    Reverse branch: when |alpha| > pi/2 the goal lies behind the cart, which then drives backwards.
-    ``reverse="flip"`` (default) is what common robotics code does (e.g. the widely copied "move to pose"
-    example whose gains 9, 15, -3 are the defaults here): v is negated and alpha, beta are kept.
-    ``reverse="reflect"`` applies the law to the reversed cart instead (heading theta + pi, goal heading
-    theta_g + pi: alpha -> wrap(alpha - pi), beta recomputed), the consistent form of Astolfi's branch.
+    Reverse branch: when abs(alpha) > pi/2 the goal lies behind the cart, which then drives backwards.
+
+    Parameters
+    ----------
+    k_rho : float, default 9.0
+        Distance gain (v = k_rho rho), 1/s; > 0.
+    k_alpha : float, default 15.0
+        Bearing gain, 1/s; > k_rho.
+    k_beta : float, default -3.0
+        Goal-heading gain, 1/s; < 0.
+    goal : array_like of 3 float, default (0, 0, 0)
+        Goal configuration (x, y, theta) in (m, m, rad).
+    reverse : {"flip", "reflect"}, default "flip"
+        The reverse branch. "flip" is what common robotics code does (e.g. the widely copied "move to pose"
+        example whose gains 9, 15, -3 are the defaults here): v is negated and alpha, beta are kept. "reflect"
+        applies the law to the reversed cart instead (heading theta + pi, goal heading theta_g + pi:
+        alpha -> wrap(alpha - pi), beta recomputed), the consistent form of Astolfi's branch.
+
+    Raises
+    ------
+    ValueError
+        If a gain violates its sign or order condition, ``reverse`` is not one of the two, or ``goal`` is invalid.
     """
 
     def __init__(self, k_rho: float = DQ.k_rho, k_alpha: float = DQ.k_alpha, k_beta: float = DQ.k_beta,
-                 goal=DQ.goal, reverse: str = DQ.reverse):
+                 goal: npt.ArrayLike = DQ.goal, reverse: str = DQ.reverse):
         if reverse not in ("flip", "reflect"):
             raise ValueError(f"reverse must be 'flip' or 'reflect', got {reverse!r}")
         self.reverse = reverse

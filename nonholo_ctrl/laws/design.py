@@ -5,6 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+import numpy.typing as npt
 from scipy.optimize import minimize_scalar
 
 from nonholo_ctrl._validation import finite, positive
@@ -15,7 +16,19 @@ ZETA = 1.0 + np.pi / 2.0
 
 @dataclass(frozen=True)
 class DesignedGains:
-    """Gains of the circle law and the epsilon at which (3.45) is minimal."""
+    """Gains of the circle law and the epsilon at which (3.45) is minimal.
+
+    Parameters
+    ----------
+    k : float
+        Gain k of (3.23), 1/s.
+    gamma : float
+        Gain gamma of (3.22), 1/s.
+    epsilon : float
+        The epsilon in (0, 1) minimising (3.45).
+    T_epsilon : float
+        T_epsilon of (3.39) at that epsilon, s.
+    """
 
     k: float
     gamma: float
@@ -23,14 +36,46 @@ class DesignedGains:
     T_epsilon: float
 
 
-def t_epsilon(epsilon, k: float, alpha0: float = np.pi) -> np.ndarray:
-    """T_epsilon of (3.39): the time after which b1^2 >= (1 - epsilon)^2, worst case |alpha(0)| = pi."""
+def t_epsilon(epsilon: npt.ArrayLike, k: float, alpha0: float = np.pi) -> np.ndarray:
+    """T_epsilon of (3.39): the time after which b1^2 >= (1 - epsilon)^2, worst case abs(alpha(0)) = pi.
+
+    Parameters
+    ----------
+    epsilon : array_like
+        epsilon in (0, 1).
+    k : float
+        Gain k of (3.23), 1/s.
+    alpha0 : float, default pi
+        abs(alpha(0)), rad.
+
+    Returns
+    -------
+    numpy.ndarray
+        T_epsilon in s (0 where abs(alpha0) < epsilon / ZETA).
+    """
     epsilon = np.asarray(epsilon, dtype=float)
     return np.where(abs(alpha0) >= epsilon / ZETA, np.log(ZETA * abs(alpha0) / epsilon) / k, 0.0)
 
 
-def gamma_bound(epsilon, k: float, T_a: float, n_a: float) -> np.ndarray:
-    """The right-hand side of (3.45): -ln(n_a) / ((1 - epsilon)^2 (T_a - T_epsilon)), inf where T_eps >= T_a."""
+def gamma_bound(epsilon: npt.ArrayLike, k: float, T_a: float, n_a: float) -> np.ndarray:
+    """The right-hand side of (3.45): -ln(n_a) / ((1 - epsilon)^2 (T_a - T_epsilon)), inf where T_eps >= T_a.
+
+    Parameters
+    ----------
+    epsilon : array_like
+        epsilon in (0, 1).
+    k : float
+        Gain k of (3.23), 1/s.
+    T_a : float
+        Wanted convergence time of a, s.
+    n_a : float
+        Wanted fraction a(T_a) / a(0), in (0, 1).
+
+    Returns
+    -------
+    numpy.ndarray
+        The smallest gamma meeting (3.45), 1/s.
+    """
     epsilon = np.asarray(epsilon, dtype=float)
     span = T_a - t_epsilon(epsilon, k)
     with np.errstate(divide="ignore"):
@@ -42,6 +87,27 @@ def design_gains(T_a: float, T_alpha: float, n_a: float, n_alpha: float) -> Desi
 
     ``design_gains(5, 1, 0.01, 0.01)`` gives k = 4.605, gamma = 1.293 at epsilon = 0.028 (the thesis prints
     k = 4.6, gamma = 1.3 and "epsilon = 0.28": the optimum is at 0.028).
+
+    Parameters
+    ----------
+    T_a : float
+        Time by which abs(a) has fallen to ``n_a`` times its initial value, s; > 0.
+    T_alpha : float
+        Time by which abs(alpha) has fallen to ``n_alpha`` times its initial value, s; > 0.
+    n_a : float
+        Remaining fraction of a at ``T_a``, in (0, 1).
+    n_alpha : float
+        Remaining fraction of alpha at ``T_alpha``, in (0, 1).
+
+    Returns
+    -------
+    DesignedGains
+        k, gamma (1/s), the optimal epsilon and its T_epsilon (s).
+
+    Raises
+    ------
+    ValueError
+        If a time is not positive, a fraction is outside (0, 1), or ``T_a`` is too short for the k of ``T_alpha``.
     """
     T_a = positive(T_a, "T_a")
     T_alpha = positive(T_alpha, "T_alpha")

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import numpy.typing as npt
 
 from nonholo_ctrl import signals
 from nonholo_ctrl._validation import positive
@@ -18,15 +19,40 @@ PARAMS = param_table(
 D = Defaults(PARAMS)
 
 
-def sat(q, limit: float) -> np.ndarray:
-    """sat(q, K) of (6.57): q for |q| < K, K sgn(q) otherwise."""
+def sat(q: npt.ArrayLike, limit: float) -> np.ndarray:
+    """sat(q, K) of (6.57): q for abs(q) < K, K sgn(q) otherwise.
+
+    Parameters
+    ----------
+    q : array_like
+        Values to saturate.
+    limit : float
+        The level K (> 0).
+
+    Returns
+    -------
+    numpy.ndarray
+        The saturated values.
+    """
     return np.clip(np.asarray(q, dtype=float), -limit, limit)
 
 
 class TeelMurrayWalsh(StatelessLaw):
-    """(6.86)-(6.87): u1 = -x1 - sat(||(xi3, xi4)||, eps)^2 (sin t - cos t),
+    """The smooth time-varying law (6.86)-(6.87) of Teel, Murray & Walsh for the chained system of dimension 4.
+
+    u1 = -x1 - sat(||(xi3, xi4)||, eps)^2 (sin t - cos t),
     u2 = -x2 - c1 sat(xi3, eps) cos t - c2 sat(xi4, eps) cos 2t,
-    with xi3 = -x3 + x1 x2 and xi4 = x4 - x1 x3 + x1^2 x2 / 2 (chained dimension 4)."""
+    with xi3 = -x3 + x1 x2 and xi4 = x4 - x1 x3 + x1^2 x2 / 2.
+
+    Parameters
+    ----------
+    c1 : float, default 2.0
+        Gain c_1 of (6.87); > 0.
+    c2 : float, default 2.0
+        Gain c_2 of (6.87); > 0.
+    eps : float, default 0.5
+        Saturation level epsilon of (6.86)-(6.87); > 0.
+    """
 
     n_inputs = 2
     n_measurements = 4
