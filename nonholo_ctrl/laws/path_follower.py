@@ -30,7 +30,7 @@ Refinements of the printed switching rule (docs/thesis-notes-ch4.md):
   hysteresis in distance and time) keeps measurement noise from turning the heading once the cart has arrived;
   its (terminal, t_inside) are the sixth and seventh states when the tolerance is positive.
 
-Controller state xc (float, shape (*batch, 5), or (*batch, 7) with the terminal mode last): the index I
+Controller state xc (float, shape ``(*batch, 5)``, or ``(*batch, 7)`` with the terminal mode last): the index I
 (0-based: I = 0 is p_1), the time t^I of the last switch (tau = t - t^I), the start time t_0 (4.18), and the
 start time and arc length of a running stop correction (arc length 0: none). Event times rather than elapsed
 times are stored because ``update`` does not know the next sample time; :meth:`PathFollower.tau` returns tau.
@@ -78,7 +78,7 @@ STATE = (Signal("index", "", "0-based index I of the point of attraction (I = 0 
          Signal("a_correction", "m", "arc length of a running stop correction (0: none)"))
 
 # kinds of the point of attraction
-APPROACH, PROFILE, STOP, TERMINAL = 0, 1, 2, 3
+APPROACH, PROFILE, STOP, TERMINAL = 0, 1, 2, 3  # type: ignore[assignment]  # rebinds circle's TERMINAL Param
 #: phase codes returned by :meth:`PathFollower.phase`
 PHASES = {0: "approach (4.18)", 1: "profile (4.15)", 2: "hold (4.17)", 3: "fallback (4.17)",
           4: "stop correction", 5: "terminal (4.20)", 6: "dwell"}
@@ -88,11 +88,41 @@ _EPS_T = 1e-9  # slack on time comparisons between samples
 class PathFollower(Law):
     """Path follower of section 4.3 through points p_1..p_n with speeds v_1..v_{n-1} and tolerances eps_i.
 
-    ``gamma``, ``k``: gains of (4.10)-(4.13); ``lam``: lambda of (4.18); ``hold_time``: T of (4.17);
-    ``dwell``: stand-still times at zero-speed points (n - 1 entries, or None); ``deadband``: position deadband
-    at p_n; ``max_turn_rate``: bound on |omega| (default 20 rad/s), met by scaling (v, omega) by one factor
-    (the curvature kept), above every run of the thesis's experiments (peak 13.3 rad/s). The sequence is checked
-    by :func:`validate_sequence`; nothing is modified silently.
+    The sequence is checked by :func:`~nonholo_ctrl.laws.path_validation.validate_sequence`; nothing is modified
+    silently. :meth:`from_path` builds one from a :class:`nonholo_ctrl.paths.Path`.
+
+    Parameters
+    ----------
+    points : array_like, shape (n, 3)
+        The configurations p_1..p_n, (x, y, theta) in (m, m, rad).
+    speeds : array_like, shape (n - 1,)
+        The speeds v_1..v_{n-1} at p_1..p_{n-1}, m/s (0 for a stop or a cusp).
+    tolerances : array_like, shape (n - 1,)
+        The switching tolerances eps_1..eps_{n-1}, m; > 0.
+    gamma : float, default 2.0
+        Gain gamma of (4.10)/(4.17), 1/s.
+    k : float, default 2.0
+        Gain k of (4.13), 1/s: alpha decays as exp(-k t) (4.14).
+    lam : float, default 1.0
+        lambda of the start-up factor (4.18), 1/s.
+    hold_time : float, default 1.0
+        T of (4.17), s: how long v_I is held before the feedback fallback.
+    dwell : array_like of n - 1 float or None, default None
+        Stand-still times at zero-speed points, s; None for none.
+    deadband : float, default 1e-9
+        Position deadband at p_n, m.
+    terminal_tolerance : float, default 0.05
+        The terminal mode at p_n, m, as in :class:`~nonholo_ctrl.laws.circle.CircleStabilizer`; 0 turns it off.
+    terminal_exit_time : float, default 0.25
+        How long the measured distance must stay beyond ``terminal_tolerance`` before the mode is left, s.
+    max_turn_rate : float, default 20.0
+        Bound on abs(omega), rad/s, met by scaling (v, omega) by one factor (the curvature kept); above every run
+        of the thesis's experiments (peak 13.3 rad/s).
+
+    Raises
+    ------
+    ValueError
+        If the sequence is inconsistent (see ``validate_sequence``) or a gain, time or bound is out of range.
     """
 
     n_inputs = 2
@@ -140,7 +170,20 @@ class PathFollower(Law):
 
     @classmethod
     def from_path(cls, path, **gains) -> PathFollower:
-        """Follower of a :class:`nonholo_ctrl.paths.Path` (points, speeds, tolerances, dwell)."""
+        """Follower of a :class:`nonholo_ctrl.paths.Path` (points, speeds, tolerances, dwell).
+
+        Parameters
+        ----------
+        path : nonholo_ctrl.paths.Path
+            The path to follow.
+        **gains
+            Any other constructor parameter (``gamma``, ``k``, ...).
+
+        Returns
+        -------
+        PathFollower
+            The follower of ``path``.
+        """
         points, speeds, tolerances, dwell = path_parts(path)
         return cls(points, speeds, tolerances, dwell=dwell, **gains)
 

@@ -10,9 +10,10 @@ with heading kappa sigma, where sigma is the signed arc length a of (4.7) and ka
 
 from __future__ import annotations
 
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import numpy as np
+import numpy.typing as npt
 
 from nonholo_ctrl import geometry as geo
 from nonholo_ctrl._validation import as_finite_array, positive
@@ -37,8 +38,28 @@ def _seg(i: int) -> str:
     return f"segment {i + 1} (p_{i + 1} -> p_{i + 2}, index {i})"
 
 
-def as_sequence(points, speeds, tolerances) -> Sequence:
-    """Convert and shape-check (points, speeds, tolerances); values are not judged here."""
+def as_sequence(points: npt.ArrayLike, speeds: npt.ArrayLike, tolerances: npt.ArrayLike) -> Sequence:
+    """Convert and shape-check (points, speeds, tolerances); values are not judged here.
+
+    Parameters
+    ----------
+    points : array_like, shape (n, 3)
+        The configurations p_1..p_n, (x, y, theta) in (m, m, rad); n >= 2.
+    speeds : array_like, shape (n - 1,)
+        The speeds v_1..v_{n-1}, m/s.
+    tolerances : array_like, shape (n - 1,)
+        The switching tolerances eps_1..eps_{n-1}, m.
+
+    Returns
+    -------
+    Sequence
+        The three as float arrays.
+
+    Raises
+    ------
+    ValueError
+        If a shape is wrong or a value is not finite.
+    """
     points = as_finite_array(points, "points", last_dim=3)
     if points.ndim != 2 or points.shape[0] < 2:
         raise ValueError(f"points must have shape (n, 3) with n >= 2, got shape {points.shape}")
@@ -52,15 +73,41 @@ def as_sequence(points, speeds, tolerances) -> Sequence:
     return Sequence(points, speeds, tolerances)
 
 
-def check_hold_time(hold_time) -> float:
-    """The hold time T of (4.17) in seconds as a float; ValueError unless 0 < T <= :data:`MAX_HOLD_TIME`."""
+def check_hold_time(hold_time: float) -> float:
+    """The hold time T of (4.17) in seconds as a float; ValueError unless 0 < T <= :data:`MAX_HOLD_TIME`.
+
+    Parameters
+    ----------
+    hold_time : float
+        T of (4.17), s.
+
+    Returns
+    -------
+    float
+        ``hold_time`` as a float.
+    """
     return positive(hold_time, "hold_time", upper=MAX_HOLD_TIME)
 
 
-def path_parts(path, name: str = "path") -> tuple:
+def path_parts(path: Any, name: str = "path") -> tuple:
     """(points, speeds, tolerances, dwell) of a :class:`nonholo_ctrl.paths.Path`-like object (dwell may be None).
 
-    TypeError naming ``name`` when ``path`` lacks the attributes points, speeds and tolerances (e.g. None).
+    Parameters
+    ----------
+    path : nonholo_ctrl.paths.Path
+        Any object with ``points``, ``speeds`` and ``tolerances`` (and optionally ``dwell``) attributes.
+    name : str, default "path"
+        The argument's name in the error message.
+
+    Returns
+    -------
+    tuple
+        ``(points, speeds, tolerances, dwell)``.
+
+    Raises
+    ------
+    TypeError
+        Naming ``name``, when ``path`` lacks one of the attributes (e.g. None).
     """
     missing = [a for a in ("points", "speeds", "tolerances") if not hasattr(path, a)]
     if missing:
@@ -69,22 +116,57 @@ def path_parts(path, name: str = "path") -> tuple:
     return path.points, path.speeds, path.tolerances, getattr(path, "dwell", None)
 
 
-def arc_lengths(points) -> np.ndarray:
-    """d_i = a(x_i^{i+1}, y_i^{i+1}) of (4.7): arc length of p_i in the frame of p_{i+1}, shape (n-1,)."""
+def arc_lengths(points: npt.ArrayLike) -> np.ndarray:
+    """d_i = a(x_i^{i+1}, y_i^{i+1}) of (4.7): arc length of p_i in the frame of p_{i+1}.
+
+    Parameters
+    ----------
+    points : array_like, shape (n, 3)
+        The configurations p_1..p_n.
+
+    Returns
+    -------
+    numpy.ndarray
+        d_1..d_{n-1} in m, shape ``(n - 1,)``.
+    """
     points = as_finite_array(points, "points", last_dim=3)
     q_e = geo.to_goal_frame(points[:-1], points[1:])
     return geo.arc_length(q_e[..., 0], q_e[..., 1])
 
 
-def segment_theta_d(points) -> np.ndarray:
-    """theta_d of p_i in the frame of p_{i+1} (4.6), shape (n-1,): the turning angle of each nominal arc."""
+def segment_theta_d(points: npt.ArrayLike) -> np.ndarray:
+    """theta_d of p_i in the frame of p_{i+1} (4.6): the turning angle of each nominal arc.
+
+    Parameters
+    ----------
+    points : array_like, shape (n, 3)
+        The configurations p_1..p_n.
+
+    Returns
+    -------
+    numpy.ndarray
+        The angles in rad, shape ``(n - 1,)``.
+    """
     points = as_finite_array(points, "points", last_dim=3)
     q_e = geo.to_goal_frame(points[:-1], points[1:])
     return geo.theta_d(q_e[..., 0], q_e[..., 1])
 
 
-def arc_pose(sigma, kappa) -> np.ndarray:
-    """Pose (x, y, theta) at signed arc length sigma on the circle of curvature kappa ending at the origin along x."""
+def arc_pose(sigma: npt.ArrayLike, kappa: npt.ArrayLike) -> np.ndarray:
+    """Pose (x, y, theta) at signed arc length sigma on the circle of curvature kappa ending at the origin along x.
+
+    Parameters
+    ----------
+    sigma : array_like
+        Signed arc length, m.
+    kappa : array_like
+        Curvature, 1/m (broadcast against ``sigma``).
+
+    Returns
+    -------
+    numpy.ndarray
+        The poses, shape ``(..., 3)``.
+    """
     sigma = np.asarray(sigma, dtype=float)
     u = np.asarray(kappa, dtype=float) * sigma
     return np.stack([sigma * geo.sinc(u), sigma * np.sin(0.5 * u) * geo.sinc(0.5 * u), u], axis=-1)
@@ -94,14 +176,38 @@ def _curvatures(d: np.ndarray, th_d: np.ndarray) -> np.ndarray:
     return np.where(d == 0.0, 0.0, th_d / np.where(d == 0.0, 1.0, d))
 
 
-def validate_sequence(points, speeds, tolerances, gamma: float | None = None, dwell=None) -> Sequence:
+def validate_sequence(points: npt.ArrayLike, speeds: npt.ArrayLike, tolerances: npt.ArrayLike,
+                      gamma: float | None = None, dwell: npt.ArrayLike | None = None) -> Sequence:
     """Check the assumptions of section 4.3; raise ValueError naming the first offending segment or point.
 
     Rejected: non-positive tolerances; a zero-length segment (d_i = 0); a segment whose nominal arc reaches the
-    y-axis of its end point (|theta_d| of p_i in p_{i+1}'s frame reaching pi); speeds of opposite sign at the two
+    y-axis of its end point (abs(theta_d) of p_i in p_{i+1}'s frame reaching pi); speeds of opposite sign at the two
     ends of a segment; a segment driven against its arc length (v d_i > 0: the intended path crosses the y-axis of
     p_{i+1}, see :func:`split_segments`); a segment with zero speed at both ends (the profile (4.15)-(4.16) never
     moves; stand still with ``dwell`` instead); gamma <= -v_{n-1}/d_{n-1} (4.20); a dwell where the speed is not 0.
+
+    Parameters
+    ----------
+    points : array_like, shape (n, 3)
+        The configurations p_1..p_n, (x, y, theta) in (m, m, rad); n >= 2.
+    speeds : array_like, shape (n - 1,)
+        The speeds v_1..v_{n-1}, m/s.
+    tolerances : array_like, shape (n - 1,)
+        The switching tolerances eps_1..eps_{n-1}, m.
+    gamma : float, optional
+        The follower's gamma, 1/s, checked against (4.20) when given.
+    dwell : array_like of n - 1 float, optional
+        Stand-still times at the points, s (only where the speed is 0).
+
+    Returns
+    -------
+    Sequence
+        The checked sequence.
+
+    Raises
+    ------
+    ValueError
+        Naming the first offending segment or point.
     """
     seq = as_sequence(points, speeds, tolerances)
     pts, v, eps = seq
@@ -145,14 +251,36 @@ def validate_sequence(points, speeds, tolerances, gamma: float | None = None, dw
     return seq
 
 
-def split_segments(points, speeds, tolerances, max_turn: float = np.pi / 2) -> Sequence:
+def split_segments(points: npt.ArrayLike, speeds: npt.ArrayLike, tolerances: npt.ArrayLike,
+                   max_turn: float = np.pi / 2) -> Sequence:
     """Insert intermediate points so that no nominal arc turns by more than ``max_turn`` (< pi).
 
     A segment whose arc reaches the y-axis of its end point, or whose speeds drive it against d_i (the intended
     arc is the long way round the circle of P_{i+1}, crossing that y-axis), is cut into equal pieces of that
     circle, traversed in the direction of its speeds. Inserted points get speeds interpolated linearly in arc
-    length and the smaller tolerance of the segment's ends. Returns a new (points, speeds, tolerances); the
-    result still goes through :func:`validate_sequence` for what splitting cannot fix (speed signs, tolerances).
+    length and the smaller tolerance of the segment's ends. The result still goes through
+    :func:`validate_sequence` for what splitting cannot fix (speed signs, tolerances).
+
+    Parameters
+    ----------
+    points : array_like, shape (n, 3)
+        The configurations p_1..p_n, (x, y, theta) in (m, m, rad); n >= 2.
+    speeds : array_like, shape (n - 1,)
+        The speeds v_1..v_{n-1}, m/s.
+    tolerances : array_like, shape (n - 1,)
+        The switching tolerances eps_1..eps_{n-1}, m.
+    max_turn : float, default pi/2
+        Largest turn of one nominal arc, rad, in (0, pi).
+
+    Returns
+    -------
+    Sequence
+        A new (points, speeds, tolerances).
+
+    Raises
+    ------
+    ValueError
+        If ``max_turn`` is outside (0, pi) or a straight segment is driven away from its end point.
     """
     if not 0.0 < max_turn < np.pi:
         raise ValueError(f"max_turn must lie in (0, pi), got {max_turn!r}")
