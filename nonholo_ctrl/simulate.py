@@ -7,24 +7,42 @@ from dataclasses import dataclass, field
 from functools import cached_property
 
 import numpy as np
+import numpy.typing as npt
 
 from nonholo_ctrl._validation import integer, positive
 from nonholo_ctrl.analysis import domain_report, warn_domain
 from nonholo_ctrl.geometry import ArcCoordinates, arc_coordinates
 from nonholo_ctrl.loop import ClosedLoop
-from nonholo_ctrl.protocol import HasDomain, HasReference
+from nonholo_ctrl.protocol import Controller, HasDomain, HasReference, Plant
 
 
 @dataclass
 class SimulationResult:
-    """Samples of a closed-loop run.
+    """Samples of a closed-loop run (returned by :func:`simulate`).
 
-    ``time`` (M,); ``states`` (M, *batch, n); ``inputs`` (M, *batch, m), where inputs[i] is held over
-    [time[i], time[i+1]); ``measurements`` (M, *batch, p), what the controller saw (noise included);
-    ``controller_states`` (M, *batch, n_c), the state xc_i the controller held when sample i arrived (before
-    the switch that sample may trigger; inputs[i] is computed from the switched state, which is
-    controller_states[i + 1]); ``references`` (M, *batch, 3) the configuration the arc
-    coordinates refer to (the controller's ``reference``, else the origin) when the plant is a cart.
+    Index i runs over the M recorded samples; ``...`` in a shape stands for the batch shape of the initial states.
+
+    Attributes
+    ----------
+    time : numpy.ndarray, shape (M,)
+        Sample times, s.
+    states : numpy.ndarray, shape (M, ..., n)
+        Plant states at the sample times.
+    inputs : numpy.ndarray, shape (M, ..., m)
+        inputs[i] is held over [time[i], time[i+1]).
+    measurements : numpy.ndarray, shape (M, ..., p)
+        What the controller saw (noise included).
+    controller_states : numpy.ndarray, shape (M, ..., n_c)
+        The state xc_i the controller held when sample i arrived (before the switch that sample may trigger;
+        inputs[i] is computed from the switched state, which is controller_states[i + 1]).
+    references : numpy.ndarray, shape (M, ..., 3), or None
+        The configuration the arc coordinates refer to (the controller's ``reference``, else the origin) when the
+        plant is a cart; None otherwise.
+    dt : float, default 0.0
+        The step, s.
+    info : dict
+        ``method``, ``feedback`` and, for a law valid in a domain only, ``domain`` (a
+        :class:`~nonholo_ctrl.analysis.DomainReport`).
     """
 
     time: np.ndarray
@@ -59,7 +77,13 @@ class SimulationResult:
         return self.arc.theta_d
 
     def final(self) -> np.ndarray:
-        """The last recorded state, shape (*batch, n)."""
+        """The last recorded state.
+
+        Returns
+        -------
+        numpy.ndarray
+            ``states[-1]``, shape ``(*batch, n)``.
+        """
         return self.states[-1]
 
 
@@ -72,7 +96,28 @@ MAX_RECORD_BYTES = 4 * 2**30
 def schedule(t_final: float, dt: float, max_steps: int = MAX_STEPS) -> tuple[int, float]:
     """(number of steps, length of the last step): steps of dt, the last one shortened so the run ends at t_final.
 
-    A last step within 1e-9 dt of dt counts as a full one. ValueError above ``max_steps`` steps.
+    A last step within 1e-9 dt of dt counts as a full one.
+
+    Parameters
+    ----------
+    t_final : float
+        End of the run, s.
+    dt : float
+        Step, s.
+    max_steps : int, default MAX_STEPS
+        The most steps accepted.
+
+    Returns
+    -------
+    n_steps : int
+        ceil(t_final / dt) (at least 1).
+    last : float
+        Length of the last step, s, in (0, dt].
+
+    Raises
+    ------
+    ValueError
+        Above ``max_steps`` steps.
     """
     ratio = t_final / dt
     if not np.isfinite(ratio) or ratio > max_steps + 1:
@@ -86,13 +131,13 @@ def schedule(t_final: float, dt: float, max_steps: int = MAX_STEPS) -> tuple[int
 
 
 def simulate(
-    plant,
-    controller,
-    q0,
+    plant: Plant,
+    controller: Controller,
+    q0: npt.ArrayLike,
     t_final: float,
     dt: float,
     method: str = "exact",
-    noise=None,
+    noise: npt.ArrayLike | None = None,
     seed: int | None = None,
     feedback: str = "sampled",
     record_every: int = 1,
@@ -100,19 +145,62 @@ def simulate(
 ) -> SimulationResult:
     """Run ``controller`` on ``plant`` from ``q0`` over [0, t_final] with the fixed step ``dt``.
 
-    ``q0`` has shape (n,) or (*batch, n): a batch runs in one vectorised pass of :class:`~nonholo_ctrl.loop.
-    ClosedLoop`. The controller is sampled every step and its output held (zero-order hold,
-    ``feedback="sampled"``); ``feedback="continuous"`` evaluates a stateless law inside every integrator stage
-    instead (the setting of the thesis's analysis, needs ``method`` "euler" or "rk4"). ``method`` "exact" uses
-    ``plant.step`` (the exact hold solution where one exists), "euler" and "rk4" integrate ``plant.f``.
-    ``noise`` adds seeded Gaussian measurement noise with the given standard deviation(s) to what the controller
-    sees; a batch member's noise depends only on ``seed`` and its index in the flattened batch.
-    The run ends at t_final: ceil(t_final / dt) steps, the last one shortened if dt does not divide t_final (so
-    dt > t_final gives one step of t_final). More than ``max_steps`` steps, or recorded arrays over
-    :data:`MAX_RECORD_BYTES`, are refused up front. ``record_every`` keeps every r-th sample (and the last).
-    For a law valid in a domain only (the trailer law), ``result.info["domain"]`` holds the
+    A batch of initial states runs in one vectorised pass of :class:`~nonholo_ctrl.loop.ClosedLoop`. The
+    controller is sampled every step and its output held (zero-order hold). The run ends at t_final:
+    ceil(t_final / dt) steps, the last one shortened if dt does not divide t_final (so dt > t_final gives one step
+    of t_final). More than ``max_steps`` steps, or recorded arrays over :data:`MAX_RECORD_BYTES`, are refused up
+    front. For a law valid in a domain only (the trailer law), ``result.info["domain"]`` holds the
     :class:`~nonholo_ctrl.analysis.DomainReport` of the run, and a :class:`~nonholo_ctrl.analysis.DomainWarning`
     is emitted when a run reached the law's margin guard or left the domain.
+
+    Parameters
+    ----------
+    plant : Plant
+        The plant (:class:`~nonholo_ctrl.protocol.Plant`), e.g. :class:`~nonholo_ctrl.models.unicycle.Unicycle`.
+    controller : Controller
+        The law (:class:`~nonholo_ctrl.protocol.Controller`); it must measure what the plant outputs.
+    q0 : array_like, shape (n,) or (..., n)
+        Initial plant state(s), e.g. (x, y, theta) in (m, m, rad) for the cart.
+    t_final : float
+        End of the run, s; > 0.
+    dt : float
+        Fixed step and sampling period, s; > 0.
+    method : {"exact", "euler", "rk4"}, default "exact"
+        "exact" uses ``plant.step`` (the exact hold solution where one exists), "euler" and "rk4" integrate
+        ``plant.f``.
+    noise : float or array_like, optional
+        Standard deviation(s) of seeded Gaussian measurement noise added to what the controller sees, in the units
+        of the measurements (one value, or one per measurement); None for none. A batch member's noise depends
+        only on ``seed`` and its index in the flattened batch.
+    seed : int, optional
+        Seed of the measurement noise.
+    feedback : {"sampled", "continuous"}, default "sampled"
+        "sampled": the law's output held over each step (a digital controller). "continuous": a stateless law
+        evaluated inside every integrator stage (the setting of the thesis's analysis; needs ``method`` "euler"
+        or "rk4").
+    record_every : int, default 1
+        Keep every r-th sample (and the last).
+    max_steps : int, default MAX_STEPS
+        The most steps accepted (1,000,000).
+
+    Returns
+    -------
+    SimulationResult
+        The recorded samples.
+
+    Raises
+    ------
+    ValueError
+        On an invalid argument (naming it), too many steps or too large a record.
+    FloatingPointError
+        If the run produced non-finite values.
+
+    Examples
+    --------
+    >>> import numpy as np, nonholo_ctrl as nc
+    >>> res = nc.simulate(nc.Unicycle(), nc.CircleStabilizer(), [-0.05, 1.0, np.pi / 2], 10.0, 0.005)
+    >>> res.states.shape
+    (2001, 3)
     """
     loop = ClosedLoop(plant, controller, dt, method, noise, seed, feedback)
     t_final = positive(t_final, "t_final")
