@@ -3,13 +3,17 @@
 from __future__ import annotations
 
 import warnings
-from typing import NamedTuple
+from typing import TYPE_CHECKING, Any, NamedTuple
 
 import numpy as np
+import numpy.typing as npt
 
 from nonholo_ctrl import geometry as geo
 from nonholo_ctrl._validation import as_finite_array
 from nonholo_ctrl.laws.path_validation import _curvatures, arc_lengths, arc_pose, segment_theta_d
+
+if TYPE_CHECKING:  # simulate imports this module; only the type is needed
+    from nonholo_ctrl.simulate import SimulationResult
 
 
 class DomainWarning(UserWarning):
@@ -17,7 +21,7 @@ class DomainWarning(UserWarning):
 
 
 class DomainReport(NamedTuple):
-    """Validity-domain check of a run: ``margin``, ``outside`` and ``guarded`` have shape (M, *batch).
+    """Validity-domain check of a run: ``margin``, ``outside`` and ``guarded`` have shape ``(M, *batch)``.
 
     ``guarded``: samples at or below the law's ``margin_guard`` (where it stops the vehicle); ``outside``: samples
     with margin <= 0, where the chained form does not hold; ``stopped_runs`` / ``left_runs``: batch members with
@@ -41,9 +45,22 @@ def _first_time(time: np.ndarray, mask: np.ndarray) -> float | None:
     return float(time[idx[0]]) if idx.size else None
 
 
-def domain_report(result, stabilizer) -> DomainReport:
-    """Flag every recorded sample of ``result`` (a SimulationResult) at the margin guard or outside the validity
-    domain of ``stabilizer`` (a law with ``domain_margin(q)`` and ``margin_guard``, e.g. the trailer law)."""
+def domain_report(result: SimulationResult, stabilizer: Any) -> DomainReport:
+    """Flag every recorded sample of a run at the margin guard or outside the validity domain of its law.
+
+    Parameters
+    ----------
+    result : SimulationResult
+        The run.
+    stabilizer : Controller
+        A law with ``domain_margin(q)`` and ``margin_guard``, e.g. the trailer law
+        (:class:`~nonholo_ctrl.protocol.HasDomain`).
+
+    Returns
+    -------
+    DomainReport
+        Margins, flags, counts and first times.
+    """
     margin = stabilizer.domain_margin(result.states)
     guard = float(stabilizer.margin_guard)
     outside, guarded = margin <= 0.0, margin <= guard
@@ -53,7 +70,13 @@ def domain_report(result, stabilizer) -> DomainReport:
 
 
 def warn_domain(report: DomainReport) -> None:
-    """Emit a :class:`DomainWarning` when a run reached the margin guard or left the domain."""
+    """Emit a :class:`DomainWarning` when a run reached the margin guard or left the domain.
+
+    Parameters
+    ----------
+    report : DomainReport
+        The report of :func:`domain_report`.
+    """
     if report.stopped_runs or report.left_runs:
         warnings.warn(DomainWarning(
             f"{report.stopped_runs} run(s) reached the validity-domain guard (margin <= {report.guard:g}; the law "
@@ -61,8 +84,21 @@ def warn_domain(report: DomainReport) -> None:
             f"smallest margin {report.min_margin:.3g} (result.info['domain'])"), stacklevel=3)
 
 
-def nominal_path(points, step: float = 0.005) -> np.ndarray:
-    """Samples (M, 3) of the nominal path: the arcs of (4.5) joining p_1..p_n, at most ``step`` apart."""
+def nominal_path(points: npt.ArrayLike, step: float = 0.005) -> np.ndarray:
+    """Samples of the nominal path: the arcs of (4.5) joining p_1..p_n, at most ``step`` apart.
+
+    Parameters
+    ----------
+    points : array_like, shape (n, 3)
+        The configurations p_1..p_n.
+    step : float, default 0.005
+        Largest arc length between samples, m.
+
+    Returns
+    -------
+    numpy.ndarray
+        The poses, shape ``(M, 3)``.
+    """
     points = as_finite_array(points, "points", last_dim=3)
     d = arc_lengths(points)
     kappa = _curvatures(d, segment_theta_d(points))
@@ -74,8 +110,21 @@ def nominal_path(points, step: float = 0.005) -> np.ndarray:
     return np.concatenate(out, axis=0)
 
 
-def distance_to_polyline(xy, path_xy) -> np.ndarray:
-    """Euclidean distance from each point of xy (..., 2) to the polyline path_xy (M, 2)."""
+def distance_to_polyline(xy: npt.ArrayLike, path_xy: np.ndarray) -> np.ndarray:
+    """Euclidean distance from each point of ``xy`` to the polyline ``path_xy``.
+
+    Parameters
+    ----------
+    xy : array_like, shape (..., 2)
+        Points, m.
+    path_xy : numpy.ndarray, shape (M, 2)
+        The polyline's vertices, m.
+
+    Returns
+    -------
+    numpy.ndarray
+        Distances in m, shape ``(...)``.
+    """
     xy = np.asarray(xy, dtype=float)
     flat = xy.reshape(-1, 2)
     a, b = path_xy[:-1], path_xy[1:]

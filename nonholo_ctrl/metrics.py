@@ -32,8 +32,25 @@ def _forward_fill_index(mask: np.ndarray) -> np.ndarray:
 
 def sign_change_counts(time: np.ndarray, v: np.ndarray,
                        window: float = CHATTER_WINDOW) -> tuple[np.ndarray, np.ndarray]:
-    """(cusps, chatter) per batch member for v of shape (M, *batch): sign changes of v with zeros skipped; a change
-    within ``window`` of its previous or next change counts as chattering."""
+    """(cusps, chatter) per batch member: sign changes of v with zeros skipped; a change within ``window`` of its
+    previous or next change counts as chattering.
+
+    Parameters
+    ----------
+    time : numpy.ndarray, shape (M,)
+        Sample times, s.
+    v : numpy.ndarray, shape (M, ...)
+        The signal (e.g. the speed), per batch member.
+    window : float, default CHATTER_WINDOW
+        Two changes closer than this (s) count as chattering.
+
+    Returns
+    -------
+    cusps : numpy.ndarray
+        Number of sign changes per batch member.
+    chatter : numpy.ndarray
+        Number of those within ``window`` of another.
+    """
     v = np.asarray(v, dtype=float)
     time = np.asarray(time, dtype=float).reshape((-1,) + (1,) * (v.ndim - 1))
     s = np.sign(v)
@@ -57,11 +74,27 @@ def sign_change_counts(time: np.ndarray, v: np.ndarray,
 
 def errors(states: np.ndarray, state_names: Sequence[str],
            goal: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
-    """(position error, heading error) of states (..., n) against ``goal`` (..., 3) or the origin.
+    """(position error, heading error) of states against ``goal`` or the origin.
 
     For cart plants (states x, y, theta...) the position error is ||(x, y) - goal|| and the heading error the
-    largest |wrap(theta_i - theta_goal)| over the angle states (names starting with "theta"). For other plants
+    largest abs(wrap(theta_i - theta_goal)) over the angle states (names starting with "theta"). For other plants
     (chained systems) the position error is the norm of the whole state and the heading error 0.
+
+    Parameters
+    ----------
+    states : numpy.ndarray, shape (..., n)
+        Plant states.
+    state_names : sequence of str
+        The plant's state names.
+    goal : numpy.ndarray, shape (..., 3), optional
+        The goal configuration(s); the origin when None.
+
+    Returns
+    -------
+    position : numpy.ndarray
+        Position error, m, shape ``(...)``.
+    heading : numpy.ndarray
+        Heading error, rad, shape ``(...)``.
     """
     states = np.asarray(states, dtype=float)
     names = tuple(state_names)
@@ -76,13 +109,30 @@ def errors(states: np.ndarray, state_names: Sequence[str],
 
 def posture_metrics(res: SimulationResult, state_names: Sequence[str], tolerance: float = TOLERANCE,
                     chatter_window: float = CHATTER_WINDOW, goal: np.ndarray | None = None) -> dict[str, np.ndarray]:
-    """The posture-benchmark metrics of a run ``res`` (a SimulationResult), one array of shape batch per name in
-    :data:`METRIC_NAMES`.
+    """The posture-benchmark metrics of a run, one array of the batch shape per name in :data:`METRIC_NAMES`.
 
     ``settle_time`` is the first recorded time after which the position and heading errors (see :func:`errors`,
     against the run's ``references`` where there are any, else ``goal`` or the origin) both stay below
-    ``tolerance`` (NaN if they are not below it at the end); path length ∫|v|dt, effort ∫(|u|²)dt and the peaks
-    use the held inputs; cusps are sign changes of the first input (see :func:`sign_change_counts`).
+    ``tolerance`` (NaN if they are not below it at the end); path length ∫ abs(v) dt, effort ∫ ||u||² dt and the
+    peaks use the held inputs; cusps are sign changes of the first input (see :func:`sign_change_counts`).
+
+    Parameters
+    ----------
+    res : SimulationResult
+        The run.
+    state_names : sequence of str
+        The plant's state names.
+    tolerance : float, default TOLERANCE
+        Convergence tolerance on the position (m) and heading (rad) errors.
+    chatter_window : float, default CHATTER_WINDOW
+        See :func:`sign_change_counts`, s.
+    goal : numpy.ndarray, optional
+        Goal configuration when the run has no ``references``.
+
+    Returns
+    -------
+    dict of str to numpy.ndarray
+        One entry per name of :data:`METRIC_NAMES`.
     """
     pos, head = errors(res.states, state_names, goal if res.references is None else res.references)
     ok = (pos < tolerance) & (head < tolerance)

@@ -55,8 +55,12 @@ def missing_sections(obj) -> list[str]:
         warnings.simplefilter("ignore")
         if inspect.isclass(obj):
             doc = docscrape.ClassDoc(obj, config={"show_class_members": False})
-            init = obj.__init__ if obj.__init__ is not object.__init__ else None
-            if init is not None and _takes_parameters(init) and not (doc["Parameters"] or doc["Attributes"]):
+            # a constructor written in the package (or generated for a dataclass there) needs its parameters
+            # documented; inherited ones (exceptions, protocols, named tuples) do not
+            init = obj.__init__
+            own = getattr(init, "__module__", None) or ""
+            documented = doc["Parameters"] or doc["Attributes"]
+            if own.startswith("nonholo_ctrl") and _takes_parameters(init) and not documented:
                 return ["Parameters"]
             return []
         doc = docscrape.FunctionDoc(obj, config={})
