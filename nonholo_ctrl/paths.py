@@ -14,9 +14,11 @@ approach length at most :data:`MAX_LENGTH` = 1e6 (m, m/s), a turning radius in [
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
+import numpy.typing as npt
 
 from nonholo_ctrl import geometry as geo
 from nonholo_ctrl._validation import as_finite_array, finite, positive
@@ -48,7 +50,19 @@ def _check_pose(pose, name: str) -> np.ndarray:
 
 @dataclass(frozen=True)
 class Path:
-    """points (n, 3), speeds (n-1,) and tolerances (n-1,) of section 4.3, plus optional dwell times (n-1,)."""
+    """A point sequence for the path follower of section 4.3.
+
+    Parameters
+    ----------
+    points : numpy.ndarray, shape (n, 3)
+        The configurations p_1..p_n, (x, y, theta) in (m, m, rad).
+    speeds : numpy.ndarray, shape (n - 1,)
+        The speeds v_1..v_{n-1}, m/s.
+    tolerances : numpy.ndarray, shape (n - 1,)
+        The switching tolerances eps_1..eps_{n-1}, m.
+    dwell : numpy.ndarray, shape (n - 1,), optional
+        Stand-still times at zero-speed points, s.
+    """
 
     points: np.ndarray
     speeds: np.ndarray
@@ -81,14 +95,39 @@ def _end_pose(start: np.ndarray, s: float, kappa: float) -> np.ndarray:
     return geo.from_goal_frame(arc_pose(s, kappa), start)
 
 
-def from_waypoints(start, moves, speed: float, tolerance: float = 0.01, max_turn: float = np.pi / 2,
+def from_waypoints(start: npt.ArrayLike, moves: Sequence[tuple[float, float]], speed: float, tolerance: float = 0.01,
+                   max_turn: float = np.pi / 2,
                    approach_length: float | None = None) -> Path:
     """Path from ``start`` through consecutive lines and arcs ``moves`` = [(s, kappa), ...].
 
-    s is the signed arc length (negative: driven backwards), kappa the curvature (0: straight line, > 0: turning
-    left seen in the direction of the heading). The speed is ``speed`` (> 0) in the direction of each move, zero
-    at the start and at each reversal; ``tolerance`` is every eps_i; ``approach_length`` (default ``speed``) caps
-    the length of the last segment, the speed at its start is at most that length, so gamma > 1 satisfies (4.20).
+    The speed is ``speed`` in the direction of each move, zero at the start and at each reversal.
+
+    Parameters
+    ----------
+    start : array_like of 3 float
+        Start configuration (x, y, theta) in (m, m, rad).
+    moves : sequence of (float, float)
+        (s, kappa) pairs: s the signed arc length in m (negative: driven backwards), kappa the curvature in 1/m
+        (0: straight line, > 0: turning left seen in the direction of the heading).
+    speed : float
+        Cruise speed, m/s; > 0.
+    tolerance : float, default 0.01
+        Every switching tolerance eps_i, m.
+    max_turn : float, default pi/2
+        Arcs turning by more than this (rad) are cut.
+    approach_length : float, optional
+        Cap on the length of the last segment, m (default ``speed``); the speed at its start is at most that
+        length, so gamma > 1 satisfies (4.20).
+
+    Returns
+    -------
+    Path
+        The checked path.
+
+    Raises
+    ------
+    ValueError
+        On a malformed move or an argument beyond the limits of this module (naming it).
     """
     start = _check_pose(start, "start")
     speed = positive(speed, "speed", upper=MAX_LENGTH)
@@ -144,18 +183,30 @@ def from_waypoints(start, moves, speed: float, tolerance: float = 0.01, max_turn
             points.append(_end_pose(points[-1], s, kappa))
     s_fin = last[-1][0]
     speeds[-1] = float(np.sign(s_fin) * min(speed, abs(s_fin)))
-    points = np.array(points)
-    speeds = np.array(speeds)
+    points = np.array(points)  # type: ignore[assignment]  # the list built above, as an array
+    speeds = np.array(speeds)  # type: ignore[assignment]
     tolerances = np.full(len(speeds), tolerance)
     validate_sequence(points, speeds, tolerances)
-    return Path(points, speeds, tolerances)
+    return Path(points, speeds, tolerances)  # type: ignore[arg-type]
 
 
-def rs_moves(start, goal, turning_radius: float) -> list[tuple[float, float]]:
+def rs_moves(start: npt.ArrayLike, goal: npt.ArrayLike, turning_radius: float) -> list[tuple[float, float]]:
     """The Reeds-Shepp shortest path from start to goal as moves (s, kappa), planned with ``rsplan``.
 
     ``rsplan.path`` is called with ``length_tolerance=0`` so it returns the shortest path (its default prefers
     a path with fewer segments up to 2 m longer); segments shorter than 1e-7 turning radii are dropped.
+
+    Parameters
+    ----------
+    start, goal : array_like of 3 float
+        Configurations (x, y, theta) in (m, m, rad).
+    turning_radius : float
+        Smallest turning radius, m; >= MIN_TURNING_RADIUS.
+
+    Returns
+    -------
+    list of (float, float)
+        The moves (s in m, kappa in 1/m).
     """
     import rsplan
 
@@ -165,19 +216,42 @@ def rs_moves(start, goal, turning_radius: float) -> list[tuple[float, float]]:
                          f"got {turning_radius!r}")
     start = _check_pose(start, "start")
     goal = _check_pose(goal, "goal")
-    plan = rsplan.path(tuple(map(float, start)), tuple(map(float, goal)), radius, 0.0, radius / 10,
+    plan = rsplan.path(tuple(map(float, start)), tuple(map(float, goal)), radius, 0.0, radius / 10,  # type: ignore[arg-type]
                        length_tolerance=0.0)
     curvature = {"left": 1.0 / radius, "right": -1.0 / radius, "straight": 0.0}
     return [(float(seg.direction * abs(seg.length)), curvature[seg.type]) for seg in plan.segments
             if abs(seg.length) > 1e-7 * radius]
 
 
-def reeds_shepp(start, goal, turning_radius: float, speed: float, tolerance: float = 0.01,
+def reeds_shepp(start: npt.ArrayLike, goal: npt.ArrayLike, turning_radius: float, speed: float, tolerance: float = 0.01,
                 max_turn: float = np.pi / 2) -> Path:
     """:class:`Path` along the Reeds-Shepp shortest path from start to goal (rsplan), see :func:`from_waypoints`.
 
-    Cusps become zero-speed points, arcs longer than ``max_turn`` are cut, the first speed is 0. Raises
-    ValueError when start and goal coincide, and for arguments beyond the limits of this module.
+    Cusps become zero-speed points, arcs longer than ``max_turn`` are cut, the first speed is 0; the last point is
+    exactly ``goal``.
+
+    Parameters
+    ----------
+    start, goal : array_like of 3 float
+        Configurations (x, y, theta) in (m, m, rad).
+    turning_radius : float
+        Smallest turning radius, m.
+    speed : float
+        Cruise speed, m/s; > 0.
+    tolerance : float, default 0.01
+        Every switching tolerance eps_i, m.
+    max_turn : float, default pi/2
+        Arcs turning by more than this (rad) are cut.
+
+    Returns
+    -------
+    Path
+        The path to follow.
+
+    Raises
+    ------
+    ValueError
+        When start and goal coincide, and for arguments beyond the limits of this module.
     """
     _check_max_turn(max_turn)
     moves = rs_moves(start, goal, turning_radius)
