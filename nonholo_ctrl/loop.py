@@ -22,9 +22,11 @@ its index, never on the batch size: a single run with seed s sees the noise of m
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from typing import NamedTuple
 
 import numpy as np
+import numpy.typing as npt
 
 from nonholo_ctrl._validation import as_finite_array, finite, integer, positive
 from nonholo_ctrl.models.integrators import euler_step, rk4_step
@@ -45,13 +47,47 @@ class Sample(NamedTuple):
     u: np.ndarray
 
 
-def check_seed(seed) -> int | None:
-    """A noise seed: None or a non-negative integer."""
+def check_seed(seed: int | None) -> int | None:
+    """A noise seed: None or a non-negative integer.
+
+    Parameters
+    ----------
+    seed : int or None
+        The seed.
+
+    Returns
+    -------
+    int or None
+        ``seed`` as an int (None stays None).
+
+    Raises
+    ------
+    ValueError
+        If ``seed`` is negative or not an integer.
+    """
     return None if seed is None else integer(seed, "seed", minimum=0)
 
 
-def noise_sigma(noise, n_measured: int) -> np.ndarray | None:
-    """Standard deviations of the measurement noise: None, a scalar for all, or one per measured signal."""
+def noise_sigma(noise: npt.ArrayLike | None, n_measured: int) -> np.ndarray | None:
+    """Standard deviations of the measurement noise: None, a scalar for all, or one per measured signal.
+
+    Parameters
+    ----------
+    noise : float or array_like or None
+        One standard deviation for every measured signal, or ``n_measured`` of them, in the signals' units.
+    n_measured : int
+        Number of measured signals.
+
+    Returns
+    -------
+    numpy.ndarray or None
+        Shape ``(n_measured,)``; None for no noise.
+
+    Raises
+    ------
+    ValueError
+        If a value is negative or the count is wrong.
+    """
     if noise is None:
         return None
     sigma = as_finite_array(noise, "noise")
@@ -62,9 +98,23 @@ def noise_sigma(noise, n_measured: int) -> np.ndarray | None:
     return sigma
 
 
-def check_pair(plant, controller) -> None:
-    """TypeError unless both meet the protocols; ValueError unless the law measures what the plant outputs and
-    commands what the plant takes (names, hence sizes)."""
+def check_pair(plant: Plant, controller: Controller) -> None:
+    """Check that a plant and a controller can be connected.
+
+    Parameters
+    ----------
+    plant : Plant
+        The plant.
+    controller : Controller
+        The law.
+
+    Raises
+    ------
+    TypeError
+        Unless both meet the protocols.
+    ValueError
+        Unless the law measures what the plant outputs and commands what the plant takes (names, hence sizes).
+    """
     if not isinstance(plant, Plant):
         raise TypeError(f"plant must meet the Plant protocol (nonholo_ctrl.protocol), got {type(plant).__name__}")
     if not isinstance(controller, Controller):
@@ -79,35 +129,100 @@ def check_pair(plant, controller) -> None:
                          f"{list(plant.input_names)}: the law cannot drive this plant")
 
 
-def kernel(controller):
-    """The per-sample kernel ``(t, xc, y) -> (u, xc_next)`` of a controller: a :class:`Law`'s unchecked
-    ``advance``, else the public ``output`` and ``update`` (what every front end steps a controller with)."""
+def kernel(controller: Controller) -> Callable[[float, np.ndarray, np.ndarray], tuple[np.ndarray, np.ndarray]]:
+    """The per-sample kernel ``(t, xc, y) -> (u, xc_next)`` of a controller.
+
+    A :class:`~nonholo_ctrl.protocol.Law`'s unchecked ``advance``, else the public ``output`` and ``update`` (what
+    every front end steps a controller with).
+
+    Parameters
+    ----------
+    controller : Controller
+        The law.
+
+    Returns
+    -------
+    callable
+        ``kernel(t, xc, y) -> (u, xc_next)``.
+    """
     if isinstance(controller, Law):
         return controller.advance
     return lambda t, xc, y: (controller.output(t, xc, y), controller.update(t, xc, y))
 
 
 def measurement_noise(entropy: int, i: int, shape: tuple) -> np.ndarray:
-    """Standard normal draws of sample ``i`` from the generator seeded by ``(entropy, i)``, shape ``shape`` (the
-    flattened batch first, so member j's draws do not depend on the batch size)."""
+    """Standard normal draws of sample ``i`` from the generator seeded by ``(entropy, i)``.
+
+    The flattened batch comes first, so member j's draws do not depend on the batch size.
+
+    Parameters
+    ----------
+    entropy : int
+        The run's entropy (:func:`noise_entropy`).
+    i : int
+        Sample index.
+    shape : tuple of int
+        Shape of the draws.
+
+    Returns
+    -------
+    numpy.ndarray
+        Standard normal values of shape ``shape``.
+    """
     seq = np.random.SeedSequence(entropy, spawn_key=(i,))
     return np.random.Generator(np.random.PCG64(seq)).standard_normal(shape)
 
 
-def noise_entropy(seed) -> int:
-    """The entropy the noise generators of a run with ``seed`` (None: fresh) derive from."""
-    return np.random.SeedSequence(check_seed(seed)).entropy
+def noise_entropy(seed: int | None) -> int:
+    """The entropy the noise generators of a run with ``seed`` (None: fresh) derive from.
+
+    Parameters
+    ----------
+    seed : int or None
+        The run's seed.
+
+    Returns
+    -------
+    int
+        The entropy of ``numpy.random.SeedSequence(seed)``.
+    """
+    return np.random.SeedSequence(check_seed(seed)).entropy  # type: ignore[return-value]  # an int for an int seed
 
 
 class ClosedLoop:
     """A plant and a controller sampled every ``dt`` with the input held (zero-order hold).
 
-    ``method``: "exact" (the plant's own step), "euler" or "rk4". ``noise``: standard deviation(s) of Gaussian
-    noise added to the measurement, seeded by ``seed``. ``feedback="continuous"`` evaluates a stateless law inside
-    every integrator stage instead of holding it (the thesis's analysis setting; "euler" or "rk4" only).
+    Each :meth:`step` runs measure -> switch -> output -> hold -> integrate; :func:`~nonholo_ctrl.simulate.simulate`
+    records such a loop, and stepped by hand it reproduces ``simulate`` bit for bit.
+
+    Parameters
+    ----------
+    plant : Plant
+        The plant.
+    controller : Controller
+        The law; it must measure what the plant outputs and command what it takes.
+    dt : float
+        Sampling period and step, s; > 0.
+    method : {"exact", "euler", "rk4"}, default "exact"
+        "exact" is the plant's own step; "euler" and "rk4" integrate ``plant.f``.
+    noise : float or array_like, optional
+        Standard deviation(s) of Gaussian noise added to the measurement (one, or one per measured signal).
+    seed : int, optional
+        Seed of the noise (None: fresh entropy).
+    feedback : {"sampled", "continuous"}, default "sampled"
+        "continuous" evaluates a stateless law inside every integrator stage instead of holding it (the thesis's
+        analysis setting; "euler" or "rk4" only).
+
+    Raises
+    ------
+    TypeError
+        If the plant or the controller does not meet its protocol.
+    ValueError
+        On an invalid argument, naming it.
     """
 
-    def __init__(self, plant, controller, dt: float, method: str = "exact", noise=None, seed: int | None = None,
+    def __init__(self, plant: Plant, controller: Controller, dt: float, method: str = "exact",
+                 noise: npt.ArrayLike | None = None, seed: int | None = None,
                  feedback: str = "sampled"):
         check_pair(plant, controller)
         self.plant, self.controller = plant, controller
@@ -128,8 +243,16 @@ class ClosedLoop:
         self._law_output = controller._output if isinstance(controller, Law) else controller.output
         self.q: np.ndarray | None = None
 
-    def reset(self, q0, t0: float = 0.0) -> None:
-        """Start (again) from the plant state ``q0`` (shape (n,) or (*batch, n)) at time ``t0``."""
+    def reset(self, q0: npt.ArrayLike, t0: float = 0.0) -> None:
+        """Start (again) from the plant state ``q0`` at time ``t0``.
+
+        Parameters
+        ----------
+        q0 : array_like, shape (n,) or (..., n)
+            Initial plant state(s).
+        t0 : float, default 0.0
+            Time of the first sample, s.
+        """
         q = self.plant.validate_state(as_finite_array(q0, "q0", last_dim=self.plant.n_states).copy(), "q0")
         # A single run is evaluated as a batch of one: numpy's scalar and array code paths round differently
         # (powers, transcendental functions), and a batch member must equal its single run to the last bit.
@@ -149,13 +272,19 @@ class ClosedLoop:
     @property
     def state(self) -> np.ndarray:
         """The plant state of the current sample, shape (n,) or (*batch, n) as given to :meth:`reset`."""
-        return self.q[0] if self._single else self.q
+        return self.q[0] if self._single else self.q  # type: ignore[index,return-value]  # set by reset
 
     def _noise(self, shape: tuple) -> np.ndarray:
         return measurement_noise(self._entropy, self.i, shape)
 
     def sample(self) -> Sample:
-        """The current sample (measured once: calling again before :meth:`step` returns the same)."""
+        """The current sample (measured once: calling again before :meth:`step` returns the same).
+
+        Returns
+        -------
+        Sample
+            (t, q, y, xc, u) of the current sample.
+        """
         if self.q is None:
             raise RuntimeError("call reset(q0) before sample() or step()")
         if self._pending is None:
@@ -169,10 +298,20 @@ class ClosedLoop:
         return self._pending[1]
 
     def step(self, h: float | None = None) -> Sample:
-        """Advance one sample: the input of :meth:`sample` is held over [t, t + h) (h = dt by default; a shorter h
-        ends a run exactly at its final time). Returns the sample the step started from."""
+        """Advance one sample: the input of :meth:`sample` is held over [t, t + h).
+
+        Parameters
+        ----------
+        h : float, optional
+            Length of the step, s (default ``dt``; a shorter h ends a run exactly at its final time).
+
+        Returns
+        -------
+        Sample
+            The sample the step started from.
+        """
         self.sample()
-        s, returned, xc_next = self._pending
+        s, returned, xc_next = self._pending  # type: ignore[misc]  # set by sample()
         h = self.dt if h is None else positive(h, "h")
         if self.feedback == "continuous":
             stepper = rk4_step if self.method == "rk4" else euler_step
@@ -186,13 +325,26 @@ class ClosedLoop:
         self._pending = None
         return returned
 
-    def step_measured(self, y, i: int | None = None) -> Sample:
-        """Advance one sample of the same schedule with the plant outside this process (a vehicle): ``y`` is the
-        measurement at :attr:`t` (no noise is added, nothing is integrated). The controller applies the switch
-        the sample triggers and computes the input, which the caller holds until the next sample; the returned
-        sample carries ``y`` as its plant state. ``i``: the index of the sample on the schedule t0 + i dt when the
-        measurement belongs to a later one (samples the vehicle's clock skipped), at least the current index.
-        Call :meth:`reset` with the first measurement first."""
+    def step_measured(self, y: npt.ArrayLike, i: int | None = None) -> Sample:
+        """Advance one sample of the same schedule with the plant outside this process (a vehicle).
+
+        No noise is added and nothing is integrated. The controller applies the switch the sample triggers and
+        computes the input, which the caller holds until the next sample; the returned sample carries ``y`` as its
+        plant state. Call :meth:`reset` with the first measurement first.
+
+        Parameters
+        ----------
+        y : array_like
+            The measurement at :attr:`t`.
+        i : int, optional
+            The index of the sample on the schedule t0 + i dt when the measurement belongs to a later one (samples the
+            vehicle's clock skipped); at least the current index.
+
+        Returns
+        -------
+        Sample
+            The sample, with the input to hold.
+        """
         if self.q is None:
             raise RuntimeError("call reset(q0) before step_measured()")
         if i is not None:
