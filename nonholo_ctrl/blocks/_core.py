@@ -12,6 +12,7 @@ block must not be simulated from two threads at once: build one block per thread
 from __future__ import annotations
 
 from collections.abc import Callable, Mapping, Sequence
+from typing import Any
 
 import control as ct
 import numpy as np
@@ -24,8 +25,24 @@ from nonholo_ctrl.registry import law_spec, plant_spec
 GOAL_SIGNALS = ("x_goal", "y_goal", "theta_goal")
 
 
-def sample_time(dt) -> float:
-    """A block's sampling period: a positive finite number (python-control's dt=0 would mean continuous)."""
+def sample_time(dt: float) -> float:
+    """A block's sampling period: a positive finite number (python-control's dt=0 would mean continuous).
+
+    Parameters
+    ----------
+    dt : float
+        The period, s.
+
+    Returns
+    -------
+    float
+        ``dt`` as a float.
+
+    Raises
+    ------
+    ValueError
+        If ``dt`` is not a positive finite number (a bool included).
+    """
     if isinstance(dt, bool):
         raise ValueError(f"dt must be a positive sampling period, got {dt!r}")
     return positive(dt, "dt")
@@ -41,15 +58,15 @@ def _hashable(value):
 class _Cached:
     """Builds an object from the block's prefixed parameters, once per distinct parameter set."""
 
-    def __init__(self, name: str, build: Callable[..., object], defaults: Mapping[str, object]):
+    def __init__(self, name: str, build: Callable[..., Any], defaults: Mapping[str, object]):
         self.name = name
         self.build = build
         self.keys = tuple(defaults)
         self.defaults = {f"{name}.{k}": v for k, v in defaults.items()}
-        self.cache: dict[tuple, object] = {}
+        self.cache: dict[tuple, Any] = {}
         self.first = self(None)  # validates the parameters when the block is built
 
-    def __call__(self, params: dict | None) -> object:
+    def __call__(self, params: dict | None) -> Any:
         params = params or {}
         values = tuple(params.get(f"{self.name}.{k}", self.defaults[f"{self.name}.{k}"]) for k in self.keys)
         key = _hashable(values)
@@ -83,10 +100,34 @@ def law_block(law: str, dt: float | None = None, *, name: str | None = None, goa
               **params) -> ct.NonlinearIOSystem:
     """The registered law ``law`` as a discrete block: states = its ``xc``, inputs = its measurements (+ goal).
 
-    ``dt`` defaults to the law's sampling period in the registry; ``params`` are its constructor parameters
-    (structural ones are required where they have no default). With ``goal_inputs`` (laws with a goal) the block
-    takes the goal as inputs x_goal, y_goal, theta_goal and applies the law, built for the origin, to the
-    measurement in the goal's frame (4.2). ``inputs``/``outputs`` rename the signals. Parameters are validated here.
+    Parameters are validated here. Tunable parameters become block parameters under ``"<name>.<parameter>"``.
+
+    Parameters
+    ----------
+    law : str
+        Registry name of the law (:data:`nonholo_ctrl.registry.LAWS`), e.g. "circle".
+    dt : float, optional
+        Sampling period, s; default: the law's period in the registry.
+    name : str, optional
+        Block name (default: the registry name); also the prefix of the block's parameters.
+    goal_inputs : bool, default False
+        Laws with a goal only: the block takes the goal as inputs x_goal, y_goal, theta_goal and applies the law,
+        built for the origin, to the measurement in the goal's frame (4.2).
+    inputs, outputs : sequence of str, optional
+        New names of the input and output signals (as many as the defaults).
+    **params
+        The law's constructor parameters (structural ones are required where they have no default); see the
+        law's parameter table.
+
+    Returns
+    -------
+    control.NonlinearIOSystem
+        The discrete-time block.
+
+    Raises
+    ------
+    ValueError
+        For an unknown law or parameter, a bad value, or wrongly sized signal names.
     """
     spec = law_spec(law)
     dt = sample_time(spec.dt if dt is None else dt)
@@ -122,9 +163,28 @@ def plant_block(plant: str, dt: float, method: str = "exact", *, name: str | Non
                 states: Sequence[str] | None = None, **params) -> ct.NonlinearIOSystem:
     """The registered plant ``plant`` as a discrete system advancing one step of ``dt`` per sample.
 
-    ``method`` "exact" uses the model's ``step`` (exact hold solution or its own RK4), "euler"/"rk4" integrate
-    ``f`` with the input held, exactly as the closed-loop stepper does. Tunable parameters become block
-    parameters; vectors are given as one parameter (``<name>.wheel_gains``).
+    Tunable parameters become block parameters; vectors are given as one parameter (``<name>.wheel_gains``).
+
+    Parameters
+    ----------
+    plant : str
+        Registry name of the plant (:data:`nonholo_ctrl.registry.PLANTS`), e.g. "unicycle".
+    dt : float
+        Step and sampling period, s.
+    method : {"exact", "euler", "rk4"}, default "exact"
+        "exact" uses the model's ``step`` (exact hold solution or its own RK4), "euler"/"rk4" integrate ``f`` with
+        the input held, exactly as the closed-loop stepper does.
+    name : str, optional
+        Block name (default: the registry name); also the prefix of the block's parameters.
+    inputs, outputs, states : sequence of str, optional
+        New names of the signals and states (as many as the defaults).
+    **params
+        The model's constructor parameters.
+
+    Returns
+    -------
+    control.NonlinearIOSystem
+        The discrete-time block.
     """
     spec = plant_spec(plant)
     dt = sample_time(dt)
