@@ -12,6 +12,7 @@ from collections.abc import Sequence
 
 import control as ct
 import numpy as np
+import numpy.typing as npt
 
 from nonholo_ctrl._validation import as_finite_array, integer
 from nonholo_ctrl.blocks._core import sample_time
@@ -22,12 +23,33 @@ def _names(signals: Sequence[str], suffix: str, given: Sequence[str] | None) -> 
     return list(given) if given is not None else [f"{s}{suffix}" for s in signals]
 
 
-def measurement_noise(dt: float = 0.005, sigma=0.05, seed: int = 0, signals: Sequence[str] = ("x", "y", "theta"),
-                      name: str = "noise", outputs: Sequence[str] | None = None) -> ct.NonlinearIOSystem:
+def measurement_noise(dt: float = 0.005, sigma: npt.ArrayLike = 0.05, seed: int = 0,
+                      signals: Sequence[str] = ("x", "y", "theta"), name: str = "noise",
+                      outputs: Sequence[str] | None = None) -> ct.NonlinearIOSystem:
     """y = u + sigma * n_k with n_k standard normal, a pure function of (seed, sample index k = round(t / dt)).
 
     The same seed gives the same noise in every run and in every evaluation within a step (python-control
-    evaluates output functions several times per step). Outputs default to ``<signal>_meas``.
+    evaluates output functions several times per step).
+
+    Parameters
+    ----------
+    dt : float, default 0.005
+        Sampling period, s.
+    sigma : float or array_like, default 0.05
+        Standard deviation, one for all signals or one per signal, in the signals' units; >= 0.
+    seed : int, default 0
+        Seed of the noise; >= 0.
+    signals : sequence of str, default ("x", "y", "theta")
+        Input signal names.
+    name : str, default "noise"
+        Block name.
+    outputs : sequence of str, optional
+        Output names (default ``<signal>_meas``).
+
+    Returns
+    -------
+    control.NonlinearIOSystem
+        The discrete-time block.
     """
     dt = sample_time(dt)
     sig = as_finite_array(sigma, "sigma")
@@ -44,10 +66,32 @@ def measurement_noise(dt: float = 0.005, sigma=0.05, seed: int = 0, signals: Seq
                     name=name, dt=dt)
 
 
-def wheel_gain_error(dt: float = 0.005, wheel_gains=(1.2, 1.0), axle_half_length: float = D.axle_half_length,
-                     name: str = "wheel_error", inputs: Sequence[str] = ("v", "omega"),
+def wheel_gain_error(dt: float = 0.005, wheel_gains: Sequence[float] = (1.2, 1.0),
+                     axle_half_length: float = D.axle_half_length, name: str = "wheel_error",
+                     inputs: Sequence[str] = ("v", "omega"),
                      outputs: Sequence[str] | None = None) -> ct.NonlinearIOSystem:
-    """Applied input M Lambda M^-1 u of section 3.4.3 (unbalanced wheels); outputs default to v_applied, ..."""
+    """Applied input M Lambda M^-1 u of section 3.4.3 (unbalanced wheels).
+
+    Parameters
+    ----------
+    dt : float, default 0.005
+        Sampling period, s.
+    wheel_gains : tuple of 2 float, default (1.2, 1.0)
+        (lambda_1, lambda_2), the thesis's model error of Fig. 3.10.
+    axle_half_length : float, default 1.0
+        c_r of (3.3), m.
+    name : str, default "wheel_error"
+        Block name.
+    inputs : sequence of str, default ("v", "omega")
+        Input signal names.
+    outputs : sequence of str, optional
+        Output names (default ``v_applied``, ``omega_applied``).
+
+    Returns
+    -------
+    control.NonlinearIOSystem
+        The discrete-time block.
+    """
     dt = sample_time(dt)
     matrix = Unicycle(axle_half_length, wheel_gains).input_error
 
@@ -58,9 +102,28 @@ def wheel_gain_error(dt: float = 0.005, wheel_gains=(1.2, 1.0), axle_half_length
                     name=name, dt=dt)
 
 
-def saturation(dt: float = 0.005, limits=(1.0, 2.0), signals: Sequence[str] = ("v", "omega"),
+def saturation(dt: float = 0.005, limits: npt.ArrayLike = (1.0, 2.0), signals: Sequence[str] = ("v", "omega"),
                name: str = "saturation", outputs: Sequence[str] | None = None) -> ct.NonlinearIOSystem:
-    """Symmetric saturation: y_i = clip(u_i, -limits_i, limits_i); a discrete block so that it connects."""
+    """Symmetric saturation: y_i = clip(u_i, -limits_i, limits_i); a discrete block so that it connects.
+
+    Parameters
+    ----------
+    dt : float, default 0.005
+        Sampling period, s.
+    limits : float or array_like, default (1.0, 2.0)
+        One positive limit per signal (or one for all), in the signals' units (m/s, rad/s).
+    signals : sequence of str, default ("v", "omega")
+        Input signal names.
+    name : str, default "saturation"
+        Block name.
+    outputs : sequence of str, optional
+        Output names (default ``<signal>_sat``).
+
+    Returns
+    -------
+    control.NonlinearIOSystem
+        The discrete-time block.
+    """
     dt = sample_time(dt)
     lim = as_finite_array(limits, "limits")
     lim = np.broadcast_to(lim, (len(signals),)).copy() if lim.ndim == 0 else lim
@@ -79,7 +142,25 @@ def rate_transition(dt: float = 0.005, factor: int = 10, signals: Sequence[str] 
     """Sample-and-hold at the period ``factor * dt`` inside a diagram running at ``dt``.
 
     The output equals the input at the samples k = 0, N, 2N, ... and holds it in between (the held values are
-    the block's states). Outputs default to ``<signal>_held``.
+    the block's states).
+
+    Parameters
+    ----------
+    dt : float, default 0.005
+        The diagram's sampling period, s.
+    factor : int, default 10
+        N: the held period is N dt; >= 1.
+    signals : sequence of str, default ("v", "omega")
+        Input signal names.
+    name : str, default "hold"
+        Block name.
+    outputs : sequence of str, optional
+        Output names (default ``<signal>_held``).
+
+    Returns
+    -------
+    control.NonlinearIOSystem
+        The discrete-time block.
     """
     dt = sample_time(dt)
     factor = integer(factor, "factor", minimum=1)
