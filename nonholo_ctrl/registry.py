@@ -14,6 +14,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from types import MappingProxyType
+from typing import Any
 
 from nonholo_ctrl.laws import baselines, chained, circle, path_follower, teel_murray_walsh, trailer
 from nonholo_ctrl.models import car_trailers, unicycle
@@ -28,7 +29,23 @@ PLANTS: Mapping[str, PlantSpec] = MappingProxyType({s.name: s for s in (
 
 
 def law_spec(name: str) -> LawSpec:
-    """The spec of the law ``name``; ValueError listing the registered names otherwise."""
+    """The spec of the law ``name``.
+
+    Parameters
+    ----------
+    name : str
+        A registry name, a key of :data:`LAWS` (e.g. "circle").
+
+    Returns
+    -------
+    LawSpec
+        The law's spec.
+
+    Raises
+    ------
+    ValueError
+        Listing the registered names, for an unknown ``name``.
+    """
     try:
         return LAWS[name]
     except (KeyError, TypeError):
@@ -36,24 +53,78 @@ def law_spec(name: str) -> LawSpec:
 
 
 def plant_spec(name: str) -> PlantSpec:
-    """The spec of the plant ``name``; ValueError listing the registered names otherwise."""
+    """The spec of the plant ``name``.
+
+    Parameters
+    ----------
+    name : str
+        A registry name, a key of :data:`PLANTS` (e.g. "unicycle").
+
+    Returns
+    -------
+    PlantSpec
+        The plant's spec.
+
+    Raises
+    ------
+    ValueError
+        Listing the registered names, for an unknown ``name``.
+    """
     try:
         return PLANTS[name]
     except (KeyError, TypeError):
         raise ValueError(f"unknown plant {name!r}; registered plants: {', '.join(PLANTS)}") from None
 
 
-def spec_of(law) -> LawSpec:
-    """The spec of a law instance (by its class)."""
+def spec_of(law: object) -> LawSpec:
+    """The spec of a law instance (by its class).
+
+    Parameters
+    ----------
+    law : Controller
+        An instance of a registered law class.
+
+    Returns
+    -------
+    LawSpec
+        Its spec.
+
+    Raises
+    ------
+    ValueError
+        If the law's class is not registered.
+    """
     for spec in LAWS.values():
         if type(law) is spec.cls:
             return spec
     raise ValueError(f"{type(law).__name__} is not a registered law")
 
 
-def plant_for(law, plant: str | None = None, **params):
-    """The plant a law instance drives: ``plant`` (default: the law's first) with the structural parameters the
-    law fixes (e.g. the trailer lengths, the chained dimension) and ``params``."""
+def plant_for(law: object, plant: str | None = None, **params: object) -> Any:
+    """The plant a law instance drives.
+
+    ``plant`` (default: the law's first) with the structural parameters the law fixes (e.g. the trailer lengths,
+    the chained dimension) and ``params``.
+
+    Parameters
+    ----------
+    law : Controller
+        An instance of a registered law.
+    plant : str, optional
+        Registry name of one of the plants the law drives (default: its first).
+    **params
+        Further plant parameters.
+
+    Returns
+    -------
+    Plant
+        The plant instance.
+
+    Raises
+    ------
+    ValueError
+        If the law does not drive ``plant``.
+    """
     spec = spec_of(law)
     name = spec.plants[0] if plant is None else plant
     if name not in spec.plants:
