@@ -37,10 +37,12 @@ trailers.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 from functools import lru_cache
 
 import numpy as np
+import numpy.typing as npt
 import sympy as sp
 from sympy.polys.rings import ring
 
@@ -52,8 +54,17 @@ MIN_LENGTH, MAX_LENGTH = 1e-3, 1e3
 
 
 class CompiledPolynomial:
-    """A sparse integer polynomial compiled to a :class:`~nonholo_ctrl.straight_line.Program`: call with the
-    generator values (arrays broadcast)."""
+    """A sparse integer polynomial compiled to a :class:`~nonholo_ctrl.straight_line.Program`.
+
+    Call it with the generator values (arrays broadcast) to evaluate it.
+
+    Parameters
+    ----------
+    poly : sympy.polys.rings.PolyElement
+        The polynomial (sympy's sparse ring element).
+    symbols : tuple of sympy.Symbol
+        Its generators, in order.
+    """
 
     def __init__(self, poly, symbols: tuple):
         self.expr_terms = [
@@ -72,7 +83,25 @@ class CompiledPolynomial:
 
 @dataclass(frozen=True)
 class ChainedFormDerivation:
-    """Polynomials of Theorem 5.1 for n trailers in T_m = tan a_m, R_m = sec a_m (m = 1..n+1), e_j = 1/d_j."""
+    """Polynomials of Theorem 5.1 for n trailers in T_m = tan a_m, R_m = sec a_m (m = 1..n+1), e_j = 1/d_j.
+
+    Attributes
+    ----------
+    n : int
+        Number of trailers.
+    symbols : tuple
+        (T_1..T_{n+1}, R_1..R_{n+1}, e_1..e_n).
+    xi : tuple of CompiledPolynomial
+        xi_2..xi_{n+2}.
+    inv_c : tuple of CompiledPolynomial
+        1/c_2..1/c_{n+1} of (5.20).
+    tau : tuple of CompiledPolynomial
+        tau_1..tau_n of (5.21) (tau_1 enters (5.23)).
+    j22 : CompiledPolynomial
+        d xi_2 / d theta_0, which the proof gives as 1 / (cos^2(theta_0 - theta_1) c_2).
+    inv_p0 : CompiledPolynomial
+        1/p_0 of (5.6).
+    """
 
     n: int
     symbols: tuple  # (T_1..T_{n+1}, R_1..R_{n+1}, e_1..e_n)
@@ -159,16 +188,45 @@ def _kernel_function(n: int):
     return kernel(n).function()
 
 
-def domain_margin(q, n: int) -> np.ndarray:
-    """min(cos(theta_{i-1} - theta_i) for i = 1..n, cos theta_n): the domain of Theorem 5.1 is margin > 0."""
+def domain_margin(q: npt.ArrayLike, n: int) -> np.ndarray:
+    """min(cos(theta_{i-1} - theta_i) for i = 1..n, cos theta_n): the domain of Theorem 5.1 is margin > 0.
+
+    Parameters
+    ----------
+    q : array_like, shape (..., n + 3)
+        Configurations (x, y, theta_0..theta_n).
+    n : int
+        Number of trailers.
+
+    Returns
+    -------
+    numpy.ndarray
+        The margin, shape ``(...)``, in [-1, 1].
+    """
     q = np.asarray(q, dtype=float)
     th = q[..., 2 : 3 + n]
     rel = np.cos(th[..., :-1] - th[..., 1:])
     return np.minimum(rel.min(axis=-1), np.cos(th[..., -1]))
 
 
-def check_lengths(lengths) -> tuple[float, ...]:
-    """The trailer lengths d_1..d_n as floats; ValueError unless a non-empty sequence in [MIN_LENGTH, MAX_LENGTH]."""
+def check_lengths(lengths: npt.ArrayLike) -> tuple[float, ...]:
+    """The trailer lengths d_1..d_n as floats.
+
+    Parameters
+    ----------
+    lengths : sequence of float
+        d_1..d_n, m.
+
+    Returns
+    -------
+    tuple of float
+        The lengths.
+
+    Raises
+    ------
+    ValueError
+        Unless a non-empty sequence in [MIN_LENGTH, MAX_LENGTH].
+    """
     d = as_finite_array(lengths, "lengths")
     if d.ndim != 1 or d.size < 1 or np.any(d <= 0.0):
         raise ValueError(f"lengths must be a non-empty sequence of positive numbers, got {lengths!r}")
@@ -190,7 +248,8 @@ def _checked_state(q, lengths: tuple, name: str) -> np.ndarray:
     return q
 
 
-def _evaluation_point(q, lengths):
+def _evaluation_point(q: npt.ArrayLike, lengths: Sequence[float]
+                      ) -> tuple[np.ndarray, ChainedFormDerivation, list, list, list, tuple]:
     """Checked q, the cached derivation and its arguments (tan/sec of the relative angles, 1/d_i) at q."""
     d = check_lengths(lengths)
     n = len(d)
@@ -199,17 +258,50 @@ def _evaluation_point(q, lengths):
     return q, derivation(n), T, R, [1.0 / v for v in d], q.shape[:-1]
 
 
-def to_chained(q, lengths) -> np.ndarray:
-    """xi = F(z) of (5.13)-(5.19) for q = (x, y, theta_0..theta_n) of shape (..., n+3)."""
+def to_chained(q: npt.ArrayLike, lengths: Sequence[float]) -> np.ndarray:
+    """xi = F(z) of (5.13)-(5.19).
+
+    Parameters
+    ----------
+    q : array_like, shape (..., n + 3)
+        Configurations (x, y, theta_0..theta_n) in (m, m, rad, ..., rad), inside the validity domain.
+    lengths : sequence of float
+        Trailer lengths d_1..d_n, m.
+
+    Returns
+    -------
+    numpy.ndarray
+        xi, shape ``(..., n + 3)``.
+
+    Raises
+    ------
+    ValueError
+        If q lies outside the validity domain.
+    """
     q, der, T, R, e, shape = _evaluation_point(q, lengths)
     mid = [np.broadcast_to(p(*T, *R, *e), shape) for p in der.xi]
     return np.stack([q[..., 0], *mid, q[..., 1]], axis=-1)
 
 
-def from_chained(xi, lengths) -> np.ndarray:
+def from_chained(xi: npt.ArrayLike, lengths: Sequence[float]) -> np.ndarray:
     """q = F^-1(xi): back-substitution through the triangular Jacobian (defined for every xi in R^(n+3)).
 
-    ValueError naming xi where the evaluation overflows in floating point (far from the origin, see the module).
+    Parameters
+    ----------
+    xi : array_like, shape (..., n + 3)
+        Chained coordinates.
+    lengths : sequence of float
+        Trailer lengths d_1..d_n, m.
+
+    Returns
+    -------
+    numpy.ndarray
+        q = (x, y, theta_0..theta_n), every relative angle in (-pi/2, pi/2).
+
+    Raises
+    ------
+    ValueError
+        Naming xi where the evaluation overflows in floating point (far from the origin, see the module).
     """
     d = check_lengths(lengths)
     n = len(d)
@@ -239,8 +331,21 @@ def from_chained(xi, lengths) -> np.ndarray:
     return np.stack([xi[..., 0], xi[..., n + 2], *[np.broadcast_to(t, shape) for t in th]], axis=-1)
 
 
-def input_map(q, lengths) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(p_0, tau_1, J_22) at q: u1 = p_0 v_0 and u2 = J_22 omega + tau_1 u1 of (5.22)-(5.23)."""
+def input_map(q: npt.ArrayLike, lengths: Sequence[float]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(p_0, tau_1, J_22) at q: u1 = p_0 v_0 and u2 = J_22 omega + tau_1 u1 of (5.22)-(5.23).
+
+    Parameters
+    ----------
+    q : array_like, shape (..., n + 3)
+        Configurations (x, y, theta_0..theta_n) in (m, m, rad, ..., rad), inside the validity domain.
+    lengths : sequence of float
+        Trailer lengths d_1..d_n, m.
+
+    Returns
+    -------
+    tuple of numpy.ndarray
+        p_0, tau_1 and J_22, each of shape ``(...)``.
+    """
     q, der, T, R, e, shape = _evaluation_point(q, lengths)
     p0 = 1.0 / np.broadcast_to(der.inv_p0(*T, *R, *e), shape)
     tau1 = np.broadcast_to(der.tau[0](*T, *R, *e), shape)
@@ -248,10 +353,22 @@ def input_map(q, lengths) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return p0, tau1, j22
 
 
-def chained_terms(q, lengths: tuple) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+def chained_terms(q: np.ndarray, lengths: tuple) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """(xi, p_0, tau_1, J_22) at q from one evaluation of tan/sec; no checks (q must lie in the domain).
 
     The kernel of the trailer law: xi = F(z) and the input map of (5.22)-(5.23) share the relative angles.
+
+    Parameters
+    ----------
+    q : numpy.ndarray, shape (..., n + 3)
+        Configurations inside the validity domain (not checked).
+    lengths : tuple of float
+        Checked trailer lengths d_1..d_n, m.
+
+    Returns
+    -------
+    tuple of numpy.ndarray
+        xi ``(..., n + 3)`` and p_0, tau_1, J_22 ``(...)``.
     """
     n = len(lengths)
     T, R = _relative(q, n)
@@ -263,16 +380,46 @@ def chained_terms(q, lengths: tuple) -> tuple[np.ndarray, np.ndarray, np.ndarray
     return xi, 1.0 / inv_p0, tau1, j22
 
 
-def inputs_to_chained(q, nu, lengths) -> np.ndarray:
-    """u = G(z) nu of (5.22)-(5.23) for nu = (v_0, omega): u1 = p_0 v_0, u2 = J_22 omega + tau_1 u1."""
+def inputs_to_chained(q: npt.ArrayLike, nu: npt.ArrayLike, lengths: Sequence[float]) -> np.ndarray:
+    """u = G(z) nu of (5.22)-(5.23): u1 = p_0 v_0, u2 = J_22 omega + tau_1 u1.
+
+    Parameters
+    ----------
+    q : array_like, shape (..., n + 3)
+        Configurations (x, y, theta_0..theta_n) in (m, m, rad, ..., rad), inside the validity domain.
+    lengths : sequence of float
+        Trailer lengths d_1..d_n, m.
+    nu : array_like, shape (..., 2)
+        (v_0, omega): the car's speed (m/s) and turning rate (rad/s).
+
+    Returns
+    -------
+    numpy.ndarray
+        u = (u1, u2), shape ``(..., 2)``.
+    """
     p0, tau1, j22 = input_map(q, lengths)
     nu = as_finite_array(nu, "nu", last_dim=2)
     u1 = p0 * nu[..., 0]
     return np.stack([u1, j22 * nu[..., 1] + tau1 * u1], axis=-1)
 
 
-def inputs_from_chained(q, u, lengths) -> np.ndarray:
-    """nu = G^-1(z) u: v_0 = u1 / p_0, omega = (u2 - tau_1 u1) / J_22 (the sign of tau_1 is - ; see the notes)."""
+def inputs_from_chained(q: npt.ArrayLike, u: npt.ArrayLike, lengths: Sequence[float]) -> np.ndarray:
+    """nu = G^-1(z) u: v_0 = u1 / p_0, omega = (u2 - tau_1 u1) / J_22 (the sign of tau_1 is - ; see the notes).
+
+    Parameters
+    ----------
+    q : array_like, shape (..., n + 3)
+        Configurations (x, y, theta_0..theta_n) in (m, m, rad, ..., rad), inside the validity domain.
+    lengths : sequence of float
+        Trailer lengths d_1..d_n, m.
+    u : array_like, shape (..., 2)
+        Chained inputs (u1, u2).
+
+    Returns
+    -------
+    numpy.ndarray
+        nu = (v_0, omega) in (m/s, rad/s), shape ``(..., 2)``.
+    """
     p0, tau1, j22 = input_map(q, lengths)
     u = as_finite_array(u, "u", last_dim=2)
     return np.stack([u[..., 0] / p0, (u[..., 1] - tau1 * u[..., 0]) / j22], axis=-1)
