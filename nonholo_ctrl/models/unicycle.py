@@ -28,6 +28,7 @@ class _Cart:
     """What both carts share: the measured configuration (x, y, theta) and the input (v, omega)."""
 
     n_inputs = 2
+    n_states: int  # set by each cart
     input_names = names(signals.CART_COMMAND)
     output_names = names(signals.CART_STATE)
 
