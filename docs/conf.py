@@ -18,7 +18,11 @@ sys.path.insert(0, str(ROOT))
 os.environ.setdefault("MPLBACKEND", "Agg")
 os.environ["NONHOLO_EXAMPLES_QUICK"] = "1"
 
+from nonholo_api import write_api_pages  # noqa: E402
+
 import nonholo_ctrl  # noqa: E402
+
+write_api_pages(DOCS / "api")     # module pages; autosummary then writes one page per class and function
 
 project = "nonholo_ctrl"
 author = "nonholo_ctrl authors"

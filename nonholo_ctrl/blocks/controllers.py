@@ -1,4 +1,4 @@
-"""Controller blocks: thin aliases of :func:`~nonholo_ctrl.blocks._core.law_block` for each registered law.
+"""Controller blocks: thin aliases of :func:`~nonholo_ctrl.blocks.law_block` for each registered law.
 
 Every factory takes the sampling period ``dt`` (default: the law's period in the registry), the law's
 parameters as keywords, a ``name`` (default: the registry name, which also prefixes the block's parameters:
@@ -28,7 +28,7 @@ def circle_stabilizer(dt: float | None = None, **kwargs) -> ct.NonlinearIOSystem
         Sampling period, s; default: the law's period in the registry.
     **kwargs
         The law's parameters and ``name``, ``inputs``, ``outputs`` as for
-        :func:`~nonholo_ctrl.blocks._core.law_block`.
+        :func:`~nonholo_ctrl.blocks.law_block`.
 
     Returns
     -------
@@ -47,7 +47,7 @@ def pomet_stabilizer(dt: float | None = None, **kwargs) -> ct.NonlinearIOSystem:
         Sampling period, s; default: the law's period in the registry.
     **kwargs
         The law's parameters and ``name``, ``inputs``, ``outputs`` as for
-        :func:`~nonholo_ctrl.blocks._core.law_block`.
+        :func:`~nonholo_ctrl.blocks.law_block`.
 
     Returns
     -------
@@ -66,7 +66,7 @@ def polar_stabilizer(dt: float | None = None, **kwargs) -> ct.NonlinearIOSystem:
         Sampling period, s; default: the law's period in the registry.
     **kwargs
         The law's parameters and ``name``, ``inputs``, ``outputs`` as for
-        :func:`~nonholo_ctrl.blocks._core.law_block`.
+        :func:`~nonholo_ctrl.blocks.law_block`.
 
     Returns
     -------
@@ -95,7 +95,7 @@ def path_follower(points: npt.ArrayLike, speeds: npt.ArrayLike, tolerances: npt.
         Sampling period, s; default: the law's period in the registry.
     **kwargs
         The law's parameters and ``name``, ``inputs``, ``outputs`` as for
-        :func:`~nonholo_ctrl.blocks._core.law_block`.
+        :func:`~nonholo_ctrl.blocks.law_block`.
 
     Returns
     -------
@@ -118,7 +118,7 @@ def chained_stabilizer(n: int, dt: float | None = None, **kwargs) -> ct.Nonlinea
         Sampling period, s; default: the law's period in the registry.
     **kwargs
         The law's parameters and ``name``, ``inputs``, ``outputs`` as for
-        :func:`~nonholo_ctrl.blocks._core.law_block`.
+        :func:`~nonholo_ctrl.blocks.law_block`.
 
     Returns
     -------
@@ -137,7 +137,7 @@ def teel_murray_walsh(dt: float | None = None, **kwargs) -> ct.NonlinearIOSystem
         Sampling period, s; default: the law's period in the registry.
     **kwargs
         The law's parameters and ``name``, ``inputs``, ``outputs`` as for
-        :func:`~nonholo_ctrl.blocks._core.law_block`.
+        :func:`~nonholo_ctrl.blocks.law_block`.
 
     Returns
     -------
@@ -161,7 +161,7 @@ def trailer_stabilizer(lengths: Sequence[float], dt: float | None = None, **kwar
         Sampling period, s; default: the law's period in the registry.
     **kwargs
         The law's parameters and ``name``, ``inputs``, ``outputs`` as for
-        :func:`~nonholo_ctrl.blocks._core.law_block`.
+        :func:`~nonholo_ctrl.blocks.law_block`.
 
     Returns
     -------

@@ -1,4 +1,4 @@
-"""Plant blocks: thin aliases of :func:`~nonholo_ctrl.blocks._core.plant_block` for each registered plant.
+"""Plant blocks: thin aliases of :func:`~nonholo_ctrl.blocks.plant_block` for each registered plant.
 
 Each takes the sampling period ``dt``, ``method`` ("exact": the model's own step; "euler", "rk4"), the model's
 parameters as keywords, a ``name`` and optional ``inputs``/``outputs``/``states`` to rename the signals.
@@ -27,7 +27,7 @@ def unicycle(dt: float, method: str = "exact", **kwargs) -> ct.NonlinearIOSystem
         "exact": the model's own step; "euler", "rk4" integrate its ``f`` with the input held.
     **kwargs
         The model's parameters and ``name``, ``inputs``, ``outputs``, ``states`` as for
-        :func:`~nonholo_ctrl.blocks._core.plant_block`.
+        :func:`~nonholo_ctrl.blocks.plant_block`.
 
     Returns
     -------
@@ -51,7 +51,7 @@ def dynamic_unicycle(dt: float, method: str = "exact", **kwargs) -> ct.Nonlinear
         "exact": the model's own step; "euler", "rk4" integrate its ``f`` with the input held.
     **kwargs
         The model's parameters and ``name``, ``inputs``, ``outputs``, ``states`` as for
-        :func:`~nonholo_ctrl.blocks._core.plant_block`.
+        :func:`~nonholo_ctrl.blocks.plant_block`.
 
     Returns
     -------
@@ -74,7 +74,7 @@ def chained_system(n: int, dt: float, method: str = "exact", **kwargs) -> ct.Non
         "exact": the model's own step; "euler", "rk4" integrate its ``f`` with the input held.
     **kwargs
         The model's parameters and ``name``, ``inputs``, ``outputs``, ``states`` as for
-        :func:`~nonholo_ctrl.blocks._core.plant_block`.
+        :func:`~nonholo_ctrl.blocks.plant_block`.
 
     Returns
     -------
@@ -99,7 +99,7 @@ def car_trailers(lengths: Sequence[float], dt: float, method: str = "exact", **k
         "exact": the model's own step; "euler", "rk4" integrate its ``f`` with the input held.
     **kwargs
         The model's parameters and ``name``, ``inputs``, ``outputs``, ``states`` as for
-        :func:`~nonholo_ctrl.blocks._core.plant_block`.
+        :func:`~nonholo_ctrl.blocks.plant_block`.
 
     Returns
     -------
