@@ -223,3 +223,23 @@ def test_docs_html_build(tmp_path):
     for stem in ("posture_stabilization", "block_diagram", "chained_n4", "trailer_parking"):
         text = (html / "gallery" / f"{stem}.html").read_text()
         assert text.count("sphx_glr_" + stem + "_001.png") >= 1, stem
+
+
+# The modules mypy checks clean ([tool.mypy] in pyproject.toml); this list may only grow. The rest of the package
+# (mavlink, fmi, campaign, cli*, bench, laws.chained/trailer/chained_symbolic, _validation, blocks.fmu) still has
+# errors: `mypy` with no arguments reports them all.
+MYPY_CLEAN = (
+    "geometry.py", "models", "laws/circle.py", "laws/path_follower.py", "laws/path_validation.py", "laws/bounds.py",
+    "laws/baselines.py", "laws/design.py", "laws/teel_murray_walsh.py", "simulate.py", "analysis.py", "metrics.py",
+    "paths.py", "loop.py", "protocol.py", "registry.py", "plots.py", "blocks/_core.py", "blocks/controllers.py",
+    "blocks/plants.py", "blocks/signals.py", "chained_form.py", "spec.py", "signals.py", "straight_line.py",
+)
+
+
+def test_mypy_clean_on_typed_modules():
+    pytest.importorskip("mypy", reason="the docs extra is not installed: pip install -e '.[docs]'")
+    files = [str(ROOT / "nonholo_ctrl" / f) for f in MYPY_CLEAN]
+    proc = subprocess.run([sys.executable, "-m", "mypy", "--follow-imports=silent", *files], cwd=ROOT,
+                          capture_output=True, text=True, timeout=scaled(600))
+    assert proc.returncode == 0, proc.stdout[-4000:]
+    assert proc.stdout.startswith("Success: no issues found in ")
