@@ -178,9 +178,11 @@ def test_param_tables_are_the_registry():
 
 
 def test_bars_escaped_outside_literals():
-    lines = ["|v| <= v_max and ``|x|`` stays", "no bars", "`a|b` then ||q||"]
+    lines = ["|v| <= v_max and ``|x|`` stays", "no bars", "`a|b` then ||q||", "shape (*batch, n), (M, *batch)",
+             "**params", "a * b and ``(*batch, 3)``"]
     nonholo_docs.escape_bars(None, "function", "f", None, {}, lines)
-    assert lines == ["\\|v\\| <= v_max and ``|x|`` stays", "no bars", "`a|b` then \\|\\|q\\|\\|"]
+    assert lines == ["\\|v\\| <= v_max and ``|x|`` stays", "no bars", "`a|b` then \\|\\|q\\|\\|",
+                     "shape (\\*batch, n), (M, \\*batch)", "**params", "a * b and ``(*batch, 3)``"]
 
 
 def _sphinx(tmp_path: Path, builder: str, *extra: str, timeout: float) -> subprocess.CompletedProcess:

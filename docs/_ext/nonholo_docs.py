@@ -141,15 +141,21 @@ def add_param_table(app, what: str, name: str, obj, options, lines: list[str]) -
 # -- plain-text docstrings ----------------------------------------------------------------------------------------
 
 _LITERAL = re.compile(r"(``.+?``|`[^`]+`)")
+_SHAPE_STAR = re.compile(r"(?<=\()\*|(?<=, )\*(?=[A-Za-z_])")
+
+
+def _escape(text: str) -> str:
+    return _SHAPE_STAR.sub(r"\\*", text.replace("|", "\\|"))
 
 
 def escape_bars(app, what: str, name: str, obj, options, lines: list[str]) -> None:
-    """Escape ``|`` outside literals: the docstrings write absolute values and norms as |v|, ||x||, which reST would
-    read as substitution references (the package uses none)."""
+    """Escape what plain-text docstrings mean literally, outside literals: ``|`` (absolute values and norms written
+    |v|, ||x||, which reST would read as substitution references; the package uses none) and the ``*`` of shapes
+    such as (*batch, n) or (M, *batch) (reST would open an emphasis)."""
     for i, line in enumerate(lines):
-        if "|" in line:
+        if "|" in line or "*" in line:
             parts = _LITERAL.split(line)
-            lines[i] = "".join(p if j % 2 else p.replace("|", "\\|") for j, p in enumerate(parts))
+            lines[i] = "".join(p if j % 2 else _escape(p) for j, p in enumerate(parts))
 
 
 # -- the command line ---------------------------------------------------------------------------------------------
