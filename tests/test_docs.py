@@ -245,3 +245,47 @@ def test_mypy_clean_on_typed_modules():
                           capture_output=True, text=True, timeout=scaled(600))
     assert proc.returncode == 0, proc.stdout[-4000:]
     assert proc.stdout.startswith("Success: no issues found in ")
+
+
+def _documented_defaults(cls) -> dict[str, str | None]:
+    """name -> the text after 'default' in the class's numpydoc Parameters section (None: no default given)."""
+    import re
+
+    from numpydoc.docscrape import ClassDoc
+
+    out = {}
+    for p in ClassDoc(cls, config={"show_class_members": False})["Parameters"]:
+        m = re.search(r"default (.+)$", p.type)
+        for name in p.name.split(", "):
+            out[name] = m.group(1) if m else None
+    return out
+
+
+def test_docstring_defaults_are_the_registry_defaults():
+    """The defaults written in the law and plant docstrings (in the files converted so far) equal the Param tables."""
+    import ast
+
+    import numpy as np
+
+    from nonholo_ctrl.registry import LAWS, PLANTS
+
+    checked = 0
+    for spec in (*LAWS.values(), *PLANTS.values()):
+        documented = _documented_defaults(spec.cls)
+        if not documented:  # a class not converted to numpydoc yet (see KNOWN_MISSING)
+            continue
+        assert set(documented) == set(spec.params), spec.name
+        for name, text in documented.items():
+            param = spec.params[name]
+            if text is None:
+                assert param.required or param.default is None, (spec.name, name)
+                continue
+            expected = param.default
+            if text.startswith('"') or text == "None":
+                assert ast.literal_eval(text) == expected, (spec.name, name, text, expected)
+            else:
+                value = np.pi / 2 if text == "pi/2" else ast.literal_eval(text)
+                assert np.allclose(np.asarray(value, dtype=float), np.asarray(expected, dtype=float)), (
+                    spec.name, name, text, expected)
+            checked += 1
+    assert checked >= 25  # circle 6, path follower 10, pomet 3, polar 5, TMW 3, the plants
