@@ -2,12 +2,17 @@
 Parallel parking on a Reeds-Shepp path
 ======================================
 
-Parallel parking: a Reeds-Shepp path (rsplan) with cusps, followed forward, stopped and reversed."""
+Parallel parking: a Reeds-Shepp path (rsplan) with cusps, followed forward, stopped and reversed.
+
+Run: ``python examples/parallel_parking.py [OUTDIR]`` (with OUTDIR: writes parallel_parking.png, path and speed).
+"""
 
 import os
+import sys
 
 import numpy as np
 
+from nonholo_ctrl import plots
 from nonholo_ctrl.laws.path_follower import PathFollower
 from nonholo_ctrl.models.unicycle import Unicycle
 from nonholo_ctrl.paths import reeds_shepp
@@ -22,3 +27,11 @@ follower = PathFollower.from_path(path, gamma=2.0, k=2.0)
 result = simulate(Unicycle(), follower, path.points[0], T, 0.005, method="euler")
 print(f"{len(path.points)} points, cusps at {path.cusps.tolist()}, length {path.length:.4f}")
 print(f"configuration at t = {T:g} s:", np.round(result.states[-1], 6), "goal:", goal)
+
+if len(sys.argv) > 1:
+    fig, (top, bottom) = plots.new_figure(2, 1, width=6, height=7)
+    top.plot(path.points[:, 0], path.points[:, 1], "k.", ms=4, label="path points")
+    plots.plot_path(top, result.states, label="driven")
+    top.legend()
+    plots.plot_time(bottom, result.time, result.inputs[:, 0], "v [m/s]")
+    print("wrote", plots.save(fig, sys.argv[1], "parallel_parking.png"))
