@@ -222,7 +222,8 @@ def test_docs_html_build(tmp_path):
     assert "Registry parameters" in law and "terminal_tolerance" in law
     cli = (html / "cli.html").read_text()
     assert "nonholo-ctrl simulate" in cli and "nonholo-ctrl fmu export" in cli
-    for stem in ("posture_stabilization", "block_diagram", "chained_n4", "trailer_parking"):
+    drawn = ("posture_stabilization", "block_diagram", "chained_n4", "trailer_parking", "corridor", "parallel_parking")
+    for stem in drawn:  # every example but the MAVLink session draws a figure
         text = (html / "gallery" / f"{stem}.html").read_text()
         assert text.count("sphx_glr_" + stem + "_001.png") >= 1, stem
 
