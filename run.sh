@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # One entry point: creates ./.venv on first use, installs what the job needs, then runs it.
-# The demo installs the project alone (its runtime dependencies); every other job adds the test extra (the
-# independent peers: MAVProxy, MAVSDK, DroneKit, libcosim, fmutool, pythonfmu, ...).
+# The demo installs the project alone (its runtime dependencies); every other job adds the test and docs extras
+# (the independent peers: MAVProxy, MAVSDK, DroneKit, libcosim, fmutool, pythonfmu, ...; Sphinx, mypy).
 #   bash run.sh demo [OUTDIR] [--quick]   the thesis experiments: figures + summary (default ./nonholo-out)
 #   bash run.sh test [PYTEST ARGS]        the default test suite (what CI runs)
 #   bash run.sh slow                      the long studies marked 'slow'
@@ -18,12 +18,11 @@ job="${1:-}"
 shift || true
 case "$job" in
     demo) extra=base; target='.' ;;
-    docs) extra=docs; target='.[test,docs]' ;;
-    *) extra=test; target='.[test]' ;;
+    *) extra=test; target='.[test,docs]' ;;  # the tests build the docs and type-check the package too
 esac
 stamp="$venv/.installed-$(sha1sum < pyproject.toml | cut -c1-12)"
-# the test install contains the base install, the docs install the test install
-if [ ! -f "$stamp-$extra" ] && [ ! -f "$stamp-docs" ] && { [ "$extra" = docs ] || [ ! -f "$stamp-test" ]; }; then
+# the test install contains the base install
+if [ ! -f "$stamp-$extra" ] && [ ! -f "$stamp-test" ]; then
     "$venv/bin/python" -m pip install -q --upgrade pip
     "$venv/bin/python" -m pip install -q -e "$target"
     touch "$stamp-$extra"
