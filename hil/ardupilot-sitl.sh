@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # ArduPilot SITL (sim_vehicle.py -v Rover, skid-steer frame, the rig's parameters) with MAVProxy forwarding to the
-# bridge on udp 14551; connect the bridge with hil/bridge.sh --connect udpin:0.0.0.0:14551.
+# bridge on udp 14551; connect the bridge with hil/bridge.sh --connect udpin:127.0.0.1:14551.
 #   hil/ardupilot-sitl.sh [--dry-run] [--standin] [extra sim_vehicle.py options...]
 # sim_vehicle.py comes with an ArduPilot checkout (Tools/autotest). Without it, --standin runs our simulator on
 # SITL's port instead (LISTEN=tcpin:127.0.0.1:5760 by default); otherwise exit 3.

@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # The bridge (nonholo-ctrl drive) streaming (v, omega) setpoints to a rover.
 #   hil/bridge.sh [--dry-run] --connect URL [drive options...]     (--dry-run here: print the command only)
-# URL: udpin:0.0.0.0:14551 behind hil/mavproxy-router.sh, /dev/ttyUSB0,57600 straight on a radio,
+# URL: udpin:127.0.0.1:14551 behind hil/mavproxy-router.sh, /dev/ttyUSB0,57600 straight on a radio,
 # udpout:127.0.0.1:14550 against hil/sim-rover.sh. Exit: the bridge's (0 goal reached or stopped by a signal,
 # 1 could not start or had to stop, 2 bad option); 3 when this nonholo-ctrl has no `drive`.
 set -euo pipefail

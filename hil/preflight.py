@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """Pre-drive link check: connect to a rover (real, SITL or our simulator) and check what the bridge relies on.
 
-    python hil/preflight.py --connect udpin:0.0.0.0:14551 [--max-speed 1.0] [--timeout 10]
+    python hil/preflight.py --connect udpin:127.0.0.1:14551 [--max-speed 1.0] [--timeout 10]
 
 Passive except for one SET_MESSAGE_INTERVAL and parameter reads: it never arms and never changes the mode.
 Prints one PASS/FAIL line per check and exits 0 when all pass, 1 when one fails, 2 on bad arguments.
