@@ -26,8 +26,10 @@ from nonholo_ctrl.blocks.controllers import (
     teel_murray_walsh,
     trailer_stabilizer,
 )
+from nonholo_ctrl.blocks.expression import expression
 from nonholo_ctrl.blocks.fmu import fmu
 from nonholo_ctrl.blocks.plants import car_trailers, chained_system, dynamic_unicycle, unicycle
+from nonholo_ctrl.blocks.rate_limiter import rate_limiter
 from nonholo_ctrl.blocks.signals import measurement_noise, rate_transition, saturation, wheel_gain_error
 
 __all__ = [
@@ -36,6 +38,7 @@ __all__ = [
     "chained_system",
     "circle_stabilizer",
     "dynamic_unicycle",
+    "expression",
     "fmu",
     "law_block",
     "measurement_noise",
@@ -43,6 +46,7 @@ __all__ = [
     "plant_block",
     "polar_stabilizer",
     "pomet_stabilizer",
+    "rate_limiter",
     "rate_transition",
     "saturation",
     "teel_murray_walsh",
