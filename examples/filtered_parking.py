@@ -53,10 +53,9 @@ def closed_loop(dt: float = DT) -> ct.InterconnectedSystem:
                            outputs=[*POSE, "v", "omega"], name="filtered_parking")
 
 
-def simulate(t_final: float = 8.0, dt: float = DT) -> ct.TimeResponseData:
-    """Park from the thesis start; the filter starts at rest on the measured pose, the rate limiter at zero."""
+def initial_state(dt: float = DT) -> np.ndarray:
+    """The thesis start; the filter at rest on the measured pose, the law's and rate limiter's states zero."""
     loop = closed_loop(dt)
-    time = dt * np.arange(round(t_final / dt) + 1)
     lag = low_pass(dt)
     at_rest = float(lag.B[0, 0] / (1.0 - lag.A[0, 0]))  # filter state whose output equals a constant input
     labels = list(loop.state_labels)
@@ -64,7 +63,13 @@ def simulate(t_final: float = 8.0, dt: float = DT) -> ct.TimeResponseData:
     for s, value in zip(POSE, THESIS_START, strict=True):
         x0[labels.index(f"unicycle_{s}")] = value
         x0[labels.index(f"controller_filter_{s}_lag")] = value * at_rest
-    return ct.input_output_response(loop, time, 0.0, initial_state=x0)
+    return x0
+
+
+def simulate(t_final: float = 8.0, dt: float = DT) -> ct.TimeResponseData:
+    """Park from :func:`initial_state` with python-control."""
+    time = dt * np.arange(round(t_final / dt) + 1)
+    return ct.input_output_response(closed_loop(dt), time, 0.0, initial_state=initial_state(dt))
 
 
 def main(outdir: str = ".") -> Path:

@@ -213,6 +213,7 @@ def expression(name: str, dt: float, *, states: Sequence[str] = (), inputs: Sequ
     feedthrough = tuple(tuple(u for u in input_names if symbols[u] in e.free_symbols) for e in out)
     kernel = ExpressionKernel(name, state_names, input_names, output_names, param_names, tuple(defaults),
                               tuple(constants), programs[0], programs[1], feedthrough)
+    dynamic = {"states": list(state_names)} if state_names else {}
     return ct.nlsys(kernel.update if state_names else None, kernel.output, inputs=list(input_names),
-                    outputs=list(output_names), states=list(state_names) or 0, name=name, dt=dt,
+                    outputs=list(output_names), name=name, dt=dt, **dynamic,
                     params={f"{name}.{p}": v for p, v in zip(param_names, defaults, strict=True)})

@@ -1,0 +1,150 @@
+"""fmi.diagram: the flattened reference stepper equals ct.input_output_response; one-line refusals."""
+
+import sys
+import warnings
+from pathlib import Path
+
+import control as ct
+import numpy as np
+import pytest
+
+from nonholo_ctrl import blocks
+from nonholo_ctrl.fmi.diagram import DiagramError, analyse
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "examples"))
+import filtered_parking
+from diagram_support import DT, random_diagram
+
+N = 1000
+
+
+def _compare(system, inputs, x0, params=None):
+    d = analyse(system)
+    time = d.dt * np.arange(N)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        resp = ct.input_output_response(system, time, inputs, initial_state=x0, params=params)
+    ys, xs = d.simulate(N, inputs, x0, params)
+    return d, resp, ys, xs
+
+
+def test_example_controller_with_random_poses_equals_python_control():
+    rng = np.random.default_rng(1)
+    ctrl = filtered_parking.controller()
+    poses = rng.uniform([-2, -2, -np.pi], [2, 2, np.pi], size=(N, 3)).T
+    x0 = rng.uniform(-1, 1, ctrl.nstates)
+    x0[[i for i, s in enumerate(ctrl.state_labels) if s.startswith("law_")]] = 0.0  # the law's mode flags
+    d, resp, ys, xs = _compare(ctrl, poses, x0, {"law.k": 3.0, "rate_limiter.rates": [1.0, 5.0]})
+    assert [leaf.kind for leaf in d.leaves] == ["lti", "law", "saturation", "rate_limiter"]
+    assert np.max(np.abs(ys - resp.outputs)) <= 1e-12
+    assert np.max(np.abs(xs - resp.states)) <= 1e-12
+    assert np.max(np.abs(np.diff(ys, axis=1)), axis=1) == pytest.approx([1.0 * DT, 5.0 * DT], abs=1e-15)
+    # the filter (no feedthrough) first, then the chain in the order of its feedthrough
+    assert [d.leaves[b].name for b in d.order] == ["filter", "law", "saturation", "rate_limiter"]
+    assert d.parameters["filter.A[1][1]"] == pytest.approx(np.exp(-DT / 0.03))
+    assert d.parameters["law.k"] == 4.6 and d.parameters["saturation.limits[1]"] == 2.0
+    assert d.starts[:2] == ("filter.x_lag_start", "filter.y_lag_start")
+
+
+def test_example_closed_loop_equals_python_control_and_parks():
+    loop = filtered_parking.closed_loop()
+    x0 = filtered_parking.initial_state()
+    d, resp, ys, _ = _compare(loop, np.zeros((0, N)), x0)
+    assert d.inputs == () and d.outputs == ("x", "y", "theta", "v", "omega")
+    assert [d.leaves[b].name for b in d.order] == ["filter", "unicycle", "law", "saturation", "rate_limiter"]
+    assert np.max(np.abs(ys - resp.outputs)) <= 1e-12
+    assert np.hypot(*ys[:2, -1]) < 0.05  # parked after 10 s
+    gains = [s.gain for s in d.leaves[0].wiring[0]]
+    assert gains == [1.0] and d.leaves[0].wiring[0][0].leaf == 4  # filter.x <- unicycle.x
+
+
+@pytest.mark.parametrize("seed", range(20))
+def test_random_diagram_equals_python_control(seed):
+    system, ext = random_diagram(seed)
+    rng = np.random.default_rng(1000 + seed)
+    d = analyse(system)
+    params = {f"{leaf.name}.p0": float(rng.uniform(0.5, 1.5)) for leaf in d.leaves if leaf.kind == "expression"}
+    inputs = rng.uniform(-1, 1, size=(len(ext), N))
+    _, resp, ys, xs = _compare(system, inputs, rng.uniform(-0.5, 0.5, system.nstates), params)
+    assert np.max(np.abs(ys - resp.outputs)) <= 1e-12
+    assert np.max(np.abs(xs - resp.states)) <= 1e-12
+    assert np.max(np.abs(ys)) > 1e-3  # the outputs move
+
+
+def test_params_change_the_stepper_as_in_python_control_and_lti_entries_tune():
+    b = blocks.expression("lag", DT, states=["z"], inputs=["u"], outputs=["y"], update=["a*z + (1 - a)*u"],
+                          output=["z"], params={"a": 0.5})
+    d = analyse(b)
+    ones = np.ones((1, 5))
+    ys, _ = d.simulate(5, ones, [0.0], {"lag.a": 0.25})
+    np.testing.assert_allclose(ys[0], 1 - 0.25 ** np.arange(5), rtol=0, atol=1e-15)
+    gain = ct.ss([[0.5]], [[1.0]], [[1.0]], [[0.0]], DT, name="g")
+    ys, _ = analyse(gain).simulate(3, np.ones((1, 3)), [0.0], {"g.A[0][0]": 0.0})
+    np.testing.assert_array_equal(ys[0], [0.0, 1.0, 1.0])
+    with pytest.raises(ValueError, match=r"'g\.E' is not a tunable parameter"):
+        analyse(gain).step(0.0, [0.0], [1.0], {"g.E": 1.0})
+
+
+def _line(exc: pytest.ExceptionInfo) -> str:
+    text = str(exc.value)
+    assert "\n" not in text
+    return text
+
+
+def _gain(k: float, inp: str, out: str, name: str) -> ct.StateSpace:
+    return ct.ss(np.zeros((0, 0)), np.zeros((0, 1)), np.zeros((1, 0)), [[k]], DT, inputs=inp, outputs=out, name=name)
+
+
+def test_refuses_an_algebraic_loop_naming_its_blocks():
+    a = blocks.saturation(DT, limits=[1.0], signals=["ea"], outputs=["ya"], name="amp")
+    b = blocks.saturation(DT, limits=[1.0], signals=["eb"], outputs=["yb"], name="att")
+    c = ct.ss([[0.5]], [[1.0]], [[1.0]], [[0.0]], DT, inputs="ec", outputs="yc", name="lag")
+    loop = ct.interconnect([c, a, b], connections=[["amp.ea", "att.yb"], ["att.eb", "amp.ya"], ["lag.ec", "amp.ya"]],
+                           inplist=["amp.ea"], inputs=["r"], outlist=["lag.yc"], outputs=["yc"])
+    with pytest.raises(DiagramError) as exc:
+        analyse(loop)
+    assert _line(exc) == "algebraic loop through blocks amp -> att -> amp"
+
+
+def test_refuses_a_python_callable_block_naming_it_and_the_kinds():
+    user = ct.nlsys(None, lambda t, x, u, p: 2 * u, inputs=["v"], outputs=["v2"], dt=DT, name="mine")
+    law = blocks.circle_stabilizer(DT, outputs=["v", "omega"])
+    with pytest.raises(DiagramError) as exc:
+        analyse(ct.interconnect([law, user], inputs=["x", "y", "theta"], outputs=["v2"], name="top"))
+    text = _line(exc)
+    assert text.startswith("block 'top.mine' cannot be exported: a ct.nlsys with Python functions (")
+    assert ".<lambda>); exportable: nonholo_ctrl.blocks laws and plants" in text
+    assert "expression" in text and "ct.StateSpace" in text
+
+
+def test_refuses_continuous_time_and_mixed_periods():
+    cont = ct.ss([[-1.0]], [[1.0]], [[1.0]], [[0.0]], inputs="u", outputs="y", name="plant")
+    with pytest.raises(DiagramError) as exc:
+        analyse(ct.interconnect([cont], inputs=["u"], outputs=["y"]))
+    assert _line(exc).startswith("block 'plant' is continuous-time (dt=0)")
+    f1 = ct.ss([[0.5]], [[1.0]], [[1.0]], [[0.0]], DT, inputs="u", outputs="y1", name="f1")
+    f2 = ct.ss([[0.5]], [[1.0]], [[1.0]], [[0.0]], DT, inputs="y1", outputs="y2", name="f2")
+    both = ct.interconnect([f1, f2], inputs=["u"], outputs=["y2"])
+    both.syslist[1].dt = 2 * DT  # python-control refuses to build this, so change it afterwards
+    with pytest.raises(DiagramError) as exc:
+        analyse(both)
+    assert _line(exc) == "mixed sample periods: block 'f2' has dt=0.02, the diagram dt=0.01 (use " \
+                         "blocks.rate_transition for slower blocks)"
+
+
+def test_refuses_name_clashes():
+    f = ct.ss([[0.5]], [[1.0]], [[1.0]], [[0.0]], DT, inputs="u", outputs="y", name="f")
+    g = ct.ss([[0.5]], [[1.0]], [[1.0]], [[0.0]], DT, inputs="y", outputs="z", name="f")
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        same = ct.interconnect([f, ct.interconnect([g], inputs=["y"], outputs=["z"], name="inner")],
+                               inputs=["u"], outputs=["z"], name="top")
+    with pytest.raises(DiagramError) as exc:
+        analyse(same)
+    assert _line(exc) == "name clash: two blocks are named 'f' (top.f and top.inner.f); give them distinct names"
+    echo = ct.interconnect([_gain(1.0, "a", "b", "w")], inputs=["a"],
+                           outputs=["a"], outlist=["w.b"], name="top")
+    with pytest.raises(DiagramError) as exc:
+        analyse(echo)
+    assert _line(exc) == "name clash: 'a' is an input of the diagram and an output of the diagram"
