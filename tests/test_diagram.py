@@ -148,3 +148,8 @@ def test_refuses_name_clashes():
     with pytest.raises(DiagramError) as exc:
         analyse(echo)
     assert _line(exc) == "name clash: 'a' is an input of the diagram and an output of the diagram"
+
+
+def test_example_script_writes_its_figure(tmp_path):
+    path = filtered_parking.main(str(tmp_path))
+    assert path == tmp_path / "filtered_parking.png" and path.stat().st_size > 10_000

@@ -128,7 +128,7 @@ def _closure(fn) -> dict:
     return dict(zip(fn.__code__.co_freevars, (c.cell_contents for c in cells), strict=True))
 
 
-def _scalars(name: str, value) -> dict[str, float]:
+def scalars(name: str, value) -> dict[str, float]:
     """A parameter value as scalars: ``name``, ``name[i]`` or ``name[i][j]``."""
     arr = np.asarray(value, dtype=float)
     if arr.ndim == 0:
@@ -151,7 +151,7 @@ def _lti_leaf(sys: ct.StateSpace, name: str, path: tuple[str, ...]) -> Leaf:
     a, b, c, d = (np.array(m, dtype=float) for m in (sys.A, sys.B, sys.C, sys.D))
     params = {}
     for key, m in zip("ABCD", (a, b, c, d), strict=True):
-        params.update(_scalars(f"{name}.{key}", m) if m.size else {})
+        params.update(scalars(f"{name}.{key}", m) if m.size else {})
     feed = tuple(tuple(int(j) for j in np.flatnonzero(d[i])) for i in range(d.shape[0]))
     return Leaf(name, path, "lti", sys, tuple(sys.input_labels), tuple(sys.output_labels), tuple(sys.state_labels),
                 feed, params, (), {"A": a, "B": b, "C": c, "D": d})
@@ -188,14 +188,14 @@ def _nl_leaf(sys: ct.NonlinearIOSystem, name: str, path: tuple[str, ...]) -> Lea
         feed = every if kind == "law" else tuple(() for _ in outs)
         return Leaf(name, path, kind, sys, ins, outs, states, feed, params, tunable, info)
     if kind == "saturation":
-        return Leaf(name, path, kind, sys, ins, outs, states, diagonal, _scalars(f"{name}.limits", env["lim"]),
+        return Leaf(name, path, kind, sys, ins, outs, states, diagonal, scalars(f"{name}.limits", env["lim"]),
                     (), {"limits": env["lim"]})
     if kind == "wheel_gain_error":
         m = np.asarray(env["matrix"], dtype=float)
         feed = tuple(tuple(int(j) for j in np.flatnonzero(m[i])) for i in range(m.shape[0]))
-        return Leaf(name, path, kind, sys, ins, outs, states, feed, _scalars(f"{name}.matrix", m), (), {"matrix": m})
+        return Leaf(name, path, kind, sys, ins, outs, states, feed, scalars(f"{name}.matrix", m), (), {"matrix": m})
     if kind == "measurement_noise":
-        params = {**_scalars(f"{name}.sigma", env["sig"]), f"{name}.seed": float(env["seed"])}
+        params = {**scalars(f"{name}.sigma", env["sig"]), f"{name}.seed": float(env["seed"])}
         return Leaf(name, path, kind, sys, ins, outs, states, diagonal, params, (),
                     {"sigma": env["sig"], "seed": env["seed"], "dt": env["dt"]})
     tick = _closure(_closure(fn)["tick"])
@@ -313,7 +313,7 @@ def _check_names(leaves: list[Leaf], inputs: Sequence[str], outputs: Sequence[st
         claim(s, "an output of the diagram")
     for leaf in leaves:
         for p in leaf.params:
-            for scalar in _scalars(p, leaf.params[p]):
+            for scalar in scalars(p, leaf.params[p]):
                 claim(scalar, f"a parameter of block {leaf.name!r}")
         for s in leaf.states:
             claim(f"{leaf.name}.{s}", f"a state of block {leaf.name!r}")
@@ -366,7 +366,7 @@ class Diagram:
     @property
     def parameters(self) -> dict[str, float]:
         """Every block's parameters as scalars under block-prefixed names (``law.k``, ``filter.A[0][1]``)."""
-        return {k: v for leaf in self.leaves for p, val in leaf.params.items() for k, v in _scalars(p, val).items()}
+        return {k: v for leaf in self.leaves for p, val in leaf.params.items() for k, v in scalars(p, val).items()}
 
     @property
     def states(self) -> tuple[str, ...]:

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import re
 
-from nonholo_ctrl.fmi.diagram import Leaf
+from nonholo_ctrl.fmi.diagram import Leaf, scalars
 
 
 def c_prefix(name: str) -> str:
@@ -57,3 +57,78 @@ def leaf_c(leaf: Leaf) -> str:
                  f"static void {pre}_update({head}, double *xn) {{ {pre}_update_program(x, u, p, {pre}_k, xn); }}"]
         return "#include <math.h>\n" + "\n".join(parts) + "\n"
     raise ValueError(f"leaf {leaf.name!r}: C is generated for LTI and expression leaves only, not {leaf.kind}")
+
+
+def _clip(v: str, lo: str, hi: str) -> str:
+    """np.clip(v, lo, hi) for finite values: max first, then min (as numpy)."""
+    return f"nh_min(nh_max({v}, {lo}), {hi})"
+
+
+def _signal_leaf_c(leaf: Leaf, dt: float) -> str:
+    """C of a saturation or rate-limiter leaf (their parameters: limits / rates, one per signal)."""
+    pre = c_prefix(leaf.name)
+    head = "const double *x, const double *u, const double *p"
+    n = len(leaf.inputs)
+    if leaf.kind == "saturation":
+        rows = [f"    y[{i}] = {_clip(f'u[{i}]', f'-p[{i}]', f'p[{i}]')};" for i in range(n)]
+        return "\n".join([f"static void {pre}_output({head}, double *y) {{", "    (void)x;", *rows, "}",
+                          f"static void {pre}_update({head}, double *xn) {{ (void)x; (void)u; (void)p; "
+                          "(void)xn; }"]) + "\n"
+    steps = [f"    const double s{i} = p[{i}] * {dt!r};" for i in range(n)]
+    rows = [f"    y[{i}] = x[{i}] + {_clip(f'u[{i}] - x[{i}]', f'-s{i}', f's{i}')};" for i in range(n)]
+    return "\n".join([f"static void {pre}_output({head}, double *y) {{", *steps, *rows, "}",
+                      f"static void {pre}_update({head}, double *xn) {{ {pre}_output(x, u, p, xn); }}"]) + "\n"
+
+
+_HELPERS = """/* numpy's maximum and minimum (NaN from the first argument) */
+static inline double nh_max(double a, double b) { return (a != a || a > b) ? a : b; }
+static inline double nh_min(double a, double b) { return (a != a || a < b) ? a : b; }
+"""
+
+
+def _sum(terms, y_of, u: str) -> str:
+    code = "0.0"
+    for s in terms:
+        value = f"{u}[{s.signal}]" if s.leaf is None else f"{y_of(s.leaf)}[{s.signal}]"
+        code = f"({code} + {s.gain!r} * {value})"
+    return code
+
+
+def diagram_step_c(diagram, name: str = "diagram_step") -> str:
+    """``static void name(const double *x, const double *u, const double *p, double *y, double *xn)``: one sample
+    of the whole diagram as :meth:`~nonholo_ctrl.fmi.diagram.Diagram.step` computes it (leaf outputs in the
+    diagram's order with outputs not computed yet read as 0, then every leaf's update, then the external outputs);
+    ``p`` is :attr:`~nonholo_ctrl.fmi.diagram.Diagram.parameters` in order. LTI, expression, saturation and
+    rate-limiter leaves only (ValueError naming another)."""
+    parts = ["#include <math.h>", _HELPERS]
+    offsets, at = [], 0
+    for leaf in diagram.leaves:
+        if leaf.kind in ("lti", "expression"):
+            parts.append(leaf_c(leaf))
+        elif leaf.kind in ("saturation", "rate_limiter"):
+            parts.append(_signal_leaf_c(leaf, diagram.dt))
+        else:
+            raise ValueError(f"leaf {leaf.name!r}: no C for {leaf.kind} blocks in a diagram step yet")
+        offsets.append(at)
+        at += sum(len(scalars(p, v)) for p, v in leaf.params.items())
+    body = [f"static void {name}(const double *x, const double *u, const double *p, double *y, double *xn) {{",
+            "    (void)x; (void)u; (void)p; (void)xn;"]
+    for b, leaf in enumerate(diagram.leaves):
+        body.append(f"    double y{b}[{max(len(leaf.outputs), 1)}] = {{0.0}};")
+        body.append(f"    double u{b}[{max(len(leaf.inputs), 1)}] = {{0.0}};")
+
+    def y_of(b: int) -> str:
+        return f"y{b}"
+
+    for b in diagram.order:
+        leaf = diagram.leaves[b]
+        body += [f"    u{b}[{j}] = {_sum(w, y_of, 'u')};" for j, w in enumerate(leaf.wiring)]
+        body.append(f"    {c_prefix(leaf.name)}_output(x + {leaf.state_offset}, u{b}, p + {offsets[b]}, y{b});")
+    for b, leaf in enumerate(diagram.leaves):
+        body += [f"    u{b}[{j}] = {_sum(w, y_of, 'u')};" for j, w in enumerate(leaf.wiring)]
+        body.append(f"    {c_prefix(leaf.name)}_update(x + {leaf.state_offset}, u{b}, p + {offsets[b]}, "
+                    f"xn + {leaf.state_offset});")  # a no-op without states
+    body += [f"    y[{i}] = {_sum(w, y_of, 'u')};" for i, w in enumerate(diagram.output_wiring)]
+    body.append("}")
+    return "\n".join(parts + body) + "\n"
+
