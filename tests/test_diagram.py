@@ -153,3 +153,62 @@ def test_refuses_name_clashes():
 def test_example_script_writes_its_figure(tmp_path):
     path = filtered_parking.main(str(tmp_path))
     assert path == tmp_path / "filtered_parking.png" and path.stat().st_size > 10_000
+
+
+def _every_law_and_plant():
+    corridor = dict(points=[(1, 1, np.pi / 2), (1, 2, np.pi / 2), (2, 3, 0)], speeds=[0, 0.5], tolerances=[0.001, 0.01])
+    laws = [blocks.circle_stabilizer(DT), blocks.path_follower(**corridor, dt=DT), blocks.chained_stabilizer(4, DT),
+            blocks.trailer_stabilizer([1.0], DT), blocks.pomet_stabilizer(DT), blocks.polar_stabilizer(DT),
+            blocks.teel_murray_walsh(DT), blocks.circle_stabilizer(DT, goal_inputs=True, name="goal_law")]
+    plants = [blocks.unicycle(DT), blocks.dynamic_unicycle(DT), blocks.car_trailers([1.0], DT),
+              blocks.chained_system(4, DT, method="rk4")]
+    return laws, plants
+
+
+def test_every_registry_law_and_plant_is_recognised_with_its_parameters():
+    laws, plants = _every_law_and_plant()
+    for law in laws:
+        (leaf,) = analyse(law).leaves
+        assert leaf.kind == "law" and leaf.info["spec"].name in law.name.replace("goal_law", "circle")
+        assert leaf.feedthrough == tuple(tuple(range(law.ninputs)) for _ in range(law.noutputs))
+        assert set(leaf.tunable) == set(law.params) and leaf.info["goal_inputs"] == (law.name == "goal_law")
+    for plant in plants:
+        (leaf,) = analyse(plant).leaves
+        assert leaf.kind == "plant" and leaf.feedthrough == tuple(() for _ in range(plant.noutputs))
+        assert leaf.info["structural"] == ({"lengths": [1.0]} if plant.name == "car_trailers" else
+                                           {"n": 4} if plant.name == "chained_system" else {})
+    assert analyse(laws[3]).leaves[0].info["structural"]["lengths"] == [1.0]
+
+
+def test_signal_blocks_diagram_equals_python_control():
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "examples"))
+    import block_diagram  # cart, noise, circle law, rate transition, saturation, summing junction
+
+    loop = block_diagram.build(DT, hold=3)
+    rng = np.random.default_rng(5)
+    x0 = np.zeros(loop.nstates)
+    x0[:3] = [-0.05, 1.0, np.pi / 2]
+    d, resp, ys, xs = _compare(loop, rng.uniform(-0.5, 0.5, (1, N)), x0)
+    assert sorted(leaf.kind for leaf in d.leaves) == ["law", "lti", "measurement_noise", "plant", "rate_transition",
+                                                      "saturation"]
+    assert np.max(np.abs(ys - resp.outputs)) <= 1e-12 and np.max(np.abs(xs - resp.states)) <= 1e-12
+    params = d.parameters
+    assert params["hold.factor"] == 3 and params["noise.sigma[2]"] == 0.002 and params["noise.seed"] == 7
+    assert params["gust.D[0][1]"] == 1.0
+
+
+def test_refuses_one_block_object_used_twice_and_accepts_a_transfer_function():
+    law = blocks.circle_stabilizer(DT)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        twice = ct.interconnect([law, law], inputs=["x", "y", "theta"], outputs=["v", "omega"], name="top")
+    with pytest.raises(DiagramError) as exc:
+        analyse(twice)
+    assert _line(exc) == "name clash: block 'circle' is one object used twice (top.circle); build it once per " \
+                         "use, with distinct names"
+    tf = ct.tf([0.2, 0.1], [1.0, -0.7], DT, inputs="u", outputs="y", name="lag")
+    d = analyse(tf)
+    assert d.leaves[0].kind == "lti" and d.leaves[0].feedthrough == ((0,),)
+    ys, _ = d.simulate(50, np.ones((1, 50)))
+    resp = ct.forced_response(tf, DT * np.arange(50), np.ones(50))
+    np.testing.assert_allclose(ys[0], resp.outputs, rtol=0, atol=1e-14)

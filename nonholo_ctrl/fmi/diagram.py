@@ -297,6 +297,9 @@ def _check_names(leaves: list[Leaf], inputs: Sequence[str], outputs: Sequence[st
     by_name: dict[str, Leaf] = {}
     for leaf in leaves:
         other = by_name.setdefault(leaf.name, leaf)
+        if other is not leaf and other.system is leaf.system:
+            raise DiagramError(f"name clash: block {leaf.name!r} is one object used twice ({'.'.join(other.path)}); "
+                               "build it once per use, with distinct names")
         if other is not leaf:
             raise DiagramError(f"name clash: two blocks are named {leaf.name!r} ({'.'.join(other.path)} and "
                                f"{'.'.join(leaf.path)}); give them distinct names")
