@@ -192,6 +192,7 @@ def test_signal_blocks_diagram_equals_python_control():
     assert sorted(leaf.kind for leaf in d.leaves) == ["law", "lti", "measurement_noise", "plant", "rate_transition",
                                                       "saturation"]
     assert np.max(np.abs(ys - resp.outputs)) <= 1e-12 and np.max(np.abs(xs - resp.states)) <= 1e-12
+    assert d.dependencies == ((), (), (), (), (0,))  # omega = omega_sat + omega_gust; the rest through the cart
     params = d.parameters
     assert params["hold.factor"] == 3 and params["noise.sigma[2]"] == 0.002 and params["noise.seed"] == 7
     assert params["gust.D[0][1]"] == 1.0
@@ -212,3 +213,25 @@ def test_refuses_one_block_object_used_twice_and_accepts_a_transfer_function():
     ys, _ = d.simulate(50, np.ones((1, 50)))
     resp = ct.forced_response(tf, DT * np.arange(50), np.ones(50))
     np.testing.assert_allclose(ys[0], resp.outputs, rtol=0, atol=1e-14)
+
+
+@pytest.mark.parametrize("seed", range(20))
+def test_declared_dependencies_cover_every_input_an_output_reads_within_a_sample(seed):
+    system, ext = random_diagram(seed)
+    d = analyse(system)
+    rng = np.random.default_rng(seed)
+    seen = np.zeros((len(d.outputs), len(ext)), dtype=bool)
+    for _ in range(20):
+        x, u = rng.uniform(-0.1, 0.1, d.nstates), rng.uniform(-0.1, 0.1, len(ext))
+        y0, _ = d.step(0.0, x, u)
+        for j in range(len(ext)):
+            du = u.copy()
+            du[j] += 1e-3
+            seen[:, j] |= d.step(0.0, x, du)[0] != y0
+    declared = np.zeros_like(seen)
+    for i, deps in enumerate(d.dependencies):
+        declared[i, list(deps)] = True
+    assert not (seen & ~declared).any()  # no output reads an input it does not declare
+    # declared ones are read (structurally: two paths may cancel, e.g. -w0 + w0 in seed 8)
+    if declared.any():
+        assert seen[declared].mean() >= 0.8

@@ -381,6 +381,24 @@ class Diagram:
         """The initial-state parameters ``<block>.<state>_start``, in python-control's state order."""
         return tuple(f"{s}_start" for s in self.states)
 
+    @property
+    def dependencies(self) -> tuple[tuple[int, ...], ...]:
+        """For every external output, the external inputs it reads directly (within the same sample), through the
+        feedthrough of the leaves: what an FMU's ModelStructure declares."""
+        direct: dict[tuple[int, int], set[int]] = {}
+
+        def of(terms: tuple[Source, ...]) -> set[int]:
+            found: set[int] = set()
+            for s in terms:
+                found |= {s.signal} if s.leaf is None else direct.get((s.leaf, s.signal), set())
+            return found
+
+        for b in self.order:  # a leaf's feedthrough reads only leaves earlier in the order
+            leaf = self.leaves[b]
+            for i, reads in enumerate(leaf.feedthrough):
+                direct[(b, i)] = set().union(*(of(leaf.wiring[j]) for j in reads))
+        return tuple(tuple(sorted(of(w))) for w in self.output_wiring)
+
     def _check_params(self, params: Mapping | None) -> dict:
         params = dict(params or {})
         allowed = {k for leaf in self.leaves for k in leaf.tunable}
