@@ -235,3 +235,13 @@ def test_declared_dependencies_cover_every_input_an_output_reads_within_a_sample
     # declared ones are read (structurally: two paths may cancel, e.g. -w0 + w0 in seed 8)
     if declared.any():
         assert seen[declared].mean() >= 0.8
+
+
+def test_refuses_a_diagram_without_a_sample_period():
+    adder = ct.summing_junction(["a", "b"], "c", name="sum")  # static, dt=None
+    with pytest.raises(DiagramError) as exc:
+        analyse(adder)
+    assert _line(exc) == "the diagram has no sample period (dt=None): build its blocks with dt > 0"
+    timed = ct.ss(np.zeros((0, 0)), np.zeros((0, 2)), np.zeros((1, 0)), [[1.0, -1.0]], DT, inputs=["a", "b"],
+                  outputs="c", name="sum")  # python-control's summing_junction ignores dt
+    assert analyse(timed).dependencies == ((0, 1),)

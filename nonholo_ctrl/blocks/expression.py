@@ -1,6 +1,6 @@
 """A user's nonlinear discrete block written as expression strings: :func:`expression`.
 
-The text is parsed by :mod:`nonholo_ctrl.expressions` (never ``eval``/``sympify``) in the block's states, inputs and
+The text is parsed by :mod:`nonholo_ctrl.expressions` (never run as Python) in the block's states, inputs and
 parameters, then compiled to two :mod:`nonholo_ctrl.straight_line` programs (the state update and the outputs) which
 the block evaluates in Python and an FMU can print as C with the same operations. Float literals of the text become
 constants of the programs (``_k0``, ...) so that their bits reach C unchanged. Parameters live under the
