@@ -83,12 +83,18 @@ def _chain():
     return ct.interconnect([lp, ex, sat, rl], inputs=["r"], outputs=["c_out", "fb"], name="chain")
 
 
-@pytest.mark.parametrize("seed", [*range(6), "chain"])
+def _timed_chain():
+    """The chain behind a rate transition of factor 3."""
+    hold = blocks.rate_transition(DT, factor=3, signals=["c_out", "fb"], outputs=["v_held", "w_held"])
+    return ct.interconnect([_chain(), hold], inputs=["r"], outputs=["v_held", "w_held", "fb"], name="timed")
+
+
+@pytest.mark.parametrize("seed", [*range(6), "chain", "timed"])
 def test_generated_diagram_step_equals_the_reference_stepper_bit_for_bit(tmp_path, seed):
-    system = _chain() if seed == "chain" else random_diagram(seed)[0]
+    system = {"chain": _chain, "timed": _timed_chain}.get(seed, lambda: random_diagram(seed)[0])()
     d = analyse(system)
     so = _compile(tmp_path, diagram_step_c(d).replace("static void diagram_step", "void diagram_step"))
-    so.diagram_step.argtypes = [ARR] * 5
+    so.diagram_step.argtypes = [ctypes.c_double] + [ARR] * 5
     rng = np.random.default_rng(7)
     p = np.array(list(d.parameters.values()))
     x = rng.uniform(-0.5, 0.5, d.nstates)
@@ -97,7 +103,7 @@ def test_generated_diagram_step_equals_the_reference_stepper_bit_for_bit(tmp_pat
         u = rng.uniform(-1, 1, len(d.inputs))
         y_py, xn_py = d.step(k * DT, x, u)
         y_c, xn_c = np.zeros(n_y), np.zeros(d.nstates)
-        so.diagram_step(*(np.ascontiguousarray(v).ctypes.data_as(ARR) for v in (x, u, p, y_c, xn_c)))
+        so.diagram_step(k * DT, *(np.ascontiguousarray(v).ctypes.data_as(ARR) for v in (x, u, p, y_c, xn_c)))
         mismatches += int(y_c.tobytes() != y_py.tobytes()) + int(xn_c.tobytes() != xn_py.tobytes())
         x, largest = xn_py, max(largest, float(np.max(np.abs(y_py))))
     assert mismatches == 0

@@ -80,6 +80,18 @@ def _signal_leaf_c(leaf: Leaf, dt: float) -> str:
                       f"static void {pre}_update({head}, double *xn) {{ {pre}_output(x, u, p, xn); }}"]) + "\n"
 
 
+def _timed_leaf_c(leaf: Leaf) -> str:
+    """C of a rate-transition leaf: the input at the samples k = 0, N, 2N, ... of t, the held state otherwise."""
+    pre = c_prefix(leaf.name)
+    head = "double t, const double *x, const double *u, const double *p"
+    tick = f"(lround(t / {leaf.info['dt']!r}) % {int(leaf.info['factor'])}L == 0)"
+    rows = [f"    y[{i}] = {tick} ? u[{i}] : x[{i}];" for i in range(len(leaf.inputs))]
+    return "\n".join([f"static void {pre}_output({head}, double *y) {{", "    (void)p;", *rows, "}",
+                      f"static void {pre}_update({head}, double *xn) {{ {pre}_output(t, x, u, p, xn); }}"]) + "\n"
+
+
+#: wheel_gain_error is not here: its Python (numpy's matrix @ u) rounds differently from a C sum of products
+_TIMED = ("rate_transition",)
 _HELPERS = """/* numpy's maximum and minimum (NaN from the first argument) */
 static inline double nh_max(double a, double b) { return (a != a || a > b) ? a : b; }
 static inline double nh_min(double a, double b) { return (a != a || a < b) ? a : b; }
@@ -95,11 +107,12 @@ def _sum(terms, y_of, u: str) -> str:
 
 
 def diagram_step_c(diagram, name: str = "diagram_step") -> str:
-    """``static void name(const double *x, const double *u, const double *p, double *y, double *xn)``: one sample
+    """``static void name(double t, const double *x, const double *u, const double *p, double *y, double *xn)``: one
+    sample
     of the whole diagram as :meth:`~nonholo_ctrl.fmi.diagram.Diagram.step` computes it (leaf outputs in the
     diagram's order with outputs not computed yet read as 0, then every leaf's update, then the external outputs);
-    ``p`` is :attr:`~nonholo_ctrl.fmi.diagram.Diagram.parameters` in order. LTI, expression, saturation and
-    rate-limiter leaves only (ValueError naming another)."""
+    ``p`` is :attr:`~nonholo_ctrl.fmi.diagram.Diagram.parameters` in order. LTI, expression, saturation,
+    rate-limiter and rate-transition leaves only (ValueError naming another)."""
     parts = ["#include <math.h>", _HELPERS]
     offsets, at = [], 0
     for leaf in diagram.leaves:
@@ -107,12 +120,17 @@ def diagram_step_c(diagram, name: str = "diagram_step") -> str:
             parts.append(leaf_c(leaf))
         elif leaf.kind in ("saturation", "rate_limiter"):
             parts.append(_signal_leaf_c(leaf, diagram.dt))
+        elif leaf.kind in _TIMED:
+            parts.append(_timed_leaf_c(leaf))
         else:
             raise ValueError(f"leaf {leaf.name!r}: no C for {leaf.kind} blocks in a diagram step yet")
         offsets.append(at)
         at += sum(len(scalars(p, v)) for p, v in leaf.params.items())
-    body = [f"static void {name}(const double *x, const double *u, const double *p, double *y, double *xn) {{",
-            "    (void)x; (void)u; (void)p; (void)xn;"]
+    body = [f"static void {name}(double t, const double *x, const double *u, const double *p, double *y, "
+            "double *xn) {", "    (void)t; (void)x; (void)u; (void)p; (void)xn;"]
+
+    def call(leaf: Leaf, what: str) -> str:
+        return f"{c_prefix(leaf.name)}_{what}({'t, ' if leaf.kind in _TIMED else ''}x + {leaf.state_offset}, "
     for b, leaf in enumerate(diagram.leaves):
         body.append(f"    double y{b}[{max(len(leaf.outputs), 1)}] = {{0.0}};")
         body.append(f"    double u{b}[{max(len(leaf.inputs), 1)}] = {{0.0}};")
@@ -123,11 +141,10 @@ def diagram_step_c(diagram, name: str = "diagram_step") -> str:
     for b in diagram.order:
         leaf = diagram.leaves[b]
         body += [f"    u{b}[{j}] = {_sum(w, y_of, 'u')};" for j, w in enumerate(leaf.wiring)]
-        body.append(f"    {c_prefix(leaf.name)}_output(x + {leaf.state_offset}, u{b}, p + {offsets[b]}, y{b});")
+        body.append(f"    {call(leaf, 'output')}u{b}, p + {offsets[b]}, y{b});")
     for b, leaf in enumerate(diagram.leaves):
         body += [f"    u{b}[{j}] = {_sum(w, y_of, 'u')};" for j, w in enumerate(leaf.wiring)]
-        body.append(f"    {c_prefix(leaf.name)}_update(x + {leaf.state_offset}, u{b}, p + {offsets[b]}, "
-                    f"xn + {leaf.state_offset});")  # a no-op without states
+        body.append(f"    {call(leaf, 'update')}u{b}, p + {offsets[b]}, xn + {leaf.state_offset});")
     body += [f"    y[{i}] = {_sum(w, y_of, 'u')};" for i, w in enumerate(diagram.output_wiring)]
     body.append("}")
     return "\n".join(parts + body) + "\n"
