@@ -77,7 +77,7 @@ def convergence_figure(spec: CampaignSpec, summary: pa.Table, outdir: Path) -> P
             ax.grid(True, alpha=0.3)
             twin = ax.twinx()
             twin.plot(x, frac[:, f], "s--", color="C1")
-            twin.set_ylabel("fraction converged", color="C1")
+            twin.set_ylabel("fraction converged [-]", color="C1")
             twin.set_ylim(-0.05, 1.05)
         else:
             data = np.where(np.isfinite(t50[:, :, f]), t50[:, :, f], np.nan)
