@@ -5,9 +5,10 @@
     nonholo-ctrl drive --dry-run --start 0,1,0 --goal 0,0,0      # against the simulated rover, in this process
     nonholo-ctrl plot-log drive-out
 
-Exit status: 0 when the goal was reached or a SIGINT / SIGTERM stopped the drive (both after zero setpoints and
-HOLD); 1 when the drive could not start or had to stop (no vehicle, a refused mode or arming with the autopilot's
-MAV_RESULT, a stale pose, a lost heartbeat); 2 for a bad option. Every error is one line on stderr.
+Once the vehicle is in GUIDED / OFFBOARD every way out is a safe stop: zero setpoints, then HOLD (retried until
+the vehicle's HEARTBEAT shows it; after the bridge's own faults only with --on-exit hold), except when a pilot
+took over (the vehicle left the mode or was disarmed by someone else): then nothing more is sent. Every error is
+one line on stderr. Exit status:
 """
 
 from __future__ import annotations
@@ -110,6 +111,20 @@ def law_factory(args: argparse.Namespace, meta: dict):
     return build
 
 
+def _check_log(folder: str | None) -> None:
+    """--log DIR must be a folder we can create and write in (blamed on --log, before anything connects)."""
+    if folder is None:
+        return
+    path = Path(folder)
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+        probe = path / ".nonholo-write-test"
+        probe.write_bytes(b"")
+        probe.unlink()
+    except OSError as exc:
+        raise CommandError(f"--log {folder}: cannot write there ({exc.strerror or exc})") from None
+
+
 def _start_sim(args: argparse.Namespace):
     from nonholo_ctrl.mavlink.sim_rover import SimRover
 
@@ -126,15 +141,41 @@ def _key(args: argparse.Namespace) -> bytes | None:
     return read_signing_key(args.signing_key) if args.signing_key else None
 
 
-def run_drive(args: argparse.Namespace) -> int:
-    """Execute ``nonholo-ctrl drive``."""
-    from nonholo_ctrl.mavlink.bridge import Bridge, BridgeError
+def _check_options(args: argparse.Namespace) -> None:
+    """Every option's value, each error naming its option (exit 2 before anything connects)."""
+    from nonholo_ctrl.mavlink.link import check_url
 
     if args.connect is None and not args.dry_run:
         raise CommandError("--connect URL is required (or --dry-run for the simulator in this process)")
+    if args.connect is not None and args.dry_run:
+        raise CommandError("give --connect URL or --dry-run, not both")
+    if args.dry_run and args.start is None:
+        raise CommandError("--dry-run needs --start X,Y,THETA: where the simulated rover starts")
+    if args.start is not None and not args.dry_run:
+        raise CommandError("--start is the --dry-run simulator's start; a real vehicle starts where it is")
+    if args.connect is not None:
+        try:
+            check_url(args.connect)
+        except ValueError as exc:
+            raise CommandError(f"--connect: {exc}") from None
     for what in ("rate", "max_speed", "max_turn_rate", "position_tolerance", "heading_tolerance", "stale_after",
-                 "heartbeat_timeout", "timeout", "max_duration", "path_speed", "path_tolerance"):
+                 "heartbeat_timeout", "timeout", "max_duration", "path_speed", "path_tolerance", "command_period"):
         _positive(getattr(args, what), "--" + what.replace("_", "-"))
+    if not 1 <= args.command_tries <= 20:
+        raise CommandError(f"--command-tries must be in 1..20, got {args.command_tries}")
+    for what in ("target_system", "target_component"):
+        value = getattr(args, what)
+        if value is not None and not 1 <= value <= 255:
+            raise CommandError(f"--{what.replace('_', '-')} must be in 1..255, got {value}")
+    _check_log(args.log)
+
+
+def run_drive(args: argparse.Namespace) -> int:
+    """Execute ``nonholo-ctrl drive``; the exit status of :data:`nonholo_ctrl.mavlink.safety.EXIT_CODES`."""
+    from nonholo_ctrl.mavlink.bridge import Bridge, BridgeError
+
+    _check_options(args)
+    logging.getLogger("pymavlink").setLevel(logging.WARNING)  # its per-packet "sig mismatch" lines
     meta: dict = {"command": sys.argv[1:]}
     law = law_factory(args, meta)
     key = _key(args)
@@ -147,9 +188,11 @@ def run_drive(args: argparse.Namespace) -> int:
                         max_turn_rate=args.max_turn_rate, position_tolerance=args.position_tolerance,
                         heading_tolerance=args.heading_tolerance, stale_after=args.stale_after,
                         heartbeat_timeout=args.heartbeat_timeout, timeout=args.timeout,
-                        max_duration=args.max_duration, log_dir=args.log, signing_key=key, meta=meta,
-                        predict=args.predict)
-    except OSError as exc:
+                        max_duration=args.max_duration, command_period=args.command_period,
+                        command_tries=args.command_tries, on_exit=args.on_exit, target_system=args.target_system,
+                        target_component=args.target_component, exclusive=args.exclusive, log_dir=args.log,
+                        signing_key=key, meta=meta, predict=args.predict)
+    except (OSError, ValueError) as exc:
         if sim is not None:
             sim.stop()
         raise CommandError(f"--connect {url!r} cannot be opened: {exc}") from None
@@ -158,8 +201,9 @@ def run_drive(args: argparse.Namespace) -> int:
     try:
         result = bridge.run()
     except BridgeError as exc:
-        print(f"nonholo-ctrl drive: error: {exc}", file=sys.stderr, flush=True)
-        return 1
+        prefix = f"--signing-key {args.signing_key}: " if exc.cause == "bad_option" and args.signing_key else ""
+        print(f"nonholo-ctrl drive: error: {prefix}{exc}", file=sys.stderr, flush=True)
+        return exc.code
     finally:
         for s, handler in previous.items():
             signal.signal(s, handler)
@@ -169,7 +213,7 @@ def run_drive(args: argparse.Namespace) -> int:
     print(f"drive stopped ({result.reason}) after {result.samples} samples at ({x:.4f}, {y:.4f}, {th:.4f}): "
           f"position error {result.position_error:.3e} m, heading error {result.heading_error:.3e} rad; "
           f"ignored {result.ignored}", flush=True)
-    return 0
+    return result.code
 
 
 def _read_csv(path: Path) -> dict[str, np.ndarray]:
@@ -224,8 +268,10 @@ def run_plot_log(args: argparse.Namespace) -> int:
 
 def add_subcommands(sub) -> None:
     """Register ``drive`` and ``plot-log`` on the CLI's subparsers."""
+    from nonholo_ctrl.mavlink.safety import DEFAULT_MAX_SPEED, DEFAULT_MAX_TURN_RATE, exit_code_table
+
     p = sub.add_parser("drive", help="the MAVLink bridge: a registered cart law drives an ArduPilot / PX4 rover",
-                       description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+                       description=__doc__ + exit_code_table(), formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--connect", metavar="URL", help="pymavlink connection: udpout:HOST:PORT, udpin:0.0.0.0:PORT, "
                    "tcp:HOST:PORT, /dev/ttyUSB0,57600")
     p.add_argument("--law", help="registry name of a cart law (default circle; path_follower with --path)")
@@ -240,21 +286,35 @@ def add_subcommands(sub) -> None:
                    "(m, default 0.01)")
     p.add_argument("--rate", type=float, default=50.0, help="control rate (Hz, default 50)")
     p.add_argument("--autopilot", choices=["ardupilot", "px4"], default="ardupilot", help="vehicle's autopilot")
-    p.add_argument("--max-speed", type=float, metavar="V", help="|v| limit (m/s), besides the vehicle's WP_SPEED")
-    p.add_argument("--max-turn-rate", type=float, metavar="W", help="|omega| limit (rad/s), besides the vehicle's "
-                   "ATC_STR_RAT_MAX")
+    p.add_argument("--max-speed", type=float, metavar="V", default=DEFAULT_MAX_SPEED,
+                   help=f"|v| limit (m/s, default {DEFAULT_MAX_SPEED:g}), besides the vehicle's WP_SPEED / "
+                   "RO_SPEED_LIM; the limit when the vehicle's is unknown (0, negative, NaN or absurd)")
+    p.add_argument("--max-turn-rate", type=float, metavar="W", default=DEFAULT_MAX_TURN_RATE,
+                   help=f"|omega| limit (rad/s, default {DEFAULT_MAX_TURN_RATE:g}), besides the vehicle's "
+                   "ATC_STR_RAT_MAX / RO_YAW_RATE_LIM; the limit when the vehicle's is unknown")
     p.add_argument("--position-tolerance", type=float, default=0.02, help="goal reached within (m, default 0.02)")
     p.add_argument("--heading-tolerance", type=float, default=0.02, help="and within (rad, default 0.02)")
     p.add_argument("--stale-after", type=float, default=0.5, help="oldest pose used (s, default 0.5)")
     p.add_argument("--heartbeat-timeout", type=float, default=3.0, help="vehicle silence that stops (s, default 3)")
     p.add_argument("--timeout", type=float, default=10.0, help="each start-up step (s, default 10)")
     p.add_argument("--max-duration", type=float, default=600.0, help="give up after (s, default 600)")
+    p.add_argument("--command-period", type=float, default=1.0, help="COMMAND_LONG retransmitted after (s, "
+                   "default 1) with confirmation + 1")
+    p.add_argument("--command-tries", type=int, default=5, help="COMMAND_LONG sent at most (default 5) times")
+    p.add_argument("--on-exit", choices=["hold", "none"], default="hold", help="after the bridge's own faults "
+                   "(stale pose, lost heartbeat, a fault, --max-duration, --exclusive, a signal): zero setpoints "
+                   "then HOLD (default), or zero setpoints only")
+    p.add_argument("--target-system", type=int, metavar="N", help="the vehicle's system id (default: the only "
+                   "rover heard; two heard is an error)")
+    p.add_argument("--target-component", type=int, metavar="N", help="the vehicle's component id (default 1)")
+    p.add_argument("--exclusive", action="store_true", help="stop safely when someone else commands the vehicle "
+                   "(default: warn once)")
     p.add_argument("--predict", action="store_true", help="sample the law on the pose predicted one period ahead "
                    "(compensates a vehicle that applies a setpoint at its next loop tick)")
     p.add_argument("--log", metavar="DIR", help="write poses.csv, setpoints.csv, drive.tlog, drive.json here")
     p.add_argument("--signing-key", metavar="FILE", help="MAVLink 2 signing key (32 bytes or 64 hex characters)")
     p.add_argument("--dry-run", action="store_true", help="drive the simulated rover in this process instead")
-    p.add_argument("--start", default="0,0,0", metavar="X,Y,THETA", help="start of the --dry-run simulator")
+    p.add_argument("--start", metavar="X,Y,THETA", help="start of the --dry-run simulator (required with it)")
     p.set_defaults(func=run_drive)
     q = sub.add_parser("plot-log", help="figure of a drive: driven vs simulated path, setpoints over time")
     q.add_argument("dir", help="a drive's --log folder")

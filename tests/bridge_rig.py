@@ -10,7 +10,6 @@ import csv
 import math
 import os
 import selectors
-import socket
 import subprocess
 import sys
 import threading
@@ -19,7 +18,7 @@ from contextlib import contextmanager
 from pathlib import Path
 
 import numpy as np
-from mavlink_rig import MAV, mavutil, stop_process
+from mavlink_rig import MAV, Background, mavutil, stop_process
 
 BIN = Path(sys.executable).parent
 CLI = str(BIN / "nonholo-ctrl")
@@ -27,6 +26,9 @@ MAVPROXY = str(BIN / "mavproxy.py")
 #: Rover limits wide enough that the laws run unsaturated (the path then equals simulate's); 0 = no limit.
 UNLIMITED = ["--param", "WP_SPEED=10", "--param", "ATC_STR_RAT_MAX=0", "--param", "ATC_TURN_MAX_G=0"]
 UNLIMITED_PARAMS = {"WP_SPEED": 10.0, "ATC_STR_RAT_MAX": 0.0, "ATC_TURN_MAX_G": 0.0}
+#: The bridge's own limits opened to match: ATC_STR_RAT_MAX 0 is an unknown limit to the bridge, which then uses
+#: --max-turn-rate (default 2.5 rad/s); the circle law from (0, 1, 0) peaks near 18.5 rad/s.
+OPEN_LIMITS = ["--max-speed", "10", "--max-turn-rate", "100"]
 
 
 def _first_line(proc: subprocess.Popen, timeout: float) -> str:
@@ -120,7 +122,7 @@ def vehicle_state(port: int, timeout: float = 5.0) -> tuple[np.ndarray, object]:
         conn.close()
 
 
-class ScriptedVehicle:
+class ScriptedVehicle(Background):
     """A stand-in autopilot written here with plain pymavlink (sysid 1, compid 1) on udpin:127.0.0.1:0.
 
     It heartbeats every 0.2 s as ``hb_type`` / ``hb_autopilot``, answers PARAM_REQUEST_READ (``params``),
@@ -146,16 +148,10 @@ class ScriptedVehicle:
         self.received: list[tuple[float, object]] = []
         self.last_pose_sent = -math.inf
         self._lock = threading.Lock()
-        self._stop = threading.Event()
-        self._thread = threading.Thread(target=self._run, daemon=True)
+        super().__init__()
 
-    def __enter__(self) -> ScriptedVehicle:
-        self._thread.start()
-        return self
-
-    def __exit__(self, *exc) -> None:
-        self._stop.set()
-        self._thread.join(timeout=5)
+    def close(self) -> None:
+        """Close the connection (after the thread stopped)."""
         self.conn.close()
 
     def of_type(self, kind: str) -> list[tuple[float, object]]:
@@ -207,55 +203,3 @@ class ScriptedVehicle:
                     if result == 0:
                         self.armed = m.param1 == 1
                 self.conn.mav.command_ack_send(m.command, result, 0, 0, m.get_srcSystem(), m.get_srcComponent())
-
-
-class Relay:
-    """A UDP relay on loopback between a client (bound here, OS-assigned port) and ``target_port``; ``cut()``
-    stops forwarding in both directions (a lost radio link)."""
-
-    def __init__(self, target_port: int):
-        self.front = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-        self.front.bind(("127.0.0.1", 0))
-        self.back = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-        self.back.bind(("127.0.0.1", 0))
-        self.port = self.front.getsockname()[1]
-        self.target = ("127.0.0.1", target_port)
-        self.client: tuple[str, int] | None = None
-        self.cut_at: float | None = None
-        self.last_from_client = -math.inf  # also after the cut: when the client stopped sending
-        self._stop = threading.Event()
-        self._thread = threading.Thread(target=self._run, daemon=True)
-
-    def __enter__(self) -> Relay:
-        self._thread.start()
-        return self
-
-    def __exit__(self, *exc) -> None:
-        self._stop.set()
-        self._thread.join(timeout=5)
-        self.front.close()
-        self.back.close()
-
-    def cut(self) -> None:
-        """Drop everything from now on."""
-        self.cut_at = time.monotonic()
-
-    def _run(self) -> None:
-        sel = selectors.DefaultSelector()
-        sel.register(self.front, selectors.EVENT_READ)
-        sel.register(self.back, selectors.EVENT_READ)
-        try:
-            while not self._stop.is_set():
-                for key, _ in sel.select(0.05):
-                    data, addr = key.fileobj.recvfrom(65536)
-                    if key.fileobj is self.front:
-                        self.last_from_client = time.monotonic()
-                    if self.cut_at is not None:
-                        continue
-                    if key.fileobj is self.front:
-                        self.client = addr
-                        self.back.sendto(data, self.target)
-                    elif self.client is not None:
-                        self.front.sendto(data, self.client)
-        finally:
-            sel.close()

@@ -11,6 +11,7 @@ import math
 import os
 import socket
 import subprocess
+import threading
 import time
 from contextlib import closing
 
@@ -131,6 +132,30 @@ def wait_for(pred, timeout: float, interval: float = 0.01):
         time.sleep(interval)
         value = pred()
     return value
+
+
+class Background:
+    """A daemon thread running ``self._run`` (which loops until ``self._stop`` is set) from ``__enter__`` to
+    ``__exit__``; ``close()`` then releases the subclass's sockets."""
+
+    def __init__(self) -> None:
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._run, daemon=True)
+
+    def _run(self) -> None:  # pragma: no cover - every subclass has its own
+        raise NotImplementedError
+
+    def close(self) -> None:
+        """Release what the subclass opened."""
+
+    def __enter__(self):
+        self._thread.start()
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self._stop.set()
+        self._thread.join(timeout=5)
+        self.close()
 
 
 def stop_process(proc: subprocess.Popen) -> None:

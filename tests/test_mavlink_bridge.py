@@ -22,9 +22,9 @@ import numpy as np
 import pytest
 from bridge_rig import (
     CLI,
+    OPEN_LIMITS,
     UNLIMITED,
     UNLIMITED_PARAMS,
-    Relay,
     ScriptedVehicle,
     drive,
     drive_process,
@@ -35,7 +35,9 @@ from bridge_rig import (
     stop_process,
     vehicle_state,
 )
+from lossy_proxy import LossyProxy
 from mavlink_rig import MAV, free_udp_port, mavutil, wait_for
+from timing import scaled
 
 from nonholo_ctrl.geometry import wrap_angle
 from nonholo_ctrl.mavlink import SimRover
@@ -82,7 +84,7 @@ def test_parks_from_0_1_0_and_follows_simulate(tmp_path):
     log = tmp_path / "park"
     with sim_process("--start", "0,1,0", *UNLIMITED) as (_, port):
         proc = drive("--connect", f"udpout:127.0.0.1:{port}", "--law", "circle", "--goal", "0,0,0", "--predict",
-                     "--log", str(log))
+                     "--log", str(log), *OPEN_LIMITS)
         _check_park(proc, log, port)
     sp = read_csv(log / "setpoints.csv")
     assert sp["v"].min() < -0.5 and np.abs(sp["omega"]).max() > 5.0  # the law ran unsaturated, reversing
@@ -113,7 +115,7 @@ def test_reeds_shepp_with_reversals_signed_on_both_ends(tmp_path, goal, radius):
     with sim_process("--start", "0,0,0", "--signing-key", str(key), *UNLIMITED) as (_, port):
         proc = drive("--connect", f"udpout:127.0.0.1:{port}", "--reeds-shepp", ",".join(map(str, goal)),
                      "--turning-radius", str(radius), "--path-speed", "1.0", "--predict", "--signing-key", str(key),
-                     "--log", str(log))
+                     "--log", str(log), *OPEN_LIMITS)
         _check_park(proc, log, port, goal=goal)
     meta = json.loads((log / "drive.json").read_text())
     speeds = np.array(meta["law_params"]["speeds"])
@@ -133,7 +135,7 @@ def test_park_through_mavproxy(tmp_path):
     port = free_udp_port()
     with sim_process("--start", "0,1,0", *UNLIMITED) as (_, sim_port), mavproxy(sim_port, port, tmp_path):
         proc = drive("--connect", f"udpin:127.0.0.1:{port}", "--goal", "0,0,0", "--param", "k=2", "--predict",
-                     "--timeout", "30", "--log", str(log))
+                     "--timeout", "30", "--log", str(log), *OPEN_LIMITS)
         _check_park(proc, log, sim_port)
 
 
@@ -161,7 +163,7 @@ def test_limits_dry_run_and_plot_log(tmp_path):
 def test_refused_mode_or_arming_ends_with_the_result_code(mode_result, arm_result, message):
     with ScriptedVehicle(mode_result=mode_result, arm_result=arm_result) as vehicle:
         proc = drive("--connect", f"udpout:127.0.0.1:{vehicle.port}", "--goal", "0,0,0", "--timeout", "5")
-    assert proc.returncode == 1
+    assert proc.returncode == 4
     assert proc.stderr.strip().splitlines()[-1] == f"nonholo-ctrl drive: error: {message}"
     assert not vehicle.of_type("SET_POSITION_TARGET_LOCAL_NED")
     intervals = [m for _, m in vehicle.of_type("COMMAND_LONG") if m.command == 511]
@@ -176,7 +178,7 @@ def test_gcs_heartbeats_are_not_the_vehicle():
                             compid=191) as companion:
         for who in (gcs, companion):
             proc = drive("--connect", f"udpout:127.0.0.1:{who.port}", "--goal", "0,0,0", "--timeout", "1.5")
-            assert proc.returncode == 1
+            assert proc.returncode == 3
             assert "no HEARTBEAT from a ArduPilot ground rover" in proc.stderr
             kinds = {m.get_type() for _, m in who.received}
             assert kinds == {"HEARTBEAT"}  # nothing but our own heartbeat went to it
@@ -200,7 +202,7 @@ def test_stale_and_out_of_order_poses_are_never_used(tmp_path):
             _out, err = bridge.communicate(timeout=10)
         finally:
             stop_process(bridge)
-    assert bridge.returncode == 1
+    assert bridge.returncode == 5
     assert "pose stale: no LOCAL_POSITION_NED/ATTITUDE for 0.5" in err
     setpoints = vehicle.of_type("SET_POSITION_TARGET_LOCAL_NED")
     # after the last good pose (sent ~0.05 s before last_pose) + 0.5 s only zero setpoints arrive, and the
@@ -217,12 +219,13 @@ def test_stale_and_out_of_order_poses_are_never_used(tmp_path):
 
 
 def test_link_loss_stops_the_bridge_and_the_rover(tmp_path):
-    """The link is cut mid-drive (a relay stops forwarding): the bridge exits 1 within 0.5 s after the 0.5 s
-    staleness limit, and the rover stops 3 s after the last setpoint it received."""
+    """The link is cut mid-drive (a relay stops forwarding): the bridge's last non-zero setpoint leaves within
+    0.5 s after the 0.5 s staleness limit, then zeros and HOLD requests until its 3 s heartbeat limit, exit 5;
+    the rover stops 3 s after the last setpoint it received."""
     rover = SimRover("udpin:127.0.0.1:0", start=(0.0, 1.0, 0.0), params=UNLIMITED_PARAMS).start()
     last_target: list[float] = []
     try:
-        with Relay(rover.address[1]) as relay:
+        with LossyProxy(rover.address[1]) as relay:
             bridge = drive_process("--connect", f"udpout:127.0.0.1:{relay.port}", "--goal", "0,0,0")
             try:
                 assert wait_for(lambda: rover.autopilot.target is not None, 20.0)
@@ -236,9 +239,16 @@ def test_link_loss_stops_the_bridge_and_the_rover(tmp_path):
                 _out, err = bridge.communicate(timeout=10)
             finally:
                 stop_process(bridge)
-            assert bridge.returncode == 1
+            assert bridge.returncode == 5
             assert "pose stale" in err
-            assert 0.5 <= relay.last_from_client - relay.cut_at <= 0.5 + 0.5  # it stopped sending in time
+            parser = MAV.MAVLink(None)
+            setpoints = [(t, m) for t, data in relay.from_client for m in parser.parse_buffer(data) or []
+                         if m.get_type() == "SET_POSITION_TARGET_LOCAL_NED"]
+            moving = [t for t, m in setpoints if (m.vx, m.yaw_rate) != (0.0, 0.0)]
+            # the last pose passed the relay up to one period before the cut
+            assert 0.5 - 0.05 <= moving[-1] - relay.cut_at <= 0.5 + scaled(0.5)  # it stopped commanding in time
+            assert setpoints[-1][0] > moving[-1]  # zeros after it
+            assert relay.last_from_client - relay.cut_at <= 0.5 + 3.0 + scaled(1.5)  # HOLD tried until then
             assert wait_for(lambda: rover.statustexts, 6.0)
     finally:
         rover.stop()
@@ -273,8 +283,8 @@ def test_simulator_killed_bridge_exits(tmp_path):
             _out, err = bridge.communicate(timeout=10)
         finally:
             stop_process(bridge)
-    assert bridge.returncode == 1 and "pose stale" in err
-    assert heard and 0.5 <= heard[-1] - killed <= 0.5 + 0.5  # zero setpoints, then silence
+    assert bridge.returncode == 5 and "pose stale" in err
+    assert heard and 0.5 <= heard[-1] - killed <= 0.5 + 3.0 + scaled(1.5)  # zeros and HOLD until the heartbeat limit
 
 
 def test_px4_offboard_parks_through_the_velocity_direction(tmp_path):
@@ -297,7 +307,7 @@ def test_px4_offboard_parks_through_the_velocity_direction(tmp_path):
 
 def test_sigterm_stops_safely_px4_offboard(tmp_path):
     """PX4: zero setpoints stream before OFFBOARD is asked for (our PX4 simulator refuses it otherwise); SIGTERM
-    mid-drive -> zero setpoints, HOLD, exit 0."""
+    mid-drive -> zero setpoints, HOLD, exit 143 (128 + SIGTERM)."""
     rover = SimRover("udpin:127.0.0.1:0", start=(-1.0, 0.0, 0.0), autopilot="px4").start()
     try:
         bridge = drive_process("--connect", f"udpout:127.0.0.1:{rover.address[1]}", "--autopilot", "px4",
@@ -309,7 +319,7 @@ def test_sigterm_stops_safely_px4_offboard(tmp_path):
             out, err = bridge.communicate(timeout=10)
         finally:
             stop_process(bridge)
-        assert bridge.returncode == 0, err
+        assert bridge.returncode == 143, err
         assert "drive stopped (SIGTERM)" in out
         assert wait_for(lambda: rover.autopilot.mode == (4 << 16 | 3 << 24), 2.0)
         assert rover.command == (0.0, 0.0)
@@ -321,7 +331,7 @@ def test_unsigned_bridge_is_ignored_by_a_signing_rover():
     rover = SimRover("udpin:127.0.0.1:0", signing_key=KEY).start()
     try:
         proc = drive("--connect", f"udpout:127.0.0.1:{rover.address[1]}", "--goal", "0,0,0", "--timeout", "1.5")
-        assert proc.returncode == 1
+        assert proc.returncode == 3
         assert "did not answer PARAM_REQUEST_READ for WP_SPEED, ATC_STR_RAT_MAX" in proc.stderr
         assert rover.counts["handled"] == 0 and rover.counts["bad"] > 0
         assert not rover.autopilot.armed and rover.autopilot.mode == 0
@@ -347,7 +357,8 @@ def test_setpoints_equal_mavsdk_set_velocity_body():
         time.sleep(0.1)
         mavsdk = captured(vehicle)
     with ScriptedVehicle() as vehicle:
-        bridge = Bridge(f"udpout:127.0.0.1:{vehicle.port}", LAWS["circle"].build())
+        bridge = Bridge(f"udpout:127.0.0.1:{vehicle.port}", LAWS["circle"].build(), max_speed=10.0,
+                        max_turn_rate=10.0)  # the pairs unsaturated
         try:
             for v, w in pairs:
                 bridge.send_command(v, w)

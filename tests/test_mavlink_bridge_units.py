@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 from bridge_rig import ScriptedVehicle, drive_process, stop_process
 from mavlink_rig import MAV, wait_for
+from timing import scaled
 
 from nonholo_ctrl.loop import ClosedLoop
 from nonholo_ctrl.mavlink.bridge import PoseTracker, final_goal, px4_velocity, saturate
@@ -74,9 +75,35 @@ def test_pose_tracker_ignores_old_and_repeated_stamps_and_ages():
     assert np.allclose(p.pose()[0], [2.0, 1.5, math.pi / 2 - 0.1])
 
 
-def test_saturation_px4_direction_and_goal():
-    assert saturate(3.0, -4.0, 2.0, math.radians(120)) == (2.0, -math.radians(120))
+@pytest.mark.parametrize("bad", [math.nan, math.inf, -math.inf])
+def test_pose_tracker_never_takes_a_non_finite_or_future_pose(bad):
+    """A NaN / inf coordinate or yaw, or a time_boot_ms beyond what the vehicle's clock can have reached since the
+    last pose (+ FUTURE_SLACK_MS), is counted and never becomes the pose; the pose ages meanwhile."""
+    p = PoseTracker()
+    p.add(_Msg("LOCAL_POSITION_NED", 100, x=1.0, y=2.0, vx=0.0, vy=0.0), 10.0)
+    p.add(_Msg("ATTITUDE", 100, yaw=0.0), 10.0)
+    p.pose()
+    assert not p.add(_Msg("LOCAL_POSITION_NED", 120, x=bad, y=2.0, vx=0.0, vy=0.0), 10.02)
+    assert not p.add(_Msg("LOCAL_POSITION_NED", 120, x=1.0, y=bad, vx=0.0, vy=0.0), 10.02)
+    assert not p.add(_Msg("ATTITUDE", 120, yaw=bad), 10.02)
+    assert p.ignored["non_finite"] == 3 and not p.fresh and p.position[1:3] == (1.0, 2.0)
+    # 0.5 s later the vehicle's clock can be at most 100 + 500 + 1000 ms
+    assert not p.add(_Msg("LOCAL_POSITION_NED", 1601, x=9.0, y=9.0, vx=0.0, vy=0.0), 10.5)
+    assert not p.add(_Msg("ATTITUDE", 1601, yaw=1.0), 10.5)
+    assert p.ignored["future"] == 2 and p.age(10.5) == pytest.approx(0.5)
+    assert p.add(_Msg("LOCAL_POSITION_NED", 1600, x=1.5, y=2.0, vx=bad, vy=0.0), 10.5)
+    assert p.velocity is None  # a non-finite velocity is not a measured motion
+
+
+def test_saturation_keeps_the_curvature_px4_direction_and_goal():
+    w_max = math.radians(120)
+    v, w = saturate(3.0, -4.0, 2.0, w_max)  # omega binds: one factor w_max / 4 for both
+    assert (v, w) == pytest.approx((3.0 * w_max / 4.0, -w_max)) and w / v == pytest.approx(-4.0 / 3.0)
+    v, w = saturate(-4.0, 1.0, 2.0, w_max)  # v binds
+    assert (v, w) == pytest.approx((-2.0, 0.5))
     assert saturate(-0.5, 0.1, math.inf, math.inf) == (-0.5, 0.1)
+    with pytest.raises(ValueError, match="finite"):
+        saturate(math.nan, 0.0, 1.0, 1.0)
     vx, vy = px4_velocity(1.0, 1.0, 2.0)  # turn left: the body vector points left (body y right: vy < 0)
     assert (vx, vy) == pytest.approx((math.cos(0.5), -math.sin(0.5)))
     assert px4_velocity(1.0, 100.0, 2.0) == pytest.approx((0.0, -1.0))  # at most a quarter turn
@@ -102,16 +129,20 @@ def test_lost_vehicle_heartbeat_stops_the_drive():
             exited = time.monotonic()
         finally:
             stop_process(bridge)
-    assert bridge.returncode == 1
-    assert "vehicle heartbeat lost: none for 1." in err
-    assert 1.0 - 0.2 <= exited - silent <= 1.0 + 0.2 + 0.5  # the last heartbeat was up to 0.2 s before
+    assert bridge.returncode == 5
+    assert "vehicle heartbeat lost: none for 1." in err, err
+    # the bridge's own measure of the silence when it stopped (the interpreter's exit takes > 1 s under load)
+    reported = float(err.split("none for ")[1].split(" s")[0])
+    assert 1.0 <= reported <= 1.0 + scaled(0.1), err
+    assert exited > silent
     last = [m for t, m in vehicle.of_type("SET_POSITION_TARGET_LOCAL_NED")][-3:]
     assert all((m.vx, m.yaw_rate) == (0.0, 0.0) for m in last)
     assert MAV.MAV_CMD_DO_SET_MODE in [m.command for _, m in vehicle.of_type("COMMAND_LONG")][-1:]
 
 
 def test_pilot_taking_over_stops_the_drive():
-    """The vehicle's HEARTBEAT leaves GUIDED (a pilot switched to MANUAL): zero setpoints, exit 1."""
+    """The vehicle's HEARTBEAT leaves GUIDED (a pilot switched to MANUAL): the bridge stops sending at once,
+    commands nothing (no zero setpoint, no HOLD over the pilot's mode) and exits 6."""
     with ScriptedVehicle() as vehicle:
         vehicle.pose = (-1.0, 0.0, 0.0)
         bridge = drive_process("--connect", f"udpout:127.0.0.1:{vehicle.port}", "--goal", "0,0,0", "--timeout", "5")
@@ -119,11 +150,15 @@ def test_pilot_taking_over_stops_the_drive():
             assert wait_for(lambda: vehicle.armed, 15.0)
             vehicle.poses.set()
             assert wait_for(lambda: vehicle.of_type("SET_POSITION_TARGET_LOCAL_NED"), 5.0)
+            commands = len(vehicle.of_type("COMMAND_LONG"))
             vehicle.mode = 0
+            switched = time.monotonic()
             _, err = bridge.communicate(timeout=10)
         finally:
             stop_process(bridge)
-    assert bridge.returncode == 1
-    assert "vehicle left the drive (custom_mode 0, armed): a pilot or a failsafe took over" in err
-    last = [m for t, m in vehicle.of_type("SET_POSITION_TARGET_LOCAL_NED")][-3:]
-    assert all((m.vx, m.yaw_rate) == (0.0, 0.0) for m in last)
+    assert bridge.returncode == 6
+    assert err.strip().splitlines()[-1] == "nonholo-ctrl drive: error: pilot took over: mode MANUAL"
+    assert len(vehicle.of_type("COMMAND_LONG")) == commands  # no HOLD over the pilot's MANUAL
+    after = [m for t, m in vehicle.of_type("SET_POSITION_TARGET_LOCAL_NED") if t > switched + 0.2 + 0.1]
+    assert after == []  # the next heartbeat (0.2 s) showed MANUAL: nothing was sent after it
+    assert vehicle.mode == 0

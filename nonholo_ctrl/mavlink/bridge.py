@@ -1,13 +1,18 @@
 """The MAVLink bridge: a registered cart law drives a ground rover (ArduPilot GUIDED or PX4 OFFBOARD) over MAVLink 2.
 
 :class:`Bridge` connects, waits for the vehicle's HEARTBEAT (filtered on type and autopilot, so a GCS's or
-MAVProxy's is not taken for it), reads the vehicle's speed and turn-rate limits (PARAM_REQUEST_READ), asks for
-LOCAL_POSITION_NED and ATTITUDE at the control rate (MAV_CMD_SET_MESSAGE_INTERVAL), switches to GUIDED (PX4:
-streams zero setpoints first, then OFFBOARD) and arms, each step confirmed by its COMMAND_ACK and by the next
-HEARTBEAT. Then it samples the law through the closed-loop stepper (:meth:`ClosedLoop.step_measured`, the one
-schedule: measure -> switch -> output -> hold) on the latest pose and streams SET_POSITION_TARGET_LOCAL_NED in
+MAVProxy's is not taken for it; ``target_system`` names the vehicle, without it a link on which two vehicles are
+heard is refused), reads the vehicle's speed and turn-rate limits (PARAM_REQUEST_READ; 0, negative, NaN or absurd
+count as unknown), asks for LOCAL_POSITION_NED and ATTITUDE at the control rate (MAV_CMD_SET_MESSAGE_INTERVAL),
+switches to GUIDED (PX4: streams zero setpoints first, then OFFBOARD) and arms. Every COMMAND_LONG follows the
+command protocol: retransmitted every ``command_period`` s with ``confirmation`` incremented, at most
+``command_tries`` times, its COMMAND_ACK matched by command, source (the vehicle) and target (us), IN_PROGRESS
+waited out; a mode change or arming also counts as done when a HEARTBEAT shows it (a lost ACK costs nothing).
+Then it samples the law through the closed-loop stepper (:meth:`ClosedLoop.step_measured`, the one schedule:
+measure -> switch -> output -> hold) on the latest pose and streams SET_POSITION_TARGET_LOCAL_NED in
 MAV_FRAME_BODY_NED with MAVSDK's ``set_velocity_body`` mask (1479), vx = v, vy = 0, yaw_rate = -omega (frames
-conversion in :mod:`nonholo_ctrl.mavlink.frames`), saturated to the given and the vehicle's limits.
+conversion in :mod:`nonholo_ctrl.mavlink.frames`), (v, omega) scaled by one factor into the limits in force
+(:func:`nonholo_ctrl.mavlink.safety.saturate`, the curvature kept).
 
 Timing: a sample runs as soon as a new pose (a LOCAL_POSITION_NED and an ATTITUDE newer than the last used) has
 arrived, at most one per half period; it is sample i = round((time_boot_ms - time_boot_ms of the first pose) x
@@ -15,11 +20,13 @@ rate) of the schedule t_i = i / rate, so a time-varying law (the path follower's
 time even when a pose is late or lost. When no new pose has come 1.5 periods after the last sample, the last
 setpoint is sent again (the stream keeps its rate) as long as the pose is younger than the staleness limit.
 
-Safety: goal reached (position and heading within the tolerances) or :meth:`request_stop` (SIGINT / SIGTERM in the
-CLI) -> zero setpoints, HOLD, a :class:`DriveResult`; a pose older than ``stale_after``, no vehicle HEARTBEAT for
-``heartbeat_timeout``, or a HEARTBEAT showing the vehicle disarmed or out of GUIDED / OFFBOARD (a pilot or a
-failsafe took over) -> zero setpoints, :class:`BridgeError`. A setpoint is never computed from a
-pose older than ``stale_after``; a pose message older (time_boot_ms) than the last one of its kind is ignored.
+Safety: once the vehicle is in GUIDED / OFFBOARD, every way out is a safe stop (:meth:`Bridge._finish`): zero
+setpoints, then HOLD, retried until a HEARTBEAT shows it (for the bridge's own faults only when ``on_exit`` is
+"hold"), then a :class:`DriveResult` (goal, signal) or a :class:`BridgeError` whose ``cause`` maps to an exit code
+(:data:`nonholo_ctrl.mavlink.safety.EXIT_CODES`). A HEARTBEAT showing the vehicle out of GUIDED / OFFBOARD or
+disarmed (a pilot or a failsafe took over) stops the stream at once and commands nothing. A pose that is not
+finite, older than the last of its kind or stamped in the future is never given to the law (counted in
+``ignored``); a setpoint is never computed from a pose older than ``stale_after``.
 """
 
 from __future__ import annotations
@@ -28,6 +35,7 @@ import csv
 import json
 import logging
 import math
+import signal
 import struct
 import threading
 import time
@@ -42,9 +50,24 @@ from nonholo_ctrl.geometry import wrap_angle
 from nonholo_ctrl.loop import ClosedLoop
 from nonholo_ctrl.mavlink import autopilot as ap
 from nonholo_ctrl.mavlink import frames
-from nonholo_ctrl.mavlink.link import mavutil
+from nonholo_ctrl.mavlink.link import DatagramReader, check_url, mavutil
+from nonholo_ctrl.mavlink.safety import (
+    DEFAULT_MAX_SPEED,
+    DEFAULT_MAX_TURN_RATE,
+    SIGNAL_EXIT_BASE,
+    OtherCommander,
+    PoseTracker,
+    armed,
+    exit_code,
+    limits_in_force,
+    mode_name,
+    saturate,
+)
 from nonholo_ctrl.protocol import Law
 from nonholo_ctrl.registry import plant_for, spec_of
+
+__all__ = ["Bridge", "BridgeError", "DriveLog", "DriveResult", "PoseTracker", "final_goal", "px4_velocity",
+           "saturate"]
 
 logger = logging.getLogger(__name__)
 
@@ -59,6 +82,8 @@ MSG_LOCAL_POSITION_NED = 32
 CMD_DO_SET_MODE = 176
 CMD_COMPONENT_ARM_DISARM = 400
 CMD_SET_MESSAGE_INTERVAL = 511
+MAV_RESULT_ACCEPTED = 0
+MAV_RESULT_IN_PROGRESS = 5
 #: MAV_RESULT names, for messages.
 RESULTS = {0: "ACCEPTED", 1: "TEMPORARILY_REJECTED", 2: "DENIED", 3: "UNSUPPORTED", 4: "FAILED",
            5: "IN_PROGRESS", 6: "CANCELLED"}
@@ -76,15 +101,27 @@ LIMIT_PARAMS = {"ardupilot": ("WP_SPEED", "ATC_STR_RAT_MAX", None),
 WIRE_DEADBAND = 1e-6
 #: Seconds of zero setpoints streamed before PX4 is asked for OFFBOARD (it wants > 2 Hz first).
 PX4_PRESTREAM = 0.5
+#: Seconds the bridge listens after the first vehicle HEARTBEAT for others before it commands anything (vehicles
+#: heartbeat at 1 Hz), when no ``target_system`` names the vehicle.
+DISCOVERY_WINDOW = 1.5
+ON_EXIT = ("hold", "none")
+_COUNT_WORDS = {2: "two", 3: "three", 4: "four", 5: "five"}
 
 
 class BridgeError(RuntimeError):
-    """A drive that could not start or had to stop: the message says why (it is the CLI's one line)."""
+    """A drive that could not start or had to stop: the message says why (the CLI's one line), ``cause`` is a key
+    of :data:`nonholo_ctrl.mavlink.safety.EXIT_CODES` and ``code`` its exit code."""
+
+    def __init__(self, message: str, cause: str = "vehicle", code: int | None = None):
+        super().__init__(message)
+        self.cause = cause
+        self.code = exit_code(cause) if code is None else code
 
 
 @dataclass
 class DriveResult:
-    """How a drive ended: ``reason`` ("goal", "signal"), samples run, the last pose and its errors to the goal."""
+    """How a drive ended: ``reason`` ("goal", a signal's name), samples run, the last pose and its errors to the
+    goal, what was ignored, the exit code (0 at the goal, 128 + the signal number) and whether HOLD was shown."""
 
     reason: str
     samples: int
@@ -92,6 +129,8 @@ class DriveResult:
     position_error: float
     heading_error: float
     ignored: dict[str, int] = field(default_factory=dict)
+    code: int = 0
+    hold: bool = True
 
 
 def final_goal(law) -> np.ndarray:
@@ -105,71 +144,23 @@ def final_goal(law) -> np.ndarray:
     return np.asarray(goal, dtype=float).copy()
 
 
-def saturate(v: float, omega: float, max_speed: float, max_turn_rate: float) -> tuple[float, float]:
-    """(v, omega) clipped to |v| <= max_speed and |omega| <= max_turn_rate (inf: no limit)."""
-    return float(np.clip(v, -max_speed, max_speed)), float(np.clip(omega, -max_turn_rate, max_turn_rate))
-
-
 def px4_velocity(v: float, omega: float, heading_gain: float) -> tuple[float, float]:
     """(vx, vy) in MAV_FRAME_BODY_NED for PX4, which ignores yaw rate and steers to the velocity's direction:
     the vector is turned by omega / heading_gain (at most a quarter turn) so that PX4's heading loop
     (turn rate = heading_gain x heading error) turns at about omega. Its length is |v|; a reverse v < 0 points
     it backwards, which PX4 answers by turning round, not by reversing (see the README)."""
-    phi = float(np.clip(omega / heading_gain, -np.pi / 2, np.pi / 2)) if heading_gain > 0 else 0.0
+    ok = heading_gain > 0 and math.isfinite(heading_gain)
+    phi = float(np.clip(omega / heading_gain, -np.pi / 2, np.pi / 2)) if ok else 0.0
     return v * math.cos(phi), -abs(v) * math.sin(phi)
 
 
-class PoseTracker:
-    """The latest LOCAL_POSITION_NED and ATTITUDE, each with its time_boot_ms and its arrival time (s, the
-    bridge's clock). A message not newer (time_boot_ms) than the last one of its kind is ignored and counted."""
+class _Ending(Exception):
+    """Internal: the drive loop ends for ``cause`` with ``message`` (a signal: ``code`` set)."""
 
-    def __init__(self) -> None:
-        self.position: tuple[int, float, float, float] | None = None  # (time_boot_ms, north, east, arrival)
-        self.attitude: tuple[int, float, float] | None = None  # (time_boot_ms, yaw, arrival)
-        self.ignored = {"out_of_order": 0}
-        self._used = (-1, -1)
-
-    def add(self, msg, now: float) -> bool:
-        """Take a LOCAL_POSITION_NED or ATTITUDE message received at ``now``; False when it is ignored."""
-        ms = int(msg.time_boot_ms)
-        if msg.get_type() == "LOCAL_POSITION_NED":
-            if self.position is not None and ms <= self.position[0]:
-                self.ignored["out_of_order"] += 1
-                return False
-            self.position = (ms, float(msg.x), float(msg.y), now)
-            return True
-        if self.attitude is not None and ms <= self.attitude[0]:
-            self.ignored["out_of_order"] += 1
-            return False
-        self.attitude = (ms, float(msg.yaw), now)
-        return True
-
-    def age(self, now: float) -> float:
-        """Seconds since the older of the two latest messages arrived (inf before both have)."""
-        if self.position is None or self.attitude is None:
-            return math.inf
-        return now - min(self.position[3], self.attitude[2])
-
-    @property
-    def fresh(self) -> bool:
-        """True when both a position and an attitude newer than those last used have arrived."""
-        return (self.position is not None and self.attitude is not None
-                and self.position[0] > self._used[0] and self.attitude[0] > self._used[1])
-
-    def offer_again(self) -> None:
-        """Count the latest messages as not used yet (the drive's first sample takes the pose start-up saw)."""
-        self._used = (-1, -1)
-
-    def completed(self) -> float:
-        """Arrival time of the later of the two latest messages: when the latest pose became complete."""
-        assert self.position is not None and self.attitude is not None
-        return max(self.position[3], self.attitude[2])
-
-    def pose(self) -> tuple[np.ndarray, int]:
-        """(our pose (x, y, theta), the position's time_boot_ms), marking both messages as used."""
-        assert self.position is not None and self.attitude is not None
-        self._used = (self.position[0], self.attitude[0])
-        return frames.pose_from_ned(self.position[1], self.position[2], self.attitude[1]), self.position[0]
+    def __init__(self, cause: str, message: str, code: int | None = None):
+        super().__init__(message)
+        self.cause, self.message = cause, message
+        self.code = exit_code(cause) if code is None else code
 
 
 class DriveLog:
@@ -237,22 +228,28 @@ class Bridge:
     callable ``law(q0)`` returning one, built from the vehicle's first pose (a path planned from where it is).
 
     ``rate`` (Hz): the control rate (the law is sampled with dt = 1 / rate); ``autopilot``: "ardupilot" or "px4";
-    ``max_speed`` (m/s), ``max_turn_rate`` (rad/s): limits applied on top of the vehicle's; ``position_tolerance``
-    (m) and ``heading_tolerance`` (rad): the goal counts as reached within both; ``stale_after`` (s): the oldest
-    pose a setpoint may be computed from; ``heartbeat_timeout`` (s): vehicle silence that ends the drive;
-    ``timeout`` (s): each start-up step (heartbeat, parameter, ACK, confirming HEARTBEAT); ``max_duration`` (s):
-    the drive ends (as a failure) if the goal is not reached by then; ``log_dir``: folder for
-    :class:`DriveLog`; ``signing_key``: 32-byte MAVLink 2 key (outgoing signed, unsigned incoming rejected);
-    ``meta``: extra facts written to ``drive.json`` (the CLI puts the law's name and parameters there);
-    ``predict``: sample the law on the pose predicted one period ahead (the unicycle's exact step under the last
-    command sent) instead of the measured one, compensating the one-period delay of a vehicle that reads a
-    setpoint at its next loop tick after the pose it answers (as our simulator and ArduPilot's 50 Hz loop do).
+    ``max_speed`` (m/s), ``max_turn_rate`` (rad/s): limits applied on top of the vehicle's, and the limits in force
+    when the vehicle's are unknown (defaults :data:`~nonholo_ctrl.mavlink.safety.DEFAULT_MAX_SPEED`, ...TURN_RATE);
+    ``position_tolerance`` (m) and ``heading_tolerance`` (rad): the goal counts as reached within both;
+    ``stale_after`` (s): the oldest pose a setpoint may be computed from; ``heartbeat_timeout`` (s): vehicle
+    silence that ends the drive; ``timeout`` (s): each start-up step (heartbeat, parameters, a confirming
+    HEARTBEAT); ``command_period`` (s) and ``command_tries``: the COMMAND_LONG retransmission; ``max_duration``
+    (s): the drive ends (as a failure) if the goal is not reached by then; ``on_exit``: "hold" (HOLD after the
+    bridge's own faults) or "none" (zero setpoints only); ``target_system`` / ``target_component``: the vehicle
+    (default: the only one heard, component 1); ``exclusive``: stop safely when someone else commands the
+    vehicle (else warn once); ``log_dir``: folder for :class:`DriveLog`; ``signing_key``: 32-byte MAVLink 2 key
+    (outgoing signed, unsigned incoming rejected); ``meta``: extra facts written to ``drive.json``; ``predict``:
+    sample the law on the pose predicted one period ahead (the unicycle's exact step under the last command
+    sent) instead of the measured one, compensating the one-period delay of a vehicle that reads a setpoint at its
+    next loop tick after the pose it answers (as our simulator and ArduPilot's 50 Hz loop do).
     """
 
     def __init__(self, url: str, law, rate: float = 50.0, autopilot: str = "ardupilot",
-                 max_speed: float | None = None, max_turn_rate: float | None = None,
+                 max_speed: float = DEFAULT_MAX_SPEED, max_turn_rate: float = DEFAULT_MAX_TURN_RATE,
                  position_tolerance: float = 0.02, heading_tolerance: float = 0.02, stale_after: float = 0.5,
                  heartbeat_timeout: float = 3.0, timeout: float = 10.0, max_duration: float = 600.0,
+                 command_period: float = 1.0, command_tries: int = 5, on_exit: str = "hold",
+                 target_system: int | None = None, target_component: int | None = None, exclusive: bool = False,
                  log_dir: str | Path | None = None, signing_key: bytes | None = None, meta: dict | None = None,
                  predict: bool = False,
                  sysid: int = 255, compid: int = MAV_COMP_ID_ONBOARD_COMPUTER,
@@ -262,12 +259,18 @@ class Bridge:
         for name, value in (("rate", rate), ("position_tolerance", position_tolerance),
                             ("heading_tolerance", heading_tolerance), ("stale_after", stale_after),
                             ("heartbeat_timeout", heartbeat_timeout), ("timeout", timeout),
-                            ("max_duration", max_duration)):
+                            ("max_duration", max_duration), ("command_period", command_period),
+                            ("max_speed", max_speed), ("max_turn_rate", max_turn_rate)):
             if not (isinstance(value, int | float) and math.isfinite(value) and value > 0):
                 raise ValueError(f"{name} must be a positive number, got {value!r}")
-        for name, value in (("max_speed", max_speed), ("max_turn_rate", max_turn_rate)):
-            if value is not None and not (math.isfinite(value) and value > 0):
-                raise ValueError(f"{name} must be a positive number, got {value!r}")
+        if not (isinstance(command_tries, int) and 1 <= command_tries <= 20):
+            raise ValueError(f"command_tries must be an integer in 1..20, got {command_tries!r}")
+        if on_exit not in ON_EXIT:
+            raise ValueError(f"on_exit must be one of {list(ON_EXIT)}, got {on_exit!r}")
+        for name, value in (("target_system", target_system), ("target_component", target_component)):
+            if value is not None and not (isinstance(value, int) and 1 <= value <= 255):
+                raise ValueError(f"{name} must be an integer in 1..255, got {value!r}")
+        check_url(url)
         self.rate, self.dt = float(rate), 1.0 / float(rate)
         if isinstance(law, Law):
             self._set_law(law)
@@ -278,46 +281,64 @@ class Bridge:
         else:
             raise TypeError(f"law must be a Law or a callable law(q0), got {type(law).__name__}")
         self.autopilot = autopilot
-        self.user_limits = (math.inf if max_speed is None else float(max_speed),
-                            math.inf if max_turn_rate is None else float(max_turn_rate))
+        self.user_limits = (float(max_speed), float(max_turn_rate))
         self.limits = self.user_limits
         self.heading_gain = 0.0
         self.position_tolerance, self.heading_tolerance = float(position_tolerance), float(heading_tolerance)
         self.stale_after, self.heartbeat_timeout = float(stale_after), float(heartbeat_timeout)
         self.timeout, self.max_duration = float(timeout), float(max_duration)
+        self.command_period, self.command_tries = float(command_period), command_tries
+        self.on_exit, self.exclusive = on_exit, bool(exclusive)
+        self.wanted = (target_system, target_component)
+        self.sysid, self.compid = sysid, compid
         self.clock = clock
         self.predict = bool(predict)
         self._sent = np.zeros(2)
         self._ms0: int | None = None  # time_boot_ms of the first sample's pose: sample 0 of the schedule
         self._last: np.ndarray | None = None
         self.meta = {} if meta is None else meta  # shared: a law built at the start adds its parameters
-        self.log = DriveLog(log_dir)
         self.poses = PoseTracker()
         self.target: tuple[int, int] | None = None
         self.vehicle_heartbeat: tuple[float, object] | None = None
-        self.ignored = {"foreign_heartbeat": 0}
+        self.vehicles: dict[int, float] = {}  # system id -> when its rover HEARTBEAT was first heard
+        self.ignored = {"foreign_heartbeat": 0, "foreign": 0}
+        self.other = OtherCommander()
+        self.warnings: list[str] = []
         self.sent_setpoints = 0
         self.resent = 0
+        #: COMMAND_LONG sent: (time, command, confirmation), on ``clock``
+        self.commands_sent: list[tuple[float, int, int]] = []
         #: (arrival of the pose's last message, setpoint sent) per sample, on ``clock``: the benchmark's latency
         self.timing: deque[tuple[float, float]] = deque(maxlen=1_000_000)
         #: when each setpoint (samples, repeats, zeros) was sent, on ``clock``: the stream's period jitter
         self.send_times: deque[float] = deque(maxlen=1_000_000)
         self._stop = threading.Event()
         self._starting = False
+        self._engaged = False  # a drive mode was asked for: from here every way out is a safe stop
         self._stop_reason = ""
+        self._stop_code = 0
         self._next_heartbeat = -math.inf
         self._stream_zero = False
         self._next_zero = -math.inf
         self._acks: list = []
         self._params: dict[str, float] = {}
-        mu = mavutil()
-        self._mavlink = mu.mavlink
-        self.link = mu.mavlink_connection(url, source_system=sysid, source_component=compid)
+        self._arrivals = {MSG_LOCAL_POSITION_NED: deque(maxlen=256), MSG_ATTITUDE: deque(maxlen=256)}
+        self.log = DriveLog(log_dir)
+        try:
+            mu = mavutil()
+            self._mavlink = mu.mavlink
+            self.link = mu.mavlink_connection(url, source_system=sysid, source_component=compid)
+        except BaseException:
+            self.log.close()
+            raise
         if signing_key is not None:
             key = bytes(signing_key)
             if len(key) != 32:
+                self.close()
                 raise ValueError(f"signing_key must be 32 bytes, got {len(key)}")
             self.link.setup_signing(key, sign_outgoing=True, allow_unsigned_callback=None)
+        self.signing = signing_key is not None
+        self.reader = DatagramReader(self.link)
         self.link.mav.set_send_callback(self.log.raw)
 
     def _set_law(self, law: Law) -> None:
@@ -328,9 +349,13 @@ class Bridge:
         self.loop = ClosedLoop(self.plant, law, self.dt)
 
     # -- public ---------------------------------------------------------------------------------------------
-    def request_stop(self, reason: str = "signal") -> None:
-        """Ask the drive to stop safely (zero setpoints, HOLD) at its next sample; safe from a signal handler."""
-        self._stop_reason = reason
+    def request_stop(self, reason: str = "signal", code: int | None = None) -> None:
+        """Ask the drive to stop safely (zero setpoints, HOLD) at its next sample; safe from a signal handler.
+        ``code``: the exit code (default 128 + the signal number when ``reason`` names a signal, else 0)."""
+        if code is None:
+            sig = getattr(signal.Signals, reason, None) if reason.startswith("SIG") else None
+            code = SIGNAL_EXIT_BASE + int(sig) if sig is not None else 0
+        self._stop_reason, self._stop_code = reason, code
         self._stop.set()
 
     def close(self) -> None:
@@ -342,36 +367,46 @@ class Bridge:
         self.log.close()
 
     def run(self) -> DriveResult:
-        """Start up, drive to the goal and stop; BridgeError on any failure (after zero setpoints)."""
+        """Start up, drive to the goal and stop; BridgeError on any failure (after a safe stop once engaged)."""
         try:
-            self.start_up()
+            try:
+                self.start_up()
+            except BridgeError as exc:
+                if self._engaged:
+                    self._finish(_Ending(exc.cause, str(exc), exc.code))
+                raise
             return self.drive()
         finally:
             self.close()
 
     def send_command(self, v: float, omega: float) -> tuple[float, float, float]:
-        """Send one SET_POSITION_TARGET_LOCAL_NED for (v, omega) (already saturated); returns (vx, vy, yaw_rate)."""
+        """Send one SET_POSITION_TARGET_LOCAL_NED for (v, omega), scaled into the limits in force (ValueError, and
+        nothing sent, when not finite); returns (vx, vy, yaw_rate)."""
+        v, omega = saturate(v, omega, *self.limits)
         if self.autopilot == "px4":
             vx, vy = px4_velocity(v, omega, self.heading_gain)
             yaw_rate = float(frames.yaw_rate_from_omega(omega))  # ignored by PX4 rovers, sent for the record
         else:
             vx, vy, yaw_rate = frames.body_setpoint_from_command(v, omega)
         sysid, compid = self.target or (1, 1)
-        ms = round(self.clock() * 1000.0) & 0xFFFFFFFF
+        now = self.clock()
+        ms = round(now * 1000.0) & 0xFFFFFFFF
         self.link.mav.set_position_target_local_ned_send(
             ms, sysid, compid, frames.MAV_FRAME_BODY_NED, frames.TYPE_MASK_VELOCITY_YAW_RATE,
             0.0, 0.0, 0.0, vx, vy, 0.0, 0.0, 0.0, 0.0, 0.0, yaw_rate)
+        self.other.sending(now, v, omega)
         self.sent_setpoints += 1
-        self.send_times.append(self.clock())
+        self.send_times.append(now)
         return vx, vy, yaw_rate
 
     # -- receiving ------------------------------------------------------------------------------------------
     def _is_vehicle(self, msg) -> bool:
         if msg.type != MAV_TYPE_GROUND_ROVER or msg.autopilot != AUTOPILOTS[self.autopilot]:
             return False
-        if self.target is not None:
-            return (msg.get_srcSystem(), msg.get_srcComponent()) == self.target
-        return msg.get_srcComponent() == 1
+        system, component = self.wanted
+        if system is not None and msg.get_srcSystem() != system:
+            return False
+        return msg.get_srcComponent() == (1 if component is None else component)
 
     def _from_vehicle(self, msg) -> bool:
         return self.target is not None and (msg.get_srcSystem(), msg.get_srcComponent()) == self.target
@@ -381,36 +416,56 @@ class Bridge:
         deadline = self.clock() + wait
         while True:
             self._background()
-            msg = self.link.recv_msg()
-            if msg is None:
+            msgs = self.reader.read()
+            if msgs is None:
                 remaining = deadline - self.clock()
                 if remaining <= 0:
                     return
                 self.link.select(min(remaining, 0.005))
                 continue
-            self.log.raw(msg)
-            self._handle(msg, self.clock())
+            now = self.clock()
+            for msg in msgs:
+                self.log.raw(msg)
+                self._handle(msg, now)
 
     def _handle(self, msg, now: float) -> None:
         kind = msg.get_type()
         if kind == "HEARTBEAT":
             if self._is_vehicle(msg):
+                self.vehicles.setdefault(msg.get_srcSystem(), now)
                 if self.target is None:
                     self.target = (msg.get_srcSystem(), msg.get_srcComponent())
-                self.vehicle_heartbeat = (now, msg)
+                if (msg.get_srcSystem(), msg.get_srcComponent()) == self.target:
+                    self.vehicle_heartbeat = (now, msg)
             else:
                 self.ignored["foreign_heartbeat"] += 1
             return
         if not self._from_vehicle(msg):
+            self.ignored["foreign"] += 1
             return
         if kind in ("LOCAL_POSITION_NED", "ATTITUDE"):
-            self.log.pose(now, msg, self.poses.add(msg, now))
+            self._arrivals[msg.get_msgId()].append(now)
+            accepted = self.poses.add(msg, now)
+            self.log.pose(now, msg, accepted)
+            if accepted and kind == "LOCAL_POSITION_NED" and not self._starting:
+                self._watch(self.other.motion(self.poses.velocity, now))
+        elif kind == "POSITION_TARGET_LOCAL_NED":
+            if not self._starting:
+                self._watch(self.other.target(msg, now))
         elif kind == "COMMAND_ACK":
             self._acks.append(msg)
         elif kind == "PARAM_VALUE":
             self._params[msg.param_id] = float(msg.param_value)
         elif kind == "STATUSTEXT":
             logger.info("vehicle: %s", msg.text)
+
+    def _watch(self, report: str | None) -> None:
+        if report is None:
+            return
+        logger.warning("warning: %s", report)
+        self.warnings.append(report)
+        if self.exclusive:
+            self._other_report = report
 
     def _background(self) -> None:
         now = self.clock()
@@ -421,18 +476,114 @@ class Bridge:
             self.send_command(0.0, 0.0)
             self._next_zero = now + self.dt
 
-    def _wait_for(self, what: str, ready: Callable[[], object], timeout: float | None = None):
+    def _wait_for(self, what: str, ready: Callable[[], object], timeout: float | None = None,
+                  cause: str = "vehicle"):
         """Pump until ``ready()`` returns something truthy; BridgeError after ``timeout`` (default self.timeout)."""
-        end = self.clock() + (self.timeout if timeout is None else timeout)
+        limit = self.timeout if timeout is None else timeout
+        end = self.clock() + limit
         while True:
             if self._starting and self._stop.is_set():
-                raise BridgeError(f"stopped ({self._stop_reason or 'signal'}) during start-up, waiting for {what}")
+                raise _Ending("signal", f"stopped ({self._stop_reason or 'signal'}) during start-up, waiting for "
+                              f"{what}", self._stop_code)
             found = ready()
             if found:
                 return found
             if self.clock() >= end:
-                raise BridgeError(f"no {what} within {self.timeout if timeout is None else timeout:g} s")
+                raise BridgeError(f"no {what} within {limit:g} s{self._signing_hint()}", cause)
             self._pump(0.01)
+
+    def _signing_hint(self) -> str:
+        signing = getattr(self.link.mav, "signing", None)
+        bad = getattr(signing, "badsig_count", 0) if self.signing else 0
+        return f" ({bad} packets with a signature of another key)" if bad else ""
+
+    # -- commands -------------------------------------------------------------------------------------------
+    def _matching_ack(self, command: int):
+        for ack in self._acks:
+            to_system, to_component = getattr(ack, "target_system", 0), getattr(ack, "target_component", 0)
+            if ack.command == command and to_system in (0, self.sysid) and to_component in (0, self.compid):
+                self._acks.remove(ack)
+                return ack
+        return None
+
+    def _command(self, command: int, what: str, *params: float, shown: Callable[[], bool] | None = None,
+                 required: bool = True) -> bool:
+        """COMMAND_LONG by the command protocol: sent up to ``command_tries`` times ``command_period`` apart with
+        ``confirmation`` 0, 1, ...; done at an ACCEPTED COMMAND_ACK (IN_PROGRESS: wait on, up to ``timeout``) or
+        when ``shown()`` (a HEARTBEAT shows the effect). BridgeError naming the MAV_RESULT on a refusal; on
+        silence BridgeError when ``required``, else False."""
+        p = [*params, 0, 0, 0, 0, 0, 0, 0][:7]
+        self._acks = [a for a in self._acks if a.command != command]
+        for confirmation in range(self.command_tries):
+            self.link.mav.command_long_send(*self.target, command, confirmation, *p)
+            self.commands_sent.append((self.clock(), command, confirmation))
+            end = self.clock() + self.command_period
+            while True:
+                if self._starting and self._stop.is_set():
+                    raise _Ending("signal", f"stopped ({self._stop_reason or 'signal'}) during start-up, waiting "
+                                  f"for {what}", self._stop_code)
+                ack = self._matching_ack(command)
+                if ack is not None and ack.result == MAV_RESULT_IN_PROGRESS:
+                    logger.info("%s in progress (%s %%)", what, getattr(ack, "progress", 0))
+                    end = max(end, self.clock() + self.timeout)
+                elif ack is not None and ack.result == MAV_RESULT_ACCEPTED:
+                    return True
+                elif ack is not None:
+                    raise BridgeError(f"vehicle refused {what}: MAV_RESULT {ack.result} "
+                                      f"({RESULTS.get(ack.result, 'unknown')})", "refused")
+                if shown is not None and shown():
+                    return True
+                if self.clock() >= end:
+                    break
+                self._pump(0.005)
+        if required:
+            raise BridgeError(f"no COMMAND_ACK for {what} after {self.command_tries} tries "
+                              f"{self.command_period:g} s apart{self._signing_hint()}", "vehicle")
+        logger.warning("no COMMAND_ACK for %s after %d tries", what, self.command_tries)
+        return False
+
+    def _streaming(self, msg_id: int, span: float = 0.5) -> bool:
+        """True when message ``msg_id`` arrived at >= 80 % of the control rate over the last ``span`` s (the
+        SET_MESSAGE_INTERVAL took effect, whatever happened to its ACK)."""
+        now, times = self.clock(), self._arrivals[msg_id]
+        return sum(1 for t in times if t > now - span) >= max(3.0, 0.8 * self.rate * span)
+
+    def _mode_value(self, which: int) -> int:
+        """HEARTBEAT custom_mode of the drive mode (0) or the stop mode (1)."""
+        mode, sub = MODES[self.autopilot][which]
+        return mode if self.autopilot == "ardupilot" else ap.px4_custom_mode(mode, sub)
+
+    @property
+    def _drive_mode(self) -> int:
+        return self._mode_value(0)
+
+    def _shown_since(self, since: float, holds: Callable[[object], bool]) -> Callable[[], bool]:
+        return lambda: self.vehicle_heartbeat[0] > since and holds(self.vehicle_heartbeat[1])
+
+    def _confirm(self, what: str, since: float, holds: Callable[[object], bool]) -> None:
+        """Wait (``timeout``) for a HEARTBEAT after ``since`` that shows ``what``."""
+        try:
+            self._wait_for(f"HEARTBEAT showing {what}", self._shown_since(since, holds))
+        except BridgeError:
+            hb = self.vehicle_heartbeat[1]
+            raise BridgeError(f"vehicle acknowledged {what} but its HEARTBEAT does not show it within "
+                              f"{self.timeout:g} s (custom_mode {hb.custom_mode}, base_mode {hb.base_mode})",
+                              "refused") from None
+
+    def _set_mode(self, which: int, name: str) -> None:
+        mode, sub = MODES[self.autopilot][which]
+        want = self._mode_value(which)
+        since = self.clock()
+        holds = lambda hb: hb.custom_mode == want  # noqa: E731
+        self._command(CMD_DO_SET_MODE, f"mode {name}", ap.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, mode, sub,
+                      shown=self._shown_since(since, holds))
+        self._confirm(f"mode {name}", since, holds)
+
+    def _arm(self) -> None:
+        since = self.clock()
+        self._command(CMD_COMPONENT_ARM_DISARM, "arming", 1, shown=self._shown_since(since, armed))
+        self._engaged = True  # accepted or shown: from here every way out is a safe stop
+        self._confirm("arming", since, armed)
 
     # -- start-up -------------------------------------------------------------------------------------------
     def start_up(self) -> None:
@@ -440,111 +591,179 @@ class Bridge:
         self._starting = True
         try:
             self._start_up()
+        except _Ending as end:
+            raise BridgeError(end.message, end.cause, end.code) from None
         finally:
             self._starting = False
 
+    def _one_vehicle(self) -> None:
+        """Without ``target_system``: listen DISCOVERY_WINDOW s after the first HEARTBEAT; refuse several."""
+        if self.wanted[0] is not None:
+            return
+        first = min(self.vehicles.values())
+        while self.clock() < first + DISCOVERY_WINDOW:
+            self._pump(0.01)
+        if len(self.vehicles) > 1:
+            ids = sorted(self.vehicles)
+            count = _COUNT_WORDS.get(len(ids), str(len(ids)))
+            raise BridgeError(f"{count} vehicles on this link: sysid {', '.join(map(str, ids))}; name one with "
+                              f"--target-system", "vehicle")
+
     def _start_up(self) -> None:
         name = "ArduPilot" if self.autopilot == "ardupilot" else "PX4"
-        self._wait_for(f"HEARTBEAT from a {name} ground rover (MAV_TYPE_GROUND_ROVER)",
-                       lambda: self.vehicle_heartbeat)
-        logger.info("vehicle: system %d component %d", *self.target)
+        who = "" if self.wanted[0] is None else f" system {self.wanted[0]}"
+        try:
+            self._wait_for(f"HEARTBEAT from a {name} ground rover{who} (MAV_TYPE_GROUND_ROVER)",
+                           lambda: self.vehicle_heartbeat)
+        except BridgeError as exc:
+            raise BridgeError(str(exc), "bad_option" if self._signing_hint() else "vehicle") from None
         self._read_limits()
+        self._one_vehicle()
+        logger.info("vehicle: system %d component %d", *self.target)
         interval_us = 1e6 / self.rate
-        for msg_id in (MSG_LOCAL_POSITION_NED, MSG_ATTITUDE):
-            self._command(CMD_SET_MESSAGE_INTERVAL, f"SET_MESSAGE_INTERVAL({msg_id})", msg_id, interval_us)
-        drive_mode, _ = MODES[self.autopilot]
+        for msg_id in (MSG_LOCAL_POSITION_NED, MSG_ATTITUDE):  # unanswered: the pose stream decides
+            self._command(CMD_SET_MESSAGE_INTERVAL, f"SET_MESSAGE_INTERVAL({msg_id})", msg_id, interval_us,
+                          shown=lambda msg_id=msg_id: self._streaming(msg_id), required=False)
         if self.autopilot == "px4":
             self._stream_zero = True  # PX4 takes OFFBOARD only while setpoints stream
             self._pump(PX4_PRESTREAM)
-            self._set_mode(*drive_mode, "OFFBOARD")
-            self._arm()
+            self._set_mode(0, "OFFBOARD")
         else:
-            self._set_mode(*drive_mode, "GUIDED")
-            self._arm()
-        self._wait_for("LOCAL_POSITION_NED and ATTITUDE", lambda: self.poses.fresh)
+            self._set_mode(0, "GUIDED")
+        self._arm()
+        self._wait_for("LOCAL_POSITION_NED and ATTITUDE", lambda: self.poses.fresh, cause="link")
 
     def _read_limits(self) -> None:
+        """PARAM_REQUEST_READ of the limits, repeated every ``command_period`` until ``timeout``."""
         speed, rate, gain = LIMIT_PARAMS[self.autopilot]
         names = [n for n in (speed, rate, gain) if n is not None]
-        for attempt in range(3):
+        end = self.clock() + self.timeout
+        while not all(n in self._params for n in names):
+            if self.clock() >= end:
+                missing = [n for n in names if n not in self._params]
+                raise BridgeError(f"vehicle did not answer PARAM_REQUEST_READ for {', '.join(missing)} within "
+                                  f"{self.timeout:g} s", "vehicle")
             for n in names:
                 if n not in self._params:
                     self.link.mav.param_request_read_send(*self.target, n.encode(), -1)
             try:
-                self._wait_for("PARAM_VALUE", lambda: all(n in self._params for n in names), self.timeout / 3)
-                break
+                self._wait_for("PARAM_VALUE", lambda: all(n in self._params for n in names),
+                               min(self.command_period, max(end - self.clock(), 0.0)))
             except BridgeError:
-                if attempt == 2:
-                    missing = [n for n in names if n not in self._params]
-                    raise BridgeError(f"vehicle did not answer PARAM_REQUEST_READ for {', '.join(missing)} within "
-                                      f"{self.timeout:g} s") from None
-        vmax = self._params[speed] if self._params[speed] > 0 else math.inf
-        wmax = math.radians(self._params[rate]) if self._params[rate] > 0 else math.inf
-        self.limits = (min(vmax, self.user_limits[0]), min(wmax, self.user_limits[1]))
+                continue
+        self.limits = limits_in_force(self._params[speed], self._params[rate], *self.user_limits)
         if gain is not None:
             self.heading_gain = self._params[gain]
         logger.info("limits: |v| <= %g m/s, |omega| <= %g rad/s (%s = %g, %s = %g)", *self.limits,
                     speed, self._params[speed], rate, self._params[rate])
-
-    def _command(self, command: int, what: str, *params: float) -> None:
-        """COMMAND_LONG and its COMMAND_ACK; BridgeError naming the result code unless ACCEPTED."""
-        p = [*params, 0, 0, 0, 0, 0, 0, 0][:7]
-        self._acks.clear()
-        self.link.mav.command_long_send(*self.target, command, 0, *p)
-        ack = self._wait_for(f"COMMAND_ACK for {what}",
-                             lambda: next((a for a in self._acks if a.command == command), None))
-        if ack.result != 0:
-            raise BridgeError(f"vehicle refused {what}: MAV_RESULT {ack.result} "
-                              f"({RESULTS.get(ack.result, 'unknown')})")
-
-    def _next_heartbeat_where(self, what: str, holds: Callable[[object], bool]) -> None:
-        since = self.clock()
-        hb = self._wait_for(f"HEARTBEAT confirming {what}",
-                            lambda: self.vehicle_heartbeat if self.vehicle_heartbeat[0] > since else None)
-        if not holds(hb[1]):
-            raise BridgeError(f"vehicle acknowledged {what} but its next HEARTBEAT does not show it "
-                              f"(custom_mode {hb[1].custom_mode}, base_mode {hb[1].base_mode})")
-
-    @property
-    def _drive_mode(self) -> int:
-        """HEARTBEAT custom_mode of GUIDED (PX4: OFFBOARD)."""
-        mode, sub = MODES[self.autopilot][0]
-        return mode if self.autopilot == "ardupilot" else ap.px4_custom_mode(mode, sub)
-
-    def _set_mode(self, mode: int, sub: int, name: str) -> None:
-        self._command(CMD_DO_SET_MODE, f"mode {name}", ap.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, mode, sub)
-        want = mode if self.autopilot == "ardupilot" else ap.px4_custom_mode(mode, sub)
-        self._next_heartbeat_where(f"mode {name}", lambda hb: hb.custom_mode == want)
-
-    def _arm(self) -> None:
-        self._command(CMD_COMPONENT_ARM_DISARM, "arming", 1)
-        self._next_heartbeat_where("arming", lambda hb: bool(hb.base_mode & ap.MAV_MODE_FLAG_SAFETY_ARMED))
 
     # -- the drive ------------------------------------------------------------------------------------------
     def _errors(self, q: np.ndarray) -> tuple[float, float]:
         return (float(np.hypot(q[0] - self.goal[0], q[1] - self.goal[1])),
                 float(abs(wrap_angle(q[2] - self.goal[2]))))
 
-    def _stop_vehicle(self, hold: bool) -> None:
-        """Zero setpoints (three, one period apart), then HOLD (confirmed by its ACK when ``hold``)."""
+    def _zeros(self) -> None:
+        """Three zero setpoints, one period apart."""
         self._stream_zero = False
         for _ in range(3):
             self.send_command(0.0, 0.0)
             self._pump(self.dt)
-        _, (mode, sub) = MODES[self.autopilot]
-        if hold:
-            self._command(CMD_DO_SET_MODE, "mode HOLD", ap.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, mode, sub)
-        else:
-            self.link.mav.command_long_send(*self.target, CMD_DO_SET_MODE, 0, ap.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED,
-                                            mode, sub, 0, 0, 0, 0)
 
-    def _fail(self, message: str) -> None:
-        logger.error("%s: zero setpoints sent", message)
-        self._stop_vehicle(hold=False)
-        raise BridgeError(message)
+    def _hold(self) -> str:
+        """HOLD until a HEARTBEAT shows it, zero setpoints streaming meanwhile: "hold"; "pilot" when a HEARTBEAT
+        shows another mode (someone else chose it: nothing more is sent); "refused"; "unconfirmed" after
+        ``command_tries`` periods or when the vehicle's HEARTBEAT is lost."""
+        mode, sub = MODES[self.autopilot][1]
+        hold, drive_mode = self._mode_value(1), self._drive_mode
+        since = self.clock()
+        self._acks = [a for a in self._acks if a.command != CMD_DO_SET_MODE]
+        self._stream_zero = True
+        try:
+            for confirmation in range(self.command_tries):
+                self.link.mav.command_long_send(*self.target, CMD_DO_SET_MODE, confirmation,
+                                                ap.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, mode, sub, 0, 0, 0, 0)
+                self.commands_sent.append((self.clock(), CMD_DO_SET_MODE, confirmation))
+                end = self.clock() + self.command_period
+                while self.clock() < end:
+                    self._pump(0.005)
+                    seen, hb = self.vehicle_heartbeat
+                    if seen > since and hb.custom_mode == hold:
+                        return "hold"
+                    if seen > since and hb.custom_mode != drive_mode:
+                        self._stream_zero = False
+                        return "pilot"
+                    ack = self._matching_ack(CMD_DO_SET_MODE)
+                    if ack is not None and ack.result not in (MAV_RESULT_ACCEPTED, MAV_RESULT_IN_PROGRESS):
+                        return "refused"
+                    if self.clock() - seen > self.heartbeat_timeout:
+                        return "unconfirmed"
+            return "unconfirmed"
+        finally:
+            self._stream_zero = False
+
+    def _finish(self, end: _Ending) -> DriveResult | None:
+        """The safe stop for ``end``: nothing more after a pilot's takeover; else zero setpoints and (at the goal,
+        a signal, or with on_exit "hold") HOLD. Returns the DriveResult of a goal or a signal; raises
+        BridgeError otherwise (also at a goal the vehicle never showed HOLD for)."""
+        self._stream_zero = False
+        if end.cause == "pilot":
+            logger.error("%s: nothing more sent", end.message)
+            raise BridgeError(end.message, "pilot", end.code)
+        shown = "not asked"
+        try:
+            self._zeros()
+            if end.cause == "goal" or self.on_exit == "hold":
+                shown = self._hold()
+        except Exception as exc:  # the stop itself failed (a closed socket): report the first cause
+            logger.error("safe stop failed: %s", exc)
+            shown = "failed"
+        if shown == "pilot":
+            hb = self.vehicle_heartbeat[1]
+            logger.error("%s; then pilot took over: mode %s", end.message, mode_name(self.autopilot, hb.custom_mode))
+        elif end.cause != "goal" or shown != "hold":
+            logger.error("%s: zero setpoints sent, HOLD %s", end.message, shown)
+        if end.cause == "goal" and shown != "hold":
+            raise BridgeError(f"goal reached, but the vehicle did not show HOLD (HOLD {shown})", "refused")
+        if end.cause in ("goal", "signal"):
+            return self._result(end.message, end.code, shown == "hold")
+        raise BridgeError(end.message, end.cause, end.code)
 
     def drive(self) -> DriveResult:
         """The control loop after :meth:`start_up`; see the module docstring for its timing and safety rules."""
+        self._engaged = True
+        self._other_report: str | None = None
+        try:
+            self._drive()
+        except _Ending as end:
+            return self._finish(end)
+        except Exception as exc:  # the law, the plant model, the path planner: a fault, never a runaway
+            logger.exception("fault in the drive loop")
+            return self._finish(_Ending("fault", f"internal fault: {type(exc).__name__}: {exc}"))
+        raise AssertionError("the drive loop ends only by _Ending")  # pragma: no cover
+
+    def _check(self, now: float, started: float) -> None:
+        """Raise _Ending for every reason the drive must end now (other than the goal)."""
+        if self._stop.is_set():
+            raise _Ending("signal", self._stop_reason or "signal", self._stop_code)
+        silent = now - self.vehicle_heartbeat[0]
+        if silent > self.heartbeat_timeout:
+            raise _Ending("link", f"vehicle heartbeat lost: none for {silent:.2f} s "
+                                  f"(limit {self.heartbeat_timeout:g} s)")
+        hb = self.vehicle_heartbeat[1]
+        if not armed(hb):
+            raise _Ending("pilot", f"pilot took over: disarmed (mode {mode_name(self.autopilot, hb.custom_mode)})")
+        if hb.custom_mode != self._drive_mode:
+            raise _Ending("pilot", f"pilot took over: mode {mode_name(self.autopilot, hb.custom_mode)}")
+        age = self.poses.age(now)
+        if age > self.stale_after:
+            raise _Ending("link", f"pose stale: no LOCAL_POSITION_NED/ATTITUDE for {age:.2f} s "
+                                  f"(limit {self.stale_after:g} s)")
+        if now - started > self.max_duration:
+            raise _Ending("duration", f"goal not reached within {self.max_duration:g} s")
+        if self._other_report is not None:
+            raise _Ending("other", self._other_report)
+
+    def _drive(self) -> None:
         self._stream_zero = False
         q0, _ = self.poses.pose()
         if self.law is None:
@@ -552,34 +771,19 @@ class Bridge:
         self._ms0 = None  # the loop starts at the first sample's pose
         self.poses.offer_again()
         self.log.meta({**self.meta, "law": self.spec.name, "rate": self.rate, "autopilot": self.autopilot,
-                       "predict": self.predict,
+                       "predict": self.predict, "target": list(self.target),
                        "start": [float(c) for c in q0], "goal": [float(c) for c in self.goal],
-                       "limits": [None if math.isinf(x) else x for x in self.limits], "params": self._params})
+                       "limits": list(self.limits),
+                       "params": {k: v if math.isfinite(v) else str(v) for k, v in self._params.items()}})
         started = last = self.clock()
         while True:
             self._pump(0.0)
             now = self.clock()
-            if self._stop.is_set():
-                self._stop_vehicle(hold=True)
-                return self._result(self._stop_reason or "signal")
-            if now - self.vehicle_heartbeat[0] > self.heartbeat_timeout:
-                self._fail(f"vehicle heartbeat lost: none for {now - self.vehicle_heartbeat[0]:.2f} s "
-                           f"(limit {self.heartbeat_timeout:g} s)")
-            hb = self.vehicle_heartbeat[1]
-            if not hb.base_mode & ap.MAV_MODE_FLAG_SAFETY_ARMED or hb.custom_mode != self._drive_mode:
-                self._fail(f"vehicle left the drive (custom_mode {hb.custom_mode}, "
-                           f"{'armed' if hb.base_mode & ap.MAV_MODE_FLAG_SAFETY_ARMED else 'disarmed'}): "
-                           f"a pilot or a failsafe took over")
-            age = self.poses.age(now)
-            if age > self.stale_after:
-                self._fail(f"pose stale: no LOCAL_POSITION_NED/ATTITUDE for {age:.2f} s (limit {self.stale_after:g} s)")
-            if now - started > self.max_duration:
-                self._fail(f"goal not reached within {self.max_duration:g} s")
+            self._check(now, started)
             if self.poses.fresh and now - last >= 0.5 * self.dt:
                 last = now
                 if self._sample(now):
-                    self._stop_vehicle(hold=True)
-                    return self._result("goal")
+                    raise _Ending("goal", "goal")
             elif now - last >= 1.5 * self.dt:  # no new pose: keep the stream going with the last setpoint
                 last = now
                 self.send_command(*self._sent)
@@ -603,6 +807,8 @@ class Bridge:
         q_law = self.plant.step(i * self.dt, q, self._sent, self.dt) if self.predict else q
         s = self.loop.step_measured(q_law, i)
         v_law, w_law = float(s.u[0]), float(s.u[1])
+        if not (math.isfinite(v_law) and math.isfinite(w_law)):
+            raise _Ending("fault", f"internal fault: the law commanded ({v_law!r}, {w_law!r}) at sample {i}")
         v, w = saturate(v_law, w_law, *self.limits)
         vx, vy, yaw_rate = self.send_command(v, w)
         self.timing.append((self.poses.completed(), self.clock()))
@@ -612,10 +818,12 @@ class Bridge:
                            f"{vx:.17g}", f"{vy:.17g}", f"{yaw_rate:.17g}"))
         return False
 
-    def _result(self, reason: str) -> DriveResult:
+    def _result(self, reason: str, code: int, hold: bool) -> DriveResult:
         q = self._last
-        if q is None:
+        if q is None and self.poses.position is not None and self.poses.attitude is not None:
             q = self.poses.pose()[0]
-        pos_err, head_err = self._errors(q)
+        if q is None:
+            q = np.full(3, math.nan)
+        pos_err, head_err = self._errors(q) if self.law is not None else (math.nan, math.nan)
         return DriveResult(reason, self.loop.i if self._ms0 is not None else 0, np.asarray(q), pos_err, head_err,
-                           {**self.poses.ignored, **self.ignored})
+                           {**self.poses.ignored, **self.ignored, "bad_datagrams": self.reader.bad}, code, hold)

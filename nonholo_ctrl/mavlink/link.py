@@ -43,3 +43,87 @@ def link_address(link) -> tuple[str, int] | None:
     except (AttributeError, OSError, TypeError, ValueError):
         return None
     return str(host), int(port)
+
+
+#: URL schemes pymavlink opens as network links, and whether a port 0 (the OS chooses) makes sense.
+NETWORK_SCHEMES = {"udpin": True, "udpout": False, "udp": True, "udpbcast": False, "tcp": False, "tcpin": True}
+
+
+def check_url(url: str) -> str:
+    """``url`` if pymavlink can open it (SCHEME:HOST:PORT with a network scheme, or a serial device path with an
+    optional ``,BAUD``), else ValueError naming what is wrong (not pymavlink's "invalid literal for int()")."""
+    forms = "udpin:HOST:PORT, udpout:HOST:PORT, tcp:HOST:PORT, tcpin:HOST:PORT or a serial device[,BAUD]"
+    if not isinstance(url, str) or not url:
+        raise ValueError(f"connection must be {forms}, got {url!r}")
+    scheme, _, rest = url.partition(":")
+    if scheme in NETWORK_SCHEMES:
+        host, sep, port = rest.rpartition(":")
+        if not sep or not host or not port.isdigit() or not (0 if NETWORK_SCHEMES[scheme] else 1) <= int(port) \
+                <= 65535:
+            raise ValueError(f"connection {url!r}: expected {scheme}:HOST:PORT with a port number in "
+                             f"{0 if NETWORK_SCHEMES[scheme] else 1}..65535")
+        return url
+    device, _, baud = url.partition(",")
+    if device.startswith(("/", "COM")) and (not baud or baud.isdigit()):
+        return url
+    raise ValueError(f"connection {url!r}: expected {forms}")
+
+
+class DatagramReader:
+    """Messages of a pymavlink connection. On UDP each datagram is parsed on its own (the parser is reset before
+    and after), so a truncated or corrupt datagram costs that datagram only; pymavlink's stream parser would keep
+    waiting for the missing bytes and swallow the start of the next datagrams. Junk that cannot hold a MAVLink
+    packet (no magic byte first, shorter than the length it announces) is counted without parsing. On TCP and
+    serial links (byte streams) pymavlink's parser resynchronises by itself."""
+
+    MAGIC_V1, MAGIC_V2 = 0xFE, 0xFD
+
+    def __init__(self, link) -> None:
+        self.link = link
+        self.udp = hasattr(link, "udp_server")
+        self.bad = 0  # datagrams (UDP) or BAD_DATA messages (streams) that were not MAVLink
+        self._mav = link.mav
+
+    def _reset(self) -> None:
+        mav = self._mav
+        mav.buf = bytearray()
+        mav.buf_index = 0
+        mav.expected_length = 8  # HEADER_LEN_V1 + 2, what pymavlink's parser starts from
+
+    def _plausible(self, data: bytes) -> bool:
+        if len(data) < 8:
+            return False
+        if data[0] == self.MAGIC_V2:
+            return len(data) >= 12 + data[1] + (13 if data[2] & 1 else 0)
+        if data[0] == self.MAGIC_V1:
+            return len(data) >= 8 + data[1]
+        return False
+
+    def read(self) -> list | None:
+        """The messages of the next datagram (UDP; [] when it was junk) or the next message (streams); None when
+        nothing is waiting. BAD_DATA is never returned."""
+        if not self.udp:
+            msg = self.link.recv_msg()
+            if msg is None:
+                return None
+            if msg.get_type() == "BAD_DATA":
+                self.bad += 1
+                return []
+            return [msg]
+        data = self.link.recv()
+        if not data:
+            return None
+        if not self._plausible(data):
+            self.bad += 1
+            return []
+        self._reset()
+        try:
+            msgs = self._mav.parse_buffer(bytearray(data)) or []
+        except Exception:  # pymavlink raises on some corrupt frames; a datagram must never stop the reader
+            msgs = []
+        truncated = self._mav.buf_len() > 0
+        self._reset()
+        good = [m for m in msgs if m.get_type() != "BAD_DATA"]
+        if truncated or len(good) < len(msgs) or not good:
+            self.bad += 1
+        return good

@@ -1,0 +1,251 @@
+"""What keeps the bridge safe on a real link: exit causes and codes, the limits in force, bounded setpoints, the
+pose bookkeeping that rejects bad data, mode names, and the watch for someone else commanding the vehicle.
+
+Pure bookkeeping (no sockets): :class:`nonholo_ctrl.mavlink.bridge.Bridge` feeds it and acts on its answers.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+from dataclasses import dataclass
+
+import numpy as np
+
+from nonholo_ctrl.laws.bounds import bound_commands
+from nonholo_ctrl.mavlink import autopilot as ap
+from nonholo_ctrl.mavlink import frames
+
+#: Why a drive ended -> (exit code of ``nonholo-ctrl drive``, what it means). Signals exit 128 + the signal number.
+EXIT_CODES: dict[str, tuple[int, str]] = {
+    "goal": (0, "goal reached, the vehicle shows HOLD"),
+    "bad_option": (2, "bad option or input (also a signing key the vehicle's packets do not match)"),
+    "vehicle": (3, "no vehicle: no HEARTBEAT, parameter or COMMAND_ACK within the timeout, or several vehicles "
+                   "on the link and no --target-system"),
+    "refused": (4, "the vehicle refused a command (mode, arming: its MAV_RESULT) or never showed HOLD at the goal"),
+    "link": (5, "link lost: pose stale or no vehicle HEARTBEAT"),
+    "pilot": (6, "pilot took over: the vehicle left GUIDED / OFFBOARD or was disarmed by someone else"),
+    "duration": (7, "--max-duration passed before the goal"),
+    "fault": (8, "internal fault: an exception in the law or the plant model, or a non-finite command"),
+    "other": (9, "someone else is commanding the vehicle (--exclusive)"),
+}
+SIGNAL_EXIT_BASE = 128
+
+
+def exit_code(cause: str) -> int:
+    """The exit code of a cause of :data:`EXIT_CODES` (ValueError for an unknown cause)."""
+    if cause not in EXIT_CODES:
+        raise ValueError(f"cause must be one of {list(EXIT_CODES)}, got {cause!r}")
+    return EXIT_CODES[cause][0]
+
+
+def exit_code_table() -> str:
+    """The exit codes as lines ``  N  meaning`` (for ``--help``)."""
+    lines = [f"  {code:3d}  {text}" for code, text in EXIT_CODES.values()]
+    lines.append(f"  {SIGNAL_EXIT_BASE}+N  signal N (SIGINT 130, SIGTERM 143) after zero setpoints and HOLD")
+    return "\n".join(lines)
+
+
+# -- limits -------------------------------------------------------------------------------------------------------
+#: Defaults of --max-speed (m/s) and --max-turn-rate (rad/s): the limits in force when the vehicle's are unknown.
+DEFAULT_MAX_SPEED = 1.0
+DEFAULT_MAX_TURN_RATE = 2.5
+#: A vehicle limit above these is absurd (a misread or corrupt parameter) and counts as unknown.
+ABSURD_SPEED = 100.0  # m/s
+ABSURD_TURN_RATE_DEG = 3600.0  # deg/s
+
+
+def vehicle_limit(value: float | None, absurd: float) -> float | None:
+    """A vehicle's limit if it is usable (finite, > 0 and <= ``absurd``), else None (unknown)."""
+    if value is None:
+        return None
+    value = float(value)
+    return value if math.isfinite(value) and 0.0 < value <= absurd else None
+
+
+def limits_in_force(speed_param: float | None, turn_param_deg: float | None, max_speed: float,
+                    max_turn_rate: float) -> tuple[float, float]:
+    """(|v| limit m/s, |omega| limit rad/s): the smaller of the vehicle's (WP_SPEED m/s, ATC_STR_RAT_MAX deg/s or the
+    PX4 equivalents; unknown when 0, negative, NaN or absurd) and the user's; always finite."""
+    for name, value in (("max_speed", max_speed), ("max_turn_rate", max_turn_rate)):
+        if not (math.isfinite(value) and value > 0):
+            raise ValueError(f"{name} must be a positive finite number, got {value!r}")
+    speed = vehicle_limit(speed_param, ABSURD_SPEED)
+    turn = vehicle_limit(turn_param_deg, ABSURD_TURN_RATE_DEG)
+    return (min(max_speed, math.inf if speed is None else speed),
+            min(max_turn_rate, math.inf if turn is None else math.radians(turn)))
+
+
+def saturate(v: float, omega: float, max_speed: float, max_turn_rate: float) -> tuple[float, float]:
+    """(v, omega) scaled by one factor so that |v| <= max_speed and |omega| <= max_turn_rate, keeping the curvature
+    omega / v (:func:`nonholo_ctrl.laws.bounds.bound_commands`); ValueError when v or omega is not finite."""
+    if not (math.isfinite(v) and math.isfinite(omega)):
+        raise ValueError(f"command (v, omega) must be finite, got ({v!r}, {omega!r})")
+    bv, bw = bound_commands(np.float64(v), np.float64(omega), max_speed, max_turn_rate)
+    return float(bv), float(bw)
+
+
+# -- poses --------------------------------------------------------------------------------------------------------
+#: A pose stamped more than this (ms) beyond what the vehicle's clock can have reached since the last one is a
+#: spoofed or corrupt future timestamp (it would make every true pose after it look out of order).
+FUTURE_SLACK_MS = 1000.0
+
+
+class PoseTracker:
+    """The latest LOCAL_POSITION_NED and ATTITUDE, each with its time_boot_ms and its arrival time (s, the
+    bridge's clock). A message is ignored and counted when it is not newer (time_boot_ms) than the last one of its
+    kind ("out_of_order"), stamped in the future ("future"), or carries a NaN or inf ("non_finite")."""
+
+    def __init__(self) -> None:
+        self.position: tuple[int, float, float, float] | None = None  # (time_boot_ms, north, east, arrival)
+        self.attitude: tuple[int, float, float] | None = None  # (time_boot_ms, yaw, arrival)
+        self.velocity: tuple[float, float] | None = None  # (v_north, v_east) of the latest position, if finite
+        self.ignored = {"out_of_order": 0, "future": 0, "non_finite": 0}
+        self._used = (-1, -1)
+
+    def _reject(self, ms: int, last: tuple | None, now: float) -> str | None:
+        if last is None:
+            return None
+        if ms <= last[0]:
+            return "out_of_order"
+        if ms > last[0] + (now - last[-1]) * 1000.0 + FUTURE_SLACK_MS:
+            return "future"
+        return None
+
+    def add(self, msg, now: float) -> bool:
+        """Take a LOCAL_POSITION_NED or ATTITUDE message received at ``now``; False when it is ignored."""
+        ms = int(msg.time_boot_ms)
+        is_position = msg.get_type() == "LOCAL_POSITION_NED"
+        values = (float(msg.x), float(msg.y)) if is_position else (float(msg.yaw),)
+        why = "non_finite" if not all(map(math.isfinite, values)) else \
+            self._reject(ms, self.position if is_position else self.attitude, now)
+        if why is not None:
+            self.ignored[why] += 1
+            return False
+        if is_position:
+            self.position = (ms, values[0], values[1], now)
+            vel = (float(getattr(msg, "vx", math.nan)), float(getattr(msg, "vy", math.nan)))
+            self.velocity = vel if all(map(math.isfinite, vel)) else None
+        else:
+            self.attitude = (ms, values[0], now)
+        return True
+
+    def age(self, now: float) -> float:
+        """Seconds since the older of the two latest messages arrived (inf before both have)."""
+        if self.position is None or self.attitude is None:
+            return math.inf
+        return now - min(self.position[3], self.attitude[2])
+
+    @property
+    def fresh(self) -> bool:
+        """True when both a position and an attitude newer than those last used have arrived."""
+        return (self.position is not None and self.attitude is not None
+                and self.position[0] > self._used[0] and self.attitude[0] > self._used[1])
+
+    def offer_again(self) -> None:
+        """Count the latest messages as not used yet (the drive's first sample takes the pose start-up saw)."""
+        self._used = (-1, -1)
+
+    def completed(self) -> float:
+        """Arrival time of the later of the two latest messages: when the latest pose became complete."""
+        assert self.position is not None and self.attitude is not None
+        return max(self.position[3], self.attitude[2])
+
+    def pose(self) -> tuple[np.ndarray, int]:
+        """(our pose (x, y, theta), the position's time_boot_ms), marking both messages as used."""
+        assert self.position is not None and self.attitude is not None
+        self._used = (self.position[0], self.attitude[0])
+        return frames.pose_from_ned(self.position[1], self.position[2], self.attitude[1]), self.position[0]
+
+
+# -- modes --------------------------------------------------------------------------------------------------------
+#: ArduPilot Rover's modes (custom_mode), Rover/mode.h.
+ARDUPILOT_MODE_NAMES = {0: "MANUAL", 1: "ACRO", 3: "STEERING", 4: "HOLD", 5: "LOITER", 6: "FOLLOW", 7: "SIMPLE",
+                        8: "DOCK", 9: "CIRCLE", 10: "AUTO", 11: "RTL", 12: "SMART_RTL", 15: "GUIDED",
+                        16: "INITIALISING"}
+#: PX4's main modes (custom_mode bits 16-23), px4_custom_mode.h; AUTO's sub modes (bits 24-31).
+PX4_MAIN_MODES = {1: "MANUAL", 2: "ALTCTL", 3: "POSCTL", 4: "AUTO", 5: "ACRO", 6: "OFFBOARD", 7: "STABILIZED",
+                  8: "RATTITUDE"}
+PX4_AUTO_MODES = {1: "READY", 2: "TAKEOFF", 3: "LOITER", 4: "MISSION", 5: "RTL", 6: "LAND"}
+
+
+def mode_name(autopilot: str, custom_mode: int) -> str:
+    """The name of a HEARTBEAT custom_mode ("MANUAL", "AUTO.LOITER"), or "custom_mode N" when unknown."""
+    if autopilot == "px4":
+        main, sub = (custom_mode >> 16) & 0xFF, (custom_mode >> 24) & 0xFF
+        name = PX4_MAIN_MODES.get(main)
+        if name == "AUTO" and sub in PX4_AUTO_MODES:
+            return f"AUTO.{PX4_AUTO_MODES[sub]}"
+        return name or f"custom_mode {custom_mode}"
+    return ARDUPILOT_MODE_NAMES.get(custom_mode, f"custom_mode {custom_mode}")
+
+
+def armed(heartbeat) -> bool:
+    """True when a HEARTBEAT shows the vehicle armed."""
+    return bool(heartbeat.base_mode & ap.MAV_MODE_FLAG_SAFETY_ARMED)
+
+
+# -- someone else commanding --------------------------------------------------------------------------------------
+@dataclass
+class OtherCommander:
+    """Watch for commands that are not the bridge's: a POSITION_TARGET_LOCAL_NED from the vehicle whose target is
+    none of the setpoints sent in the last ``window`` s (a position target, or a speed or turn rate off by more than
+    ``tolerance``), or a measured speed (LOCAL_POSITION_NED vx, vy) above the largest commanded in the last
+    ``window`` s by more than ``tolerance`` (m/s). Either lasting longer than ``window`` is reported once."""
+
+    window: float = 1.0
+    tolerance: float = 0.25
+    reported: bool = False
+
+    def __post_init__(self) -> None:
+        self.sent: deque[tuple[float, float, float]] = deque()  # (time, v, omega)
+        self.since: dict[str, float] = {}  # source ("target", "motion") -> when its foreign reading began
+
+    def sending(self, now: float, v: float, omega: float) -> None:
+        """Record a setpoint sent at ``now``."""
+        self.sent.append((now, v, omega))
+        while self.sent and self.sent[0][0] < now - self.window:
+            self.sent.popleft()
+
+    def _ours(self, speed: float, omega: float | None) -> bool:
+        for _, v, w in self.sent:
+            if abs(abs(v) - speed) <= self.tolerance and (omega is None or abs(w - omega) <= self.tolerance):
+                return True
+        return False
+
+    def target(self, msg, now: float) -> str | None:
+        """Take the vehicle's POSITION_TARGET_LOCAL_NED; a one-line report the first time a foreign target lasts."""
+        mask = int(msg.type_mask)
+        values = (msg.vx, msg.vy, msg.yaw_rate)
+        if not all(math.isfinite(float(c)) for c in values) or not self.sent:
+            return None
+        foreign = None
+        if not mask & ap.POS_IGNORE:
+            foreign = f"the vehicle's target is a position ({msg.x:.2f}, {msg.y:.2f}) m"
+        else:
+            speed = math.hypot(msg.vx, msg.vy)
+            omega = None if mask & ap.YAW_RATE_IGNORE else float(frames.omega_from_yaw_rate(msg.yaw_rate))
+            if not self._ours(speed, omega):
+                foreign = (f"the vehicle's target ({speed:.2f} m/s, "
+                           f"{'-' if omega is None else f'{omega:.2f}'} rad/s) is none the bridge sent")
+        return self._track("target", foreign, now)
+
+    def motion(self, velocity: tuple[float, float] | None, now: float) -> str | None:
+        """Take the vehicle's measured velocity (north, east m/s); a report when it stays too fast."""
+        if velocity is None or not self.sent:
+            return None
+        speed = math.hypot(*velocity)
+        top = max(abs(v) for _, v, _ in self.sent)
+        foreign = (f"the vehicle moves at {speed:.2f} m/s, above the {top:.2f} m/s commanded"
+                   if speed > top + self.tolerance else None)
+        return self._track("motion", foreign, now)
+
+    def _track(self, source: str, foreign: str | None, now: float) -> str | None:
+        if foreign is None:
+            self.since.pop(source, None)
+            return None
+        start = self.since.setdefault(source, now)
+        if now - start >= self.window and not self.reported:
+            self.reported = True
+            return f"someone else is commanding the vehicle: {foreign} for {now - start:.1f} s"
+        return None
