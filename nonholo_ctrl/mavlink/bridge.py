@@ -495,7 +495,7 @@ class Bridge:
     def _signing_hint(self) -> str:
         signing = getattr(self.link.mav, "signing", None)
         bad = getattr(signing, "badsig_count", 0) if self.signing else 0
-        return f" ({bad} packets with a signature of another key)" if bad else ""
+        return f" ({bad} packets signed with another key: not the vehicle's key)" if bad else ""
 
     # -- commands -------------------------------------------------------------------------------------------
     def _matching_ack(self, command: int):
@@ -651,11 +651,18 @@ class Bridge:
                                min(self.command_period, max(end - self.clock(), 0.0)))
             except BridgeError:
                 continue
-        self.limits = limits_in_force(self._params[speed], self._params[rate], *self.user_limits)
-        if gain is not None:
-            self.heading_gain = self._params[gain]
+        self.apply_limits(self._params)
         logger.info("limits: |v| <= %g m/s, |omega| <= %g rad/s (%s = %g, %s = %g)", *self.limits,
                     speed, self._params[speed], rate, self._params[rate])
+
+    def apply_limits(self, params: dict[str, float]) -> tuple[float, float]:
+        """Set the limits in force from the vehicle's parameters (unknown: 0, negative, NaN, absurd, missing)
+        and the user's; also PX4's heading gain. Returns (|v| limit, |omega| limit)."""
+        speed, rate, gain = LIMIT_PARAMS[self.autopilot]
+        self.limits = limits_in_force(params.get(speed), params.get(rate), *self.user_limits)
+        if gain is not None:
+            self.heading_gain = float(params.get(gain, 0.0))
+        return self.limits
 
     # -- the drive ------------------------------------------------------------------------------------------
     def _errors(self, q: np.ndarray) -> tuple[float, float]:
