@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import math
 import re
+import time
 from contextlib import contextmanager
 
 import numpy as np
@@ -153,7 +154,7 @@ def test_pilot_switching_to_manual_is_not_overridden():
                 gcs.mav.heartbeat_send(MAV.MAV_TYPE_GCS, MAV.MAV_AUTOPILOT_INVALID, 0, 0, 0)
                 gcs.mav.command_long_send(1, 1, MAV.MAV_CMD_DO_SET_MODE, 0, 1, MANUAL, 0, 0, 0, 0, 0)
                 assert wait_for(lambda: rover.autopilot.mode == MANUAL, scaled(2.0))
-                switched.append(rover.time)
+                switched.append(time.monotonic())
             finally:
                 gcs.close()
 
@@ -164,7 +165,8 @@ def test_pilot_switching_to_manual_is_not_overridden():
         commands = [m for _, m in proxy.messages(TO_VEHICLE, "COMMAND_LONG") if m.command == MAV.MAV_CMD_DO_SET_MODE]
         assert [m.param2 for m in commands] == [GUIDED] * len(commands)  # no HOLD over the pilot's MANUAL
         # nothing after the first rover heartbeat showing MANUAL (1 Hz) reached the bridge
-        hb = [t for t, m in proxy.messages(TO_BRIDGE, "HEARTBEAT") if m.get_srcSystem() == 1 and m.custom_mode == 0]
+        hb = [t for t, m in proxy.messages(TO_BRIDGE, "HEARTBEAT")
+              if m.get_srcSystem() == 1 and m.custom_mode == MANUAL and t > switched[0]]
         late = [t for t, _, _ in setpoints_received(proxy) if t > hb[0] + scaled(0.1)]
         assert late == []
 
@@ -224,11 +226,18 @@ def test_truncated_and_corrupt_datagrams_cost_only_themselves(tmp_path):
         code, _, err = run_drive(proxy, *FAST, "--log", str(log))
         assert code == 0, err
         assert_stopped_in(rover, proxy, HOLD)
-        intact = {m.time_boot_ms for _, m in proxy.messages(TO_BRIDGE, "LOCAL_POSITION_NED")}
+        delivered = proxy.messages(TO_BRIDGE, "LOCAL_POSITION_NED")
+        first_heartbeat = proxy.messages(TO_BRIDGE, "HEARTBEAT")[0][0]
     poses = read_csv(log / "poses.csv")
     got = {int(ms) for ms, kind in zip(poses["time_boot_ms"], poses["kind"], strict=True)
            if kind == "LOCAL_POSITION_NED"}
-    assert len(intact) > 100 and got == intact
+    # (one clock: CLOCK_MONOTONIC is the machine's) every intact one delivered while the bridge was reading
+    # from the vehicle's first heartbeat (before it, nothing is the vehicle's)
+    read_from, read_until = first_heartbeat + scaled(0.1), poses["wall_s"].max() - scaled(0.1)
+    intact = {m.time_boot_ms for t, m in delivered if read_from <= t <= read_until}
+    assert len(intact) > 100 and intact <= got <= {m.time_boot_ms for _, m in delivered}
+    lost = sum(1 for msgs in proxy.dropped[TO_BRIDGE] for m in msgs if m.get_type() == "LOCAL_POSITION_NED")
+    assert lost == 0  # truncation and corruption only: the losses are the bridge's parser's, none here
 
 
 def test_junk_at_2500_datagrams_per_second_keeps_the_setpoint_stream(tmp_path):
@@ -298,13 +307,7 @@ def test_one_lost_ack_of_each_kind_costs_at_most_one_retry():
         for command in (511, 176, 400):
             proxy.drop(TO_BRIDGE, lambda m, c=command: m.get_type() == "COMMAND_ACK" and m.command == c,
                        2 if command == 511 else 1)
-        drop_hold = {"armed": False}
-
-        def hold_ack(m) -> bool:  # the ACK of DO_SET_MODE(HOLD): after arming
-            drop_hold["armed"] |= m.get_type() == "COMMAND_ACK" and m.command == 400
-            return drop_hold["armed"] and m.get_type() == "COMMAND_ACK" and m.command == 176
-
-        proxy.drop(TO_BRIDGE, hold_ack)
+        proxy.drop(TO_BRIDGE, lambda m: rover.autopilot.armed and m.get_type() == "COMMAND_ACK" and m.command == 176)
         code, _out, err = run_drive(proxy, *FAST)
         assert code == 0, err
         assert_stopped_in(rover, proxy, HOLD)
