@@ -1,131 +1,195 @@
-"""Real-time behaviour of the MAVLink bridge at 50 Hz over loopback UDP: pose-in -> setpoint-out latency and the
-setpoint stream's period jitter.
+"""The MAVLink bridge's pose -> setpoint latency on the wire, against an echo client's floor through the same socket
+path, at 50 and 200 Hz, with the machine's load beside it.
 
-The vehicle is the simulated rover in its own process (``nonholo-ctrl sim-rover``, limits opened, start (-1, 0.5,
-0)), the bridge runs the circle law in this process with goal tolerances it never meets, so it streams until the
-benchmark stops it (``request_stop``: zero setpoints, HOLD). Latency: from the bridge reading the message that
-completes a pose (the later of LOCAL_POSITION_NED and ATTITUDE) off its socket to the return of the send of the
-setpoint computed from it. Jitter: |interval - 20 ms| between consecutive setpoints sent; the baseline is the same
-statistic of the pose arrivals (the vehicle's telemetry as the bridge sees it), measured in the same run. The
-cost of one law sample (``ClosedLoop.step_measured``) is timed in the same run as the latency's floor.
+The vehicle is a minimal pose source in this process (a pymavlink ``udpin`` socket on 127.0.0.1): it heartbeats as an
+ArduPilot rover, answers the bridge's start-up (parameters, message intervals, GUIDED, arming) and streams
+LOCAL_POSITION_NED + ATTITUDE of a fixed pose (0, 2, 0) at the rate under test. The responder runs in its own
+process on ``udpout``: either ``nonholo-ctrl drive`` (the circle law to (0, 0, 0), which keeps commanding from
+there) or the echo client (:func:`echo`: reads each datagram with the bridge's :class:`DatagramReader` and answers
+every ATTITUDE with one SET_POSITION_TARGET_LOCAL_NED, no law). Latency: from the return of the send of a pose's
+ATTITUDE (the message that completes it) to the arrival of the first setpoint after it and before the next pose;
+a pose without one is unanswered. The bridge's own cost is its median minus the echo's, measured in the same run.
 """
 
 from __future__ import annotations
 
 import csv
 import math
-import selectors
+import os
 import subprocess
 import sys
-import threading
 import time
 from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
 
-from nonholo_ctrl.loop import ClosedLoop
-from nonholo_ctrl.mavlink.bridge import Bridge
-from nonholo_ctrl.registry import LAWS, plant_for
+from nonholo_ctrl.mavlink.link import DatagramReader, mavutil
 
-RATE = 50.0
+RATES = (50.0, 200.0)
+POSE = (0.0, 2.0, 0.0)  # our frame: 2 m north of the goal, facing east
 
 
-def _start_simulator() -> tuple[subprocess.Popen, int]:
-    proc = subprocess.Popen([sys.executable, "-m", "nonholo_ctrl.cli", "sim-rover", "--listen", "udpin:127.0.0.1:0",
-                             "--start", "-1,0.5,0", "--param", "WP_SPEED=10", "--param", "ATC_STR_RAT_MAX=0",
-                             "--param", "ATC_TURN_MAX_G=0"], stdout=subprocess.PIPE, stderr=subprocess.DEVNULL,
-                            stdin=subprocess.DEVNULL, text=True)
-    sel = selectors.DefaultSelector()
-    sel.register(proc.stdout, selectors.EVENT_READ)
+def echo(url: str, seconds: float) -> None:
+    """The floor: answer every ATTITUDE on ``url`` with one SET_POSITION_TARGET_LOCAL_NED, for ``seconds``."""
+    link = mavutil().mavlink_connection(url, source_system=254, source_component=191)
+    reader = DatagramReader(link)
+    end = time.monotonic() + seconds
+    next_hb = 0.0
     try:
-        if not sel.select(30.0):
-            raise RuntimeError("the simulator did not start within 30 s")
-        line = proc.stdout.readline()
+        while time.monotonic() < end:
+            now = time.monotonic()
+            if now >= next_hb:
+                link.mav.heartbeat_send(18, 8, 0, 0, 4)
+                next_hb = now + 1.0
+            msgs = reader.read()
+            if msgs is None:
+                link.select(0.005)
+                continue
+            for m in msgs:
+                if m.get_type() == "ATTITUDE":
+                    link.mav.set_position_target_local_ned_send(0, 1, 1, 8, 1479, 0, 0, 0, 0.5, 0, 0, 0, 0, 0, 0,
+                                                                -0.1)
     finally:
-        sel.close()
-    if "listening on udpin:127.0.0.1:" not in line:
-        raise RuntimeError(f"unexpected simulator output {line!r}")
-    return proc, int(line.split(":")[2].split()[0])
+        link.close()
 
 
-def law_sample_cost(n: int = 2000) -> float:
-    """Seconds per ``ClosedLoop.step_measured`` of the circle law (the median of 5 runs of n samples)."""
-    law = LAWS["circle"].build()
-    loop = ClosedLoop(plant_for(law), law, 1.0 / RATE)
-    q = np.array([-1.0, 0.5, 0.0])
-    runs = []
-    for _ in range(5):
-        loop.reset(q)
-        t0 = time.perf_counter()
-        for _ in range(n):
-            loop.step_measured(q)
-        runs.append((time.perf_counter() - t0) / n)
-    return float(np.median(runs))
+class PoseSource:
+    """The bench's vehicle (see the module docstring); ``run`` streams until the responder exits."""
+
+    def __init__(self, rate: float):
+        self.params = {"WP_SPEED": 10.0, "ATC_STR_RAT_MAX": 3000.0}
+        self.link = mavutil().mavlink_connection("udpin:127.0.0.1:0", source_system=1, source_component=1)
+        self.reader = DatagramReader(self.link)
+        self.port = self.link.port.getsockname()[1]
+        self.rate = float(rate)
+        self.mode, self.armed = 0, False
+        self.pose_times: list[float] = []
+        self.replies: list[float] = []
+
+    def _answer(self, m) -> None:
+        kind = m.get_type()
+        if kind == "SET_POSITION_TARGET_LOCAL_NED":
+            if (m.vx, m.yaw_rate) != (0.0, 0.0):
+                self.replies.append(time.perf_counter())
+        elif kind == "PARAM_REQUEST_READ" and m.param_id in self.params:
+            self.link.mav.param_value_send(m.param_id.encode(), self.params[m.param_id], 9, len(self.params), 0)
+        elif kind == "COMMAND_LONG":
+            if m.command == 176:
+                self.mode = int(m.param2)
+            elif m.command == 400:
+                self.armed = m.param1 == 1
+            self.link.mav.command_ack_send(m.command, 0, 0, 0, m.get_srcSystem(), m.get_srcComponent())
+
+    def run(self, proc: subprocess.Popen, limit: float) -> None:
+        """Stream poses and answer until ``proc`` exits (or ``limit`` s)."""
+        x, y, theta = POSE
+        period = 1.0 / self.rate
+        start = time.perf_counter()
+        next_pose = next_hb = start
+        k = 0
+        heard = False
+        while proc.poll() is None and time.perf_counter() - start < limit:
+            now = time.perf_counter()
+            if heard and now >= next_hb:
+                base = 1 | (128 if self.armed else 0) | (8 if self.mode == 15 else 0)
+                self.link.mav.heartbeat_send(10, 3, base, self.mode, 4)
+                next_hb += 1.0
+            if heard and now >= next_pose:
+                k += 1
+                ms = round(k * 1000.0 * period)
+                self.link.mav.local_position_ned_send(ms, y, x, 0.0, 0.0, 0.0, 0.0)
+                self.link.mav.attitude_send(ms, 0.0, 0.0, math.pi / 2 - theta, 0.0, 0.0, 0.0)
+                self.pose_times.append(time.perf_counter())
+                next_pose = max(next_pose + period, now)
+            while (msgs := self.reader.read()) is not None:
+                heard = True
+                for m in msgs:
+                    self._answer(m)
+            wait = min(next_pose, next_hb) - time.perf_counter()
+            if wait > 0:
+                self.link.select(min(wait, 0.002))
+
+    def close(self) -> None:
+        """Close the socket."""
+        self.link.close()
+
+    def latencies(self) -> tuple[np.ndarray, int]:
+        """(latency of each answered pose (s), poses sent while the responder answered)."""
+        poses, replies = np.array(self.pose_times), np.array(self.replies)
+        if replies.size == 0 or poses.size < 2:
+            return np.array([]), 0
+        inside = poses[(poses >= replies[0] - 1.0 / self.rate) & (poses <= replies[-1])]
+        nxt = np.append(inside[1:], np.inf)
+        first = np.searchsorted(replies, inside)
+        ok = first < replies.size
+        answered = ok & (replies[np.minimum(first, replies.size - 1)] < nxt)
+        return replies[first[answered]] - inside[answered], int(inside.size)
 
 
-def measure(seconds: float = 30.0) -> dict[str, np.ndarray]:
-    """Stream ``seconds`` at 50 Hz; return latencies, setpoint intervals and pose-arrival intervals (s)."""
-    proc, port = _start_simulator()
-    bridge = None
+def _responder(kind: str, port: int, rate: float, seconds: float) -> subprocess.Popen:
+    url = f"udpout:127.0.0.1:{port}"
+    if kind == "echo":
+        cmd = [sys.executable, "-m", "nonholo_ctrl.bench.bridge", "echo", url, f"{seconds:g}"]
+    else:
+        cmd = [sys.executable, "-m", "nonholo_ctrl.cli", "drive", "--connect", url, "--goal", "0,0,0", "--rate",
+               f"{rate:g}", "--max-duration", f"{seconds:g}", "--max-speed", "10", "--max-turn-rate", "50",
+               "--on-exit", "none"]
+    return subprocess.Popen(cmd, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+
+
+def measure(kind: str, rate: float, seconds: float) -> dict[str, float | np.ndarray]:
+    """One run of ``kind`` ("echo" or "bridge") at ``rate`` Hz streaming for about ``seconds``."""
+    source = PoseSource(rate)
+    proc = _responder(kind, source.port, rate, seconds)
+    load0 = os.getloadavg()[0]
     try:
-        bridge = Bridge(f"udpout:127.0.0.1:{port}", LAWS["circle"].build(), rate=RATE, position_tolerance=1e-12,
-                        heading_tolerance=1e-12, clock=time.perf_counter)
-        bridge.start_up()
-        timer = threading.Timer(seconds, bridge.request_stop, args=("benchmark end",))
-        timer.start()
-        try:
-            bridge.drive()
-        finally:
-            timer.cancel()
-        timing = np.array(bridge.timing)
-        sends = np.array(bridge.send_times)
+        source.run(proc, seconds + 60.0)
     finally:
-        if bridge is not None:
-            bridge.close()
-        proc.terminate()
+        if proc.poll() is None:
+            proc.terminate()
         try:
             proc.wait(timeout=10)
         except subprocess.TimeoutExpired:
             proc.kill()
             proc.wait(timeout=10)
-    arrivals = np.unique(timing[:, 0])
-    return {"latency": timing[:, 1] - timing[:, 0], "send_interval": np.diff(sends[:-3]),  # without the stop's zeros
-            "arrival_interval": np.diff(arrivals), "resent": np.array([bridge.resent])}
+        source.close()
+    latency, poses = source.latencies()
+    return {"latency": latency, "poses": poses, "load": max(load0, os.getloadavg()[0])}
 
 
 def run(outdir: Path, quick: bool = False, progress: Callable[[str], None] = lambda msg: None) -> str:
-    """Measure, write ``bridge.md`` and ``bridge.csv`` into ``outdir``, return the table."""
-    seconds = 5.0 if quick else 30.0
-    progress(f"[bridge] circle law at {RATE:g} Hz for {seconds:g} s against the simulator in its own process")
-    cost = law_sample_cost()
-    result = measure(seconds)
-    period = 1.0 / RATE
-    ms = {"latency": result["latency"] * 1e3,
-          "stream jitter": np.abs(result["send_interval"] - period) * 1e3,
-          "pose arrival jitter (baseline)": np.abs(result["arrival_interval"] - period) * 1e3}
-
-    def row(name: str, values: np.ndarray) -> str:
-        p50, p99 = np.percentile(values, [50, 99]) if values.size else (math.nan, math.nan)
-        return f"| {name} | {values.size} | {p50:.3f} | {p99:.3f} | {values.max() if values.size else math.nan:.3f} |"
-
-    lines = ["| quantity (ms) | samples | p50 | p99 | max |", "|---|---|---|---|---|",
-             row("pose-in -> setpoint-out latency", ms["latency"]),
-             row(f"setpoint stream jitter \\|interval - {period * 1e3:g} ms\\|", ms["stream jitter"]),
-             row("pose arrival jitter \\|interval - 20 ms\\| (baseline)", ms["pose arrival jitter (baseline)"]), ""]
-    lat50, lat99 = np.percentile(ms["latency"], [50, 99])
-    jit99 = np.percentile(ms["stream jitter"], 99)
-    base99 = np.percentile(ms["pose arrival jitter (baseline)"], 99)
-    lines.append(f"latency median {lat50:.3f} ms (goal <= 1 ms), p99 {lat99:.3f} ms; one law sample "
-                 f"{cost * 1e3:.3f} ms (median latency / law sample: {lat50 / (cost * 1e3):.2f}); stream jitter p99 "
-                 f"{jit99:.3f} ms (goal <= 5 ms), pose arrival jitter p99 {base99:.3f} ms (ratio "
-                 f"{jit99 / base99:.2f}); {int(result['resent'][0])} setpoints repeated ({seconds:g} s at {RATE:g} Hz)")
-    table = "\n".join(lines)
+    """Measure the echo floor and the bridge at each rate, write ``bridge.md`` and ``bridge.csv``, return the
+    table."""
+    seconds = 4.0 if quick else 20.0
+    lines = ["| rate (Hz) | responder | poses | answered | median (ms) | p99 (ms) | load average (1 min) |",
+             "|---|---|---|---|---|---|---|"]
+    rows, summary = [], []
+    for rate in RATES:
+        medians = {}
+        for kind in ("echo", "bridge"):
+            progress(f"[bridge] {kind} at {rate:g} Hz for {seconds:g} s")
+            r = measure(kind, rate, seconds)
+            lat = np.asarray(r["latency"]) * 1e3
+            p50, p99 = (np.percentile(lat, [50, 99]) if lat.size else (math.nan, math.nan))
+            share = lat.size / r["poses"] if r["poses"] else math.nan
+            medians[kind] = p50
+            lines.append(f"| {rate:g} | {kind} | {r['poses']} | {100 * share:.1f} % | {p50:.3f} | {p99:.3f} | "
+                         f"{r['load']:.2f} |")
+            rows += [(rate, kind, f"{v:.6f}") for v in lat]
+        summary.append(f"{rate:g} Hz: the bridge's own cost {medians['bridge'] - medians['echo']:.3f} ms median "
+                       f"(goal <= 0.5 ms)")
+    table = "\n".join([*lines, "", "; ".join(summary) + f" ({seconds:g} s per run, 2 runs per rate)"])
     outdir = Path(outdir)
     (outdir / "bridge.md").write_text(table + "\n")
     with (outdir / "bridge.csv").open("w", newline="") as fh:
         writer = csv.writer(fh)
-        writer.writerow(["quantity", "value_ms"])
-        for key, values in ms.items():
-            writer.writerows([key, f"{v:.6f}"] for v in values)
+        writer.writerow(["rate_hz", "responder", "latency_ms"])
+        writer.writerows(rows)
     return table
+
+
+if __name__ == "__main__":  # the echo client's process: python -m nonholo_ctrl.bench.bridge echo URL SECONDS
+    if len(sys.argv) != 4 or sys.argv[1] != "echo":
+        raise SystemExit("usage: python -m nonholo_ctrl.bench.bridge echo URL SECONDS")
+    echo(sys.argv[2], float(sys.argv[3]))
