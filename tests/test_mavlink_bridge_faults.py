@@ -362,3 +362,38 @@ def test_stale_pose_stops_safely_and_on_exit_chooses_hold(on_exit, mode):
         assert re.fullmatch(r"nonholo-ctrl drive: error: pose stale: no LOCAL_POSITION_NED/ATTITUDE for 0\.5\d s "
                             r"\(limit 0\.5 s\)", last_line(err)), err
         assert_stopped_in(rover, proxy, mode)
+
+
+@pytest.mark.parametrize("failure", ["raise", "nan"])
+def test_a_fault_in_the_law_stops_safely(failure):
+    """The law's sample raises (or returns NaN) at its 20th call, the bridge in this process: zero setpoints,
+    HOLD, BridgeError with cause "fault" (exit 8) and the exception's name in its line."""
+    from nonholo_ctrl.mavlink.bridge import Bridge, BridgeError
+    from nonholo_ctrl.registry import LAWS
+
+    with rig(start=(0.0, 2.0, 0.0)) as (rover, proxy):
+        bridge = Bridge(f"udpout:127.0.0.1:{proxy.port}", LAWS["circle"].build(), timeout=scaled(10.0))
+        real = bridge.loop.step_measured
+        calls = []
+
+        def faulty(q, i=None):
+            calls.append(i)
+            s = real(q, i)
+            if len(calls) < 20:
+                return s
+            if failure == "raise":
+                raise RuntimeError("plant model diverged")
+            s.u[:] = math.nan
+            return s
+
+        bridge.loop.step_measured = faulty
+        with pytest.raises(BridgeError) as caught:
+            bridge.run()
+        assert caught.value.code == 8 and caught.value.cause == "fault"
+        expected = ("internal fault: RuntimeError: plant model diverged" if failure == "raise"
+                    else "internal fault: the law commanded (nan, nan) at sample")
+        assert str(caught.value).startswith(expected)
+        sent = setpoints_received(proxy)
+        moving = {(vx, w) for _, vx, w in sent if (vx, w) != (0.0, 0.0)}
+        assert 10 <= len(moving) <= 19  # the good samples' (some repeated while a pose was late), none after
+        assert_stopped_in(rover, proxy, HOLD)

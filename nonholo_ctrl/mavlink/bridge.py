@@ -725,8 +725,10 @@ class Bridge:
             logger.error("safe stop failed: %s", exc)
             shown = "failed"
         if shown == "pilot":
-            hb = self.vehicle_heartbeat[1]
-            logger.error("%s; then pilot took over: mode %s", end.message, mode_name(self.autopilot, hb.custom_mode))
+            took = f"pilot took over: mode {mode_name(self.autopilot, self.vehicle_heartbeat[1].custom_mode)}"
+            if end.cause in ("goal", "signal"):
+                raise BridgeError(took, "pilot")
+            logger.error("%s; then %s", end.message, took)
         elif end.cause != "goal" or shown != "hold":
             logger.error("%s: zero setpoints sent, HOLD %s", end.message, shown)
         if end.cause == "goal" and shown != "hold":
