@@ -13,7 +13,7 @@ from mavlink_rig import MAV, wait_for
 from timing import scaled
 
 from nonholo_ctrl.loop import ClosedLoop
-from nonholo_ctrl.mavlink.bridge import PoseTracker, final_goal, px4_velocity, saturate
+from nonholo_ctrl.mavlink.bridge import BridgeError, PoseTracker, final_goal, px4_velocity, saturate
 from nonholo_ctrl.paths import reeds_shepp
 from nonholo_ctrl.registry import LAWS, plant_for
 from nonholo_ctrl.simulate import simulate
@@ -162,3 +162,74 @@ def test_pilot_taking_over_stops_the_drive():
     after = [m for t, m in vehicle.of_type("SET_POSITION_TARGET_LOCAL_NED") if t > switched + 0.2 + 0.1]
     assert after == []  # the next heartbeat (0.2 s) showed MANUAL: nothing was sent after it
     assert vehicle.mode == 0
+
+
+class _FakeClock:
+    def __init__(self):
+        self.t = 0.0
+
+    def __call__(self) -> float:
+        return self.t
+
+
+def _commanding_bridge(acks_at: dict[int, list]):
+    """A bridge on a socket nobody answers, its clock advanced 10 ms per pump; ``acks_at[k]``: the COMMAND_ACKs
+    that arrive at pump k. Returns (bridge, COMMAND_LONGs sent as (command, confirmation))."""
+    from mavlink_rig import free_udp_port
+
+    from nonholo_ctrl.mavlink.bridge import Bridge
+
+    clock = _FakeClock()
+    bridge = Bridge(f"udpout:127.0.0.1:{free_udp_port()}", LAWS["circle"].build(), clock=clock, command_tries=4)
+    bridge.target = (1, 1)
+    sent: list[tuple[int, int]] = []
+    bridge.link.mav.command_long_send = lambda sys_, comp, cmd, conf, *p: sent.append((cmd, conf))
+    pumps = {"k": 0}
+
+    def pump(wait: float = 0.0) -> None:
+        pumps["k"] += 1
+        clock.t += 0.01
+        bridge._acks.extend(acks_at.get(pumps["k"], []))
+
+    bridge._pump = pump
+    return bridge, sent
+
+
+def _ack(command: int, result: int, target_system: int = 255, target_component: int = 191):
+    return MAV.MAVLink_command_ack_message(command, result, 0, 0, target_system, target_component)
+
+
+def test_command_in_progress_waits_without_retransmitting():
+    """IN_PROGRESS at 0.05 s, ACCEPTED at 2.5 s (past the 1 s retry period): one COMMAND_LONG, done."""
+    bridge, sent = _commanding_bridge({5: [_ack(400, 5)], 250: [_ack(400, 0)]})
+    try:
+        assert bridge._command(400, "arming", 1)
+    finally:
+        bridge.close()
+    assert sent == [(400, 0)]
+
+
+def test_command_retransmitted_with_confirmation_and_acks_for_others_ignored():
+    """ACKs for another command or addressed to another GCS never count; the command goes out 4 times with
+    confirmation 0..3, 1 s apart, then one line naming the command."""
+    others = [_ack(176, 0), _ack(400, 0, target_system=254)]
+    bridge, sent = _commanding_bridge({k: others for k in range(1, 500, 7)})
+    try:
+        with pytest.raises(BridgeError, match=r"^no COMMAND_ACK for arming after 4 tries 1 s apart$") as caught:
+            bridge._command(400, "arming", 1)
+        assert caught.value.code == 3
+        assert bridge.clock() == pytest.approx(4.0, abs=0.02)
+    finally:
+        bridge.close()
+    assert sent == [(400, k) for k in range(4)]
+
+
+def test_a_lost_ack_costs_one_retry_period():
+    """The first ACK lost, the retransmission's ACK at once: done in one period (1 s) and two sends."""
+    bridge, sent = _commanding_bridge({101: [_ack(511, 0)]})
+    try:
+        assert bridge._command(511, "SET_MESSAGE_INTERVAL(32)", 32, 20000)
+        assert bridge.clock() <= 1.0 + 0.02
+    finally:
+        bridge.close()
+    assert sent == [(511, 0), (511, 1)]
