@@ -397,3 +397,25 @@ def test_a_fault_in_the_law_stops_safely(failure):
         moving = {(vx, w) for _, vx, w in sent if (vx, w) != (0.0, 0.0)}
         assert 10 <= len(moving) <= 19  # the good samples' (some repeated while a pose was late), none after
         assert_stopped_in(rover, proxy, HOLD)
+
+
+def test_a_faster_second_sender_is_seen_in_the_vehicle_motion():
+    """A second ground station streams 1.5 m/s at 50 Hz while the bridge commands at most 0.3 m/s: the rover obeys
+    both in turn, its measured speed exceeds the commanded by more than 0.25 m/s again and again, and with
+    --exclusive the bridge stops safely after the 1 s window (exit 9); the rover ends in HOLD at zero."""
+    with rig(start=(0.0, 3.0, 0.0)) as (rover, proxy):
+        def intruder(proc):
+            assert wait_for(lambda: rover.autopilot.armed and setpoints_received(proxy), scaled(20.0))
+            gcs = client_for(rover, sysid=254)
+            try:
+                while proc.poll() is None:
+                    gcs.mav.set_position_target_local_ned_send(0, 1, 1, 8, 1479, 0, 0, 0, 1.5, 0, 0, 0, 0, 0, 0, 0)
+                    time.sleep(0.02)
+            finally:
+                gcs.close()
+
+        code, _, err = run_drive(proxy, "--goal", "0,0,0", "--max-speed", "0.3", "--exclusive", during=intruder)
+        assert code == 9, err
+        assert re.fullmatch(r"nonholo-ctrl drive: error: someone else is commanding the vehicle: the vehicle moves "
+                            r"at 1\.50 m/s, above the 0\.30 m/s commanded for 1\.\d s", last_line(err)), err
+        assert rover.command == (0.0, 0.0) and rover.autopilot.mode == HOLD

@@ -191,7 +191,8 @@ class OtherCommander:
     """Watch for commands that are not the bridge's: a POSITION_TARGET_LOCAL_NED from the vehicle whose target is
     none of the setpoints sent in the last ``window`` s (a position target, or a speed or turn rate off by more than
     ``tolerance``), or a measured speed (LOCAL_POSITION_NED vx, vy) above the largest commanded in the last
-    ``window`` s by more than ``tolerance`` (m/s). Either lasting longer than ``window`` is reported once."""
+    ``window`` s by more than ``tolerance`` (m/s). Either lasting longer than ``window`` (with no gap of a whole
+    ``window`` between foreign readings) is reported once."""
 
     window: float = 1.0
     tolerance: float = 0.25
@@ -199,7 +200,8 @@ class OtherCommander:
 
     def __post_init__(self) -> None:
         self.sent: deque[tuple[float, float, float]] = deque()  # (time, v, omega)
-        self.since: dict[str, float] = {}  # source ("target", "motion") -> when its foreign reading began
+        self.since: dict[str, float] = {}  # source ("target", "motion") -> when its foreign episode began
+        self.last: dict[str, float] = {}  # source -> its latest foreign reading
 
     def sending(self, now: float, v: float, omega: float) -> None:
         """Record a setpoint sent at ``now``."""
@@ -241,10 +243,18 @@ class OtherCommander:
         return self._track("motion", foreign, now)
 
     def _track(self, source: str, foreign: str | None, now: float) -> str | None:
+        """A foreign reading starts (or continues) an episode; readings that are ours end it only after a whole
+        ``window`` without a foreign one (a vehicle obeying two senders alternates between them)."""
+        last = self.last.get(source)
         if foreign is None:
-            self.since.pop(source, None)
+            if last is not None and now - last > self.window:
+                self.since.pop(source, None)
+                self.last.pop(source, None)
             return None
-        start = self.since.setdefault(source, now)
+        if last is None or now - last > self.window:
+            self.since[source] = now
+        self.last[source] = now
+        start = self.since[source]
         if now - start >= self.window and not self.reported:
             self.reported = True
             return f"someone else is commanding the vehicle: {foreign} for {now - start:.1f} s"
