@@ -68,3 +68,17 @@ def test_wrong_signing_key_is_one_line_naming_the_option(tmp_path, capsys):
                                                "ArduPilot ground rover (MAV_TYPE_GROUND_ROVER) within 2 s (")
     assert err[0].endswith(" packets signed with another key: not the vehicle's key)")
     assert int(err[0].rsplit("(", 1)[1].split()[0]) >= 1
+
+
+def test_help_lists_every_exit_code(capsys):
+    """``drive --help`` documents each cause's exit code (the table of nonholo_ctrl.mavlink.safety)."""
+    from nonholo_ctrl.mavlink.safety import EXIT_CODES
+
+    with pytest.raises(SystemExit) as caught:
+        cli.main(["drive", "--help"])
+    assert caught.value.code == 0
+    text = capsys.readouterr().out
+    for code, meaning in EXIT_CODES.values():
+        assert f"  {code:3d}  {meaning.split()[0]}" in text
+    assert "128+N  signal N (SIGINT 130, SIGTERM 143)" in text
+    assert [int(c) for c, _ in EXIT_CODES.values()] == sorted({c for c, _ in EXIT_CODES.values()})  # distinct

@@ -233,3 +233,36 @@ def test_a_lost_ack_costs_one_retry_period():
     finally:
         bridge.close()
     assert sent == [(511, 0), (511, 1)]
+
+
+def test_datagram_reader_loses_only_the_bad_datagram():
+    """On UDP a truncated, corrupt or junk datagram costs itself only: the valid datagrams around it (one of them
+    holding two packets) all come through, each bad one counted once."""
+    import socket
+    from contextlib import closing
+
+    from nonholo_ctrl.mavlink.link import DatagramReader, mavutil
+
+    link = mavutil().mavlink_connection("udpin:127.0.0.1:0", source_system=1, source_component=1)
+    enc = MAV.MAVLink(None, srcSystem=1, srcComponent=1)
+    lpn = [bytes(enc.local_position_ned_encode(ms, 1.0, 2.0, 0, 0, 0, 0).pack(enc)) for ms in (10, 20, 30, 40)]
+    corrupt = bytearray(lpn[1])
+    corrupt[12] ^= 0x40
+    datagrams = [lpn[0], lpn[1][:-5], bytes(corrupt), b"\x01\x02junk", lpn[2] + lpn[3], lpn[1]]
+    got = []
+    try:
+        with closing(socket.socket(socket.AF_INET, socket.SOCK_DGRAM)) as tx:
+            for d in datagrams:
+                tx.sendto(d, link.port.getsockname())
+            reader = DatagramReader(link)
+            end = time.monotonic() + scaled(2.0)
+            while len(got) < len(datagrams) and time.monotonic() < end:
+                msgs = reader.read()
+                if msgs is None:
+                    link.select(0.01)
+                else:
+                    got.append([m.time_boot_ms for m in msgs])
+    finally:
+        link.close()
+    assert got == [[10], [], [], [], [30, 40], [20]]
+    assert reader.bad == 3
