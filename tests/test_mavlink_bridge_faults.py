@@ -419,3 +419,20 @@ def test_a_faster_second_sender_is_seen_in_the_vehicle_motion():
         assert re.fullmatch(r"nonholo-ctrl drive: error: someone else is commanding the vehicle: the vehicle moves "
                             r"at 1\.50 m/s, above the 0\.30 m/s commanded for 1\.\d s", last_line(err)), err
         assert rover.command == (0.0, 0.0) and rover.autopilot.mode == HOLD
+
+
+def test_park_over_tcp_with_the_stream_parser():
+    """On TCP (a byte stream) the bridge reads through pymavlink's stream parser: a park to HOLD, exit 0."""
+    rover = SimRover("tcpin:127.0.0.1:0", start=(0.0, 1.0, 0.0)).start()
+    try:
+        proc = drive_process("--connect", f"tcp:127.0.0.1:{rover.address[1]}", *FAST)
+        try:
+            out, err = proc.communicate(timeout=scaled(60.0))
+        finally:
+            stop_process(proc)
+        assert proc.returncode == 0, err
+        assert "drive stopped (goal)" in out
+        assert wait_for(lambda: rover.autopilot.mode == HOLD, scaled(2.0))
+        assert rover.command == (0.0, 0.0)
+    finally:
+        rover.stop()
