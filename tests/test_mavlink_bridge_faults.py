@@ -223,7 +223,8 @@ def test_truncated_and_corrupt_datagrams_cost_only_themselves(tmp_path):
     proxy delivered is in poses.csv (the bridge's parser starts afresh at each datagram)."""
     log = tmp_path / "log"
     with rig(to_bridge=Faults(truncate=0.2, corrupt=0.1), seed=3) as (rover, proxy):
-        code, _, err = run_drive(proxy, *FAST, "--log", str(log))
+        # 30 % of the 1 Hz heartbeats spoilt as well: 3 in a row 1 time in 37, so 5 s here
+        code, _, err = run_drive(proxy, *FAST, "--log", str(log), "--heartbeat-timeout", f"{scaled(5.0):g}")
         assert code == 0, err
         assert_stopped_in(rover, proxy, HOLD)
         delivered = proxy.messages(TO_BRIDGE, "LOCAL_POSITION_NED")
@@ -421,18 +422,76 @@ def test_a_faster_second_sender_is_seen_in_the_vehicle_motion():
         assert rover.command == (0.0, 0.0) and rover.autopilot.mode == HOLD
 
 
+def _park_over_tcp(rover: SimRover, port: int) -> str:
+    """``drive --connect tcp:127.0.0.1:PORT`` parks ``rover``: exit 0, HOLD, zero command; returns stdout."""
+    proc = drive_process("--connect", f"tcp:127.0.0.1:{port}", *FAST)
+    try:
+        out, err = proc.communicate(timeout=scaled(60.0))
+    finally:
+        stop_process(proc)
+    assert proc.returncode == 0, err
+    assert "drive stopped (goal)" in out
+    assert wait_for(lambda: rover.autopilot.mode == HOLD, scaled(2.0)) and rover.command == (0.0, 0.0)
+    return out
+
+
 def test_park_over_tcp_with_the_stream_parser():
-    """On TCP (a byte stream) the bridge reads through pymavlink's stream parser: a park to HOLD, exit 0."""
+    """On TCP (a byte stream) the bridge cuts frames from the stream: a park to HOLD, exit 0."""
     rover = SimRover("tcpin:127.0.0.1:0", start=(0.0, 1.0, 0.0)).start()
     try:
-        proc = drive_process("--connect", f"tcp:127.0.0.1:{rover.address[1]}", *FAST)
-        try:
-            out, err = proc.communicate(timeout=scaled(60.0))
-        finally:
-            stop_process(proc)
-        assert proc.returncode == 0, err
-        assert "drive stopped (goal)" in out
-        assert wait_for(lambda: rover.autopilot.mode == HOLD, scaled(2.0))
-        assert rover.command == (0.0, 0.0)
+        _park_over_tcp(rover, rover.address[1])
     finally:
+        rover.stop()
+
+
+def test_tcp_stream_resynchronises_after_junk_bytes(tmp_path):
+    """Junk bytes (random, and a cut MAVLink frame) spliced into the TCP byte stream towards the bridge before the
+    rover's data 50 times a second: the bridge resynchronises at the next intact frame (pymavlink's parser alone
+    lost every heartbeat here: a cut frame swallowed the one after it), the park ends in HOLD with exit 0 and the
+    junk is counted."""
+    import selectors
+    import socket
+    import threading
+
+    rover = SimRover("tcpin:127.0.0.1:0", start=(0.0, 1.0, 0.0)).start()
+    listener = socket.create_server(("127.0.0.1", 0))
+    stop = threading.Event()
+    rng = np.random.default_rng(7)
+    vehicle = packer(1, 1)
+    frame = pack(vehicle, vehicle.attitude_encode(1, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0))
+
+    def forward() -> None:
+        client, _ = listener.accept()
+        upstream = socket.create_connection(rover.address)
+        sel = selectors.DefaultSelector()
+        sel.register(client, selectors.EVENT_READ, upstream)
+        sel.register(upstream, selectors.EVENT_READ, client)
+        next_junk = time.monotonic()
+        try:
+            while not stop.is_set():
+                for key, _ in sel.select(0.01):
+                    data = key.fileobj.recv(65536)
+                    if not data:
+                        return
+                    if key.fileobj is upstream and time.monotonic() >= next_junk:
+                        cut = frame[:int(rng.integers(1, len(frame) - 1))]
+                        data = bytes(rng.integers(0, 256, 20).astype(np.uint8)) + cut + data
+                        next_junk = time.monotonic() + 0.02
+                    key.data.sendall(data)
+        except OSError:
+            return
+        finally:
+            sel.close()
+            client.close()
+            upstream.close()
+
+    thread = threading.Thread(target=forward, daemon=True)
+    thread.start()
+    try:
+        out = _park_over_tcp(rover, listener.getsockname()[1])
+        assert ignored_counts(out)["bad_datagrams"] >= 50
+    finally:
+        stop.set()
+        thread.join(timeout=5)
+        listener.close()
         rover.stop()

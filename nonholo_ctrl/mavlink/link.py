@@ -70,19 +70,22 @@ def check_url(url: str) -> str:
 
 
 class DatagramReader:
-    """Messages of a pymavlink connection. On UDP each datagram is parsed on its own (the parser is reset before
-    and after), so a truncated or corrupt datagram costs that datagram only; pymavlink's stream parser would keep
-    waiting for the missing bytes and swallow the start of the next datagrams. Junk that cannot hold a MAVLink
-    packet (no magic byte first, shorter than the length it announces) is counted without parsing. On TCP and
-    serial links (byte streams) pymavlink's parser resynchronises by itself."""
+    """Messages of a pymavlink connection. On UDP each datagram is parsed on its own, so a truncated or corrupt
+    datagram costs that datagram only (pymavlink's parser would keep waiting for the missing bytes and swallow the
+    start of the next datagrams); junk that cannot hold a MAVLink packet is counted without parsing. On TCP and
+    serial links (byte streams) frames are cut from the stream by their announced length and parsed one by one; a
+    frame that does not parse (a bad CRC: a cut frame that took the start of the next one) is dropped one byte at
+    a time until the next magic byte, so the stream resynchronises at the next intact frame (pymavlink's own parser
+    skips the whole announced length and loses the frame after it)."""
 
     MAGIC_V1, MAGIC_V2 = 0xFE, 0xFD
 
     def __init__(self, link) -> None:
         self.link = link
         self.udp = hasattr(link, "udp_server")
-        self.bad = 0  # datagrams (UDP) or BAD_DATA messages (streams) that were not MAVLink
+        self.bad = 0  # datagrams (UDP) or stretches of stream (TCP, serial) that were not MAVLink
         self._mav = link.mav
+        self._stream = bytearray()
 
     def _reset(self) -> None:
         mav = self._mav
@@ -90,40 +93,68 @@ class DatagramReader:
         mav.buf_index = 0
         mav.expected_length = 8  # HEADER_LEN_V1 + 2, what pymavlink's parser starts from
 
-    def _plausible(self, data: bytes) -> bool:
-        if len(data) < 8:
-            return False
-        if data[0] == self.MAGIC_V2:
-            return len(data) >= 12 + data[1] + (13 if data[2] & 1 else 0)
-        if data[0] == self.MAGIC_V1:
-            return len(data) >= 8 + data[1]
-        return False
-
-    def read(self) -> list | None:
-        """The messages of the next datagram (UDP; [] when it was junk) or the next message (streams); None when
-        nothing is waiting. BAD_DATA is never returned."""
-        if not self.udp:
-            msg = self.link.recv_msg()
-            if msg is None:
-                return None
-            if msg.get_type() == "BAD_DATA":
-                self.bad += 1
-                return []
-            return [msg]
-        data = self.link.recv()
-        if not data:
+    def _length(self, data) -> int | None:
+        """The length the frame at the start of ``data`` announces (None: too short to tell or no magic byte)."""
+        if len(data) < 3:
             return None
-        if not self._plausible(data):
-            self.bad += 1
-            return []
+        if data[0] == self.MAGIC_V2:
+            return 12 + data[1] + (13 if data[2] & 1 else 0)
+        if data[0] == self.MAGIC_V1:
+            return 8 + data[1]
+        return None
+
+    def _parse(self, data: bytes) -> tuple[list, bool]:
+        """(the good messages of ``data``, whether something in it was bad), with a parser reset around it."""
         self._reset()
         try:
             msgs = self._mav.parse_buffer(bytearray(data)) or []
-        except Exception:  # pymavlink raises on some corrupt frames; a datagram must never stop the reader
+        except Exception:  # pymavlink raises on some corrupt frames; they must never stop the reader
             msgs = []
         truncated = self._mav.buf_len() > 0
         self._reset()
         good = [m for m in msgs if m.get_type() != "BAD_DATA"]
-        if truncated or len(good) < len(msgs) or not good:
+        return good, truncated or len(good) < len(msgs) or not good
+
+    def _frames(self) -> list:
+        out, buf = [], self._stream
+        while buf:
+            starts = [i for i in (buf.find(self.MAGIC_V2), buf.find(self.MAGIC_V1)) if i >= 0]
+            if not starts:
+                buf.clear()
+                self.bad += 1
+                break
+            if min(starts) > 0:
+                del buf[:min(starts)]
+                self.bad += 1
+            need = self._length(buf)
+            if need is None or len(buf) < need:
+                break
+            good, bad = self._parse(bytes(buf[:need]))
+            if good and not bad:
+                out += good
+                del buf[:need]
+            else:  # resynchronise: the next magic byte after this one
+                self.bad += 1
+                del buf[:1]
+        return out
+
+    def read(self) -> list | None:
+        """The messages of the next datagram (UDP; [] when it was junk) or of the bytes waiting (streams); None
+        when nothing is waiting. BAD_DATA is never returned."""
+        if not self.udp:
+            data = self.link.recv(4096)
+            if data:
+                self._stream += data
+            msgs = self._frames()
+            return msgs if msgs or data else None
+        data = self.link.recv()
+        if not data:
+            return None
+        length = self._length(data)
+        if length is None or len(data) < length:
+            self.bad += 1
+            return []
+        good, bad = self._parse(data)
+        if bad:
             self.bad += 1
         return good
