@@ -2,8 +2,8 @@
 # The bridge (nonholo-ctrl drive) streaming (v, omega) setpoints to a rover.
 #   hil/bridge.sh [--dry-run] --connect URL [drive options...]     (--dry-run here: print the command only)
 # URL: udpin:0.0.0.0:14551 behind hil/mavproxy-router.sh, /dev/ttyUSB0,57600 straight on a radio,
-# udpout:127.0.0.1:14550 against hil/sim-rover.sh. Exit: the bridge's (0 goal reached or stopped by a signal,
-# 1 could not start or had to stop, 2 bad option); 3 when this nonholo-ctrl has no `drive`.
+# udpout:127.0.0.1:14550 against hil/sim-rover.sh. Exit: the bridge's (`nonholo-ctrl drive --help`: 0 goal
+# reached, 2 bad option, 3-9 vehicle and link faults, 128+N signal N); 3 also when this nonholo-ctrl has no `drive`.
 set -euo pipefail
 source "$(dirname "$0")/common.sh"
 [ "${1:-}" = --dry-run ] && { DRY_RUN=1; shift; }
