@@ -172,8 +172,9 @@ def test_pilot_switching_to_manual_is_not_overridden():
 
 
 def test_a_second_vehicle_is_refused_unless_named():
-    """Heartbeats of a second rover (sysid 2) on the link: without --target-system the bridge commands nothing
-    and exits 3 with the two system ids; with --target-system 1 it parks vehicle 1, ignoring vehicle 2's poses."""
+    """Heartbeats of a second rover (sysid 2) on the link, heard first: without --target-system the bridge asks
+    and commands nothing and exits 3 with the two system ids; with --target-system 1 it parks vehicle 1,
+    ignoring vehicle 2's poses."""
     other = packer(2, 1)
 
     def heartbeat() -> bytes:
@@ -181,12 +182,13 @@ def test_a_second_vehicle_is_refused_unless_named():
                                                   1, 0, 3))
 
     with rig() as (rover, proxy):
-        proxy.every(TO_BRIDGE, 0.5, heartbeat)
+        proxy.every(TO_BRIDGE, 0.05, heartbeat)  # 20 Hz: vehicle 2 is heard first (the rover beats at 1 Hz)
         code, _, err = run_drive(proxy, "--goal", "0,0,0")
         assert code == 3, err
         assert last_line(err) == ("nonholo-ctrl drive: error: two vehicles on this link: sysid 1, 2; "
                                   "name one with --target-system")
-        assert not proxy.messages(TO_VEHICLE, "COMMAND_LONG") and not rover.autopilot.armed
+        assert not proxy.messages(TO_VEHICLE, "COMMAND_LONG") and not proxy.messages(TO_VEHICLE, "PARAM_REQUEST_READ")
+        assert not rover.autopilot.armed
         proxy.every(TO_BRIDGE, 0.02, lambda: pack(other, other.local_position_ned_encode(
             round(rover.time * 1000) + 1, 9.0, 9.0, 0.0, 0.0, 0.0, 0.0)))
         code, out, err = run_drive(proxy, "--target-system", "1", *FAST)

@@ -617,8 +617,8 @@ class Bridge:
                            lambda: self.vehicle_heartbeat)
         except BridgeError as exc:
             raise BridgeError(str(exc), "bad_option" if self._signing_hint() else "vehicle") from None
+        self._one_vehicle()  # before anything is asked: the first heartbeat heard may be the other vehicle's
         self._read_limits()
-        self._one_vehicle()
         logger.info("vehicle: system %d component %d", *self.target)
         interval_us = 1e6 / self.rate
         for msg_id in (MSG_LOCAL_POSITION_NED, MSG_ATTITUDE):  # unanswered: the pose stream decides
