@@ -112,7 +112,8 @@ class DatagramReader:
             msgs = []
         truncated = self._mav.buf_len() > 0
         self._reset()
-        good = [m for m in msgs if m.get_type() != "BAD_DATA"]
+        # an unknown message id cannot be checked (no CRC extra): junk that looks like a frame, not a message
+        good = [m for m in msgs if m.get_type() != "BAD_DATA" and not m.get_type().startswith("UNKNOWN")]
         return good, truncated or len(good) < len(msgs) or not good
 
     def _frames(self) -> list:
@@ -140,7 +141,7 @@ class DatagramReader:
 
     def read(self) -> list | None:
         """The messages of the next datagram (UDP; [] when it was junk) or of the bytes waiting (streams); None
-        when nothing is waiting. BAD_DATA is never returned."""
+        when nothing is waiting. BAD_DATA and UNKNOWN_* (an id without a CRC check) are never returned."""
         if not self.udp:
             data = self.link.recv(4096)
             if data:
