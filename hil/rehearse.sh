@@ -3,7 +3,7 @@
 # the bridge parking it at GOAL (default 0,0,0) with the circle law, logging to LOG (default ./rehearsal-log).
 # Everything started here is stopped on exit.
 #   hil/rehearse.sh [--dry-run] [--preflight-only]     (PORT=14560, DURATION=600 by default)
-# Exit: the pre-drive check's status if it fails, else the bridge's; 3 when the bridge is missing.
+# Exit: the pre-drive check's status if it fails, else the bridge's; 10 when the bridge is missing.
 set -euo pipefail
 source "$(dirname "$0")/common.sh"
 port="${PORT:-14560}"; only=0
@@ -32,6 +32,6 @@ trap 'kill "$sim_pid" 2>/dev/null || true; wait "$sim_pid" 2>/dev/null || true' 
 [ "$only" = 1 ] && exit 0
 if ! bridge_available; then
     echo "rehearse.sh: 'nonholo-ctrl drive' (the bridge) is not in this version; the pre-drive check passed"
-    exit 3
+    exit 10
 fi
 "${bridge[@]}"

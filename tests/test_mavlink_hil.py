@@ -62,8 +62,8 @@ def test_dry_runs(script, args, expect):
 
 
 def test_missing_tools_are_reported():
-    proc = _run("bridge.sh", "--connect", "udpin:0.0.0.0:14551", NONHOLO_CTRL="/bin/false")  # a build without drive
-    assert proc.returncode == 3 and "not in this version" in proc.stdout
+    proc = _run("bridge.sh", "--connect", "udpin:127.0.0.1:14551", NONHOLO_CTRL="/bin/false")  # no drive
+    assert proc.returncode == 10 and "not in this version" in proc.stdout  # 3..9 are the bridge's own codes
     proc = _run("ardupilot-sitl.sh")
     assert proc.returncode == 3 and "sim_vehicle.py not found" in proc.stdout
     assert _run("mavproxy-router.sh").returncode == 2  # --master is required

@@ -43,3 +43,119 @@ def link_address(link) -> tuple[str, int] | None:
     except (AttributeError, OSError, TypeError, ValueError):
         return None
     return str(host), int(port)
+
+
+#: URL schemes pymavlink opens as network links, and whether a port 0 (the OS chooses) makes sense.
+NETWORK_SCHEMES = {"udpin": True, "udpout": False, "udp": True, "udpbcast": False, "tcp": False, "tcpin": True}
+
+
+def check_url(url: str) -> str:
+    """``url`` if pymavlink can open it (SCHEME:HOST:PORT with a network scheme, or a serial device path with an
+    optional ``,BAUD``), else ValueError naming what is wrong (not pymavlink's "invalid literal for int()")."""
+    forms = "udpin:HOST:PORT, udpout:HOST:PORT, tcp:HOST:PORT, tcpin:HOST:PORT or a serial device[,BAUD]"
+    if not isinstance(url, str) or not url:
+        raise ValueError(f"connection must be {forms}, got {url!r}")
+    scheme, _, rest = url.partition(":")
+    if scheme in NETWORK_SCHEMES:
+        host, sep, port = rest.rpartition(":")
+        if not sep or not host or not port.isdigit() or not (0 if NETWORK_SCHEMES[scheme] else 1) <= int(port) \
+                <= 65535:
+            raise ValueError(f"connection {url!r}: expected {scheme}:HOST:PORT with a port number in "
+                             f"{0 if NETWORK_SCHEMES[scheme] else 1}..65535")
+        return url
+    device, _, baud = url.partition(",")
+    if device.startswith(("/", "COM")) and (not baud or baud.isdigit()):
+        return url
+    raise ValueError(f"connection {url!r}: expected {forms}")
+
+
+class DatagramReader:
+    """Messages of a pymavlink connection. On UDP each datagram is parsed on its own, so a truncated or corrupt
+    datagram costs that datagram only (pymavlink's parser would keep waiting for the missing bytes and swallow the
+    start of the next datagrams); junk that cannot hold a MAVLink packet is counted without parsing. On TCP and
+    serial links (byte streams) frames are cut from the stream by their announced length and parsed one by one; a
+    frame that does not parse (a bad CRC: a cut frame that took the start of the next one) is dropped one byte at
+    a time until the next magic byte, so the stream resynchronises at the next intact frame (pymavlink's own parser
+    skips the whole announced length and loses the frame after it)."""
+
+    MAGIC_V1, MAGIC_V2 = 0xFE, 0xFD
+
+    def __init__(self, link) -> None:
+        self.link = link
+        self.udp = hasattr(link, "udp_server")
+        self.bad = 0  # datagrams (UDP) or stretches of stream (TCP, serial) that were not MAVLink
+        self._mav = link.mav
+        self._stream = bytearray()
+
+    def _reset(self) -> None:
+        mav = self._mav
+        mav.buf = bytearray()
+        mav.buf_index = 0
+        mav.expected_length = 8  # HEADER_LEN_V1 + 2, what pymavlink's parser starts from
+
+    def _length(self, data) -> int | None:
+        """The length the frame at the start of ``data`` announces (None: too short to tell or no magic byte)."""
+        if len(data) < 3:
+            return None
+        if data[0] == self.MAGIC_V2:
+            return 12 + data[1] + (13 if data[2] & 1 else 0)
+        if data[0] == self.MAGIC_V1:
+            return 8 + data[1]
+        return None
+
+    def _parse(self, data: bytes) -> tuple[list, bool]:
+        """(the good messages of ``data``, whether something in it was bad), with a parser reset around it."""
+        self._reset()
+        try:
+            msgs = self._mav.parse_buffer(bytearray(data)) or []
+        except Exception:  # pymavlink raises on some corrupt frames; they must never stop the reader
+            msgs = []
+        truncated = self._mav.buf_len() > 0
+        self._reset()
+        # an unknown message id cannot be checked (no CRC extra): junk that looks like a frame, not a message
+        good = [m for m in msgs if m.get_type() != "BAD_DATA" and not m.get_type().startswith("UNKNOWN")]
+        return good, truncated or len(good) < len(msgs) or not good
+
+    def _frames(self) -> list:
+        out, buf = [], self._stream
+        while buf:
+            starts = [i for i in (buf.find(self.MAGIC_V2), buf.find(self.MAGIC_V1)) if i >= 0]
+            if not starts:
+                buf.clear()
+                self.bad += 1
+                break
+            if min(starts) > 0:
+                del buf[:min(starts)]
+                self.bad += 1
+            need = self._length(buf)
+            if need is None or len(buf) < need:
+                break
+            good, bad = self._parse(bytes(buf[:need]))
+            if good and not bad:
+                out += good
+                del buf[:need]
+            else:  # resynchronise: the next magic byte after this one
+                self.bad += 1
+                del buf[:1]
+        return out
+
+    def read(self) -> list | None:
+        """The messages of the next datagram (UDP; [] when it was junk) or of the bytes waiting (streams); None
+        when nothing is waiting. BAD_DATA and UNKNOWN_* (an id without a CRC check) are never returned."""
+        if not self.udp:
+            data = self.link.recv(4096)
+            if data:
+                self._stream += data
+            msgs = self._frames()
+            return msgs if msgs or data else None
+        data = self.link.recv()
+        if not data:
+            return None
+        length = self._length(data)
+        if length is None or len(data) < length:
+            self.bad += 1
+            return []
+        good, bad = self._parse(data)
+        if bad:
+            self.bad += 1
+        return good
