@@ -279,8 +279,8 @@ def add_subcommands(sub) -> None:
 
     p = sub.add_parser("drive", help="the MAVLink bridge: a registered cart law drives an ArduPilot / PX4 rover",
                        description=__doc__ + exit_code_table(), formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--connect", metavar="URL", help="pymavlink connection: udpout:HOST:PORT, udpin:127.0.0.1:PORT (0.0.0.0: every interface), "
-                   "tcp:HOST:PORT, /dev/ttyUSB0,57600")
+    p.add_argument("--connect", metavar="URL", help="pymavlink connection: udpout:HOST:PORT, udpin:127.0.0.1:PORT "
+                   "(0.0.0.0: every interface), tcp:HOST:PORT, /dev/ttyUSB0,57600")
     p.add_argument("--law", help="registry name of a cart law (default circle; path_follower with --path)")
     p.add_argument("--goal", metavar="X,Y,THETA", help="goal of the law (our frame: x east, y north, theta ccw)")
     p.add_argument("--param", action="append", default=[], metavar="NAME=VALUE", help="a law parameter (repeatable)")
