@@ -25,13 +25,13 @@ from nonholo_ctrl.registry import law_spec, plant_spec
 GOAL_SIGNALS = ("x_goal", "y_goal", "theta_goal")
 
 
-def sample_time(dt: float) -> float:
+def sample_time(dt: float | None) -> float:
     """A block's sampling period: a positive finite number (python-control's dt=0 would mean continuous).
 
     Parameters
     ----------
-    dt : float
-        The period, s.
+    dt : float or None
+        The period, s (None is refused).
 
     Returns
     -------

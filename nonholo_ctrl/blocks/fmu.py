@@ -19,11 +19,17 @@ import math
 import weakref
 from collections import OrderedDict
 from collections.abc import Mapping
+from typing import TYPE_CHECKING, Any
 
 import control as ct
 import numpy as np
 
 from nonholo_ctrl.blocks._core import sample_time
+
+if TYPE_CHECKING:
+    from pathlib import Path
+
+    from nonholo_ctrl.fmi.components import FmuComponent
 
 #: how many saved FMU states a block keeps (python-control needs the current and the next one)
 KEEP_STATES = 8
@@ -58,7 +64,8 @@ class _FmuBlockState:
 
         self.file = Fmu(path, connections)
         self.dt, self.label = dt, name
-        self.inst = None
+        # None only while the constructor fails (close() checks it); an FmuComponent on every constructed block
+        self.inst: FmuComponent = None  # type: ignore[assignment]
         try:
             self.start = _checked_start(self.file, start)
             f = self.file
@@ -69,7 +76,7 @@ class _FmuBlockState:
             self.inst = FmuComponent(f, name, inputs, outputs)
             self.inst.initialize(0.0, self.start)
             self.types = {p: f.type_of(p, "parameter") for p in f.tunable}
-            got = self.inst.get(*f.tunable) if f.tunable else []
+            got: Any = self.inst.get(*f.tunable) if f.tunable else []
             self.defaults = dict(zip(f.tunable, (_plain(v) for v in got), strict=True))
         except Exception:
             self.close()
@@ -188,23 +195,52 @@ def _release(inst, file, saved) -> None:
     file.close()
 
 
-def fmu(path, dt: float | None = None, *, name: str | None = None, start: Mapping | None = None,
+def fmu(path: str | Path, dt: float | None = None, *, name: str | None = None, start: Mapping[str, Any] | None = None,
         connections: Mapping[str, str] | None = None) -> ct.NonlinearIOSystem:
     """The Co-Simulation FMU ``path`` as a discrete-time ``NonlinearIOSystem`` advancing one ``doStep(dt)`` per
-    sample (``dt`` defaults to the FMU's step size).
+    sample.
 
-    Inputs and outputs are the FMU's variables (``connections`` renames them, FMU name -> signal name), carried
-    as floats: Integer / IntN / UIntN values as floats (exact up to 2**53; an Integer input must be given an
-    integral value), Boolean as 0.0 / 1.0; String inputs are no block inputs (held at their start value, which
-    ``start`` may set) and String outputs no block outputs. States are the FMU's outputs (``block.x0``: their
-    values after the FMU's own initialisation with ``start``). ``start`` sets start values of parameters and
-    inputs (any FMI type; NaN or inf refused); the FMU's tunable parameters are block parameters
-    ``"<name>.<variable>"`` (e.g. ``"cart.wheel_gains[0]"``, ``params={"bb.e": 0.5}`` at simulation time), and
-    ``block.params`` reports the values the FMU runs with. A run from ``x0`` with other parameter values starts
-    from the FMU's own initialisation with them (as fmpy's ``simulate_fmu(start_values=...)``); a run from
-    another initial state needs the FMU's ``<output>_start`` parameters (our plant FMUs), a third-party FMU
-    without them starts only from ``x0``. The instance is freed (and its directory removed) when the block (and
-    every copy python-control made of it) is garbage collected, and on every refusal.
+    Inputs and outputs are the FMU's variables, carried as floats: Integer / IntN / UIntN values as floats (exact
+    up to 2**53; an Integer input must be given an integral value), Boolean as 0.0 / 1.0; String inputs are no
+    block inputs (held at their start value, which ``start`` may set) and String outputs no block outputs. States
+    are the FMU's outputs (``block.x0``: their values after the FMU's own initialisation with ``start``). The
+    FMU's tunable parameters are block parameters ``"<name>.<variable>"`` (e.g. ``"cart.wheel_gains[0]"``,
+    ``params={"bb.e": 0.5}`` at simulation time), and ``block.params`` reports the values the FMU runs with. A run
+    from ``x0`` with other parameter values starts from the FMU's own initialisation with them (as fmpy's
+    ``simulate_fmu(start_values=...)``); a run from another initial state needs the FMU's ``<output>_start``
+    parameters (our plant FMUs), a third-party FMU without them starts only from ``x0``. The instance is freed
+    (and its directory removed) when the block (and every copy python-control made of it) is garbage collected,
+    and on every refusal.
+
+    Parameters
+    ----------
+    path : str or Path
+        The ``.fmu`` file (FMI 2.0 or 3.0 Co-Simulation).
+    dt : float, optional
+        The sampling period, s: one ``doStep(dt)`` per sample; > 0. None (the default): the FMU's
+        ``DefaultExperiment`` step size.
+    name : str, optional
+        The block's name (and the prefix of its parameters); None (the default): the FMU's ``modelName``.
+    start : mapping of str to value, optional
+        Start values of parameters and inputs {variable: value} (any FMI type; NaN or inf refused).
+    connections : mapping of str to str, optional
+        Renames the FMU's variables, FMU name -> signal name.
+
+    Returns
+    -------
+    control.NonlinearIOSystem
+        The discrete-time block (``dt`` its sampling period), with ``x0`` its initial state and ``params`` the
+        tunable parameters' values.
+
+    Raises
+    ------
+    ValueError
+        If ``dt`` is not positive (or the FMU has no step size and none is given), a ``start`` variable is unknown,
+        not settable or not finite, or a simulation asks for a state the FMU cannot start from.
+    TypeError
+        If a ``start`` value does not fit its variable's type.
+    RuntimeError
+        If the FMU reports an Error.
     """
     from nonholo_ctrl.fmi.components import Fmu
 

@@ -17,7 +17,15 @@ class FolderError(ValueError):
 
 class WriteError(RuntimeError):
     """A file of the campaign could not be written (full disk, unwritable folder); every task written before is
-    kept and no temporary file is left."""
+    kept and no temporary file is left.
+
+    Parameters
+    ----------
+    message : str
+        The one-line message.
+    errno : int, optional
+        The OS error number of the failed write (``errno.ENOSPC`` for a full disk), if any.
+    """
 
     def __init__(self, message: str, errno: int | None = None) -> None:
         super().__init__(message)
@@ -29,7 +37,13 @@ class SchedulerError(RuntimeError):
 
 
 class Interrupted(KeyboardInterrupt):
-    """A campaign stopped by a signal (SIGINT, SIGTERM, SIGHUP) while it held its folder's lock."""
+    """A campaign stopped by a signal (SIGINT, SIGTERM, SIGHUP) while it held its folder's lock.
+
+    Parameters
+    ----------
+    signum : int, default signal.SIGINT
+        The signal's number (its name is the message).
+    """
 
     def __init__(self, signum: int = signal.SIGINT) -> None:
         super().__init__(signal.Signals(signum).name)

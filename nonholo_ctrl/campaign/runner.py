@@ -11,6 +11,7 @@ import uuid
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pyarrow as pa
@@ -34,10 +35,27 @@ FAILURES_FILE = "failures.parquet"
 
 @dataclass
 class CampaignResult:
-    """A finished campaign: every simulated start's row (``results``, None if every task failed), one row per cell
-    (``summary``), how many tasks this run computed and found already written (``skipped``), the tasks that failed
-    on every retry (``failures``: cell, chunk, first start, starts, error) and how many task files on disk could
-    not be reused and were recomputed (``damaged``)."""
+    """A finished campaign (returned by :func:`run_campaign`).
+
+    Attributes
+    ----------
+    spec : CampaignSpec
+        The validated spec that ran.
+    outdir : Path
+        The campaign folder.
+    results : pyarrow.Table or None
+        Every simulated start's row; None if every task failed.
+    summary : pyarrow.Table
+        One row per cell.
+    computed : int
+        Tasks this run computed.
+    skipped : int
+        Tasks found already written and reused.
+    failures : pyarrow.Table
+        The tasks that failed on every retry (cell, chunk, first start, starts, error); empty by default.
+    damaged : int, default 0
+        Task files on disk that could not be reused and were recomputed.
+    """
 
     spec: CampaignSpec
     outdir: Path
@@ -59,7 +77,18 @@ class CampaignResult:
 
 
 def campaign_starts(spec: CampaignSpec) -> np.ndarray:
-    """The (n, n_states) starts of ``spec`` (the same for every cell)."""
+    """The initial states of ``spec`` (the same for every cell).
+
+    Parameters
+    ----------
+    spec : CampaignSpec
+        A validated spec.
+
+    Returns
+    -------
+    ndarray, shape (n, n_states)
+        The starts, in the plant's state units (m, m, rad, ...).
+    """
     _, plant = build_cell(spec, 0)
     return draw_starts(spec.starts, plant.state_names, spec.seed)
 
@@ -78,12 +107,36 @@ def _connect(scheduler: str, timeout: float):
 
 
 @contextlib.contextmanager
-def dask_client(client=None, scheduler: str | None = None, n_workers: int | None = None, *,
-                dashboard: bool = False, timeout: float = SCHEDULER_TIMEOUT) -> Iterator:
-    """``client`` as given (left open), a ``Client`` connected to ``scheduler`` within ``timeout`` seconds
-    (SchedulerError otherwise; closed after), or a ``LocalCluster`` on 127.0.0.1 only (scheduler, workers and
-    nannies; a dashboard, on 127.0.0.1 too, only if ``dashboard``) with ``n_workers`` single-threaded worker
-    processes (default: one per core; closed after)."""
+def dask_client(client: Any = None, scheduler: str | None = None, n_workers: int | None = None, *,
+                dashboard: bool = False, timeout: float = SCHEDULER_TIMEOUT) -> Iterator[Any]:
+    """A context manager yielding the Dask client to run on.
+
+    Parameters
+    ----------
+    client : distributed.Client, optional
+        Yielded as given (and left open).
+    scheduler : str, optional
+        The address of a running scheduler ("tcp://host:8786"): a ``Client`` connected to it within ``timeout``
+        (closed after).
+    n_workers : int, optional
+        Without ``client`` and ``scheduler``: the single-threaded worker processes of the ``LocalCluster`` on
+        127.0.0.1 this starts and closes (scheduler, workers and nannies on loopback only). None (the default):
+        one per core.
+    dashboard : bool, default False
+        Whether the local cluster serves its dashboard (on 127.0.0.1 too).
+    timeout : float, default SCHEDULER_TIMEOUT
+        Seconds to reach ``scheduler`` (10 s).
+
+    Yields
+    ------
+    distributed.Client
+        The client.
+
+    Raises
+    ------
+    SchedulerError
+        If ``scheduler`` cannot be reached within ``timeout``.
+    """
     from distributed import Client, LocalCluster
 
     if client is not None:
@@ -160,7 +213,7 @@ def _check_options(n_workers, scheduler_timeout) -> None:
         raise ValueError(f"scheduler_timeout must be a positive number of seconds, got {scheduler_timeout!r}")
 
 
-def run_campaign(spec: CampaignSpec, outdir, *, client=None, scheduler: str | None = None,
+def run_campaign(spec: CampaignSpec, outdir: str | Path, *, client: Any = None, scheduler: str | None = None,
                  n_workers: int | None = None, progress: Callable[[int, int], None] | None = None,
                  force: bool = False, no_overwrite: bool = False, dashboard: bool = False,
                  scheduler_timeout: float = SCHEDULER_TIMEOUT, limits: Limits = LIMITS) -> CampaignResult:
@@ -179,6 +232,52 @@ def run_campaign(spec: CampaignSpec, outdir, *, client=None, scheduler: str | No
     ``result.failures``, ``failures.parquet`` and the summary, and the others finish. ``progress(done, total)``
     is called with task counts (reused and failed tasks count as done). Writes ``summary.parquet`` and
     ``summary.md``.
+
+    Parameters
+    ----------
+    spec : CampaignSpec
+        The campaign (:class:`~nonholo_ctrl.campaign.spec.CampaignSpec`;
+        :func:`~nonholo_ctrl.campaign.spec.load_spec` reads one from a file).
+    outdir : str or Path
+        The campaign folder (created if missing).
+    client : distributed.Client, optional
+        A Dask client to run on (left open).
+    scheduler : str, optional
+        "tcp://host:8786": the address of a running Dask scheduler; "serial": run in this process without Dask.
+        None (the default): a loopback-only ``LocalCluster`` this call starts and closes.
+    n_workers : int, optional
+        Worker processes of that local cluster; > 0. None (the default): one per core.
+    progress : callable, optional
+        ``progress(done, total)``, called with task counts.
+    force : bool, default False
+        Replace another spec's results in ``outdir`` instead of refusing.
+    no_overwrite : bool, default False
+        Refuse (naming the file) instead of recomputing a task file that cannot be reused.
+    dashboard : bool, default False
+        Serve the local cluster's dashboard (on 127.0.0.1).
+    scheduler_timeout : float, default SCHEDULER_TIMEOUT
+        Seconds to reach ``scheduler`` (10 s); > 0.
+    limits : Limits, default LIMITS
+        The size limits the spec is checked against (:class:`~nonholo_ctrl.campaign.limits.Limits`).
+
+    Returns
+    -------
+    CampaignResult
+        The rows, the summary, the counts and the failures.
+
+    Raises
+    ------
+    ValueError
+        On an invalid option (naming it).
+    SpecError
+        On an invalid spec (naming the entry) or a spec over ``limits``.
+    FolderError
+        If ``outdir`` is locked by another run, holds another spec's results (without ``force``), or a task file
+        cannot be reused under ``no_overwrite``.
+    SchedulerError
+        If ``scheduler`` cannot be reached within ``scheduler_timeout``.
+    WriteError
+        If writing a task file fails (every task written before is kept).
     """
     _check_options(n_workers, scheduler_timeout)
     spec = validate(spec, limits)

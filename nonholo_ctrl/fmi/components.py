@@ -25,6 +25,7 @@ import shutil
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 from fmpy import extract, read_model_description
@@ -50,7 +51,7 @@ class FmiType:
     kind: str
     bits: int
     signed: bool
-    ctype: type
+    ctype: Any  # a ctypes scalar type (c_double, c_int32, ...): ``ctype * n`` is its array type
     dtype: object
     function: str
 
@@ -200,7 +201,8 @@ class Fmu:
         self.inputs = tuple(n for n, c in self.causality.items() if c == "input")
         self.outputs = tuple(n for n, c in self.causality.items() if c == "output")
         self.locals = tuple(n for n, c in self.causality.items() if c == "local" and self.variability[n] == "discrete"
-                            and self.types[n] is not None and self.types[n].kind == "float")
+                            # the item is checked not None first (mypy does not narrow a dict lookup)
+                            and self.types[n] is not None and self.types[n].kind == "float")  # type: ignore[union-attr]
         self.tunable = tuple(n for n, c in self.causality.items()
                              if c == "parameter" and self.variability[n] == "tunable")
         self.starts = tuple(n for n, c in self.causality.items() if c == "parameter" and n.endswith("_start"))
@@ -280,7 +282,7 @@ class FmuComponent:
 
     def __init__(self, fmu: Fmu, name: str, inputs=None, outputs=None):
         self.fmu, self.name = fmu, name
-        self.slave = None
+        self.slave: Any = None  # fmpy's FMU2Slave / FMU3Slave once instantiated (fmpy has no type hints)
         self.input_names = tuple(fmu.inputs if inputs is None else inputs)
         self.output_names = tuple(fmu.outputs if outputs is None else outputs)
         # refused by name before anything is loaded
@@ -295,7 +297,8 @@ class FmuComponent:
             self._log_cb = fmi2CallbackLoggerTYPE(lambda env, inst, status, cat, msg: self._log(status, msg))
             self._callbacks = fmi2CallbackFunctions()
             self._callbacks.logger = self._log_cb
-            self._callbacks.allocateMemory = ctypes.cast(None, type(self._callbacks.allocateMemory))
+            # a NULL function pointer (ctypes.cast takes None for NULL; typeshed does not list it)
+            self._callbacks.allocateMemory = ctypes.cast(None, type(self._callbacks.allocateMemory))  # type: ignore[arg-type]
             self.slave = self._load(FMU2Slave, guid=md.guid, unzipDirectory=fmu.unzip_dir, modelIdentifier=ident,
                                     instanceName=name)
             self._call("instantiate", self.slave.instantiate, callbacks=self._callbacks, loggingOn=True)
@@ -515,6 +518,9 @@ class LawComponent:
         self._advance = kernel(controller)
         self.needs_inputs = True  # no output before the first measurement
         self.feedthrough = True
+        self.y: np.ndarray | None
+        self.xc: Any  # None until the first measurement, then the (1, n_states) controller state
+        self._cache: tuple[np.ndarray, np.ndarray] | None
         self.t, self.y, self.xc, self._cache, self._stepped = 0.0, None, None, None, False
 
     def initialize(self, t0: float = 0.0, values=None) -> None:
@@ -564,7 +570,7 @@ class PlantComponent:
         self.state_names = tuple(plant.state_names)
         self.feedthrough = False
         self._integrate = integration_method(method)
-        self.q = None
+        self.q: np.ndarray | None = None
         self.u = np.zeros((1, len(self.input_names)))
 
     def initialize(self, t0: float = 0.0, values: Mapping[str, float] | None = None) -> None:

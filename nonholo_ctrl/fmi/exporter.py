@@ -19,6 +19,7 @@ import tempfile
 import uuid
 import zipfile
 from pathlib import Path
+from typing import Any
 
 from nonholo_ctrl._validation import finite, positive
 from nonholo_ctrl.fmi import _models, _spec, _xml
@@ -45,7 +46,18 @@ class NoCompilerError(RuntimeError):
 
 
 def find_compiler() -> str:
-    """The C compiler: $CC or gcc on PATH; :class:`NoCompilerError` in one line if there is none."""
+    """The C compiler: $CC or gcc on PATH.
+
+    Returns
+    -------
+    str
+        The compiler command.
+
+    Raises
+    ------
+    NoCompilerError
+        If there is none (one line).
+    """
     cc = os.environ.get("CC") or shutil.which("gcc")
     if not cc or not shutil.which(cc):
         raise NoCompilerError("no C compiler: FMU export needs gcc on PATH (or CC set to a C compiler)")
@@ -53,7 +65,25 @@ def find_compiler() -> str:
 
 
 def check_dt(dt: float, name: str = "dt") -> float:
-    """``dt`` as a float in [DT_MIN, inf): ValueError naming ``name`` otherwise."""
+    """An FMU's sample time checked.
+
+    Parameters
+    ----------
+    dt : float
+        The sample time, s.
+    name : str, default "dt"
+        The argument's name, for the error message.
+
+    Returns
+    -------
+    float
+        ``dt`` as a float in [DT_MIN, inf).
+
+    Raises
+    ------
+    ValueError
+        Naming ``name``, if ``dt`` is not finite or below :data:`DT_MIN`.
+    """
     dt = positive(dt, name)
     if dt < DT_MIN:
         raise ValueError(f"{name} must be at least {DT_MIN:g} s (communication points are compared to 1e-9 "
@@ -111,7 +141,26 @@ def _with_starts(model: _models.FmuModel, starts: dict[str, float]) -> None:
 
 
 def write_sources(model: _models.FmuModel, version: int, token: str, dt: float, folder: Path) -> list[str]:
-    """Write every C file and header of the FMU flat into ``folder``; return the file names (.c first)."""
+    """Write every C file and header of the FMU flat into ``folder``.
+
+    Parameters
+    ----------
+    model : FmuModel
+        The model (:class:`~nonholo_ctrl.fmi._models.FmuModel`).
+    version : {2, 3}
+        The FMI major version.
+    token : str
+        The GUID / instantiation token written into ``config.h``.
+    dt : float
+        The default step size, s.
+    folder : Path
+        Where to write (created if missing).
+
+    Returns
+    -------
+    list of str
+        The file names, the .c files first.
+    """
     folder.mkdir(parents=True, exist_ok=True)
     files = {name: (C_ROOT / "src" / name).read_text() for name in SHARED}
     files[f"fmi{version}Functions.c"] = (C_ROOT / "src" / f"fmi{version}Functions.c").read_text()
@@ -125,7 +174,24 @@ def write_sources(model: _models.FmuModel, version: int, token: str, dt: float, 
 
 
 def compile_binary(sources: Path, names: list[str], out: Path) -> None:
-    """gcc the .c files of ``sources`` into the shared object ``out`` (libc and libm only)."""
+    """Compile the .c files of ``sources`` into the shared object ``out`` (libc and libm only).
+
+    Parameters
+    ----------
+    sources : Path
+        The folder of the sources (also the include path).
+    names : list of str
+        The file names in ``sources``; those ending in .c are compiled.
+    out : Path
+        The shared object to write (its folder is created).
+
+    Raises
+    ------
+    NoCompilerError
+        If there is no C compiler.
+    RuntimeError
+        If the compiler fails (with its messages).
+    """
     cc = find_compiler()
     out.parent.mkdir(parents=True, exist_ok=True)
     cmd = [cc, *CFLAGS, "-I", str(sources), "-o", str(out), *[str(sources / n) for n in names if n.endswith(".c")],
@@ -135,14 +201,45 @@ def compile_binary(sources: Path, names: list[str], out: Path) -> None:
         raise RuntimeError(f"compiling {out.name} failed:\n{proc.stderr.strip()}")
 
 
-def export(name: str, path, fmi_version: int = 2, dt: float | None = None, stop_time: float = 10.0,
-           **params) -> Path:
-    """Write the FMU of law or plant ``name`` to ``path``; structural parameters are fixed, tunable ones exposed.
+def export(name: str, path: str | Path, fmi_version: int = 2, dt: float | None = None, stop_time: float = 10.0,
+           **params: Any) -> Path:
+    """Write the FMU (Co-Simulation) of law or plant ``name`` to ``path``; structural parameters are fixed,
+    tunable ones exposed as tunable FMU parameters.
 
-    ``params`` are the constructor's keywords (the registry's parameters; a law's ``goal=(x, y, theta)``), plus
-    ``<state>_start`` for a plant's initial state. ``dt`` (the defaultExperiment stepSize) defaults to the
-    registry's sampling period of the law (0.01 s for plants), at least :data:`DT_MIN`. The file is written through
-    a temporary file in its folder and renamed into place. Returns the path of the written .fmu.
+    The file is written through a temporary file in its folder and renamed into place (a failure leaves nothing
+    half-written).
+
+    Parameters
+    ----------
+    name : str
+        A law or plant of the registry (``nonholo-ctrl simulate --list`` names them), e.g. "circle", "unicycle".
+    path : str or Path
+        The .fmu file to write (its folder is created).
+    fmi_version : {2, 3}, default 2
+        FMI 2.0 or FMI 3.0.
+    dt : float, optional
+        The ``DefaultExperiment`` stepSize, s; at least :data:`DT_MIN` (1e-6 s). None (the default): the
+        registry's sampling period of the law (0.01 s for plants).
+    stop_time : float, default 10.0
+        The ``DefaultExperiment`` stopTime, s; > 0.
+    **params
+        The constructor's keywords (the registry's parameters, in their units; a law's ``goal=(x, y, theta)``),
+        plus ``<state>_start`` for a plant's initial state.
+
+    Returns
+    -------
+    Path
+        The written .fmu.
+
+    Raises
+    ------
+    ValueError
+        On an unknown ``name``, ``fmi_version`` not 2 or 3, ``dt`` below :data:`DT_MIN`, a non-positive
+        ``stop_time``, or an unknown or invalid parameter (naming it).
+    NoCompilerError
+        If there is no C compiler.
+    RuntimeError
+        If compiling the FMU's C fails.
     """
     if fmi_version not in (2, 3):
         raise ValueError(f"fmi_version must be 2 or 3, got {fmi_version!r}")
@@ -155,10 +252,36 @@ def export(name: str, path, fmi_version: int = 2, dt: float | None = None, stop_
     return export_model(model, path, fmi_version, dt, stop_time)
 
 
-def export_model(model: _models.FmuModel, path, fmi_version: int = 2, dt: float = 0.01,
+def export_model(model: _models.FmuModel, path: str | Path, fmi_version: int = 2, dt: float = 0.01,
                  stop_time: float = 10.0) -> Path:
-    """Compile and write the FMU of ``model`` (any :class:`~nonholo_ctrl.fmi._models.FmuModel`: its C in
-    ``sources`` under the C tree's models/ or in ``generated``) to ``path``; see :func:`export`."""
+    """Compile and write the FMU of ``model`` to ``path``; see :func:`export`.
+
+    Parameters
+    ----------
+    model : FmuModel
+        Any :class:`~nonholo_ctrl.fmi._models.FmuModel`: its C in ``sources`` under the C tree's models/ or in
+        ``generated``.
+    path : str or Path
+        The .fmu file to write.
+    fmi_version : {2, 3}, default 2
+        FMI 2.0 or FMI 3.0.
+    dt : float, default 0.01
+        The ``DefaultExperiment`` stepSize, s; at least :data:`DT_MIN`.
+    stop_time : float, default 10.0
+        The ``DefaultExperiment`` stopTime, s; > 0.
+
+    Returns
+    -------
+    Path
+        ``path``, written.
+
+    Raises
+    ------
+    ValueError
+        On ``fmi_version`` not 2 or 3, ``dt`` below :data:`DT_MIN` or a non-positive ``stop_time``.
+    NoCompilerError, RuntimeError
+        Without a C compiler, or if compiling fails.
+    """
     if fmi_version not in (2, 3):
         raise ValueError(f"fmi_version must be 2 or 3, got {fmi_version!r}")
     dt = check_dt(dt)

@@ -34,8 +34,10 @@ import math
 from collections.abc import Mapping, Sequence
 from contextlib import ExitStack
 from pathlib import Path
+from typing import Any
 
 import numpy as np
+import numpy.typing as npt
 
 from nonholo_ctrl._validation import as_finite_array, positive
 from nonholo_ctrl.fmi.components import FLOAT64, FmiType, Fmu, LawComponent, NoiseComponent, PlantComponent, converts
@@ -68,7 +70,27 @@ def describe(comp) -> str:
 
 
 def periods_in_steps(period: float | None, dt: float, what: str) -> int:
-    """A period as a whole number of base steps dt (None: 1); ValueError unless a multiple of dt within 1e-9."""
+    """A period as a whole number of base steps ``dt``.
+
+    Parameters
+    ----------
+    period : float or None
+        The period, s; None for one base step.
+    dt : float
+        The base step, s; > 0.
+    what : str
+        The argument's name, for the error message.
+
+    Returns
+    -------
+    int
+        m >= 1 with m dt = period (within 1e-9 period); 1 for None.
+
+    Raises
+    ------
+    ValueError
+        If ``period`` is not positive or not a multiple of ``dt``.
+    """
     if period is None:
         return 1
     period = positive(period, what)
@@ -79,7 +101,28 @@ def periods_in_steps(period: float | None, dt: float, what: str) -> int:
 
 
 def n_steps(t_final: float, dt: float, max_steps: int = MAX_STEPS) -> int:
-    """round(t_final / dt); ValueError unless t_final is a multiple of dt (within 1e-9 dt) and not too many."""
+    """The number of fixed steps ``dt`` in [0, t_final].
+
+    Parameters
+    ----------
+    t_final : float
+        End time, s; > 0 and a multiple of ``dt`` (within 1e-9 dt).
+    dt : float
+        The step, s; > 0.
+    max_steps : int, default MAX_STEPS
+        The most steps accepted (1,000,000).
+
+    Returns
+    -------
+    int
+        round(t_final / dt).
+
+    Raises
+    ------
+    ValueError
+        If ``t_final`` or ``dt`` is not positive, ``t_final`` is not a multiple of ``dt``, or there are more than
+        ``max_steps`` steps.
+    """
     t_final, dt = positive(t_final, "t_final"), positive(dt, "dt")
     n = round(t_final / dt)
     if n < 1 or abs(n * dt - t_final) > 1e-9 * dt:
@@ -94,10 +137,28 @@ class System:
 
     A component has ``name``, ``input_names``, ``output_names``, ``initialize``, ``set_inputs``, ``outputs``,
     ``do_step``, ``close`` and ``feedthrough`` (whether its outputs depend on its inputs; default True).
-    ``periods`` {name: steps} makes a component slower than the base step (default 1). Every input must be
-    connected; the components are closed by :meth:`close` (or the context manager)."""
+    Every input must be connected; the components are closed by :meth:`close` (or the context manager).
 
-    def __init__(self, components: Sequence, connections: Mapping[str, str], periods: Mapping[str, int] | None = None):
+    Parameters
+    ----------
+    components : sequence of components
+        The components (FMU instances, :class:`~nonholo_ctrl.fmi.components.LawComponent`,
+        :class:`~nonholo_ctrl.fmi.components.PlantComponent`, ...) with unique names, in the Gauss-Seidel order.
+    connections : mapping of str to str
+        {"dest.input": "source.output"} for every input of every component.
+    periods : mapping of str to int, optional
+        {name: steps}: a component's period in base steps (default 1 for every component).
+
+    Raises
+    ------
+    ValueError
+        On a duplicate name, a connection end that does not exist, or an unconnected input.
+    TypeError
+        If a connection would lose or change values (its output type does not convert to the input type).
+    """
+
+    def __init__(self, components: Sequence[Any], connections: Mapping[str, str],
+                 periods: Mapping[str, int] | None = None):
         self.components = list(components)
         names = [c.name for c in self.components]
         if len(set(names)) != len(names):
@@ -120,7 +181,8 @@ class System:
                                 f"{s_type.name} -> {d_type.name} would lose or change values (supported: the same "
                                 f"type, or a widening that keeps every value: Int -> wider Int or Float, Float32 "
                                 f"-> Float64)")
-            self.sources.setdefault(dc, [None] * len(by_name[dc].input_names))
+            # every None is replaced by its connection or refused as unconnected below
+            self.sources.setdefault(dc, [None] * len(by_name[dc].input_names))  # type: ignore[list-item]
             self.sources[dc][by_name[dc].input_names.index(dv)] = (sc, by_name[sc].output_names.index(sv))
         for c in self.components:
             missing = [v for v, s in zip(c.input_names, self.sources.get(c.name, [None] * len(c.input_names)),
@@ -230,11 +292,26 @@ class System:
 
     def initialize(self, t0: float, values: Mapping[str, Mapping[str, float]] | None = None,
                    order: str = "gauss-seidel") -> None:
-        """Initialise every component (``values[name]`` its parameters / start values, set as fmpy's
-        ``simulate_fmu`` sets start values) and propagate the initial values in the listed order twice: in
+        """Initialise every component and propagate the initial values in the listed order twice: in
         initialization mode (an FMU takes its initial inputs there, as fmpy's ``simulate_fmu`` gives them) and
         after it (the outputs an FMU computes on leaving it): the controller measures q0, the plant receives
-        u0 = law(q0). The outputs of a component that needs inputs first (a Python law) are read after them."""
+        u0 = law(q0). The outputs of a component that needs inputs first (a Python law) are read after them.
+
+        Parameters
+        ----------
+        t0 : float
+            The first communication point, s.
+        values : mapping of str to mapping, optional
+            ``values[name]``: component ``name``'s parameters / start values {variable: value}, set as fmpy's
+            ``simulate_fmu`` sets start values.
+        order : {"gauss-seidel", "jacobi"}, default "gauss-seidel"
+            The master's order (see the module docstring).
+
+        Raises
+        ------
+        ValueError
+            On an unknown ``order``.
+        """
         if order not in ORDERS:
             raise ValueError(f"order must be one of {ORDERS}, got {order!r}")
         self.order, self.t0, self.i, self._exchanged = order, float(t0), 0, True
@@ -277,7 +354,13 @@ class System:
         self._exchanged = True
 
     def advance(self, dt: float) -> None:
-        """Step the active components from point i to i + 1 and read their outputs there."""
+        """Step the active components from point i to i + 1 and read their outputs there.
+
+        Parameters
+        ----------
+        dt : float
+            The base step, s.
+        """
         self.exchange()
         i = self.i
         t = self.t0 + i * dt
@@ -292,9 +375,28 @@ class System:
         self._exchanged = False
 
     def run(self, t_final: float, dt: float, record: Sequence[str] = ()) -> dict[str, np.ndarray]:
-        """Step to ``t_final`` (a multiple of dt); returns {"time": ..., "comp.var": samples} for ``record``
-        (outputs of components, at every point after the exchange), each in the numpy dtype of its FMI type
-        (float64, float32, int8 ... uint64, bool; object for strings)."""
+        """Step to ``t_final`` and record outputs at every point (after the exchange).
+
+        Parameters
+        ----------
+        t_final : float
+            End time, s; a multiple of ``dt``.
+        dt : float
+            The base step, s; > 0.
+        record : sequence of str, default ()
+            The outputs to record, "component.variable".
+
+        Returns
+        -------
+        dict of str to ndarray
+            {"time": the points, s, "comp.var": samples} for ``record``, each in the numpy dtype of its FMI type
+            (float64, float32, int8 ... uint64, bool; object for strings).
+
+        Raises
+        ------
+        ValueError
+            If ``t_final`` is not a multiple of ``dt`` or a ``record`` entry is not an output of a component.
+        """
         steps = n_steps(t_final, dt)
         where = [(_endpoint(r), r) for r in record]
         by_name = {c.name: c for c in self.components}
@@ -344,27 +446,71 @@ def _component(obj, name: str, stack: ExitStack, connections, *, plant: bool, me
     return LawComponent(obj, name), None
 
 
-def cosimulate(controller, plant, q0, t_final: float, dt: float, *, controller_period: float | None = None,
-               order: str = "gauss-seidel", noise=None, seed: int | None = None,
+def cosimulate(controller: Controller | str | Path | Fmu, plant: Plant | str | Path | Fmu, q0: npt.ArrayLike,
+               t_final: float, dt: float, *, controller_period: float | None = None,
+               order: str = "gauss-seidel", noise: npt.ArrayLike | None = None, seed: int | None = None,
                connections: Mapping[str, str] | None = None, method: str = "exact",
                max_steps: int = MAX_STEPS) -> SimulationResult:
     """Co-simulate ``controller`` against ``plant`` from the plant state ``q0`` over [0, t_final] with the base
-    step ``dt`` (t_final a multiple of dt) and return the :class:`~nonholo_ctrl.simulate.SimulationResult`.
+    step ``dt`` (t_final a multiple of dt).
 
-    ``controller`` and ``plant`` are each a Python law / plant or an FMU (a path or an :class:`Fmu`), any mix.
-    Signals connect by name (the registry's names); ``connections`` renames a third-party FMU's variables to
-    them ({"pos_x": "x", "yaw": "theta", ...}; for FMUs given as paths, an :class:`Fmu` carries its own). An
-    FMU plant's initial state is set on its parameters ``<state>_start`` (in value-reference order); a Python
-    plant is integrated by ``method``. The controller is
-    sampled every ``controller_period`` (a multiple of dt, default dt) and its output held; ``order`` is
-    "gauss-seidel" or "jacobi" (see the module docstring); ``noise`` (standard deviations) and ``seed`` add the
-    measurement noise of ``simulate``. ``states`` are the plant's outputs at every point (an FMU plant's hidden
-    states are not recorded); ``controller_states`` the controller's state (a law FMU's discrete locals) when the
-    sample arrived. Integer, Boolean and String signals connect by the rules of :class:`System`; ``states``,
-    ``inputs`` and ``measurements`` are float arrays when every value is a float exactly (integers up to 32 bits,
-    booleans as 0 / 1), object arrays otherwise (strings, 64-bit integers). A ``connections`` key no FMU given as
-    a path has is refused. An FMU Error raises RuntimeError naming the FMU, the time and its message; a non-finite
-    output FloatingPointError naming its producer, variable and time.
+    ``controller`` and ``plant`` are each a Python law / plant or an FMU, any mix. Signals connect by name (the
+    registry's names). An FMU plant's initial state is set on its parameters ``<state>_start`` (in value-reference
+    order). ``states`` of the result are the plant's outputs at every point (an FMU plant's hidden states are not
+    recorded); ``controller_states`` the controller's state (a law FMU's discrete locals) when the sample arrived.
+    Integer, Boolean and String signals connect by the rules of :class:`System`; ``states``, ``inputs`` and
+    ``measurements`` are float arrays when every value is a float exactly (integers up to 32 bits, booleans as
+    0 / 1), object arrays otherwise (strings, 64-bit integers).
+
+    Parameters
+    ----------
+    controller : Controller or str or Path or Fmu
+        A Python law (:class:`~nonholo_ctrl.protocol.Controller`) or an FMU (a ``.fmu`` path or an opened
+        :class:`~nonholo_ctrl.fmi.components.Fmu`).
+    plant : Plant or str or Path or Fmu
+        A Python plant (:class:`~nonholo_ctrl.protocol.Plant`) or an FMU, as ``controller``.
+    q0 : array_like, shape (n,)
+        Initial plant state, one value per start parameter, e.g. (x, y, theta) in (m, m, rad) for the cart.
+    t_final : float
+        End of the run, s; > 0 and a multiple of ``dt`` (within 1e-9 dt).
+    dt : float
+        Base communication step, s; > 0.
+    controller_period : float, optional
+        Sampling period of the controller, s: a multiple of ``dt``; its output is held in between. None (the
+        default): ``dt``.
+    order : {"gauss-seidel", "jacobi"}, default "gauss-seidel"
+        The master's order (see the module docstring).
+    noise : float or array_like, optional
+        Standard deviation(s) of the seeded Gaussian measurement noise of ``simulate``, in the units of the
+        measurements; None (the default) for none.
+    seed : int, optional
+        Seed of the measurement noise.
+    connections : mapping of str to str, optional
+        Renames a third-party FMU's variables to the registry's names ({"pos_x": "x", "yaw": "theta", ...}); for
+        FMUs given as paths only (an :class:`~nonholo_ctrl.fmi.components.Fmu` carries its own).
+    method : {"exact", "euler", "rk4"}, default "exact"
+        Integration of a Python plant (as in ``simulate``).
+    max_steps : int, default MAX_STEPS
+        The most base steps accepted (1,000,000).
+
+    Returns
+    -------
+    SimulationResult
+        The recorded samples at every communication point; ``info`` holds ``order``, ``controller_period`` (s)
+        and ``method``.
+
+    Raises
+    ------
+    ValueError
+        On an invalid argument (naming it): an unknown ``order``, ``t_final`` or ``controller_period`` not a
+        multiple of ``dt``, too many steps, a ``q0`` of the wrong shape, a signal one side needs and the other does
+        not provide, a ``connections`` key no FMU given as a path has, or a fixed-step FMU asked to step otherwise.
+    TypeError
+        If ``controller`` / ``plant`` is neither a law / plant nor an FMU, or a connection would change values.
+    RuntimeError
+        If an FMU reports an Error (naming the FMU, the time and its message).
+    FloatingPointError
+        If a component outputs a NaN or an infinity (naming its producer, variable and time).
     """
     if order not in ORDERS:
         raise ValueError(f"order must be one of {ORDERS}, got {order!r}")
@@ -419,9 +565,10 @@ def _column_dtype(types) -> type:
 
 def _record(system: System, law, cart, controller, steps: int, dt: float, info: dict) -> SimulationResult:
     time = np.arange(steps + 1) * dt
-    states = np.empty((steps + 1, len(cart.output_names)), dtype=_column_dtype(signal_types(cart, "output")))
-    inputs = np.empty((steps + 1, len(cart.input_names)), dtype=_column_dtype(signal_types(cart, "input")))
-    meas = np.empty((steps + 1, len(law.input_names)), dtype=_column_dtype(signal_types(law, "input")))
+    states: np.ndarray = np.empty((steps + 1, len(cart.output_names)),
+                                  dtype=_column_dtype(signal_types(cart, "output")))
+    inputs: np.ndarray = np.empty((steps + 1, len(cart.input_names)), dtype=_column_dtype(signal_types(cart, "input")))
+    meas: np.ndarray = np.empty((steps + 1, len(law.input_names)), dtype=_column_dtype(signal_types(law, "input")))
     first = law.controller_state()
     cstates = np.empty((steps + 1, first.size))
     exchange, advance, controller_state = system.exchange, system.advance, law.controller_state
