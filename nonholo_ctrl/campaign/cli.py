@@ -16,8 +16,17 @@ from typing import TextIO
 
 
 class ProgressBar:
-    """A one-line text progress bar (tasks done / total, rate, ETA) on a stream (default: ``sys.stderr`` as it is
-    when the bar is made, not when this module was imported), redrawn in place."""
+    """A one-line text progress bar (tasks done / total, rate, ETA), redrawn in place; called as ``progress(done,
+    total)`` by :func:`~nonholo_ctrl.campaign.runner.run_campaign`.
+
+    Parameters
+    ----------
+    stream : text stream, optional
+        Where to draw; None (the default): ``sys.stderr`` as it is when the bar is made, not when this module was
+        imported.
+    width : int, default 30
+        The bar's width, characters.
+    """
 
     def __init__(self, stream: TextIO | None = None, width: int = 30) -> None:
         self.stream, self.width = sys.stderr if stream is None else stream, width
@@ -141,8 +150,14 @@ def _campaign(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
-def add_subcommands(subparsers) -> None:
-    """Register ``campaign`` on the ``nonholo-ctrl`` sub-parsers."""
+def add_subcommands(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
+    """Register ``campaign`` on the ``nonholo-ctrl`` sub-parsers.
+
+    Parameters
+    ----------
+    subparsers : argparse._SubParsersAction
+        The sub-parsers of ``nonholo-ctrl`` (``parser.add_subparsers()``).
+    """
     p = subparsers.add_parser("campaign", help="Monte-Carlo campaign on Dask: a law over a parameter grid x starts",
                               description=__doc__)
     p.add_argument("spec", help="the campaign spec (TOML)")

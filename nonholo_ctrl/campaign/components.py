@@ -4,6 +4,7 @@ construction, all read from :mod:`nonholo_ctrl.registry`."""
 from __future__ import annotations
 
 from collections.abc import Mapping
+from typing import Any
 
 from nonholo_ctrl.protocol import Controller, Plant
 from nonholo_ctrl.registry import LAWS, PLANTS, law_spec, plant_for, plant_spec
@@ -11,32 +12,100 @@ from nonholo_ctrl.spec import Param
 
 
 def law_names() -> tuple[str, ...]:
-    """The registered law names."""
+    """The registered law names.
+
+    Returns
+    -------
+    tuple of str
+        In registry order.
+    """
     return tuple(LAWS)
 
 
 def plant_names() -> tuple[str, ...]:
-    """The registered plant names."""
+    """The registered plant names.
+
+    Returns
+    -------
+    tuple of str
+        In registry order.
+    """
     return tuple(PLANTS)
 
 
 def law_params(name: str) -> Mapping[str, Param]:
-    """The parameters of law ``name`` (ValueError for an unknown law)."""
+    """The parameters of a law.
+
+    Parameters
+    ----------
+    name : str
+        The law's registry name.
+
+    Returns
+    -------
+    Mapping of str to Param
+        Its :class:`~nonholo_ctrl.spec.Param` table.
+
+    Raises
+    ------
+    ValueError
+        For an unknown law.
+    """
     return law_spec(name).params
 
 
 def plant_params(name: str) -> Mapping[str, Param]:
-    """The parameters of plant ``name`` (ValueError for an unknown plant)."""
+    """The parameters of a plant.
+
+    Parameters
+    ----------
+    name : str
+        The plant's registry name.
+
+    Returns
+    -------
+    Mapping of str to Param
+        Its :class:`~nonholo_ctrl.spec.Param` table.
+
+    Raises
+    ------
+    ValueError
+        For an unknown plant.
+    """
     return plant_spec(name).params
 
 
 def law_plants(name: str) -> tuple[str, ...]:
-    """The plants law ``name`` drives, its default first."""
+    """The plants a law drives.
+
+    Parameters
+    ----------
+    name : str
+        The law's registry name.
+
+    Returns
+    -------
+    tuple of str
+        Plant names, the law's default first.
+    """
     return tuple(law_spec(name).plants)
 
 
-def bounds_error(param: Param, value) -> str | None:
-    """Why a scalar ``value`` is outside ``param``'s bounds or choices (None if it is inside or not a scalar)."""
+def bounds_error(param: Param, value: object) -> str | None:
+    """Why a scalar value is outside a parameter's bounds or choices.
+
+    Parameters
+    ----------
+    param : Param
+        The parameter.
+    value : object
+        The value.
+
+    Returns
+    -------
+    str or None
+        The reason ("must be ..., got ..."); None if it is inside or not a scalar.
+    """
     if param.choices:
         return None if value in param.choices else f"must be {param.describe_bounds()}, got {value!r}"
     if isinstance(value, bool) or not isinstance(value, (int, float)):
@@ -47,13 +116,43 @@ def bounds_error(param: Param, value) -> str | None:
     return f"must be {param.describe_bounds()}, got {value!r}" if below or above else None
 
 
-def build_law(name: str, params: dict) -> Controller:
-    """The law ``name`` built with ``params`` (registry defaults and examples for the rest)."""
+def build_law(name: str, params: dict[str, Any]) -> Controller:
+    """Build a law.
+
+    Parameters
+    ----------
+    name : str
+        The law's registry name.
+    params : dict
+        Constructor keywords (registry defaults and examples for the rest).
+
+    Returns
+    -------
+    Controller
+        The law.
+    """
     return law_spec(name).build(**params)
 
 
-def build_plant(name: str, params: dict, law_name: str, law: Controller) -> Plant:
-    """Plant ``name`` for ``law`` with ``params``; the structural parameters the law fixes (trailer lengths, the
-    chained dimension) come from the registry."""
+def build_plant(name: str, params: dict[str, Any], law_name: str, law: Controller) -> Plant:
+    """Build a plant for a law; the structural parameters the law fixes (trailer lengths, the chained dimension) come
+    from the registry.
+
+    Parameters
+    ----------
+    name : str
+        The plant's registry name.
+    params : dict
+        Constructor keywords.
+    law_name : str
+        The law's registry name (unused: the registry finds the law's spec from the instance).
+    law : Controller
+        The law it is driven by.
+
+    Returns
+    -------
+    Plant
+        The plant.
+    """
     del law_name  # the registry finds the law's spec from the instance
     return plant_for(law, name, **params)

@@ -16,7 +16,18 @@ from nonholo_ctrl.campaign.store import write_atomic
 
 
 def swept_axes(spec: CampaignSpec) -> list[str]:
-    """The grid axes with more than one value."""
+    """The grid axes with more than one value.
+
+    Parameters
+    ----------
+    spec : CampaignSpec
+        The spec.
+
+    Returns
+    -------
+    list of str
+        In grid order.
+    """
     return [a for a in spec.axes() if len(spec.grid[a]) > 1]
 
 
@@ -40,9 +51,30 @@ def _label(value) -> str:
 
 
 def convergence_figure(spec: CampaignSpec, summary: pa.Table, outdir: Path) -> Path | None:
-    """``convergence.png``: the median settling time t50 and the fraction converged against the swept axes, one
-    panel per combination of the swept axes not plotted: a line against one axis, a heat map over two
-    (``spec.figure_axes`` or the first two swept axes). None if nothing is swept."""
+    """Draw ``convergence.png``: the median settling time t50 and the fraction converged against the swept axes.
+
+    One panel per combination of the swept axes not plotted: a line against one axis, a heat map over two
+    (``spec.figure_axes`` or the first two swept axes).
+
+    Parameters
+    ----------
+    spec : CampaignSpec
+        The spec.
+    summary : pyarrow.Table
+        The per-cell summary.
+    outdir : Path
+        The folder to write into.
+
+    Returns
+    -------
+    Path or None
+        The file; None if nothing is swept.
+
+    Raises
+    ------
+    WriteError
+        If the file cannot be written.
+    """
     swept = swept_axes(spec)
     axes = list(spec.figure_axes) or swept[:2]
     axes = [a for a in axes if a in swept][:2] or swept[:2]
@@ -100,10 +132,34 @@ def convergence_figure(spec: CampaignSpec, summary: pa.Table, outdir: Path) -> P
 
 
 def nonconverged_figure(spec: CampaignSpec, results: pa.Table, summary: pa.Table, outdir: Path) -> Path:
-    """``non_converged.png``: every start in the plane of its first two states ((x, y) for carts), coloured by the
-    fraction of grid cells from which it did not converge (grey: converged in every cell), with its initial
-    heading as a short line. Only the cells where some but not all starts converged count (the others say nothing
-    about where); all if there are none."""
+    """Draw ``non_converged.png``: every start in the plane of its first two states ((x, y) for carts), coloured by the
+    fraction of grid cells from which it did not converge (grey: converged in every cell), with its initial heading
+    as a short line.
+
+    Only the cells where some but not all starts converged count (the others say nothing about where); all if there
+    are none.
+
+    Parameters
+    ----------
+    spec : CampaignSpec
+        The spec.
+    results : pyarrow.Table
+        Every start's row.
+    summary : pyarrow.Table
+        The per-cell summary.
+    outdir : Path
+        The folder to write into.
+
+    Returns
+    -------
+    Path
+        The file.
+
+    Raises
+    ------
+    WriteError
+        If the file cannot be written.
+    """
     frac_cell = np.asarray(summary.column("fraction_converged").to_numpy(), dtype=float)
     mixed = np.flatnonzero((frac_cell > 0.0) & (frac_cell < 1.0))
     if mixed.size:
@@ -148,6 +204,23 @@ def nonconverged_figure(spec: CampaignSpec, results: pa.Table, summary: pa.Table
 
 
 def write_figures(spec: CampaignSpec, results: pa.Table, summary: pa.Table, outdir: Path) -> list[Path]:
-    """Write the campaign's figures into ``outdir`` and return their paths."""
+    """Write the campaign's figures into ``outdir``.
+
+    Parameters
+    ----------
+    spec : CampaignSpec
+        The spec.
+    results : pyarrow.Table
+        Every start's row.
+    summary : pyarrow.Table
+        The per-cell summary.
+    outdir : Path
+        The campaign folder.
+
+    Returns
+    -------
+    list of Path
+        The figures written.
+    """
     paths = [convergence_figure(spec, summary, Path(outdir)), nonconverged_figure(spec, results, summary, Path(outdir))]
     return [p for p in paths if p is not None]

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Any
 
 from nonholo_ctrl.campaign.errors import SpecError
 from nonholo_ctrl.simulate import MAX_STEPS
@@ -19,7 +20,25 @@ RESULT_COLUMNS = 3 + 9 + 4
 
 @dataclass(frozen=True)
 class Limits:
-    """The largest campaign :func:`check_sizes` lets through (the defaults are :data:`LIMITS`)."""
+    """The largest campaign :func:`check_counts` and :func:`check_memory` let through (the defaults are :data:`LIMITS`).
+
+    Parameters
+    ----------
+    max_cells : int, default 100_000
+        Grid cells (the product of the grid axes' lengths).
+    max_tasks : int, default 1_000_000
+        Tasks: cells x ceil(starts.n / chunk).
+    max_starts : int, default 10_000_000
+        Starts (``starts.n``).
+    max_steps : int, default MAX_STEPS
+        horizon / dt of one run (``simulate``'s own limit, 1,000,000).
+    max_trajectory_steps : float, default 1e12
+        cells x starts.n x steps.
+    max_task_bytes : int, default 2 GiB
+        Estimated memory of one task on a worker, bytes.
+    max_result_bytes : int, default 8 GiB
+        The results table the client assembles, bytes.
+    """
 
     max_cells: int = 100_000               # grid cells (the product of the grid axes' lengths)
     max_tasks: int = 1_000_000             # cells x ceil(starts.n / chunk)
@@ -41,10 +60,30 @@ def _gib(n_bytes: float) -> str:
     return f"{n_bytes / 2**30:.3g} GiB"
 
 
-def check_counts(grid: dict, n_starts: int, chunk: int, horizon: float, dt: float,
+def check_counts(grid: dict[str, Any], n_starts: int, chunk: int, horizon: float, dt: float,
                  limits: Limits = LIMITS) -> None:
-    """Refuse (SpecError, one line naming the spec key) a grid, starts, tasks or steps over ``limits``; only
-    arithmetic, so it answers at once for any size."""
+    """Refuse a grid, starts, tasks or steps over ``limits``; only arithmetic, so it answers at once for any size.
+
+    Parameters
+    ----------
+    grid : dict
+        The grid {axis: values}.
+    n_starts : int
+        Starts per cell (``starts.n``).
+    chunk : int
+        Starts per task.
+    horizon : float
+        The horizon of one run, s.
+    dt : float
+        The step, s.
+    limits : Limits, default LIMITS
+        The limits.
+
+    Raises
+    ------
+    SpecError
+        One line naming the spec key over its limit.
+    """
     shape = [len(v) for v in grid.values()]
     cells = math.prod(shape)
     if cells > limits.max_cells:
@@ -68,21 +107,67 @@ def check_counts(grid: dict, n_starts: int, chunk: int, horizon: float, dt: floa
 
 
 def task_bytes(chunk: int, n_samples: int, n_states: int, n_inputs: int) -> int:
-    """Estimated peak bytes of one task: ``chunk`` starts x ``n_samples`` recorded samples x (2 n_states +
-    n_inputs + :data:`TASK_TEMPORARIES`) float64 values."""
+    """Estimated peak memory of one task.
+
+    Parameters
+    ----------
+    chunk : int
+        Starts in the task.
+    n_samples : int
+        Recorded samples per run.
+    n_states, n_inputs : int
+        The plant's state and input sizes.
+
+    Returns
+    -------
+    int
+        Bytes: ``chunk`` x ``n_samples`` x (2 n_states + n_inputs + :data:`TASK_TEMPORARIES`) float64 values.
+    """
     return 8 * chunk * n_samples * (2 * n_states + n_inputs + TASK_TEMPORARIES)
 
 
 def result_bytes(n_rows: int, n_states: int) -> int:
-    """Bytes of the results table: one row per (cell, start) of 2 n_states + :data:`RESULT_COLUMNS` 8-byte
-    values."""
+    """Memory of the results table.
+
+    Parameters
+    ----------
+    n_rows : int
+        Rows, one per (cell, start).
+    n_states : int
+        The plant's state size.
+
+    Returns
+    -------
+    int
+        Bytes: ``n_rows`` x (2 n_states + :data:`RESULT_COLUMNS`) 8-byte values.
+    """
     return 8 * n_rows * (2 * n_states + RESULT_COLUMNS)
 
 
 def check_memory(cells: int, n_starts: int, chunk: int, n_samples: int, n_states: int, n_inputs: int,
                  limits: Limits = LIMITS) -> None:
-    """Refuse (SpecError naming the spec keys) a task or a results table whose memory estimate is over
-    ``limits``."""
+    """Refuse a task or a results table whose memory estimate is over ``limits``.
+
+    Parameters
+    ----------
+    cells : int
+        Grid cells.
+    n_starts : int
+        Starts per cell.
+    chunk : int
+        Starts per task.
+    n_samples : int
+        Recorded samples per run.
+    n_states, n_inputs : int
+        The plant's state and input sizes.
+    limits : Limits, default LIMITS
+        The limits.
+
+    Raises
+    ------
+    SpecError
+        One line naming the spec keys to change.
+    """
     per_task = task_bytes(min(chunk, n_starts), n_samples, n_states, n_inputs)
     if per_task > limits.max_task_bytes:
         raise SpecError(f"a task would hold about {_gib(per_task)} (chunk = {min(chunk, n_starts)} starts x "

@@ -6,6 +6,7 @@ from __future__ import annotations
 import hashlib
 import json
 from dataclasses import asdict, fields
+from typing import Any
 
 import numpy as np
 import pyarrow as pa
@@ -46,29 +47,77 @@ def _array(a: np.ndarray) -> bytes:
     return f"{a.dtype.str}{a.shape}".encode() + a.tobytes()
 
 
-def result_entries(spec: CampaignSpec) -> dict:
-    """The spec's entries that change results, as plain JSON values (all but ``name``, ``retries``,
-    ``figure_axes`` and the path of a start file, whose content counts instead)."""
+def result_entries(spec: CampaignSpec) -> dict[str, Any]:
+    """The spec's entries that change results, as plain JSON values.
+
+    Parameters
+    ----------
+    spec : CampaignSpec
+        The spec.
+
+    Returns
+    -------
+    dict
+        Every entry but ``name``, ``retries``, ``figure_axes`` and the path of a start file (whose content counts
+        instead).
+    """
     entries = {k: v for k, v in asdict(spec).items() if k not in NOT_RESULTS}
     entries["starts"] = {k: v for k, v in entries["starts"].items() if k != "path"}
     return json.loads(_canonical(entries))
 
 
 def spec_hash(spec: CampaignSpec, starts: np.ndarray) -> str:
-    """SHA-256 of the spec's result entries and of the starts it draws (a start file's content, not its path)."""
+    """The hash of a spec's results.
+
+    Parameters
+    ----------
+    spec : CampaignSpec
+        The spec.
+    starts : ndarray, shape (n, n_states)
+        The starts it draws (a start file's content, not its path).
+
+    Returns
+    -------
+    str
+        SHA-256 (hex) of the spec's result entries and of ``starts``.
+    """
     return _sha256(_canonical(result_entries(spec)), _array(np.asarray(starts, dtype=float)))
 
 
 def task_hash(task: Task, spec_digest: str) -> str:
-    """SHA-256 of exactly what produces a task's rows: its cell and chunk, law, plant and their parameters, noise,
-    seed, horizon, dt, method, tolerance, record_every, its starts, the spec's hash and the package version."""
+    """The hash of exactly what produces a task's rows.
+
+    Parameters
+    ----------
+    task : Task
+        The task: its cell and chunk, law, plant and their parameters, noise, seed, horizon, dt, method, tolerance,
+        record_every and starts are hashed.
+    spec_digest : str
+        The spec's hash (:func:`spec_hash`), hashed with the package version.
+
+    Returns
+    -------
+    str
+        SHA-256 (hex).
+    """
     described = {f.name: getattr(task, f.name) for f in fields(task) if f.name != "q0"}
     described.update(spec=spec_digest, version=__version__)
     return _sha256(_canonical(described), _array(np.asarray(task.q0, dtype=float)))
 
 
 def data_hash(table: pa.Table) -> str:
-    """SHA-256 of a table's column names, types and values (independent of its metadata and file layout)."""
+    """The hash of a table's column names, types and values (independent of its metadata and file layout).
+
+    Parameters
+    ----------
+    table : pyarrow.Table
+        The table.
+
+    Returns
+    -------
+    str
+        SHA-256 (hex).
+    """
     parts = []
     for name, column in zip(table.column_names, table.columns, strict=True):
         parts += [name.encode(), str(column.type).encode(), _array(column.to_numpy(zero_copy_only=False))]
@@ -76,14 +125,40 @@ def data_hash(table: pa.Table) -> str:
 
 
 def stamp(table: pa.Table, task: Task, spec_digest: str) -> pa.Table:
-    """``table`` with its provenance (task key, task, spec and data hashes, version) in its schema metadata."""
+    """``table`` with its provenance in its schema metadata.
+
+    Parameters
+    ----------
+    table : pyarrow.Table
+        A task's rows.
+    task : Task
+        The task that produced them.
+    spec_digest : str
+        The spec's hash.
+
+    Returns
+    -------
+    pyarrow.Table
+        ``table`` with the record (task key, task, spec and data hashes, version) under :data:`KEY`.
+    """
     record = {"key": task.key, "task_hash": task_hash(task, spec_digest), "spec_hash": spec_digest,
               "version": __version__, "data_sha256": data_hash(table)}
     return table.replace_schema_metadata({KEY: json.dumps(record, sort_keys=True).encode()})
 
 
-def read_stamp(metadata: dict | None) -> dict | None:
-    """The provenance record of a file's schema metadata (None if it has none or it is not valid)."""
+def read_stamp(metadata: dict[bytes, bytes] | None) -> dict[str, Any] | None:
+    """The provenance record of a file's schema metadata.
+
+    Parameters
+    ----------
+    metadata : dict or None
+        The schema metadata (bytes keys and values).
+
+    Returns
+    -------
+    dict or None
+        The record; None if there is none or it is not valid JSON of an object.
+    """
     raw = (metadata or {}).get(KEY)
     try:
         record = json.loads(raw) if raw is not None else None
@@ -93,8 +168,23 @@ def read_stamp(metadata: dict | None) -> dict | None:
 
 
 def mismatch(table: pa.Table, task: Task, spec_digest: str) -> str | None:
-    """Why ``table`` (read from ``task``'s file) cannot stand for ``task`` of the spec hashed ``spec_digest``
-    (None if it can): no provenance, made by another spec, task or version, or data that fail their checksum."""
+    """Why ``table`` (read from ``task``'s file) cannot stand for ``task`` of the spec hashed ``spec_digest``.
+
+    Parameters
+    ----------
+    table : pyarrow.Table
+        The table read back.
+    task : Task
+        The task it should hold.
+    spec_digest : str
+        This spec's hash.
+
+    Returns
+    -------
+    str or None
+        None if it can stand for it; else the reason: no provenance, made by another spec, task or version, or data
+        that fail their checksum.
+    """
     record = read_stamp(table.schema.metadata)
     if record is None:
         return "no provenance in its metadata"

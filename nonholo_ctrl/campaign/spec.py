@@ -5,8 +5,10 @@ from __future__ import annotations
 import itertools
 import json
 import math
+from collections.abc import Mapping
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
+from typing import Any
 
 import tomllib
 
@@ -22,11 +24,42 @@ NOISE, SEED = "noise", "seed"
 
 @dataclass(frozen=True)
 class CampaignSpec:
-    """A campaign: ``law`` and ``plant`` (registry names) with fixed parameters, a ``grid`` of swept values
-    (keys "law.<param>", "plant.<param>", "noise" (measurement σ) and "seed" (noise replicates)), the starts,
-    horizon and dt, the integration ``method``, the campaign ``seed``, the starts per task (``chunk``), the
-    convergence ``tolerance``, ``record_every``, the Dask ``retries`` per task and the two grid axes of the
-    convergence heat map (``figure_axes``, default the first two swept axes)."""
+    """A campaign (what a TOML spec file holds; :func:`load_spec` reads one).
+
+    Parameters
+    ----------
+    law : str
+        The law's registry name.
+    plant : str, default ""
+        The plant's registry name; "" for the law's first plant.
+    law_params, plant_params : dict, default {}
+        Fixed parameters of the law and the plant (the registry's names and units).
+    grid : dict, default {}
+        The swept values {axis: tuple of values}: axes "law.<param>", "plant.<param>", "noise" (measurement sigma,
+        in the measurements' units) and "seed" (noise replicates); the last axis varies fastest.
+    starts : StartSpec, default StartSpec()
+        The starts of every cell.
+    horizon : float, default 20.0
+        Duration of each run, s.
+    dt : float, default 0.005
+        Fixed step, s.
+    method : {"exact", "euler", "rk4"}, default "exact"
+        The integration method.
+    seed : int, default 0
+        The campaign's seed (starts and noise).
+    chunk : int, default 400
+        Starts per task.
+    tolerance : float, default 1e-3
+        Convergence: position (m) and heading (rad) errors below it from some time on.
+    record_every : int, default 1
+        Keep every r-th sample.
+    retries : int, default 3
+        Dask retries per task.
+    name : str, default "campaign"
+        The campaign's name (a spec file's stem when loaded).
+    figure_axes : tuple of str, default ()
+        The two grid axes of the convergence heat map; () for the first two swept axes.
+    """
 
     law: str
     plant: str = ""
@@ -70,8 +103,25 @@ def _tuples(value: object) -> object:
     return value
 
 
-def cell_parts(cell: dict) -> tuple[dict, dict, object, int]:
-    """(law parameters, plant parameters, noise sigma, seed) of one cell's grid values."""
+def cell_parts(cell: dict[str, Any]) -> tuple[dict[str, Any], dict[str, Any], Any, int]:
+    """Split one cell's grid values.
+
+    Parameters
+    ----------
+    cell : dict
+        {axis: value} of one grid cell.
+
+    Returns
+    -------
+    law : dict
+        The law parameters swept.
+    plant : dict
+        The plant parameters swept.
+    noise : float or tuple
+        The noise sigma (0.0 without a "noise" axis).
+    seed : int
+        The noise replicate (0 without a "seed" axis).
+    """
     law, plant = {}, {}
     for key, value in cell.items():
         group, _, name = key.partition(".")
@@ -96,7 +146,7 @@ def _count(value, name: str) -> int:
     return value
 
 
-def _check_param(group: str, name: str, known: dict, value) -> None:
+def _check_param(group: str, name: str, known: Mapping[str, Any], value) -> None:
     if name not in known:
         raise SpecError(f"unknown {group} parameter {name!r}; known: {', '.join(known)}")
     problem = components.bounds_error(known[name], value)
@@ -112,9 +162,28 @@ def _check_noise(value) -> None:
 
 
 def validate(spec: CampaignSpec, limits: Limits = LIMITS) -> CampaignSpec:
-    """Check ``spec`` completely (names, numbers, sizes against ``limits`` before anything is built, every cell's
-    law and plant can be built, the starts) and return it with the default plant filled in; raise
-    :class:`SpecError` with one line on the first problem."""
+    """Check ``spec`` completely and return it with the default plant filled in.
+
+    Names, numbers and sizes are checked against ``limits`` before anything is built, then every cell's law and
+    plant are built and the starts checked.
+
+    Parameters
+    ----------
+    spec : CampaignSpec
+        The spec.
+    limits : Limits, default LIMITS
+        The size limits.
+
+    Returns
+    -------
+    CampaignSpec
+        The checked spec (``plant`` filled in, ``figure_axes`` a tuple).
+
+    Raises
+    ------
+    SpecError
+        One line on the first problem.
+    """
     try:
         law_known = components.law_params(spec.law)
         plants = components.law_plants(spec.law)
@@ -181,15 +250,35 @@ def validate(spec: CampaignSpec, limits: Limits = LIMITS) -> CampaignSpec:
             raise SpecError(f"grid cell {i} {cell}: the plant's state size changes across the grid")
         n_states, n_inputs = model.n_states, model.n_inputs
     n_samples = math.ceil(spec.horizon / spec.dt / spec.record_every) + 1
-    check_memory(math.prod(len(v) for v in spec.grid.values()), spec.starts.n, spec.chunk, n_samples, n_states,
+    # the grid has at least one cell, so the loop above set n_states (mypy cannot see it)
+    check_memory(math.prod(len(v) for v in spec.grid.values()), spec.starts.n, spec.chunk, n_samples, n_states,  # type: ignore[arg-type]
                  n_inputs, limits)
-    check_starts(spec.starts, n_states)
+    check_starts(spec.starts, n_states)  # type: ignore[arg-type]
     return spec
 
 
-def from_dict(data: dict, base: Path | None = None, limits: Limits = LIMITS) -> CampaignSpec:
-    """A validated spec (within ``limits``) from a parsed TOML document; a relative start file is resolved against
-    ``base``."""
+def from_dict(data: dict[str, Any], base: Path | None = None, limits: Limits = LIMITS) -> CampaignSpec:
+    """A validated spec from a parsed TOML document.
+
+    Parameters
+    ----------
+    data : dict
+        The document (tables ``grid``, ``starts``, ``law_params``, ``plant_params`` and the other entries).
+    base : Path, optional
+        The folder a relative start file is resolved against.
+    limits : Limits, default LIMITS
+        The size limits.
+
+    Returns
+    -------
+    CampaignSpec
+        The validated spec.
+
+    Raises
+    ------
+    SpecError
+        One line on an unknown entry or the first problem :func:`validate` finds.
+    """
     data = {k: _tuples(v) if k == "figure_axes" else v for k, v in data.items()}
     known = set(CampaignSpec.__dataclass_fields__) - {"law_params", "plant_params", "starts", "grid"}
     grid_raw = data.pop("grid", {})
@@ -228,8 +317,26 @@ def from_dict(data: dict, base: Path | None = None, limits: Limits = LIMITS) -> 
     return validate(spec, limits)
 
 
-def load_spec(path, limits: Limits = LIMITS) -> CampaignSpec:
-    """Read and validate a campaign spec (within ``limits``) from a TOML file."""
+def load_spec(path: str | Path, limits: Limits = LIMITS) -> CampaignSpec:
+    """Read and validate a campaign spec from a TOML file.
+
+    Parameters
+    ----------
+    path : str or Path
+        The TOML file; its stem is the default ``name``.
+    limits : Limits, default LIMITS
+        The size limits.
+
+    Returns
+    -------
+    CampaignSpec
+        The validated spec.
+
+    Raises
+    ------
+    SpecError
+        One line if the file cannot be read, is not TOML or is not a valid spec.
+    """
     path = Path(path)
     try:
         data = tomllib.loads(path.read_text())

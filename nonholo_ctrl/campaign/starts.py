@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -16,16 +17,32 @@ START_KINDS = ("box", "ring", "file")
 
 @dataclass(frozen=True)
 class StartSpec:
-    """A distribution of starts: ``kind`` "box" (uniform in [low, high] per state), "ring" ((x, y) uniform in
-    the annulus radius[0] <= r <= radius[1], heading uniform in ``heading``, further angle states equal to the
-    heading, other states 0) or "file" (a .npy or .csv array of shape (n, n_states) at ``path``)."""
+    """A distribution of starts (the ``starts`` entry of a campaign spec).
+
+    Parameters
+    ----------
+    kind : {"ring", "box", "file"}, default "ring"
+        "box": uniform in [low, high] per state; "ring": (x, y) uniform in the annulus radius[0] <= r <= radius[1],
+        heading uniform in ``heading``, further angle states equal to the heading, other states 0; "file": the first
+        ``n`` rows of the array at ``path``.
+    n : int, default 100
+        Starts per cell; > 0.
+    low, high : tuple of float, default ()
+        "box": the bounds, one per state, in the state's units.
+    radius : tuple of float, default (1.0, 1.0)
+        "ring": the annulus' radii, m; 0 <= radius[0] <= radius[1].
+    heading : tuple of float, default (-pi, pi)
+        "ring": the heading's interval, rad.
+    path : str, default ""
+        "file": a .npy or .csv array of shape (>= n, n_states).
+    """
 
     kind: str = "ring"
     n: int = 100
-    low: tuple = ()
-    high: tuple = ()
-    radius: tuple = (1.0, 1.0)
-    heading: tuple = (-math.pi, math.pi)
+    low: tuple[float, ...] = ()
+    high: tuple[float, ...] = ()
+    radius: tuple[float, float] = (1.0, 1.0)
+    heading: tuple[float, float] = (-math.pi, math.pi)
     path: str = ""
 
 
@@ -50,14 +67,43 @@ def _read_file(path: str) -> np.ndarray:
 
 
 def check_n(starts: StartSpec) -> int:
-    """``starts.n``, a positive integer (SpecError otherwise)."""
+    """The number of starts checked.
+
+    Parameters
+    ----------
+    starts : StartSpec
+        The distribution.
+
+    Returns
+    -------
+    int
+        ``starts.n``.
+
+    Raises
+    ------
+    SpecError
+        Unless ``starts.n`` is a positive integer.
+    """
     if isinstance(starts.n, bool) or not isinstance(starts.n, int) or starts.n < 1:
         raise SpecError(f"starts.n must be a positive integer, got {starts.n!r}")
     return starts.n
 
 
 def check_starts(starts: StartSpec, n_states: int) -> None:
-    """Raise :class:`SpecError` if ``starts`` cannot give (n, n_states) finite starts."""
+    """Check that ``starts`` can give (n, n_states) finite starts.
+
+    Parameters
+    ----------
+    starts : StartSpec
+        The distribution.
+    n_states : int
+        The plant's state size.
+
+    Raises
+    ------
+    SpecError
+        One line naming the bad entry.
+    """
     if starts.kind not in START_KINDS:
         raise SpecError(f"starts.kind must be one of {START_KINDS}, got {starts.kind!r}")
     check_n(starts)
@@ -82,8 +128,28 @@ def check_starts(starts: StartSpec, n_states: int) -> None:
                             f"{n_states} numbers, got shape {arr.shape}")
 
 
-def draw_starts(starts: StartSpec, state_names, seed: int) -> np.ndarray:
-    """The campaign's (n, n_states) starts, identical for every cell (common random numbers across the grid)."""
+def draw_starts(starts: StartSpec, state_names: Sequence[str], seed: int) -> np.ndarray:
+    """The campaign's starts, identical for every cell (common random numbers across the grid).
+
+    Parameters
+    ----------
+    starts : StartSpec
+        The distribution.
+    state_names : sequence of str
+        The plant's state names ("theta*" states take the heading of a "ring").
+    seed : int
+        The campaign's seed.
+
+    Returns
+    -------
+    ndarray, shape (n, n_states)
+        The starts.
+
+    Raises
+    ------
+    SpecError
+        If ``starts`` cannot give them.
+    """
     names = tuple(state_names)
     n_states = len(names)
     check_starts(starts, n_states)

@@ -42,12 +42,41 @@ def _one_line(exc: BaseException) -> str:
 
 
 def write_error(exc: OSError, path: Path) -> WriteError:
-    """The one-line :class:`WriteError` of an ``OSError`` met writing ``path``."""
+    """The one-line :class:`~nonholo_ctrl.campaign.errors.WriteError` of an ``OSError`` met writing ``path``.
+
+    Parameters
+    ----------
+    exc : OSError
+        The error met.
+    path : Path
+        The file (or folder) being written.
+
+    Returns
+    -------
+    WriteError
+        The error to raise (with ``exc``'s errno).
+    """
     return WriteError(f"cannot write {path}: {exc.strerror or exc}", exc.errno)
 
 
 def make_folder(outdir: Path) -> Path:
-    """Create ``outdir`` and its task folder (WriteError, one line, if that is impossible)."""
+    """Create ``outdir`` and its task folder.
+
+    Parameters
+    ----------
+    outdir : Path
+        The campaign folder.
+
+    Returns
+    -------
+    Path
+        ``outdir``.
+
+    Raises
+    ------
+    WriteError
+        One line, if the folders cannot be created.
+    """
     outdir = Path(outdir)
     try:
         (outdir / TASK_DIR).mkdir(parents=True, exist_ok=True)
@@ -80,9 +109,29 @@ def _signals_raise() -> Iterator[None]:
 
 @contextlib.contextmanager
 def locked(outdir: Path) -> Iterator[Path]:
-    """Hold ``outdir``'s lock file (an exclusive ``flock``) while the campaign runs; FolderError naming the
-    holder's pid if another run holds it. The kernel drops the lock when its process ends however it ends, so a
-    lock file left by a dead process is simply taken over; on any exit of the block the file is removed."""
+    """Hold ``outdir``'s lock file (an exclusive ``flock``) while the campaign runs.
+
+    The kernel drops the lock when its process ends however it ends, so a lock file left by a dead process is simply
+    taken over; on any exit of the block the file is removed. While held (main thread only), SIGTERM and SIGHUP
+    raise :class:`~nonholo_ctrl.campaign.errors.Interrupted` so every ``finally`` runs.
+
+    Parameters
+    ----------
+    outdir : Path
+        The campaign folder.
+
+    Yields
+    ------
+    Path
+        The lock file.
+
+    Raises
+    ------
+    FolderError
+        Naming the holder's pid, if another run holds the lock.
+    WriteError
+        If the lock file cannot be created.
+    """
     path = Path(outdir) / LOCK_FILE
     while True:
         try:
@@ -133,7 +182,18 @@ def _read_record(path: Path) -> dict | None:
 
 
 def task_files(outdir: Path) -> list[Path]:
-    """Every task file (``tasks/c<cell>-k<chunk>.parquet``) in ``outdir``, sorted."""
+    """Every task file (``tasks/c<cell>-k<chunk>.parquet``) in ``outdir``.
+
+    Parameters
+    ----------
+    outdir : Path
+        The campaign folder.
+
+    Returns
+    -------
+    list of Path
+        Sorted; empty without a task folder.
+    """
     folder = Path(outdir) / TASK_DIR
     return sorted(p for p in folder.iterdir() if _TASK_FILE.match(p.name)) if folder.is_dir() else []
 
@@ -151,10 +211,29 @@ def _foreign_task(outdir: Path, digest: str) -> tuple[Path, str] | None:
 
 
 def prepare(outdir: Path, spec: CampaignSpec, digest: str, force: bool = False) -> None:
-    """Check that ``outdir`` (created, locked) may take ``spec`` (hash ``digest``) and record it there.
+    """Check that ``outdir`` (created, locked) may take ``spec`` and record it there.
 
     A folder whose ``campaign.json`` holds another spec, or (without a readable ``campaign.json``) a task file made
-    by another spec, is refused (FolderError) unless ``force``; stale temporary files are removed."""
+    by another spec, is refused unless ``force``; stale temporary files are removed.
+
+    Parameters
+    ----------
+    outdir : Path
+        The campaign folder.
+    spec : CampaignSpec
+        The spec to run.
+    digest : str
+        Its hash (:func:`~nonholo_ctrl.campaign.provenance.spec_hash`).
+    force : bool, default False
+        Take a folder holding another campaign (its task files are then checked one by one).
+
+    Raises
+    ------
+    FolderError
+        If the folder holds another campaign and not ``force``.
+    WriteError
+        If ``campaign.json`` cannot be written.
+    """
     recorded = Path(outdir) / SPEC_FILE
     old = _read_record(recorded) if recorded.exists() else None
     if old is not None and old["spec_hash"] != digest:
@@ -179,8 +258,20 @@ def prepare(outdir: Path, spec: CampaignSpec, digest: str, force: bool = False) 
 
 
 def write_atomic(path: Path, data: bytes) -> None:
-    """Write ``data`` to ``path`` through a temporary file in the same folder, fsync and a rename; on any OSError
-    (full disk, unwritable folder) the temporary file is removed and a one-line WriteError raised."""
+    """Write ``data`` to ``path`` through a temporary file in the same folder, fsync and a rename.
+
+    Parameters
+    ----------
+    path : Path
+        The file.
+    data : bytes
+        Its content.
+
+    Raises
+    ------
+    WriteError
+        One line, on any OSError (full disk, unwritable folder); the temporary file is removed.
+    """
     path = Path(path)
     tmp = path.with_name(f".{path.name}.{uuid.uuid4().hex}.tmp")
     try:
@@ -196,32 +287,104 @@ def write_atomic(path: Path, data: bytes) -> None:
 
 
 def to_table(columns: dict[str, np.ndarray]) -> pa.Table:
-    """A task's columns as an Arrow table."""
+    """A task's columns as an Arrow table.
+
+    Parameters
+    ----------
+    columns : dict of str to ndarray
+        Equal-length columns.
+
+    Returns
+    -------
+    pyarrow.Table
+        The table.
+    """
     return pa.table({name: pa.array(values) for name, values in columns.items()})
 
 
 def table_bytes(table: pa.Table) -> bytes:
-    """``table`` as Parquet bytes (with page checksums)."""
+    """A table as Parquet.
+
+    Parameters
+    ----------
+    table : pyarrow.Table
+        The table.
+
+    Returns
+    -------
+    bytes
+        The Parquet file (with page checksums).
+    """
     sink = pa.BufferOutputStream()
     pq.write_table(table, sink, write_page_checksum=True)
     return sink.getvalue().to_pybytes()
 
 
 def task_path(outdir: Path, task: Task) -> Path:
-    """``tasks/<key>.parquet`` of ``task`` in ``outdir``."""
+    """Where a task's file goes.
+
+    Parameters
+    ----------
+    outdir : Path
+        The campaign folder.
+    task : Task
+        The task.
+
+    Returns
+    -------
+    Path
+        ``outdir/tasks/<key>.parquet``.
+    """
     return Path(outdir) / TASK_DIR / f"{task.key}.parquet"
 
 
 def write_task(outdir: Path, task: Task, columns: dict[str, np.ndarray], digest: str) -> Path:
-    """Write one task's results, stamped with their provenance, as ``tasks/<key>.parquet``, atomically."""
+    """Write one task's results, stamped with their provenance, as ``tasks/<key>.parquet``, atomically.
+
+    Parameters
+    ----------
+    outdir : Path
+        The campaign folder.
+    task : Task
+        The task.
+    columns : dict of str to ndarray
+        Its result columns.
+    digest : str
+        The spec's hash.
+
+    Returns
+    -------
+    Path
+        The written file.
+
+    Raises
+    ------
+    WriteError
+        If the file cannot be written.
+    """
     path = task_path(outdir, task)
     write_atomic(path, table_bytes(provenance.stamp(to_table(columns), task, digest)))
     return path
 
 
 def read_task(path: Path, task: Task, digest: str) -> tuple[pa.Table | None, str | None]:
-    """(table, None) if ``path`` is a readable task file made by exactly ``task`` of spec ``digest`` with intact
-    data, else (None, why not)."""
+    """Read a task file back, if it stands for ``task``.
+
+    Parameters
+    ----------
+    path : Path
+        The file.
+    task : Task
+        The task it should hold.
+    digest : str
+        The spec's hash.
+
+    Returns
+    -------
+    tuple of (pyarrow.Table or None, str or None)
+        (table, None) if ``path`` is a readable task file made by exactly ``task`` of spec ``digest`` with intact
+        data, else (None, why not).
+    """
     try:
         table = pq.read_table(path, page_checksum_verification=True)
     except _UNREADABLE as exc:
@@ -231,7 +394,24 @@ def read_task(path: Path, task: Task, digest: str) -> tuple[pa.Table | None, str
 
 
 def inspect(outdir: Path, tasks: Iterable[Task], digest: str) -> tuple[set[str], list[tuple[Path, str]]]:
-    """(keys of the tasks whose file can be reused, [(file, why not)] of the task files present that cannot)."""
+    """Which task files present in ``outdir`` can be reused.
+
+    Parameters
+    ----------
+    outdir : Path
+        The campaign folder.
+    tasks : iterable of Task
+        The campaign's tasks.
+    digest : str
+        The spec's hash.
+
+    Returns
+    -------
+    usable : set of str
+        Keys of the tasks whose file can be reused.
+    unusable : list of (Path, str)
+        The task files present that cannot, with the reason.
+    """
     usable, unusable = set(), []
     for task in tasks:
         path = task_path(outdir, task)
@@ -246,8 +426,27 @@ def inspect(outdir: Path, tasks: Iterable[Task], digest: str) -> tuple[set[str],
 
 
 def read_results(outdir: Path, tasks: Iterable[Task], digest: str) -> pa.Table | None:
-    """The files of ``tasks`` as one table sorted by (cell, start), each checked again (RuntimeError naming a file
-    that changed since it was written or checked); None if there are none."""
+    """The files of ``tasks`` as one table sorted by (cell, start), each checked again.
+
+    Parameters
+    ----------
+    outdir : Path
+        The campaign folder.
+    tasks : iterable of Task
+        The tasks to read.
+    digest : str
+        The spec's hash.
+
+    Returns
+    -------
+    pyarrow.Table or None
+        The rows; None if there are no tasks.
+
+    Raises
+    ------
+    RuntimeError
+        Naming a file that changed since it was written or checked.
+    """
     tables = []
     for task in tasks:
         table, reason = read_task(task_path(outdir, task), task, digest)

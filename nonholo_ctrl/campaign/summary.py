@@ -3,6 +3,8 @@ tasks; its markdown table with units in the header."""
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 import pyarrow as pa
 
@@ -21,15 +23,37 @@ _UNITS = {s.name: s.unit for s in (*signals.CART_STATE, *signals.CART_COMMAND, *
                                    *signals.CHAINED_COMMAND)}
 
 
-def axis_value(value) -> float | str:
-    """A grid value as a table entry: a number stays a float, anything else becomes its text."""
+def axis_value(value: object) -> float | str:
+    """A grid value as a table entry.
+
+    Parameters
+    ----------
+    value : object
+        The grid value.
+
+    Returns
+    -------
+    float or str
+        A number (not a bool) as a float, anything else as its text.
+    """
     if isinstance(value, (int, float)) and not isinstance(value, bool):
         return float(value)
     return str(value)
 
 
-def failures_table(failures: list[dict]) -> pa.Table:
-    """The tasks that failed on every retry, one row each (columns :data:`FAILURE_COLUMNS`)."""
+def failures_table(failures: list[dict[str, Any]]) -> pa.Table:
+    """The tasks that failed on every retry, one row each.
+
+    Parameters
+    ----------
+    failures : list of dict
+        One record per failed task, with the keys :data:`FAILURE_COLUMNS`.
+
+    Returns
+    -------
+    pyarrow.Table
+        Columns :data:`FAILURE_COLUMNS` (int64, the error a string).
+    """
     types = {"cell": pa.int64(), "chunk": pa.int64(), "first_start": pa.int64(), "starts": pa.int64(),
              "error": pa.string()}
     return pa.table({name: pa.array([f[name] for f in failures], type=types[name]) for name in FAILURE_COLUMNS})
@@ -40,10 +64,27 @@ def _quantile(x: np.ndarray, q: float) -> float:
 
 
 def summarize(spec: CampaignSpec, results: pa.Table | None, failures: pa.Table | None = None) -> pa.Table:
-    """One row per cell: the grid values, starts simulated, starts lost to failed tasks (``failed``), fraction
-    converged (settled below the tolerance within the horizon), settling-time quantiles ``t50``/``t90``/``t100``
-    (inf where not reached), medians of the final errors, path length, cusps and effort, the peak |v| and |omega|
-    over the cell, fraction that left the domain; statistics over the starts of the tasks that finished."""
+    """One row per cell of a campaign's results.
+
+    A row holds the grid values, starts simulated, starts lost to failed tasks (``failed``), fraction converged
+    (settled below the tolerance within the horizon), settling-time quantiles ``t50``/``t90``/``t100`` (inf where
+    not reached), medians of the final errors, path length, cusps and effort, the peak |v| and |omega| over the
+    cell, fraction that left the domain; statistics over the starts of the tasks that finished.
+
+    Parameters
+    ----------
+    spec : CampaignSpec
+        The spec.
+    results : pyarrow.Table or None
+        Every start's row (None: no task finished).
+    failures : pyarrow.Table, optional
+        The failed tasks (:func:`failures_table`).
+
+    Returns
+    -------
+    pyarrow.Table
+        The summary, one row per cell.
+    """
     cells = spec.cells()
     names = ("cell", "start", "in_domain", "converged", "settle_time", "final_position_error",
              "final_heading_error", "path_length", "cusps", "effort", "peak_v", "peak_omega", "left_domain")
@@ -102,8 +143,21 @@ def _integral_unit(unit: str) -> str:
 
 
 def headers(spec: CampaignSpec) -> dict[str, str]:
-    """Column -> markdown header with its unit (grid parameters' units from the registry, errors and peaks from
-    the plant's signals; ``-``: no physical unit, as the chained coordinates)."""
+    """The markdown header of every summary column, with its unit.
+
+    Grid parameters' units come from the registry, errors and peaks from the plant's signals; ``-`` marks no
+    physical unit (the chained coordinates).
+
+    Parameters
+    ----------
+    spec : CampaignSpec
+        The spec.
+
+    Returns
+    -------
+    dict of str to str
+        Column -> header.
+    """
     _, plant = build_cell(spec, 0)
     state_unit = _UNITS.get(plant.state_names[0], "")
     u1, u2 = plant.input_names[:2]
@@ -134,8 +188,23 @@ def headers(spec: CampaignSpec) -> dict[str, str]:
 
 
 def markdown(spec: CampaignSpec, summary: pa.Table, failures: pa.Table | None = None) -> str:
-    """The summary as a markdown table (one row per cell, units in the header) with a line on what was run and
-    one per failed task (the first :data:`LISTED_FAILURES`)."""
+    """The summary as a markdown table (one row per cell, units in the header) with a line on what was run and one per
+    failed task (the first :data:`LISTED_FAILURES`).
+
+    Parameters
+    ----------
+    spec : CampaignSpec
+        The spec.
+    summary : pyarrow.Table
+        :func:`summarize`'s table.
+    failures : pyarrow.Table, optional
+        The failed tasks.
+
+    Returns
+    -------
+    str
+        The markdown.
+    """
     data = summary.to_pydict()
     failed = failures is not None and failures.num_rows > 0
     _, plant = build_cell(spec, 0)
@@ -155,7 +224,7 @@ def markdown(spec: CampaignSpec, summary: pa.Table, failures: pa.Table | None = 
                  f"errors stay below {spec.tolerance:g} from some time on; t50 / t90: time by which 50 % / 90 % "
                  f"of the starts had settled; effort: the integral of the squared inputs over the run.")
     if failed:
-        rows = failures.to_pylist()
+        rows = failures.to_pylist()  # type: ignore[union-attr]  # failed implies failures is not None
         lines.append("")
         lines.append(f"{len(rows)} task(s) failed on every retry (their starts are left out of the statistics; "
                      f"all in failures.parquet):")

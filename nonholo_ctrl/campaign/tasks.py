@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -20,17 +21,52 @@ EXTRA_COLUMNS = ("converged", "in_domain", "left_domain", "min_domain_margin")
 
 @dataclass(frozen=True)
 class Task:
-    """Everything one task needs (no reference to the campaign or its directory, so it is pure and retryable)."""
+    """Everything one task needs: one grid cell x one chunk of starts (no reference to the campaign or its directory,
+    so it is pure and retryable).
+
+    Parameters
+    ----------
+    cell : int
+        The grid cell's index.
+    chunk : int
+        The chunk's index within the cell.
+    first : int
+        Index of the chunk's first start in the campaign's starts.
+    q0 : ndarray, shape (m, n_states)
+        The chunk's starts.
+    law : str
+        The law's registry name.
+    law_params : dict
+        Its parameters (fixed and swept).
+    plant : str
+        The plant's registry name.
+    plant_params : dict
+        Its parameters.
+    noise : float or tuple of float
+        Measurement noise sigma (0 for none), in the measurements' units.
+    seed : int
+        The noise seed (:func:`~nonholo_ctrl.campaign.seeds.task_seed`).
+    horizon : float
+        Run duration, s.
+    dt : float
+        Fixed step, s.
+    method : str
+        The integration method.
+    tolerance : float
+        The convergence tolerance (m, rad).
+    record_every : int
+        Keep every r-th sample.
+    """
 
     cell: int
     chunk: int
     first: int  # index of the chunk's first start in the campaign's starts
     q0: np.ndarray
     law: str
-    law_params: dict
+    law_params: dict[str, Any]
     plant: str
-    plant_params: dict
-    noise: object
+    plant_params: dict[str, Any]
+    noise: float | tuple[float, ...]
     seed: int
     horizon: float
     dt: float
@@ -45,13 +81,37 @@ class Task:
 
 
 def task_key(cell: int, chunk: int) -> str:
-    """File stem of task (cell, chunk)."""
+    """The file stem of a task.
+
+    Parameters
+    ----------
+    cell, chunk : int
+        The task's cell and chunk.
+
+    Returns
+    -------
+    str
+        ``c<cell>-k<chunk>`` (five digits each).
+    """
     return f"c{cell:05d}-k{chunk:05d}"
 
 
 def make_tasks(spec: CampaignSpec, starts: np.ndarray) -> list[Task]:
-    """Every task of ``spec`` (cells in grid order, chunks of ``spec.chunk`` starts), seeds from
-    :func:`~nonholo_ctrl.campaign.seeds.task_seed`."""
+    """Every task of ``spec``: cells in grid order, chunks of ``spec.chunk`` starts, seeds from
+    :func:`~nonholo_ctrl.campaign.seeds.task_seed`.
+
+    Parameters
+    ----------
+    spec : CampaignSpec
+        A validated spec.
+    starts : ndarray, shape (n, n_states)
+        The campaign's starts.
+
+    Returns
+    -------
+    list of Task
+        The tasks.
+    """
     tasks = []
     for c, cell in enumerate(spec.cells()):
         law_p, plant_p, noise, _ = cell_parts(cell)
@@ -66,13 +126,41 @@ def make_tasks(spec: CampaignSpec, starts: np.ndarray) -> list[Task]:
 
 
 def build(task: Task) -> tuple[Controller, Plant]:
-    """(law, plant) of a task."""
+    """The law and the plant of a task.
+
+    Parameters
+    ----------
+    task : Task
+        The task.
+
+    Returns
+    -------
+    law : Controller
+        The law.
+    plant : Plant
+        The plant.
+    """
     law = components.build_law(task.law, task.law_params)
     return law, components.build_plant(task.plant, task.plant_params, task.law, law)
 
 
 def build_cell(spec: CampaignSpec, index: int) -> tuple[Controller, Plant]:
-    """(law, plant) of grid cell ``index`` of ``spec``."""
+    """The law and the plant of one grid cell.
+
+    Parameters
+    ----------
+    spec : CampaignSpec
+        A validated spec.
+    index : int
+        The cell's index in grid order.
+
+    Returns
+    -------
+    law : Controller
+        The law.
+    plant : Plant
+        The plant.
+    """
     law_p, plant_p, _, _ = cell_parts(spec.cells()[index])
     law = components.build_law(spec.law, {**spec.law_params, **law_p})
     return law, components.build_plant(spec.plant, {**spec.plant_params, **plant_p}, spec.law, law)
@@ -83,7 +171,20 @@ def _is_zero(noise) -> bool:
 
 
 def simulate_task(task: Task, q0: np.ndarray | None = None) -> SimulationResult:
-    """The batched ``simulate`` run of a task (starts ``q0``, default all of the task's)."""
+    """The batched ``simulate`` run of a task.
+
+    Parameters
+    ----------
+    task : Task
+        The task.
+    q0 : ndarray, optional
+        The starts to run; None (the default) for all of the task's.
+
+    Returns
+    -------
+    SimulationResult
+        The run.
+    """
     law, plant = build(task)
     q0 = task.q0 if q0 is None else q0
     noise = None if _is_zero(task.noise) else task.noise
@@ -92,10 +193,22 @@ def simulate_task(task: Task, q0: np.ndarray | None = None) -> SimulationResult:
 
 
 def run_task(task: Task) -> dict[str, np.ndarray]:
-    """Run one task and return its columns, one value per start: ids, starts ``q0_<state>``, final states
-    ``qf_<state>``, the posture metrics,
-    ``converged`` (settled within the horizon), and for laws with a validity domain whether the start was inside
-    it (starts outside are not simulated: their metrics are NaN), whether the run left it and its smallest margin."""
+    """Run one task.
+
+    Starts outside a law's validity domain are not simulated (their metrics are NaN).
+
+    Parameters
+    ----------
+    task : Task
+        The task.
+
+    Returns
+    -------
+    dict of str to ndarray
+        Its columns, one value per start: ids, starts ``q0_<state>``, final states ``qf_<state>``, the posture
+        metrics, ``converged`` (settled within the horizon), and for laws with a validity domain whether the start was
+        inside it, whether the run left it and its smallest margin.
+    """
     law, plant = build(task)
     n = len(task.q0)
     margin_fn = getattr(law, "domain_margin", None)
