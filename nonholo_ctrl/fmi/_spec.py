@@ -10,12 +10,16 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 from nonholo_ctrl import registry, signals
 from nonholo_ctrl.laws import chained as _chained
 from nonholo_ctrl.laws import circle as _circle
 from nonholo_ctrl.laws import path_follower as _path_follower
 from nonholo_ctrl.spec import STRUCTURAL, TUNABLE, Signal
+
+if TYPE_CHECKING:
+    from nonholo_ctrl.spec import LawSpec, PlantSpec
 
 __all__ = ["LAWS", "PLANTS", "STRUCTURAL", "TUNABLE", "Spec", "signal"]
 
@@ -42,7 +46,7 @@ def signal(name: str) -> Signal:
 class Spec:
     """A registry spec with the signal accessors the exporter uses."""
 
-    spec: object
+    spec: LawSpec | PlantSpec
     is_law: bool
 
     @property

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import xml.etree.ElementTree as ET
+from typing import Any
 
 from nonholo_ctrl.fmi._models import FmuModel
 from nonholo_ctrl.fmi._variables import CONSTANT, FIXED, INDEPENDENT, INPUT, LOCAL, OUTPUT, TUNABLE, TYPES
@@ -39,7 +40,9 @@ def _units(model: FmuModel, parent: ET.Element) -> None:
         ET.SubElement(ET.SubElement(defs, "Unit", name=unit), "BaseUnit", BASE_UNITS[unit])
 
 
-def _dependencies(model: FmuModel, names: list[str], index_of) -> dict[str, str]:
+# attribute dicts are typed dict[str, Any]: unpacked as **attrs, typeshed's Element(tag, attrib, **extra) would
+# otherwise take them for its positional ``attrib`` too
+def _dependencies(model: FmuModel, names: list[str], index_of) -> dict[str, Any]:
     """The dependencies (indices in FMI 2.0, value references in 3.0) and dependenciesKind attributes."""
     vr = {v.name: i for i, v in enumerate(model.variables)}
     deps = [index_of(vr[n]) for n in names]
@@ -53,9 +56,9 @@ def model_description(model: FmuModel, version: int, token: str, dt: float, stop
                       sources: list[str], tool: str) -> bytes:
     """The XML text of modelDescription.xml for FMI ``version`` (2 or 3)."""
     ident = model.name
-    common = {"modelName": ident, "description": model.description, "generationTool": tool,
+    common: dict[str, Any] = {"modelName": ident, "description": model.description, "generationTool": tool,
               "variableNamingConvention": "structured"}
-    cs = {"modelIdentifier": ident, "canHandleVariableCommunicationStepSize": "false"}
+    cs: dict[str, Any] = {"modelIdentifier": ident, "canHandleVariableCommunicationStepSize": "false"}
     if version == 2:
         root = ET.Element("fmiModelDescription", fmiVersion="2.0", guid=token, **common, numberOfEventIndicators="0")
         cs_el = ET.SubElement(root, "CoSimulation", **cs, canGetAndSetFMUstate="true", canSerializeFMUstate="true",

@@ -13,13 +13,30 @@ import json
 import logging
 import os
 from pathlib import Path
+from typing import Any
 
 logger = logging.getLogger(__name__)
 
 
 def check_output(text: str) -> Path:
-    """The ``-o`` path, or ValueError naming ``-o`` when it cannot be written: an existing directory, a path
-    under a regular file, a folder this process may not write (nothing is created here)."""
+    """Check the ``-o`` path before anything is built (nothing is created here).
+
+    Parameters
+    ----------
+    text : str
+        The ``-o`` argument.
+
+    Returns
+    -------
+    Path
+        The path.
+
+    Raises
+    ------
+    ValueError
+        Naming ``-o``, when it cannot be written: an existing directory, a path under a regular file, a folder this
+        process may not write.
+    """
     path = Path(text)
     if path.is_dir():
         raise ValueError(f"-o {text}: is an existing directory; give the file to write, e.g. {path / 'name.fmu'}")
@@ -72,9 +89,29 @@ def _text_params(name: str) -> frozenset[str]:
     return frozenset(p.name for p in spec.params.values() if p.text) if spec else frozenset()
 
 
-def parse_param(text: str, text_names: frozenset[str] = frozenset()) -> tuple[str, object]:
-    """``name=value``: value as JSON (numbers, lists such as [[0,0,0],[1,0,0]]), comma list of floats or text;
-    the value of a parameter in ``text_names`` stays text (f=0 is the expression 0, not a number)."""
+def parse_param(text: str, text_names: frozenset[str] = frozenset()) -> tuple[str, Any]:
+    """Parse one ``--param name=value``.
+
+    The value is read as JSON (numbers, lists such as [[0,0,0],[1,0,0]]), else as a comma list of floats, else as
+    text; the value of a parameter in ``text_names`` stays text (f=0 is the expression 0, not a number).
+
+    Parameters
+    ----------
+    text : str
+        ``name=value``.
+    text_names : frozenset of str, default frozenset()
+        The parameters whose value is text.
+
+    Returns
+    -------
+    tuple of (str, object)
+        (name, value).
+
+    Raises
+    ------
+    ValueError
+        If ``text`` has no ``=``.
+    """
     if "=" not in text:
         raise ValueError(f"--param must be name=value, got {text!r}")
     name, raw = text.split("=", 1)
@@ -117,8 +154,14 @@ def _export_system(args: argparse.Namespace) -> int:
                                            fmi_version=args.fmi, stop_time=args.stop_time, **params))
 
 
-def add_subcommands(subparsers) -> None:
-    """Register ``fmu export`` on the ``nonholo-ctrl`` sub-parsers."""
+def add_subcommands(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
+    """Register ``fmu export`` on the ``nonholo-ctrl`` sub-parsers.
+
+    Parameters
+    ----------
+    subparsers : argparse._SubParsersAction
+        The sub-parsers of ``nonholo-ctrl``.
+    """
     from nonholo_ctrl.fmi._models import LAW_MODELS, PLANT_MODELS
 
     fmu = subparsers.add_parser("fmu", help="standalone FMUs (FMI 2.0 / 3.0 Co-Simulation) of laws and plants")

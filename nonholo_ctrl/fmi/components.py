@@ -22,12 +22,13 @@ import logging
 import math
 import os
 import shutil
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
+import numpy.typing as npt
 from fmpy import extract, read_model_description
 from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import FMU2Slave, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE, fmi2True
@@ -36,6 +37,9 @@ from fmpy.fmi3 import FMU3Slave, fmi3LogMessageCallback
 from nonholo_ctrl.loop import kernel, measurement_noise, noise_entropy
 from nonholo_ctrl.models.integrators import method as integration_method
 
+if TYPE_CHECKING:
+    from nonholo_ctrl.protocol import Controller, Plant
+
 logger = logging.getLogger(__name__)
 
 STATUS = ("OK", "Warning", "Discard", "Error", "Fatal", "Pending")
@@ -43,9 +47,25 @@ STATUS = ("OK", "Warning", "Discard", "Error", "Fatal", "Pending")
 
 @dataclass(frozen=True)
 class FmiType:
-    """An FMI variable type as the master exchanges it: ``kind`` float / int / bool / string, ``bits`` and
-    ``signed`` (numbers), the ctypes element type, the numpy dtype a recording uses and ``function``, the FMI
-    getter/setter suffix (``fmi2GetInteger``, ``fmi3SetUInt16``...)."""
+    """An FMI variable type as the master exchanges it (the entries of :data:`TYPES`).
+
+    Parameters
+    ----------
+    name : str
+        The FMI type's name ("Real", "Float32", "UInt16", ...).
+    kind : {"float", "int", "bool", "string"}
+        What its values are.
+    bits : int
+        Width of a number (1 for Boolean, 0 for String).
+    signed : bool
+        Whether an integer is signed.
+    ctype : ctypes type
+        The ctypes element type of the FMI buffers.
+    dtype : numpy.dtype
+        The dtype a recording uses.
+    function : str
+        The FMI getter/setter suffix (``fmi2GetInteger``, ``fmi3SetUInt16``...).
+    """
 
     name: str
     kind: str
@@ -87,8 +107,23 @@ _MANTISSA = {32: 24, 64: 53}
 def converts(src: FmiType, dst: FmiType) -> bool:
     """Whether every value of ``src`` is a value of ``dst``: the same kind, or a widening that keeps every value (an
     integer into a wider integer or into a float whose mantissa holds it, Float32 into Float64), as SSP 1.0 lets an
-    Integer output drive a Real input. Float -> integer, Float64 -> Float32, Int64 -> Float64 (above 2**53), Boolean
-    <-> numbers and String <-> anything else are lossy or undefined and refused."""
+    Integer output drive a Real input.
+
+    Float -> integer, Float64 -> Float32, Int64 -> Float64 (above 2**53), Boolean <-> numbers and String <-> anything
+    else are lossy or undefined and refused.
+
+    Parameters
+    ----------
+    src : FmiType
+        The output's type.
+    dst : FmiType
+        The input's type.
+
+    Returns
+    -------
+    bool
+        True if the connection keeps every value.
+    """
     if src.kind == dst.kind and src.kind in ("bool", "string"):
         return True
     if src.kind == "float":
@@ -104,9 +139,30 @@ def converts(src: FmiType, dst: FmiType) -> bool:
     return not src.signed and src.bits < dst.bits
 
 
-def coerce(ftype: FmiType, value, where: str):
-    """``value`` as a Python value of ``ftype`` (ints also from integral floats, booleans from bools or 0 / 1);
-    TypeError or ValueError naming ``where``, the type and the value when it is not one."""
+def coerce(ftype: FmiType, value: object, where: str) -> Any:
+    """A value as a Python value of an FMI type (ints also from integral floats, booleans from bools or 0 / 1).
+
+    Parameters
+    ----------
+    ftype : FmiType
+        The variable's type.
+    value : object
+        The value (a Python or numpy scalar, or a 0-d array).
+    where : str
+        What is being set, for the error message.
+
+    Returns
+    -------
+    float or int or bool or str
+        The value.
+
+    Raises
+    ------
+    TypeError
+        Naming ``where``, the type and the value, for a value of another kind (a str for a number, ...).
+    ValueError
+        For a non-integral value of an integer, a Boolean not 0 / 1, or an integer out of the type's range.
+    """
     kind = ftype.kind
     if isinstance(value, np.ndarray) and value.shape == ():
         value = value.item()
@@ -149,18 +205,33 @@ def _parse_start(ftype: FmiType | None, text):
 class Fmu:
     """A Co-Simulation FMU file, read and unzipped once: variables by causality, value references, step size.
 
-    ``connections`` renames variables (FMU name -> the registry's name, e.g. ``{"pos_x": "x", "yaw": "theta"}``);
-    a name the FMU does not have is refused (``partial=True``: left to the caller, which shares one mapping
-    between FMUs; :attr:`unmatched` lists them). ``types`` gives each variable's :class:`FmiType` (None for a type
-    the master does not exchange, :attr:`type_names` its name in the file).
-    ``fast``: instances call get/set/doStep as the raw ctypes functions of the loaded library (argument types as
-    fmpy declares them, buffers reused, status checked here) instead of through fmpy's Python wrappers.
-    Use as a context manager or call :meth:`close` to remove the unzip directory; instances made by
-    :meth:`instantiate` must be closed first. ``unzip_dir``: a directory this FMU is already unzipped in (another
-    ``Fmu``'s), shared and left in place by :meth:`close`.
+    ``types`` gives each variable's :class:`FmiType` (None for a type the master does not exchange,
+    :attr:`type_names` its name in the file). Use as a context manager or call :meth:`close` to remove the unzip
+    directory; instances made by :meth:`instantiate` must be closed first.
+
+    Parameters
+    ----------
+    path : str or Path
+        The .fmu file (FMI 2.0 or 3.0 with Co-Simulation).
+    connections : mapping of str to str, optional
+        Renames variables, FMU name -> the registry's name (e.g. ``{"pos_x": "x", "yaw": "theta"}``).
+    fast : bool, default True
+        Instances call get/set/doStep as the raw ctypes functions of the loaded library (argument types as fmpy
+        declares them, buffers reused, status checked here) instead of through fmpy's Python wrappers.
+    unzip_dir : str, optional
+        A directory this FMU is already unzipped in (another ``Fmu``'s), shared and left in place by :meth:`close`.
+    partial : bool, default False
+        Leave a ``connections`` name the FMU does not have to the caller (which shares one mapping between FMUs;
+        :attr:`unmatched` lists them) instead of refusing it.
+
+    Raises
+    ------
+    ValueError
+        If the file does not exist, is not a Co-Simulation FMU, or (without ``partial``) ``connections`` names a
+        variable it does not have.
     """
 
-    def __init__(self, path, connections: Mapping[str, str] | None = None, fast: bool = True,
+    def __init__(self, path: str | Path, connections: Mapping[str, str] | None = None, fast: bool = True,
                  unzip_dir: str | None = None, partial: bool = False):
         self.path = Path(path)
         self.fast = bool(fast)
@@ -277,10 +348,28 @@ class _Group:
 
 
 class FmuComponent:
-    """One FMU instance with checked calls; ``initialize(t0, values)`` sets parameters / start values in
-    initialization mode. ``input_types`` / ``output_types``: the :class:`FmiType` of each input / output."""
+    """One FMU instance with checked calls; ``initialize(t0, values)`` sets parameters / start values in initialization
+    mode. ``input_types`` / ``output_types``: the :class:`FmiType` of each input / output.
 
-    def __init__(self, fmu: Fmu, name: str, inputs=None, outputs=None):
+    Parameters
+    ----------
+    fmu : Fmu
+        The opened FMU (unzipped).
+    name : str
+        The instance name.
+    inputs, outputs : sequence of str, optional
+        The variables exchanged as inputs and outputs; None (the default): all of the FMU's.
+
+    Raises
+    ------
+    ValueError, TypeError
+        For a variable the FMU does not have, or of a type the master does not exchange.
+    RuntimeError
+        If the FMU cannot be instantiated.
+    """
+
+    def __init__(self, fmu: Fmu, name: str, inputs: Sequence[str] | None = None,
+                 outputs: Sequence[str] | None = None):
         self.fmu, self.name = fmu, name
         self.slave: Any = None  # fmpy's FMU2Slave / FMU3Slave once instantiated (fmpy has no type hints)
         self.input_names = tuple(fmu.inputs if inputs is None else inputs)
@@ -509,9 +598,17 @@ class FmuComponent:
 class LawComponent:
     """A Python controller stepped by its kernel (the law's ``advance``, as :class:`~nonholo_ctrl.loop.ClosedLoop`
     steps it) with FMU semantics: outputs for the inputs set at the current point, the state advanced by
-    ``do_step``. Evaluated as a batch of one (as ``simulate`` evaluates a single run)."""
+    ``do_step``. Evaluated as a batch of one (as ``simulate`` evaluates a single run).
 
-    def __init__(self, controller, name: str = "controller"):
+    Parameters
+    ----------
+    controller : Controller
+        The law.
+    name : str, default "controller"
+        The component's name.
+    """
+
+    def __init__(self, controller: Controller, name: str = "controller"):
         self.controller, self.name = controller, name
         self.input_names = tuple(controller.measurement_names)
         self.output_names = tuple(controller.command_names)
@@ -562,15 +659,25 @@ class LawComponent:
 
 class PlantComponent:
     """A Python plant integrated by ``method`` of :data:`~nonholo_ctrl.models.integrators.METHODS` (as
-    :class:`~nonholo_ctrl.loop.ClosedLoop` integrates it), as a batch of one."""
+    :class:`~nonholo_ctrl.loop.ClosedLoop` integrates it), as a batch of one.
 
-    def __init__(self, plant, name: str = "plant", method: str = "exact"):
+    Parameters
+    ----------
+    plant : Plant
+        The plant.
+    name : str, default "plant"
+        The component's name.
+    method : {"exact", "euler", "rk4"}, default "exact"
+        The integration method.
+    """
+
+    def __init__(self, plant: Plant, name: str = "plant", method: str = "exact"):
         self.plant, self.name = plant, name
         self.input_names, self.output_names = tuple(plant.input_names), tuple(plant.output_names)
         self.state_names = tuple(plant.state_names)
         self.feedthrough = False
         self._integrate = integration_method(method)
-        self.q: np.ndarray | None = None
+        self.q: Any = None  # the (1, n_states) state once initialize() set it
         self.u = np.zeros((1, len(self.input_names)))
 
     def initialize(self, t0: float = 0.0, values: Mapping[str, float] | None = None) -> None:
@@ -597,9 +704,24 @@ class PlantComponent:
 
 class NoiseComponent:
     """Adds seeded Gaussian noise to signals ``names`` (outputs named like the inputs): sample i draws as
-    :class:`~nonholo_ctrl.loop.ClosedLoop` does, so a run with the same seed sees the same noise."""
+    :class:`~nonholo_ctrl.loop.ClosedLoop` does, so a run with the same seed sees the same noise.
 
-    def __init__(self, names, sigma, seed: int | None = None, name: str = "noise", dt: float = 1.0):
+    Parameters
+    ----------
+    names : sequence of str
+        The signals.
+    sigma : float or array_like
+        Standard deviation(s), one or one per signal, in the signals' units.
+    seed : int, optional
+        The noise seed.
+    name : str, default "noise"
+        The component's name.
+    dt : float, default 1.0
+        The sampling period, s (sample i is at i dt).
+    """
+
+    def __init__(self, names: Sequence[str], sigma: npt.ArrayLike, seed: int | None = None, name: str = "noise",
+                 dt: float = 1.0):
         from nonholo_ctrl.loop import noise_sigma
 
         self.name, self.input_names, self.output_names = name, tuple(names), tuple(names)

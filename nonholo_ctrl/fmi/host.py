@@ -8,22 +8,49 @@ Any FMI master (fmpy, libcosim, a C host) drives the FMUs the same way.
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING, Any
+
 import numpy as np
 
 from nonholo_ctrl.fmi.components import Fmu
+
+if TYPE_CHECKING:
+    from pathlib import Path
 
 
 class FmuInstance:
     """One instance of an FMU file: ``set(x=...)``, ``get("v", "omega")``, ``step()`` (one dt), ``messages``.
 
-    Several instances may share one unzip directory (``unzip_dir``: one loaded shared library); the instance
-    removes only a directory it unzipped itself. ``time`` counts communication points, t0 + i dt (our FMUs give
-    the same value as their variable ``time``, value reference 0, unlisted in FMI 2.0). ``fmu`` is fmpy's slave
-    of the instance (FMU state, reset).
+    Several instances may share one unzip directory (one loaded shared library); the instance removes only a
+    directory it unzipped itself. ``time`` counts communication points, t0 + i dt (our FMUs give the same value as
+    their variable ``time``, value reference 0, unlisted in FMI 2.0). ``fmu`` is fmpy's slave of the instance (FMU
+    state, reset).
+
+    Parameters
+    ----------
+    path : str or Path
+        The .fmu file (one of ours: it declares its step size dt).
+    name : str, default "instance"
+        The instance name.
+    unzip_dir : str, optional
+        A directory the FMU is already unzipped in (shared, left in place).
+    start_time : float, default 0.0
+        t0, s.
+    init : dict, optional
+        Values set in initialization mode (parameters, start values, inputs).
+    initialize : bool, default True
+        Initialise now (else call :meth:`initialize`).
+
+    Raises
+    ------
+    ValueError
+        If the file does not exist or is not a Co-Simulation FMU.
+    RuntimeError
+        If the FMU reports an Error.
     """
 
-    def __init__(self, path, name: str = "instance", unzip_dir: str | None = None, start_time: float = 0.0,
-                 init: dict | None = None, initialize: bool = True):
+    def __init__(self, path: str | Path, name: str = "instance", unzip_dir: str | None = None,
+                 start_time: float = 0.0, init: dict[str, Any] | None = None, initialize: bool = True):
         self.file = Fmu(path, unzip_dir=unzip_dir)
         self.md, self.version, self.unzip_dir = self.file.md, self.file.version, self.file.unzip_dir
         self.file.vr.setdefault("time", 0)  # our FMUs' value reference 0
@@ -40,7 +67,8 @@ class FmuInstance:
     @property
     def time(self) -> float:
         """Current communication point t0 + i dt (counted)."""
-        return self.start_time + self.steps * self.dt
+        # our FMUs declare their step size (dt is None only for a third-party FMU without one)
+        return self.start_time + self.steps * self.dt  # type: ignore[operator]
 
     def initialize(self, **values) -> None:
         """Set up the experiment at the start time, enter initialization mode, set ``values`` (parameters,
@@ -61,7 +89,7 @@ class FmuInstance:
 
     def step(self, h: float | None = None) -> None:
         """One doStep of ``h`` (default dt) from the current communication point."""
-        self.component.do_step(self.time, self.dt if h is None else h)
+        self.component.do_step(self.time, self.dt if h is None else h)  # type: ignore[arg-type]  # as in time
         self.steps += 1
 
     def free(self) -> None:

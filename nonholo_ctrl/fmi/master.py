@@ -56,15 +56,38 @@ def _endpoint(text: str) -> tuple[str, str]:
     return comp, var
 
 
-def signal_types(comp, kind: str) -> tuple[FmiType, ...]:
-    """The :class:`~nonholo_ctrl.fmi.components.FmiType` of each of ``comp``'s ``kind`` ("input" / "output")
-    signals: an FMU component's own, Float64 for a Python component."""
+def signal_types(comp: Any, kind: str) -> tuple[FmiType, ...]:
+    """The :class:`~nonholo_ctrl.fmi.components.FmiType` of each of a component's input or output signals.
+
+    Parameters
+    ----------
+    comp : component
+        An FMU instance (its own types) or a Python component (Float64 signals).
+    kind : {"input", "output"}
+        Which signals.
+
+    Returns
+    -------
+    tuple of FmiType
+        One per signal, in order.
+    """
     names = getattr(comp, f"{kind}_names")
     return tuple(getattr(comp, f"{kind}_types", None) or (FLOAT64,) * len(names))
 
 
-def describe(comp) -> str:
-    """``'name'`` of a component, with its FMU file if it is an FMU instance."""
+def describe(comp: Any) -> str:
+    """A component's name for messages.
+
+    Parameters
+    ----------
+    comp : component
+        The component.
+
+    Returns
+    -------
+    str
+        ``'name'``, with its FMU file if it is an FMU instance.
+    """
     fmu = getattr(comp, "fmu", None)
     return f"{comp.name!r} ({fmu.path.name})" if fmu is not None else repr(comp.name)
 

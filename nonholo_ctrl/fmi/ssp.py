@@ -15,9 +15,11 @@ import logging
 import tempfile
 import zipfile
 from pathlib import Path
+from typing import Any
 from xml.sax.saxutils import quoteattr
 
 import numpy as np
+import numpy.typing as npt
 
 from nonholo_ctrl._validation import positive
 from nonholo_ctrl.fmi import _spec
@@ -58,9 +60,29 @@ def _component(name: str, source: str, fmu: Fmu, parameters: dict[str, float]) -
     return lines
 
 
-def system_structure(name: str, law: Fmu, plant: Fmu, law_params: dict, plant_params: dict, dt: float,
+def system_structure(name: str, law: Fmu, plant: Fmu, law_params: dict[str, float], plant_params: dict[str, float],
+                     dt: float,
                      stop_time: float) -> str:
-    """The text of SystemStructure.ssd for the loop of ``law`` and ``plant`` (components "controller", "plant")."""
+    """The text of SystemStructure.ssd for the loop of ``law`` and ``plant`` (components "controller", "plant").
+
+    Parameters
+    ----------
+    name : str
+        The system's name.
+    law, plant : Fmu
+        The two FMUs (their files go under ``resources/``).
+    law_params, plant_params : dict
+        Parameter values written into each component's parameter set.
+    dt : float
+        The master's base step (OSP ``FixedStepAlgorithm``), s.
+    stop_time : float
+        The ``DefaultExperiment`` stopTime, s.
+
+    Returns
+    -------
+    str
+        The XML text.
+    """
     lines = ['<?xml version="1.0" encoding="UTF-8"?>',
              f"<ssd:SystemStructureDescription {NS} version=\"1.0\" name={quoteattr(name)}>",
              f"  <ssd:System name={quoteattr(name)}>", "    <ssd:Elements>"]
@@ -79,11 +101,42 @@ def system_structure(name: str, law: Fmu, plant: Fmu, law_params: dict, plant_pa
     return "\n".join(lines)
 
 
-def export_system(law: str, plant: str | None, path, *, start=None, dt: float | None = None, fmi_version: int = 2,
-                  stop_time: float = 10.0, **params) -> Path:
-    """Write the SSP archive of the registered ``law`` driving ``plant`` (default: the law's first plant) to
-    ``path``; ``start`` is the plant's initial state, ``params`` the law's parameters (the tunable ones given are
-    also in the law's parameter set), ``dt`` the step of both FMUs and of the master (default: the law's)."""
+def export_system(law: str, plant: str | None, path: str | Path, *, start: npt.ArrayLike | None = None,
+                  dt: float | None = None, fmi_version: int = 2, stop_time: float = 10.0, **params: Any) -> Path:
+    """Write the SSP archive of the registered ``law`` driving ``plant`` to ``path``: ``SystemStructure.ssd`` and the
+    two FMUs under ``resources/``.
+
+    Parameters
+    ----------
+    law : str
+        A registered law's name.
+    plant : str or None
+        A plant it drives; None for the law's first plant.
+    path : str or Path
+        The .ssp file to write.
+    start : array_like, optional
+        The plant's initial state (its units, e.g. m, m, rad); None for the plant FMU's default.
+    dt : float, optional
+        The step of both FMUs and of the master, s; None (the default): the law's sampling period.
+    fmi_version : {2, 3}, default 2
+        The FMUs' FMI version.
+    stop_time : float, default 10.0
+        The ``DefaultExperiment`` stopTime, s.
+    **params
+        The law's parameters (the tunable ones given are also in the law's parameter set).
+
+    Returns
+    -------
+    Path
+        The written archive.
+
+    Raises
+    ------
+    ValueError
+        On an unknown law or plant, or an invalid parameter (naming it).
+    NoCompilerError
+        If there is no C compiler.
+    """
     if law not in _spec.LAWS:
         raise ValueError(f"unknown law {law!r}; registered laws: {', '.join(_spec.LAWS)}")
     law_obj = _spec.LAWS[law].build(**params)
