@@ -67,7 +67,13 @@ class OneLineParser(argparse.ArgumentParser):
 
 
 def build_parser() -> argparse.ArgumentParser:
-    """The argument parser of ``nonholo-ctrl``."""
+    """The argument parser of ``nonholo-ctrl`` (every sub-command registered).
+
+    Returns
+    -------
+    argparse.ArgumentParser
+        The parser (its errors are one line and exit status 2).
+    """
     from nonholo_ctrl import __version__, cli_drive, cli_simulate
     from nonholo_ctrl.bench import BENCHMARKS
     from nonholo_ctrl.campaign import cli as campaign_cli
@@ -97,7 +103,19 @@ _NEGATIVE_VALUE = re.compile(r"^-[0-9.]")
 
 
 def attach_negative_values(argv: list[str]) -> list[str]:
-    """``--start -0.05,1,0`` -> ``--start=-0.05,1,0``: argparse would read a value starting with '-' as an option."""
+    """Join a value starting with '-' to its option, which argparse would otherwise read as an option:
+    ``--start -0.05,1,0`` -> ``--start=-0.05,1,0``.
+
+    Parameters
+    ----------
+    argv : list of str
+        The command-line arguments.
+
+    Returns
+    -------
+    list of str
+        The arguments with negative numeric values attached.
+    """
     out: list[str] = []
     for item in argv:
         if out and out[-1].startswith("--") and "=" not in out[-1] and _NEGATIVE_VALUE.match(item):
@@ -108,7 +126,18 @@ def attach_negative_values(argv: list[str]) -> list[str]:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Entry point of the ``nonholo-ctrl`` console script."""
+    """Entry point of the ``nonholo-ctrl`` console script.
+
+    Parameters
+    ----------
+    argv : list of str, optional
+        The arguments; None (the default): ``sys.argv[1:]``.
+
+    Returns
+    -------
+    int
+        The exit status: 0 on success, 2 for a bad command-line value (one line), others as the sub-command says.
+    """
     parser = build_parser()
     args = parser.parse_args(attach_negative_values(sys.argv[1:] if argv is None else list(argv)))
     logging.basicConfig(level=logging.INFO, format="%(message)s")

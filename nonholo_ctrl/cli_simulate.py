@@ -16,6 +16,7 @@ import argparse
 import os
 import tempfile
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -26,6 +27,10 @@ from nonholo_ctrl.registry import LAWS, PLANTS, law_spec, plant_for
 from nonholo_ctrl.simulate import SimulationResult, simulate
 from nonholo_ctrl.spec import Param
 
+if TYPE_CHECKING:
+    from nonholo_ctrl.protocol import Controller, Plant
+    from nonholo_ctrl.spec import LawSpec, PlantSpec
+
 #: The command line's state range: every --start value is finite and at most this in size (m, rad).
 MAX_START = 1e6
 
@@ -35,9 +40,26 @@ class CommandError(ValueError):
 
 
 def check_output(text: str, option: str) -> Path:
-    """The path of an output ``option`` (--csv, --plot), checked before any work: its folder exists and takes a
-    new file (probed with a temporary file, removed), an existing file at it can be opened for writing, and it is
-    not a folder. CommandError naming the option otherwise."""
+    """The path of an output option, checked before any work: its folder exists and takes a new file (probed with a
+    temporary file, removed), an existing file at it can be opened for writing, and it is not a folder.
+
+    Parameters
+    ----------
+    text : str
+        The option's value.
+    option : str
+        The option ("--csv", "--plot"), for the message.
+
+    Returns
+    -------
+    Path
+        The path.
+
+    Raises
+    ------
+    CommandError
+        Naming the option, if the file cannot be written.
+    """
     path = Path(text)
     folder = path.parent
     if path.is_dir():
@@ -59,7 +81,18 @@ def check_output(text: str, option: str) -> Path:
 
 
 def check_plot_format(path: Path) -> None:
-    """CommandError naming --plot if matplotlib cannot write the file's format (taken from its suffix)."""
+    """Check that matplotlib can write a file's format (taken from its suffix).
+
+    Parameters
+    ----------
+    path : Path
+        The --plot file.
+
+    Raises
+    ------
+    CommandError
+        Naming --plot and the supported formats otherwise.
+    """
     from matplotlib.backend_bases import FigureCanvasBase
 
     formats = FigureCanvasBase.get_supported_filetypes()
@@ -68,8 +101,26 @@ def check_plot_format(path: Path) -> None:
                            f"{', '.join(sorted(formats))}")
 
 
-def check_start(text: str, plant) -> np.ndarray:
-    """The --start values: as many as the plant has states, each finite and within +-MAX_START."""
+def check_start(text: str, plant: Plant) -> np.ndarray:
+    """The --start values checked against the plant.
+
+    Parameters
+    ----------
+    text : str
+        Comma-separated numbers.
+    plant : Plant
+        The plant.
+
+    Returns
+    -------
+    ndarray, shape (n_states,)
+        The start, in the plant's state units.
+
+    Raises
+    ------
+    CommandError
+        Unless there are as many numbers as the plant has states, each finite and within +-MAX_START.
+    """
     start = np.atleast_1d(numbers(text, "--start")).reshape(-1)
     if start.size != plant.n_states:
         raise CommandError(f"--start {text}: {type(plant).__name__} takes {plant.n_states} numbers "
@@ -82,8 +133,26 @@ def check_start(text: str, plant) -> np.ndarray:
     return start
 
 
-def numbers(text: str, what: str) -> np.ndarray:
-    """Comma-separated numbers (rows separated by ';') as a float array."""
+def numbers(text: str, what: str) -> Any:
+    """Comma-separated numbers (rows separated by ';') as a float array.
+
+    Parameters
+    ----------
+    text : str
+        The numbers.
+    what : str
+        The option, for the message.
+
+    Returns
+    -------
+    float or ndarray
+        A scalar for one number, a 1-D array for one row, a 2-D array for rows.
+
+    Raises
+    ------
+    CommandError
+        On a value that is not a number or rows of different lengths.
+    """
     try:
         rows = [[float(v) for v in row.split(",")] for row in text.strip().split(";")]
     except ValueError:
@@ -96,8 +165,26 @@ def numbers(text: str, what: str) -> np.ndarray:
     return arr[0, 0] if arr.size == 1 else arr[0]
 
 
-def parse_param(spec, item: str) -> tuple[str, object]:
-    """``name=value`` of ``--param`` converted by the parameter's kind (number, integer, vector, choice)."""
+def parse_param(spec: LawSpec | PlantSpec, item: str) -> tuple[str, Any]:
+    """``name=value`` of ``--param`` converted by the parameter's kind (number, integer, vector, choice, text).
+
+    Parameters
+    ----------
+    spec : LawSpec
+        The law's registry spec.
+    item : str
+        ``name=value``.
+
+    Returns
+    -------
+    tuple of (str, object)
+        (name, value).
+
+    Raises
+    ------
+    CommandError
+        On a malformed item, an unknown parameter or a value of the wrong kind.
+    """
     name, sep, text = item.partition("=")
     name = name.strip()
     if not sep or not name:
@@ -124,12 +211,19 @@ def parse_param(spec, item: str) -> tuple[str, object]:
 
 
 def describe_registry() -> str:
-    """The registry as text: every law and plant with its parameters (default, unit, range, kind)."""
+    """The registry as text: every law and plant with its parameters (default, unit, range, kind).
+
+    Returns
+    -------
+    str
+        The text ``nonholo-ctrl simulate --list`` prints.
+    """
     lines = []
     for title, table in (("Laws", LAWS), ("Plants", PLANTS)):
         lines.append(f"{title}:")
         for spec in table.values():
-            extra = f"  [drives {', '.join(spec.plants)}; dt {spec.dt:g} s]" if title == "Laws" else ""
+            # a LawSpec in the "Laws" table (mypy sees the union of both tables' specs)
+            extra = f"  [drives {', '.join(spec.plants)}; dt {spec.dt:g} s]" if title == "Laws" else ""  # type: ignore[union-attr]
             lines.append(f"  {spec.name}: {spec.summary}{extra}")
             for p in spec.params.values():
                 default = "required" if p.required else repr(p.default)
@@ -140,8 +234,21 @@ def describe_registry() -> str:
     return "\n".join(lines)
 
 
-def final_error(result: SimulationResult, law) -> str:
-    """The summary of the final error: position and heading to the law's goal, or the state's norm."""
+def final_error(result: SimulationResult, law: Controller) -> str:
+    """The summary of a run's final error.
+
+    Parameters
+    ----------
+    result : SimulationResult
+        The run.
+    law : Controller
+        Its law.
+
+    Returns
+    -------
+    str
+        Position (m) and heading (rad) errors to the law's goal, or the final state's norm.
+    """
     q = result.final()
     if isinstance(law, HasReference):
         goal = np.asarray(law.reference(result.controller_states[-1]))
@@ -152,15 +259,41 @@ def final_error(result: SimulationResult, law) -> str:
     return f"final state norm {float(np.linalg.norm(q)):.3e}"
 
 
-def write_csv(path: Path, result: SimulationResult, plant, law) -> None:
-    """time, states and inputs, one row per recorded sample."""
+def write_csv(path: Path, result: SimulationResult, plant: Plant, law: Controller) -> None:
+    """Write time, states and inputs, one row per recorded sample.
+
+    Parameters
+    ----------
+    path : Path
+        The CSV file.
+    result : SimulationResult
+        The run.
+    plant : Plant
+        Its plant (the state names).
+    law : Controller
+        Its law (the command names).
+    """
     header = ["time", *plant.state_names, *law.command_names]
     data = np.column_stack([result.time, result.states, result.inputs])
     np.savetxt(path, data, delimiter=",", header=",".join(header), comments="", fmt="%.17g")
 
 
-def write_plot(path: Path, result: SimulationResult, plant, law, title: str) -> None:
-    """The path in the plane (cart-like plants) or the states over time, and the inputs over time."""
+def write_plot(path: Path, result: SimulationResult, plant: Plant, law: Controller, title: str) -> None:
+    """Draw the path in the plane (cart-like plants) or the states over time, and the inputs over time.
+
+    Parameters
+    ----------
+    path : Path
+        The figure file (its format from the suffix).
+    result : SimulationResult
+        The run.
+    plant : Plant
+        Its plant.
+    law : Controller
+        Its law.
+    title : str
+        The figure's title.
+    """
     from nonholo_ctrl import plots
 
     fig, axes = plots.new_figure(1, 2, width=11.0, height=4.5)
@@ -182,7 +315,23 @@ def write_plot(path: Path, result: SimulationResult, plant, law, title: str) -> 
 
 
 def run(args: argparse.Namespace) -> int:
-    """Execute ``nonholo-ctrl simulate`` for parsed arguments."""
+    """Execute ``nonholo-ctrl simulate`` for parsed arguments.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed arguments.
+
+    Returns
+    -------
+    int
+        The exit status (0).
+
+    Raises
+    ------
+    CommandError
+        On a bad command-line value (one line, exit status 2).
+    """
     if args.list:
         print(describe_registry())
         return 0
@@ -231,8 +380,14 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
-def add_subcommands(sub) -> None:
-    """Register ``simulate`` on the CLI's subparsers."""
+def add_subcommands(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
+    """Register ``simulate`` on the CLI's subparsers.
+
+    Parameters
+    ----------
+    sub : argparse._SubParsersAction
+        The sub-parsers of ``nonholo-ctrl``.
+    """
     p = sub.add_parser("simulate", help="one run of any registered law on its plant (see --list)",
                        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--list", action="store_true", help="print the registered laws and plants with their parameters")

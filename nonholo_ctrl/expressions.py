@@ -227,10 +227,34 @@ def _check_characters(text: str, what: str) -> None:
 
 def parse(text: str, variables: Iterable[str] | Mapping[str, sp.Symbol] = ("t",), what: str = "expression",
           functions: Iterable[str] | None = None) -> sp.Expr:
-    """The sympy expression written as ``text`` in the ``variables`` (names, or a name -> Symbol mapping), built
-    from its syntax tree; ``functions`` restricts :data:`FUNCTIONS`. ExpressionError (a ValueError), one line
-    starting with ``what``, on the first token outside the language or a size beyond the limits; TypeError if
-    ``text`` is not a string."""
+    """The sympy expression written as ``text``, built from its syntax tree.
+
+    Parameters
+    ----------
+    text : str
+        The expression (the language of :data:`FUNCTIONS`, numbers, the variables and + - * / **).
+    variables : iterable of str or mapping of str to sympy.Symbol, default ("t",)
+        The names it may use, or a name -> Symbol mapping.
+    what : str, default "expression"
+        What is parsed, the start of an error message (e.g. "--param f").
+    functions : iterable of str, optional
+        Restricts :data:`FUNCTIONS` to these; None (the default) for all.
+
+    Returns
+    -------
+    sympy.Expr
+        The expression.
+
+    Raises
+    ------
+    ExpressionError
+        (a ValueError) One line starting with ``what``, on the first token outside the language or a size beyond the
+        limits.
+    ValueError
+        If ``functions`` names a function outside :data:`FUNCTIONS`.
+    TypeError
+        If ``text`` is not a string.
+    """
     if not isinstance(text, str):
         raise TypeError(f"{what} must be a string, got {type(text).__name__} {text!r:.60}")
     table = _variables(variables)

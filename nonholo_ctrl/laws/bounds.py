@@ -4,7 +4,12 @@ C (``nh_bound_commands`` in nh_math.h) computes the same operations."""
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
+
+if TYPE_CHECKING:
+    from nonholo_ctrl.protocol import Controller
 
 
 def shrink(value: np.ndarray, bound: float) -> np.ndarray:
@@ -54,11 +59,26 @@ def bound_commands(v: np.ndarray, omega: np.ndarray, max_speed: float, max_turn_
 
 
 class BoundedController:
-    """A cart law whose (v, omega) outputs pass through :func:`bound_commands`: what a vehicle with these limits
-    does with the law's commands (the MAVLink bridge bounds its setpoints the same way). Its state and update are
-    the law's; every other attribute (``goal``, ``reference``, ...) is read from the law."""
+    """A cart law whose (v, omega) outputs pass through :func:`bound_commands`: what a vehicle with these limits does
+    with the law's commands (the MAVLink bridge bounds its setpoints the same way). Its state and update are the
+    law's; every other attribute (``goal``, ``reference``, ...) is read from the law.
 
-    def __init__(self, law, max_speed: float, max_turn_rate: float):
+    Parameters
+    ----------
+    law : Controller
+        A cart law with outputs (v, omega).
+    max_speed : float
+        The bound on abs(v), m/s; > 0 (inf: no limit).
+    max_turn_rate : float
+        The bound on abs(omega), rad/s; > 0 (inf: no limit).
+
+    Raises
+    ------
+    ValueError
+        Naming the bound, if it is not positive.
+    """
+
+    def __init__(self, law: Controller, max_speed: float, max_turn_rate: float):
         for name, value in (("max_speed", max_speed), ("max_turn_rate", max_turn_rate)):
             if not (value > 0):  # inf allowed: no limit
                 raise ValueError(f"{name} must be positive (inf: no limit), got {value!r}")

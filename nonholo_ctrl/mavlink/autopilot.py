@@ -77,7 +77,20 @@ ARDUPILOT_MODES = {"MANUAL": 0, "HOLD": 4, "GUIDED": 15}
 
 
 def px4_custom_mode(main: int, sub: int = 0) -> int:
-    """PX4's HEARTBEAT custom_mode: main mode in bits 16-23, sub mode in bits 24-31."""
+    """PX4's HEARTBEAT custom_mode of a mode.
+
+    Parameters
+    ----------
+    main : int
+        The main mode (PX4_CUSTOM_MAIN_MODE).
+    sub : int, default 0
+        The sub mode.
+
+    Returns
+    -------
+    int
+        main in bits 16-23, sub in bits 24-31.
+    """
     return (int(main) << 16) | (int(sub) << 24)
 
 
@@ -88,7 +101,23 @@ PX4_MODES = {"MANUAL": px4_custom_mode(1), "POSCTL": px4_custom_mode(3), "HOLD":
 
 @dataclass(frozen=True)
 class Target:
-    """A guided target in our frame: kind "rate" (speed + turn rate), "heading" (speed + heading) or "position"."""
+    """A guided target in our frame.
+
+    Parameters
+    ----------
+    kind : {"rate", "heading", "position"}
+        "rate": speed + turn rate; "heading": speed + heading; "position": a point to drive to.
+    speed : float, default 0.0
+        Forward speed, m/s (position targets: the speed limit; 0 for the autopilot's default).
+    omega : float, default 0.0
+        Turn rate, rad/s ("rate").
+    theta : float, default 0.0
+        Heading, rad ("heading").
+    point : tuple of float, default (0.0, 0.0)
+        (x, y), m ("position").
+    time : float, default 0.0
+        When the target arrived, s.
+    """
 
     kind: str
     speed: float = 0.0  # position targets: the speed limit (0: the autopilot's default)
@@ -105,7 +134,14 @@ def _quaternion_yaw(q) -> float:
 
 
 class RoverAutopilot:
-    """Shared state and limits; subclasses decide which messages are accepted and what they mean."""
+    """Shared state and limits of an autopilot personality; subclasses decide which messages are accepted and what they
+    mean.
+
+    Parameters
+    ----------
+    params : ParamStore
+        The autopilot's parameters.
+    """
 
     autopilot_type = 0
     #: AUTOPILOT_VERSION capabilities: only what this personality implements.
@@ -255,7 +291,13 @@ class RoverAutopilot:
 
 
 class ArduPilotRover(RoverAutopilot):
-    """ArduPilot Rover: MANUAL / HOLD / GUIDED, velocity, yaw-rate, heading and position targets in GUIDED."""
+    """ArduPilot Rover: MANUAL / HOLD / GUIDED, velocity, yaw-rate, heading and position targets in GUIDED.
+
+    Parameters
+    ----------
+    params : dict of str to float, optional
+        Overrides of ArduPilot's parameter defaults (by name, in their units).
+    """
 
     autopilot_type = MAV_AUTOPILOT_ARDUPILOTMEGA
     capabilities = (_MAV.MAV_PROTOCOL_CAPABILITY_MISSION_FLOAT | _MAV.MAV_PROTOCOL_CAPABILITY_MISSION_INT
@@ -307,7 +349,7 @@ class ArduPilotRover(RoverAutopilot):
         return self._setpoint(msg, point, frame in (MAV_FRAME_BODY_NED, MAV_FRAME_BODY_OFFSET_NED), q, now,
                               "SET_POSITION_TARGET_LOCAL_NED")
 
-    def global_target(self, msg, point: tuple[float, float], q, now: float) -> bool:
+    def global_target(self, msg, point: tuple[float, float] | None, q, now: float) -> bool:
         """GCS_MAVLINK_Rover::handle_set_position_target_global_int: the same mask rules, NED velocities."""
         if not self.guided or msg.coordinate_frame not in GLOBAL_FRAMES:
             return False
@@ -393,7 +435,13 @@ class ArduPilotRover(RoverAutopilot):
 
 
 class PX4Rover(RoverAutopilot):
-    """PX4 rover: MANUAL / POSCTL / HOLD / OFFBOARD; offboard velocity setpoints steer to their direction."""
+    """PX4 rover: MANUAL / POSCTL / HOLD / OFFBOARD; offboard velocity setpoints steer to their direction.
+
+    Parameters
+    ----------
+    params : dict of str to float, optional
+        Overrides of PX4's parameter defaults (by name, in their units).
+    """
 
     autopilot_type = MAV_AUTOPILOT_PX4
     capabilities = (_MAV.MAV_PROTOCOL_CAPABILITY_MISSION_FLOAT | _MAV.MAV_PROTOCOL_CAPABILITY_MISSION_INT
@@ -493,7 +541,25 @@ class PX4Rover(RoverAutopilot):
 
 
 def make_autopilot(name: str, params: dict[str, float] | None = None) -> RoverAutopilot:
-    """The autopilot personality ``name`` ("ardupilot" or "px4") with optional parameter overrides."""
+    """An autopilot personality with optional parameter overrides.
+
+    Parameters
+    ----------
+    name : {"ardupilot", "px4"}
+        The personality.
+    params : dict of str to float, optional
+        Parameter overrides.
+
+    Returns
+    -------
+    RoverAutopilot
+        :class:`ArduPilotRover` or :class:`PX4Rover`.
+
+    Raises
+    ------
+    ValueError
+        For another name, or an unknown or out-of-range parameter.
+    """
     if name == "ardupilot":
         return ArduPilotRover(params)
     if name == "px4":

@@ -6,6 +6,10 @@ import argparse
 import logging
 import math
 import sys
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from nonholo_ctrl.mavlink.sim_rover import SimRover
 
 logger = logging.getLogger(__name__)
 
@@ -62,8 +66,24 @@ def _check_listen(url: str) -> None:
         raise ValueError(f"--listen must be {kind}:HOST:PORT with PORT in 0..65535, got {url!r}")
 
 
-def build_rover(args: argparse.Namespace):
-    """The :class:`SimRover` the parsed ``sim-rover`` options describe (ValueError on a bad value)."""
+def build_rover(args: argparse.Namespace) -> SimRover:
+    """The simulated rover the parsed ``sim-rover`` options describe.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed ``nonholo-ctrl sim-rover`` options.
+
+    Returns
+    -------
+    SimRover
+        The rover, its link open (not yet running).
+
+    Raises
+    ------
+    ValueError
+        On a bad value (naming the option), or a ``--listen`` address that cannot be opened.
+    """
     from nonholo_ctrl.mavlink.fmu_plant import FmuPlant
     from nonholo_ctrl.mavlink.link import read_signing_key
     from nonholo_ctrl.mavlink.params import read_param_file, table_names
@@ -120,8 +140,14 @@ def _sim_rover(args: argparse.Namespace) -> int:
     return 0
 
 
-def add_subcommands(subparsers) -> None:
-    """Register ``sim-rover`` on the ``nonholo-ctrl`` sub-command parsers."""
+def add_subcommands(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
+    """Register ``sim-rover`` on the ``nonholo-ctrl`` sub-command parsers.
+
+    Parameters
+    ----------
+    subparsers : argparse._SubParsersAction
+        The sub-parsers of ``nonholo-ctrl``.
+    """
     p = subparsers.add_parser("sim-rover", help="simulated MAVLink 2 ground rover (ArduPilot GUIDED / PX4 OFFBOARD)",
                               description=__doc__)
     p.add_argument("--listen", default=DEFAULT_LISTEN, metavar="URL",

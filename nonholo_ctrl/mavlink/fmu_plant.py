@@ -23,7 +23,19 @@ COMMAND = names(CART_COMMAND)
 
 
 class FmuPlant:
-    """The cart of a Co-Simulation FMU file ``path``, with the state (x, y, theta) and the input (v, omega)."""
+    """The cart of a Co-Simulation FMU file, with the state (x, y, theta) and the input (v, omega).
+
+    Parameters
+    ----------
+    path : str or Path
+        The .fmu file: inputs ``v``, ``omega``, outputs ``x``, ``y``, ``theta``, start parameters ``x_start``,
+        ``y_start``, ``theta_start`` and a ``defaultExperiment stepSize``.
+
+    Raises
+    ------
+    ValueError
+        If the file does not exist or is not such a cart plant FMU (naming what is missing).
+    """
 
     n_states = 3
     n_inputs = 2
@@ -31,7 +43,7 @@ class FmuPlant:
     input_names = COMMAND
     output_names = STATE
 
-    def __init__(self, path):
+    def __init__(self, path: str | Path):
         self.path = Path(path)
         if not self.path.is_file():
             raise ValueError(f"plant FMU {str(path)!r} does not exist")
@@ -45,8 +57,9 @@ class FmuPlant:
                              f"x, y, theta, x_start, y_start, theta_start and a step size): missing "
                              f"{missing or ['defaultExperiment stepSize']}")
         self.dt = f.dt
-        self._instance: FmuComponent | None = None
-        self._held: np.ndarray | None = None
+        # None until the first step() starts the instance (step() checks `is None` first)
+        self._instance: FmuComponent = None  # type: ignore[assignment]
+        self._held: np.ndarray = None  # type: ignore[assignment]
 
     def _start(self, t: float, q: np.ndarray) -> None:
         self._free()
@@ -88,7 +101,7 @@ class FmuPlant:
             try:
                 self._instance.close()
             finally:
-                self._instance = None
+                self._instance = None  # type: ignore[assignment]  # closed: step() starts a new one
 
     def close(self) -> None:
         """Free the FMU instance and remove the unzipped FMU."""

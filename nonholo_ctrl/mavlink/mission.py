@@ -29,7 +29,23 @@ MAX_ITEMS = 1000
 
 @dataclass(frozen=True)
 class MissionItem:
-    """One stored item, as MISSION_ITEM_INT holds it (x, y: 1e7 degrees in global frames, 1e4 m otherwise)."""
+    """One stored mission item, as MISSION_ITEM_INT holds it.
+
+    Parameters
+    ----------
+    frame : int
+        MAV_FRAME of the item.
+    command : int
+        MAV_CMD of the item.
+    autocontinue : int
+        1 to continue to the next item.
+    params : tuple of 4 float
+        param1 ... param4.
+    x, y : int
+        Position: 1e7 degrees in global frames, 1e4 m otherwise.
+    z : float
+        Altitude, m.
+    """
 
     frame: int
     command: int
@@ -60,14 +76,31 @@ class MissionItem:
                                                  *self.params, self.x * scale, self.y * scale, self.z)
 
 
-def home_item(home: tuple[float, float, float]) -> MissionItem:
-    """Item 0 of an ArduPilot mission: a NAV_WAYPOINT at home (lat, lon, alt) in MAV_FRAME_GLOBAL."""
+def home_item(home: tuple[float, ...]) -> MissionItem:
+    """Item 0 of an ArduPilot mission: a NAV_WAYPOINT at home in MAV_FRAME_GLOBAL.
+
+    Parameters
+    ----------
+    home : tuple of float
+        (lat, lon, alt) in (deg, deg, m).
+
+    Returns
+    -------
+    MissionItem
+        The item.
+    """
     return MissionItem(_MAV.MAV_FRAME_GLOBAL, _MAV.MAV_CMD_NAV_WAYPOINT, 1, (0.0, 0.0, 0.0, 0.0),
                        round(home[0] * 1e7), round(home[1] * 1e7), float(home[2]))
 
 
 class MissionStore:
-    """The stored mission and the state of one upload; :meth:`handle` returns the messages to send."""
+    """The stored mission and the state of one upload; :meth:`handle` returns the messages to send.
+
+    Parameters
+    ----------
+    home_first : bool
+        Whether item 0 is home (ArduPilot) rather than the first uploaded item (PX4).
+    """
 
     def __init__(self, home_first: bool):
         self.home_first = bool(home_first)
@@ -75,13 +108,13 @@ class MissionStore:
         self._upload: list[MissionItem] | None = None
         self._expected = 0
 
-    def listed(self, home: tuple[float, float, float]) -> list[MissionItem]:
+    def listed(self, home: tuple[float, ...]) -> list[MissionItem]:
         """The items a download returns (item 0 replaced by home with ``home_first``)."""
         if not self.home_first:
             return list(self.items)
         return [home_item(home), *self.items[1:]]
 
-    def handle(self, msg, target: tuple[int, int], home: tuple[float, float, float]) -> list:
+    def handle(self, msg, target: tuple[int, int], home: tuple[float, ...]) -> list:
         """Answer one MISSION_* message from ``target`` (system, component); [] when it needs no answer."""
         kind = msg.get_type()
         mission_type = int(getattr(msg, "mission_type", 0) or 0)

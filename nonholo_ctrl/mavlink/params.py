@@ -19,7 +19,23 @@ GRAVITY = 9.80665
 
 @dataclass(frozen=True)
 class RoverParam:
-    """One parameter: its wire name, default, unit, meaning and the bounds accepted by PARAM_SET."""
+    """One autopilot parameter.
+
+    Parameters
+    ----------
+    name : str
+        Its wire name (PARAM_VALUE.param_id).
+    default : float
+        Its default, in ``unit``.
+    unit : str
+        Its unit.
+    description : str
+        What it means.
+    low : float, default 0.0
+        The smallest value PARAM_SET accepts.
+    high : float, default inf
+        The largest value PARAM_SET accepts.
+    """
 
     name: str
     default: float
@@ -47,7 +63,20 @@ PX4_PARAMS: tuple[RoverParam, ...] = (
 
 
 class ParamStore:
-    """Name -> value for one autopilot's parameter table, in a fixed order (the PARAM_VALUE indices)."""
+    """Name -> value for one autopilot's parameter table, in a fixed order (the PARAM_VALUE indices).
+
+    Parameters
+    ----------
+    table : tuple of RoverParam
+        The parameters, in PARAM_VALUE index order.
+    overrides : dict of str to float, optional
+        Values replacing the defaults.
+
+    Raises
+    ------
+    ValueError
+        For an unknown override or a value outside its bounds.
+    """
 
     def __init__(self, table: tuple[RoverParam, ...], overrides: dict[str, float] | None = None):
         self._table = {p.name: p for p in table}
@@ -88,8 +117,24 @@ class ParamStore:
         return value
 
 
-def read_param_file(path) -> dict[str, float]:
-    """NAME -> value of a parameter file (``NAME VALUE`` or ``NAME,VALUE`` per line, ``#`` comments)."""
+def read_param_file(path: str | Path) -> dict[str, float]:
+    """The parameters of a parameter file (``NAME VALUE`` or ``NAME,VALUE`` per line, ``#`` comments).
+
+    Parameters
+    ----------
+    path : str or Path
+        The file.
+
+    Returns
+    -------
+    dict of str to float
+        NAME -> value.
+
+    Raises
+    ------
+    ValueError
+        If the file cannot be read or a line is not NAME VALUE (naming the line).
+    """
     try:
         lines = Path(path).read_text().splitlines()
     except OSError as exc:
@@ -110,7 +155,23 @@ def read_param_file(path) -> dict[str, float]:
 
 
 def table_names(autopilot: str) -> tuple[str, ...]:
-    """Names of the parameters the simulator models for ``autopilot`` ("ardupilot" or "px4")."""
+    """Names of the parameters the simulator models for an autopilot.
+
+    Parameters
+    ----------
+    autopilot : {"ardupilot", "px4"}
+        The personality.
+
+    Returns
+    -------
+    tuple of str
+        In table order.
+
+    Raises
+    ------
+    ValueError
+        For another autopilot.
+    """
     table = {"ardupilot": ARDUPILOT_PARAMS, "px4": PX4_PARAMS}.get(autopilot)
     if table is None:
         raise ValueError(f"autopilot must be 'ardupilot' or 'px4', got {autopilot!r}")

@@ -24,7 +24,8 @@ import socket
 import threading
 import time
 from collections import deque
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -37,6 +38,9 @@ from nonholo_ctrl.mavlink.mission import GLOBAL_FRAMES as MISSION_GLOBAL_FRAMES
 from nonholo_ctrl.mavlink.mission import MissionStore
 from nonholo_ctrl.mavlink.streams import StreamSchedule
 from nonholo_ctrl.registry import PLANTS as REGISTERED_PLANTS
+
+if TYPE_CHECKING:
+    from nonholo_ctrl.protocol import Plant
 
 logger = logging.getLogger(__name__)
 
@@ -72,9 +76,27 @@ _IGNORE_RATE = 1 << 11
 PLANTS = ("unicycle", "dynamic_unicycle")
 
 
-def make_plant(plant) -> object:
-    """A plant from a name in :data:`PLANTS`, or a plant instance whose states start (x, y, theta) and whose
-    input is (v, omega) (the Plant protocol of ``nonholo_ctrl.models``)."""
+def make_plant(plant: str | Plant) -> Plant:
+    """The rover's physics.
+
+    Parameters
+    ----------
+    plant : str or Plant
+        A name in :data:`PLANTS` (built with its registry defaults), or a plant instance whose states start
+        (x, y, theta) and whose input is (v, omega) (the Plant protocol of ``nonholo_ctrl.models``).
+
+    Returns
+    -------
+    Plant
+        The plant.
+
+    Raises
+    ------
+    ValueError
+        For an unknown name.
+    TypeError
+        For an instance without ``step``, states (x, y, theta, ...) and 2 inputs.
+    """
     if isinstance(plant, str):
         if plant not in PLANTS:
             raise ValueError(f"plant must be one of {list(PLANTS)}, got {plant!r}")
@@ -88,18 +110,51 @@ def make_plant(plant) -> object:
 
 
 class SimRover:
-    """A simulated ground rover speaking MAVLink 2 as sysid 1, compid 1 on a pymavlink connection ``url``.
+    """A simulated ground rover speaking MAVLink 2 on a pymavlink connection ``url``.
 
-    ``plant``: "unicycle", "dynamic_unicycle" or a plant instance; ``start``: (x, y, theta) in our frame (x east,
-    y north, theta counter-clockwise from east); ``autopilot``: "ardupilot" or "px4"; ``noise``: standard
-    deviation of the Gaussian noise on reported x, y (m) and heading (rad); ``latency``: seconds each message
-    waits in each direction; ``rate``: loop rate (Hz); ``signing_key``: 32-byte MAVLink 2 secret (unsigned
-    packets are then rejected); ``home``: (lat, lon, alt) of the local origin; ``params``: parameter overrides.
+    Parameters
+    ----------
+    url : str
+        The pymavlink connection string (e.g. "udpin:127.0.0.1:0", "tcpin:127.0.0.1:5760").
+    plant : str or Plant, default "unicycle"
+        "unicycle", "dynamic_unicycle" or a plant instance (see :func:`make_plant`).
+    start : sequence of float, default (0.0, 0.0, 0.0)
+        (x, y, theta) in our frame (x east, y north, theta counter-clockwise from east), (m, m, rad).
+    autopilot : {"ardupilot", "px4"}, default "ardupilot"
+        The autopilot personality.
+    noise : float, default 0.0
+        Standard deviation of the Gaussian noise on reported x, y (m) and heading (rad); >= 0.
+    latency : float, default 0.0
+        Seconds each message waits in each direction; >= 0.
+    rate : float, default 50.0
+        Loop rate, Hz; > 0.
+    signing_key : bytes, optional
+        32-byte MAVLink 2 secret (unsigned packets are then rejected).
+    home : sequence of float, default DEFAULT_HOME
+        (lat, lon, alt) of the local origin in (deg, deg, m).
+    params : dict of str to float, optional
+        Autopilot parameter overrides.
+    seed : int or None, default 0
+        Seed of the reported noise.
+    sysid, compid : int, default 1
+        The rover's MAVLink system and component ids.
+    clock : callable, default time.monotonic
+        The time source, s.
+    sleep : callable, default time.sleep
+        How the loop waits, s.
+
+    Raises
+    ------
+    ValueError
+        On a bad value (naming it).
+    OSError
+        If the connection cannot be opened.
     """
 
-    def __init__(self, url: str, plant="unicycle", start=(0.0, 0.0, 0.0), autopilot: str = "ardupilot",
+    def __init__(self, url: str, plant: str | Plant = "unicycle", start: Sequence[float] = (0.0, 0.0, 0.0),
+                 autopilot: str = "ardupilot",
                  noise: float = 0.0, latency: float = 0.0, rate: float = 50.0, signing_key: bytes | None = None,
-                 home=DEFAULT_HOME, params: dict[str, float] | None = None, seed: int | None = 0,
+                 home: Sequence[float] = DEFAULT_HOME, params: dict[str, float] | None = None, seed: int | None = 0,
                  sysid: int = 1, compid: int = 1, clock: Callable[[], float] = time.monotonic,
                  sleep: Callable[[float], None] = time.sleep):
         self.plant = make_plant(plant)
@@ -352,7 +407,8 @@ class SimRover:
                 for name in self.autopilot.params:
                     self._param_value(name)
             elif kind == "PARAM_REQUEST_READ":
-                name = msg.param_id if msg.param_index < 0 else self.autopilot.params.name_at(msg.param_index)
+                # str | None here (name_at is None out of range), str in the loop above; `in` checks it
+                name = msg.param_id if msg.param_index < 0 else self.autopilot.params.name_at(msg.param_index)  # type: ignore[assignment]
                 if name in self.autopilot.params:
                     self._param_value(name)
             elif kind == "PARAM_SET":

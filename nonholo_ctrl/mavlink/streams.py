@@ -35,7 +35,15 @@ ON_REQUEST = (_MAV.MAVLINK_MSG_ID_HOME_POSITION,)
 
 
 class StreamSchedule:
-    """Message id -> interval; :meth:`due` says which messages go out at a tick. ``dt``: the loop period (s)."""
+    """Message id -> interval; :meth:`due` says which messages go out at a tick.
+
+    Parameters
+    ----------
+    dt : float
+        The loop period, s.
+    now : float, default 0.0
+        The time the default streams start from, s.
+    """
 
     def __init__(self, dt: float, now: float = 0.0):
         self.dt = float(dt)
