@@ -66,9 +66,10 @@ def integer(value, name: str, minimum: int | None = None, maximum: int | None = 
     """Return ``value`` as an int after checking it is an integral number (not a bool) in [minimum, maximum]."""
     if isinstance(value, (bool, np.bool_)) or not isinstance(value, (numbers.Integral, numbers.Real)):
         raise ValueError(f"{name} must be an integer, got {value!r} ({type(value).__name__})")
-    if not np.isfinite(value) or int(value) != value:
+    # typeshed's numbers.Real declares no __int__ / __float__ (python/mypy#3186); it is a real number here
+    if not np.isfinite(value) or int(value) != value:  # type: ignore[call-overload]
         raise ValueError(f"{name} must be an integer, got {value!r}")
-    n = int(value)
+    n = int(value)  # type: ignore[call-overload]
     if minimum is not None and n < minimum:
         raise ValueError(f"{name} must be >= {minimum}, got {value!r}")
     if maximum is not None and n > maximum:

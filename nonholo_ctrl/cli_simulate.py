@@ -380,7 +380,7 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
-def add_subcommands(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
+def add_subcommands(sub: argparse._SubParsersAction[Any]) -> None:
     """Register ``simulate`` on the CLI's subparsers.
 
     Parameters

@@ -114,7 +114,7 @@ class _Builder:
             return self.call(node, depth)
         raise self.refuse(node, depth)
 
-    def after(self, node: ast.AST) -> int:
+    def after(self, node: ast.expr) -> int:
         """The column of the first token after ``node`` (closing parentheses and blanks skipped)."""
         column = node.end_col_offset or 0
         while column < len(self.text) and self.text[column] in " )":

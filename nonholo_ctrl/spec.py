@@ -8,9 +8,10 @@ python-control blocks, the command line, the FMU exporter, the MAVLink bridge an
 
 from __future__ import annotations
 
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass, field
 from types import MappingProxyType
+from typing import Any
 
 TUNABLE = "tunable"
 STRUCTURAL = "structural"
@@ -18,15 +19,40 @@ STRUCTURAL = "structural"
 
 @dataclass(frozen=True)
 class Param:
-    """One constructor parameter of a law or plant.
+    """One constructor parameter of a law or plant (a row of the ``Param`` tables the docs render per law).
 
-    ``required`` parameters have no default (structural data such as path points or trailer lengths); an optional
-    one may default to None (e.g. no dwell times). ``kind`` is
-    "tunable" (a gain or goal: may change between runs or at run time, an FMU parameter) or "structural" (fixes
-    sizes or generated code: n, lengths, path points; fixed when a block or an FMU is built). ``bounds`` = (lo, hi)
-    with None for unbounded; ``closed`` says whether the bounds themselves are allowed. ``shape`` is () for a
-    number, (m,) for a fixed-size vector such as a goal, ("n",) for a vector whose size is structural. ``text``:
-    the value may be written as text on the command line (an expression such as the chained law's f).
+    Parameters
+    ----------
+    name : str
+        The constructor keyword.
+    default : object
+        The default (None allowed: e.g. no dwell times); unused when ``required``.
+    unit : str
+        The unit ("m", "rad", "1/s", ...; "" for none).
+    description : str
+        What it means.
+    kind : {"tunable", "structural"}, default "tunable"
+        "tunable": a gain or goal that may change between runs or at run time (an FMU parameter); "structural": fixes
+        sizes or generated code (n, lengths, path points), fixed when a block or an FMU is built.
+    bounds : tuple of (float or None), default (None, None)
+        (lo, hi), None for unbounded.
+    closed : bool, default False
+        Whether the bounds themselves are allowed.
+    integer : bool, default False
+        Whether the value is an integer.
+    shape : tuple, default ()
+        () for a number, (m,) for a fixed-size vector such as a goal, ("n",) for a vector whose size is structural.
+    choices : tuple, default ()
+        The admissible values, if a choice.
+    required : bool, default False
+        No default (structural data such as path points or trailer lengths).
+    text : bool, default False
+        The value may be written as text on the command line (an expression such as the chained law's f).
+
+    Raises
+    ------
+    ValueError
+        For another ``kind``.
     """
 
     name: str
@@ -62,7 +88,17 @@ class Param:
 
 @dataclass(frozen=True)
 class Signal:
-    """A named measurement, command or state with its unit."""
+    """A named measurement, command or state with its unit.
+
+    Parameters
+    ----------
+    name : str
+        The signal's name ("x", "theta", "v", ...).
+    unit : str
+        Its unit ("m", "rad", "m/s", ...).
+    description : str
+        What it is.
+    """
 
     name: str
     unit: str
@@ -70,12 +106,29 @@ class Signal:
 
 
 def param_table(*params: Param) -> Mapping[str, Param]:
-    """A read-only name -> Param mapping, in declaration order."""
+    """A read-only name -> Param mapping, in declaration order.
+
+    Parameters
+    ----------
+    *params : Param
+        The parameters.
+
+    Returns
+    -------
+    Mapping of str to Param
+        A read-only mapping (``types.MappingProxyType``).
+    """
     return MappingProxyType({p.name: p for p in params})
 
 
 class Defaults:
-    """Attribute access to the defaults of a parameter table: ``D = Defaults(PARAMS); def f(k=D.k)``."""
+    """Attribute access to the defaults of a parameter table: ``D = Defaults(PARAMS); def f(k=D.k)``.
+
+    Parameters
+    ----------
+    table : Mapping of str to Param
+        The parameter table.
+    """
 
     def __init__(self, table: Mapping[str, Param]):
         self._table = table
@@ -87,8 +140,19 @@ class Defaults:
             raise AttributeError(name) from None
 
 
-def names(signals) -> tuple[str, ...]:
-    """The names of a sequence of signals."""
+def names(signals: Iterable[Signal]) -> tuple[str, ...]:
+    """The names of a sequence of signals.
+
+    Parameters
+    ----------
+    signals : iterable of Signal
+        The signals.
+
+    Returns
+    -------
+    tuple of str
+        Their names, in order.
+    """
     return tuple(s.name for s in signals)
 
 
@@ -133,16 +197,35 @@ class _Spec:
 
 @dataclass(frozen=True)
 class LawSpec(_Spec):
-    """A law: its parameters, the plants it drives and its default sampling period.
+    """A law's registry entry: its parameters, the plants it drives and its default sampling period.
 
-    ``plants`` names the registered plants the law drives, the first being its default; ``plant_params(law)``
-    gives that plant's structural parameters for a law instance (e.g. the trailer lengths). Names and sizes of
-    signals are read from an instance (``measurement_names``, ``command_names``, ``state_names``), which takes
-    them from :mod:`nonholo_ctrl.signals`; :meth:`sizes` builds one from structural parameters.
+    Names and sizes of signals are read from an instance (``measurement_names``, ``command_names``, ``state_names``),
+    which takes them from :mod:`nonholo_ctrl.signals`; :meth:`sizes` builds one from structural parameters.
+
+    Parameters
+    ----------
+    name : str
+        The registry name.
+    cls : type
+        The law's class.
+    params : Mapping of str to Param
+        Its parameter table.
+    summary : str
+        One line on the law.
+    example : Mapping of str to object, default {}
+        Structural values that make a runnable instance (used by the CLI and the tests where none are given).
+    plants : tuple of str, default ()
+        The registered plants the law drives, the first being its default.
+    plant_params : callable, default ``lambda law: {}``
+        ``plant_params(law)``: that plant's structural parameters for a law instance (e.g. the trailer lengths).
+    dt : float, default 0.005
+        The default sampling period, s.
+    has_goal : bool, default False
+        Whether the law takes a goal configuration.
     """
 
     plants: tuple[str, ...] = ()
-    plant_params: Callable[[object], dict] = field(default=lambda law: {})
+    plant_params: Callable[[Any], dict[str, Any]] = field(default=lambda law: {})
     dt: float = 0.005
     has_goal: bool = False
 
@@ -154,7 +237,21 @@ class LawSpec(_Spec):
 
 @dataclass(frozen=True)
 class PlantSpec(_Spec):
-    """A plant: its parameters (names and sizes are read from an instance, see :class:`LawSpec`)."""
+    """A plant's registry entry: its parameters (names and sizes are read from an instance, see :class:`LawSpec`).
+
+    Parameters
+    ----------
+    name : str
+        The registry name.
+    cls : type
+        The plant's class.
+    params : Mapping of str to Param
+        Its parameter table.
+    summary : str
+        One line on the plant.
+    example : Mapping of str to object, default {}
+        Structural values that make a runnable instance.
+    """
 
     def sizes(self, **structural) -> dict[str, int]:
         """n_states, n_inputs and n_outputs for the given structural parameters."""

@@ -47,14 +47,9 @@ KNOWN_MISSING: dict[str, tuple[str, ...]] = {
     "nonholo_ctrl.experiments.chapter4": ("config_error", "corridor_follower", "run",),
     "nonholo_ctrl.experiments.chapter6": ("draw_car_trailers", "envelope_rate", "parking_figure", "parking_run",
         "run", "switching_rates", "thesis_run", "tmw_run",),
-    "nonholo_ctrl.laws.chained": ("ChainedStabilizer", "default_f", "eta_default", "libm_pow", "p4_constants",
-        "symbolic_f",),
-    "nonholo_ctrl.laws.chained_symbolic": ("ChainedLaw", "ChainedLawLiteral",),
-    "nonholo_ctrl.laws.trailer": ("TrailerStabilizer",),
     "nonholo_ctrl.mavlink.bridge": ("Bridge", "DriveLog", "DriveResult", "final_goal", "px4_velocity", "saturate",),
     "nonholo_ctrl.mavlink.link": ("link_address", "mavutil", "read_signing_key",),
     "nonholo_ctrl.signals": ("chained_state", "trailer_state",),
-    "nonholo_ctrl.spec": ("Defaults", "LawSpec", "Param", "PlantSpec", "Signal", "names", "param_table",),
     "nonholo_ctrl.straight_line": ("Program", "program",),
 }
 

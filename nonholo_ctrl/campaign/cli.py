@@ -12,7 +12,7 @@ import argparse
 import sys
 import time
 from pathlib import Path
-from typing import TextIO
+from typing import Any, TextIO
 
 
 class ProgressBar:
@@ -150,7 +150,7 @@ def _campaign(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
-def add_subcommands(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
+def add_subcommands(subparsers: argparse._SubParsersAction[Any]) -> None:
     """Register ``campaign`` on the ``nonholo-ctrl`` sub-parsers.
 
     Parameters

@@ -154,7 +154,7 @@ def _export_system(args: argparse.Namespace) -> int:
                                            fmi_version=args.fmi, stop_time=args.stop_time, **params))
 
 
-def add_subcommands(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
+def add_subcommands(subparsers: argparse._SubParsersAction[Any]) -> None:
     """Register ``fmu export`` on the ``nonholo-ctrl`` sub-parsers.
 
     Parameters

@@ -10,8 +10,10 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Sequence
 from functools import lru_cache
+from typing import Any
 
 import numpy as np
+import numpy.typing as npt
 import sympy as sp
 from scipy.integrate import quad
 
@@ -47,7 +49,23 @@ STATE = (Signal("k", "", "the switching parameter k latched at t_i (6.57)"),
 
 
 def default_f(period: float = TWO_PI) -> tuple[Callable[[float], float], ...]:
-    """f(t) = (1 - cos(w t)) / 2, w = 2 pi / period, of (6.12), with derivatives up to order 20."""
+    """f(t) = (1 - cos(w t)) / 2, w = 2 pi / period, of (6.12), with its derivatives.
+
+    Parameters
+    ----------
+    period : float, default 2 pi
+        The period T, s; > 0.
+
+    Returns
+    -------
+    tuple of callable
+        f, f', ..., f^(20), each taking floats or arrays (element-wise).
+
+    Raises
+    ------
+    ValueError
+        If ``period`` is not positive.
+    """
     w = TWO_PI / positive(period, "period")
 
     def derivative(m: int) -> Callable[[float], float]:
@@ -59,17 +77,50 @@ def default_f(period: float = TWO_PI) -> tuple[Callable[[float], float], ...]:
 
 
 def eta_default(j: int) -> float:
-    """eta_j of property P4 for the default f: mean of f^(2(j-2)+1) = C(2m, m) / 4^m with m = 2(j-2)+1."""
+    """eta_j of property P4 for the default f: the mean of f^(2(j-2)+1), C(2m, m) / 4^m with m = 2(j-2)+1.
+
+    Parameters
+    ----------
+    j : int
+        The index j >= 3.
+
+    Returns
+    -------
+    float
+        eta_j.
+
+    Raises
+    ------
+    ValueError
+        Unless ``j`` is an integer >= 3.
+    """
     if int(j) != j or j < 3:
         raise ValueError(f"j must be an integer >= 3, got {j!r}")
     m = 2 * (int(j) - 2) + 1
     return math.comb(2 * m, m) / 4.0**m
 
 
-def p4_constants(f: Callable[[float], float], period: float, j: int, samples: int = 4001) -> tuple[float, float]:
-    """(eta_j, P_j) of property P4 computed numerically: F_j(t) = int_0^t f^(2(j-2)+1) = eta_j t + p_j(t), |p_j| <= P_j.
+def p4_constants(f: Callable[[Any], Any], period: float, j: int, samples: int = 4001) -> tuple[float, float]:
+    """(eta_j, P_j) of property P4 computed numerically: F_j(t) = int_0^t f^(2(j-2)+1) = eta_j t + p_j(t),
+    |p_j| <= P_j.
 
     eta_j is the period mean of f^(2(j-2)+1); P_j the largest |p_j| over one period (f periodic, P3).
+
+    Parameters
+    ----------
+    f : callable
+        f(t), vectorised (takes a float or an array).
+    period : float
+        Its period, s; > 0.
+    j : int
+        The index j >= 3.
+    samples : int, default 4001
+        Points over one period for the largest |p_j| (trapezoidal integration).
+
+    Returns
+    -------
+    tuple of float
+        (eta_j, P_j).
     """
     period = positive(period, "period")
     m = 2 * (int(j) - 2) + 1
@@ -86,11 +137,31 @@ T = sp.Symbol("t")
 MAX_DERIVATIVE_OPS = 2500
 
 
-def symbolic_f(f, order: int) -> tuple[sp.Expr, straight_line.Program]:
-    """f given as a sympy expression in ``t`` or as text of :mod:`nonholo_ctrl.expressions`, e.g.
-    ``"sin(t/2)**4"``: the expression and one program computing f, f', ..., f^(order) (calling the functions of
-    :data:`~nonholo_ctrl.straight_line.LIBM`; the FMUs print the same program as C). ValueError naming f if the text
-    is not an expression in t, or a derivative grows beyond MAX_DERIVATIVE_OPS operations."""
+def symbolic_f(f: str | sp.Expr, order: int) -> tuple[sp.Expr, straight_line.Program]:
+    """f given as a sympy expression in ``t`` or as text of :mod:`nonholo_ctrl.expressions`, e.g. ``"sin(t/2)**4"``.
+
+    Parameters
+    ----------
+    f : str or sympy.Expr
+        The expression in t.
+    order : int
+        The highest derivative needed.
+
+    Returns
+    -------
+    expr : sympy.Expr
+        The expression.
+    program : straight_line.Program
+        One program computing f, f', ..., f^(order) (calling the functions of
+        :data:`~nonholo_ctrl.straight_line.LIBM`; the FMUs print the same program as C).
+
+    Raises
+    ------
+    ValueError
+        Naming f, if the text is not an expression in t, or a derivative grows beyond MAX_DERIVATIVE_OPS operations.
+    TypeError
+        If ``f`` is neither text nor a sympy expression.
+    """
     if isinstance(f, str):
         expr = expressions.parse(f, {"t": T}, what="f")
     elif isinstance(f, sp.Expr):
@@ -136,9 +207,20 @@ def _program_derivatives(prog: straight_line.Program) -> tuple[Callable, ...]:
 _POW = np.frompyfunc(math.pow, 2, 1)
 
 
-def libm_pow(x, y) -> np.ndarray:
-    """x**y element-wise by glibc's ``pow`` (``math.pow``), as C computes it; numpy's vectorised power differs
-    from it in the last bit on about 5 % of arguments."""
+def libm_pow(x: npt.ArrayLike, y: npt.ArrayLike) -> np.ndarray:
+    """x**y element-wise by glibc's ``pow`` (``math.pow``), as C computes it; numpy's vectorised power differs from it
+    in the last bit on about 5 % of arguments.
+
+    Parameters
+    ----------
+    x, y : array_like
+        Base and exponent (broadcast).
+
+    Returns
+    -------
+    ndarray
+        x**y as floats.
+    """
     return np.asarray(_POW(x, y), dtype=float)
 
 
@@ -149,16 +231,37 @@ K_FLOOR = 1e-12
 class ChainedStabilizer(Law):
     """The law (6.32)-(6.33): u1 = k(x(t_i)) f(t), u2 = Gamma(k, t)^T z, for the chained system (6.10).
 
-    ``n`` is the chained dimension, 3 <= n <= MAX_N = 10 (:data:`~nonholo_ctrl.laws.chained_symbolic.MAX_N`;
-    n = 10 derives in about 35 s). ``lambdas`` is lambda_2..lambda_n (a scalar for all). k of (6.57) is computed
-    from the state sampled at the switching times t_i = i * period and held over [t_i, t_{i+1}); the controller
-    state is xc = (k, t_next), t_next the next switching time; (0, 0) at the start, so the first sample at t = 0 =
-    t_0 latches k. ``f`` is None for (6.12) or a sequence
-    of callables (f, f', f'', ...) with at least n - 1 entries (u2 needs f up to its (n-2)-th derivative) satisfying
-    P1-P4 with period ``period`` (checked numerically for P2-P3); beta of (6.59) is integrated numerically.
-    At k = 0 (which (6.57) gives only for x_1 = 0 and z = 0; |k| < K_FLOOR = 1e-12 counts as 0) the auxiliary
-    variables are taken as x^d = 0, so
-    u1 = 0 and u2 = -lambda_2 x_2 (= 0 there); no power of k is ever divided by (u2 uses s_j = x_j / k^(j-2)).
+    k of (6.57) is computed from the state sampled at the switching times t_i = i * period and held over
+    [t_i, t_{i+1}); the controller state is xc = (k, t_next), t_next the next switching time; (0, 0) at the start,
+    so the first sample at t = 0 = t_0 latches k. beta of (6.59) is integrated numerically. At k = 0 (which (6.57)
+    gives only for x_1 = 0 and z = 0; |k| < K_FLOOR = 1e-12 counts as 0) the auxiliary variables are taken as
+    x^d = 0, so u1 = 0 and u2 = -lambda_2 x_2 (= 0 there); no power of k is ever divided by (u2 uses
+    s_j = x_j / k^(j-2)).
+
+    Parameters
+    ----------
+    n : int
+        The chained dimension, 3 <= n <= MAX_N = 10 (:data:`~nonholo_ctrl.laws.chained_symbolic.MAX_N`; n = 10
+        derives in about 35 s).
+    lambdas : float or array_like, default 1.0
+        lambda_2..lambda_n of (6.13)-(6.14), 1/s: a scalar for all, or n - 1 values; > 0.
+    K : float, default 2.0
+        Saturation level K of the switching parameter k (6.57); > 0.
+    kappa : float, default 3.0
+        kappa of (6.57); > 0.
+    period : float, default 6.283185307179586
+        Period T of f (6.12) and of the switching times t_i = i T, s (2 pi); > 0.
+    f : str or sympy.Expr or sequence of callable, default None
+        f satisfying P1-P4 with period ``period``: None for (6.12); an expression in t (e.g. "sin(t/2)**4";
+        exportable as an FMU); or the callables (f, f', f'', ...) with at least n - 1 entries (u2 needs f up to its
+        (n-2)-th derivative), checked numerically for P2-P3.
+    norm : {1, 2}, default 1
+        The norm of z in (6.58).
+
+    Raises
+    ------
+    ValueError
+        On an invalid argument (naming it), or an f that violates P2-P3.
     """
 
     n_states = 2
@@ -166,8 +269,9 @@ class ChainedStabilizer(Law):
     state_names = names(STATE)
     command_names = names(signals.CHAINED_COMMAND)
 
-    def __init__(self, n: int, lambdas=D.lambdas, K: float = D.K, kappa: float = D.kappa, period: float = D.period,
-                 f: Sequence[Callable[[float], float]] | None = D.f, norm: int = D.norm):
+    def __init__(self, n: int, lambdas: npt.ArrayLike = D.lambdas, K: float = D.K, kappa: float = D.kappa,
+                 period: float = D.period, f: str | sp.Expr | Sequence[Callable[[float], float]] | None = D.f,
+                 norm: int = D.norm):
         self.n = _check_n(n)  # also n <= MAX_N, before anything of size n is built
         self.n_measurements = self.n
         self.measurement_names = names(signals.chained_state(self.n))

@@ -20,6 +20,7 @@ Symbols: ``f0, f1, ...`` are f and its derivatives, ``lam2..lam<n>`` the gains l
 from __future__ import annotations
 
 import numbers
+from collections.abc import Callable
 from dataclasses import dataclass
 from functools import lru_cache
 
@@ -35,17 +36,38 @@ MAX_N = 10
 
 def _check_n(n) -> int:
     """n as an int; ValueError naming n unless an integer in [3, MAX_N] (refused before any derivation)."""
-    if isinstance(n, (bool, str, bytes)) or not isinstance(n, numbers.Real) or int(n) != n or n < 3:
+    # typeshed's numbers.Real declares no __int__ / __lt__ (python/mypy#3186); n is a real number here
+    if isinstance(n, (bool, str, bytes)) or not isinstance(n, numbers.Real) or int(n) != n or n < 3:  # type: ignore[call-overload]
         raise ValueError(f"n must be an integer >= 3 (the chained dimension), got {n!r}")
-    if n > MAX_N:
+    if n > MAX_N:  # type: ignore[operator]  # as above
         raise ValueError(f"n must be at most MAX_N = {MAX_N} (n = 10 derives in about 35 s, n = 11 in about "
                          f"105 s), got {n!r}")
-    return int(n)
+    return int(n)  # type: ignore[call-overload]  # as above
 
 
 @dataclass(frozen=True)
 class ChainedLaw:
-    """Generated law for chained dimension n: u2 = sum_j gamma[j-2] * s_j with s_j = x_j / k^(j-2) (6.33)."""
+    """Generated law for chained dimension n: u2 = sum_j gamma[j-2] * s_j with s_j = x_j / k^(j-2) (6.33).
+
+    Parameters
+    ----------
+    n : int
+        The chained dimension.
+    f : tuple of sympy.Symbol
+        f0..f_{n-2}: f and the derivatives u2 needs.
+    s : tuple of sympy.Symbol
+        s2..sn, the scaled states.
+    lam : tuple of sympy.Symbol
+        lam2..lamn.
+    s_d : tuple of sympy.Expr
+        s_2^d..s_n^d, the scaled x^d of (6.14)-(6.18): x_j^d = k^(j-2) s_j^d.
+    gamma : tuple of sympy.Expr
+        Gamma~_2..Gamma~_n, polynomials in f and lam.
+    gamma_program : straight_line.Program
+        Gamma~ in (*f, *lam), the same operations as the FMUs' C.
+    gamma_func : callable
+        The program as a function (*f, *lam) -> list of n-1 values.
+    """
 
     n: int
     f: tuple  # f0..f_{n-2}: f and the derivatives u2 needs
@@ -54,7 +76,7 @@ class ChainedLaw:
     s_d: tuple  # s_2^d..s_n^d, the scaled x^d of (6.14)-(6.18): x_j^d = k^(j-2) s_j^d
     gamma: tuple  # Gamma~_2..Gamma~_n, polynomials in f and lam
     gamma_program: straight_line.Program  # Gamma~ in (*f, *lam), the same operations as the FMUs' C
-    gamma_func: object  # the program as a function (*f, *lam) -> list of n-1 values
+    gamma_func: Callable[..., list[float]]  # the program as a function (*f, *lam) -> list of n-1 values
 
     def u2_expr(self) -> sp.Expr:
         """u2 of (6.31) as a sympy expression in the scaled states."""
@@ -100,7 +122,25 @@ def chained_law(n: int) -> ChainedLaw:
 
 @dataclass(frozen=True)
 class ChainedLawLiteral:
-    """x^d and u2 derived literally in x and k, as in the Mathematica listing of section 6.7."""
+    """x^d and u2 derived literally in x and k, as in the Mathematica listing of section 6.7.
+
+    Parameters
+    ----------
+    n : int
+        The chained dimension.
+    f : tuple of sympy.Symbol
+        f and its derivatives.
+    x : tuple of sympy.Symbol
+        x1..xn.
+    k : sympy.Symbol
+        The switching parameter.
+    lam : tuple of sympy.Symbol
+        lam2..lamn.
+    x_d : tuple of sympy.Expr
+        x_2^d..x_n^d of (6.14)-(6.18).
+    u2 : sympy.Expr
+        u2 of (6.31).
+    """
 
     n: int
     f: tuple

@@ -3,8 +3,10 @@
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
+from typing import TYPE_CHECKING
 
 import numpy as np
+import numpy.typing as npt
 
 from nonholo_ctrl import chained_form, signals
 from nonholo_ctrl._validation import goal_configuration, non_negative, positive
@@ -15,6 +17,9 @@ from nonholo_ctrl.laws.circle import GOAL
 from nonholo_ctrl.protocol import Law
 from nonholo_ctrl.spec import STRUCTURAL, Defaults, LawSpec, names, param_table
 from nonholo_ctrl.spec import Param as P
+
+if TYPE_CHECKING:
+    import sympy as sp
 
 PARAMS = param_table(
     P("lengths", None, "m", "d_1..d_n of (5.1): distance from trailer i's axle to that of unit i-1",
@@ -41,13 +46,41 @@ class TrailerStabilizer(Law):
     of the chained law. The law holds only in the validity domain (cos(theta_{i-1} - theta_i) > 0,
     cos(theta_n - theta) > 0): ``initial_state`` refuses a start outside it. Near its boundary the input map G^-1
     is singular and the commands grow without bound (up to |v0| = 206 m/s, |omega| = 2,500 rad/s measured on
-    random two-trailer starts that left the domain), so the law has a guard: a sample whose domain margin is at
-    or below ``margin_guard`` (default 0.1) gets nu = 0, the car stops inside the domain and stays there; and the
-    commands are bounded: (v0, omega) is scaled by one factor s <= 1, which keeps the curvature omega / v0, so that
-    |v0| <= ``max_speed`` and |omega| <= ``max_turn_rate`` (defaults 5 m/s and 10 rad/s: the parking runs of the
-    demo stay below 2 m/s and 5 rad/s and are unchanged). Without the bound one sample step can jump past the guard.
-    :func:`~nonholo_ctrl.simulate.simulate` reports such runs in ``result.info["domain"]`` and with a
-    :class:`~nonholo_ctrl.analysis.DomainWarning`.
+    random two-trailer starts that left the domain), so the law has a guard (``margin_guard``) and bounded commands
+    (``max_speed``, ``max_turn_rate``; the parking runs of the demo stay below 2 m/s and 5 rad/s and are unchanged).
+    Without the bound one sample step can jump past the guard. :func:`~nonholo_ctrl.simulate.simulate` reports such
+    runs in ``result.info["domain"]`` and with a :class:`~nonholo_ctrl.analysis.DomainWarning`.
+
+    Parameters
+    ----------
+    lengths : sequence of float
+        d_1..d_n of (5.1): distance from trailer i's axle to that of unit i-1, m; > 0.
+    goal : array_like of 3 float, default (0, 0, 0)
+        Goal configuration (x, y, theta) in (m, m, rad); the law acts in its frame (4.2).
+    lambdas : float or array_like, default 1.0
+        lambda_2..lambda_n of the chained law (6.13)-(6.14), 1/s; > 0.
+    K : float, default 2.0
+        Saturation level K of the switching parameter k (6.57); > 0.
+    kappa : float, default 3.0
+        kappa of (6.57); > 0.
+    period : float, default 6.283185307179586
+        Period T of f (6.12) and of the switching times, s (2 pi); > 0.
+    f : str or sympy.Expr or sequence of callable, default None
+        f of the chained law (see :class:`~nonholo_ctrl.laws.chained.ChainedStabilizer`); None for (6.12).
+    norm : {1, 2}, default 1
+        The norm of z in (6.58).
+    margin_guard : float, default 0.1
+        A sample whose domain margin is at or below it gets nu = 0: the car stops inside the domain and stays there
+        (G^-1 of (5.22)-(5.23) is singular at the domain's boundary, margin 0); in [0, 0.999].
+    max_speed : float, default 5.0
+        Bound on |v0|, m/s: (v0, omega) is scaled by one factor s <= 1, which keeps the curvature omega / v0; > 0.
+    max_turn_rate : float, default 10.0
+        Bound on |omega|, rad/s (with the same factor); > 0.
+
+    Raises
+    ------
+    ValueError
+        On an invalid argument (naming it).
     """
 
     n_states = 2
@@ -55,8 +88,9 @@ class TrailerStabilizer(Law):
     state_names = names(STATE)
     command_names = names(signals.TRAILER_COMMAND)
 
-    def __init__(self, lengths, goal=D.goal, lambdas=D.lambdas, K: float = D.K, kappa: float = D.kappa,
-                 period: float = D.period, f: Sequence[Callable[[float], float]] | None = D.f, norm: int = D.norm,
+    def __init__(self, lengths: npt.ArrayLike, goal: npt.ArrayLike = D.goal, lambdas: npt.ArrayLike = D.lambdas,
+                 K: float = D.K, kappa: float = D.kappa, period: float = D.period,
+                 f: str | sp.Expr | Sequence[Callable[[float], float]] | None = D.f, norm: int = D.norm,
                  margin_guard: float = D.margin_guard, max_speed: float = D.max_speed,
                  max_turn_rate: float = D.max_turn_rate):
         self.lengths = chained_form.check_lengths(lengths)

@@ -6,7 +6,7 @@ import argparse
 import logging
 import math
 import sys
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 if TYPE_CHECKING:
     from nonholo_ctrl.mavlink.sim_rover import SimRover
@@ -140,7 +140,7 @@ def _sim_rover(args: argparse.Namespace) -> int:
     return 0
 
 
-def add_subcommands(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
+def add_subcommands(subparsers: argparse._SubParsersAction[Any]) -> None:
     """Register ``sim-rover`` on the ``nonholo-ctrl`` sub-command parsers.
 
     Parameters
