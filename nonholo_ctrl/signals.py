@@ -36,12 +36,35 @@ CHAINED_COMMAND = (
 
 
 def chained_state(n: int) -> tuple[Signal, ...]:
-    """x_1..x_n of the chained system (6.10)."""
+    """The state signals x_1..x_n of the chained system (6.10).
+
+    Parameters
+    ----------
+    n : int
+        The chained dimension.
+
+    Returns
+    -------
+    tuple of Signal
+        ``x1`` .. ``x<n>`` (no unit).
+    """
     return tuple(Signal(f"x{j}", "", f"chained coordinate x_{j}") for j in range(1, n + 1))
 
 
 def trailer_state(n_trailers: int) -> tuple[Signal, ...]:
-    """(x, y, theta_0..theta_n) of (5.1): the rear trailer's axle centre and every unit's heading."""
+    """The state signals (x, y, theta_0..theta_n) of the car with trailers (5.1): the rear trailer's axle centre and
+    every unit's heading.
+
+    Parameters
+    ----------
+    n_trailers : int
+        The number of trailers n.
+
+    Returns
+    -------
+    tuple of Signal
+        ``x``, ``y`` (m), ``theta0`` .. ``theta<n>`` (rad).
+    """
     return (
         Signal("x", "m", "rear trailer's axle centre, x"),
         Signal("y", "m", "rear trailer's axle centre, y"),

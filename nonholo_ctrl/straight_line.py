@@ -89,8 +89,21 @@ def _check(expr: sp.Expr, functions: tuple[str, ...]) -> None:
 
 @dataclass(frozen=True)
 class Program:
-    """Straight-line code: ``assignments`` (name, code) in order, then the ``outputs`` (code), in ``args``;
-    ``unused`` are the arguments no line reads."""
+    """Straight-line code: ``assignments`` (name, code) in order, then the ``outputs`` (code), in ``args``.
+
+    Parameters
+    ----------
+    args : tuple of str
+        The argument names.
+    assignments : tuple of (str, str)
+        (name, code) of each line, in order.
+    outputs : tuple of str
+        The code of each output.
+    unused : tuple of str, default ()
+        The arguments no line reads.
+    functions : tuple of str, default ()
+        The :data:`LIBM` functions it calls: then it takes floats, not arrays.
+    """
 
     args: tuple[str, ...]
     assignments: tuple[tuple[str, str], ...]
@@ -146,11 +159,32 @@ def _sum_lines(printer: _Printer, expr: sp.Expr, fresh: Callable[[], str]) -> tu
 
 def program(exprs: Sequence[sp.Expr], args: Sequence[sp.Symbol], cse: bool = True,
             functions: Sequence[str] = ()) -> Program:
-    """The straight-line program computing ``exprs`` from ``args`` (common sub-expressions eliminated if ``cse``).
+    """The straight-line program computing ``exprs`` from ``args``.
 
     The expressions must be polynomials with integer or rational coefficients, pi, and powers up to
-    :data:`MAX_POWER`, calling no function but the ``functions`` named (from :data:`LIBM`; the program then
-    takes floats): ValueError otherwise.
+    :data:`MAX_POWER`, calling no function but the ``functions`` named (from :data:`LIBM`; the program then takes
+    floats).
+
+    Parameters
+    ----------
+    exprs : sequence of sympy.Expr
+        The outputs.
+    args : sequence of sympy.Symbol
+        The arguments (distinct names).
+    cse : bool, default True
+        Eliminate common sub-expressions.
+    functions : sequence of str, default ()
+        The :data:`LIBM` functions the expressions may call.
+
+    Returns
+    -------
+    Program
+        The program.
+
+    Raises
+    ------
+    ValueError
+        On repeated argument names or an expression outside that language.
     """
     names = [str(a) for a in args]
     if len(set(names)) != len(names):

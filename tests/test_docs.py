@@ -29,18 +29,8 @@ import nonholo_docs_audit  # noqa: E402
 # sections must be deleted here (test_allow_list_is_current fails otherwise), and a new public name must come
 # with its sections (test_public_names_have_numpydoc_sections).
 KNOWN_MISSING: dict[str, tuple[str, ...]] = {
-    "nonholo_ctrl.bench": ("run_benchmark",),
-    "nonholo_ctrl.bench.blocks": ("measure", "run",),
     "nonholo_ctrl.bench.bridge": ("law_sample_cost", "measure", "run",),
-    "nonholo_ctrl.bench.campaign": ("run",),
-    "nonholo_ctrl.bench.cosim": ("measure", "run",),
-    "nonholo_ctrl.bench.fmu": ("measure", "run",),
     "nonholo_ctrl.bench.kernels": ("baseline_tree", "run", "time_way",),
-    "nonholo_ctrl.bench.posture": ("PostureMetrics", "evaluate", "laws", "markdown", "metrics", "run",
-        "sign_changes", "suite",),
-    "nonholo_ctrl.bench.rover": ("measure", "run",),
-    "nonholo_ctrl.bench.terminal": ("NoiseRow", "markdown", "noise_study", "run",),
-    "nonholo_ctrl.bench.timing": ("best_time",),
     "nonholo_ctrl.cli_drive": ("add_subcommands", "law_factory", "read_path_file", "run_drive", "run_plot_log",),
     "nonholo_ctrl.experiments": ("run_all",),
     "nonholo_ctrl.experiments.chapter3": ("run", "unit_circle_starts",),
@@ -49,8 +39,6 @@ KNOWN_MISSING: dict[str, tuple[str, ...]] = {
         "run", "switching_rates", "thesis_run", "tmw_run",),
     "nonholo_ctrl.mavlink.bridge": ("Bridge", "DriveLog", "DriveResult", "final_goal", "px4_velocity", "saturate",),
     "nonholo_ctrl.mavlink.link": ("link_address", "mavutil", "read_signing_key",),
-    "nonholo_ctrl.signals": ("chained_state", "trailer_state",),
-    "nonholo_ctrl.straight_line": ("Program", "program",),
 }
 
 

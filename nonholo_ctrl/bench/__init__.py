@@ -21,7 +21,29 @@ BENCHMARKS: dict[str, str] = {
 
 def run_benchmark(name: str, outdir: Path, quick: bool = False,
                   progress: Callable[[str], None] = lambda msg: None) -> str:
-    """Run benchmark ``name``, write its files into ``outdir`` and return its markdown table."""
+    """Run one benchmark of :data:`BENCHMARKS`, write its files into ``outdir`` and return its markdown table.
+
+    Parameters
+    ----------
+    name : str
+        The benchmark (a key of :data:`BENCHMARKS`, e.g. "posture", "cosim").
+    outdir : Path
+        The folder for its files (created).
+    quick : bool, default False
+        A short smoke run (fewer starts, steps or seconds) instead of the measured one.
+    progress : callable, optional
+        ``progress(message)``, called with one line per stage (default: nothing).
+
+    Returns
+    -------
+    str
+        The benchmark's markdown table.
+
+    Raises
+    ------
+    ValueError
+        For an unknown ``name``.
+    """
     if name not in BENCHMARKS:
         raise ValueError(f"name must be one of {list(BENCHMARKS)}, got {name!r}")
     outdir = Path(outdir)

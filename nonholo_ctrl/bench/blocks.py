@@ -23,7 +23,23 @@ START = (-0.05, 1.0, np.pi / 2)
 
 
 def measure(t_final: float = 5.0, batch: int = 1000, repeats: int = 3) -> dict[str, float]:
-    """Seconds per step: python-control (single run), simulate (single run), simulate (batch, whole batch)."""
+    """Seconds per closed-loop step of the circle law on the unicycle three ways: a python-control interconnection (a
+    single run), ``simulate`` (a single run) and ``simulate`` on a batch (the whole batch per step).
+
+    Parameters
+    ----------
+    t_final : float, default 5.0
+        Length of each run, s.
+    batch : int, default 1000
+        Starts of the batched run.
+    repeats : int, default 3
+        Timings per way (the best is kept).
+
+    Returns
+    -------
+    dict of str to float
+        Way -> seconds per step.
+    """
     steps = round(t_final / DT)
     loop = ct.interconnect([blocks.circle_stabilizer(DT, terminal_tolerance=0.0), blocks.unicycle(DT)], inputs=[],
                            outputs=["x", "y", "theta"])
@@ -40,7 +56,22 @@ def measure(t_final: float = 5.0, batch: int = 1000, repeats: int = 3) -> dict[s
 
 
 def run(outdir: Path, quick: bool = False, progress: Callable[[str], None] = lambda msg: None) -> str:
-    """Measure, write ``blocks.md`` into ``outdir`` and return the table."""
+    """Time python-control against ``simulate``, write ``blocks.md`` into ``outdir`` and return the table.
+
+    Parameters
+    ----------
+    outdir : Path
+        The folder to write into.
+    quick : bool, default False
+        A batch of 100 starts instead of 1000.
+    progress : callable, optional
+        ``progress(message)`` for each stage.
+
+    Returns
+    -------
+    str
+        The markdown table.
+    """
     progress("[blocks] timing python-control against simulate")
     batch = 100 if quick else 1000
     cost = measure(t_final=1.0 if quick else 5.0, batch=batch, repeats=1 if quick else 3)

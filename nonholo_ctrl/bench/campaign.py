@@ -11,13 +11,14 @@ import tempfile
 import time
 from collections.abc import Callable, Iterator
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
 from nonholo_ctrl.campaign import SERIAL, CampaignSpec, dask_client, from_dict, make_tasks, run_campaign, run_task
 from nonholo_ctrl.campaign.runner import campaign_starts
 
-_SPEC = {
+_SPEC: dict[str, Any] = {
     "name": "bench", "law": "circle", "horizon": 10.0, "dt": 0.01, "method": "euler", "seed": 3, "chunk": 100,
     "grid": {"noise": [0.0, 0.01], "law": {"k": [2.3, 4.6]}},
     "starts": {"kind": "box", "n": 400, "low": [-1, -1, -3.14], "high": [1, 1, 3.14]},
@@ -59,7 +60,23 @@ def _quiet_dask() -> Iterator[None]:
 
 
 def run(outdir: Path, quick: bool = False, progress: Callable[[str], None] = lambda msg: None) -> str:
-    """Run the benchmark, write ``campaign.md`` and ``campaign.csv`` into ``outdir``, return the table."""
+    """Time a campaign of the circle law serially and on local Dask clusters of 1 and 2 workers, the overhead per
+    task, and one task's compute time against the chunk size; write ``campaign.md`` and ``campaign.csv``.
+
+    Parameters
+    ----------
+    outdir : Path
+        The folder to write into.
+    quick : bool, default False
+        40 starts over 1 s, one repeat, instead of 400 starts over 10 s, three repeats.
+    progress : callable, optional
+        ``progress(message)`` for each campaign timed.
+
+    Returns
+    -------
+    str
+        The markdown table.
+    """
     with _quiet_dask():
         return _run(Path(outdir), quick, progress)
 

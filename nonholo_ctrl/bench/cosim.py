@@ -44,7 +44,8 @@ def _bare_loop(law: Fmu, cart: Fmu, steps: int) -> Callable[[], None]:
                         or set_b(hb, vu_in, 2, u) or step_a(ha, t, DT, 1) or step_b(hb, t, DT, 1):
                     raise RuntimeError(f"an FMU call failed at step {i}")  # a non-zero status
         finally:
-            a.close(), b.close()
+            # both close (a tuple of two calls, its value unused)
+            a.close(), b.close()  # type: ignore[func-returns-value]
 
     return run
 
@@ -68,13 +69,27 @@ def _fmpy_loop(law: Fmu, cart: Fmu, steps: int) -> Callable[[], None]:
                 sa.doStep(currentCommunicationPoint=t, communicationStepSize=DT)
                 sb.doStep(currentCommunicationPoint=t, communicationStepSize=DT)
         finally:
-            a.close(), b.close()
+            a.close(), b.close()  # type: ignore[func-returns-value]  # as in _bare_loop
 
     return run
 
 
 def measure(steps: int = 20_000, repeats: int = 3) -> dict[str, float]:
-    """Closed-loop steps per second of each way of running the circle loop for ``steps`` steps."""
+    """Closed-loop steps per second of each way of running the circle law on the unicycle: ``simulate``,
+    ``cosimulate`` (fmpy's wrappers and the fast path) and the two FMUs stepped by bare ctypes calls.
+
+    Parameters
+    ----------
+    steps : int, default 20_000
+        Steps of each run.
+    repeats : int, default 3
+        Timings per way (the best is kept).
+
+    Returns
+    -------
+    dict of str to float
+        Way -> steps per second.
+    """
     law, cart = CircleStabilizer(), Unicycle()
     t_final = steps * DT
     with tempfile.TemporaryDirectory(prefix="nonholo-bench-") as tmp:
@@ -95,7 +110,27 @@ def measure(steps: int = 20_000, repeats: int = 3) -> dict[str, float]:
 
 
 def run(outdir: Path, quick: bool = False, progress: Callable[[str], None] = lambda msg: None) -> str:
-    """Measure, write ``cosim.md`` into ``outdir`` and return the table."""
+    """Time the co-simulation of the circle loop, write ``cosim.md`` into ``outdir`` and return the table.
+
+    Parameters
+    ----------
+    outdir : Path
+        The folder to write into.
+    quick : bool, default False
+        2,000 steps and one repeat instead of 20,000 and three.
+    progress : callable, optional
+        ``progress(message)`` before the timing.
+
+    Returns
+    -------
+    str
+        The markdown table.
+
+    Raises
+    ------
+    NoCompilerError
+        If the FMUs cannot be exported (no C compiler).
+    """
     progress("[cosim] timing the circle loop: simulate, cosimulate (fmpy wrappers, fast path), bare FMU loop")
     rate = measure(steps=2_000 if quick else 20_000, repeats=1 if quick else 3)
     base = rate["simulate (Python law and plant)"]

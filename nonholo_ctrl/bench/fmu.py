@@ -23,7 +23,23 @@ DT = 0.005
 
 
 def measure(calls: int = 20_000, batch: int = 10_000, repeats: int = 3) -> dict[str, float]:
-    """Seconds per law evaluation: FMU via ctypes, numpy on one state, numpy per state of a batch."""
+    """Seconds per evaluation of the circle law three ways: its FMU through ctypes, the numpy law on one state, and the
+    numpy law on a batch (per state).
+
+    Parameters
+    ----------
+    calls : int, default 20_000
+        Single evaluations timed.
+    batch : int, default 10_000
+        States of the batched evaluation.
+    repeats : int, default 3
+        Timings per way (the best is kept).
+
+    Returns
+    -------
+    dict of str to float
+        Way -> seconds per law evaluation.
+    """
     law = CircleStabilizer()
     rng = np.random.default_rng(0)
     with tempfile.TemporaryDirectory() as tmp:
@@ -68,7 +84,22 @@ def measure(calls: int = 20_000, batch: int = 10_000, repeats: int = 3) -> dict[
 
 
 def run(outdir: Path, quick: bool = False, progress: Callable[[str], None] = lambda msg: None) -> str:
-    """Measure, write ``fmu.md`` into ``outdir`` and return the table."""
+    """Time the circle-law FMU against the numpy law, write ``fmu.md`` into ``outdir`` and return the table.
+
+    Parameters
+    ----------
+    outdir : Path
+        The folder to write into.
+    quick : bool, default False
+        2,000 calls, a batch of 1,000 and one repeat instead of 20,000, 10,000 and three.
+    progress : callable, optional
+        ``progress(message)`` before the timing.
+
+    Returns
+    -------
+    str
+        The markdown table.
+    """
     progress("[fmu] timing the circle-law FMU against the numpy law")
     cost = measure(calls=2_000 if quick else 20_000, batch=1_000 if quick else 10_000, repeats=1 if quick else 3)
     base = cost["numpy law, 1 state"]

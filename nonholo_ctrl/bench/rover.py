@@ -41,7 +41,26 @@ def _bare_loop(seconds: float, rate: float = RATE) -> np.ndarray:
 
 
 def measure(seconds: float = 60.0, baseline_seconds: float = 10.0) -> dict[str, np.ndarray]:
-    """Run the simulator ``seconds`` in real time under a client; return lateness, intervals, latencies (s)."""
+    """Run the simulated rover in real time under a pymavlink client.
+
+    Parameters
+    ----------
+    seconds : float, default 60.0
+        How long the rover runs, s.
+    baseline_seconds : float, default 10.0
+        How long the bare paced loop (the scheduler's own jitter) runs first, s.
+
+    Returns
+    -------
+    dict of str to ndarray
+        "baseline_lateness" (the bare loop's), "lateness" of the rover's ticks, "interval_error" between ticks and
+        "latency" of command round trips, s; "errors": the rover's handler errors (one count).
+
+    Raises
+    ------
+    RuntimeError
+        If the rover sends no heartbeat within 5 s.
+    """
     base = _bare_loop(baseline_seconds)
     mu = mavutil()
     sim = SimRover("udpin:127.0.0.1:0", rate=RATE)
@@ -49,7 +68,7 @@ def measure(seconds: float = 60.0, baseline_seconds: float = 10.0) -> dict[str, 
     latencies: list[float] = []
     try:
         sim.start()
-        host, port = sim.address
+        host, port = sim.address  # type: ignore[misc]  # a started UDP rover has its address
         conn = mu.mavlink_connection(f"udpout:{host}:{port}", source_system=255, source_component=190)
         conn.mav.heartbeat_send(6, 8, 0, 0, 0)
         if conn.recv_match(type="HEARTBEAT", blocking=True, timeout=5) is None:
@@ -82,7 +101,22 @@ def measure(seconds: float = 60.0, baseline_seconds: float = 10.0) -> dict[str, 
 
 
 def run(outdir: Path, quick: bool = False, progress: Callable[[str], None] = lambda msg: None) -> str:
-    """Measure, write ``rover.md`` and ``rover.csv`` into ``outdir``, return the table."""
+    """Measure the rover's timing, write ``rover.md`` and ``rover.csv`` into ``outdir`` and return the table.
+
+    Parameters
+    ----------
+    outdir : Path
+        The folder to write into.
+    quick : bool, default False
+        5 s (and a 2 s baseline) instead of 60 s (and 10 s).
+    progress : callable, optional
+        ``progress(message)`` before the run.
+
+    Returns
+    -------
+    str
+        The markdown table.
+    """
     seconds = 5.0 if quick else 60.0
     progress(f"[rover] simulator at {RATE:g} Hz for {seconds:g} s under a pymavlink client")
     result: dict[str, np.ndarray] = {}

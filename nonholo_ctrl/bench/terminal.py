@@ -30,7 +30,25 @@ SIGMAS = (0.002, 0.01, 0.05)
 
 @dataclass
 class NoiseRow:
-    """One row: a law, a noise level and the quantiles of its final errors."""
+    """One row of the terminal-mode benchmark: a law, a noise level and the quantiles of its final errors.
+
+    Parameters
+    ----------
+    law : str
+        The law's label.
+    sigma : float
+        Standard deviation of the position (m) and heading (rad) noise.
+    starts : int
+        Random starts run.
+    position_p50, position_p99, position_max : float
+        Quantiles of the final position error, m.
+    heading_p50, heading_p99, heading_max : float
+        Quantiles of the final heading error, rad.
+    converged : float
+        Fraction of starts that ended within the tolerances.
+    max_toggles : int
+        The most times a run left and re-entered the terminal mode.
+    """
 
     law: str
     sigma: float
@@ -47,7 +65,28 @@ class NoiseRow:
 
 def noise_study(law: CircleStabilizer, sigma: float, n_starts: int = 10_000, seed: int = 0,
                 horizon: float = HORIZON, label: str | None = None) -> NoiseRow:
-    """Final errors of ``law`` under noise ``sigma`` from ``n_starts`` random starts (one batched run)."""
+    """Final errors of a law under measurement noise from random starts (one batched run).
+
+    Parameters
+    ----------
+    law : CircleStabilizer
+        The law.
+    sigma : float
+        Noise standard deviation, m and rad.
+    n_starts : int, default 10_000
+        Random starts.
+    seed : int, default 0
+        Seed of the starts and the noise.
+    horizon : float, default HORIZON
+        Length of the run, s (60).
+    label : str, optional
+        The row's label; None (the default): from the law's terminal tolerance.
+
+    Returns
+    -------
+    NoiseRow
+        The row.
+    """
     rng = np.random.default_rng(seed)
     q0 = rng.uniform([-1.0, -1.0, -np.pi], [1.0, 1.0, np.pi], (n_starts, 3))
     res = simulate(Unicycle(), law, q0, horizon, DT, noise=sigma, seed=seed + 1, record_every=20)
@@ -65,12 +104,24 @@ def noise_study(law: CircleStabilizer, sigma: float, n_starts: int = 10_000, see
         toggles = 0
         ok = head <= HEADING_GOAL
     name = label or ("as printed" if not law.n_states else f"terminal {law.terminal_tolerance:g} m")
-    return NoiseRow(name, sigma, n_starts, *np.quantile(pos, [0.5, 0.99]).tolist(), float(pos.max()),
+    # each quantile list unpacks to two values (mypy cannot count them)
+    return NoiseRow(name, sigma, n_starts, *np.quantile(pos, [0.5, 0.99]).tolist(), float(pos.max()),  # type: ignore[call-arg]
                     *np.quantile(head, [0.5, 0.99]).tolist(), float(head.max()), float(np.mean(ok)), toggles)
 
 
 def markdown(rows: list[NoiseRow]) -> str:
-    """The rows as a markdown table."""
+    """The noise-study rows as a markdown table.
+
+    Parameters
+    ----------
+    rows : list of NoiseRow
+        The rows.
+
+    Returns
+    -------
+    str
+        The table.
+    """
     lines = ["| law | sigma | starts | position p50 / p99 / max [m] | heading p50 / p99 / max [rad] | converged | "
              "max toggles |", "|---|---|---|---|---|---|---|"]
     for r in rows:
@@ -85,8 +136,23 @@ def markdown(rows: list[NoiseRow]) -> str:
 
 
 def run(outdir: Path, quick: bool = False, progress: Callable[[str], None] = lambda msg: None) -> str:
-    """Every noise level with the default law, the printed law at sigma = 0.01, and the tolerance raised to
-    5 sigma at sigma = 0.05; writes ``terminal.md`` and ``terminal.csv``."""
+    """Every noise level of SIGMAS with the default law, the printed law at sigma = 0.01, and the tolerance raised to
+    5 sigma at sigma = 0.05; writes ``terminal.md`` and ``terminal.csv`` into ``outdir``.
+
+    Parameters
+    ----------
+    outdir : Path
+        The folder to write into.
+    quick : bool, default False
+        1,000 starts per study instead of 10,000.
+    progress : callable, optional
+        ``progress(message)`` for each study.
+
+    Returns
+    -------
+    str
+        The markdown table.
+    """
     n = 1000 if quick else 10_000
     rows = []
     for sigma in SIGMAS:

@@ -7,7 +7,20 @@ from collections.abc import Callable
 
 
 def best_time(fn: Callable[[], object], repeats: int) -> float:
-    """The shortest wall time in seconds of ``repeats`` calls of ``fn``."""
+    """The shortest wall time of ``repeats`` calls of ``fn``.
+
+    Parameters
+    ----------
+    fn : callable
+        What to time (no arguments).
+    repeats : int
+        How many calls.
+
+    Returns
+    -------
+    float
+        Seconds.
+    """
     best = float("inf")
     for _ in range(repeats):
         t0 = time.perf_counter()
