@@ -32,11 +32,6 @@ KNOWN_MISSING: dict[str, tuple[str, ...]] = {
     "nonholo_ctrl.bench.bridge": ("law_sample_cost", "measure", "run",),
     "nonholo_ctrl.bench.kernels": ("baseline_tree", "run", "time_way",),
     "nonholo_ctrl.cli_drive": ("add_subcommands", "law_factory", "read_path_file", "run_drive", "run_plot_log",),
-    "nonholo_ctrl.experiments": ("run_all",),
-    "nonholo_ctrl.experiments.chapter3": ("run", "unit_circle_starts",),
-    "nonholo_ctrl.experiments.chapter4": ("config_error", "corridor_follower", "run",),
-    "nonholo_ctrl.experiments.chapter6": ("draw_car_trailers", "envelope_rate", "parking_figure", "parking_run",
-        "run", "switching_rates", "thesis_run", "tmw_run",),
     "nonholo_ctrl.mavlink.bridge": ("Bridge", "DriveLog", "DriveResult", "final_goal", "px4_velocity", "saturate",),
     "nonholo_ctrl.mavlink.link": ("link_address", "mavutil", "read_signing_key",),
 }

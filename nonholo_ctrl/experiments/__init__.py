@@ -20,7 +20,30 @@ EXPERIMENTS: dict[str, str] = {
 
 def run_all(outdir: Path, quick: bool = False, progress: Callable[[str], None] = lambda msg: None,
             only: list[str] | None = None) -> str:
-    """Run the experiments (all, or those named in ``only``) and return the markdown summary."""
+    """Run the thesis experiments (``nonholo-ctrl demo``): figures into ``outdir`` and the markdown summary, also
+    written as ``summary.md``.
+
+    Parameters
+    ----------
+    outdir : Path
+        The folder for the figures (created).
+    quick : bool, default False
+        Shorter horizons and fewer starts (a smoke run).
+    progress : callable, optional
+        ``progress(message)`` for each stage.
+    only : list of str, optional
+        The experiments to run (keys of :data:`EXPERIMENTS`); None (the default) for all.
+
+    Returns
+    -------
+    str
+        The markdown summary with the measured numbers.
+
+    Raises
+    ------
+    ValueError
+        If ``only`` names an unknown experiment.
+    """
     outdir = Path(outdir)
     outdir.mkdir(parents=True, exist_ok=True)
     names = list(EXPERIMENTS) if only is None else only

@@ -24,7 +24,20 @@ WHEEL_GAINS = (1.2, 1.0)
 
 
 def unit_circle_starts(n: int = 8, theta0: float = np.pi / 2) -> np.ndarray:
-    """n starts evenly spaced on the unit circle (angles 2 pi j / n) with heading theta0 (Figure 3.3)."""
+    """Starts evenly spaced on the unit circle (angles 2 pi j / n) with one heading (Figure 3.3).
+
+    Parameters
+    ----------
+    n : int, default 8
+        How many.
+    theta0 : float, default pi/2
+        Their heading, rad.
+
+    Returns
+    -------
+    ndarray, shape (n, 3)
+        (x, y, theta) in (m, m, rad).
+    """
     phi = 2.0 * np.pi * np.arange(n) / n
     return np.stack([np.cos(phi), np.sin(phi), np.full(n, theta0)], axis=-1)
 
@@ -40,7 +53,22 @@ def _config_error(q: np.ndarray) -> float:
 
 
 def run(outdir: Path, quick: bool = False, progress: Callable[[str], None] = lambda msg: None) -> list[str]:
-    """Regenerate Figures 3.3-3.16 into ``outdir`` and return the summary lines."""
+    """Regenerate Figures 3.3-3.16 into ``outdir`` and return the summary lines.
+
+    Parameters
+    ----------
+    outdir : Path
+        The folder for the figures.
+    quick : bool, default False
+        Horizons of 2 s (Pomet's law 3 s) instead of 10 s (30 s).
+    progress : callable, optional
+        ``progress(message)`` for each figure group.
+
+    Returns
+    -------
+    list of str
+        Markdown lines with the measured numbers.
+    """
     horizon = 2.0 if quick else 10.0
     pomet_horizon = 3.0 if quick else 30.0
     law = CircleStabilizer.as_printed()  # the thesis's gains are the registry's defaults

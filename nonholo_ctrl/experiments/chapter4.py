@@ -4,8 +4,10 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from pathlib import Path as FsPath
+from typing import Any
 
 import numpy as np
+import numpy.typing as npt
 
 from nonholo_ctrl import geometry as geo
 from nonholo_ctrl import plots
@@ -25,14 +27,38 @@ PARKING_GOAL = (0.6, -0.7, 0.0)
 DT = 0.005
 
 
-def corridor_follower(**gains) -> PathFollower:
+def corridor_follower(**gains: Any) -> PathFollower:
     """The follower of the corridor example of section 4.3 as printed (the registry's gains, k = gamma = 2, and no
-    terminal mode) unless overridden."""
+    terminal mode) unless overridden.
+
+    Parameters
+    ----------
+    **gains
+        :class:`~nonholo_ctrl.laws.path_follower.PathFollower` keywords overriding those.
+
+    Returns
+    -------
+    PathFollower
+        The follower.
+    """
     return PathFollower(CORRIDOR, CORRIDOR_SPEEDS, CORRIDOR_TOLERANCES, **{"terminal_tolerance": 0.0, **gains})
 
 
-def config_error(states: np.ndarray, goal) -> np.ndarray:
-    """max |q - goal| per sample with the heading wrapped, shape (M,)."""
+def config_error(states: np.ndarray, goal: npt.ArrayLike) -> np.ndarray:
+    """The configuration error of each sample, with the heading wrapped.
+
+    Parameters
+    ----------
+    states : ndarray, shape (M, >= 3)
+        Recorded states (x, y, theta, ...).
+    goal : array_like of 3 float
+        (x, y, theta) in (m, m, rad).
+
+    Returns
+    -------
+    ndarray, shape (M,)
+        max |q - goal| over (x, y, theta) per sample (m and rad mixed, as the thesis's figures).
+    """
     err = np.asarray(states)[..., :3] - np.asarray(goal, dtype=float)
     err[..., 2] = geo.wrap_angle(err[..., 2])
     return np.abs(err).max(axis=-1)
@@ -72,7 +98,22 @@ def _draw_points(ax, points: np.ndarray) -> None:
 
 
 def run(outdir: FsPath, quick: bool, progress: Callable[[str], None]) -> list[str]:
-    """Write the chapter-4 figures into ``outdir`` and return markdown summary lines with the measured numbers."""
+    """Write the chapter-4 figures into ``outdir`` and return markdown summary lines with the measured numbers.
+
+    Parameters
+    ----------
+    outdir : Path
+        The folder for the figures.
+    quick : bool
+        The corridor run over 30 s and the Reeds-Shepp run over 25 s instead of 100 s and 40 s.
+    progress : callable
+        ``progress(message)`` for each figure group.
+
+    Returns
+    -------
+    list of str
+        Markdown lines.
+    """
     outdir = FsPath(outdir)
     t_corr = 30.0 if quick else 100.0
     lines = ["## Chapter 4: path following through a sequence of configurations (section 4.3)", ""]

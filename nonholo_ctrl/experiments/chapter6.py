@@ -4,10 +4,12 @@ from __future__ import annotations
 
 import itertools
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from pathlib import Path
+from typing import Any
 
 import numpy as np
+import numpy.typing as npt
 
 from nonholo_ctrl import plots
 from nonholo_ctrl.laws.chained import ChainedStabilizer
@@ -22,7 +24,29 @@ THESIS_DT = 0.05
 
 
 def envelope_rate(time: np.ndarray, values: np.ndarray, period: float = 2.0 * math.pi, t_start: float = 0.0) -> float:
-    """Exponential rate of the per-period maxima of ``values`` (least squares on their log) from ``t_start`` on."""
+    """Exponential rate of the per-period maxima of ``values`` (least squares on their log) from ``t_start`` on.
+
+    Parameters
+    ----------
+    time : ndarray, shape (M,)
+        Sample times, s.
+    values : ndarray, shape (M,)
+        The signal.
+    period : float, default 2 pi
+        The period whose maxima are taken, s.
+    t_start : float, default 0.0
+        Periods before this are skipped, s.
+
+    Returns
+    -------
+    float
+        The rate r, 1/s: the maxima decay as exp(-r t) (positive when they decay).
+
+    Raises
+    ------
+    ValueError
+        With fewer than two whole periods of data.
+    """
     time = np.asarray(time)
     values = np.asarray(values)
     edges = np.arange(t_start, time[-1] + 1e-9, period)
@@ -41,11 +65,29 @@ def switching_rates(time: np.ndarray, states: np.ndarray, period: float = 2.0 * 
                     t_start: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
     """Exponential rates of ||z(t_i)||_1 and |x1(t_i)| at the switching instants t_i = i * period > t_start.
 
-    The law latches k at the first sample at or after each t_i; that sample is used (``states`` recorded at every
-    step, shape (M, ..., n)). Least squares on the logarithms; returns (rate_z, rate_x1), each of shape (...,).
-    This is the quantity of Theorem 6.2 and (6.66): x1(t_{i+1}) = -+kappa ||z(t_i)||^(1/(2(n-2))) once k is
-    unsaturated, so rate_z / rate_x1 tends to 2(n - 2). (The per-period maxima of ||z|| decay more slowly: inside
-    a period x2 is driven by the terms x_j / k^(j-2) of u2, so :func:`envelope_rate` gives smaller ratios.)
+    The law latches k at the first sample at or after each t_i; that sample is used. Least squares on the
+    logarithms.
+
+    Parameters
+    ----------
+    time : ndarray, shape (M,)
+        Sample times, s.
+    states : ndarray, shape (M, ..., n)
+        Chained states recorded at every step.
+    period : float, default 2 pi
+        The switching period, s.
+    t_start : float, default 0.0
+        Instants up to this are skipped, s.
+
+    Returns
+    -------
+    rate_z, rate_x1 : ndarray, shape (...,)
+        The rates r, 1/s: decay as exp(-r t) (positive when decaying).
+
+    Raises
+    ------
+    ValueError
+        With fewer than two switching instants after ``t_start``.
     """
     time = np.asarray(time)
     states = np.asarray(states)
@@ -67,25 +109,81 @@ def switching_rates(time: np.ndarray, states: np.ndarray, period: float = 2.0 * 
 
 
 def thesis_run(t_final: float = 60.0) -> SimulationResult:
-    """The n = 4 run of section 6.7: K = 2, kappa = 3, lambda = 1, period 2 pi, Euler, dt = 0.05."""
+    """The n = 4 run of section 6.7: K = 2, kappa = 3, lambda = 1, period 2 pi, Euler, dt = 0.05.
+
+    Parameters
+    ----------
+    t_final : float, default 60.0
+        Horizon, s.
+
+    Returns
+    -------
+    SimulationResult
+        The run.
+    """
     return simulate(ChainedSystem(4), ChainedStabilizer(4), THESIS_X0, t_final, THESIS_DT, method="euler")
 
 
 def tmw_run(t_final: float = 100.0) -> SimulationResult:
-    """The Teel-Murray-Walsh run of section 6.7 (c1 = c2 = 2, eps = 0.5) from the same start."""
+    """The Teel-Murray-Walsh run of section 6.7 (c1 = c2 = 2, eps = 0.5) from the same start.
+
+    Parameters
+    ----------
+    t_final : float, default 100.0
+        Horizon, s.
+
+    Returns
+    -------
+    SimulationResult
+        The run.
+    """
     return simulate(ChainedSystem(4), TeelMurrayWalsh(), THESIS_X0, t_final, THESIS_DT, method="euler")
 
 
-def parking_run(lengths, offset: float, t_final: float, dt: float = 0.05) -> tuple[SimulationResult, TrailerStabilizer]:
-    """A car with trailers ``lengths`` starting ``offset`` m beside the goal (0, 0, 0), every unit aligned."""
+def parking_run(lengths: Sequence[float], offset: float, t_final: float,
+                dt: float = 0.05) -> tuple[SimulationResult, TrailerStabilizer]:
+    """A car with trailers starting ``offset`` m beside the goal (0, 0, 0), every unit aligned.
+
+    Parameters
+    ----------
+    lengths : sequence of float
+        The trailers' lengths d_1..d_n, m.
+    offset : float
+        The start's y, m.
+    t_final : float
+        Horizon, s.
+    dt : float, default 0.05
+        Step, s (exact hold steps).
+
+    Returns
+    -------
+    result : SimulationResult
+        The run (``info["domain"]``: its domain report).
+    stab : TrailerStabilizer
+        The law.
+    """
     stab = TrailerStabilizer(lengths)
     q0 = np.zeros(len(stab.lengths) + 3)
     q0[1] = offset
     return simulate(plant_for(stab), stab, q0, t_final, dt, method="exact"), stab  # info["domain"]: the report
 
 
-def draw_car_trailers(ax, plant, q, alpha: float = 1.0, color: str = "C0") -> None:
-    """Draw the car (unit 0) and its trailers at configuration q as rigid rectangles joined by tow bars."""
+def draw_car_trailers(ax: Any, plant: Any, q: npt.ArrayLike, alpha: float = 1.0, color: str = "C0") -> None:
+    """Draw the car (unit 0) and its trailers at one configuration as rigid rectangles joined by tow bars.
+
+    Parameters
+    ----------
+    ax : matplotlib.axes.Axes
+        Where to draw.
+    plant : CarTrailers
+        The plant (its axle positions).
+    q : array_like
+        (x, y, theta_0..theta_n) in (m, m, rad, ...).
+    alpha : float, default 1.0
+        Opacity.
+    color : str, default "C0"
+        The units' colour.
+    """
     axles = plant.axle_positions(q)
     headings = np.asarray(q)[2:]
     for i, ((x, y), th) in enumerate(zip(axles, headings, strict=True)):
@@ -101,7 +199,26 @@ def draw_car_trailers(ax, plant, q, alpha: float = 1.0, color: str = "C0") -> No
 
 
 def parking_figure(outdir: Path, name: str, result: SimulationResult, stab: TrailerStabilizer, title: str) -> Path:
-    """Snapshots of the car and trailers over the rear-trailer path, and the state histories."""
+    """Draw snapshots of the car and trailers over the rear-trailer path, and the state histories.
+
+    Parameters
+    ----------
+    outdir : Path
+        The folder to write into.
+    name : str
+        The file name.
+    result : SimulationResult
+        The parking run.
+    stab : TrailerStabilizer
+        Its law.
+    title : str
+        The figure's title.
+
+    Returns
+    -------
+    Path
+        The written figure.
+    """
     plant = plant_for(stab)
     fig, axes = plots.new_figure(2, 1, width=7.5, height=8.0)
     ax = axes[0]
@@ -145,7 +262,22 @@ def _path_and_inputs(r, outdir: Path, names: tuple[str, str, str], figures: tupl
 
 
 def run(outdir: Path, quick: bool, progress: Callable[[str], None]) -> list[str]:
-    """Write Figures 6.2-6.10 and the trailer parking figures into ``outdir``; return summary lines."""
+    """Write Figures 6.2-6.10 and the trailer parking figures into ``outdir``; return summary lines.
+
+    Parameters
+    ----------
+    outdir : Path
+        The folder for the figures.
+    quick : bool
+        2 starts instead of 8, 60 s instead of 120 s, parking runs over a quarter of their horizon.
+    progress : callable
+        ``progress(message)`` for each figure group.
+
+    Returns
+    -------
+    list of str
+        Markdown lines with the measured numbers.
+    """
     outdir = Path(outdir)
     lines = ["## Chapter 6: K-exponential stabilisation of chained systems, car with trailers (chapter 5)", ""]
 
