@@ -232,7 +232,7 @@ def parse(text: str, variables: Iterable[str] | Mapping[str, sp.Symbol] = ("t",)
     Parameters
     ----------
     text : str
-        The expression (the language of :data:`FUNCTIONS`, numbers, the variables and + - * / **).
+        The expression (the language of :data:`FUNCTIONS`, numbers, the variables and ``+ - * / **``).
     variables : iterable of str or mapping of str to sympy.Symbol, default ("t",)
         The names it may use, or a name -> Symbol mapping.
     what : str, default "expression"

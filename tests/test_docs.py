@@ -24,10 +24,9 @@ import nonholo_docs  # noqa: E402
 import nonholo_docs_audit  # noqa: E402
 
 # Public names without a numpydoc Parameters and/or Returns section, in the modules being rewritten elsewhere
-# (cli*, spec, straight_line, laws.chained, laws.trailer, blocks.fmu, mavlink, campaign, fmi) and in those not yet
-# converted (bench, experiments, signals, laws.chained_symbolic). This list may only shrink: a name that gains its
-# sections must be deleted here (test_allow_list_is_current fails otherwise), and a new public name must come
-# with its sections (test_public_names_have_numpydoc_sections).
+# (mavlink.bridge, mavlink.link, cli_drive, bench.bridge, bench.kernels). This list may only shrink: a name that
+# gains its sections must be deleted here (test_allow_list_is_current fails otherwise), and a new public name must
+# come with its sections (test_public_names_have_numpydoc_sections).
 KNOWN_MISSING: dict[str, tuple[str, ...]] = {
     "nonholo_ctrl.bench.bridge": ("law_sample_cost", "measure", "run",),
     "nonholo_ctrl.bench.kernels": ("baseline_tree", "run", "time_way",),
@@ -174,14 +173,23 @@ def test_docs_html_build(tmp_path):
         assert text.count("sphx_glr_" + stem + "_001.png") >= 1, stem
 
 
-# The modules mypy checks clean ([tool.mypy] in pyproject.toml); this list may only grow. The rest of the package
-# (mavlink, fmi, campaign, cli*, bench, laws.chained/trailer/chained_symbolic, _validation, blocks.fmu) still has
-# errors: `mypy` with no arguments reports them all.
+# The modules mypy checks clean ([tool.mypy] in pyproject.toml); this list may only grow. Every module is on it but
+# mavlink/bridge.py, mavlink/link.py, cli_drive.py and bench/bridge.py (and bench/kernels.py, clean today but being
+# rewritten): `mypy` with no arguments reports what is left there. A package is listed whole only where every
+# module is clean; new modules are added by name.
 MYPY_CLEAN = (
     "geometry.py", "models", "laws/circle.py", "laws/path_follower.py", "laws/path_validation.py", "laws/bounds.py",
     "laws/baselines.py", "laws/design.py", "laws/teel_murray_walsh.py", "simulate.py", "analysis.py", "metrics.py",
     "paths.py", "loop.py", "protocol.py", "registry.py", "plots.py", "blocks/_core.py", "blocks/controllers.py",
     "blocks/plants.py", "blocks/signals.py", "chained_form.py", "spec.py", "signals.py", "straight_line.py",
+    "__init__.py", "_validation.py", "expressions.py", "cli.py", "cli_simulate.py", "laws/__init__.py",
+    "laws/chained.py", "laws/chained_symbolic.py", "laws/trailer.py", "campaign",
+    "experiments", "blocks/__init__.py", "blocks/fmu.py", "fmi/__init__.py", "fmi/_codegen.py", "fmi/_models.py",
+    "fmi/_spec.py", "fmi/_variables.py", "fmi/_xml.py", "fmi/cli.py", "fmi/components.py", "fmi/exporter.py",
+    "fmi/host.py", "fmi/master.py", "fmi/ssp.py", "mavlink/__init__.py", "mavlink/autopilot.py", "mavlink/cli.py",
+    "mavlink/fmu_plant.py", "mavlink/frames.py", "mavlink/mission.py", "mavlink/params.py", "mavlink/sim_rover.py",
+    "mavlink/streams.py", "bench/__init__.py", "bench/blocks.py", "bench/campaign.py", "bench/cosim.py",
+    "bench/fmu.py", "bench/posture.py", "bench/rover.py", "bench/terminal.py", "bench/timing.py",
 )
 
 
