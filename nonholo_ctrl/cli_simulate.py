@@ -53,7 +53,7 @@ def check_output(text: str, option: str) -> Path:
     Returns
     -------
     Path
-        The path.
+        ``text`` as a path, writable.
 
     Raises
     ------
@@ -178,7 +178,7 @@ def parse_param(spec: LawSpec | PlantSpec, item: str) -> tuple[str, Any]:
     Returns
     -------
     tuple of (str, object)
-        (name, value).
+        (name, value) with the value of the parameter's kind.
 
     Raises
     ------

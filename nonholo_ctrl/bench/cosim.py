@@ -119,7 +119,7 @@ def run(outdir: Path, quick: bool = False, progress: Callable[[str], None] = lam
     quick : bool, default False
         2,000 steps and one repeat instead of 20,000 and three.
     progress : callable, optional
-        ``progress(message)`` before the timing.
+        ``progress(message)``, called once before the four ways are timed.
 
     Returns
     -------

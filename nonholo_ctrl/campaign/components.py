@@ -65,12 +65,12 @@ def plant_params(name: str) -> Mapping[str, Param]:
     Returns
     -------
     Mapping of str to Param
-        Its :class:`~nonholo_ctrl.spec.Param` table.
+        The plant's registry parameters (``plant_spec(name).params``).
 
     Raises
     ------
     ValueError
-        For an unknown plant.
+        If ``name`` is not a registered plant.
     """
     return plant_spec(name).params
 
@@ -81,7 +81,7 @@ def law_plants(name: str) -> tuple[str, ...]:
     Parameters
     ----------
     name : str
-        The law's registry name.
+        The law's registry name (e.g. "trailer").
 
     Returns
     -------
@@ -124,7 +124,7 @@ def build_law(name: str, params: dict[str, Any]) -> Controller:
     name : str
         The law's registry name.
     params : dict
-        Constructor keywords (registry defaults and examples for the rest).
+        The law's constructor keywords (registry defaults and examples fill the rest).
 
     Returns
     -------
@@ -143,7 +143,7 @@ def build_plant(name: str, params: dict[str, Any], law_name: str, law: Controlle
     name : str
         The plant's registry name.
     params : dict
-        Constructor keywords.
+        The plant's constructor keywords (fixed and swept).
     law_name : str
         The law's registry name (unused: the registry finds the law's spec from the instance).
     law : Controller

@@ -21,7 +21,7 @@ def swept_axes(spec: CampaignSpec) -> list[str]:
     Parameters
     ----------
     spec : CampaignSpec
-        The spec.
+        The spec whose ``grid`` is read.
 
     Returns
     -------
@@ -59,7 +59,7 @@ def convergence_figure(spec: CampaignSpec, summary: pa.Table, outdir: Path) -> P
     Parameters
     ----------
     spec : CampaignSpec
-        The spec.
+        The spec (its swept axes and ``figure_axes``).
     summary : pyarrow.Table
         The per-cell summary.
     outdir : Path
@@ -142,13 +142,13 @@ def nonconverged_figure(spec: CampaignSpec, results: pa.Table, summary: pa.Table
     Parameters
     ----------
     spec : CampaignSpec
-        The spec.
+        The spec (the plant's state names label the axes).
     results : pyarrow.Table
-        Every start's row.
+        Every start's row: its ``cell``, ``start``, ``q0_*`` columns and ``converged``.
     summary : pyarrow.Table
-        The per-cell summary.
+        The per-cell summary (its ``fraction_converged`` picks the cells that count).
     outdir : Path
-        The folder to write into.
+        Where ``non_converged.png`` goes.
 
     Returns
     -------
@@ -208,14 +208,8 @@ def write_figures(spec: CampaignSpec, results: pa.Table, summary: pa.Table, outd
 
     Parameters
     ----------
-    spec : CampaignSpec
-        The spec.
-    results : pyarrow.Table
-        Every start's row.
-    summary : pyarrow.Table
-        The per-cell summary.
-    outdir : Path
-        The campaign folder.
+    spec, results, summary, outdir
+        As for :func:`nonconverged_figure` (``summary`` also feeds :func:`convergence_figure`).
 
     Returns
     -------

@@ -267,12 +267,12 @@ def from_dict(data: dict[str, Any], base: Path | None = None, limits: Limits = L
     base : Path, optional
         The folder a relative start file is resolved against.
     limits : Limits, default LIMITS
-        The size limits.
+        Passed on to :func:`validate`.
 
     Returns
     -------
     CampaignSpec
-        The validated spec.
+        The spec :func:`validate` returns.
 
     Raises
     ------
@@ -325,12 +325,12 @@ def load_spec(path: str | Path, limits: Limits = LIMITS) -> CampaignSpec:
     path : str or Path
         The TOML file; its stem is the default ``name``.
     limits : Limits, default LIMITS
-        The size limits.
+        Passed on to :func:`from_dict`.
 
     Returns
     -------
     CampaignSpec
-        The validated spec.
+        The spec of the file, validated.
 
     Raises
     ------

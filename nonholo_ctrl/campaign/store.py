@@ -187,7 +187,7 @@ def task_files(outdir: Path) -> list[Path]:
     Parameters
     ----------
     outdir : Path
-        The campaign folder.
+        The campaign folder whose ``tasks/`` is listed.
 
     Returns
     -------
@@ -308,7 +308,7 @@ def table_bytes(table: pa.Table) -> bytes:
     Parameters
     ----------
     table : pyarrow.Table
-        The table.
+        A task's stamped rows.
 
     Returns
     -------
@@ -344,7 +344,7 @@ def write_task(outdir: Path, task: Task, columns: dict[str, np.ndarray], digest:
     Parameters
     ----------
     outdir : Path
-        The campaign folder.
+        The campaign folder (its ``tasks/`` exists).
     task : Task
         The task.
     columns : dict of str to ndarray

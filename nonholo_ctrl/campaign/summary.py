@@ -151,7 +151,7 @@ def headers(spec: CampaignSpec) -> dict[str, str]:
     Parameters
     ----------
     spec : CampaignSpec
-        The spec.
+        The spec (its grid axes, law and plant).
 
     Returns
     -------

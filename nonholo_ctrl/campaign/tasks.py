@@ -131,7 +131,7 @@ def build(task: Task) -> tuple[Controller, Plant]:
     Parameters
     ----------
     task : Task
-        The task.
+        The task (its law, plant and their parameters).
 
     Returns
     -------
@@ -157,9 +157,9 @@ def build_cell(spec: CampaignSpec, index: int) -> tuple[Controller, Plant]:
     Returns
     -------
     law : Controller
-        The law.
+        The cell's law.
     plant : Plant
-        The plant.
+        The plant it drives, with the cell's parameters.
     """
     law_p, plant_p, _, _ = cell_parts(spec.cells()[index])
     law = components.build_law(spec.law, {**spec.law_params, **law_p})
@@ -200,7 +200,7 @@ def run_task(task: Task) -> dict[str, np.ndarray]:
     Parameters
     ----------
     task : Task
-        The task.
+        The task to run (pure: the same task gives the same columns).
 
     Returns
     -------
