@@ -87,6 +87,72 @@ def test_audit_flags_a_prose_docstring():
     assert nonholo_docs_audit.missing_sections(nothing) == []
 
 
+def _parameter_mismatch(obj) -> tuple[list[str], list[str]] | None:
+    """(signature parameters not documented, documented names not in the signature) of a function or a class's
+    constructor written in the package; None if it has no Parameters section (the audit above reports that)."""
+    import inspect
+    import warnings
+
+    from numpydoc.docscrape import ClassDoc, FunctionDoc
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        if inspect.isclass(obj):
+            if not (getattr(obj.__init__, "__module__", None) or "").startswith("nonholo_ctrl"):
+                return None
+            doc = ClassDoc(obj, config={"show_class_members": False})
+            entries, func = doc["Parameters"] or doc["Attributes"], obj.__init__
+        else:
+            entries, func = FunctionDoc(obj, config={})["Parameters"], obj
+    if not entries:
+        return None
+    documented = {n.strip().lstrip("*") for p in entries for n in p.name.split(",")}
+    params = list(inspect.signature(func).parameters)
+    if inspect.isclass(obj):
+        params = params[1:]  # self
+    missing = [n for n in params if n not in documented]
+    extra = sorted(documented - set(params))
+    return (missing, extra) if missing or extra else None
+
+
+def test_documented_parameters_are_the_signatures():
+    """Every numpydoc Parameters section names exactly the parameters of its function or constructor."""
+    import inspect
+
+    seen, wrong = set(), {}
+    for module in nonholo_docs_audit.public_modules():
+        for name in nonholo_docs_audit.public_names(module):
+            obj = getattr(module, name)
+            if not (inspect.isfunction(obj) or inspect.isclass(obj)) or not obj.__module__.startswith("nonholo_ctrl"):
+                continue
+            key = f"{obj.__module__}.{obj.__qualname__}"
+            seen.add(key)
+            mismatch = _parameter_mismatch(obj)
+            if mismatch:
+                wrong[key] = mismatch
+    assert len(seen) > 300  # every public function and class, each once (345 when written)
+    assert wrong == {}, f"(undocumented, not in the signature) per name: {wrong}"
+
+    def stale(q, gain: float = 1.0) -> float:
+        """A renamed parameter.
+
+        Parameters
+        ----------
+        q : array_like
+            A configuration.
+        k : float, default 1.0
+            The gain's old name.
+
+        Returns
+        -------
+        float
+            The gain.
+        """
+        return gain
+
+    assert _parameter_mismatch(stale) == (["gain"], ["k"])
+
+
 def _walk(parser: argparse.ArgumentParser, path: tuple[str, ...]) -> dict[tuple[str, ...], argparse.ArgumentParser]:
     out = {path: parser}
     for name, _, sub in nonholo_docs._subparsers(parser):
