@@ -66,7 +66,7 @@ class CompiledPolynomial:
         Its generators, in order.
     """
 
-    def __init__(self, poly, symbols: tuple):
+    def __init__(self, poly: sp.Poly, symbols: tuple):
         self.expr_terms = [
             sp.Integer(int(c)) * sp.Mul(*[s**e for s, e in zip(symbols, m, strict=True)]) for m, c in poly.terms()
         ]

@@ -11,6 +11,7 @@ import re
 import sys
 import time
 from pathlib import Path
+from typing import NoReturn
 
 from nonholo_ctrl.fmi import cli as fmi_cli
 from nonholo_ctrl.mavlink import cli as mavlink_cli
@@ -60,7 +61,7 @@ def _bench(args: argparse.Namespace) -> int:
 class OneLineParser(argparse.ArgumentParser):
     """An argument parser whose errors are one line (no usage block) and exit status 2."""
 
-    def error(self, message: str):
+    def error(self, message: str) -> NoReturn:
         """Print ``<prog>: error: <message>`` and exit 2."""
         print(f"{self.prog}: error: {message}", file=sys.stderr)
         raise SystemExit(2)

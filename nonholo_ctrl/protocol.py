@@ -26,6 +26,7 @@ from __future__ import annotations
 from typing import Protocol, runtime_checkable
 
 import numpy as np
+import numpy.typing as npt
 
 from nonholo_ctrl._validation import as_finite_array, finite
 
@@ -41,7 +42,7 @@ class Controller(Protocol):
     measurement_names: tuple[str, ...]
     command_names: tuple[str, ...]
 
-    def initial_state(self, q0) -> np.ndarray: ...
+    def initial_state(self, q0: npt.ArrayLike) -> np.ndarray: ...
 
     def output(self, t: float, xc: np.ndarray, q: np.ndarray) -> np.ndarray: ...
 
@@ -61,7 +62,7 @@ class HasDomain(Protocol):
 
     margin_guard: float
 
-    def domain_margin(self, q) -> np.ndarray: ...
+    def domain_margin(self, q: np.ndarray) -> np.ndarray: ...
 
 
 @runtime_checkable
@@ -80,7 +81,7 @@ class Plant(Protocol):
 
     def output(self, q: np.ndarray) -> np.ndarray: ...
 
-    def validate_state(self, q, name: str = "q") -> np.ndarray: ...
+    def validate_state(self, q: np.ndarray, name: str = "q") -> np.ndarray: ...
 
 
 class Law:
@@ -107,16 +108,16 @@ class Law:
     def _check_state(self, xc: np.ndarray) -> None:
         """Law-specific checks of the values of a controller state (its shape is checked already)."""
 
-    def initial_state(self, q0) -> np.ndarray:
+    def initial_state(self, q0: npt.ArrayLike) -> np.ndarray:
         """The controller state for the first sample, shape (*batch, n_states)."""
         q0 = self.check_measurement(q0, "q0")
         return np.zeros(q0.shape[:-1] + (self.n_states,))
 
-    def check_measurement(self, q, name: str = "q") -> np.ndarray:
+    def check_measurement(self, q: npt.ArrayLike, name: str = "q") -> np.ndarray:
         """q as a finite float array of shape (..., n_measurements)."""
         return as_finite_array(q, name, last_dim=self.n_measurements)
 
-    def checked(self, t, xc, q) -> tuple[float, np.ndarray, np.ndarray]:
+    def checked(self, t: float, xc: np.ndarray, q: np.ndarray) -> tuple[float, np.ndarray, np.ndarray]:
         """Validate one sample: finite t, a measurement of the right size and a consistent controller state."""
         t = finite(t, "t")
         q = self.check_measurement(q)
@@ -132,11 +133,11 @@ class Law:
         self._check_state(xc)
         return t, xc, q
 
-    def output(self, t: float, xc, q) -> np.ndarray:
+    def output(self, t: float, xc: np.ndarray, q: np.ndarray) -> np.ndarray:
         """The input held over [t, t + dt) for the sample (t, q), after the switch the sample triggers."""
         return self._output(*self.checked(t, xc, q))
 
-    def update(self, t: float, xc, q) -> np.ndarray:
+    def update(self, t: float, xc: np.ndarray, q: np.ndarray) -> np.ndarray:
         """The controller state after the sample (t, q)."""
         return self._update(*self.checked(t, xc, q))
 
@@ -168,6 +169,6 @@ class StatelessLaw(Law):
         """(input, the unchanged empty state)."""
         return self._evaluate(t, q), xc
 
-    def evaluate(self, t: float, q) -> np.ndarray:
+    def evaluate(self, t: float, q: np.ndarray) -> np.ndarray:
         """The input for the measurement q at time t, shape (..., n_inputs)."""
         return self._evaluate(finite(t, "t"), self.check_measurement(q))

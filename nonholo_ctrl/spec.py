@@ -229,7 +229,7 @@ class LawSpec(_Spec):
     dt: float = 0.005
     has_goal: bool = False
 
-    def sizes(self, **structural) -> dict[str, int]:
+    def sizes(self, **structural: Any) -> dict[str, int]:
         """n_states, n_inputs and n_measurements for the given structural parameters."""
         law = self.build(**structural)
         return {"n_states": law.n_states, "n_inputs": law.n_inputs, "n_measurements": law.n_measurements}
@@ -253,7 +253,7 @@ class PlantSpec(_Spec):
         Structural values that make a runnable instance.
     """
 
-    def sizes(self, **structural) -> dict[str, int]:
+    def sizes(self, **structural: Any) -> dict[str, int]:
         """n_states, n_inputs and n_outputs for the given structural parameters."""
         plant = self.build(**structural)
         return {"n_states": plant.n_states, "n_inputs": plant.n_inputs, "n_outputs": len(plant.output_names)}

@@ -10,6 +10,7 @@ parameters as keywords, a ``name`` (default: the registry name, which also prefi
 from __future__ import annotations
 
 from collections.abc import Sequence
+from typing import Any
 
 import control as ct
 import numpy.typing as npt
@@ -17,7 +18,7 @@ import numpy.typing as npt
 from nonholo_ctrl.blocks._core import law_block
 
 
-def circle_stabilizer(dt: float | None = None, **kwargs) -> ct.NonlinearIOSystem:
+def circle_stabilizer(dt: float | None = None, **kwargs: Any) -> ct.NonlinearIOSystem:
     """The circle law (3.22)-(3.23)/(4.10)-(4.11) as a static block (registry name ``circle``).
 
     With ``goal_inputs=True`` the goal comes in as x_goal, y_goal, theta_goal.
@@ -38,7 +39,7 @@ def circle_stabilizer(dt: float | None = None, **kwargs) -> ct.NonlinearIOSystem
     return law_block("circle", dt, **kwargs)
 
 
-def pomet_stabilizer(dt: float | None = None, **kwargs) -> ct.NonlinearIOSystem:
+def pomet_stabilizer(dt: float | None = None, **kwargs: Any) -> ct.NonlinearIOSystem:
     """Pomet's time-varying law of section 3.4.5 (registry name ``pomet``).
 
     Parameters
@@ -57,7 +58,7 @@ def pomet_stabilizer(dt: float | None = None, **kwargs) -> ct.NonlinearIOSystem:
     return law_block("pomet", dt, **kwargs)
 
 
-def polar_stabilizer(dt: float | None = None, **kwargs) -> ct.NonlinearIOSystem:
+def polar_stabilizer(dt: float | None = None, **kwargs: Any) -> ct.NonlinearIOSystem:
     """The polar-coordinate baseline law (registry name ``polar``).
 
     Parameters
@@ -77,7 +78,7 @@ def polar_stabilizer(dt: float | None = None, **kwargs) -> ct.NonlinearIOSystem:
 
 
 def path_follower(points: npt.ArrayLike, speeds: npt.ArrayLike, tolerances: npt.ArrayLike, dt: float | None = None,
-                  **kwargs) -> ct.NonlinearIOSystem:
+                  **kwargs: Any) -> ct.NonlinearIOSystem:
     """The path follower of section 4.3 (registry name ``path_follower``).
 
     Its states are the follower's ``xc`` (index I, switch time, start time, stop correction), so a run can be
@@ -105,7 +106,7 @@ def path_follower(points: npt.ArrayLike, speeds: npt.ArrayLike, tolerances: npt.
     return law_block("path_follower", dt, points=points, speeds=speeds, tolerances=tolerances, **kwargs)
 
 
-def chained_stabilizer(n: int, dt: float | None = None, **kwargs) -> ct.NonlinearIOSystem:
+def chained_stabilizer(n: int, dt: float | None = None, **kwargs: Any) -> ct.NonlinearIOSystem:
     """The K-exponential chained law (6.32)-(6.33) of dimension n (registry name ``chained``).
 
     States (k, t_next): the latched k of (6.57) and the next switching time.
@@ -128,7 +129,7 @@ def chained_stabilizer(n: int, dt: float | None = None, **kwargs) -> ct.Nonlinea
     return law_block("chained", dt, n=n, **kwargs)
 
 
-def teel_murray_walsh(dt: float | None = None, **kwargs) -> ct.NonlinearIOSystem:
+def teel_murray_walsh(dt: float | None = None, **kwargs: Any) -> ct.NonlinearIOSystem:
     """The smooth time-varying law (6.86)-(6.87) for the chained system of dimension 4 (``teel_murray_walsh``).
 
     Parameters
@@ -147,7 +148,7 @@ def teel_murray_walsh(dt: float | None = None, **kwargs) -> ct.NonlinearIOSystem
     return law_block("teel_murray_walsh", dt, **kwargs)
 
 
-def trailer_stabilizer(lengths: Sequence[float], dt: float | None = None, **kwargs) -> ct.NonlinearIOSystem:
+def trailer_stabilizer(lengths: Sequence[float], dt: float | None = None, **kwargs: Any) -> ct.NonlinearIOSystem:
     """Parks a car with len(lengths) trailers at ``goal`` (registry name ``trailer``).
 
     Goal frame, chained form, chained law, inverse input map; outputs v0, omega (zero outside the validity

@@ -7,13 +7,14 @@ parameters as keywords, a ``name`` and optional ``inputs``/``outputs``/``states`
 from __future__ import annotations
 
 from collections.abc import Sequence
+from typing import Any
 
 import control as ct
 
 from nonholo_ctrl.blocks._core import plant_block
 
 
-def unicycle(dt: float, method: str = "exact", **kwargs) -> ct.NonlinearIOSystem:
+def unicycle(dt: float, method: str = "exact", **kwargs: Any) -> ct.NonlinearIOSystem:
     """The cart (3.1) (registry name ``unicycle``).
 
     Inputs v, omega; states and outputs x, y, theta; parameters ``<name>.axle_half_length`` and
@@ -37,7 +38,7 @@ def unicycle(dt: float, method: str = "exact", **kwargs) -> ct.NonlinearIOSystem
     return plant_block("unicycle", dt, method, **kwargs)
 
 
-def dynamic_unicycle(dt: float, method: str = "exact", **kwargs) -> ct.NonlinearIOSystem:
+def dynamic_unicycle(dt: float, method: str = "exact", **kwargs: Any) -> ct.NonlinearIOSystem:
     """The torque-input cart of section 3.4.4 (``dynamic_unicycle``).
 
     Inputs the desired v, omega; outputs x, y, theta; states x, y, theta, v_r, omega_r; parameters
@@ -61,7 +62,7 @@ def dynamic_unicycle(dt: float, method: str = "exact", **kwargs) -> ct.Nonlinear
     return plant_block("dynamic_unicycle", dt, method, **kwargs)
 
 
-def chained_system(n: int, dt: float, method: str = "exact", **kwargs) -> ct.NonlinearIOSystem:
+def chained_system(n: int, dt: float, method: str = "exact", **kwargs: Any) -> ct.NonlinearIOSystem:
     """The chained system (6.10) of dimension n (``chained_system``); inputs u1, u2; states and outputs x1..xn.
 
     Parameters
@@ -84,7 +85,7 @@ def chained_system(n: int, dt: float, method: str = "exact", **kwargs) -> ct.Non
     return plant_block("chained_system", dt, method, n=n, **kwargs)
 
 
-def car_trailers(lengths: Sequence[float], dt: float, method: str = "exact", **kwargs) -> ct.NonlinearIOSystem:
+def car_trailers(lengths: Sequence[float], dt: float, method: str = "exact", **kwargs: Any) -> ct.NonlinearIOSystem:
     """The car with len(lengths) trailers (5.1), RK4 with ``substeps`` pieces per sample (``car_trailers``).
 
     Inputs v0, omega; states and outputs x, y, theta0..theta<n>.

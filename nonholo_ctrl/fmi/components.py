@@ -546,7 +546,7 @@ class FmuComponent:
     def _raw(self, named, vr, buf) -> None:
         self._invoke(named, *self._args(vr, buf))
 
-    def set_inputs(self, values) -> None:
+    def set_inputs(self, values: Sequence[Any]) -> None:
         """Set the inputs (in ``input_names`` order; values of their types, as the master's connections give)."""
         if self._in_groups is not None:
             for g in self._in_groups:
@@ -620,11 +620,11 @@ class LawComponent:
         self._cache: tuple[np.ndarray, np.ndarray] | None
         self.t, self.y, self.xc, self._cache, self._stepped = 0.0, None, None, None, False
 
-    def initialize(self, t0: float = 0.0, values=None) -> None:
+    def initialize(self, t0: float = 0.0, values: Mapping[str, Any] | None = None) -> None:
         """Start at ``t0``; the controller state is set from the measurement held at the first step."""
         self.t, self.y, self.xc, self._cache, self._stepped = float(t0), None, None, None, False
 
-    def set_inputs(self, values) -> None:
+    def set_inputs(self, values: npt.ArrayLike) -> None:
         """Set the measurement (before the first step: also the controller state it starts from)."""
         self.y = np.asarray(values, dtype=float).reshape(1, -1)
         if not self._stepped:
@@ -686,7 +686,7 @@ class PlantComponent:
         q = np.array([[float(values[f"{s}_start"]) for s in self.state_names]])
         self.q = self.plant.validate_state(q, "q0")
 
-    def set_inputs(self, values) -> None:
+    def set_inputs(self, values: npt.ArrayLike) -> None:
         """Set the input held over the next step."""
         self.u = np.asarray(values, dtype=float).reshape(1, -1)
 
@@ -731,11 +731,11 @@ class NoiseComponent:
         self.dt = float(dt)
         self.t, self.y = 0.0, np.zeros(len(self.input_names))
 
-    def initialize(self, t0: float = 0.0, values=None) -> None:
+    def initialize(self, t0: float = 0.0, values: Mapping[str, Any] | None = None) -> None:
         """Start at ``t0``."""
         self.t0 = self.t = float(t0)
 
-    def set_inputs(self, values) -> None:
+    def set_inputs(self, values: npt.ArrayLike) -> None:
         """Set the clean signal."""
         self.y = np.asarray(values, dtype=float)
 

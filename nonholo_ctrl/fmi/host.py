@@ -8,6 +8,7 @@ Any FMI master (fmpy, libcosim, a C host) drives the FMUs the same way.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -70,16 +71,16 @@ class FmuInstance:
         # our FMUs declare their step size (dt is None only for a third-party FMU without one)
         return self.start_time + self.steps * self.dt  # type: ignore[operator]
 
-    def initialize(self, **values) -> None:
+    def initialize(self, **values: Any) -> None:
         """Set up the experiment at the start time, enter initialization mode, set ``values`` (parameters,
         start values, inputs) and leave it."""
         self.component.initialize(self.start_time, values)
 
-    def set(self, **values) -> None:
+    def set(self, **values: Any) -> None:
         """Set variables by name (floats)."""
         self.component.set(values)
 
-    def set_many(self, names, values) -> None:
+    def set_many(self, names: Sequence[str], values: Sequence[float]) -> None:
         """Set variables ``names`` to ``values`` (sequences)."""
         self.component.set({n: float(v) for n, v in zip(names, values, strict=True)})
 

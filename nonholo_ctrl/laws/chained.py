@@ -324,7 +324,7 @@ class ChainedStabilizer(Law):
             return eta_default(j)
         return p4_constants(self.f_derivatives[0], self.period, j)[0]
 
-    def switching_parameter(self, q) -> np.ndarray:
+    def switching_parameter(self, q: np.ndarray) -> np.ndarray:
         """k(x(t_i)) of (6.57)-(6.59): sat(-[x_1 + sgn(x_1) kappa ||z||^(1/(2(n-2)))] beta, K), sgn(0) = 1.
 
         ||z|| is summed from x_2 to x_n in order and the root is glibc's ``pow`` (:data:`libm_pow`), the
@@ -372,7 +372,7 @@ class ChainedStabilizer(Law):
     def _update(self, t: float, xc, q) -> np.ndarray:
         return self._switched(t, xc, q)
 
-    def advance(self, t: float, xc, q) -> tuple[np.ndarray, np.ndarray]:
+    def advance(self, t: float, xc: np.ndarray, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(u, next state) with the switch evaluated once."""
         nxt = self._switched(t, xc, q)
         return self._law(t, nxt[..., 0], q), nxt

@@ -226,7 +226,7 @@ class CircleStabilizer(Law):
             return terminal_mode(xc, t, r, self.terminal_tolerance, self.terminal_exit_time)
         return xc
 
-    def advance(self, t: float, xc, q) -> tuple[np.ndarray, np.ndarray]:
+    def advance(self, t: float, xc: np.ndarray, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """((v, omega), next state): the goal-frame terms are evaluated once per sample."""
         terms = geo.goal_frame_terms(q, self.goal)
         reached = terms.r < self.deadband

@@ -38,7 +38,10 @@ times are stored because ``update`` does not know the next sample time; :meth:`P
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING, Any
+
 import numpy as np
+import numpy.typing as npt
 
 from nonholo_ctrl import geometry as geo
 from nonholo_ctrl._validation import as_finite_array, non_negative, positive
@@ -48,6 +51,9 @@ from nonholo_ctrl.laws.path_validation import arc_lengths, check_hold_time, path
 from nonholo_ctrl.protocol import Law
 from nonholo_ctrl.spec import STRUCTURAL, Defaults, LawSpec, Signal, names, param_table
 from nonholo_ctrl.spec import Param as P
+
+if TYPE_CHECKING:
+    from nonholo_ctrl.paths import Path
 
 PARAMS = param_table(
     P("points", None, "m, m, rad", "the configurations p_1..p_n, shape (n, 3)", kind=STRUCTURAL, shape=("n", 3),
@@ -128,8 +134,9 @@ class PathFollower(Law):
     n_inputs = 2
     n_measurements = 3
 
-    def __init__(self, points, speeds, tolerances, gamma: float = D.gamma, k: float = D.k, lam: float = D.lam,
-                 hold_time: float = D.hold_time, dwell=D.dwell, deadband: float = D.deadband,
+    def __init__(self, points: npt.ArrayLike, speeds: npt.ArrayLike, tolerances: npt.ArrayLike, gamma: float = D.gamma,
+                 k: float = D.k, lam: float = D.lam,
+                 hold_time: float = D.hold_time, dwell: npt.ArrayLike = D.dwell, deadband: float = D.deadband,
                  terminal_tolerance: float = D.terminal_tolerance, terminal_exit_time: float = D.terminal_exit_time,
                  max_turn_rate: float = D.max_turn_rate):
         self.gamma = positive(gamma, "gamma")
@@ -169,7 +176,7 @@ class PathFollower(Law):
             self.delta, self.lambda_n = 0.0, self.lam
 
     @classmethod
-    def from_path(cls, path, **gains) -> PathFollower:
+    def from_path(cls, path: Path, **gains: Any) -> PathFollower:
         """Follower of a :class:`nonholo_ctrl.paths.Path` (points, speeds, tolerances, dwell).
 
         Parameters
@@ -197,7 +204,7 @@ class PathFollower(Law):
         return float(np.pi * np.max(np.abs(self.speeds)) / np.min(self.tolerances))
 
     # ---- protocol ---------------------------------------------------------------------------------------
-    def initial_state(self, q0, t0: float = 0.0) -> np.ndarray:
+    def initial_state(self, q0: npt.ArrayLike, t0: float = 0.0) -> np.ndarray:
         """xc = (I = 0, t^I = t0, t_0 = t0, t_c = t0, a_c = 0) for every member of the batch of q0."""
         q0 = self.check_measurement(q0, "q0")
         xc = np.zeros(q0.shape[:-1] + (self.n_states,))
@@ -242,11 +249,11 @@ class PathFollower(Law):
         return self.points[self.index(xc)]
 
     # ---- helpers ----------------------------------------------------------------------------------------
-    def index(self, xc) -> np.ndarray:
+    def index(self, xc: np.ndarray) -> np.ndarray:
         """0-based index I of the point of attraction."""
         return np.rint(np.asarray(xc)[..., 0]).astype(int)
 
-    def tau(self, t: float, xc) -> np.ndarray:
+    def tau(self, t: float, xc: np.ndarray) -> np.ndarray:
         """tau = t - t^I, the time since the last switch (4.15)."""
         return t - np.asarray(xc)[..., 1]
 
@@ -274,7 +281,7 @@ class PathFollower(Law):
         out[..., 4] = np.where(switch, 0.0, np.where(correct, a, xc[..., 4]))
         return out, switch
 
-    def phase(self, t: float, xc) -> np.ndarray:
+    def phase(self, t: float, xc: np.ndarray) -> np.ndarray:
         """Phase code of :data:`PHASES` for the (already switched) state xc at time t."""
         xc = np.asarray(xc, dtype=float)
         i = self.index(xc)

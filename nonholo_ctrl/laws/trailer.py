@@ -104,13 +104,13 @@ class TrailerStabilizer(Law):
         self.chained = ChainedStabilizer(self.n + 3, lambdas=lambdas, K=K, kappa=kappa, period=period, f=f,
                                          norm=norm)
 
-    def goal_frame(self, q) -> np.ndarray:
+    def goal_frame(self, q: np.ndarray) -> np.ndarray:
         """q in the goal frame: (x_e, y_e) of (4.2) and theta_i - theta_goal wrapped to [-pi, pi)."""
         q = np.asarray(q, dtype=float)
         pos = to_goal_frame(q[..., :3], self.goal)[..., :2]
         return np.concatenate([pos, wrap_angle(q[..., 2:] - self.goal[2])], axis=-1)
 
-    def domain_margin(self, q) -> np.ndarray:
+    def domain_margin(self, q: np.ndarray) -> np.ndarray:
         """Margin of the validity domain of Theorem 5.1 in the goal frame (> 0 inside)."""
         return chained_form.domain_margin(self.goal_frame(q), self.n)
 
@@ -118,7 +118,7 @@ class TrailerStabilizer(Law):
         """The goal, broadcast over the batch of xc."""
         return np.broadcast_to(self.goal, xc.shape[:-1] + (3,))
 
-    def initial_state(self, q0) -> np.ndarray:
+    def initial_state(self, q0: npt.ArrayLike) -> np.ndarray:
         """Chained-law state for the start q0; ValueError (with the margin) if q0 is outside the domain."""
         q0 = self.check_measurement(q0, "q0")
         margin = self.domain_margin(q0)
@@ -139,7 +139,7 @@ class TrailerStabilizer(Law):
         q_safe = np.where(inside[..., None], q_e, 0.0)
         return (inside, *chained_form.chained_terms(q_safe, self.lengths))
 
-    def advance(self, t: float, xc, q) -> tuple[np.ndarray, np.ndarray]:
+    def advance(self, t: float, xc: np.ndarray, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """((v_0, omega), next state): nu = G^-1(z) u with u the chained law at xi = F(z); zero at or below the
         margin guard."""
         inside, xi, p0, tau1, j22 = self._terms(q)

@@ -24,11 +24,15 @@ import logging
 import math
 from collections import deque
 from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
 
 from nonholo_ctrl.geometry import wrap_angle
 from nonholo_ctrl.mavlink import frames
 from nonholo_ctrl.mavlink.link import mavutil
 from nonholo_ctrl.mavlink.params import ARDUPILOT_PARAMS, GRAVITY, PX4_PARAMS, ParamStore
+
+if TYPE_CHECKING:
+    import numpy as np
 
 logger = logging.getLogger(__name__)
 
@@ -200,11 +204,11 @@ class RoverAutopilot:
         """True when the autopilot obeys its target now: armed, in GUIDED / OFFBOARD."""
         return self.armed and self.guided
 
-    def position_target(self, msg, q, now: float) -> bool:
+    def position_target(self, msg: Any, q: np.ndarray, now: float) -> bool:
         """SET_POSITION_TARGET_LOCAL_NED; True when it set a target."""
         raise NotImplementedError
 
-    def global_target(self, msg, point: tuple[float, float], q, now: float) -> bool:
+    def global_target(self, msg: Any, point: tuple[float, float], q: np.ndarray, now: float) -> bool:
         """SET_POSITION_TARGET_GLOBAL_INT whose lat/lon is our ``point``; True when it set a target."""
         return False
 
@@ -221,11 +225,11 @@ class RoverAutopilot:
                              time=now)
         self.destination = self.target.point
 
-    def attitude_target(self, msg, q, now: float) -> bool:
+    def attitude_target(self, msg: Any, q: np.ndarray, now: float) -> bool:
         """SET_ATTITUDE_TARGET; True when it set a target."""
         return False
 
-    def update(self, q, now: float) -> None:
+    def update(self, q: np.ndarray, now: float) -> None:
         """Timeouts and arrival checks, once per loop tick before :meth:`command`."""
         t = self.target
         if t is not None and t.kind == "position":
@@ -249,7 +253,7 @@ class RoverAutopilot:
             omega = min(max(omega, -w_lat), w_lat)
         return v, omega
 
-    def command(self, q) -> tuple[float, float]:
+    def command(self, q: np.ndarray) -> tuple[float, float]:
         """The (v, omega) the autopilot applies now: zero unless armed, guided and holding a target."""
         t = self.target
         if not self.moving or t is None:
@@ -261,7 +265,7 @@ class RoverAutopilot:
             return self.limit(t.speed, gain * float(wrap_angle(t.theta - q[2])))
         return self.position_command(t, q)
 
-    def position_command(self, t: Target, q) -> tuple[float, float]:
+    def position_command(self, t: Target, q: np.ndarray) -> tuple[float, float]:
         """The position controller: turn rate P x heading error e to the bearing of the point; speed the limit
         (the target's, else the speed parameter) times max(cos e, 0) (a turn on the spot when the point is
         abeam or behind), at most sqrt(2 a d) with a = POSITION_DECEL so it slows down over the last metres."""
@@ -337,7 +341,7 @@ class ArduPilotRover(RoverAutopilot):
             self.target = self.destination = None
         return MAV_RESULT_ACCEPTED
 
-    def position_target(self, msg, q, now: float) -> bool:
+    def position_target(self, msg: Any, q: np.ndarray, now: float) -> bool:
         """GCS_MAVLINK_Rover::handle_set_position_target_local_ned, with its mask rules."""
         if not self.guided:
             return False
@@ -349,7 +353,7 @@ class ArduPilotRover(RoverAutopilot):
         return self._setpoint(msg, point, frame in (MAV_FRAME_BODY_NED, MAV_FRAME_BODY_OFFSET_NED), q, now,
                               "SET_POSITION_TARGET_LOCAL_NED")
 
-    def global_target(self, msg, point: tuple[float, float] | None, q, now: float) -> bool:
+    def global_target(self, msg: Any, point: tuple[float, float] | None, q: np.ndarray, now: float) -> bool:
         """GCS_MAVLINK_Rover::handle_set_position_target_global_int: the same mask rules, NED velocities."""
         if not self.guided or msg.coordinate_frame not in GLOBAL_FRAMES:
             return False
@@ -410,7 +414,7 @@ class ArduPilotRover(RoverAutopilot):
         self.destination = None  # a speed target has no desired location (Mode::get_desired_location)
         return True
 
-    def attitude_target(self, msg, q, now: float) -> bool:
+    def attitude_target(self, msg: Any, q: np.ndarray, now: float) -> bool:
         """GCS_MAVLINK_Rover::handle_set_attitude_target: thrust x WP_SPEED, body yaw rate or quaternion heading."""
         if not self.guided or msg.type_mask & ATT_THROTTLE_IGNORE:
             return False
@@ -424,7 +428,7 @@ class ArduPilotRover(RoverAutopilot):
         self.destination = None
         return True
 
-    def update(self, q, now: float) -> None:
+    def update(self, q: np.ndarray, now: float) -> None:
         """ModeGuided::update: stop (and say so) GUID_TIMEOUT after the last velocity/turn-rate/heading target."""
         t = self.target
         timeout = max(self.params["GUID_TIMEOUT"], 0.1)
@@ -492,7 +496,7 @@ class PX4Rover(RoverAutopilot):
                 self.target = self.destination = None
         return MAV_RESULT_ACCEPTED
 
-    def position_target(self, msg, q, now: float) -> bool:
+    def position_target(self, msg: Any, q: np.ndarray, now: float) -> bool:
         """Offboard setpoint in LOCAL_NED or BODY_NED: every one is proof of life; applied in OFFBOARD only."""
         frame = msg.coordinate_frame
         if frame not in (MAV_FRAME_LOCAL_NED, MAV_FRAME_BODY_NED):
@@ -500,7 +504,7 @@ class PX4Rover(RoverAutopilot):
         point = None if msg.type_mask & POS_IGNORE else self._point_target(msg, q)
         return self._offboard(msg, point, frame == MAV_FRAME_BODY_NED, q, now)
 
-    def global_target(self, msg, point: tuple[float, float], q, now: float) -> bool:
+    def global_target(self, msg: Any, point: tuple[float, float], q: np.ndarray, now: float) -> bool:
         """Offboard SET_POSITION_TARGET_GLOBAL_INT (GLOBAL_INT or GLOBAL_RELATIVE_ALT_INT): as the local one."""
         if msg.coordinate_frame not in (_MAV.MAV_FRAME_GLOBAL_INT, _MAV.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT):
             return False
@@ -530,7 +534,7 @@ class PX4Rover(RoverAutopilot):
             self.destination = point
         return self.guided
 
-    def update(self, q, now: float) -> None:
+    def update(self, q: np.ndarray, now: float) -> None:
         """Leave OFFBOARD for HOLD COM_OF_LOSS_T after the last setpoint."""
         last = self._setpoint_times[-1] if self._setpoint_times else -math.inf
         if self.guided and now - last > self.params["COM_OF_LOSS_T"]:

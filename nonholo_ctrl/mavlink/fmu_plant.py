@@ -69,22 +69,22 @@ class FmuPlant:
         self._instance.initialize(t, {f"{n}_start": float(v) for n, v in zip(STATE, q, strict=True)})
         self._held = self._instance.get(*STATE)
 
-    def output(self, q) -> np.ndarray:
+    def output(self, q: np.ndarray) -> np.ndarray:
         """Measured configuration (x, y, theta)."""
         return q[..., :3]
 
-    def validate_state(self, q, name: str = "q") -> np.ndarray:
+    def validate_state(self, q: np.ndarray, name: str = "q") -> np.ndarray:
         """q as a finite array of shape (3,)."""
         q = as_finite_array(q, name, last_dim=3)
         if q.shape != (3,):
             raise ValueError(f"{name} must be one configuration (x, y, theta), got shape {q.shape}")
         return q
 
-    def f(self, t: float, q, u) -> np.ndarray:
+    def f(self, t: float, q: np.ndarray, u: np.ndarray) -> np.ndarray:
         """Not available: a Co-Simulation FMU exposes no derivatives (use its step)."""
         raise TypeError(f"{self.path.name} is a Co-Simulation FMU: it has no f, only step")
 
-    def step(self, t: float, q, u, dt: float) -> np.ndarray:
+    def step(self, t: float, q: np.ndarray, u: np.ndarray, dt: float) -> np.ndarray:
         """One doStep of ``dt`` (which must be the FMU's step size) with (v, omega) = u held; returns the new state."""
         q = self.validate_state(q)
         if abs(dt - self.dt) > 1e-9 * self.dt:

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import logging
 from dataclasses import dataclass
+from typing import Any
 
 from nonholo_ctrl.mavlink.link import mavutil
 
@@ -56,7 +57,7 @@ class MissionItem:
     z: float
 
     @classmethod
-    def from_message(cls, msg) -> MissionItem:
+    def from_message(cls, msg: Any) -> MissionItem:
         """The item of a MISSION_ITEM_INT or a MISSION_ITEM (float x, y scaled to integers)."""
         x, y = msg.x, msg.y
         if msg.get_type() == "MISSION_ITEM":
@@ -66,7 +67,7 @@ class MissionItem:
                    (float(msg.param1), float(msg.param2), float(msg.param3), float(msg.param4)), int(x), int(y),
                    float(msg.z))
 
-    def as_message(self, seq: int, target: tuple[int, int], integer: bool):
+    def as_message(self, seq: int, target: tuple[int, int], integer: bool) -> Any:
         """This item as MISSION_ITEM_INT (``integer``) or MISSION_ITEM for ``target`` (system, component)."""
         if integer:
             return _MAV.MAVLink_mission_item_int_message(*target, seq, self.frame, self.command, 0,
@@ -114,7 +115,7 @@ class MissionStore:
             return list(self.items)
         return [home_item(home), *self.items[1:]]
 
-    def handle(self, msg, target: tuple[int, int], home: tuple[float, ...]) -> list:
+    def handle(self, msg: Any, target: tuple[int, int], home: tuple[float, ...]) -> list:
         """Answer one MISSION_* message from ``target`` (system, component); [] when it needs no answer."""
         kind = msg.get_type()
         mission_type = int(getattr(msg, "mission_type", 0) or 0)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import numpy.typing as npt
 
 from nonholo_ctrl import chained_form, signals
 from nonholo_ctrl._validation import as_finite_array, integer
@@ -35,7 +36,7 @@ class CarTrailers:
     n_inputs = 2
     input_names = names(signals.TRAILER_COMMAND)
 
-    def __init__(self, lengths, substeps: int = D.substeps):
+    def __init__(self, lengths: npt.ArrayLike, substeps: int = D.substeps):
         self.lengths = chained_form.check_lengths(lengths)
         self.n = len(self.lengths)
         self.n_states = self.n + 3
@@ -43,15 +44,15 @@ class CarTrailers:
         self.substeps = integer(substeps, "substeps", minimum=1)
         self._d = np.asarray(self.lengths)
 
-    def output(self, q) -> np.ndarray:
+    def output(self, q: np.ndarray) -> np.ndarray:
         """Measured configuration (the whole state)."""
         return q
 
-    def validate_state(self, q, name: str = "q") -> np.ndarray:
+    def validate_state(self, q: np.ndarray, name: str = "q") -> np.ndarray:
         """Check shape (..., n+3) and finiteness (the model itself holds everywhere)."""
         return as_finite_array(q, name, last_dim=self.n_states)
 
-    def unit_speeds(self, q, v0) -> np.ndarray:
+    def unit_speeds(self, q: np.ndarray, v0: np.ndarray) -> np.ndarray:
         """(v_0, ..., v_n) of (5.2): v_i = cos(theta_{i-1} - theta_i) v_{i-1}, shape (..., n+1)."""
         q = np.asarray(q, dtype=float)
         th = q[..., 2:]
@@ -60,7 +61,7 @@ class CarTrailers:
         cum = np.cumprod(factors, axis=-1)
         return np.concatenate([v0[..., None] * np.ones_like(th[..., :1]), v0[..., None] * cum], axis=-1)
 
-    def axle_positions(self, q) -> np.ndarray:
+    def axle_positions(self, q: np.ndarray) -> np.ndarray:
         """Axle centres (x_i, y_i) of every unit, i = 0 (car) .. n (rear trailer), shape (..., n+1, 2).
 
         x_i = x + sum_{j=i+1}^n d_j cos theta_j, y_i likewise with sin (section 5.2).
@@ -73,15 +74,15 @@ class CarTrailers:
         offsets = np.concatenate([rev, np.zeros_like(step[..., :1, :])], axis=-2)
         return q[..., None, :2] + offsets
 
-    def domain_margin(self, q) -> np.ndarray:
+    def domain_margin(self, q: np.ndarray) -> np.ndarray:
         """min(cos(theta_{i-1} - theta_i), cos theta_n): the validity domain of Theorem 5.1 is margin > 0."""
         return chained_form.domain_margin(q, self.n)
 
-    def in_domain(self, q) -> np.ndarray:
+    def in_domain(self, q: np.ndarray) -> np.ndarray:
         """True where the chained transformation of Theorem 5.1 is valid (domain_margin > 0)."""
         return self.domain_margin(q) > 0.0
 
-    def f(self, t: float, q, u) -> np.ndarray:
+    def f(self, t: float, q: np.ndarray, u: np.ndarray) -> np.ndarray:
         """Right-hand side of (5.1)."""
         q = np.asarray(q, dtype=float)
         u = np.asarray(u, dtype=float)
@@ -94,23 +95,23 @@ class CarTrailers:
             [np.stack([np.cos(th[..., -1]) * vn, np.sin(th[..., -1]) * vn], axis=-1), theta_dot], axis=-1
         )
 
-    def step(self, t: float, q, u, dt: float) -> np.ndarray:
+    def step(self, t: float, q: np.ndarray, u: np.ndarray, dt: float) -> np.ndarray:
         """RK4 over dt (``substeps`` pieces) with nu held."""
         return rk4_step(self.f, t, np.asarray(q, dtype=float), np.asarray(u, dtype=float), dt, self.substeps)
 
-    def to_chained(self, q) -> np.ndarray:
+    def to_chained(self, q: np.ndarray) -> np.ndarray:
         """xi = F(z) of Theorem 5.1 (5.13)-(5.19); ValueError with the margin outside the domain."""
         return chained_form.to_chained(q, self.lengths)
 
-    def from_chained(self, xi) -> np.ndarray:
+    def from_chained(self, xi: np.ndarray) -> np.ndarray:
         """q = F^-1(xi), solved through the triangular Jacobian."""
         return chained_form.from_chained(xi, self.lengths)
 
-    def inputs_to_chained(self, q, nu) -> np.ndarray:
+    def inputs_to_chained(self, q: np.ndarray, nu: np.ndarray) -> np.ndarray:
         """u = G(z) nu of (5.22)-(5.23)."""
         return chained_form.inputs_to_chained(q, nu, self.lengths)
 
-    def inputs_from_chained(self, q, u) -> np.ndarray:
+    def inputs_from_chained(self, q: np.ndarray, u: np.ndarray) -> np.ndarray:
         """nu = G^-1(z) u."""
         return chained_form.inputs_from_chained(q, u, self.lengths)
 

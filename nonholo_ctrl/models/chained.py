@@ -31,22 +31,22 @@ class ChainedSystem:
         self.n_states = self.n
         self.state_names = self.output_names = names(signals.chained_state(self.n))
 
-    def output(self, q) -> np.ndarray:
+    def output(self, q: np.ndarray) -> np.ndarray:
         """Measured state (all of it)."""
         return q
 
-    def validate_state(self, q, name: str = "q") -> np.ndarray:
+    def validate_state(self, q: np.ndarray, name: str = "q") -> np.ndarray:
         """Check shape (..., n) and finiteness."""
         return as_finite_array(q, name, last_dim=self.n)
 
-    def f(self, t: float, q, u) -> np.ndarray:
+    def f(self, t: float, q: np.ndarray, u: np.ndarray) -> np.ndarray:
         """Right-hand side of (6.10)."""
         q = np.asarray(q, dtype=float)
         u = np.asarray(u, dtype=float)
         u1, u2 = u[..., :1], u[..., 1:2]
         return np.concatenate([u1, u2, q[..., 1:-1] * u1], axis=-1)
 
-    def step(self, t: float, q, u, dt: float) -> np.ndarray:
+    def step(self, t: float, q: np.ndarray, u: np.ndarray, dt: float) -> np.ndarray:
         """Exact zero-order-hold solution of (6.10) over dt.
 
         x_j(dt) = sum_{m=0}^{j-2} x_{j-m} (u1 dt)^m / m! + u2 u1^(j-2) dt^(j-1) / (j-1)!  (j >= 2).

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import numpy.typing as npt
 
 from nonholo_ctrl import signals
 from nonholo_ctrl._validation import as_finite_array, integer, positive
@@ -63,7 +64,7 @@ class Unicycle(_Cart):
     n_states = 3
     state_names = names(signals.CART_STATE)
 
-    def __init__(self, axle_half_length: float = D.axle_half_length, wheel_gains=D.wheel_gains):
+    def __init__(self, axle_half_length: float = D.axle_half_length, wheel_gains: npt.ArrayLike = D.wheel_gains):
         self.axle_half_length = positive(axle_half_length, "axle_half_length")
         gains = as_finite_array(wheel_gains, "wheel_gains")
         if gains.shape != (2,) or np.any(gains <= 0.0):
@@ -73,23 +74,23 @@ class Unicycle(_Cart):
         self.wheel_map = np.array([[0.5, 0.5], [0.5 / c, -0.5 / c]])
         self.input_error = self.wheel_map @ np.diag(gains) @ np.linalg.inv(self.wheel_map)
 
-    def to_wheels(self, u) -> np.ndarray:
+    def to_wheels(self, u: np.ndarray) -> np.ndarray:
         """Wheel speeds (v_1, v_2) = M^-1 (v, omega), the inverse of (3.3)."""
         u = np.asarray(u, dtype=float)
         c = self.axle_half_length
         v, w = u[..., 0], u[..., 1]
         return np.stack([v + c * w, v - c * w], axis=-1)
 
-    def from_wheels(self, wheels) -> np.ndarray:
+    def from_wheels(self, wheels: np.ndarray) -> np.ndarray:
         """(v, omega) = M (v_1, v_2) of (3.3)."""
         wheels = np.asarray(wheels, dtype=float)
         return wheels @ self.wheel_map.T
 
-    def applied_input(self, u) -> np.ndarray:
+    def applied_input(self, u: np.ndarray) -> np.ndarray:
         """The input the cart really receives: M Lambda M^-1 u (identity for balanced wheels)."""
         return np.asarray(u, dtype=float) @ self.input_error.T
 
-    def f(self, t: float, q, u) -> np.ndarray:
+    def f(self, t: float, q: np.ndarray, u: np.ndarray) -> np.ndarray:
         """Right-hand side of (3.1) with the applied input."""
         q = np.asarray(q, dtype=float)
         ua = self.applied_input(u)
@@ -97,7 +98,7 @@ class Unicycle(_Cart):
         th = q[..., 2]
         return np.stack([np.cos(th) * v, np.sin(th) * v, w], axis=-1)
 
-    def step(self, t: float, q, u, dt: float) -> np.ndarray:
+    def step(self, t: float, q: np.ndarray, u: np.ndarray, dt: float) -> np.ndarray:
         """Exact zero-order-hold solution of (3.1) for (v, omega) constant over dt (accurate as omega -> 0).
 
         x+ = x + v dt sinc(omega dt / 2) cos(theta + omega dt / 2), likewise y with sin, theta+ = theta + omega dt.
@@ -137,13 +138,13 @@ class DynamicUnicycle(_Cart):
         self.k2 = positive(k2, "k2")
         self.substeps = integer(substeps, "substeps", minimum=1)
 
-    def torques(self, q, u) -> np.ndarray:
+    def torques(self, q: np.ndarray, u: np.ndarray) -> np.ndarray:
         """(u_1, u_2) of (3.46)-(3.47)."""
         q = np.asarray(q, dtype=float)
         u = np.asarray(u, dtype=float)
         return np.stack([-self.k1 * (q[..., 3] - u[..., 0]), -self.k2 * (q[..., 4] - u[..., 1])], axis=-1)
 
-    def f(self, t: float, q, u) -> np.ndarray:
+    def f(self, t: float, q: np.ndarray, u: np.ndarray) -> np.ndarray:
         """Right-hand side of the dynamic extension of section 3.4.4."""
         q = np.asarray(q, dtype=float)
         tau = self.torques(q, u)
@@ -152,7 +153,7 @@ class DynamicUnicycle(_Cart):
             [np.cos(th) * q[..., 3], np.sin(th) * q[..., 3], q[..., 4], tau[..., 0], tau[..., 1]], axis=-1
         )
 
-    def step(self, t: float, q, u, dt: float) -> np.ndarray:
+    def step(self, t: float, q: np.ndarray, u: np.ndarray, dt: float) -> np.ndarray:
         """RK4 over dt in ``substeps`` pieces (no closed form exists)."""
         return rk4_step(self.f, t, np.asarray(q, dtype=float), np.asarray(u, dtype=float), dt, self.substeps)
 
