@@ -268,6 +268,49 @@ def test_mypy_clean_on_typed_modules():
     assert proc.stdout.startswith("Success: no issues found in ")
 
 
+# Files whose public functions may still lack type hints (being rewritten elsewhere); this set may only shrink.
+UNHINTED_FILES = {"mavlink/bridge.py", "cli_drive.py", "mavlink/link.py"}
+
+
+def _unhinted(source: str) -> list[str]:
+    """Public functions and methods of ``source`` (module-level, or in a public class) with a parameter (other than
+    self / cls) or a return (other than __init__'s) without an annotation."""
+    import ast
+
+    out = []
+
+    def walk(body, cls=None):
+        for node in body:
+            if isinstance(node, ast.ClassDef) and not node.name.startswith("_"):
+                walk(node.body, node.name)
+            elif isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)):
+                if node.name.startswith("_") and node.name != "__init__":
+                    continue
+                a = node.args
+                args = [*a.posonlyargs, *a.args, *a.kwonlyargs, *filter(None, (a.vararg, a.kwarg))]
+                if cls is not None and args and args[0].arg in ("self", "cls"):
+                    args = args[1:]
+                if any(x.annotation is None for x in args) or (node.returns is None and node.name != "__init__"):
+                    out.append(f"{cls}.{node.name}" if cls else node.name)
+
+    walk(ast.parse(source).body)
+    return out
+
+
+def test_public_functions_have_type_hints():
+    package = ROOT / "nonholo_ctrl"
+    lacking = {}
+    for path in sorted(package.rglob("*.py")):
+        rel = path.relative_to(package)
+        if rel.as_posix() in UNHINTED_FILES or any(p.startswith("_") and p != "__init__.py" for p in rel.parts):
+            continue
+        names = _unhinted(path.read_text())
+        if names:
+            lacking[rel.as_posix()] = names
+    assert lacking == {}, f"public functions without full type hints: {lacking}"
+    assert _unhinted("def f(x, y: int) -> int: ...\nclass C:\n    def m(self, q: float): ...\n") == ["f", "C.m"]
+
+
 def _documented_defaults(cls) -> dict[str, str | None]:
     """name -> the text after 'default' in the class's numpydoc Parameters section (None: no default given)."""
     import re
