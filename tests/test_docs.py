@@ -24,70 +24,15 @@ import nonholo_docs  # noqa: E402
 import nonholo_docs_audit  # noqa: E402
 
 # Public names without a numpydoc Parameters and/or Returns section, in the modules being rewritten elsewhere
-# (cli*, spec, straight_line, laws.chained, laws.trailer, blocks.fmu, mavlink, campaign, fmi) and in those not yet
-# converted (bench, experiments, signals, laws.chained_symbolic). This list may only shrink: a name that gains its
-# sections must be deleted here (test_allow_list_is_current fails otherwise), and a new public name must come
-# with its sections (test_public_names_have_numpydoc_sections).
+# (mavlink.bridge, mavlink.link, cli_drive, bench.bridge, bench.kernels). This list may only shrink: a name that
+# gains its sections must be deleted here (test_allow_list_is_current fails otherwise), and a new public name must
+# come with its sections (test_public_names_have_numpydoc_sections).
 KNOWN_MISSING: dict[str, tuple[str, ...]] = {
-    "nonholo_ctrl.bench": ("run_benchmark",),
-    "nonholo_ctrl.bench.blocks": ("measure", "run",),
     "nonholo_ctrl.bench.bridge": ("law_sample_cost", "measure", "run",),
-    "nonholo_ctrl.bench.campaign": ("run",),
-    "nonholo_ctrl.bench.cosim": ("measure", "run",),
-    "nonholo_ctrl.bench.fmu": ("measure", "run",),
     "nonholo_ctrl.bench.kernels": ("baseline_tree", "run", "time_way",),
-    "nonholo_ctrl.bench.posture": ("PostureMetrics", "evaluate", "laws", "markdown", "metrics", "run",
-        "sign_changes", "suite",),
-    "nonholo_ctrl.bench.rover": ("measure", "run",),
-    "nonholo_ctrl.bench.terminal": ("NoiseRow", "markdown", "noise_study", "run",),
-    "nonholo_ctrl.bench.timing": ("best_time",),
-    "nonholo_ctrl.blocks.fmu": ("fmu",),
-    "nonholo_ctrl.campaign.cli": ("ProgressBar", "add_subcommands",),
-    "nonholo_ctrl.campaign.components": ("bounds_error", "build_law", "build_plant", "law_names", "law_params",
-        "law_plants", "plant_names", "plant_params",),
-    "nonholo_ctrl.campaign.figures": ("convergence_figure", "nonconverged_figure", "swept_axes", "write_figures",),
-    "nonholo_ctrl.campaign.runner": ("CampaignResult", "campaign_starts", "dask_client", "run_campaign",),
-    "nonholo_ctrl.campaign.seeds": ("starts_rng", "task_seed",),
-    "nonholo_ctrl.campaign.spec": ("CampaignSpec", "cell_parts", "from_dict", "load_spec", "validate",),
-    "nonholo_ctrl.campaign.starts": ("StartSpec", "check_starts", "draw_starts",),
-    "nonholo_ctrl.campaign.store": ("done_tasks", "prepare", "read_results", "to_table", "write_atomic",
-        "write_task",),
-    "nonholo_ctrl.campaign.summary": ("axis_value", "markdown", "summarize",),
-    "nonholo_ctrl.campaign.tasks": ("Task", "build", "build_cell", "make_tasks", "run_task", "simulate_task",
-        "task_key",),
-    "nonholo_ctrl.cli": ("attach_negative_values", "build_parser", "main",),
     "nonholo_ctrl.cli_drive": ("add_subcommands", "law_factory", "read_path_file", "run_drive", "run_plot_log",),
-    "nonholo_ctrl.cli_simulate": ("add_subcommands", "describe_registry", "final_error", "numbers", "parse_param",
-        "run", "write_csv", "write_plot",),
-    "nonholo_ctrl.experiments": ("run_all",),
-    "nonholo_ctrl.experiments.chapter3": ("run", "unit_circle_starts",),
-    "nonholo_ctrl.experiments.chapter4": ("config_error", "corridor_follower", "run",),
-    "nonholo_ctrl.experiments.chapter6": ("draw_car_trailers", "envelope_rate", "parking_figure", "parking_run",
-        "run", "switching_rates", "thesis_run", "tmw_run",),
-    "nonholo_ctrl.fmi.cli": ("add_subcommands", "parse_param",),
-    "nonholo_ctrl.fmi.components": ("Fmu", "FmuComponent", "LawComponent", "NoiseComponent", "PlantComponent",),
-    "nonholo_ctrl.fmi.exporter": ("compile_binary", "export", "find_compiler", "write_sources",),
-    "nonholo_ctrl.fmi.host": ("FmuInstance",),
-    "nonholo_ctrl.fmi.master": ("System", "cosimulate", "n_steps", "periods_in_steps",),
-    "nonholo_ctrl.fmi.ssp": ("export_system", "system_structure",),
-    "nonholo_ctrl.laws.chained": ("ChainedStabilizer", "default_f", "eta_default", "libm_pow", "p4_constants",
-        "symbolic_f",),
-    "nonholo_ctrl.laws.chained_symbolic": ("ChainedLaw", "ChainedLawLiteral",),
-    "nonholo_ctrl.laws.trailer": ("TrailerStabilizer",),
-    "nonholo_ctrl.mavlink.autopilot": ("ArduPilotRover", "PX4Rover", "RoverAutopilot", "Target", "make_autopilot",
-        "px4_custom_mode",),
     "nonholo_ctrl.mavlink.bridge": ("Bridge", "DriveLog", "DriveResult", "final_goal", "px4_velocity", "saturate",),
-    "nonholo_ctrl.mavlink.cli": ("add_subcommands", "build_rover",),
-    "nonholo_ctrl.mavlink.fmu_plant": ("FmuPlant",),
-    "nonholo_ctrl.mavlink.frames": ("body_setpoint_from_command", "command_from_body_setpoint",
-        "global_from_local", "local_from_global", "ned_from_pose", "ned_velocity", "omega_from_yaw_rate",
-        "pose_from_ned", "theta_from_yaw", "yaw_from_theta", "yaw_rate_from_omega",),
     "nonholo_ctrl.mavlink.link": ("link_address", "mavutil", "read_signing_key",),
-    "nonholo_ctrl.mavlink.params": ("ParamStore", "RoverParam", "read_param_file", "table_names",),
-    "nonholo_ctrl.mavlink.sim_rover": ("SimRover", "make_plant",),
-    "nonholo_ctrl.signals": ("chained_state", "trailer_state",),
-    "nonholo_ctrl.spec": ("Defaults", "LawSpec", "Param", "PlantSpec", "Signal", "names", "param_table",),
-    "nonholo_ctrl.straight_line": ("Program", "program",),
 }
 
 
@@ -140,6 +85,72 @@ def test_audit_flags_a_prose_docstring():
     assert nonholo_docs_audit.missing_sections(prose) == ["Parameters", "Returns"]
     assert nonholo_docs_audit.missing_sections(documented) == []
     assert nonholo_docs_audit.missing_sections(nothing) == []
+
+
+def _parameter_mismatch(obj) -> tuple[list[str], list[str]] | None:
+    """(signature parameters not documented, documented names not in the signature) of a function or a class's
+    constructor written in the package; None if it has no Parameters section (the audit above reports that)."""
+    import inspect
+    import warnings
+
+    from numpydoc.docscrape import ClassDoc, FunctionDoc
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        if inspect.isclass(obj):
+            if not (getattr(obj.__init__, "__module__", None) or "").startswith("nonholo_ctrl"):
+                return None
+            doc = ClassDoc(obj, config={"show_class_members": False})
+            entries, func = doc["Parameters"] or doc["Attributes"], obj.__init__
+        else:
+            entries, func = FunctionDoc(obj, config={})["Parameters"], obj
+    if not entries:
+        return None
+    documented = {n.strip().lstrip("*") for p in entries for n in p.name.split(",")}
+    params = list(inspect.signature(func).parameters)
+    if inspect.isclass(obj):
+        params = params[1:]  # self
+    missing = [n for n in params if n not in documented]
+    extra = sorted(documented - set(params))
+    return (missing, extra) if missing or extra else None
+
+
+def test_documented_parameters_are_the_signatures():
+    """Every numpydoc Parameters section names exactly the parameters of its function or constructor."""
+    import inspect
+
+    seen, wrong = set(), {}
+    for module in nonholo_docs_audit.public_modules():
+        for name in nonholo_docs_audit.public_names(module):
+            obj = getattr(module, name)
+            if not (inspect.isfunction(obj) or inspect.isclass(obj)) or not obj.__module__.startswith("nonholo_ctrl"):
+                continue
+            key = f"{obj.__module__}.{obj.__qualname__}"
+            seen.add(key)
+            mismatch = _parameter_mismatch(obj)
+            if mismatch:
+                wrong[key] = mismatch
+    assert len(seen) > 300  # every public function and class, each once (345 when written)
+    assert wrong == {}, f"(undocumented, not in the signature) per name: {wrong}"
+
+    def stale(q, gain: float = 1.0) -> float:
+        """A renamed parameter.
+
+        Parameters
+        ----------
+        q : array_like
+            A configuration.
+        k : float, default 1.0
+            The gain's old name.
+
+        Returns
+        -------
+        float
+            The gain.
+        """
+        return gain
+
+    assert _parameter_mismatch(stale) == (["gain"], ["k"])
 
 
 def _walk(parser: argparse.ArgumentParser, path: tuple[str, ...]) -> dict[tuple[str, ...], argparse.ArgumentParser]:
@@ -228,14 +239,23 @@ def test_docs_html_build(tmp_path):
         assert text.count("sphx_glr_" + stem + "_001.png") >= 1, stem
 
 
-# The modules mypy checks clean ([tool.mypy] in pyproject.toml); this list may only grow. The rest of the package
-# (mavlink, fmi, campaign, cli*, bench, laws.chained/trailer/chained_symbolic, _validation, blocks.fmu) still has
-# errors: `mypy` with no arguments reports them all.
+# The modules mypy checks clean ([tool.mypy] in pyproject.toml); this list may only grow. Every module is on it but
+# mavlink/bridge.py, mavlink/link.py, cli_drive.py and bench/bridge.py (and bench/kernels.py, clean today but being
+# rewritten): `mypy` with no arguments reports what is left there. A package is listed whole only where every
+# module is clean; new modules are added by name.
 MYPY_CLEAN = (
     "geometry.py", "models", "laws/circle.py", "laws/path_follower.py", "laws/path_validation.py", "laws/bounds.py",
     "laws/baselines.py", "laws/design.py", "laws/teel_murray_walsh.py", "simulate.py", "analysis.py", "metrics.py",
     "paths.py", "loop.py", "protocol.py", "registry.py", "plots.py", "blocks/_core.py", "blocks/controllers.py",
     "blocks/plants.py", "blocks/signals.py", "chained_form.py", "spec.py", "signals.py", "straight_line.py",
+    "__init__.py", "_validation.py", "expressions.py", "cli.py", "cli_simulate.py", "laws/__init__.py",
+    "laws/chained.py", "laws/chained_symbolic.py", "laws/trailer.py", "campaign",
+    "experiments", "blocks/__init__.py", "blocks/fmu.py", "fmi/__init__.py", "fmi/_codegen.py", "fmi/_models.py",
+    "fmi/_spec.py", "fmi/_variables.py", "fmi/_xml.py", "fmi/cli.py", "fmi/components.py", "fmi/exporter.py",
+    "fmi/host.py", "fmi/master.py", "fmi/ssp.py", "mavlink/__init__.py", "mavlink/autopilot.py", "mavlink/cli.py",
+    "mavlink/fmu_plant.py", "mavlink/frames.py", "mavlink/mission.py", "mavlink/params.py", "mavlink/sim_rover.py",
+    "mavlink/streams.py", "bench/__init__.py", "bench/blocks.py", "bench/campaign.py", "bench/cosim.py",
+    "bench/fmu.py", "bench/posture.py", "bench/rover.py", "bench/terminal.py", "bench/timing.py",
 )
 
 
@@ -246,6 +266,50 @@ def test_mypy_clean_on_typed_modules():
                           capture_output=True, text=True, timeout=scaled(600))
     assert proc.returncode == 0, proc.stdout[-4000:]
     assert proc.stdout.startswith("Success: no issues found in ")
+
+
+# Files being rewritten elsewhere, not held to this yet (the first three lack hints today); this set may only shrink.
+UNHINTED_FILES = {"mavlink/bridge.py", "cli_drive.py", "mavlink/link.py", "bench/bridge.py", "bench/kernels.py",
+                  "simulate.py", "loop.py"}
+
+
+def _unhinted(source: str) -> list[str]:
+    """Public functions and methods of ``source`` (module-level, or in a public class) with a parameter (other than
+    self / cls) or a return (other than __init__'s) without an annotation."""
+    import ast
+
+    out = []
+
+    def walk(body, cls=None):
+        for node in body:
+            if isinstance(node, ast.ClassDef) and not node.name.startswith("_"):
+                walk(node.body, node.name)
+            elif isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)):
+                if node.name.startswith("_") and node.name != "__init__":
+                    continue
+                a = node.args
+                args = [*a.posonlyargs, *a.args, *a.kwonlyargs, *filter(None, (a.vararg, a.kwarg))]
+                if cls is not None and args and args[0].arg in ("self", "cls"):
+                    args = args[1:]
+                if any(x.annotation is None for x in args) or (node.returns is None and node.name != "__init__"):
+                    out.append(f"{cls}.{node.name}" if cls else node.name)
+
+    walk(ast.parse(source).body)
+    return out
+
+
+def test_public_functions_have_type_hints():
+    package = ROOT / "nonholo_ctrl"
+    lacking = {}
+    for path in sorted(package.rglob("*.py")):
+        rel = path.relative_to(package)
+        if rel.as_posix() in UNHINTED_FILES or any(p.startswith("_") and p != "__init__.py" for p in rel.parts):
+            continue
+        names = _unhinted(path.read_text())
+        if names:
+            lacking[rel.as_posix()] = names
+    assert lacking == {}, f"public functions without full type hints: {lacking}"
+    assert _unhinted("def f(x, y: int) -> int: ...\nclass C:\n    def m(self, q: float): ...\n") == ["f", "C.m"]
 
 
 def _documented_defaults(cls) -> dict[str, str | None]:

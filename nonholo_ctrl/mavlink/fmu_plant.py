@@ -23,7 +23,19 @@ COMMAND = names(CART_COMMAND)
 
 
 class FmuPlant:
-    """The cart of a Co-Simulation FMU file ``path``, with the state (x, y, theta) and the input (v, omega)."""
+    """The cart of a Co-Simulation FMU file, with the state (x, y, theta) and the input (v, omega).
+
+    Parameters
+    ----------
+    path : str or Path
+        The .fmu file: inputs ``v``, ``omega``, outputs ``x``, ``y``, ``theta``, start parameters ``x_start``,
+        ``y_start``, ``theta_start`` and a ``defaultExperiment stepSize``.
+
+    Raises
+    ------
+    ValueError
+        If the file does not exist or is not such a cart plant FMU (naming what is missing).
+    """
 
     n_states = 3
     n_inputs = 2
@@ -31,7 +43,7 @@ class FmuPlant:
     input_names = COMMAND
     output_names = STATE
 
-    def __init__(self, path):
+    def __init__(self, path: str | Path):
         self.path = Path(path)
         if not self.path.is_file():
             raise ValueError(f"plant FMU {str(path)!r} does not exist")
@@ -45,8 +57,9 @@ class FmuPlant:
                              f"x, y, theta, x_start, y_start, theta_start and a step size): missing "
                              f"{missing or ['defaultExperiment stepSize']}")
         self.dt = f.dt
-        self._instance: FmuComponent | None = None
-        self._held: np.ndarray | None = None
+        # None until the first step() starts the instance (step() checks `is None` first)
+        self._instance: FmuComponent = None  # type: ignore[assignment]
+        self._held: np.ndarray = None  # type: ignore[assignment]
 
     def _start(self, t: float, q: np.ndarray) -> None:
         self._free()
@@ -56,22 +69,22 @@ class FmuPlant:
         self._instance.initialize(t, {f"{n}_start": float(v) for n, v in zip(STATE, q, strict=True)})
         self._held = self._instance.get(*STATE)
 
-    def output(self, q) -> np.ndarray:
+    def output(self, q: np.ndarray) -> np.ndarray:
         """Measured configuration (x, y, theta)."""
         return q[..., :3]
 
-    def validate_state(self, q, name: str = "q") -> np.ndarray:
+    def validate_state(self, q: np.ndarray, name: str = "q") -> np.ndarray:
         """q as a finite array of shape (3,)."""
         q = as_finite_array(q, name, last_dim=3)
         if q.shape != (3,):
             raise ValueError(f"{name} must be one configuration (x, y, theta), got shape {q.shape}")
         return q
 
-    def f(self, t: float, q, u) -> np.ndarray:
+    def f(self, t: float, q: np.ndarray, u: np.ndarray) -> np.ndarray:
         """Not available: a Co-Simulation FMU exposes no derivatives (use its step)."""
         raise TypeError(f"{self.path.name} is a Co-Simulation FMU: it has no f, only step")
 
-    def step(self, t: float, q, u, dt: float) -> np.ndarray:
+    def step(self, t: float, q: np.ndarray, u: np.ndarray, dt: float) -> np.ndarray:
         """One doStep of ``dt`` (which must be the FMU's step size) with (v, omega) = u held; returns the new state."""
         q = self.validate_state(q)
         if abs(dt - self.dt) > 1e-9 * self.dt:
@@ -88,7 +101,7 @@ class FmuPlant:
             try:
                 self._instance.close()
             finally:
-                self._instance = None
+                self._instance = None  # type: ignore[assignment]  # closed: step() starts a new one
 
     def close(self) -> None:
         """Free the FMU instance and remove the unzipped FMU."""

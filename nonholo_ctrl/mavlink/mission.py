@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import logging
 from dataclasses import dataclass
+from typing import Any
 
 from nonholo_ctrl.mavlink.link import mavutil
 
@@ -29,7 +30,23 @@ MAX_ITEMS = 1000
 
 @dataclass(frozen=True)
 class MissionItem:
-    """One stored item, as MISSION_ITEM_INT holds it (x, y: 1e7 degrees in global frames, 1e4 m otherwise)."""
+    """One stored mission item, as MISSION_ITEM_INT holds it.
+
+    Parameters
+    ----------
+    frame : int
+        MAV_FRAME of the item.
+    command : int
+        MAV_CMD of the item.
+    autocontinue : int
+        1 to continue to the next item.
+    params : tuple of 4 float
+        param1 ... param4.
+    x, y : int
+        Position: 1e7 degrees in global frames, 1e4 m otherwise.
+    z : float
+        Altitude, m.
+    """
 
     frame: int
     command: int
@@ -40,7 +57,7 @@ class MissionItem:
     z: float
 
     @classmethod
-    def from_message(cls, msg) -> MissionItem:
+    def from_message(cls, msg: Any) -> MissionItem:
         """The item of a MISSION_ITEM_INT or a MISSION_ITEM (float x, y scaled to integers)."""
         x, y = msg.x, msg.y
         if msg.get_type() == "MISSION_ITEM":
@@ -50,7 +67,7 @@ class MissionItem:
                    (float(msg.param1), float(msg.param2), float(msg.param3), float(msg.param4)), int(x), int(y),
                    float(msg.z))
 
-    def as_message(self, seq: int, target: tuple[int, int], integer: bool):
+    def as_message(self, seq: int, target: tuple[int, int], integer: bool) -> Any:
         """This item as MISSION_ITEM_INT (``integer``) or MISSION_ITEM for ``target`` (system, component)."""
         if integer:
             return _MAV.MAVLink_mission_item_int_message(*target, seq, self.frame, self.command, 0,
@@ -60,14 +77,31 @@ class MissionItem:
                                                  *self.params, self.x * scale, self.y * scale, self.z)
 
 
-def home_item(home: tuple[float, float, float]) -> MissionItem:
-    """Item 0 of an ArduPilot mission: a NAV_WAYPOINT at home (lat, lon, alt) in MAV_FRAME_GLOBAL."""
+def home_item(home: tuple[float, ...]) -> MissionItem:
+    """Item 0 of an ArduPilot mission: a NAV_WAYPOINT at home in MAV_FRAME_GLOBAL.
+
+    Parameters
+    ----------
+    home : tuple of float
+        (lat, lon, alt) in (deg, deg, m).
+
+    Returns
+    -------
+    MissionItem
+        The item.
+    """
     return MissionItem(_MAV.MAV_FRAME_GLOBAL, _MAV.MAV_CMD_NAV_WAYPOINT, 1, (0.0, 0.0, 0.0, 0.0),
                        round(home[0] * 1e7), round(home[1] * 1e7), float(home[2]))
 
 
 class MissionStore:
-    """The stored mission and the state of one upload; :meth:`handle` returns the messages to send."""
+    """The stored mission and the state of one upload; :meth:`handle` returns the messages to send.
+
+    Parameters
+    ----------
+    home_first : bool
+        Whether item 0 is home (ArduPilot) rather than the first uploaded item (PX4).
+    """
 
     def __init__(self, home_first: bool):
         self.home_first = bool(home_first)
@@ -75,13 +109,13 @@ class MissionStore:
         self._upload: list[MissionItem] | None = None
         self._expected = 0
 
-    def listed(self, home: tuple[float, float, float]) -> list[MissionItem]:
+    def listed(self, home: tuple[float, ...]) -> list[MissionItem]:
         """The items a download returns (item 0 replaced by home with ``home_first``)."""
         if not self.home_first:
             return list(self.items)
         return [home_item(home), *self.items[1:]]
 
-    def handle(self, msg, target: tuple[int, int], home: tuple[float, float, float]) -> list:
+    def handle(self, msg: Any, target: tuple[int, int], home: tuple[float, ...]) -> list:
         """Answer one MISSION_* message from ``target`` (system, component); [] when it needs no answer."""
         kind = msg.get_type()
         mission_type = int(getattr(msg, "mission_type", 0) or 0)
