@@ -142,6 +142,7 @@ def simulate(
     feedback: str = "sampled",
     record_every: int = 1,
     max_steps: int = MAX_STEPS,
+    backend: str = "numpy",
 ) -> SimulationResult:
     """Run ``controller`` on ``plant`` from ``q0`` over [0, t_final] with the fixed step ``dt``.
 
@@ -182,6 +183,11 @@ def simulate(
         Keep every r-th sample (and the last).
     max_steps : int, default MAX_STEPS
         The most steps accepted (1,000,000).
+    backend : {"numpy", "auto", "c"}, default "numpy"
+        "c" runs the loop in the compiled C of the law's and the plant's FMU models (:mod:`nonholo_ctrl.native`;
+        method "exact", sampled feedback; refused in one line otherwise or without a C compiler), "auto" runs C
+        where it can and numpy otherwise (one logged line says why). ``result.info["backend"]`` says which ran.
+        The C results equal numpy's to round-off (libm against numpy's own transcendental functions).
 
     Returns
     -------
@@ -230,21 +236,38 @@ def simulate(
     cstates = np.empty((n_rec,) + xc.shape)
     refs = np.zeros((n_rec,) + batch + (3,)) if is_cart else None
 
-    j = 0
-    for i in range(n_steps + 1):
-        s = loop.sample()
-        if i == keep[j]:
-            time[j], states[j], inputs[j], meas[j], cstates[j] = s.t, s.q, s.u, s.y, s.xc
-            if refs is not None and reference is not None:
-                refs[j] = reference(s.xc)
-            j += 1
-        if i < n_steps:
-            loop.step(last if i == n_steps - 1 else None)
+    kernel = None
+    if backend != "numpy":
+        from nonholo_ctrl import native  # the C side imports the FMU layer, which imports this module
+
+        kernel = native.select(backend, plant, controller, method, feedback)
+    if kernel is not None:
+        time = np.array([loop.t0 + i * loop.dt + (0.0 + (last - loop.dt) if i == n_steps else 0.0) for i in keep])
+        size = int(np.prod(batch, dtype=np.int64))
+        flat = (lambda a: np.reshape(a, (size, a.shape[-1])))
+        recorded = kernel.run(flat(q), flat(np.broadcast_to(xc, batch + xc.shape[-1:])), n_steps, loop.dt, last,
+                              record_every, n_rec, loop.sigma, loop._entropy, loop.t0)
+        for out, rec in zip((states, inputs, meas, cstates), recorded, strict=True):
+            out[...] = rec.reshape(out.shape)
+        if refs is not None and reference is not None:
+            refs[...] = reference(cstates)
+    else:
+        j = 0
+        for i in range(n_steps + 1):
+            s = loop.sample()
+            if i == keep[j]:
+                time[j], states[j], inputs[j], meas[j], cstates[j] = s.t, s.q, s.u, s.y, s.xc
+                if refs is not None and reference is not None:
+                    refs[j] = reference(s.xc)
+                j += 1
+            if i < n_steps:
+                loop.step(last if i == n_steps - 1 else None)
 
     if not (np.all(np.isfinite(states)) and np.all(np.isfinite(inputs))):
         raise FloatingPointError("the simulation produced non-finite values; check the plant, law and dt")
     result = SimulationResult(time, states, inputs, meas, cstates, refs, loop.dt,
-                              {"method": method, "feedback": feedback})
+                              {"method": method, "feedback": feedback,
+                               "backend": "numpy" if kernel is None else "c"})
     if isinstance(controller, HasDomain):
         result.info["domain"] = report = domain_report(result, controller)
         warn_domain(report)

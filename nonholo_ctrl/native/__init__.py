@@ -1,0 +1,58 @@
+"""Native closed loops: :func:`~nonholo_ctrl.simulate.simulate` with ``backend="c"`` runs the C of the FMUs.
+
+For a (law, plant) pair whose both sides have an FMU model (:mod:`nonholo_ctrl.fmi._models`), the law's and the
+plant's C are compiled into one shared library with a closed-loop entry point (:mod:`.build`, :mod:`.kernel`),
+cached in ``$XDG_CACHE_HOME/nonholo-ctrl/kernels`` (default ``~/.cache/nonholo-ctrl``; delete the folder to clear
+it). :func:`select` decides which backend a run takes.
+"""
+
+from __future__ import annotations
+
+import logging
+
+from nonholo_ctrl.fmi.exporter import NoCompilerError, find_compiler
+from nonholo_ctrl.native.build import cache_dir
+from nonholo_ctrl.native.kernel import Kernel, KernelError, models_of
+
+__all__ = ["BACKENDS", "Kernel", "KernelError", "NoCompilerError", "cache_dir", "select"]
+
+logger = logging.getLogger(__name__)
+
+BACKENDS = ("auto", "c", "numpy")
+
+
+def _unsupported(plant, controller, method: str, feedback: str) -> str | None:
+    """Why the pair cannot run natively, or None."""
+    if method != "exact":
+        return f"method={method!r} (the C models step with their own exact/RK4 step only: method='exact')"
+    if feedback != "sampled":
+        return f"feedback={feedback!r} (the native loop is sampled)"
+    if models_of(plant, controller) is None:
+        return f"no C model for {type(controller).__name__} driving {type(plant).__name__}"
+    return None
+
+
+def select(backend: str, plant, controller, method: str = "exact", feedback: str = "sampled") -> Kernel | None:
+    """The native kernel a run with ``backend`` takes, or None for numpy.
+
+    ``"numpy"``: None. ``"c"``: the kernel, or a one-line ValueError / NoCompilerError saying why not. ``"auto"``:
+    the kernel where a compiler and a C model of both sides exist, else None with one logged line.
+    """
+    if backend not in BACKENDS:
+        raise ValueError(f"backend must be one of {BACKENDS}, got {backend!r}")
+    if backend == "numpy":
+        return None
+    why = _unsupported(plant, controller, method, feedback)
+    if why is None:
+        try:
+            find_compiler()
+        except NoCompilerError as exc:
+            if backend == "c":
+                raise NoCompilerError(f"backend='c' needs a C compiler: {exc}") from None
+            why = str(exc)
+    elif backend == "c":
+        raise ValueError(f"backend='c' cannot run this loop: {why}")
+    if why is not None:
+        logger.info("backend='auto' runs numpy: %s", why)
+        return None
+    return Kernel.of(plant, controller)

@@ -1,0 +1,108 @@
+"""Build and cache the shared library of a native kernel: the law's and the plant's FMU model C, one host.
+
+Each model is compiled as its own translation unit (``c/unit.c`` including ``fmu/models/<name>.c``) with its own
+``config.h`` written by the FMU exporter, its symbols prefixed ``law_`` / ``plant_``; ``c/host.c`` connects them
+through the value-reference tables of a generated ``kernel.h``. The library is cached under
+:func:`cache_dir` by a SHA-256 of every source text, the compiler and its flags, built once per machine (a file lock
+keeps two processes from building the same library twice) and loaded with ctypes once per process.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import fcntl
+import functools
+import hashlib
+import logging
+import os
+import subprocess
+import tempfile
+from pathlib import Path
+
+from nonholo_ctrl.fmi.exporter import C_ROOT, CFLAGS, find_compiler
+
+logger = logging.getLogger(__name__)
+
+HOST_ROOT = Path(__file__).resolve().parent / "c"
+#: compile flags of each object (the exporter's, without -shared: the objects are linked in a second call)
+OBJECT_FLAGS = tuple(f for f in CFLAGS if f != "-shared")
+SHARED_HEADERS = ("cosim.h", "nh_math.h", "nh_chained.h", "nh_rk4.h")
+_LOADED: dict[Path, ctypes.CDLL] = {}
+
+
+def cache_dir() -> Path:
+    """Where built kernels live: ``$XDG_CACHE_HOME/nonholo-ctrl`` (default ``~/.cache/nonholo-ctrl``)."""
+    base = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
+    return Path(base) / "nonholo-ctrl"
+
+
+@functools.lru_cache(maxsize=8)
+def _compiler_id(cc: str) -> str:
+    proc = subprocess.run([cc, "--version"], capture_output=True, text=True, check=False, timeout=60)
+    return proc.stdout.splitlines()[0] if proc.stdout else cc
+
+
+def digest(units: dict[str, dict[str, str]], kernel_h: str, cc: str) -> str:
+    """SHA-256 of every source text of the kernel (both units, the shared headers, host and unit C), the compiler
+    and the flags."""
+    h = hashlib.sha256()
+    parts = [("cc", _compiler_id(cc)), ("flags", " ".join(OBJECT_FLAGS)), ("kernel.h", kernel_h)]
+    parts += [(f"src/{n}", (C_ROOT / "src" / n).read_text()) for n in SHARED_HEADERS]
+    parts += [(f"host/{n}", (HOST_ROOT / n).read_text()) for n in ("unit.c", "host.c")]
+    for unit, files in sorted(units.items()):
+        parts += [(f"{unit}/{n}", text) for n, text in sorted(files.items())]
+    for name, text in parts:
+        h.update(f"{name}\0{len(text)}\0{text}".encode())
+    return h.hexdigest()
+
+
+def _run(cmd: list[str], what: str) -> None:
+    proc = subprocess.run(cmd, capture_output=True, text=True, check=False, timeout=600)
+    if proc.returncode != 0:
+        raise RuntimeError(f"compiling the native kernel ({what}) failed:\n{proc.stderr.strip()}")
+
+
+def _compile(units: dict[str, dict[str, str]], models: dict[str, str], kernel_h: str, cc: str, out: Path) -> None:
+    """Write the sources into a temporary folder and gcc them into ``out`` (renamed into place)."""
+    with tempfile.TemporaryDirectory(prefix="nonholo-kernel-") as tmp:
+        root = Path(tmp)
+        objects = []
+        for unit, files in units.items():
+            folder = root / unit
+            folder.mkdir()
+            for name, text in files.items():
+                (folder / name).write_text(text)
+            obj = root / f"{unit}.o"
+            _run([cc, *OBJECT_FLAGS, "-c", f"-DNH_UNIT={unit}", f'-DNH_MODEL_FILE="{models[unit]}"',
+                  "-I", str(folder), "-I", str(C_ROOT / "src"), "-I", str(C_ROOT / "models"),
+                  "-o", str(obj), str(HOST_ROOT / "unit.c")], f"{unit} {models[unit]}")
+            objects.append(str(obj))
+        (root / "kernel.h").write_text(kernel_h)
+        host = root / "host.o"
+        _run([cc, *OBJECT_FLAGS, "-c", "-I", str(root), "-o", str(host), str(HOST_ROOT / "host.c")], "host")
+        part = out.with_name(f".{out.name}.{os.getpid()}.part")
+        _run([cc, "-shared", "-o", str(part), str(host), *objects, "-lm"], "link")
+        os.replace(part, out)
+
+
+def library(units: dict[str, dict[str, str]], models: dict[str, str], kernel_h: str) -> ctypes.CDLL:
+    """The loaded kernel library of these sources: from the cache, else built once (under a file lock).
+
+    ``units`` maps "law" and "plant" to their files (``config.h``, generated headers), ``models`` to the model C
+    file under the FMU C tree's models/. :class:`~nonholo_ctrl.fmi.exporter.NoCompilerError` without a compiler.
+    """
+    cc = find_compiler()
+    key = digest(units, kernel_h, cc)
+    folder = cache_dir() / "kernels"
+    path = folder / f"{key}.so"
+    if path in _LOADED:
+        return _LOADED[path]
+    if not path.exists():
+        folder.mkdir(parents=True, exist_ok=True)
+        with open(folder / f"{key}.lock", "w") as lock:
+            fcntl.flock(lock, fcntl.LOCK_EX)
+            if not path.exists():  # another process may have built it while this one waited
+                logger.info("building native kernel %s (%s + %s)", key[:12], models["law"], models["plant"])
+                _compile(units, models, kernel_h, cc, path)
+    _LOADED[path] = lib = ctypes.CDLL(str(path))
+    return lib

@@ -1,0 +1,164 @@
+"""A native closed-loop kernel of one (law, plant) pair: the FMU models' C driven by ``c/host.c`` through ctypes.
+
+The FMU descriptions of :mod:`nonholo_ctrl.fmi._models` (built from the instances) give the variables and C of
+each side. Structural parameters and generated C go into the compiled ``config.h``; every other value (gains, the
+goal, constants) is passed at run time as the variable vector, so one library serves every value of the tunable
+parameters. Measurement noise is drawn by numpy (:func:`nonholo_ctrl.loop.measurement_noise`, per sample, in
+chunks) and applied in C as ``y + sigma * z``, the numpy path's operation: a noisy run is the same run on both
+backends.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import dataclasses
+from dataclasses import dataclass
+
+import numpy as np
+
+from nonholo_ctrl import registry
+from nonholo_ctrl.fmi import _models
+from nonholo_ctrl.fmi.exporter import _config_h
+from nonholo_ctrl.loop import measurement_noise
+from nonholo_ctrl.native import build
+
+#: the most bytes of noise drawn ahead of one call into C (samples are run in chunks of this size)
+NOISE_CHUNK_BYTES = 32 * 2**20
+
+_D = ctypes.POINTER(ctypes.c_double)
+_B = ctypes.c_void_p
+_LL = ctypes.c_longlong
+
+
+class KernelError(RuntimeError):
+    """A model of the kernel returned Error (naming the side, the member and the sample)."""
+
+
+def registered_name(obj: object, specs) -> str | None:
+    """The registry name of a law or plant instance (its exact class), or None."""
+    return next((name for name, spec in specs.items() if type(obj) is spec.cls), None)
+
+
+def models_of(plant: object, controller: object) -> tuple[_models.FmuModel, _models.FmuModel] | None:
+    """The FMU descriptions of a law and a plant instance, or None when either has no C model."""
+    law_name, plant_name = registered_name(controller, registry.LAWS), registered_name(plant, registry.PLANTS)
+    if law_name not in _models.LAW_MODELS or plant_name not in _models.PLANT_MODELS:
+        return None
+    return _models.LAW_MODELS[law_name](controller), _models.PLANT_MODELS[plant_name](plant)
+
+
+def _compiled_config(model: _models.FmuModel) -> str:
+    """The model's config.h with every start value zeroed (values are run-time inputs, not part of the build)."""
+    plain = dataclasses.replace(model, variables=[dataclasses.replace(v, start=0.0) for v in model.variables])
+    return _config_h(plain, "{native-kernel}", 1.0)
+
+
+def _table(name: str, values: list[int]) -> str:
+    body = ", ".join(f"{v}u" for v in values) or "0u"
+    return f"static const unsigned int {name}[{max(len(values), 1)}] = {{{body}}};"
+
+
+def _vr(model: _models.FmuModel, names) -> list[int]:
+    index = {v.name: vr for vr, v in enumerate(model.variables)}
+    missing = [n for n in names if n not in index]
+    if missing:
+        raise ValueError(f"the C model {model.name!r} has no variable(s) {missing}")
+    return [index[n] for n in names]
+
+
+def _start_vector(model: _models.FmuModel) -> np.ndarray:
+    """The start of every variable by value reference (the C layer stores Integer and Boolean ones as doubles)."""
+    return np.array([0.0 if v.start is None else float(v.start) for v in model.variables])
+
+
+@dataclass
+class Kernel:
+    """The loaded library of one (law, plant) pair with the run-time variable vectors of the given instances."""
+
+    lib: ctypes.CDLL
+    law_v0: np.ndarray
+    plant_v0: np.ndarray
+    n_state: int
+    n_meas: int
+    n_cmd: int
+    n_xc: int
+    law_name: str
+    plant_name: str
+
+    @classmethod
+    def of(cls, plant, controller) -> Kernel | None:
+        """The kernel of ``controller`` driving ``plant`` (built or taken from the cache), None if either has no C
+        model; :class:`~nonholo_ctrl.fmi.exporter.NoCompilerError` without a compiler."""
+        pair = models_of(plant, controller)
+        if pair is None:
+            return None
+        law, model = pair
+        tables = {
+            "PLANT_STATE_VR": _vr(model, plant.state_names), "PLANT_OUTPUT_VR": _vr(model, plant.output_names),
+            "PLANT_INPUT_VR": _vr(model, plant.input_names), "LAW_INPUT_VR": _vr(law, controller.measurement_names),
+            "LAW_OUTPUT_VR": _vr(law, controller.command_names), "LAW_XC_VR": _vr(law, controller.state_names)}
+        sizes = {"N_STATE": len(plant.state_names), "N_MEAS": len(plant.output_names),
+                 "N_CMD": len(plant.input_names), "N_XC": len(controller.state_names),
+                 "LAW_NV": len(law.variables), "PLANT_NV": len(model.variables)}
+        kernel_h = "\n".join(["/* kernel.h: written by nonholo_ctrl.native.kernel (sizes, value references) */",
+                              *(f"#define {k} {v}" for k, v in sizes.items()),
+                              *(_table(k, v) for k, v in tables.items()), ""])
+        units = {"law": {"config.h": _compiled_config(law), **law.generated},
+                 "plant": {"config.h": _compiled_config(model), **model.generated}}
+        lib = build.library(units, {"law": law.sources[0], "plant": model.sources[0]}, kernel_h)
+        _declare(lib)
+        return cls(lib, _start_vector(law), _start_vector(model), sizes["N_STATE"], sizes["N_MEAS"],
+                   sizes["N_CMD"], sizes["N_XC"], law.name, model.name)
+
+    def run(self, q0: np.ndarray, xc0: np.ndarray, n_steps: int, dt: float, last: float, record_every: int,
+            n_rec: int, sigma: np.ndarray | None = None, entropy: int = 0,
+            t0: float = 0.0) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Run the batch ``q0`` (B, n) from controller states ``xc0`` (B, n_c) over n_steps steps.
+
+        Returns the recorded (states, inputs, measurements, controller states), each (n_rec, B, width), sampled
+        as :func:`~nonholo_ctrl.simulate.simulate` records them.
+        """
+        q0 = np.ascontiguousarray(q0, dtype=float)
+        xc0 = np.ascontiguousarray(xc0, dtype=float)
+        batch = q0.shape[0]
+        law_buf = np.zeros(batch * self.lib.nh_law_size(), dtype=np.uint8)
+        plant_buf = np.zeros(batch * self.lib.nh_plant_size(), dtype=np.uint8)
+        code = self.lib.nh_init(batch, _p(self.law_v0), _p(self.plant_v0), _p(q0), _p(xc0),
+                                law_buf.ctypes.data, plant_buf.ctypes.data)
+        if code:
+            side = ("law", self.law_name) if code == 1 else ("plant", self.plant_name)
+            raise ValueError(f"the C model of the {side[0]} {side[1]!r} refuses its parameters")
+        out = [np.empty((n_rec, batch, w)) for w in (self.n_state, self.n_cmd, self.n_meas, self.n_xc)]
+        failed = ctypes.c_longlong(-1)
+        if sigma is None:
+            chunks = [(0, n_steps + 1)]
+        else:
+            per = max(1, NOISE_CHUNK_BYTES // (8 * batch * max(self.n_meas, 1)))
+            chunks = [(i, min(i + per, n_steps + 1)) for i in range(0, n_steps + 1, per)]
+            sigma = np.ascontiguousarray(sigma, dtype=float)
+        for i0, i1 in chunks:
+            noise = None
+            if sigma is not None:
+                noise = np.stack([measurement_noise(entropy, i, (batch, self.n_meas)) for i in range(i0, i1)])
+            code = self.lib.nh_run(batch, i0, i1, n_steps, t0, dt, last, record_every, n_rec,
+                                   None if sigma is None else _p(sigma), None if noise is None else _p(noise),
+                                   law_buf.ctypes.data, plant_buf.ctypes.data, *(_p(a) for a in out),
+                                   ctypes.byref(failed))
+            if code:
+                member, what = -code // 4 - 1, ("law outputs", "law step", "plant step")[-code % 4 - 1]
+                raise KernelError(f"the native kernel failed in the {what} of batch member {member} at sample "
+                                  f"{failed.value} ({self.law_name} + {self.plant_name})")
+        return out[0], out[1], out[2], out[3]
+
+
+def _p(a: np.ndarray):
+    return a.ctypes.data_as(_D)
+
+
+def _declare(lib: ctypes.CDLL) -> None:
+    lib.nh_law_size.restype = lib.nh_plant_size.restype = ctypes.c_size_t
+    lib.nh_init.restype = ctypes.c_int
+    lib.nh_init.argtypes = [_LL, _D, _D, _D, _D, _B, _B]
+    lib.nh_run.restype = _LL
+    lib.nh_run.argtypes = [_LL, _LL, _LL, _LL, ctypes.c_double, ctypes.c_double, ctypes.c_double, _LL, _LL, _D, _D,
+                           _B, _B, _D, _D, _D, _D, ctypes.POINTER(_LL)]
