@@ -244,9 +244,9 @@ def simulate(
     if kernel is not None:
         time = np.array([loop.t0 + i * loop.dt + (0.0 + (last - loop.dt) if i == n_steps else 0.0) for i in keep])
         size = int(np.prod(batch, dtype=np.int64))
-        flat = (lambda a: np.reshape(a, (size, a.shape[-1])))
-        recorded = kernel.run(flat(q), flat(np.broadcast_to(xc, batch + xc.shape[-1:])), n_steps, loop.dt, last,
-                              record_every, n_rec, loop.sigma, loop._entropy, loop.t0)
+        xc0 = np.broadcast_to(xc, batch + xc.shape[-1:]).reshape(size, xc.shape[-1])
+        recorded = kernel.run(q.reshape(size, q.shape[-1]), xc0, n_steps, loop.dt, last, record_every, n_rec,
+                              loop.sigma, loop._entropy, loop.t0)
         for out, rec in zip((states, inputs, meas, cstates), recorded, strict=True):
             out[...] = rec.reshape(out.shape)
         if refs is not None and reference is not None:
