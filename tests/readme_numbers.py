@@ -58,7 +58,7 @@ SOURCES: dict[str, Source] = {
     "posture": Source("bash run.sh bench posture", _bench("posture"), slow=True),
     "blocks": Source("bash run.sh bench blocks", _bench("blocks"), slow=True, timing=True),
     "terminal": Source("bash run.sh bench terminal", _bench("terminal"), slow=True),
-    "kernels": Source("bash run.sh bench kernels", _bench("kernels"), slow=True, timing=True),
+    "kernels-python": Source("bash run.sh bench kernels-python", _bench("kernels-python"), slow=True, timing=True),
 }
 
 
@@ -215,10 +215,10 @@ FACTS: dict[str, tuple[str, Callable[[str], str]]] = {
                                ("s05wide", "terminal 0.25 m", "0.05"))
        for key, column, part in _NOISE_COLUMNS if f"{tag}.{key}" in _QUOTED},
     # validate once, then run kernels (machine-dependent ratios)
-    "kernels.trailer1": ("kernels", kernel_ratio("trailer", "1")),
-    "kernels.trailer1000": ("kernels", kernel_ratio("trailer", "1000")),
-    "kernels.pf1": ("kernels", kernel_ratio("path_follower", "1")),
-    "kernels.pf1000": ("kernels", kernel_ratio("path_follower", "1000")),
+    "kernels.trailer1": ("kernels-python", kernel_ratio("trailer", "1")),
+    "kernels.trailer1000": ("kernels-python", kernel_ratio("trailer", "1000")),
+    "kernels.pf1": ("kernels-python", kernel_ratio("path_follower", "1")),
+    "kernels.pf1000": ("kernels-python", kernel_ratio("path_follower", "1000")),
     # cost of the python-control blocks (machine-dependent: refreshed with --timings, never compared)
     "blocks.ct_us": ("blocks", rx(r"\| control\.input_output_response, 1 run \| ([0-9.]+) \|")),
     "blocks.sim_us": ("blocks", rx(r"\| nonholo_ctrl\.simulate, 1 run \| ([0-9.]+) \|")),

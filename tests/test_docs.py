@@ -35,7 +35,7 @@ KNOWN_MISSING: dict[str, tuple[str, ...]] = {
     "nonholo_ctrl.bench.campaign": ("run",),
     "nonholo_ctrl.bench.cosim": ("measure", "run",),
     "nonholo_ctrl.bench.fmu": ("measure", "run",),
-    "nonholo_ctrl.bench.kernels": ("baseline_tree", "run", "time_way",),
+    "nonholo_ctrl.bench.kernels_python": ("baseline_tree", "run", "time_way",),
     "nonholo_ctrl.bench.posture": ("PostureMetrics", "evaluate", "laws", "markdown", "metrics", "run",
         "sign_changes", "suite",),
     "nonholo_ctrl.bench.rover": ("measure", "run",),

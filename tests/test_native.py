@@ -12,6 +12,7 @@ from timing import scaled
 
 import nonholo_ctrl as nc
 from nonholo_ctrl import native
+from nonholo_ctrl.bench.kernels import starts
 from nonholo_ctrl.experiments import chapter3, chapter4, chapter6
 from nonholo_ctrl.loop import measurement_noise, noise_entropy
 from nonholo_ctrl.paths import reeds_shepp
@@ -37,20 +38,9 @@ def kernel_cache(tmp_path_factory):
 
 
 def _random_starts(law, plant, n: int, seed: int) -> np.ndarray:
-    """n starts: carts in [-1, 1]^2 x [-pi, pi) (velocities 0), chained states in [-0.5, 0.5]^n, a car with
-    trailers within 0.5 m and 0.3 rad of the goal (inside the law's domain)."""
-    rng = np.random.default_rng(seed)
-    q = np.zeros((n, plant.n_states))
-    if isinstance(law, nc.TrailerStabilizer):
-        goal = np.asarray(law.goal)
-        q[:, :2] = goal[:2] + rng.uniform(-0.5, 0.5, (n, 2))
-        q[:, 2:] = goal[2] + rng.uniform(-0.3, 0.3, (n, plant.n_states - 2))
-    elif tuple(plant.state_names[:3]) == ("x", "y", "theta"):
-        q[:, :2] = rng.uniform(-1.0, 1.0, (n, 2))
-        q[:, 2] = rng.uniform(-np.pi, np.pi, n)
-    else:
-        q[:] = rng.uniform(-0.5, 0.5, (n, plant.n_states))
-    return q
+    """n starts of the kernel benchmark: carts in [-1, 1]^2 x [-pi, pi) (velocities 0), chained states in
+    [-0.5, 0.5]^n, a car with trailers within 0.5 m and 0.3 rad of the goal (inside the law's domain)."""
+    return starts(plant, law, n, seed)
 
 
 PAIRS = [(name, plant) for name, spec in LAWS.items() for plant in spec.plants]
@@ -263,3 +253,18 @@ def test_built_once_by_concurrent_processes(tmp_path):
     assert len(builds) == 1, builds
     assert all("LOADED" in out for out in (*outs, third))
     assert len(list((tmp_path / "nonholo-ctrl" / "kernels").glob("*.so"))) == 1
+
+
+def test_bench_kernels_quick(tmp_path):
+    """``bench kernels --quick``: a row per registered law with positive costs, and the hand-written baseline loop
+    equals the native kernel of the same law to 1e-12 on the same starts (the baseline is that law)."""
+    from nonholo_ctrl.bench import kernels
+
+    cost = kernels.measure(steps=20, batch_steps=20, batch=20, control_steps=5, repeats=1)
+    assert set(cost["laws"]) == set(LAWS)
+    assert all(v > 0.0 for row in cost["laws"].values() for v in row.values())
+    assert cost["baseline"]["max difference"] <= 1e-12
+    assert cost["baseline"]["hand-written"] > 0.0
+    table = kernels.run(tmp_path, quick=True)
+    assert len([ln for ln in table.splitlines() if ln.startswith("| ") and "law" not in ln]) == len(LAWS)
+    assert (tmp_path / "kernels.md").read_text().startswith("| law")

@@ -13,6 +13,7 @@ BENCHMARKS: dict[str, str] = {
     "cosim": "nonholo_ctrl.bench.cosim",
     "campaign": "nonholo_ctrl.bench.campaign",
     "kernels": "nonholo_ctrl.bench.kernels",
+    "kernels-python": "nonholo_ctrl.bench.kernels_python",
     "terminal": "nonholo_ctrl.bench.terminal",
     "rover": "nonholo_ctrl.bench.rover",
     "bridge": "nonholo_ctrl.bench.bridge",

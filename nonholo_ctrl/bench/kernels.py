@@ -1,121 +1,252 @@
-"""Per-sample cost of the trailer law and the path follower: before and after "validate once, then run kernels".
+"""Native closed loops against the numpy loop, a hand-written C loop and python-control, per law, in one run.
 
-Three ways of computing one sample (input and next controller state), timed in the same run, each in a fresh
-Python process so that neither warms the other's caches:
-
-* **before**: the package as it was before the registry change (git revision :data:`BASELINE_REV`, extracted
-  with ``git archive`` from this checkout), called as its ``simulate`` called it: ``output`` then ``update``,
-  each validating and recomputing everything (the trailer law ran 5 domain-margin checks and 3 tan/sec
-  evaluations per sample; the path follower computed the goal-frame terms three times);
-* **public**: today's validated public entry points ``output`` then ``update``;
-* **kernel**: today's ``advance``, what the closed-loop stepper runs after validating the start once.
-
-Batches of 1 and 1,000 states; best of several repeats; the table gives microseconds per sample and the
-ratios before / kernel and public / kernel. Without git or the baseline revision only today's two are timed.
+For every registered law on its default plant (registry defaults, method "exact"): ``simulate`` single run and
+batch with ``backend="numpy"`` and ``backend="c"`` (:mod:`nonholo_ctrl.native`), python-control's
+``input_output_response`` of the law and plant blocks, and the baseline: a plain C loop of the circle law (4.10)-
+(4.11) on the cart (3.1) with the exact hold, written here by hand and compiled with gcc -O2, run on the same
+starts as the C batch of the circle law without terminal mode (the largest difference of the final states is
+printed). Best of ``repeats``; ratios are measured in the same run (the goals: C single run <= 5 µs per step, C
+batch <= 1.3x the hand-written loop; reported, not asserted).
 """
 
 from __future__ import annotations
 
-import json
+import ctypes
+import os
 import subprocess
-import sys
-import tarfile
 import tempfile
 from collections.abc import Callable
-from io import BytesIO
 from pathlib import Path
 
-BASELINE_REV = "60d9733"
-ROOT = Path(__file__).resolve().parents[2]
-
-#: Timed in a subprocess: prints {"trailer": {batch: seconds}, "path_follower": {...}} for one way.
-SCRIPT = r"""
-import json, sys, time
+import control as ct
 import numpy as np
-from nonholo_ctrl.laws.path_follower import PathFollower
-from nonholo_ctrl.laws.trailer import TrailerStabilizer
 
-way, samples, repeats = sys.argv[1], int(sys.argv[2]), int(sys.argv[3])
-rng = np.random.default_rng(0)
-corridor = dict(points=[(1, 1, np.pi / 2), (1, 2, np.pi / 2), (2, 3, 0), (4, 3, 0), (5, 2, -np.pi / 2),
-                        (5, 1, -np.pi / 2)], speeds=[0, 0.5, 0.5, 0.5, 0.5], tolerances=[0.001, 0.01, 0.01, 0.01, 0.01])
-laws = {"trailer": (TrailerStabilizer([1.0, 1.0]), lambda n: np.column_stack(
-            [rng.uniform(-1, 1, (n, 2)), rng.uniform(-0.4, 0.4, (n, 3))])),
-        "path_follower": (PathFollower(**corridor), lambda n: rng.uniform([0, 0, -3], [2, 3, 3], (n, 3)))}
-out = {}
-for name, (law, states) in laws.items():
-    out[name] = {}
-    for batch in (1, 1000):
-        q = states(batch)
-        xc0 = law.initial_state(q)
-        if way == "kernel":
-            step = lambda t, xc: law.advance(t, xc, q)[1]
-        else:
-            step = lambda t, xc: (law.output(t, xc, q), law.update(t, xc, q))[1]
-        n = samples if batch == 1 else max(20, samples // 50)
-        best = float("inf")
-        for _ in range(repeats):
-            xc = xc0
-            t0 = time.perf_counter()
-            for i in range(n):
-                xc = step(i * 0.05, xc)
-            best = min(best, (time.perf_counter() - t0) / n)
-        out[name][batch] = best
-print(json.dumps(out))
+from nonholo_ctrl import blocks
+from nonholo_ctrl.bench.timing import best_time
+from nonholo_ctrl.fmi.exporter import find_compiler
+from nonholo_ctrl.laws.circle import CircleStabilizer
+from nonholo_ctrl.models.unicycle import Unicycle
+from nonholo_ctrl.registry import LAWS, plant_for
+from nonholo_ctrl.simulate import simulate
+
+#: The baseline: circle law in the origin's frame (deadband, no terminal mode) and the exact cart step, by hand.
+BASELINE_C = r"""
+#include <math.h>
+static const double PI = 3.141592653589793;
+static double wrap(double a) {
+    double w = fmod(a + PI, 2.0 * PI);
+    if (w < 0.0) w += 2.0 * PI;
+    w -= PI;
+    return w >= PI ? w - 2.0 * PI : w;
+}
+static double sinc(double z) { return z == 0.0 ? 1.0 : sin(z) / z; }
+void baseline(long long batch, double *q, long long steps, double dt, double gamma, double k, double deadband) {
+    for (long long j = 0; j < batch; j++) {
+        double x = q[3 * j], y = q[3 * j + 1], th = q[3 * j + 2];
+        for (long long i = 0; i < steps; i++) {
+            double sg = (x > 0.0 || (x == 0.0 && y < 0.0)) ? 1.0 : -1.0, r = hypot(x, y), v, w;
+            if (r < deadband) {
+                v = 0.0;
+                w = -k * wrap(th);
+            } else {
+                double h = atan2(y * sg, fabs(x)), s = sinc(h), a = sg * r / s;
+                double alpha = wrap(th - wrap(2.0 * h)), sh = sin(h);
+                double big_b = fabs(h) < 0.1 ? -h * (2.0 / 3.0 + h * h * (4.0 / 45.0 + h * h * (4.0 / 315.0
+                                             + h * h * (8.0 / 4725.0 + h * h * (4.0 / 18711.0)))))
+                                             : (sh * cos(h) - h) / (sh * sh);
+                double b1 = cos(alpha) + big_b * sin(alpha);
+                v = -gamma * b1 * a;
+                w = gamma * b1 * 2.0 * sin(h - th) / s - k * alpha;
+            }
+            double half = 0.5 * w * dt, chord = v * dt * sinc(half);
+            x += chord * cos(th + half);
+            y += chord * sin(th + half);
+            th += w * dt;
+        }
+        q[3 * j] = x, q[3 * j + 1] = y, q[3 * j + 2] = th;
+    }
+}
 """
 
 
-def baseline_tree(rev: str = BASELINE_REV) -> Path | None:
-    """The package at ``rev`` extracted into a temporary folder, or None without git or that revision."""
-    try:
-        data = subprocess.run(["git", "-C", str(ROOT), "archive", rev, "nonholo_ctrl"], capture_output=True,
-                              check=True, timeout=60).stdout
-    except (OSError, subprocess.SubprocessError):
-        return None
-    folder = Path(tempfile.mkdtemp(prefix="nonholo-baseline-"))
-    with tarfile.open(fileobj=BytesIO(data)) as tar:
-        tar.extractall(folder, filter="data")
-    return folder
+def baseline_library(folder: Path) -> ctypes.CDLL:
+    """The hand-written loop compiled with ``gcc -O2`` into ``folder``.
+
+    Parameters
+    ----------
+    folder : pathlib.Path
+        Where the source and the library are written.
+
+    Returns
+    -------
+    ctypes.CDLL
+        The library; ``baseline(batch, q, steps, dt, gamma, k, deadband)`` advances ``q`` (batch, 3) in place.
+    """
+    src, lib = folder / "baseline.c", folder / "baseline.so"
+    src.write_text(BASELINE_C)
+    subprocess.run([find_compiler(), "-std=c99", "-O2", "-ffp-contract=off", "-fPIC", "-shared", "-o", str(lib),
+                    str(src), "-lm"], check=True, capture_output=True, timeout=120)
+    dll = ctypes.CDLL(str(lib))
+    d = ctypes.c_double
+    dll.baseline.argtypes = [ctypes.c_longlong, ctypes.POINTER(d), ctypes.c_longlong, d, d, d, d]
+    return dll
 
 
-def time_way(way: str, path: Path, samples: int, repeats: int) -> dict:
-    """Seconds per sample of ``way`` with the package found at ``path``."""
-    proc = subprocess.run([sys.executable, "-c", SCRIPT, way, str(samples), str(repeats)], capture_output=True,
-                          text=True, timeout=1800, env={"PYTHONPATH": str(path), "PATH": "/usr/bin:/bin"},
-                          check=True)
-    return json.loads(proc.stdout)
+def starts(plant, law, batch: int, seed: int = 0) -> np.ndarray:
+    """``batch`` starts: carts in [-1, 1]^2 x [-pi, pi), chained states in [-0.5, 0.5]^n, a car with trailers within
+    0.5 m and 0.3 rad of the goal.
+
+    Parameters
+    ----------
+    plant : Plant
+        The plant.
+    law : Controller
+        The law (its goal for the trailer law).
+    batch : int
+        Number of starts.
+    seed : int, default 0
+        Seed of the draws.
+
+    Returns
+    -------
+    numpy.ndarray
+        Shape (batch, plant.n_states).
+    """
+    rng = np.random.default_rng(seed)
+    q = np.zeros((batch, plant.n_states))
+    goal = np.asarray(getattr(law, "goal", np.zeros(3)), dtype=float)
+    if type(law).__name__ == "TrailerStabilizer":
+        q[:, :2] = goal[:2] + rng.uniform(-0.5, 0.5, (batch, 2))
+        q[:, 2:] = goal[2] + rng.uniform(-0.3, 0.3, (batch, plant.n_states - 2))
+    elif tuple(plant.state_names[:3]) == ("x", "y", "theta"):
+        q[:, :2] = rng.uniform(-1.0, 1.0, (batch, 2))
+        q[:, 2] = rng.uniform(-np.pi, np.pi, batch)
+    else:
+        q[:] = rng.uniform(-0.5, 0.5, (batch, plant.n_states))
+    return q
+
+
+def _control_loop(name: str, law, plant, dt: float):
+    spec = LAWS[name]
+    plant_name = spec.plants[0]
+    loop = ct.interconnect([blocks.law_block(name, dt), blocks.plant_block(plant_name, dt, **spec.plant_params(law))],
+                           inputs=[], outputs=list(plant.state_names))
+    return loop
+
+
+def _law_costs(name: str, steps: int, batch_steps: int, batch: int, control_steps: int,
+               repeats: int) -> dict[str, float]:
+    """Seconds per step of the five ways for law ``name`` (batches: per trajectory-step)."""
+    spec = LAWS[name]
+    law = spec.build()
+    plant = plant_for(law)
+    dt = spec.dt
+    q0 = starts(plant, law, 1, seed=1)[0]
+    qb = starts(plant, law, batch, seed=2)
+    simulate(plant, law, q0, dt, dt, backend="c")  # build (or load) the kernel outside the timings
+    loop = _control_loop(name, law, plant, dt)
+    timepts = np.arange(control_steps + 1) * dt
+    x0 = np.concatenate([law.initial_state(plant.output(q0)), q0])
+    return {
+        "numpy 1 run": best_time(lambda: simulate(plant, law, q0, steps * dt, dt), repeats) / steps,
+        "C 1 run": best_time(lambda: simulate(plant, law, q0, steps * dt, dt, backend="c"), repeats) / steps,
+        "numpy batch": best_time(lambda: simulate(plant, law, qb, batch_steps * dt, dt, record_every=batch_steps),
+                                 repeats) / (batch_steps * batch),
+        "C batch": best_time(lambda: simulate(plant, law, qb, batch_steps * dt, dt, record_every=batch_steps,
+                                              backend="c"), repeats) / (batch_steps * batch),
+        "python-control 1 run": best_time(lambda: ct.input_output_response(loop, timepts, 0.0, initial_state=x0),
+                                          1) / control_steps,
+    }
+
+
+def measure(steps: int = 2000, batch_steps: int = 500, batch: int = 1000, control_steps: int = 200,
+            repeats: int = 3, progress: Callable[[str], None] = lambda msg: None) -> dict:
+    """Seconds per step of each way, per law, and the baseline comparison.
+
+    Parameters
+    ----------
+    steps : int, default 2000
+        Steps of a single run.
+    batch_steps : int, default 500
+        Steps of a batch run.
+    batch : int, default 1000
+        Starts of a batch run.
+    control_steps : int, default 200
+        Steps of the python-control run.
+    repeats : int, default 3
+        Best of this many.
+    progress : callable, optional
+        Called with a line per law.
+
+    Returns
+    -------
+    dict
+        ``{"laws": {name: {way: seconds per step (batch: per trajectory-step)}}, "baseline": {...}}``.
+    """
+    out: dict = {"laws": {}}
+    for name in LAWS:
+        progress(f"[kernels] {name}")
+        out["laws"][name] = _law_costs(name, steps, batch_steps, batch, control_steps, repeats)
+    progress("[kernels] hand-written C loop")
+    law, cart, dt = CircleStabilizer(terminal_tolerance=0.0), Unicycle(), LAWS["circle"].dt
+    qb = starts(cart, law, batch, seed=2)
+    with tempfile.TemporaryDirectory(prefix="nonholo-bench-") as tmp:
+        dll = baseline_library(Path(tmp))
+
+        def hand() -> np.ndarray:
+            q = np.ascontiguousarray(qb.copy())
+            dll.baseline(batch, q.ctypes.data_as(ctypes.POINTER(ctypes.c_double)), batch_steps, dt, law.gamma,
+                         law.k, law.deadband)
+            return q
+
+        native = simulate(cart, law, qb, batch_steps * dt, dt, record_every=batch_steps, backend="c")
+        out["baseline"] = {
+            "hand-written": best_time(hand, repeats) / (batch_steps * batch),
+            "C batch": best_time(lambda: simulate(cart, law, qb, batch_steps * dt, dt, record_every=batch_steps,
+                                                  backend="c"), repeats) / (batch_steps * batch),
+            "max difference": float(np.max(np.abs(hand() - native.final()))),
+        }
+    return out
 
 
 def run(outdir: Path, quick: bool = False, progress: Callable[[str], None] = lambda msg: None) -> str:
-    """Time the three ways, write ``kernels.md`` into ``outdir`` and return the table."""
-    import shutil
+    """Measure every law, write ``kernels.md`` into ``outdir`` and return the table.
 
-    samples, repeats = (300, 2) if quick else (3000, 5)
-    old = baseline_tree()
-    ways = {}
-    try:
-        if old is not None:
-            progress(f"[kernels] before: revision {BASELINE_REV}")
-            ways["before"] = time_way("public", old, samples, repeats)
-        progress("[kernels] public output + update")
-        ways["public"] = time_way("public", ROOT, samples, repeats)
-        progress("[kernels] kernel (advance)")
-        ways["kernel"] = time_way("kernel", ROOT, samples, repeats)
-    finally:
-        if old is not None:
-            shutil.rmtree(old, ignore_errors=True)
-    lines = ["| law | batch | " + " | ".join(f"{w} [µs/sample]" for w in ways) + " | before / kernel | "
-             "public / kernel |", "|---|---|" + "---|" * (len(ways) + 2)]
-    for law in ways["kernel"]:
-        for batch in ways["kernel"][law]:
-            cost = {w: ways[w][law][batch] for w in ways}
-            ratio = f"{cost['before'] / cost['kernel']:.2f}" if "before" in cost else "n/a"
-            lines.append(f"| {law} | {batch} | " + " | ".join(f"{c * 1e6:.1f}" for c in cost.values())
-                         + f" | {ratio} | {cost['public'] / cost['kernel']:.2f} |")
-    lines.append("")
-    lines.append(f"One sample = input and next controller state. before: revision {BASELINE_REV} (output + update, "
-                 "as its simulate called them); public: today's validated output + update; kernel: today's advance, "
-                 "what ClosedLoop runs. Best of repeats, each way in its own process, measured in one run.")
+    Parameters
+    ----------
+    outdir : pathlib.Path
+        Output folder.
+    quick : bool, default False
+        Fewer steps, starts and repeats.
+    progress : callable, optional
+        Called with a line per stage.
+
+    Returns
+    -------
+    str
+        The markdown table.
+    """
+    sizes = dict(steps=400, batch_steps=100, batch=200, control_steps=50, repeats=1) if quick else {}
+    cost = measure(progress=progress, **sizes)
+    base = cost["baseline"]
+    lines = ["| law | numpy 1 run [µs/step] | C 1 run [µs/step] | numpy / C | numpy batch [ns/traj-step] | "
+             "C batch [ns/traj-step] | numpy / C | C batch / hand-written | python-control [µs/step] | "
+             "python-control / C |", "|---|" + "---|" * 9]
+    for name, row in cost["laws"].items():
+        lines.append(
+            f"| {name} | {row['numpy 1 run'] * 1e6:.1f} | {row['C 1 run'] * 1e6:.2f} | "
+            f"{row['numpy 1 run'] / row['C 1 run']:.0f} | {row['numpy batch'] * 1e9:.0f} | {row['C batch'] * 1e9:.0f} "
+            f"| {row['numpy batch'] / row['C batch']:.1f} | {row['C batch'] / base['hand-written']:.2f} | "
+            f"{row['python-control 1 run'] * 1e6:.0f} | {row['python-control 1 run'] / row['C 1 run']:.0f} |")
+    load = os.getloadavg()[0]
+    lines += ["", f"Baseline, the hand-written C loop (circle law without terminal mode + exact cart step, gcc -O2): "
+              f"{base['hand-written'] * 1e9:.0f} ns per trajectory-step; the native kernel of the same law on the "
+              f"same starts {base['C batch'] * 1e9:.0f} ns ({base['C batch'] / base['hand-written']:.2f}x the "
+              f"hand-written loop; goal <= 1.3x); largest difference of the final states "
+              f"{base['max difference']:.1e}. Goal of the C single run: <= 5 µs per step. The column C batch / "
+              f"hand-written divides every law by this one baseline.",
+              f"Registry defaults, default plant, method exact; single runs include simulate's set-up; best of "
+              f"repeats; load average {load:.1f} on {os.cpu_count()} cores at the end of the run."]
     table = "\n".join(lines)
     (Path(outdir) / "kernels.md").write_text(table + "\n")
     return table

@@ -35,8 +35,31 @@ def _unsupported(plant, controller, method: str, feedback: str) -> str | None:
 def select(backend: str, plant, controller, method: str = "exact", feedback: str = "sampled") -> Kernel | None:
     """The native kernel a run with ``backend`` takes, or None for numpy.
 
-    ``"numpy"``: None. ``"c"``: the kernel, or a one-line ValueError / NoCompilerError saying why not. ``"auto"``:
-    the kernel where a compiler and a C model of both sides exist, else None with one logged line.
+    Parameters
+    ----------
+    backend : {"auto", "c", "numpy"}
+        "numpy": None. "c": the kernel, or a one-line error saying why not. "auto": the kernel where a compiler
+        and a C model of both sides exist, else None with one logged line.
+    plant : Plant
+        The plant.
+    controller : Controller
+        The law.
+    method : str, default "exact"
+        The integration method of the run (only "exact" runs natively).
+    feedback : str, default "sampled"
+        The feedback of the run (only "sampled" runs natively).
+
+    Returns
+    -------
+    Kernel or None
+        The kernel, or None for the numpy loop.
+
+    Raises
+    ------
+    ValueError
+        For an unknown backend, or "c" with a loop the kernels cannot run.
+    NoCompilerError
+        For "c" without a C compiler.
     """
     if backend not in BACKENDS:
         raise ValueError(f"backend must be one of {BACKENDS}, got {backend!r}")

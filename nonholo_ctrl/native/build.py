@@ -24,14 +24,21 @@ from nonholo_ctrl.fmi.exporter import C_ROOT, CFLAGS, find_compiler
 logger = logging.getLogger(__name__)
 
 HOST_ROOT = Path(__file__).resolve().parent / "c"
-#: compile flags of each object (the exporter's, without -shared: the objects are linked in a second call)
-OBJECT_FLAGS = tuple(f for f in CFLAGS if f != "-shared")
+#: compile flags of each object: the exporter's without -shared (the objects are linked in a second call), with
+#: link-time optimisation so that the host inlines the units' small entry points across the translation units
+OBJECT_FLAGS = (*(f for f in CFLAGS if f != "-shared"), "-flto")
 SHARED_HEADERS = ("cosim.h", "nh_math.h", "nh_chained.h", "nh_rk4.h")
 _LOADED: dict[Path, ctypes.CDLL] = {}
 
 
 def cache_dir() -> Path:
-    """Where built kernels live: ``$XDG_CACHE_HOME/nonholo-ctrl`` (default ``~/.cache/nonholo-ctrl``)."""
+    """The cache folder of this package: ``$XDG_CACHE_HOME/nonholo-ctrl`` (default ``~/.cache/nonholo-ctrl``).
+
+    Returns
+    -------
+    pathlib.Path
+        The folder (kernels go into its ``kernels/``; deleting it clears the cache).
+    """
     base = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
     return Path(base) / "nonholo-ctrl"
 
@@ -43,8 +50,22 @@ def _compiler_id(cc: str) -> str:
 
 
 def digest(units: dict[str, dict[str, str]], kernel_h: str, cc: str) -> str:
-    """SHA-256 of every source text of the kernel (both units, the shared headers, host and unit C), the compiler
-    and the flags."""
+    """SHA-256 of every source text of a kernel, the compiler and the flags.
+
+    Parameters
+    ----------
+    units : dict
+        "law" / "plant" -> {file name: text} (config.h, generated headers).
+    kernel_h : str
+        The host's tables.
+    cc : str
+        The compiler (its ``--version`` line is hashed).
+
+    Returns
+    -------
+    str
+        The hex digest (the cached library's file name).
+    """
     h = hashlib.sha256()
     parts = [("cc", _compiler_id(cc)), ("flags", " ".join(OBJECT_FLAGS)), ("kernel.h", kernel_h)]
     parts += [(f"src/{n}", (C_ROOT / "src" / n).read_text()) for n in SHARED_HEADERS]
@@ -81,15 +102,33 @@ def _compile(units: dict[str, dict[str, str]], models: dict[str, str], kernel_h:
         host = root / "host.o"
         _run([cc, *OBJECT_FLAGS, "-c", "-I", str(root), "-o", str(host), str(HOST_ROOT / "host.c")], "host")
         part = out.with_name(f".{out.name}.{os.getpid()}.part")
-        _run([cc, "-shared", "-o", str(part), str(host), *objects, "-lm"], "link")
+        _run([cc, *OBJECT_FLAGS, "-shared", "-o", str(part), str(host), *objects, "-lm"], "link")
         os.replace(part, out)
 
 
 def library(units: dict[str, dict[str, str]], models: dict[str, str], kernel_h: str) -> ctypes.CDLL:
     """The loaded kernel library of these sources: from the cache, else built once (under a file lock).
 
-    ``units`` maps "law" and "plant" to their files (``config.h``, generated headers), ``models`` to the model C
-    file under the FMU C tree's models/. :class:`~nonholo_ctrl.fmi.exporter.NoCompilerError` without a compiler.
+    Parameters
+    ----------
+    units : dict
+        "law" / "plant" -> {file name: text}: their ``config.h`` and generated headers.
+    models : dict
+        "law" / "plant" -> the model C file under the FMU C tree's models/.
+    kernel_h : str
+        The host's sizes and value-reference tables.
+
+    Returns
+    -------
+    ctypes.CDLL
+        The library (``nh_init``, ``nh_run``).
+
+    Raises
+    ------
+    NoCompilerError
+        Without a C compiler.
+    RuntimeError
+        If gcc fails (its messages).
     """
     cc = find_compiler()
     key = digest(units, kernel_h, cc)

@@ -35,12 +35,38 @@ class KernelError(RuntimeError):
 
 
 def registered_name(obj: object, specs) -> str | None:
-    """The registry name of a law or plant instance (its exact class), or None."""
+    """The registry name of a law or plant instance (its exact class).
+
+    Parameters
+    ----------
+    obj : object
+        The instance.
+    specs : Mapping
+        :data:`nonholo_ctrl.registry.LAWS` or :data:`~nonholo_ctrl.registry.PLANTS`.
+
+    Returns
+    -------
+    str or None
+        The name; None for an unregistered class.
+    """
     return next((name for name, spec in specs.items() if type(obj) is spec.cls), None)
 
 
 def models_of(plant: object, controller: object) -> tuple[_models.FmuModel, _models.FmuModel] | None:
-    """The FMU descriptions of a law and a plant instance, or None when either has no C model."""
+    """The FMU descriptions (law, plant) of the instances.
+
+    Parameters
+    ----------
+    plant : Plant
+        The plant.
+    controller : Controller
+        The law.
+
+    Returns
+    -------
+    tuple of FmuModel or None
+        None when either has no C model.
+    """
     law_name, plant_name = registered_name(controller, registry.LAWS), registered_name(plant, registry.PLANTS)
     if law_name not in _models.LAW_MODELS or plant_name not in _models.PLANT_MODELS:
         return None
@@ -51,6 +77,16 @@ def _compiled_config(model: _models.FmuModel) -> str:
     """The model's config.h with every start value zeroed (values are run-time inputs, not part of the build)."""
     plain = dataclasses.replace(model, variables=[dataclasses.replace(v, start=0.0) for v in model.variables])
     return _config_h(plain, "{native-kernel}", 1.0)
+
+
+def _structure(model: _models.FmuModel) -> tuple:
+    """Everything of a model's compiled sources (what :func:`_compiled_config` writes and the C it includes)."""
+    return (model.name, model.sources, tuple(model.defines), tuple(sorted(model.generated.items())),
+            tuple((v.name, v.kind, v.type, v.minimum, v.maximum) for v in model.variables))
+
+
+#: the libraries loaded by this process, by the structure of their sources (skips re-hashing the texts)
+_LIBRARIES: dict[tuple, ctypes.CDLL] = {}
 
 
 def _table(name: str, values: list[int]) -> str:
@@ -73,7 +109,19 @@ def _start_vector(model: _models.FmuModel) -> np.ndarray:
 
 @dataclass
 class Kernel:
-    """The loaded library of one (law, plant) pair with the run-time variable vectors of the given instances."""
+    """The loaded library of one (law, plant) pair with the run-time variable vectors of the given instances.
+
+    Parameters
+    ----------
+    lib : ctypes.CDLL
+        The kernel library.
+    law_v0, plant_v0 : numpy.ndarray
+        Every variable's value by value reference (gains, goal, constants).
+    n_state, n_meas, n_cmd, n_xc : int
+        Plant states, measurements, commands, controller states.
+    law_name, plant_name : str
+        The models' names (for messages).
+    """
 
     lib: ctypes.CDLL
     law_v0: np.ndarray
@@ -103,10 +151,14 @@ class Kernel:
         kernel_h = "\n".join(["/* kernel.h: written by nonholo_ctrl.native.kernel (sizes, value references) */",
                               *(f"#define {k} {v}" for k, v in sizes.items()),
                               *(_table(k, v) for k, v in tables.items()), ""])
-        units = {"law": {"config.h": _compiled_config(law), **law.generated},
-                 "plant": {"config.h": _compiled_config(model), **model.generated}}
-        lib = build.library(units, {"law": law.sources[0], "plant": model.sources[0]}, kernel_h)
-        _declare(lib)
+        key = (_structure(law), _structure(model), kernel_h)
+        lib = _LIBRARIES.get(key)
+        if lib is None:
+            units = {"law": {"config.h": _compiled_config(law), **law.generated},
+                     "plant": {"config.h": _compiled_config(model), **model.generated}}
+            lib = build.library(units, {"law": law.sources[0], "plant": model.sources[0]}, kernel_h)
+            _declare(lib)
+            _LIBRARIES[key] = lib
         return cls(lib, _start_vector(law), _start_vector(model), sizes["N_STATE"], sizes["N_MEAS"],
                    sizes["N_CMD"], sizes["N_XC"], law.name, model.name)
 
