@@ -242,7 +242,8 @@ def simulate(
 
         kernel = native.select(backend, plant, controller, method, feedback)
     if kernel is not None:
-        time = np.array([loop.t0 + i * loop.dt + (0.0 + (last - loop.dt) if i == n_steps else 0.0) for i in keep])
+        time = loop.t0 + np.asarray(keep, dtype=float) * loop.dt  # the stepper's t0 + i dt, operation for operation
+        time[-1] = time[-1] + (0.0 + (last - loop.dt))  # plus the shortfall of the shortened last step
         size = int(np.prod(batch, dtype=np.int64))
         xc0 = np.broadcast_to(xc, batch + xc.shape[-1:]).reshape(size, xc.shape[-1])
         recorded = kernel.run(q.reshape(size, q.shape[-1]), xc0, n_steps, loop.dt, last, record_every, n_rec,

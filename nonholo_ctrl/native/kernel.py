@@ -25,8 +25,7 @@ from nonholo_ctrl.native import build
 #: the most bytes of noise drawn ahead of one call into C (samples are run in chunks of this size)
 NOISE_CHUNK_BYTES = 32 * 2**20
 
-_D = ctypes.POINTER(ctypes.c_double)
-_B = ctypes.c_void_p
+_D = _B = ctypes.c_void_p  # double arrays and instance memory, passed as addresses
 _LL = ctypes.c_longlong
 
 
@@ -203,8 +202,8 @@ class Kernel:
         return out[0], out[1], out[2], out[3]
 
 
-def _p(a: np.ndarray):
-    return a.ctypes.data_as(_D)
+def _p(a: np.ndarray) -> int:
+    return a.ctypes.data
 
 
 def _declare(lib: ctypes.CDLL) -> None:
