@@ -268,3 +268,34 @@ def test_bench_kernels_quick(tmp_path):
     table = kernels.run(tmp_path, quick=True)
     assert len([ln for ln in table.splitlines() if ln.startswith("| ") and "law" not in ln]) == len(LAWS)
     assert (tmp_path / "kernels.md").read_text().startswith("| law")
+
+
+CAMPAIGN = {
+    "name": "native", "law": "circle", "horizon": 3.0, "dt": 0.01, "method": "exact", "seed": 5, "chunk": 20,
+    "grid": {"noise": [0.0, 0.01], "law": {"k": [2.0, 4.0]}},
+    "starts": {"kind": "box", "n": 40, "low": [-1.0, -1.0, -3.0], "high": [1.0, 1.0, 3.0]},
+}
+
+
+def test_campaign_backend_c(tmp_path):
+    """A campaign with backend "c" (noisy cells included) gives the numpy campaign's final states and metrics to
+    1e-10 under its own spec hash; backend "c" with Euler and an unknown backend are refused."""
+    from nonholo_ctrl.campaign import SERIAL, SpecError, from_dict, run_campaign
+    from nonholo_ctrl.campaign.provenance import spec_hash
+    from nonholo_ctrl.campaign.runner import campaign_starts
+
+    specs = {b: from_dict({**CAMPAIGN, "backend": b}) for b in ("numpy", "c")}
+    runs = {b: run_campaign(s, tmp_path / b, scheduler=SERIAL) for b, s in specs.items()}
+    a, b = runs["numpy"].results, runs["c"].results
+    assert a.num_rows == b.num_rows == 4 * 40
+    for name in ("qf_x", "qf_y", "qf_theta", "settle_time"):
+        x, y = a.column(name).to_numpy(), b.column(name).to_numpy()
+        np.testing.assert_allclose(y, x, rtol=0, atol=TOL)
+    assert np.array_equal(a.column("start").to_numpy(), b.column("start").to_numpy())
+    starts = campaign_starts(specs["c"])
+    assert spec_hash(specs["c"], starts) != spec_hash(specs["numpy"], starts)
+    assert spec_hash(specs["numpy"], starts) == spec_hash(from_dict(CAMPAIGN), starts)
+    with pytest.raises(SpecError, match="backend 'c' runs method 'exact' only"):
+        from_dict({**CAMPAIGN, "method": "euler", "backend": "c"})
+    with pytest.raises(SpecError, match="backend must be one of"):
+        from_dict({**CAMPAIGN, "backend": "gpu"})

@@ -50,6 +50,8 @@ def result_entries(spec: CampaignSpec) -> dict:
     """The spec's entries that change results, as plain JSON values (all but ``name``, ``retries``,
     ``figure_axes`` and the path of a start file, whose content counts instead)."""
     entries = {k: v for k, v in asdict(spec).items() if k not in NOT_RESULTS}
+    if entries.get("backend") == "numpy":  # the default: the hashes of campaigns from before the option stand
+        del entries["backend"]
     entries["starts"] = {k: v for k, v in entries["starts"].items() if k != "path"}
     return json.loads(_canonical(entries))
 
@@ -63,6 +65,8 @@ def task_hash(task: Task, spec_digest: str) -> str:
     """SHA-256 of exactly what produces a task's rows: its cell and chunk, law, plant and their parameters, noise,
     seed, horizon, dt, method, tolerance, record_every, its starts, the spec's hash and the package version."""
     described = {f.name: getattr(task, f.name) for f in fields(task) if f.name != "q0"}
+    if described["backend"] == "numpy":  # the default: the hashes of tasks from before the option stand
+        del described["backend"]
     described.update(spec=spec_digest, version=__version__)
     return _sha256(_canonical(described), _array(np.asarray(task.q0, dtype=float)))
 

@@ -15,6 +15,7 @@ from nonholo_ctrl.campaign.errors import SpecError
 from nonholo_ctrl.campaign.limits import LIMITS, Limits, check_counts, check_memory
 from nonholo_ctrl.campaign.starts import StartSpec, check_n, check_starts
 from nonholo_ctrl.models.integrators import METHODS
+from nonholo_ctrl.native import BACKENDS
 
 #: Grid axes that are not law or plant parameters.
 NOISE, SEED = "noise", "seed"
@@ -26,7 +27,8 @@ class CampaignSpec:
     (keys "law.<param>", "plant.<param>", "noise" (measurement σ) and "seed" (noise replicates)), the starts,
     horizon and dt, the integration ``method``, the campaign ``seed``, the starts per task (``chunk``), the
     convergence ``tolerance``, ``record_every``, the Dask ``retries`` per task and the two grid axes of the
-    convergence heat map (``figure_axes``, default the first two swept axes)."""
+    convergence heat map (``figure_axes``, default the first two swept axes); ``backend`` the simulate backend of
+    every task ("numpy", "c": the native kernels, built once per worker machine in its cache, or "auto")."""
 
     law: str
     plant: str = ""
@@ -44,6 +46,7 @@ class CampaignSpec:
     retries: int = 3
     name: str = "campaign"
     figure_axes: tuple = ()
+    backend: str = "numpy"
 
     def axes(self) -> list[str]:
         """The grid axes in their order (the last varies fastest)."""
@@ -131,6 +134,10 @@ def validate(spec: CampaignSpec, limits: Limits = LIMITS) -> CampaignSpec:
     _number(spec.tolerance, "tolerance")
     if spec.method not in METHODS:
         raise SpecError(f"method must be one of {tuple(METHODS)}, got {spec.method!r}")
+    if spec.backend not in BACKENDS:
+        raise SpecError(f"backend must be one of {BACKENDS}, got {spec.backend!r}")
+    if spec.backend == "c" and spec.method != "exact":
+        raise SpecError(f"backend 'c' runs method 'exact' only (the C models' own step), got method {spec.method!r}")
     _count(spec.chunk, "chunk")
     _count(spec.record_every, "record_every")
     if not isinstance(spec.grid, dict):

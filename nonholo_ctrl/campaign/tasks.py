@@ -37,6 +37,7 @@ class Task:
     method: str
     tolerance: float
     record_every: int
+    backend: str = "numpy"
 
     @property
     def key(self) -> str:
@@ -60,7 +61,7 @@ def make_tasks(spec: CampaignSpec, starts: np.ndarray) -> list[Task]:
             tasks.append(Task(
                 c, k, lo, starts[lo: lo + spec.chunk], spec.law, {**spec.law_params, **law_p}, spec.plant,
                 {**spec.plant_params, **plant_p}, noise, task_seed(spec.seed, c, k), spec.horizon, spec.dt,
-                spec.method, spec.tolerance, spec.record_every,
+                spec.method, spec.tolerance, spec.record_every, spec.backend,
             ))
     return tasks
 
@@ -88,7 +89,7 @@ def simulate_task(task: Task, q0: np.ndarray | None = None) -> SimulationResult:
     q0 = task.q0 if q0 is None else q0
     noise = None if _is_zero(task.noise) else task.noise
     return simulate(plant, law, q0, task.horizon, task.dt, method=task.method, noise=noise, seed=task.seed,
-                    record_every=task.record_every)
+                    record_every=task.record_every, backend=task.backend)
 
 
 def run_task(task: Task) -> dict[str, np.ndarray]:
