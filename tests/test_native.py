@@ -299,3 +299,19 @@ def test_campaign_backend_c(tmp_path):
         from_dict({**CAMPAIGN, "method": "euler", "backend": "c"})
     with pytest.raises(SpecError, match="backend must be one of"):
         from_dict({**CAMPAIGN, "backend": "gpu"})
+
+
+def test_auto_falls_back_when_the_cache_cannot_be_written(tmp_path, monkeypatch, caplog):
+    """A cache folder that cannot be created (a file stands in its way): auto runs numpy with one logged line,
+    "c" raises the OSError."""
+    blocker = tmp_path / "file"
+    blocker.write_text("not a folder")
+    monkeypatch.setenv("XDG_CACHE_HOME", str(blocker))
+    law = nc.PolarStabilizer(reverse="reflect")  # a structure no other test runs: its kernel is not loaded yet
+    with caplog.at_level(logging.INFO, logger="nonholo_ctrl.native"):
+        res = nc.simulate(nc.Unicycle(), law, chapter3.THESIS_START, 0.1, 0.005, backend="auto")
+    assert res.info["backend"] == "numpy"
+    lines = [r.getMessage() for r in caplog.records if r.name == "nonholo_ctrl.native"]
+    assert len(lines) == 1 and "could not be built or loaded" in lines[0]
+    with pytest.raises(OSError):
+        nc.simulate(nc.Unicycle(), law, chapter3.THESIS_START, 0.1, 0.005, backend="c")

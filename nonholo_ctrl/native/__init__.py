@@ -75,7 +75,12 @@ def select(backend: str, plant, controller, method: str = "exact", feedback: str
             why = str(exc)
     elif backend == "c":
         raise ValueError(f"backend='c' cannot run this loop: {why}")
-    if why is not None:
-        logger.info("backend='auto' runs numpy: %s", why)
-        return None
-    return Kernel.of(plant, controller)
+    if why is None:
+        try:
+            return Kernel.of(plant, controller)
+        except (OSError, RuntimeError) as exc:  # an unwritable cache, a failed build: "c" says so, "auto" falls back
+            if backend == "c":
+                raise
+            why = f"the native kernel could not be built or loaded: {str(exc).splitlines()[0]}"
+    logger.info("backend='auto' runs numpy: %s", why)
+    return None
