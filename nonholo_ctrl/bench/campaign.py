@@ -76,6 +76,22 @@ def _task_compute_time(chunk: int, horizon: float, repeat: int) -> float:
     return float(np.median(times))
 
 
+def _backends(n_starts: int, chunk: int, horizon: float, repeat: int, progress: Callable[[str], None]) -> list[str]:
+    """The serial campaign with method "exact" on the numpy and the C backend (same spec otherwise): table lines."""
+    progress("[campaign] backend numpy against c (method exact, serial)")
+    specs = {b: from_dict({**_SPEC, "name": f"bench-{b}", "method": "exact", "backend": b, "horizon": horizon,
+                           "chunk": chunk, "starts": {**_SPEC["starts"], "n": n_starts}}) for b in ("numpy", "c")}
+    _timed_run(from_dict({**_SPEC, "name": "bench-warm-c", "method": "exact", "backend": "c", "horizon": 0.1,
+                          "chunk": 2, "starts": {**_SPEC["starts"], "n": 4}}), scheduler=SERIAL)  # builds the kernel
+    walls = {b: _timed_run(spec, repeat, scheduler=SERIAL) for b, spec in specs.items()}
+    lines = ["The same campaign with method \"exact\" (the native kernels run the plants' own step), serially, on "
+             "each simulate backend:", "", "| backend | wall [s] | trajectory-steps/s | vs numpy |",
+             "|---|---|---|---|"]
+    for b, wall in walls.items():
+        lines.append(f"| {b} | {wall:.2f} | {_steps(specs[b]) / wall:,.0f} | {walls['numpy'] / wall:.2f}x |")
+    return lines
+
+
 def _run(outdir: Path, quick: bool, progress: Callable[[str], None]) -> str:
     n_starts, horizon = (40, 1.0) if quick else (400, 10.0)
     repeat = 1 if quick else 3
@@ -133,6 +149,7 @@ def _run(outdir: Path, quick: bool, progress: Callable[[str], None]) -> str:
               "also give more trajectory-steps per second.",
               f"Best of {repeat} run(s) per wall time, median of {repeat} per compute time; the serial run and the "
               "workers were warmed up first (imports, caches)."]
+    lines += ["", *_backends(n_starts, main.chunk, horizon, repeat, progress)]
     table = "\n".join(lines)
     (Path(outdir) / "campaign.md").write_text(table + "\n")
     with open(Path(outdir) / "campaign.csv", "w", newline="") as fh:
