@@ -193,6 +193,13 @@ def test_backend_choices_and_refusals(caplog):
     with pytest.raises(ValueError, match="backend must be one of"):
         nc.simulate(cart, law, q0, 0.1, 0.005, backend="fortran")
 
+    class Tuned(nc.CircleStabilizer):  # a subclass may change any method: it has no C model
+        pass
+
+    assert nc.simulate(cart, Tuned(), q0, 0.1, 0.005, backend="auto").info["backend"] == "numpy"
+    with pytest.raises(ValueError, match="no C model for Tuned driving Unicycle"):
+        nc.simulate(cart, Tuned(), q0, 0.1, 0.005, backend="c")
+
 
 NO_COMPILER = r"""
 import logging, sys
