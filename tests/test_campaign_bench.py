@@ -3,8 +3,10 @@
 from __future__ import annotations
 
 
-def test_campaign_benchmark_reports_ratios(tmp_path):
+def test_campaign_benchmark_reports_ratios(tmp_path, monkeypatch):
     from nonholo_ctrl.bench import run_benchmark
+
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "cache"))  # the C backend's kernel is built in here
 
     table = run_benchmark("campaign", tmp_path, quick=True)
     rows = [line for line in table.splitlines() if line.startswith("| ")]
