@@ -29,7 +29,7 @@ import nonholo_docs_audit  # noqa: E402
 # come with its sections (test_public_names_have_numpydoc_sections).
 KNOWN_MISSING: dict[str, tuple[str, ...]] = {
     "nonholo_ctrl.bench.bridge": ("law_sample_cost", "measure", "run",),
-    "nonholo_ctrl.bench.kernels": ("baseline_tree", "run", "time_way",),
+    "nonholo_ctrl.bench.kernels_python": ("baseline_tree", "run", "time_way",),
     "nonholo_ctrl.cli_drive": ("add_subcommands", "law_factory", "read_path_file", "run_drive", "run_plot_log",),
     "nonholo_ctrl.mavlink.bridge": ("Bridge", "DriveLog", "DriveResult", "final_goal", "px4_velocity", "saturate",),
     "nonholo_ctrl.mavlink.link": ("link_address", "mavutil", "read_signing_key",),
