@@ -11,6 +11,7 @@ from __future__ import annotations
 import itertools
 import json
 import math
+import re
 import socket
 import subprocess
 import sys
@@ -155,7 +156,11 @@ def test_limits_dry_run_and_plot_log(tmp_path):
     assert np.abs(sp["omega_law"]).max() > math.radians(120.0)
     plot = subprocess.run([CLI, "plot-log", str(log)], capture_output=True, text=True, timeout=60)
     assert plot.returncode == 0, plot.stderr
-    assert "driven path within" in plot.stdout
+    # the comparison run has the drive's limits (the one-factor bound the bridge applies): the paths agree to
+    # centimetres (1.7e-2 m in a run here; 3.0e-2 m against an unbounded simulate of the same log)
+    assert "with the drive's limits |v| <= 1 m/s" in plot.stdout
+    gap = float(re.search(r"driven path within ([0-9.e+-]+) m", plot.stdout).group(1))
+    assert gap < 0.05
     assert (log / "drive.png").stat().st_size > 10_000
 
 
