@@ -20,12 +20,15 @@ import logging
 import math
 import signal
 import sys
+from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
 from nonholo_ctrl.cli_simulate import CommandError, numbers, parse_param
 from nonholo_ctrl.laws.bounds import BoundedController
+from nonholo_ctrl.protocol import Law
 from nonholo_ctrl.registry import law_spec
 
 logger = logging.getLogger(__name__)
@@ -38,7 +41,7 @@ def _pose(text: str, what: str) -> tuple[float, float, float]:
     value = np.atleast_1d(numbers(text, what))
     if value.shape != (3,):
         raise CommandError(f"{what}: expected x,y,theta, got {text!r}")
-    return tuple(float(v) for v in value)
+    return tuple(float(v) for v in value)  # type: ignore[return-value]  # the shape (3,) is checked above
 
 
 def _positive(value: float | None, what: str) -> float | None:
@@ -48,7 +51,19 @@ def _positive(value: float | None, what: str) -> float | None:
 
 
 def read_path_file(path: str) -> dict:
-    """A path file: JSON {"points": [[x, y, theta], ...], "speeds": [...], "tolerances": [...]}."""
+    """A path file: JSON {"points": [[x, y, theta], ...], "speeds": [...], "tolerances": [...]}.
+
+    Parameters
+    ----------
+    path : str
+        The JSON file (``--path FILE``).
+
+    Returns
+    -------
+    dict of str to ndarray
+        "points" (N, 3) in (m, m, rad), "speeds" (m/s) and "tolerances" (m), as float arrays
+        (:class:`~nonholo_ctrl.cli_simulate.CommandError` naming ``--path`` when unreadable).
+    """
     try:
         data = json.loads(Path(path).read_text())
         return {k: np.asarray(data[k], dtype=float) for k in ("points", "speeds", "tolerances")}
@@ -56,9 +71,23 @@ def read_path_file(path: str) -> dict:
         raise CommandError(f"--path {path}: expected JSON with points, speeds and tolerances ({exc})") from None
 
 
-def law_factory(args: argparse.Namespace, meta: dict):
+def law_factory(args: argparse.Namespace, meta: dict) -> Callable[[Any], Law]:
     """A callable q0 -> law for the parsed options (a path is planned from the vehicle's first pose); it records
-    the law's name and parameters in ``meta`` (written to drive.json, read by ``plot-log``)."""
+    the law's name and parameters in ``meta`` (written to drive.json, read by ``plot-log``).
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed ``drive`` options (``--law``, ``--param``, ``--goal``, ``--path``, ``--reeds-shepp``, ...).
+    meta : dict
+        Filled with the law's name and parameters (``law``, ``law_params``).
+
+    Returns
+    -------
+    callable
+        ``build(q0)`` -> the law, q0 = (x, y, theta) the vehicle's first pose in (m, m, rad); a law that does not
+        depend on the start is built (and checked) now.
+    """
     pathy = args.path is not None or args.reeds_shepp is not None
     name = args.law or (PATH_LAW if pathy else "circle")
     if pathy and name != PATH_LAW:
@@ -76,7 +105,8 @@ def law_factory(args: argparse.Namespace, meta: dict):
     if "deadband" in spec.params and "deadband" not in params:
         from nonholo_ctrl.mavlink.bridge import WIRE_DEADBAND
 
-        params["deadband"] = max(float(spec.params["deadband"].default), WIRE_DEADBAND)
+        params["deadband"] = max(float(spec.params["deadband"].default),  # type: ignore[arg-type]  # a float Param
+                                 WIRE_DEADBAND)
     if args.goal is not None:
         if not spec.has_goal:
             raise CommandError(f"--goal: law {name!r} takes no goal")
@@ -91,12 +121,14 @@ def law_factory(args: argparse.Namespace, meta: dict):
     elif args.path is not None:
         params.update(read_path_file(args.path))
 
-    def build(q0) -> object:
+    def build(q0: Any) -> Law:
         p = dict(params)
         if args.reeds_shepp is not None:
             from nonholo_ctrl.paths import reeds_shepp
 
-            planned = reeds_shepp(np.asarray(q0, dtype=float), rs_goal, radius, args.path_speed,
+            planned = reeds_shepp(np.asarray(q0, dtype=float), rs_goal,
+                                  radius,  # type: ignore[arg-type]  # not None with --reeds-shepp (checked above)
+                                  args.path_speed,
                                   args.path_tolerance)
             p.update(points=planned.points, speeds=planned.speeds, tolerances=planned.tolerances)
         law = spec.build(**p)
@@ -134,7 +166,7 @@ def _start_sim(args: argparse.Namespace):
     sim = SimRover("udpin:127.0.0.1:0", start=start, autopilot=args.autopilot, rate=50.0,
                    signing_key=_key(args))
     sim.start()
-    return sim, f"udpout:127.0.0.1:{sim.address[1]}"
+    return sim, f"udpout:127.0.0.1:{sim.address[1]}"  # type: ignore[index]  # set by start()
 
 
 def _key(args: argparse.Namespace) -> bytes | None:
@@ -173,7 +205,18 @@ def _check_options(args: argparse.Namespace) -> None:
 
 
 def run_drive(args: argparse.Namespace) -> int:
-    """Execute ``nonholo-ctrl drive``; the exit status of :data:`nonholo_ctrl.mavlink.safety.EXIT_CODES`."""
+    """Execute ``nonholo-ctrl drive``; the exit status of :data:`nonholo_ctrl.mavlink.safety.EXIT_CODES`.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed ``drive`` options.
+
+    Returns
+    -------
+    int
+        The exit status: 0 at the goal, a code of ``EXIT_CODES`` on failure, 128 + N after signal N.
+    """
     from nonholo_ctrl.mavlink.bridge import Bridge, BridgeError
 
     _check_options(args)
@@ -228,7 +271,18 @@ def _read_csv(path: Path) -> dict[str, np.ndarray]:
 
 def run_plot_log(args: argparse.Namespace) -> int:
     """Execute ``nonholo-ctrl plot-log``: the driven path against ``simulate``'s from the same start, and the
-    setpoints over time, as ``drive.png`` in the folder (or ``--out``)."""
+    setpoints over time, as ``drive.png`` in the folder (or ``--out``).
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed ``plot-log`` options (``dir``, ``--out``).
+
+    Returns
+    -------
+    int
+        0 (errors raise :class:`~nonholo_ctrl.cli_simulate.CommandError`).
+    """
     from nonholo_ctrl import plots
     from nonholo_ctrl.registry import plant_for
     from nonholo_ctrl.simulate import simulate
@@ -273,8 +327,14 @@ def run_plot_log(args: argparse.Namespace) -> int:
     return 0
 
 
-def add_subcommands(sub) -> None:
-    """Register ``drive`` and ``plot-log`` on the CLI's subparsers."""
+def add_subcommands(sub: argparse._SubParsersAction) -> None:
+    """Register ``drive`` and ``plot-log`` on the CLI's subparsers.
+
+    Parameters
+    ----------
+    sub : argparse._SubParsersAction
+        What ``ArgumentParser.add_subparsers`` returned.
+    """
     from nonholo_ctrl.mavlink.safety import DEFAULT_MAX_SPEED, DEFAULT_MAX_TURN_RATE, exit_code_table
 
     p = sub.add_parser("drive", help="the MAVLink bridge: a registered cart law drives an ArduPilot / PX4 rover",

@@ -23,25 +23,10 @@ pytest.importorskip("numpydoc", reason="the docs extra is not installed: pip ins
 import nonholo_docs  # noqa: E402
 import nonholo_docs_audit  # noqa: E402
 
-# Public names without a numpydoc Parameters and/or Returns section, in the modules being rewritten elsewhere
-# (the bridge: mavlink.bridge, .link, .safety, cli_drive, bench.bridge; the diagram groundwork; bench.kernels_python).
-# This list may only shrink: a name that
+# Public names without a numpydoc Parameters and/or Returns section (none left). This list may only shrink: a name that
 # gains its sections must be deleted here (test_allow_list_is_current fails otherwise), and a new public name must
 # come with its sections (test_public_names_have_numpydoc_sections).
-KNOWN_MISSING: dict[str, tuple[str, ...]] = {
-    "nonholo_ctrl.bench.bridge": ("PoseSource", "echo", "measure", "run",),
-    "nonholo_ctrl.bench.kernels_python": ("baseline_tree", "run", "time_way",),
-    "nonholo_ctrl.blocks.expression": ("ExpressionKernel", "expression",),
-    "nonholo_ctrl.blocks.rate_limiter": ("RateLimiterKernel", "rate_limiter",),
-    "nonholo_ctrl.cli_drive": ("add_subcommands", "law_factory", "read_path_file", "run_drive", "run_plot_log",),
-    "nonholo_ctrl.fmi.diagram": ("Diagram", "Leaf", "Source", "analyse", "scalars",),
-    "nonholo_ctrl.fmi.diagram_c": ("c_prefix", "diagram_step_c", "leaf_c",),
-    "nonholo_ctrl.mavlink.bridge": ("Bridge", "BridgeError", "DriveLog", "DriveResult", "final_goal",
-        "px4_velocity",),
-    "nonholo_ctrl.mavlink.link": ("DatagramReader", "check_url", "link_address", "mavutil", "read_signing_key",),
-    "nonholo_ctrl.mavlink.safety": ("OtherCommander", "armed", "exit_code", "exit_code_table", "limits_in_force",
-        "mode_name", "saturate", "vehicle_limit",),
-}
+KNOWN_MISSING: dict[str, tuple[str, ...]] = {}
 
 
 def _missing() -> dict[str, list[str]]:
@@ -248,9 +233,8 @@ def test_docs_html_build(tmp_path):
 
 
 # The modules mypy checks clean ([tool.mypy] in pyproject.toml); this list may only grow. Every module is on it but
-# mavlink/bridge.py, mavlink/link.py, cli_drive.py and bench/bridge.py (and bench/kernels.py, clean today but being
-# rewritten): `mypy` with no arguments reports what is left there. A package is listed whole only where every
-# module is clean; new modules are added by name.
+# bench/kernels.py (clean today but being rewritten): `mypy` with no arguments checks the whole package. A package
+# is listed whole only where every module is clean; new modules are added by name.
 MYPY_CLEAN = (
     "geometry.py", "models", "laws/circle.py", "laws/path_follower.py", "laws/path_validation.py", "laws/bounds.py",
     "laws/baselines.py", "laws/design.py", "laws/teel_murray_walsh.py", "simulate.py", "analysis.py", "metrics.py",
@@ -264,6 +248,9 @@ MYPY_CLEAN = (
     "mavlink/fmu_plant.py", "mavlink/frames.py", "mavlink/mission.py", "mavlink/params.py", "mavlink/sim_rover.py",
     "mavlink/streams.py", "bench/__init__.py", "bench/blocks.py", "bench/campaign.py", "bench/cosim.py",
     "bench/fmu.py", "bench/posture.py", "bench/rover.py", "bench/terminal.py", "bench/timing.py",
+    "mavlink/bridge.py", "mavlink/link.py", "mavlink/safety.py", "cli_drive.py", "bench/bridge.py",
+    "bench/kernels_python.py", "blocks/expression.py", "blocks/rate_limiter.py", "fmi/diagram.py",
+    "fmi/diagram_c.py", "native",
 )
 
 
@@ -276,9 +263,8 @@ def test_mypy_clean_on_typed_modules():
     assert proc.stdout.startswith("Success: no issues found in ")
 
 
-# Files being rewritten elsewhere, not held to this yet (the first three lack hints today); this set may only shrink.
-UNHINTED_FILES = {"mavlink/bridge.py", "cli_drive.py", "mavlink/link.py", "bench/bridge.py", "bench/kernels.py",
-                  "simulate.py", "loop.py"}
+# Files being rewritten elsewhere, not held to this yet; this set may only shrink.
+UNHINTED_FILES = {"bench/kernels.py"}
 
 
 def _unhinted(source: str) -> list[str]:

@@ -31,7 +31,15 @@ POSE = (0.0, 2.0, 0.0)  # our frame: 2 m north of the goal, facing east
 
 
 def echo(url: str, seconds: float) -> None:
-    """The floor: answer every ATTITUDE on ``url`` with one SET_POSITION_TARGET_LOCAL_NED, for ``seconds``."""
+    """The floor: answer every ATTITUDE on ``url`` with one SET_POSITION_TARGET_LOCAL_NED, for ``seconds``.
+
+    Parameters
+    ----------
+    url : str
+        pymavlink connection to the pose source, e.g. ``"udpout:127.0.0.1:PORT"``.
+    seconds : float
+        How long to answer, s.
+    """
     link = mavutil().mavlink_connection(url, source_system=254, source_component=191)
     reader = DatagramReader(link)
     end = time.monotonic() + seconds
@@ -55,7 +63,13 @@ def echo(url: str, seconds: float) -> None:
 
 
 class PoseSource:
-    """The bench's vehicle (see the module docstring); ``run`` streams until the responder exits."""
+    """The bench's vehicle (see the module docstring); ``run`` streams until the responder exits.
+
+    Parameters
+    ----------
+    rate : float
+        Pose rate, Hz (one LOCAL_POSITION_NED + ATTITUDE per period).
+    """
 
     def __init__(self, rate: float):
         self.params = {"WP_SPEED": 10.0, "ATC_STR_RAT_MAX": 3000.0}
@@ -139,7 +153,23 @@ def _responder(kind: str, port: int, rate: float, seconds: float) -> subprocess.
 
 
 def measure(kind: str, rate: float, seconds: float) -> dict[str, float | np.ndarray]:
-    """One run of ``kind`` ("echo" or "bridge") at ``rate`` Hz streaming for about ``seconds``."""
+    """One run of ``kind`` ("echo" or "bridge") at ``rate`` Hz streaming for about ``seconds``.
+
+    Parameters
+    ----------
+    kind : {"echo", "bridge"}
+        The responder: the echo client or ``nonholo-ctrl drive``.
+    rate : float
+        Pose (and control) rate, Hz.
+    seconds : float
+        How long the responder runs, s.
+
+    Returns
+    -------
+    dict
+        "latency": ndarray of the answered poses' latencies (s); "poses": int, poses sent while the responder
+        answered; "load": float, the larger 1-minute load average of the start and the end.
+    """
     source = PoseSource(rate)
     proc = _responder(kind, source.port, rate, seconds)
     load0 = os.getloadavg()[0]
@@ -160,7 +190,22 @@ def measure(kind: str, rate: float, seconds: float) -> dict[str, float | np.ndar
 
 def run(outdir: Path, quick: bool = False, progress: Callable[[str], None] = lambda msg: None) -> str:
     """Measure the echo floor and the bridge at each rate, write ``bridge.md`` and ``bridge.csv``, return the
-    table."""
+    table.
+
+    Parameters
+    ----------
+    outdir : Path
+        Existing folder for ``bridge.md`` and ``bridge.csv``.
+    quick : bool, default False
+        4 s per run instead of 20 s.
+    progress : callable, optional
+        ``progress(message)`` before each run; default: nothing.
+
+    Returns
+    -------
+    str
+        The Markdown table (also in ``bridge.md``), with the bridge's own cost per rate.
+    """
     seconds = 4.0 if quick else 20.0
     lines = ["| rate (Hz) | responder | poses | answered | median (ms) | p99 (ms) | load average (1 min) |",
              "|---|---|---|---|---|---|---|"]

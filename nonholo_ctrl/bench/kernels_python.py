@@ -67,7 +67,18 @@ print(json.dumps(out))
 
 
 def baseline_tree(rev: str = BASELINE_REV) -> Path | None:
-    """The package at ``rev`` extracted into a temporary folder, or None without git or that revision."""
+    """The package at ``rev`` extracted into a temporary folder, or None without git or that revision.
+
+    Parameters
+    ----------
+    rev : str, default BASELINE_REV
+        A git revision of this checkout (``"60d9733"``).
+
+    Returns
+    -------
+    Path or None
+        The temporary folder holding ``nonholo_ctrl`` at ``rev`` (the caller removes it).
+    """
     try:
         data = subprocess.run(["git", "-C", str(ROOT), "archive", rev, "nonholo_ctrl"], capture_output=True,
                               check=True, timeout=60).stdout
@@ -80,7 +91,24 @@ def baseline_tree(rev: str = BASELINE_REV) -> Path | None:
 
 
 def time_way(way: str, path: Path, samples: int, repeats: int) -> dict:
-    """Seconds per sample of ``way`` with the package found at ``path``."""
+    """Seconds per sample of ``way`` with the package found at ``path``.
+
+    Parameters
+    ----------
+    way : {"public", "kernel"}
+        ``output`` then ``update``, or ``advance``.
+    path : Path
+        The folder holding the ``nonholo_ctrl`` to time (put on PYTHONPATH).
+    samples : int
+        Samples timed per repeat at batch 1 (batch 1000: samples // 50, at least 20).
+    repeats : int
+        Repeats; the best is kept.
+
+    Returns
+    -------
+    dict
+        {law: {batch: seconds per sample}} for "trailer" and "path_follower", batches "1" and "1000".
+    """
     proc = subprocess.run([sys.executable, "-c", SCRIPT, way, str(samples), str(repeats)], capture_output=True,
                           text=True, timeout=1800, env={"PYTHONPATH": str(path), "PATH": "/usr/bin:/bin"},
                           check=True)
@@ -88,7 +116,22 @@ def time_way(way: str, path: Path, samples: int, repeats: int) -> dict:
 
 
 def run(outdir: Path, quick: bool = False, progress: Callable[[str], None] = lambda msg: None) -> str:
-    """Time the three ways, write ``kernels.md`` into ``outdir`` and return the table."""
+    """Time the three ways, write ``kernels.md`` into ``outdir`` and return the table.
+
+    Parameters
+    ----------
+    outdir : Path
+        Existing folder for ``kernels.md``.
+    quick : bool, default False
+        300 samples and 2 repeats instead of 3000 and 5.
+    progress : callable, optional
+        ``progress(message)`` before each way; default: nothing.
+
+    Returns
+    -------
+    str
+        The Markdown table, microseconds per sample and the ratios before / kernel and public / kernel.
+    """
     import shutil
 
     samples, repeats = (300, 2) if quick else (3000, 5)

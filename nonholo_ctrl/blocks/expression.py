@@ -16,6 +16,7 @@ from dataclasses import dataclass
 
 import control as ct
 import numpy as np
+import numpy.typing as npt
 import sympy as sp
 
 from nonholo_ctrl import expressions, straight_line
@@ -31,7 +32,25 @@ C_KEYWORDS = frozenset(
 @dataclass(frozen=True, repr=False)
 class ExpressionKernel:
     """The compiled block: programs in (*states, *inputs, *params, *constants); what :mod:`~nonholo_ctrl.fmi.diagram`
-    reads to recognise and print an expression block."""
+    reads to recognise and print an expression block.
+
+    Parameters
+    ----------
+    name : str
+        The block's name (the prefix of its parameters in python-control's ``params``).
+    states, inputs, outputs, params : tuple of str
+        The names of the block's states, inputs, outputs and parameters, in program order.
+    defaults : tuple of float
+        The parameters' default values, in the order of ``params``.
+    constants : tuple of float
+        The numbers of the expressions, the programs' last arguments.
+    update_program : straight_line.Program
+        The next state x[k+1], one result per state.
+    output_program : straight_line.Program
+        The output y[k], one result per output.
+    feedthrough : tuple of tuple of str
+        For every output, the inputs its expression reads (the block's direct feedthrough).
+    """
 
     name: str
     states: tuple[str, ...]
@@ -68,11 +87,11 @@ class ExpressionKernel:
         args += [float(v) for v in np.asarray(u, dtype=float).reshape(-1)]
         return np.array(_function(prog)(*args, *self.param_values(params), *self.constants), dtype=float)
 
-    def update(self, t, x, u, params) -> np.ndarray:
+    def update(self, t: float, x: npt.ArrayLike, u: npt.ArrayLike, params: Mapping | None) -> np.ndarray:
         """The next state (python-control's updfcn)."""
         return self._run(self.update_program, x, u, params)
 
-    def output(self, t, x, u, params) -> np.ndarray:
+    def output(self, t: float, x: npt.ArrayLike, u: npt.ArrayLike, params: Mapping | None) -> np.ndarray:
         """The outputs (python-control's outfcn)."""
         return self._run(self.output_program, x, u, params)
 
@@ -165,7 +184,8 @@ def _rational_powers(expr: sp.Expr, label: str, text: str) -> sp.Expr:
 
 
 def expression(name: str, dt: float, *, states: Sequence[str] = (), inputs: Sequence[str] = (),
-               outputs: Sequence[str] = (), update=None, output=None,
+               outputs: Sequence[str] = (), update: Mapping[str, str] | Sequence[str] | str | None = None,
+               output: Mapping[str, str] | Sequence[str] | str | None = None,
                params: Mapping[str, float] | None = None) -> ct.NonlinearIOSystem:
     """A discrete block x[k+1] = update(x, u, p), y[k] = output(x, u, p) written as expression text.
 
@@ -174,6 +194,31 @@ def expression(name: str, dt: float, *, states: Sequence[str] = (), inputs: Sequ
     name -> default value), with ``+ - * / **``, numbers, pi, E and the functions of
     :data:`~nonholo_ctrl.straight_line.LIBM`. ValueError (one line, naming the block and the bad expression or
     name) for anything else.
+
+    Parameters
+    ----------
+    name : str
+        The block's name: non-empty, printable, without '.'.
+    dt : float
+        Sample time, s; > 0.
+    states : sequence of str, default ()
+        Names of the states x (ASCII identifiers, not keywords, function or constant names).
+    inputs : sequence of str, default ()
+        Names of the inputs u.
+    outputs : sequence of str, default ()
+        Names of the outputs y.
+    update : mapping of str to str, or sequence of str, optional
+        One expression per state for x[k+1] (by name, or in the order of ``states``); None: no states.
+    output : mapping of str to str, or sequence of str, optional
+        One expression per output for y[k] (by name, or in the order of ``outputs``).
+    params : mapping of str to float, optional
+        Parameter names and their default values (set per run with python-control's ``params``, keys
+        ``"<name>.<param>"``).
+
+    Returns
+    -------
+    control.NonlinearIOSystem
+        The discrete block (sample time ``dt``).
     """
     if not (isinstance(name, str) and name and "." not in name and name.isprintable()):
         raise ValueError(f"name of an expression block must be a non-empty string without '.', got {name!r}")

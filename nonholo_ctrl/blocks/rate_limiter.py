@@ -12,6 +12,7 @@ from dataclasses import dataclass
 
 import control as ct
 import numpy as np
+import numpy.typing as npt
 
 from nonholo_ctrl._validation import as_finite_array
 from nonholo_ctrl.blocks._core import sample_time
@@ -19,7 +20,19 @@ from nonholo_ctrl.blocks._core import sample_time
 
 @dataclass(frozen=True)
 class RateLimiterKernel:
-    """The block's functions and constants (what :mod:`~nonholo_ctrl.fmi.diagram` reads to recognise it)."""
+    """The block's functions and constants (what :mod:`~nonholo_ctrl.fmi.diagram` reads to recognise it).
+
+    Parameters
+    ----------
+    name : str
+        The block's name (its parameter key is ``"<name>.rates"``).
+    dt : float
+        Sample time, s.
+    signals : tuple of str
+        The limited signals (the block's inputs).
+    rates : tuple of float
+        The largest change per second of each signal, in its units per s; >= 0.
+    """
 
     name: str
     dt: float
@@ -31,7 +44,7 @@ class RateLimiterKernel:
         value = (params or {}).get(f"{self.name}.rates", self.rates)
         return _rates(value, len(self.signals), f"{self.name}.rates")
 
-    def output(self, t, x, u, params) -> np.ndarray:
+    def output(self, t: float, x: npt.ArrayLike, u: npt.ArrayLike, params: Mapping | None) -> np.ndarray:
         """y = x + clip(u - x, -r dt, r dt)."""
         x = np.asarray(x, dtype=float)
         step = self.rates_of(params) * self.dt
@@ -48,10 +61,30 @@ def _rates(value, n: int, what: str) -> np.ndarray:
     return rates
 
 
-def rate_limiter(dt: float = 0.005, rates=(1.0, 2.0), signals: Sequence[str] = ("v", "omega"),
+def rate_limiter(dt: float = 0.005, rates: npt.ArrayLike = (1.0, 2.0), signals: Sequence[str] = ("v", "omega"),
                  name: str = "rate_limiter", outputs: Sequence[str] | None = None) -> ct.NonlinearIOSystem:
     """Limits the change of each signal per sample to rates_i * dt; outputs default to ``<signal>_limited``,
-    states ``<signal>_last`` (the last output)."""
+    states ``<signal>_last`` (the last output).
+
+    Parameters
+    ----------
+    dt : float, default 0.005
+        Sample time, s; > 0.
+    rates : float or array_like, default (1.0, 2.0)
+        Largest change per second of each signal (one value for all, or one per signal), in the signal's units
+        per s (m/s^2 for v, rad/s^2 for omega); >= 0.
+    signals : sequence of str, default ("v", "omega")
+        The input names.
+    name : str, default "rate_limiter"
+        The block's name.
+    outputs : sequence of str, optional
+        Output names, one per signal; None (the default): ``<signal>_limited``.
+
+    Returns
+    -------
+    control.NonlinearIOSystem
+        The discrete block, its parameter ``"<name>.rates"`` settable per run.
+    """
     dt = sample_time(dt)
     signals = tuple(signals)
     rates = tuple(float(r) for r in _rates(rates, len(signals), "rates"))

@@ -56,6 +56,8 @@ class Task:
         The convergence tolerance (m, rad).
     record_every : int
         Keep every r-th sample.
+    backend : {"numpy", "c", "auto"}, default "numpy"
+        The ``simulate`` backend (the campaign spec's ``backend``).
     """
 
     cell: int

@@ -27,6 +27,7 @@ from dataclasses import dataclass, field
 
 import control as ct
 import numpy as np
+import numpy.typing as npt
 
 from nonholo_ctrl.blocks.expression import ExpressionKernel
 from nonholo_ctrl.blocks.rate_limiter import RateLimiterKernel
@@ -53,7 +54,17 @@ class DiagramError(ValueError):
 @dataclass(frozen=True)
 class Source:
     """One term of a sum: ``gain`` times output ``signal`` of leaf ``leaf``, or external input ``signal``
-    (``leaf`` None)."""
+    (``leaf`` None).
+
+    Parameters
+    ----------
+    leaf : int or None
+        Index of the leaf in :attr:`Diagram.leaves`; None: an external input of the diagram.
+    signal : int
+        Index of the leaf's output (or of the external input).
+    gain : float
+        The interconnection's gain on it.
+    """
 
     leaf: int | None
     signal: int
@@ -62,7 +73,34 @@ class Source:
 
 @dataclass
 class Leaf:
-    """One block of the flattened diagram."""
+    """One block of the flattened diagram.
+
+    Parameters
+    ----------
+    name : str
+        The block's name.
+    path : tuple of str
+        The names of the interconnections around it, outermost first, then its own.
+    kind : str
+        "law", "plant", "saturation", "rate_transition", "wheel_gain_error", "measurement_noise",
+        "rate_limiter", "expression" or "lti".
+    system : control.InputOutputSystem
+        The python-control block.
+    inputs, outputs, states : tuple of str
+        Its signal and state names.
+    feedthrough : tuple of tuple of int
+        For every output, the inputs it reads directly.
+    params : mapping of str to object
+        Block-prefixed parameter name -> value (scalars, vectors, matrices).
+    tunable : tuple of str
+        The keys python-control's ``params=`` changes.
+    info : dict, default {}
+        What the kind needs: the spec, the kernel, the matrices, ...
+    wiring : tuple of tuple of Source, default ()
+        For every input, the sum that feeds it (set by :func:`analyse`).
+    state_offset : int, default 0
+        Index of its first state in python-control's state vector (set by :func:`analyse`).
+    """
 
     name: str
     path: tuple[str, ...]  # the names of the interconnections around it, outermost first, then its own
@@ -73,7 +111,7 @@ class Leaf:
     outputs: tuple[str, ...]
     states: tuple[str, ...]
     feedthrough: tuple[tuple[int, ...], ...]  # for every output, the inputs it reads directly
-    params: dict[str, object]  # block-prefixed name -> value (scalars, vectors, matrices)
+    params: Mapping[str, object]  # block-prefixed name -> value (scalars, vectors, matrices)
     tunable: tuple[str, ...]  # the keys python-control's params= changes
     info: dict = field(default_factory=dict)  # what the kind needs: the spec, the kernel, the matrices, ...
     wiring: tuple[tuple[Source, ...], ...] = ()  # for every input, the sum that feeds it
@@ -128,8 +166,21 @@ def _closure(fn) -> dict:
     return dict(zip(fn.__code__.co_freevars, (c.cell_contents for c in cells), strict=True))
 
 
-def scalars(name: str, value) -> dict[str, float]:
-    """A parameter value as scalars: ``name``, ``name[i]`` or ``name[i][j]``."""
+def scalars(name: str, value: object) -> dict[str, float]:
+    """A parameter value as scalars: ``name``, ``name[i]`` or ``name[i][j]``.
+
+    Parameters
+    ----------
+    name : str
+        The parameter's block-prefixed name (``law.k``, ``filter.A``).
+    value : float or array_like
+        Its value: a scalar, a vector or a matrix.
+
+    Returns
+    -------
+    dict of str to float
+        ``{name: value}`` for a scalar, else one entry per element, ``name[i]`` or ``name[i][j]``.
+    """
     arr = np.asarray(value, dtype=float)
     if arr.ndim == 0:
         return {name: float(arr)}
@@ -171,7 +222,8 @@ def _nl_leaf(sys: ct.NonlinearIOSystem, name: str, path: tuple[str, ...]) -> Lea
         return Leaf(name, path, "expression", sys, ins, outs, states, feed, params, tunable, {"kernel": owner})
     if isinstance(owner, RateLimiterKernel):
         return Leaf(name, path, "rate_limiter", sys, ins, outs, states, diagonal, params, tunable, {"kernel": owner})
-    kind = _FACTORIES.get((getattr(fn, "__module__", None), getattr(fn, "__qualname__", None)))
+    kind = _FACTORIES.get((getattr(fn, "__module__", None),  # type: ignore[arg-type]  # None: no key, kind None
+                           getattr(fn, "__qualname__", None)))
     if kind is None:
         what = getattr(fn, "__qualname__", type(fn).__name__)
         raise DiagramError(f"block {'.'.join(path)!r} cannot be exported: a ct.nlsys with Python functions "
@@ -325,7 +377,7 @@ def _check_names(leaves: list[Leaf], inputs: Sequence[str], outputs: Sequence[st
 
 def _order(leaves: list[Leaf]) -> tuple[int, ...]:
     """Blocks without direct feedthrough first, then each block after the blocks its feedthrough reads."""
-    needs = [set() for _ in leaves]
+    needs: list[set[int]] = [set() for _ in leaves]
     for b, leaf in enumerate(leaves):
         for j in leaf.reads():
             needs[b].update(s.leaf for s in leaf.wiring[j] if s.leaf is not None)
@@ -352,7 +404,23 @@ def _cycle(needs: list[set[int]], pending: list[int], leaves: list[Leaf]) -> lis
 
 @dataclass
 class Diagram:
-    """A flattened diagram (see :func:`analyse`)."""
+    """A flattened diagram (see :func:`analyse`).
+
+    Parameters
+    ----------
+    system : control.InputOutputSystem
+        The analysed python-control system.
+    dt : float
+        Its sample period, s.
+    leaves : list of Leaf
+        The leaf blocks in python-control's state order.
+    inputs, outputs : tuple of str
+        The external signal names.
+    output_wiring : tuple of tuple of Source
+        For every external output, the sum that gives it.
+    order : tuple of int
+        The evaluation order of the leaves' outputs (indices into ``leaves``).
+    """
 
     system: ct.InputOutputSystem
     dt: float
@@ -440,7 +508,8 @@ class Diagram:
     def _x(leaf: Leaf, x: np.ndarray) -> np.ndarray:
         return x[leaf.state_offset:leaf.state_offset + len(leaf.states)]
 
-    def simulate(self, n_steps: int, inputs=None, initial_state=None, params: Mapping | None = None,
+    def simulate(self, n_steps: int, inputs: npt.ArrayLike | None = None,
+                 initial_state: npt.ArrayLike | None = None, params: Mapping | None = None,
                  t0: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
         """(outputs (n_outputs, n_steps), states (n_states, n_steps)) at t_k = t0 + k dt, as
         ``ct.input_output_response`` returns them; ``inputs`` of shape (n_inputs, n_steps)."""
@@ -456,7 +525,19 @@ class Diagram:
 
 def analyse(system: ct.InputOutputSystem) -> Diagram:
     """The flattened diagram of ``system`` (see the module docstring); DiagramError, one line, for what cannot
-    be exported."""
+    be exported.
+
+    Parameters
+    ----------
+    system : control.InputOutputSystem
+        A discrete-time system of exportable blocks (a state-space or transfer-function system, one of
+        :mod:`nonholo_ctrl.blocks`, or an interconnection of these nested to any depth).
+
+    Returns
+    -------
+    Diagram
+        The leaves, their wiring, parameters, states and evaluation order.
+    """
     if not isinstance(system, ct.InputOutputSystem):
         raise TypeError(f"system must be a python-control system, got {type(system).__name__}")
     top = ct.ss(system) if isinstance(system, ct.TransferFunction) else system

@@ -12,11 +12,22 @@ from __future__ import annotations
 
 import re
 
-from nonholo_ctrl.fmi.diagram import Leaf, scalars
+from nonholo_ctrl.fmi.diagram import Diagram, Leaf, scalars
 
 
 def c_prefix(name: str) -> str:
-    """A C identifier for a block name (other characters as '_', hex-free and stable)."""
+    """A C identifier for a block name (other characters as '_', hex-free and stable).
+
+    Parameters
+    ----------
+    name : str
+        The block's name.
+
+    Returns
+    -------
+    str
+        ``"leaf_" + name`` with every character outside [A-Za-z0-9_] replaced by '_'.
+    """
     return "leaf_" + re.sub(r"[^A-Za-z0-9_]", "_", name)
 
 
@@ -37,7 +48,18 @@ def _lti_rows(leaf: Leaf, lhs: str, first: str, second: str, n_rows: int) -> lis
 
 
 def leaf_c(leaf: Leaf) -> str:
-    """The C functions of one LTI or expression leaf; ValueError for other kinds (not generated yet)."""
+    """The C functions of one LTI or expression leaf; ValueError for other kinds (not generated yet).
+
+    Parameters
+    ----------
+    leaf : Leaf
+        A leaf of :func:`~nonholo_ctrl.fmi.diagram.analyse` of kind "lti" or "expression".
+
+    Returns
+    -------
+    str
+        C source of ``static void <prefix>_output(...)`` and ``<prefix>_update(...)``.
+    """
     pre = c_prefix(leaf.name)
     head = "const double *x, const double *u, const double *p"
     if leaf.kind == "lti":
@@ -106,13 +128,26 @@ def _sum(terms, y_of, u: str) -> str:
     return code
 
 
-def diagram_step_c(diagram, name: str = "diagram_step") -> str:
+def diagram_step_c(diagram: Diagram, name: str = "diagram_step") -> str:
     """``static void name(double t, const double *x, const double *u, const double *p, double *y, double *xn)``: one
     sample
     of the whole diagram as :meth:`~nonholo_ctrl.fmi.diagram.Diagram.step` computes it (leaf outputs in the
     diagram's order with outputs not computed yet read as 0, then every leaf's update, then the external outputs);
     ``p`` is :attr:`~nonholo_ctrl.fmi.diagram.Diagram.parameters` in order. LTI, expression, saturation,
-    rate-limiter and rate-transition leaves only (ValueError naming another)."""
+    rate-limiter and rate-transition leaves only (ValueError naming another).
+
+    Parameters
+    ----------
+    diagram : Diagram
+        What :func:`~nonholo_ctrl.fmi.diagram.analyse` returned.
+    name : str, default "diagram_step"
+        The C function's name.
+
+    Returns
+    -------
+    str
+        C source: every leaf's functions, then the step function.
+    """
     parts = ["#include <math.h>", _HELPERS]
     offsets, at = [], 0
     for leaf in diagram.leaves:

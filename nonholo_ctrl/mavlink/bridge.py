@@ -43,6 +43,7 @@ from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import IO, Any
 
 import numpy as np
 
@@ -110,7 +111,17 @@ _COUNT_WORDS = {2: "two", 3: "three", 4: "four", 5: "five"}
 
 class BridgeError(RuntimeError):
     """A drive that could not start or had to stop: the message says why (the CLI's one line), ``cause`` is a key
-    of :data:`nonholo_ctrl.mavlink.safety.EXIT_CODES` and ``code`` its exit code."""
+    of :data:`nonholo_ctrl.mavlink.safety.EXIT_CODES` and ``code`` its exit code.
+
+    Parameters
+    ----------
+    message : str
+        Why, in one line.
+    cause : str, default "vehicle"
+        A key of :data:`~nonholo_ctrl.mavlink.safety.EXIT_CODES`.
+    code : int, optional
+        The exit code; None (the default): ``exit_code(cause)``.
+    """
 
     def __init__(self, message: str, cause: str = "vehicle", code: int | None = None):
         super().__init__(message)
@@ -121,7 +132,27 @@ class BridgeError(RuntimeError):
 @dataclass
 class DriveResult:
     """How a drive ended: ``reason`` ("goal", a signal's name), samples run, the last pose and its errors to the
-    goal, what was ignored, the exit code (0 at the goal, 128 + the signal number) and whether HOLD was shown."""
+    goal, what was ignored, the exit code (0 at the goal, 128 + the signal number) and whether HOLD was shown.
+
+    Parameters
+    ----------
+    reason : str
+        "goal", or the name of the signal that stopped the drive (e.g. "SIGINT").
+    samples : int
+        Samples of the law run.
+    pose : ndarray, shape (3,)
+        The last pose (x, y, theta), (m, m, rad).
+    position_error : float
+        Distance of the last pose to the goal, m.
+    heading_error : float
+        Heading error of the last pose to the goal's, rad (wrapped).
+    ignored : dict of str to int, default {}
+        Messages ignored, per reason (foreign heartbeats, stale or non-finite poses, ...).
+    code : int, default 0
+        The exit code: 0 at the goal, 128 + the signal number after a signal.
+    hold : bool, default True
+        Whether a HEARTBEAT showed HOLD at the end.
+    """
 
     reason: str
     samples: int
@@ -133,8 +164,19 @@ class DriveResult:
     hold: bool = True
 
 
-def final_goal(law) -> np.ndarray:
-    """Where a law ends: the last path point of a path follower, else its goal (ValueError if it has neither)."""
+def final_goal(law: Law) -> np.ndarray:
+    """Where a law ends: the last path point of a path follower, else its goal (ValueError if it has neither).
+
+    Parameters
+    ----------
+    law : Law
+        A cart law with ``points`` (a path follower) or ``goal``.
+
+    Returns
+    -------
+    ndarray, shape (3,)
+        A copy of the final pose (x, y, theta), (m, m, rad).
+    """
     points = getattr(law, "points", None)
     if points is not None:
         return np.asarray(points, dtype=float)[-1].copy()
@@ -148,7 +190,22 @@ def px4_velocity(v: float, omega: float, heading_gain: float) -> tuple[float, fl
     """(vx, vy) in MAV_FRAME_BODY_NED for PX4, which ignores yaw rate and steers to the velocity's direction:
     the vector is turned by omega / heading_gain (at most a quarter turn) so that PX4's heading loop
     (turn rate = heading_gain x heading error) turns at about omega. Its length is |v|; a reverse v < 0 points
-    it backwards, which PX4 answers by turning round, not by reversing (see the README)."""
+    it backwards, which PX4 answers by turning round, not by reversing (see the README).
+
+    Parameters
+    ----------
+    v : float
+        Forward speed, m/s.
+    omega : float
+        Turn rate (counter-clockwise positive, the law's), rad/s.
+    heading_gain : float
+        PX4's heading gain ``RO_YAW_P``, 1/s; 0, negative or not finite: no turn of the vector.
+
+    Returns
+    -------
+    tuple of float
+        (vx, vy) in MAV_FRAME_BODY_NED, m/s.
+    """
     ok = heading_gain > 0 and math.isfinite(heading_gain)
     phi = float(np.clip(omega / heading_gain, -np.pi / 2, np.pi / 2)) if ok else 0.0
     return v * math.cos(phi), -abs(v) * math.sin(phi)
@@ -166,7 +223,13 @@ class _Ending(Exception):
 class DriveLog:
     """``poses.csv`` (every pose message received), ``setpoints.csv`` (every sample and what was sent),
     ``drive.tlog`` (every MAVLink message in and out, MAVProxy's format: 8-byte big-endian microseconds, then the
-    packet) and ``drive.json`` (the law, its parameters, the rate and the limits) in a folder; or nothing."""
+    packet) and ``drive.json`` (the law, its parameters, the rate and the limits) in a folder; or nothing.
+
+    Parameters
+    ----------
+    folder : str or Path or None
+        The folder (created if missing); None: log nothing.
+    """
 
     POSE_FIELDS = ("wall_s", "kind", "time_boot_ms", "north", "east", "yaw", "accepted")
     SETPOINT_FIELDS = ("wall_s", "sample", "t", "pose_time_boot_ms", "pose_age_s", "x", "y", "theta", "x_law",
@@ -175,7 +238,7 @@ class DriveLog:
 
     def __init__(self, folder: str | Path | None):
         self.folder = None if folder is None else Path(folder)
-        self._files = []
+        self._files: list[IO] = []
         self.poses = self.setpoints = None
         self._tlog = None
         if self.folder is not None:
@@ -186,7 +249,7 @@ class DriveLog:
             self._files.append(self._tlog)
 
     def _writer(self, name: str, header: tuple[str, ...]):
-        fh = (self.folder / name).open("w", newline="")
+        fh = (self.folder / name).open("w", newline="")  # type: ignore[operator]  # called with a folder only
         self._files.append(fh)
         writer = csv.writer(fh)
         writer.writerow(header)
@@ -197,12 +260,12 @@ class DriveLog:
         if self.folder is not None:
             (self.folder / "drive.json").write_text(json.dumps(data, indent=1) + "\n")
 
-    def raw(self, msg) -> None:
+    def raw(self, msg: Any) -> None:
         """One packet into the tlog, stamped with the wall clock (as MAVProxy does)."""
         if self._tlog is not None and msg.get_type() != "BAD_DATA":
             self._tlog.write(struct.pack(">Q", int(time.time() * 1e6)) + msg.get_msgbuf())
 
-    def pose(self, now: float, msg, accepted: bool) -> None:
+    def pose(self, now: float, msg: Any, accepted: bool) -> None:
         """One received pose message."""
         if self.poses is not None:
             if msg.get_type() == "LOCAL_POSITION_NED":
@@ -227,24 +290,74 @@ class Bridge:
     """Drive a vehicle on the pymavlink connection ``url`` with a registered cart ``law``: a Law instance, or a
     callable ``law(q0)`` returning one, built from the vehicle's first pose (a path planned from where it is).
 
-    ``rate`` (Hz): the control rate (the law is sampled with dt = 1 / rate); ``autopilot``: "ardupilot" or "px4";
-    ``max_speed`` (m/s), ``max_turn_rate`` (rad/s): limits applied on top of the vehicle's, and the limits in force
-    when the vehicle's are unknown (defaults :data:`~nonholo_ctrl.mavlink.safety.DEFAULT_MAX_SPEED`, ...TURN_RATE);
-    ``position_tolerance`` (m) and ``heading_tolerance`` (rad): the goal counts as reached within both;
-    ``stale_after`` (s): the oldest pose a setpoint may be computed from; ``heartbeat_timeout`` (s): vehicle
-    silence that ends the drive; ``timeout`` (s): each start-up step (heartbeat, parameters, a confirming
-    HEARTBEAT); ``command_period`` (s) and ``command_tries``: the COMMAND_LONG retransmission; ``max_duration``
-    (s): the drive ends (as a failure) if the goal is not reached by then; ``on_exit``: "hold" (HOLD after the
-    bridge's own faults) or "none" (zero setpoints only); ``target_system`` / ``target_component``: the vehicle
-    (default: the only one heard, component 1); ``exclusive``: stop safely when someone else commands the
-    vehicle (else warn once); ``log_dir``: folder for :class:`DriveLog`; ``signing_key``: 32-byte MAVLink 2 key
-    (outgoing signed, unsigned incoming rejected); ``meta``: extra facts written to ``drive.json``; ``predict``:
-    sample the law on the pose predicted one period ahead (the unicycle's exact step under the last command
-    sent) instead of the measured one, compensating the one-period delay of a vehicle that reads a setpoint at its
-    next loop tick after the pose it answers (as our simulator and ArduPilot's 50 Hz loop do).
+    Parameters
+    ----------
+    url : str
+        pymavlink connection string, loopback or a serial device (checked by
+        :func:`~nonholo_ctrl.mavlink.link.check_url`), e.g. ``"udpin:127.0.0.1:14550"``.
+    law : Law or callable
+        A registered cart law, or ``law(q0)`` returning one from the first pose q0 = (x, y, theta) in (m, m, rad).
+    rate : float, default 50.0
+        Control rate, Hz (the law is sampled with dt = 1 / rate); > 0.
+    autopilot : {"ardupilot", "px4"}, default "ardupilot"
+        The vehicle's autopilot: GUIDED (ArduPilot) or OFFBOARD (PX4).
+    max_speed : float, default DEFAULT_MAX_SPEED
+        Speed limit applied on top of the vehicle's, m/s, and the limit in force when the vehicle's is unknown
+        (:data:`~nonholo_ctrl.mavlink.safety.DEFAULT_MAX_SPEED`); > 0.
+    max_turn_rate : float, default DEFAULT_MAX_TURN_RATE
+        Turn-rate limit, rad/s, as ``max_speed``
+        (:data:`~nonholo_ctrl.mavlink.safety.DEFAULT_MAX_TURN_RATE`); > 0.
+    position_tolerance : float, default 0.02
+        The goal counts as reached within this distance, m, and ``heading_tolerance``; > 0.
+    heading_tolerance : float, default 0.02
+        Heading tolerance at the goal, rad; > 0.
+    stale_after : float, default 0.5
+        The oldest pose a setpoint may be computed from, s; > 0.
+    heartbeat_timeout : float, default 3.0
+        Vehicle silence that ends the drive, s; > 0.
+    timeout : float, default 10.0
+        Limit of each start-up step (heartbeat, parameters, a confirming HEARTBEAT), s; > 0.
+    max_duration : float, default 600.0
+        The drive ends (as a failure) if the goal is not reached by then, s; > 0.
+    command_period : float, default 1.0
+        COMMAND_LONG retransmission period, s; > 0.
+    command_tries : int, default 5
+        The most times a COMMAND_LONG is sent, 1..20.
+    on_exit : {"hold", "none"}, default "hold"
+        After the bridge's own faults: HOLD, or zero setpoints only.
+    target_system : int, optional
+        The vehicle's system id, 1..255; None (the default): the only vehicle heard.
+    target_component : int, optional
+        The vehicle's component id, 1..255; None (the default): 1.
+    exclusive : bool, default False
+        Stop safely when someone else commands the vehicle (else warn once).
+    log_dir : str or Path, optional
+        Folder for the :class:`DriveLog`; None (the default): no log.
+    signing_key : bytes, optional
+        32-byte MAVLink 2 signing key (outgoing signed, unsigned incoming rejected); None: no signing.
+    meta : dict, optional
+        Extra facts written to ``drive.json`` (shared: a law built at the start adds its parameters).
+    predict : bool, default False
+        Sample the law on the pose predicted one period ahead (the unicycle's exact step under the last command
+        sent) instead of the measured one, compensating the one-period delay of a vehicle that reads a setpoint
+        at its next loop tick after the pose it answers (as our simulator and ArduPilot's 50 Hz loop do).
+    sysid : int, default 255
+        Our MAVLink system id.
+    compid : int, default MAV_COMP_ID_ONBOARD_COMPUTER
+        Our MAVLink component id (191).
+    clock : callable, default time.monotonic
+        ``clock()`` -> seconds: the clock of every deadline and time stamp.
+
+    Raises
+    ------
+    ValueError
+        An argument out of its range (named in the message).
+    TypeError
+        ``law`` neither a Law nor a callable.
     """
 
-    def __init__(self, url: str, law, rate: float = 50.0, autopilot: str = "ardupilot",
+    def __init__(self, url: str, law: Law | Callable[[np.ndarray], Law], rate: float = 50.0,
+                 autopilot: str = "ardupilot",
                  max_speed: float = DEFAULT_MAX_SPEED, max_turn_rate: float = DEFAULT_MAX_TURN_RATE,
                  position_tolerance: float = 0.02, heading_tolerance: float = 0.02, stale_after: float = 0.5,
                  heartbeat_timeout: float = 3.0, timeout: float = 10.0, max_duration: float = 600.0,
@@ -267,7 +380,9 @@ class Bridge:
             raise ValueError(f"command_tries must be an integer in 1..20, got {command_tries!r}")
         if on_exit not in ON_EXIT:
             raise ValueError(f"on_exit must be one of {list(ON_EXIT)}, got {on_exit!r}")
-        for name, value in (("target_system", target_system), ("target_component", target_component)):
+        # the loop variable of the checks above, reused for the (optional) ids
+        for name, value in (("target_system", target_system),  # type: ignore[assignment]
+                            ("target_component", target_component)):
             if value is not None and not (isinstance(value, int) and 1 <= value <= 255):
                 raise ValueError(f"{name} must be an integer in 1..255, got {value!r}")
         check_url(url)
@@ -276,7 +391,7 @@ class Bridge:
             self._set_law(law)
             self._make_law: Callable[[np.ndarray], Law] = lambda q0: law
         elif callable(law):
-            self.law = None
+            self.law: Law | None = None
             self._make_law = law
         else:
             raise TypeError(f"law must be a Law or a callable law(q0), got {type(law).__name__}")
@@ -298,8 +413,10 @@ class Bridge:
         self._last: np.ndarray | None = None
         self.meta = {} if meta is None else meta  # shared: a law built at the start adds its parameters
         self.poses = PoseTracker()
-        self.target: tuple[int, int] | None = None
-        self.vehicle_heartbeat: tuple[float, object] | None = None
+        # (system, component) of the vehicle and (arrival, message) of its latest HEARTBEAT: None until the first
+        # HEARTBEAT, typed as set because every reader runs after start-up has waited for it (or checks for None)
+        self.target: tuple[int, int] = None  # type: ignore[assignment]
+        self.vehicle_heartbeat: tuple[float, Any] = None  # type: ignore[assignment]
         self.vehicles: dict[int, float] = {}  # system id -> when its rover HEARTBEAT was first heard
         self.ignored = {"foreign_heartbeat": 0, "foreign": 0}
         self.other = OtherCommander()
@@ -322,7 +439,8 @@ class Bridge:
         self._next_zero = -math.inf
         self._acks: list = []
         self._params: dict[str, float] = {}
-        self._arrivals = {MSG_LOCAL_POSITION_NED: deque(maxlen=256), MSG_ATTITUDE: deque(maxlen=256)}
+        self._arrivals: dict[int, deque[float]] = {MSG_LOCAL_POSITION_NED: deque(maxlen=256),
+                                                   MSG_ATTITUDE: deque(maxlen=256)}
         self.log = DriveLog(log_dir)
         try:
             mu = mavutil()
@@ -465,7 +583,7 @@ class Bridge:
         logger.warning("warning: %s", report)
         self.warnings.append(report)
         if self.exclusive:
-            self._other_report = report
+            self._other_report: str | None = report
 
     def _background(self) -> None:
         now = self.clock()
@@ -623,7 +741,8 @@ class Bridge:
         interval_us = 1e6 / self.rate
         for msg_id in (MSG_LOCAL_POSITION_NED, MSG_ATTITUDE):  # unanswered: the pose stream decides
             self._command(CMD_SET_MESSAGE_INTERVAL, f"SET_MESSAGE_INTERVAL({msg_id})", msg_id, interval_us,
-                          shown=lambda msg_id=msg_id: self._streaming(msg_id), required=False)
+                          shown=lambda msg_id=msg_id: self._streaming(msg_id),  # type: ignore[misc]  # bound id
+                          required=False)
         if self.autopilot == "px4":
             self._stream_zero = True  # PX4 takes OFFBOARD only while setpoints stream
             self._pump(PX4_PRESTREAM)
@@ -708,7 +827,7 @@ class Bridge:
         finally:
             self._stream_zero = False
 
-    def _finish(self, end: _Ending) -> DriveResult | None:
+    def _finish(self, end: _Ending) -> DriveResult:
         """The safe stop for ``end``: nothing more after a pilot's takeover; else zero setpoints and (at the goal,
         a signal, or with on_exit "hold") HOLD. Returns the DriveResult of a goal or a signal; raises
         BridgeError otherwise (also at a goal the vehicle never showed HOLD for)."""
@@ -740,7 +859,7 @@ class Bridge:
     def drive(self) -> DriveResult:
         """The control loop after :meth:`start_up`; see the module docstring for its timing and safety rules."""
         self._engaged = True
-        self._other_report: str | None = None
+        self._other_report = None
         try:
             self._drive()
         except _Ending as end:

@@ -4,10 +4,17 @@ from __future__ import annotations
 
 import os
 from pathlib import Path
+from typing import Any
 
 
-def mavutil():
-    """pymavlink's ``mavutil`` speaking MAVLink 2 (MAVLINK20 is set before the dialect is loaded)."""
+def mavutil() -> Any:
+    """pymavlink's ``mavutil`` speaking MAVLink 2 (MAVLINK20 is set before the dialect is loaded).
+
+    Returns
+    -------
+    module
+        ``pymavlink.mavutil``, its dialect loaded for MAVLink 2.
+    """
     os.environ["MAVLINK20"] = "1"
     from pymavlink import mavutil as mu
 
@@ -17,7 +24,18 @@ def mavutil():
 
 
 def read_signing_key(path: str | os.PathLike) -> bytes:
-    """The 32-byte MAVLink 2 secret key of a key file: 32 raw bytes or 64 hexadecimal characters."""
+    """The 32-byte MAVLink 2 secret key of a key file: 32 raw bytes or 64 hexadecimal characters.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The key file.
+
+    Returns
+    -------
+    bytes
+        The 32-byte key (ValueError when the file cannot be read or holds something else).
+    """
     try:
         raw = Path(path).read_bytes()
     except OSError as exc:
@@ -35,9 +53,20 @@ def read_signing_key(path: str | os.PathLike) -> bytes:
     return key
 
 
-def link_address(link) -> tuple[str, int] | None:
-    """(host, port) a pymavlink udpin/tcpin link listens on (the OS-assigned port for port 0), else None."""
-    sock = getattr(link, "listen", None) or getattr(link, "port", None)
+def link_address(link: Any) -> tuple[str, int] | None:
+    """(host, port) a pymavlink udpin/tcpin link listens on (the OS-assigned port for port 0), else None.
+
+    Parameters
+    ----------
+    link : pymavlink connection
+        What ``mavutil.mavlink_connection`` returned.
+
+    Returns
+    -------
+    tuple of (str, int) or None
+        The listening socket's host and port; None for other links.
+    """
+    sock: Any = getattr(link, "listen", None) or getattr(link, "port", None)
     try:
         host, port = sock.getsockname()[:2]
     except (AttributeError, OSError, TypeError, ValueError):
@@ -51,7 +80,19 @@ NETWORK_SCHEMES = {"udpin": True, "udpout": False, "udp": True, "udpbcast": Fals
 
 def check_url(url: str) -> str:
     """``url`` if pymavlink can open it (SCHEME:HOST:PORT with a network scheme, or a serial device path with an
-    optional ``,BAUD``), else ValueError naming what is wrong (not pymavlink's "invalid literal for int()")."""
+    optional ``,BAUD``), else ValueError naming what is wrong (not pymavlink's "invalid literal for int()").
+
+    Parameters
+    ----------
+    url : str
+        A pymavlink connection string: ``udpin:HOST:PORT``, ``udpout:HOST:PORT``, ``tcp:HOST:PORT``,
+        ``tcpin:HOST:PORT`` (port 0 where the OS may choose) or a serial device path with an optional ``,BAUD``.
+
+    Returns
+    -------
+    str
+        ``url`` unchanged.
+    """
     forms = "udpin:HOST:PORT, udpout:HOST:PORT, tcp:HOST:PORT, tcpin:HOST:PORT or a serial device[,BAUD]"
     if not isinstance(url, str) or not url:
         raise ValueError(f"connection must be {forms}, got {url!r}")
@@ -76,11 +117,17 @@ class DatagramReader:
     serial links (byte streams) frames are cut from the stream by their announced length and parsed one by one; a
     frame that does not parse (a bad CRC: a cut frame that took the start of the next one) is dropped one byte at
     a time until the next magic byte, so the stream resynchronises at the next intact frame (pymavlink's own parser
-    skips the whole announced length and loses the frame after it)."""
+    skips the whole announced length and loses the frame after it).
+
+    Parameters
+    ----------
+    link : pymavlink connection
+        What ``mavutil.mavlink_connection`` returned (UDP when it has ``udp_server``, else a byte stream).
+    """
 
     MAGIC_V1, MAGIC_V2 = 0xFE, 0xFD
 
-    def __init__(self, link) -> None:
+    def __init__(self, link: Any) -> None:
         self.link = link
         self.udp = hasattr(link, "udp_server")
         self.bad = 0  # datagrams (UDP) or stretches of stream (TCP, serial) that were not MAVLink

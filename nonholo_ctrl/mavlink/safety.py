@@ -9,6 +9,7 @@ from __future__ import annotations
 import math
 from collections import deque
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -33,14 +34,31 @@ SIGNAL_EXIT_BASE = 128
 
 
 def exit_code(cause: str) -> int:
-    """The exit code of a cause of :data:`EXIT_CODES` (ValueError for an unknown cause)."""
+    """The exit code of a cause of :data:`EXIT_CODES` (ValueError for an unknown cause).
+
+    Parameters
+    ----------
+    cause : str
+        A key of :data:`EXIT_CODES` ("vehicle", "timeout", ...).
+
+    Returns
+    -------
+    int
+        The process exit code of ``cause``.
+    """
     if cause not in EXIT_CODES:
         raise ValueError(f"cause must be one of {list(EXIT_CODES)}, got {cause!r}")
     return EXIT_CODES[cause][0]
 
 
 def exit_code_table() -> str:
-    """The exit codes as lines ``  N  meaning`` (for ``--help``)."""
+    """The exit codes as lines ``  N  meaning`` (for ``--help``).
+
+    Returns
+    -------
+    str
+        One line per cause of :data:`EXIT_CODES`, then the signals' line (128 + N).
+    """
     lines = [f"  {code:3d}  {text}" for code, text in EXIT_CODES.values()]
     lines.append(f"  {SIGNAL_EXIT_BASE}+N  signal N (SIGINT 130, SIGTERM 143) after zero setpoints and HOLD")
     return "\n".join(lines)
@@ -56,7 +74,20 @@ ABSURD_TURN_RATE_DEG = 3600.0  # deg/s
 
 
 def vehicle_limit(value: float | None, absurd: float) -> float | None:
-    """A vehicle's limit if it is usable (finite, > 0 and <= ``absurd``), else None (unknown)."""
+    """A vehicle's limit if it is usable (finite, > 0 and <= ``absurd``), else None (unknown).
+
+    Parameters
+    ----------
+    value : float or None
+        The vehicle parameter's value (m/s or deg/s); None: not read.
+    absurd : float
+        The largest believable value, in the units of ``value``.
+
+    Returns
+    -------
+    float or None
+        ``value`` as a float, or None when unknown.
+    """
     if value is None:
         return None
     value = float(value)
@@ -66,7 +97,24 @@ def vehicle_limit(value: float | None, absurd: float) -> float | None:
 def limits_in_force(speed_param: float | None, turn_param_deg: float | None, max_speed: float,
                     max_turn_rate: float) -> tuple[float, float]:
     """(|v| limit m/s, |omega| limit rad/s): the smaller of the vehicle's (WP_SPEED m/s, ATC_STR_RAT_MAX deg/s or the
-    PX4 equivalents; unknown when 0, negative, NaN or absurd) and the user's; always finite."""
+    PX4 equivalents; unknown when 0, negative, NaN or absurd) and the user's; always finite.
+
+    Parameters
+    ----------
+    speed_param : float or None
+        The vehicle's speed limit parameter, m/s (WP_SPEED, RO_SPEED_LIM); None: not read.
+    turn_param_deg : float or None
+        The vehicle's turn-rate limit parameter, deg/s (ATC_STR_RAT_MAX, RO_YAW_RATE_LIM); None: not read.
+    max_speed : float
+        The user's speed limit, m/s; finite and > 0.
+    max_turn_rate : float
+        The user's turn-rate limit, rad/s; finite and > 0.
+
+    Returns
+    -------
+    tuple of float
+        (speed limit m/s, turn-rate limit rad/s) in force.
+    """
     for name, value in (("max_speed", max_speed), ("max_turn_rate", max_turn_rate)):
         if not (math.isfinite(value) and value > 0):
             raise ValueError(f"{name} must be a positive finite number, got {value!r}")
@@ -78,7 +126,24 @@ def limits_in_force(speed_param: float | None, turn_param_deg: float | None, max
 
 def saturate(v: float, omega: float, max_speed: float, max_turn_rate: float) -> tuple[float, float]:
     """(v, omega) scaled by one factor so that |v| <= max_speed and |omega| <= max_turn_rate, keeping the curvature
-    omega / v (:func:`nonholo_ctrl.laws.bounds.bound_commands`); ValueError when v or omega is not finite."""
+    omega / v (:func:`nonholo_ctrl.laws.bounds.bound_commands`); ValueError when v or omega is not finite.
+
+    Parameters
+    ----------
+    v : float
+        Forward speed, m/s.
+    omega : float
+        Turn rate, rad/s.
+    max_speed : float
+        Limit of |v|, m/s.
+    max_turn_rate : float
+        Limit of |omega|, rad/s.
+
+    Returns
+    -------
+    tuple of float
+        The scaled (v, omega), (m/s, rad/s).
+    """
     if not (math.isfinite(v) and math.isfinite(omega)):
         raise ValueError(f"command (v, omega) must be finite, got ({v!r}, {omega!r})")
     bv, bw = bound_commands(np.float64(v), np.float64(omega), max_speed, max_turn_rate)
@@ -112,11 +177,11 @@ class PoseTracker:
             return "future"
         return None
 
-    def add(self, msg, now: float) -> bool:
+    def add(self, msg: Any, now: float) -> bool:
         """Take a LOCAL_POSITION_NED or ATTITUDE message received at ``now``; False when it is ignored."""
         ms = int(msg.time_boot_ms)
         is_position = msg.get_type() == "LOCAL_POSITION_NED"
-        values = (float(msg.x), float(msg.y)) if is_position else (float(msg.yaw),)
+        values: tuple[float, ...] = (float(msg.x), float(msg.y)) if is_position else (float(msg.yaw),)
         why = "non_finite" if not all(map(math.isfinite, values)) else \
             self._reject(ms, self.position if is_position else self.attitude, now)
         if why is not None:
@@ -170,7 +235,20 @@ PX4_AUTO_MODES = {1: "READY", 2: "TAKEOFF", 3: "LOITER", 4: "MISSION", 5: "RTL",
 
 
 def mode_name(autopilot: str, custom_mode: int) -> str:
-    """The name of a HEARTBEAT custom_mode ("MANUAL", "AUTO.LOITER"), or "custom_mode N" when unknown."""
+    """The name of a HEARTBEAT custom_mode ("MANUAL", "AUTO.LOITER"), or "custom_mode N" when unknown.
+
+    Parameters
+    ----------
+    autopilot : {"ardupilot", "px4"}
+        Whose mode numbering.
+    custom_mode : int
+        The HEARTBEAT's ``custom_mode``.
+
+    Returns
+    -------
+    str
+        The mode's name.
+    """
     if autopilot == "px4":
         main, sub = (custom_mode >> 16) & 0xFF, (custom_mode >> 24) & 0xFF
         name = PX4_MAIN_MODES.get(main)
@@ -180,8 +258,19 @@ def mode_name(autopilot: str, custom_mode: int) -> str:
     return ARDUPILOT_MODE_NAMES.get(custom_mode, f"custom_mode {custom_mode}")
 
 
-def armed(heartbeat) -> bool:
-    """True when a HEARTBEAT shows the vehicle armed."""
+def armed(heartbeat: Any) -> bool:
+    """True when a HEARTBEAT shows the vehicle armed.
+
+    Parameters
+    ----------
+    heartbeat : pymavlink HEARTBEAT message
+        Its ``base_mode`` is read.
+
+    Returns
+    -------
+    bool
+        Whether MAV_MODE_FLAG_SAFETY_ARMED is set.
+    """
     return bool(heartbeat.base_mode & ap.MAV_MODE_FLAG_SAFETY_ARMED)
 
 
@@ -192,7 +281,17 @@ class OtherCommander:
     none of the setpoints sent in the last ``window`` s (a position target, or a speed or turn rate off by more than
     ``tolerance``), or a measured speed (LOCAL_POSITION_NED vx, vy) above the largest commanded in the last
     ``window`` s by more than ``tolerance`` (m/s). Either lasting longer than ``window`` (with no gap of a whole
-    ``window`` between foreign readings) is reported once."""
+    ``window`` between foreign readings) is reported once.
+
+    Parameters
+    ----------
+    window : float, default 1.0
+        Memory of the setpoints sent, and how long a foreign command must last to be reported, s.
+    tolerance : float, default 0.25
+        Speed (m/s) and turn-rate (rad/s) difference beyond which a target or a motion is not ours.
+    reported : bool, default False
+        Whether the foreign commander has been reported already.
+    """
 
     window: float = 1.0
     tolerance: float = 0.25
@@ -215,7 +314,7 @@ class OtherCommander:
                 return True
         return False
 
-    def target(self, msg, now: float) -> str | None:
+    def target(self, msg: Any, now: float) -> str | None:
         """Take the vehicle's POSITION_TARGET_LOCAL_NED; a one-line report the first time a foreign target lasts."""
         mask = int(msg.type_mask)
         values = (msg.vx, msg.vy, msg.yaw_rate)

@@ -13,6 +13,7 @@ import logging
 from nonholo_ctrl.fmi.exporter import NoCompilerError, find_compiler
 from nonholo_ctrl.native.build import cache_dir
 from nonholo_ctrl.native.kernel import Kernel, KernelError, models_of
+from nonholo_ctrl.protocol import Controller, Plant
 
 __all__ = ["BACKENDS", "Kernel", "KernelError", "NoCompilerError", "cache_dir", "select"]
 
@@ -32,7 +33,8 @@ def _unsupported(plant, controller, method: str, feedback: str) -> str | None:
     return None
 
 
-def select(backend: str, plant, controller, method: str = "exact", feedback: str = "sampled") -> Kernel | None:
+def select(backend: str, plant: Plant, controller: Controller, method: str = "exact",
+           feedback: str = "sampled") -> Kernel | None:
     """The native kernel a run with ``backend`` takes, or None for numpy.
 
     Parameters

@@ -12,7 +12,9 @@ from __future__ import annotations
 
 import ctypes
 import dataclasses
+from collections.abc import Mapping
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -21,6 +23,7 @@ from nonholo_ctrl.fmi import _models
 from nonholo_ctrl.fmi.exporter import _config_h
 from nonholo_ctrl.loop import measurement_noise
 from nonholo_ctrl.native import build
+from nonholo_ctrl.protocol import Controller, Plant
 
 #: the most bytes of noise drawn ahead of one call into C (samples are run in chunks of this size)
 NOISE_CHUNK_BYTES = 32 * 2**20
@@ -33,7 +36,7 @@ class KernelError(RuntimeError):
     """A model of the kernel returned Error (naming the side, the member and the sample)."""
 
 
-def registered_name(obj: object, specs) -> str | None:
+def registered_name(obj: object, specs: Mapping[str, Any]) -> str | None:
     """The registry name of a law or plant instance (its exact class).
 
     Parameters
@@ -133,7 +136,7 @@ class Kernel:
     plant_name: str
 
     @classmethod
-    def of(cls, plant, controller) -> Kernel | None:
+    def of(cls, plant: Plant, controller: Controller) -> Kernel | None:
         """The kernel of ``controller`` driving ``plant`` (built or taken from the cache), None if either has no C
         model; :class:`~nonholo_ctrl.fmi.exporter.NoCompilerError` without a compiler."""
         pair = models_of(plant, controller)
