@@ -26,7 +26,7 @@ def c_prefix(name: str) -> str:
     Returns
     -------
     str
-        ``"leaf_" + name`` with every character outside [A-Za-z0-9_] replaced by '_'.
+        ``"leaf_" + name`` with every character outside ``[A-Za-z0-9_]`` replaced by '_'.
     """
     return "leaf_" + re.sub(r"[^A-Za-z0-9_]", "_", name)
 
