@@ -232,39 +232,18 @@ def test_docs_html_build(tmp_path):
         assert text.count("sphx_glr_" + stem + "_001.png") >= 1, stem
 
 
-# The modules mypy checks clean ([tool.mypy] in pyproject.toml); this list may only grow. Every module is on it but
-# bench/kernels.py (clean today but being rewritten): `mypy` with no arguments checks the whole package. A package
-# is listed whole only where every module is clean; new modules are added by name.
-MYPY_CLEAN = (
-    "geometry.py", "models", "laws/circle.py", "laws/path_follower.py", "laws/path_validation.py", "laws/bounds.py",
-    "laws/baselines.py", "laws/design.py", "laws/teel_murray_walsh.py", "simulate.py", "analysis.py", "metrics.py",
-    "paths.py", "loop.py", "protocol.py", "registry.py", "plots.py", "blocks/_core.py", "blocks/controllers.py",
-    "blocks/plants.py", "blocks/signals.py", "chained_form.py", "spec.py", "signals.py", "straight_line.py",
-    "__init__.py", "_validation.py", "expressions.py", "cli.py", "cli_simulate.py", "laws/__init__.py",
-    "laws/chained.py", "laws/chained_symbolic.py", "laws/trailer.py", "campaign",
-    "experiments", "blocks/__init__.py", "blocks/fmu.py", "fmi/__init__.py", "fmi/_codegen.py", "fmi/_models.py",
-    "fmi/_spec.py", "fmi/_variables.py", "fmi/_xml.py", "fmi/cli.py", "fmi/components.py", "fmi/exporter.py",
-    "fmi/host.py", "fmi/master.py", "fmi/ssp.py", "mavlink/__init__.py", "mavlink/autopilot.py", "mavlink/cli.py",
-    "mavlink/fmu_plant.py", "mavlink/frames.py", "mavlink/mission.py", "mavlink/params.py", "mavlink/sim_rover.py",
-    "mavlink/streams.py", "bench/__init__.py", "bench/blocks.py", "bench/campaign.py", "bench/cosim.py",
-    "bench/fmu.py", "bench/posture.py", "bench/rover.py", "bench/terminal.py", "bench/timing.py",
-    "mavlink/bridge.py", "mavlink/link.py", "mavlink/safety.py", "cli_drive.py", "bench/bridge.py",
-    "bench/kernels_python.py", "blocks/expression.py", "blocks/rate_limiter.py", "fmi/diagram.py",
-    "fmi/diagram_c.py", "native",
-)
-
-
-def test_mypy_clean_on_typed_modules():
+def test_mypy_clean_on_the_package():
+    """mypy ([tool.mypy] in pyproject.toml: the whole package) reports nothing."""
     pytest.importorskip("mypy", reason="the docs extra is not installed: pip install -e '.[docs]'")
-    files = [str(ROOT / "nonholo_ctrl" / f) for f in MYPY_CLEAN]
-    proc = subprocess.run([sys.executable, "-m", "mypy", "--follow-imports=silent", *files], cwd=ROOT,
-                          capture_output=True, text=True, timeout=scaled(600))
+    proc = subprocess.run([sys.executable, "-m", "mypy"], cwd=ROOT, capture_output=True, text=True,
+                          timeout=scaled(600))
     assert proc.returncode == 0, proc.stdout[-4000:]
     assert proc.stdout.startswith("Success: no issues found in ")
+    assert int(proc.stdout.split(" in ")[1].split()[0]) >= 100  # every module of the package was checked
 
 
-# Files being rewritten elsewhere, not held to this yet; this set may only shrink.
-UNHINTED_FILES = {"bench/kernels.py"}
+# Files not held to this yet; this set may only shrink (it is empty: every public function is hinted).
+UNHINTED_FILES: set[str] = set()
 
 
 def _unhinted(source: str) -> list[str]:

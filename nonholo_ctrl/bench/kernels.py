@@ -26,6 +26,7 @@ from nonholo_ctrl.bench.timing import best_time
 from nonholo_ctrl.fmi.exporter import find_compiler
 from nonholo_ctrl.laws.circle import CircleStabilizer
 from nonholo_ctrl.models.unicycle import Unicycle
+from nonholo_ctrl.protocol import Controller, Plant
 from nonholo_ctrl.registry import LAWS, plant_for
 from nonholo_ctrl.simulate import simulate
 
@@ -92,7 +93,7 @@ def baseline_library(folder: Path) -> ctypes.CDLL:
     return dll
 
 
-def starts(plant, law, batch: int, seed: int = 0) -> np.ndarray:
+def starts(plant: Plant, law: Controller, batch: int, seed: int = 0) -> np.ndarray:
     """``batch`` starts: carts in [-1, 1]^2 x [-pi, pi), chained states in [-0.5, 0.5]^n, a car with trailers within
     0.5 m and 0.3 rad of the goal.
 
