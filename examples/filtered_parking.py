@@ -1,4 +1,8 @@
-"""A user's diagram around the circle law: low-pass on the measured pose, saturation and rate limit after the law.
+"""
+A filtered, rate-limited parking diagram
+========================================
+
+A user's diagram around the circle law: low-pass on the measured pose, saturation and rate limit after the law.
 
     unicycle (x, y, theta) -> filter (first-order low-pass from ct.c2d, x_f, y_f, theta_f)
     -> circle law (v_cmd, omega_cmd) -> saturation (v_sat, omega_sat) -> rate limiter (v, omega) -> unicycle
