@@ -24,7 +24,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 
-from nonholo_ctrl import blocks
+from nonholo_ctrl import blocks, plots
 from nonholo_ctrl.experiments.chapter3 import THESIS_START
 
 DT = 0.01
@@ -87,10 +87,7 @@ def main(outdir: str = ".") -> Path:
     ax2.plot(resp.time, omega, label="omega [rad/s]")
     ax2.set(xlabel="t [s]", title="saturated, rate-limited inputs")
     ax2.legend()
-    path = Path(outdir) / "filtered_parking.png"
-    fig.savefig(path, dpi=100)
-    plt.close(fig)
-    return path
+    return plots.save(fig, outdir, "filtered_parking.png")
 
 
 if __name__ == "__main__":
