@@ -1,8 +1,9 @@
 """The registry: one spec per law and plant, collected from the modules that define them.
 
 ``LAWS`` and ``PLANTS`` map a short name (the python-control block names) to a
-:class:`~nonholo_ctrl.spec.LawSpec` / :class:`~nonholo_ctrl.spec.PlantSpec`: the class, its parameters (default,
-unit, bounds, description, structural or tunable), and for a law the plants it drives and its sampling period.
+:class:`~nonholo_ctrl.description.LawSpec` / :class:`~nonholo_ctrl.description.PlantSpec`: the class, its
+parameters (default, unit, bounds, description, structural or tunable), and for a law the plants it drives
+and its sampling period.
 The blocks, the command line, the benchmarks, the demo and the exporters read every such fact from here::
 
     from nonholo_ctrl.registry import LAWS, PLANTS, plant_for
@@ -16,10 +17,10 @@ from collections.abc import Mapping
 from types import MappingProxyType
 from typing import Any
 
+from nonholo_ctrl.description import LawSpec, PlantSpec
 from nonholo_ctrl.laws import baselines, chained, circle, path_follower, teel_murray_walsh, trailer
 from nonholo_ctrl.models import car_trailers, unicycle
 from nonholo_ctrl.models import chained as chained_model
-from nonholo_ctrl.spec import LawSpec, PlantSpec
 
 LAWS: Mapping[str, LawSpec] = MappingProxyType({s.name: s for s in (
     circle.SPEC, path_follower.SPEC, chained.SPEC, trailer.SPEC, baselines.POMET_SPEC, baselines.POLAR_SPEC,

@@ -5,7 +5,7 @@ Frames: x east, y north (metres), theta counter-clockwise from the x-axis (radia
 
 from __future__ import annotations
 
-from nonholo_ctrl.spec import Signal
+from nonholo_ctrl.description import Signal
 
 #: The cart's configuration q = (x, y, theta) of (3.1): measured by cart laws, output of cart plants.
 CART_STATE = (

@@ -184,7 +184,7 @@ def test_figures_for_a_chained_system_and_a_cart_goal(tmp_path):
 def test_progress_bar_counts_resumed_tasks_and_ends_with_a_newline():
     import io
 
-    from nonholo_ctrl.campaign.cli import ProgressBar
+    from nonholo_ctrl.cli.campaign import ProgressBar
 
     out = io.StringIO()
     bar = ProgressBar(out, width=10)
@@ -203,7 +203,7 @@ def test_progress_bar_writes_to_the_stderr_current_when_it_is_made(monkeypatch):
     import io
     import sys
 
-    from nonholo_ctrl.campaign.cli import ProgressBar
+    from nonholo_ctrl.cli.campaign import ProgressBar
 
     out = io.StringIO()
     monkeypatch.setattr(sys, "stderr", out)

@@ -127,7 +127,7 @@ def _outputs(tmp_path: Path) -> list[tuple[tuple[str, ...], str]]:
 
 
 def test_unwritable_outputs_and_starts_out_of_range_are_refused_before_the_run(tmp_path, capsys, monkeypatch):
-    import nonholo_ctrl.cli_simulate as cli_simulate
+    import nonholo_ctrl.cli.simulate as cli_simulate
 
     runs = []
     monkeypatch.setattr(cli_simulate, "simulate", lambda *a, **k: runs.append(a))

@@ -4,8 +4,9 @@
     the reference of every ``nonholo-ctrl`` command, walked from ``nonholo_ctrl.cli.build_parser()`` (usage,
     description, one row per argument with its default and choices), sub-commands nested as sections.
 ``.. nonholo-params:: [NAME ...]``
-    one table per registered law and plant (:mod:`nonholo_ctrl.registry`): every :class:`~nonholo_ctrl.spec.Param`
-    with its default, unit, admissible range, kind and description; all laws and plants when no name is given.
+    one table per registered law and plant (:mod:`nonholo_ctrl.registry`): every
+    :class:`~nonholo_ctrl.description.Param` with its default, unit, admissible range, kind and description;
+    all laws and plants when no name is given.
 
 The API page of every registered law and plant class gets its table too (an ``autodoc-process-docstring`` hook).
 """

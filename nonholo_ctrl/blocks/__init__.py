@@ -17,6 +17,7 @@ thread (or process) instead of sharing a block.
 """
 
 from nonholo_ctrl.blocks._core import law_block, plant_block
+from nonholo_ctrl.blocks.conditioning import measurement_noise, rate_transition, saturation, wheel_gain_error
 from nonholo_ctrl.blocks.controllers import (
     chained_stabilizer,
     circle_stabilizer,
@@ -30,7 +31,6 @@ from nonholo_ctrl.blocks.expression import expression
 from nonholo_ctrl.blocks.fmu import fmu
 from nonholo_ctrl.blocks.plants import car_trailers, chained_system, dynamic_unicycle, unicycle
 from nonholo_ctrl.blocks.rate_limiter import rate_limiter
-from nonholo_ctrl.blocks.signals import measurement_noise, rate_transition, saturation, wheel_gain_error
 
 __all__ = [
     "car_trailers",

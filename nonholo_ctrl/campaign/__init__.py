@@ -7,11 +7,11 @@ per-cell summary, and resumes from the task files a previous run of the same spe
 Sizes are checked against :data:`LIMITS` before any work.
 """
 
+from nonholo_ctrl.campaign.definition import CampaignSpec, SpecError, StartSpec, from_dict, load_spec, validate
 from nonholo_ctrl.campaign.errors import FolderError, SchedulerError, WriteError
 from nonholo_ctrl.campaign.limits import LIMITS, Limits
 from nonholo_ctrl.campaign.runner import SERIAL, CampaignResult, campaign_starts, dask_client, run_campaign
 from nonholo_ctrl.campaign.seeds import task_seed
-from nonholo_ctrl.campaign.spec import CampaignSpec, SpecError, StartSpec, from_dict, load_spec, validate
 from nonholo_ctrl.campaign.tasks import Task, make_tasks, run_task, simulate_task
 
 __all__ = [

@@ -11,7 +11,7 @@ import pyarrow as pa
 import pyarrow.compute as pc
 from matplotlib.figure import Figure
 
-from nonholo_ctrl.campaign.spec import CampaignSpec
+from nonholo_ctrl.campaign.definition import CampaignSpec
 from nonholo_ctrl.campaign.store import write_atomic
 
 

@@ -12,7 +12,7 @@ import numpy as np
 import pyarrow as pa
 
 from nonholo_ctrl import __version__
-from nonholo_ctrl.campaign.spec import CampaignSpec
+from nonholo_ctrl.campaign.definition import CampaignSpec
 from nonholo_ctrl.campaign.tasks import Task
 
 #: The Parquet key-value metadata key of a task file's provenance (a JSON object).

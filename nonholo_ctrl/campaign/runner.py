@@ -17,9 +17,9 @@ import numpy as np
 import pyarrow as pa
 
 from nonholo_ctrl.campaign import provenance, store
+from nonholo_ctrl.campaign.definition import CampaignSpec, validate
 from nonholo_ctrl.campaign.errors import FolderError, SchedulerError
 from nonholo_ctrl.campaign.limits import LIMITS, Limits
-from nonholo_ctrl.campaign.spec import CampaignSpec, validate
 from nonholo_ctrl.campaign.starts import draw_starts
 from nonholo_ctrl.campaign.summary import failures_table, markdown, summarize
 from nonholo_ctrl.campaign.tasks import Task, build_cell, make_tasks, run_task
@@ -236,8 +236,8 @@ def run_campaign(spec: CampaignSpec, outdir: str | Path, *, client: Any = None, 
     Parameters
     ----------
     spec : CampaignSpec
-        The campaign (:class:`~nonholo_ctrl.campaign.spec.CampaignSpec`;
-        :func:`~nonholo_ctrl.campaign.spec.load_spec` reads one from a file).
+        The campaign (:class:`~nonholo_ctrl.campaign.definition.CampaignSpec`;
+        :func:`~nonholo_ctrl.campaign.definition.load_spec` reads one from a file).
     outdir : str or Path
         The campaign folder (created if missing).
     client : distributed.Client, optional

@@ -22,8 +22,8 @@ import pyarrow.parquet as pq
 
 from nonholo_ctrl import __version__
 from nonholo_ctrl.campaign import provenance
+from nonholo_ctrl.campaign.definition import CampaignSpec
 from nonholo_ctrl.campaign.errors import FolderError, Interrupted, WriteError
-from nonholo_ctrl.campaign.spec import CampaignSpec
 from nonholo_ctrl.campaign.tasks import Task
 
 logger = logging.getLogger(__name__)

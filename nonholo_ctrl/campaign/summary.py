@@ -9,8 +9,8 @@ import numpy as np
 import pyarrow as pa
 
 from nonholo_ctrl import signals
-from nonholo_ctrl.campaign import components
-from nonholo_ctrl.campaign.spec import CampaignSpec
+from nonholo_ctrl.campaign import catalogue
+from nonholo_ctrl.campaign.definition import CampaignSpec
 from nonholo_ctrl.campaign.tasks import build_cell
 
 #: Quantiles of the settling time reported per cell (non-converged starts count as +inf).
@@ -165,8 +165,8 @@ def headers(spec: CampaignSpec) -> dict[str, str]:
     out = {}
     for axis in spec.axes():
         group, _, name = axis.partition(".")
-        known = components.law_params(spec.law) if group == "law" else (
-            components.plant_params(spec.plant) if group == "plant" else {})
+        known = catalogue.law_params(spec.law) if group == "law" else (
+            catalogue.plant_params(spec.plant) if group == "plant" else {})
         if axis == "noise":
             unit = "m, rad" if is_cart else "-"  # sigma of the measured signals
         else:

@@ -7,9 +7,9 @@ from typing import Any
 
 import numpy as np
 
-from nonholo_ctrl.campaign import components
+from nonholo_ctrl.campaign import catalogue
+from nonholo_ctrl.campaign.definition import CampaignSpec, cell_parts
 from nonholo_ctrl.campaign.seeds import task_seed
-from nonholo_ctrl.campaign.spec import CampaignSpec, cell_parts
 from nonholo_ctrl.metrics import METRIC_NAMES, posture_metrics
 from nonholo_ctrl.protocol import Controller, Plant
 from nonholo_ctrl.simulate import SimulationResult, simulate
@@ -143,8 +143,8 @@ def build(task: Task) -> tuple[Controller, Plant]:
     plant : Plant
         The plant.
     """
-    law = components.build_law(task.law, task.law_params)
-    return law, components.build_plant(task.plant, task.plant_params, task.law, law)
+    law = catalogue.build_law(task.law, task.law_params)
+    return law, catalogue.build_plant(task.plant, task.plant_params, task.law, law)
 
 
 def build_cell(spec: CampaignSpec, index: int) -> tuple[Controller, Plant]:
@@ -165,8 +165,8 @@ def build_cell(spec: CampaignSpec, index: int) -> tuple[Controller, Plant]:
         The plant it drives, with the cell's parameters.
     """
     law_p, plant_p, _, _ = cell_parts(spec.cells()[index])
-    law = components.build_law(spec.law, {**spec.law_params, **law_p})
-    return law, components.build_plant(spec.plant, {**spec.plant_params, **plant_p}, spec.law, law)
+    law = catalogue.build_law(spec.law, {**spec.law_params, **law_p})
+    return law, catalogue.build_plant(spec.plant, {**spec.plant_params, **plant_p}, spec.law, law)
 
 
 def _is_zero(noise) -> bool:

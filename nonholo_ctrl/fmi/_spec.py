@@ -13,13 +13,13 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 from nonholo_ctrl import registry, signals
+from nonholo_ctrl.description import STRUCTURAL, TUNABLE, Signal
 from nonholo_ctrl.laws import chained as _chained
 from nonholo_ctrl.laws import circle as _circle
 from nonholo_ctrl.laws import path_follower as _path_follower
-from nonholo_ctrl.spec import STRUCTURAL, TUNABLE, Signal
 
 if TYPE_CHECKING:
-    from nonholo_ctrl.spec import LawSpec, PlantSpec
+    from nonholo_ctrl.description import LawSpec, PlantSpec
 
 __all__ = ["LAWS", "PLANTS", "STRUCTURAL", "TUNABLE", "Spec", "signal"]
 

@@ -40,10 +40,10 @@ EXPORTABLE = ("nonholo_ctrl.blocks laws and plants, saturation, rate_transition,
 _FACTORIES = {
     ("nonholo_ctrl.blocks._core", "law_block.<locals>.outfcn"): "law",
     ("nonholo_ctrl.blocks._core", "plant_block.<locals>.outfcn"): "plant",
-    ("nonholo_ctrl.blocks.signals", "saturation.<locals>.outfcn"): "saturation",
-    ("nonholo_ctrl.blocks.signals", "rate_transition.<locals>.outfcn"): "rate_transition",
-    ("nonholo_ctrl.blocks.signals", "wheel_gain_error.<locals>.outfcn"): "wheel_gain_error",
-    ("nonholo_ctrl.blocks.signals", "measurement_noise.<locals>.outfcn"): "measurement_noise",
+    ("nonholo_ctrl.blocks.conditioning", "saturation.<locals>.outfcn"): "saturation",
+    ("nonholo_ctrl.blocks.conditioning", "rate_transition.<locals>.outfcn"): "rate_transition",
+    ("nonholo_ctrl.blocks.conditioning", "wheel_gain_error.<locals>.outfcn"): "wheel_gain_error",
+    ("nonholo_ctrl.blocks.conditioning", "measurement_noise.<locals>.outfcn"): "measurement_noise",
 }
 
 

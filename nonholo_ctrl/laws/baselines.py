@@ -7,10 +7,10 @@ import numpy.typing as npt
 
 from nonholo_ctrl import geometry as geo
 from nonholo_ctrl._validation import finite, goal_configuration, positive
+from nonholo_ctrl.description import Defaults, LawSpec, param_table
+from nonholo_ctrl.description import Param as P
 from nonholo_ctrl.laws.circle import GOAL
 from nonholo_ctrl.protocol import StatelessLaw
-from nonholo_ctrl.spec import Defaults, LawSpec, param_table
-from nonholo_ctrl.spec import Param as P
 
 POMET_PARAMS = param_table(
     P("lam", 40.0, "", "gain lambda of Pomet's law (3.4.5)", bounds=(0, None)),

@@ -19,10 +19,10 @@ from scipy.integrate import quad
 
 from nonholo_ctrl import expressions, signals, straight_line
 from nonholo_ctrl._validation import as_finite_array, positive
+from nonholo_ctrl.description import STRUCTURAL, Defaults, LawSpec, Signal, names, param_table
+from nonholo_ctrl.description import Param as P
 from nonholo_ctrl.laws.chained_symbolic import _check_n, chained_law
 from nonholo_ctrl.protocol import Law
-from nonholo_ctrl.spec import STRUCTURAL, Defaults, LawSpec, Signal, names, param_table
-from nonholo_ctrl.spec import Param as P
 
 TWO_PI = 2.0 * math.pi
 

@@ -7,9 +7,9 @@ import numpy.typing as npt
 
 from nonholo_ctrl import geometry as geo
 from nonholo_ctrl._validation import goal_configuration, non_negative, positive
+from nonholo_ctrl.description import STRUCTURAL, Defaults, LawSpec, Signal, names, param_table
+from nonholo_ctrl.description import Param as P
 from nonholo_ctrl.protocol import Law
-from nonholo_ctrl.spec import STRUCTURAL, Defaults, LawSpec, Signal, names, param_table
-from nonholo_ctrl.spec import Param as P
 
 #: (x, y, theta) of a goal: the frame change (4.2).
 GOAL = P("goal", (0.0, 0.0, 0.0), "m, m, rad", "goal configuration (x, y, theta); the law acts in its frame (4.2)",

@@ -45,12 +45,12 @@ import numpy.typing as npt
 
 from nonholo_ctrl import geometry as geo
 from nonholo_ctrl._validation import as_finite_array, non_negative, positive
+from nonholo_ctrl.description import STRUCTURAL, Defaults, LawSpec, Signal, names, param_table
+from nonholo_ctrl.description import Param as P
 from nonholo_ctrl.laws.bounds import bound_commands
 from nonholo_ctrl.laws.circle import DEADBAND, EXIT_TIME, TERMINAL, TERMINAL_STATE, heading_only, terminal_mode
 from nonholo_ctrl.laws.path_validation import arc_lengths, check_hold_time, path_parts, validate_sequence
 from nonholo_ctrl.protocol import Law
-from nonholo_ctrl.spec import STRUCTURAL, Defaults, LawSpec, Signal, names, param_table
-from nonholo_ctrl.spec import Param as P
 
 if TYPE_CHECKING:
     from nonholo_ctrl.paths import Path

@@ -7,9 +7,9 @@ import numpy.typing as npt
 
 from nonholo_ctrl import signals
 from nonholo_ctrl._validation import positive
+from nonholo_ctrl.description import Defaults, LawSpec, names, param_table
+from nonholo_ctrl.description import Param as P
 from nonholo_ctrl.protocol import StatelessLaw
-from nonholo_ctrl.spec import Defaults, LawSpec, names, param_table
-from nonholo_ctrl.spec import Param as P
 
 PARAMS = param_table(
     P("c1", 2.0, "", "gain c_1 of (6.87)", bounds=(0, None)),

@@ -10,13 +10,13 @@ import numpy.typing as npt
 
 from nonholo_ctrl import chained_form, signals
 from nonholo_ctrl._validation import goal_configuration, non_negative, positive
+from nonholo_ctrl.description import STRUCTURAL, Defaults, LawSpec, names, param_table
+from nonholo_ctrl.description import Param as P
 from nonholo_ctrl.geometry import to_goal_frame, wrap_angle
 from nonholo_ctrl.laws.bounds import bound_commands
 from nonholo_ctrl.laws.chained import GAINS, STATE, ChainedStabilizer
 from nonholo_ctrl.laws.circle import GOAL
 from nonholo_ctrl.protocol import Law
-from nonholo_ctrl.spec import STRUCTURAL, Defaults, LawSpec, names, param_table
-from nonholo_ctrl.spec import Param as P
 
 if TYPE_CHECKING:
     import sympy as sp

@@ -7,8 +7,8 @@ import numpy.typing as npt
 
 from nonholo_ctrl import chained_form, signals
 from nonholo_ctrl._validation import as_finite_array, integer
+from nonholo_ctrl.description import STRUCTURAL, Defaults, Param, PlantSpec, names, param_table
 from nonholo_ctrl.models.integrators import rk4_step
-from nonholo_ctrl.spec import STRUCTURAL, Defaults, Param, PlantSpec, names, param_table
 
 PARAMS = param_table(
     Param("lengths", None, "m", "d_1..d_n: distance from trailer i's axle to that of unit i-1 (5.1)",

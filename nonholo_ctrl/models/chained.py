@@ -8,7 +8,7 @@ import numpy as np
 
 from nonholo_ctrl import signals
 from nonholo_ctrl._validation import as_finite_array, integer
-from nonholo_ctrl.spec import STRUCTURAL, Param, PlantSpec, names, param_table
+from nonholo_ctrl.description import STRUCTURAL, Param, PlantSpec, names, param_table
 
 PARAMS = param_table(Param("n", None, "", "chained dimension n of (6.10)", kind=STRUCTURAL, bounds=(2, None),
                            closed=True, integer=True, required=True))

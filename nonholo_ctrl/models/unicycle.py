@@ -7,9 +7,9 @@ import numpy.typing as npt
 
 from nonholo_ctrl import signals
 from nonholo_ctrl._validation import as_finite_array, integer, positive
+from nonholo_ctrl.description import STRUCTURAL, Defaults, PlantSpec, names, param_table
+from nonholo_ctrl.description import Param as P
 from nonholo_ctrl.models.integrators import rk4_step
-from nonholo_ctrl.spec import STRUCTURAL, Defaults, PlantSpec, names, param_table
-from nonholo_ctrl.spec import Param as P
 
 PARAMS = param_table(
     P("axle_half_length", 1.0, "m", "half the distance between the wheels, c_r of (3.1)-(3.3)", bounds=(0, None)),

@@ -6,9 +6,9 @@ from __future__ import annotations
 from collections.abc import Mapping
 from typing import Any
 
+from nonholo_ctrl.description import Param
 from nonholo_ctrl.protocol import Controller, Plant
 from nonholo_ctrl.registry import LAWS, PLANTS, law_spec, plant_for, plant_spec
-from nonholo_ctrl.spec import Param
 
 
 def law_names() -> tuple[str, ...]:
@@ -44,7 +44,7 @@ def law_params(name: str) -> Mapping[str, Param]:
     Returns
     -------
     Mapping of str to Param
-        Its :class:`~nonholo_ctrl.spec.Param` table.
+        Its :class:`~nonholo_ctrl.description.Param` table.
 
     Raises
     ------

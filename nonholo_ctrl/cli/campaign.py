@@ -84,10 +84,10 @@ def _positive(kind: type, what: str):
 def _campaign(args: argparse.Namespace) -> int:
     import logging
 
+    from nonholo_ctrl.campaign.definition import load_spec
     from nonholo_ctrl.campaign.errors import FolderError, Interrupted, SchedulerError, SpecError, WriteError
     from nonholo_ctrl.campaign.figures import write_figures
     from nonholo_ctrl.campaign.runner import run_campaign
-    from nonholo_ctrl.campaign.spec import load_spec
 
     bar = ProgressBar()
 

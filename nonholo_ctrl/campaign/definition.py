@@ -12,7 +12,7 @@ from typing import Any
 
 import tomllib
 
-from nonholo_ctrl.campaign import components
+from nonholo_ctrl.campaign import catalogue
 from nonholo_ctrl.campaign.errors import SpecError
 from nonholo_ctrl.campaign.limits import LIMITS, Limits, check_counts, check_memory
 from nonholo_ctrl.campaign.starts import StartSpec, check_n, check_starts
@@ -154,7 +154,7 @@ def _count(value, name: str) -> int:
 def _check_param(group: str, name: str, known: Mapping[str, Any], value) -> None:
     if name not in known:
         raise SpecError(f"unknown {group} parameter {name!r}; known: {', '.join(known)}")
-    problem = components.bounds_error(known[name], value)
+    problem = catalogue.bounds_error(known[name], value)
     if problem:
         raise SpecError(f"{group}.{name} {problem}")
 
@@ -190,14 +190,14 @@ def validate(spec: CampaignSpec, limits: Limits = LIMITS) -> CampaignSpec:
         One line on the first problem.
     """
     try:
-        law_known = components.law_params(spec.law)
-        plants = components.law_plants(spec.law)
+        law_known = catalogue.law_params(spec.law)
+        plants = catalogue.law_plants(spec.law)
     except ValueError as exc:
         raise SpecError(str(exc)) from None
     plant = spec.plant or plants[0]
     if plant not in plants:
         raise SpecError(f"plant {plant!r} is not driven by law {spec.law!r}; use one of {', '.join(plants)}")
-    plant_known = components.plant_params(plant)
+    plant_known = catalogue.plant_params(plant)
     _number(spec.horizon, "horizon")
     _number(spec.dt, "dt")
     if spec.dt > spec.horizon:
@@ -251,8 +251,8 @@ def validate(spec: CampaignSpec, limits: Limits = LIMITS) -> CampaignSpec:
     for i, cell in enumerate(spec.cells()):
         law_p, plant_p, _, _ = cell_parts(cell)
         try:
-            law = components.build_law(spec.law, {**spec.law_params, **law_p})
-            model = components.build_plant(plant, {**spec.plant_params, **plant_p}, spec.law, law)
+            law = catalogue.build_law(spec.law, {**spec.law_params, **law_p})
+            model = catalogue.build_plant(plant, {**spec.plant_params, **plant_p}, spec.law, law)
         except (TypeError, ValueError) as exc:
             raise SpecError(f"grid cell {i} {cell}: {exc}") from None
         if n_states is not None and model.n_states != n_states:

@@ -26,7 +26,7 @@ from typing import Any
 
 import numpy as np
 
-from nonholo_ctrl.cli_simulate import CommandError, numbers, parse_param
+from nonholo_ctrl.cli.simulate import CommandError, numbers, parse_param
 from nonholo_ctrl.laws.bounds import BoundedController
 from nonholo_ctrl.protocol import Law
 from nonholo_ctrl.registry import law_spec
@@ -62,7 +62,7 @@ def read_path_file(path: str) -> dict:
     -------
     dict of str to ndarray
         "points" (N, 3) in (m, m, rad), "speeds" (m/s) and "tolerances" (m), as float arrays
-        (:class:`~nonholo_ctrl.cli_simulate.CommandError` naming ``--path`` when unreadable).
+        (:class:`~nonholo_ctrl.cli.simulate.CommandError` naming ``--path`` when unreadable).
     """
     try:
         data = json.loads(Path(path).read_text())
@@ -281,7 +281,7 @@ def run_plot_log(args: argparse.Namespace) -> int:
     Returns
     -------
     int
-        0 (errors raise :class:`~nonholo_ctrl.cli_simulate.CommandError`).
+        0 (errors raise :class:`~nonholo_ctrl.cli.simulate.CommandError`).
     """
     from nonholo_ctrl import plots
     from nonholo_ctrl.registry import plant_for

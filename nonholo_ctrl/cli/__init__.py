@@ -13,8 +13,8 @@ import time
 from pathlib import Path
 from typing import NoReturn
 
-from nonholo_ctrl.fmi import cli as fmi_cli
-from nonholo_ctrl.mavlink import cli as mavlink_cli
+from nonholo_ctrl.cli import fmu as fmi_cli
+from nonholo_ctrl.cli import sim_rover as mavlink_cli
 
 logger = logging.getLogger("nonholo_ctrl")
 
@@ -75,9 +75,11 @@ def build_parser() -> argparse.ArgumentParser:
     argparse.ArgumentParser
         The parser (its errors are one line and exit status 2).
     """
-    from nonholo_ctrl import __version__, cli_drive, cli_simulate
+    from nonholo_ctrl import __version__
     from nonholo_ctrl.bench import BENCHMARKS
-    from nonholo_ctrl.campaign import cli as campaign_cli
+    from nonholo_ctrl.cli import campaign as campaign_cli
+    from nonholo_ctrl.cli import drive as cli_drive
+    from nonholo_ctrl.cli import simulate as cli_simulate
 
     parser = OneLineParser(prog="nonholo-ctrl", description=__doc__)
     parser.add_argument("--version", action="version", version=f"nonholo-ctrl {__version__}")
@@ -146,7 +148,3 @@ def main(argv: list[str] | None = None) -> int:
         return args.func(args)
     except ValueError as exc:
         parser.error(str(exc).splitlines()[0] if str(exc) else type(exc).__name__)
-
-
-if __name__ == "__main__":  # pragma: no cover
-    raise SystemExit(main())

@@ -20,16 +20,16 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from nonholo_ctrl.description import Param
 from nonholo_ctrl.geometry import wrap_angle
 from nonholo_ctrl.models.integrators import METHODS
 from nonholo_ctrl.protocol import HasReference
 from nonholo_ctrl.registry import LAWS, PLANTS, law_spec, plant_for
 from nonholo_ctrl.simulate import SimulationResult, simulate
-from nonholo_ctrl.spec import Param
 
 if TYPE_CHECKING:
+    from nonholo_ctrl.description import LawSpec, PlantSpec
     from nonholo_ctrl.protocol import Controller, Plant
-    from nonholo_ctrl.spec import LawSpec, PlantSpec
 
 #: The command line's state range: every --start value is finite and at most this in size (m, rad).
 MAX_START = 1e6
