@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import warnings
-from typing import TYPE_CHECKING, Any, NamedTuple
+from typing import Any, NamedTuple
 
 import numpy as np
 import numpy.typing as npt
@@ -11,9 +11,7 @@ import numpy.typing as npt
 from nonholo_ctrl import geometry as geo
 from nonholo_ctrl._validation import as_finite_array
 from nonholo_ctrl.laws.path_validation import _curvatures, arc_lengths, arc_pose, segment_theta_d
-
-if TYPE_CHECKING:  # simulate imports this module; only the type is needed
-    from nonholo_ctrl.simulate import SimulationResult
+from nonholo_ctrl.result import SimulationResult
 
 
 class DomainWarning(UserWarning):
