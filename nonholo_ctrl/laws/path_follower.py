@@ -38,7 +38,7 @@ times are stored because ``update`` does not know the next sample time; :meth:`P
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 import numpy.typing as npt
@@ -49,11 +49,8 @@ from nonholo_ctrl.description import STRUCTURAL, Defaults, LawSpec, Signal, name
 from nonholo_ctrl.description import Param as P
 from nonholo_ctrl.laws.bounds import bound_commands
 from nonholo_ctrl.laws.circle import DEADBAND, EXIT_TIME, TERMINAL, TERMINAL_STATE, heading_only, terminal_mode
-from nonholo_ctrl.laws.path_validation import arc_lengths, check_hold_time, path_parts, validate_sequence
+from nonholo_ctrl.laws.path_validation import PathLike, arc_lengths, check_hold_time, path_parts, validate_sequence
 from nonholo_ctrl.protocol import Law
-
-if TYPE_CHECKING:
-    from nonholo_ctrl.paths import Path
 
 PARAMS = param_table(
     P("points", None, "m, m, rad", "the configurations p_1..p_n, shape (n, 3)", kind=STRUCTURAL, shape=("n", 3),
@@ -176,7 +173,7 @@ class PathFollower(Law):
             self.delta, self.lambda_n = 0.0, self.lam
 
     @classmethod
-    def from_path(cls, path: Path, **gains: Any) -> PathFollower:
+    def from_path(cls, path: PathLike, **gains: Any) -> PathFollower:
         """Follower of a :class:`nonholo_ctrl.paths.Path` (points, speeds, tolerances, dwell).
 
         Parameters

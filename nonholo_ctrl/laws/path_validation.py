@@ -10,7 +10,7 @@ with heading kappa sigma, where sigma is the signed arc length a of (4.7) and ka
 
 from __future__ import annotations
 
-from typing import Any, NamedTuple
+from typing import Any, NamedTuple, Protocol
 
 import numpy as np
 import numpy.typing as npt
@@ -87,6 +87,29 @@ def check_hold_time(hold_time: float) -> float:
         ``hold_time`` as a float.
     """
     return positive(hold_time, "hold_time", upper=MAX_HOLD_TIME)
+
+
+class PathLike(Protocol):
+    """What the path follower reads of a path: :class:`nonholo_ctrl.paths.Path` has these (``dwell`` optional).
+
+    Attributes
+    ----------
+    points : numpy.ndarray
+        The configurations p_1..p_n, shape (n, 3): x, y (m), theta (rad).
+    speeds : numpy.ndarray
+        The speeds v_1..v_{n-1} (m/s), signed: negative for a reversal.
+    tolerances : numpy.ndarray
+        The tolerances eps_i (m) of the switch rule.
+    """
+
+    @property
+    def points(self) -> np.ndarray: ...
+
+    @property
+    def speeds(self) -> np.ndarray: ...
+
+    @property
+    def tolerances(self) -> np.ndarray: ...
 
 
 def path_parts(path: Any, name: str = "path") -> tuple:
