@@ -26,7 +26,8 @@ from typing import Any
 
 import numpy as np
 
-from nonholo_ctrl.cli.simulate import CommandError, numbers, parse_param
+from nonholo_ctrl.cli.common import CommandError, numbers
+from nonholo_ctrl.cli.params import parse_params
 from nonholo_ctrl.laws.bounds import BoundedController
 from nonholo_ctrl.protocol import Law
 from nonholo_ctrl.registry import law_spec
@@ -62,7 +63,7 @@ def read_path_file(path: str) -> dict:
     -------
     dict of str to ndarray
         "points" (N, 3) in (m, m, rad), "speeds" (m/s) and "tolerances" (m), as float arrays
-        (:class:`~nonholo_ctrl.cli.simulate.CommandError` naming ``--path`` when unreadable).
+        (:class:`~nonholo_ctrl.cli.common.CommandError` naming ``--path`` when unreadable).
     """
     try:
         data = json.loads(Path(path).read_text())
@@ -101,7 +102,7 @@ def law_factory(args: argparse.Namespace, meta: dict) -> Callable[[Any], Law]:
     if "unicycle" not in spec.plants:
         raise CommandError(f"--law {name}: the bridge drives cart laws (on the unicycle), {name} drives "
                            f"{', '.join(spec.plants)}")
-    params = dict(parse_param(spec, item) for item in args.param)
+    params = parse_params(args.param, spec.params, name)
     if "deadband" in spec.params and "deadband" not in params:
         from nonholo_ctrl.mavlink.bridge import WIRE_DEADBAND
 
@@ -281,7 +282,7 @@ def run_plot_log(args: argparse.Namespace) -> int:
     Returns
     -------
     int
-        0 (errors raise :class:`~nonholo_ctrl.cli.simulate.CommandError`).
+        0 (errors raise :class:`~nonholo_ctrl.cli.common.CommandError`).
     """
     from nonholo_ctrl import plots
     from nonholo_ctrl.registry import plant_for

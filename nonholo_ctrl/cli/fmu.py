@@ -9,11 +9,17 @@ without a C compiler; 1 when the compiler fails on the generated C (a defect of 
 from __future__ import annotations
 
 import argparse
-import json
+import inspect
 import logging
 import os
 from pathlib import Path
 from typing import Any
+
+import numpy as np
+
+from nonholo_ctrl.cli import params as cli_params
+from nonholo_ctrl.cli.common import CommandError, numbers
+from nonholo_ctrl.description import Param
 
 logger = logging.getLogger(__name__)
 
@@ -81,59 +87,51 @@ def _run(command: str, output: str, write) -> int:
     return 0
 
 
-def _text_params(name: str) -> frozenset[str]:
-    """The parameters of law or plant ``name`` whose value is text (an expression such as the chained law's f)."""
-    from nonholo_ctrl.registry import LAWS, PLANTS
-
-    spec = LAWS.get(name) or PLANTS.get(name)
-    return frozenset(p.name for p in spec.params.values() if p.text) if spec else frozenset()
-
-
-def parse_param(text: str, text_names: frozenset[str] = frozenset()) -> tuple[str, Any]:
-    """Parse one ``--param name=value``.
-
-    The value is read as JSON (numbers, lists such as [[0,0,0],[1,0,0]]), else as a comma list of floats, else as
-    text; the value of a parameter in ``text_names`` stays text (f=0 is the expression 0, not a number).
+def export_params(name: str, items: list[str]) -> dict[str, Any]:
+    """The ``--param`` items of ``fmu export NAME`` in the grammar of :mod:`nonholo_ctrl.cli.params`: the
+    parameters of law or plant ``name``'s table, and for a plant also ``<state>_start``, its initial state (one
+    number per state of the plant built from the structural parameters given).
 
     Parameters
     ----------
-    text : str
-        ``name=value``.
-    text_names : frozenset of str, default frozenset()
-        The parameters whose value is text.
+    name : str
+        A law or plant of the registry.
+    items : list of str
+        The ``--param`` values.
 
     Returns
     -------
-    tuple of (str, object)
-        (name, value).
+    dict of str to object
+        NAME -> value, for the names given.
 
     Raises
     ------
-    ValueError
-        If ``text`` has no ``=``.
+    CommandError
+        One line naming ``--param`` (see :func:`nonholo_ctrl.cli.params.parse_params`).
     """
-    if "=" not in text:
-        raise ValueError(f"--param must be name=value, got {text!r}")
-    name, raw = text.split("=", 1)
-    if name.strip() in text_names:
-        return name.strip(), raw
+    from nonholo_ctrl.registry import LAWS, PLANTS
+
+    if name in LAWS:
+        return cli_params.parse_params(items, LAWS[name].params, name)
+    spec = PLANTS[name]
+    starts = [item for item in items if cli_params.item_name(item) not in spec.params
+              and cli_params.item_name(item).endswith("_start")]
+    params = cli_params.parse_params([item for item in items if item not in starts], spec.params, name)
     try:
-        value = json.loads(raw)
-    except json.JSONDecodeError:
-        try:
-            value = tuple(float(v) for v in raw.split(",")) if "," in raw else raw
-        except ValueError:
-            value = raw
-    if isinstance(value, list):
-        value = tuple(value)
-    return name.strip(), value
+        plant = spec.build(**{k: v for k, v in params.items() if k in spec.structural()})
+    except (TypeError, ValueError) as exc:
+        raise CommandError(f"{cli_params.OPTION}: {exc}") from None
+    table = {f"{s}_start": Param(f"{s}_start", None, "", f"the initial {s} (an FMU parameter)")
+             for s in plant.state_names}
+    params.update(cli_params.parse_params(starts, table, f"the {name} FMU"))
+    return params
 
 
 def _export(args: argparse.Namespace) -> int:
     from nonholo_ctrl import expressions
     from nonholo_ctrl.fmi.exporter import export
 
-    params = dict(parse_param(p, _text_params(args.name)) for p in args.param)
+    params = export_params(args.name, args.param)
 
     def write(path: Path) -> Path:
         try:
@@ -146,9 +144,10 @@ def _export(args: argparse.Namespace) -> int:
 
 def _export_system(args: argparse.Namespace) -> int:
     from nonholo_ctrl.fmi.ssp import export_system
+    from nonholo_ctrl.registry import law_spec
 
-    params = dict(parse_param(p, _text_params(args.law)) for p in args.param)
-    start = None if args.start is None else [float(v) for v in args.start.split(",")]
+    params = cli_params.parse_params(args.param, law_spec(args.law).params, args.law)
+    start = None if args.start is None else np.atleast_1d(numbers(args.start, "--start")).tolist()
     return _run("fmu export-system", args.output,
                 lambda path: export_system(args.law, args.plant, path, start=start, dt=args.dt,
                                            fmi_version=args.fmi, stop_time=args.stop_time, **params))
@@ -163,6 +162,7 @@ def add_subcommands(subparsers: argparse._SubParsersAction[Any]) -> None:
         The sub-parsers of ``nonholo-ctrl``.
     """
     from nonholo_ctrl.fmi._models import LAW_MODELS, PLANT_MODELS
+    from nonholo_ctrl.fmi.ssp import export_system
 
     fmu = subparsers.add_parser("fmu", help="standalone FMUs (FMI 2.0 / 3.0 Co-Simulation) of laws and plants")
     sub = fmu.add_subparsers(dest="fmu_command", required=True)
@@ -172,8 +172,9 @@ def add_subcommands(subparsers: argparse._SubParsersAction[Any]) -> None:
     exp.add_argument("--fmi", type=int, choices=(2, 3), default=2, help="FMI version (default 2)")
     exp.add_argument("--dt", type=_dt, default=None,
                      help="sample time = defaultExperiment stepSize (s); default: the registry's period of the law")
-    exp.add_argument("--param", action="append", default=[], metavar="NAME=VALUE",
-                     help="law/plant parameter (repeatable), e.g. k=3, goal=[1,0,0], x_start=0.5")
+    exp.add_argument(cli_params.OPTION, action="append", default=[], metavar="NAME=VALUE",
+                     help=f"{cli_params.HELP}; a plant's initial state as <state>_start, e.g. k=3, goal=1,0,0, "
+                     "x_start=0.5")
     exp.set_defaults(func=_export)
     ssp = sub.add_parser("export-system", help="an SSP archive of a law FMU driving a plant FMU (libcosim, fmpy)")
     ssp.add_argument("--law", required=True, choices=sorted(LAW_MODELS), help="the law")
@@ -182,6 +183,9 @@ def add_subcommands(subparsers: argparse._SubParsersAction[Any]) -> None:
     ssp.add_argument("--start", default=None, metavar="X,Y,THETA", help="the plant's initial state (comma list)")
     ssp.add_argument("--fmi", type=int, choices=(2, 3), default=2, help="FMI version of both FMUs (default 2)")
     ssp.add_argument("--dt", type=_dt, default=None, help="step of both FMUs and the master (default: the law's)")
-    ssp.add_argument("--stop-time", type=float, default=10.0, help="the default experiment's stop time (s)")
-    ssp.add_argument("--param", action="append", default=[], metavar="NAME=VALUE", help="law parameter (repeatable)")
+    stop_time = inspect.signature(export_system).parameters["stop_time"].default
+    ssp.add_argument("--stop-time", type=float, default=stop_time,
+                     help=f"the default experiment's stop time (s, default {stop_time:g})")
+    ssp.add_argument(cli_params.OPTION, action="append", default=[], metavar="NAME=VALUE",
+                     help=f"{cli_params.HELP} (the law's)")
     ssp.set_defaults(func=_export_system)

@@ -6,7 +6,11 @@ import argparse
 import logging
 import math
 import sys
+from collections.abc import Mapping
 from typing import TYPE_CHECKING, Any
+
+from nonholo_ctrl.cli.params import parse_params
+from nonholo_ctrl.description import Param, param_table
 
 if TYPE_CHECKING:
     from nonholo_ctrl.mavlink.sim_rover import SimRover
@@ -37,18 +41,26 @@ def _number(text: str, name: str, positive: bool = False) -> float:
     return value
 
 
-def _params(items: list[str]) -> dict[str, float]:
-    """NAME=VALUE pairs of --param."""
-    out = {}
-    for item in items:
-        name, sep, value = item.partition("=")
-        try:
-            out[name] = float(value) if sep else math.nan
-        except ValueError:
-            out[name] = math.nan
-        if not sep or not math.isfinite(out[name]):
-            raise ValueError(f"--param must be NAME=NUMBER, got {item!r}")
-    return out
+def rover_params(autopilot: str) -> Mapping[str, Param]:
+    """The simulated rover's parameters for an autopilot as a :class:`~nonholo_ctrl.description.Param` table (read
+    from :mod:`nonholo_ctrl.mavlink.params`: name, default, unit, description, the bounds PARAM_SET accepts), the
+    table ``sim-rover --param`` is read by.
+
+    Parameters
+    ----------
+    autopilot : {"ardupilot", "px4"}
+        The personality.
+
+    Returns
+    -------
+    Mapping of str to Param
+        Wire name -> parameter, in PARAM_VALUE index order.
+    """
+    from nonholo_ctrl.mavlink.params import ARDUPILOT_PARAMS, PX4_PARAMS
+
+    table = {"ardupilot": ARDUPILOT_PARAMS, "px4": PX4_PARAMS}[autopilot]
+    return param_table(*(Param(p.name, p.default, p.unit, p.description, closed=True,
+                               bounds=(p.low, None if math.isinf(p.high) else p.high)) for p in table))
 
 
 #: Where sim-rover listens unless told otherwise: loopback only.
@@ -103,7 +115,7 @@ def build_rover(args: argparse.Namespace) -> SimRover:
         params = {name: value for name, value in from_file.items() if name in known}
         logger.info("%s: %d of %d parameters modelled here: %s", args.param_file, len(params), len(from_file),
                     ", ".join(f"{k}={v:g}" for k, v in params.items()))
-    params.update(_params(args.param))
+    params.update(parse_params(args.param, rover_params(args.autopilot), f"the {args.autopilot} rover"))
     plant = args.plant
     if args.plant_fmu:
         plant = FmuPlant(args.plant_fmu)

@@ -4,8 +4,9 @@
     nonholo-ctrl simulate --law chained --param n=5 --start 0,-0.1,0.1,1,0 --t-final 60
     nonholo-ctrl simulate --list
 
-Parameters are given as ``--param name=value``: numbers, ``a,b,c`` for vectors, ``x,y,theta;x,y,theta`` for
-point lists (path points). Structural parameters that are required and not given take the registry's example.
+Parameters are given as ``--param name=value`` in the grammar of every command (:mod:`nonholo_ctrl.cli.params`):
+numbers, ``a,b,c`` for vectors, ``x,y,theta;x,y,theta`` for point lists (path points), an expression in t for the
+chained and trailer laws' ``f``. Structural parameters that are required and not given take the registry's example.
 Every ``--start`` value must be finite and within +-1e6 (MAX_START, in the state's unit: m, rad). The ``--csv``
 and ``--plot`` paths are checked before the run: their folder must exist and take a new file.
 """
@@ -13,14 +14,13 @@ and ``--plot`` paths are checked before the run: their folder must exist and tak
 from __future__ import annotations
 
 import argparse
-import os
-import tempfile
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from nonholo_ctrl.description import Param
+from nonholo_ctrl.cli import params as cli_params
+from nonholo_ctrl.cli.common import CommandError, check_output, numbers
 from nonholo_ctrl.geometry import wrap_angle
 from nonholo_ctrl.models.integrators import METHODS
 from nonholo_ctrl.protocol import HasReference
@@ -28,56 +28,10 @@ from nonholo_ctrl.registry import LAWS, PLANTS, law_spec, plant_for
 from nonholo_ctrl.simulate import SimulationResult, simulate
 
 if TYPE_CHECKING:
-    from nonholo_ctrl.description import LawSpec, PlantSpec
     from nonholo_ctrl.protocol import Controller, Plant
 
 #: The command line's state range: every --start value is finite and at most this in size (m, rad).
 MAX_START = 1e6
-
-
-class CommandError(ValueError):
-    """A bad command-line value: reported as one line, exit status 2."""
-
-
-def check_output(text: str, option: str) -> Path:
-    """The path of an output option, checked before any work: its folder exists and takes a new file (probed with a
-    temporary file, removed), an existing file at it can be opened for writing, and it is not a folder.
-
-    Parameters
-    ----------
-    text : str
-        The option's value.
-    option : str
-        The option ("--csv", "--plot"), for the message.
-
-    Returns
-    -------
-    Path
-        ``text`` as a path, writable.
-
-    Raises
-    ------
-    CommandError
-        Naming the option, if the file cannot be written.
-    """
-    path = Path(text)
-    folder = path.parent
-    if path.is_dir():
-        raise CommandError(f"{option} {text}: is a folder, not a file")
-    if not folder.is_dir():
-        what = "is not a folder" if folder.exists() else "does not exist"
-        raise CommandError(f"{option} {text}: the folder {str(folder)!r} {what}")
-    try:
-        if path.exists():
-            with open(path, "ab"):  # opening for append changes nothing
-                pass
-        else:
-            fd, probe = tempfile.mkstemp(dir=folder, prefix=".nonholo-ctrl-probe-")
-            os.close(fd)
-            os.unlink(probe)
-    except OSError as exc:
-        raise CommandError(f"{option} {text}: cannot write there: {exc.strerror}") from None
-    return path
 
 
 def check_plot_format(path: Path) -> None:
@@ -131,83 +85,6 @@ def check_start(text: str, plant: Plant) -> np.ndarray:
         raise CommandError(f"--start {text}: {plant.state_names[i]} = {start[i]:g} is outside the accepted range "
                            f"[-{MAX_START:g}, {MAX_START:g}]")
     return start
-
-
-def numbers(text: str, what: str) -> Any:
-    """Comma-separated numbers (rows separated by ';') as a float array.
-
-    Parameters
-    ----------
-    text : str
-        The numbers.
-    what : str
-        The option, for the message.
-
-    Returns
-    -------
-    float or ndarray
-        A scalar for one number, a 1-D array for one row, a 2-D array for rows.
-
-    Raises
-    ------
-    CommandError
-        On a value that is not a number or rows of different lengths.
-    """
-    try:
-        rows = [[float(v) for v in row.split(",")] for row in text.strip().split(";")]
-    except ValueError:
-        raise CommandError(f"{what}: expected comma-separated numbers, got {text!r}") from None
-    if len({len(r) for r in rows}) != 1:
-        raise CommandError(f"{what}: rows of different lengths in {text!r}")
-    arr = np.array(rows, dtype=float)
-    if ";" in text:
-        return arr
-    return arr[0, 0] if arr.size == 1 else arr[0]
-
-
-def parse_param(spec: LawSpec | PlantSpec, item: str) -> tuple[str, Any]:
-    """``name=value`` of ``--param`` converted by the parameter's kind (number, integer, vector, choice, text).
-
-    Parameters
-    ----------
-    spec : LawSpec
-        The law's registry spec.
-    item : str
-        ``name=value``.
-
-    Returns
-    -------
-    tuple of (str, object)
-        (name, value) with the value of the parameter's kind.
-
-    Raises
-    ------
-    CommandError
-        On a malformed item, an unknown parameter or a value of the wrong kind.
-    """
-    name, sep, text = item.partition("=")
-    name = name.strip()
-    if not sep or not name:
-        raise CommandError(f"--param {item}: expected name=value")
-    if name not in spec.params:
-        raise CommandError(f"--param {item}: {spec.name} has no parameter {name!r}; its parameters are "
-                           f"{', '.join(spec.params)}")
-    p: Param = spec.params[name]
-    if p.text:
-        return name, text
-    if p.choices:
-        for choice in p.choices:
-            if text == str(choice):
-                return name, choice
-        raise CommandError(f"--param {item}: {name} must be one of {', '.join(map(str, p.choices))}")
-    value = numbers(text, f"--param {item}")
-    if p.integer:
-        if value.ndim or value != np.rint(value):
-            raise CommandError(f"--param {item}: {name} must be an integer")
-        return name, int(value)
-    if value.ndim == 0:
-        return name, float(value)
-    return name, tuple(map(tuple, value)) if value.ndim == 2 else tuple(value.tolist())
 
 
 def describe_registry() -> str:
@@ -345,7 +222,7 @@ def run(args: argparse.Namespace) -> int:
                if text}
     if "--plot" in outputs:
         check_plot_format(outputs["--plot"])
-    params = dict(parse_param(spec, item) for item in args.param)
+    params = cli_params.parse_params(args.param, spec.params, spec.name)
     if args.goal is not None:
         if not spec.has_goal:
             raise CommandError(f"--goal: law {spec.name!r} takes no goal")
@@ -396,7 +273,7 @@ def add_subcommands(sub: argparse._SubParsersAction[Any]) -> None:
     p.add_argument("--start", help="initial plant state, comma-separated (x,y,theta for a cart); each value "
                                    f"finite and within +-{MAX_START:g}")
     p.add_argument("--goal", help="goal x,y,theta for laws with a goal")
-    p.add_argument("--param", action="append", default=[], metavar="NAME=VALUE", help="a law parameter (repeatable)")
+    p.add_argument(cli_params.OPTION, action="append", default=[], metavar="NAME=VALUE", help=cli_params.HELP)
     p.add_argument("--t-final", type=float, default=20.0, help="horizon in seconds (default 20)")
     p.add_argument("--dt", type=float, help="sampling period in seconds (default: the law's, see --list)")
     p.add_argument("--method", choices=tuple(METHODS), default="exact", help="integration method (default exact)")
