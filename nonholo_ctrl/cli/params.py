@@ -82,6 +82,7 @@ def expected(param: Param) -> str:
         form = f"a point list of {shape[-1]} numbers per point, the points separated by ';'"
     bounds = param.describe_bounds()
     if bounds != "any":
+        bounds = f"in {bounds}" if bounds[0] in "[(" else bounds
         form += f" {bounds}" if not shape else f", each {bounds}"
     return form + (f" [{param.unit}]" if param.unit else "")
 

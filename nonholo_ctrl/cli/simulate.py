@@ -14,6 +14,7 @@ and ``--plot`` paths are checked before the run: their folder must exist and tak
 from __future__ import annotations
 
 import argparse
+import inspect
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -276,10 +277,13 @@ def add_subcommands(sub: argparse._SubParsersAction[Any]) -> None:
     p.add_argument(cli_params.OPTION, action="append", default=[], metavar="NAME=VALUE", help=cli_params.HELP)
     p.add_argument("--t-final", type=float, default=20.0, help="horizon in seconds (default 20)")
     p.add_argument("--dt", type=float, help="sampling period in seconds (default: the law's, see --list)")
-    p.add_argument("--method", choices=tuple(METHODS), default="exact", help="integration method (default exact)")
+    defaults = {name: q.default for name, q in inspect.signature(simulate).parameters.items()}
+    p.add_argument("--method", choices=tuple(METHODS), default=defaults["method"],
+                   help=f"integration method (default {defaults['method']})")
     p.add_argument("--noise", type=float, help="standard deviation of the measurement noise")
     p.add_argument("--seed", type=int, help="seed of the measurement noise")
-    p.add_argument("--record-every", type=int, default=1, help="keep every r-th sample (default 1)")
+    p.add_argument("--record-every", type=int, default=defaults["record_every"],
+                   help=f"keep every r-th sample (default {defaults['record_every']})")
     p.add_argument("--csv", help="write time, states and inputs to this CSV file")
     p.add_argument("--plot", help="write a figure (PNG) of the run")
     p.set_defaults(func=run)
