@@ -41,7 +41,8 @@ def test_circle_run_writes_csv_and_plot_and_reports_the_error(tmp_path):
 
 @pytest.mark.parametrize(("args", "needle"), [
     (("--law", "nosuch", "--start", "0,0,0"), "nosuch"),
-    (("--law", "circle", "--param", "k=-1", "--start", "0,1,0"), "k must be positive"),
+    (("--law", "circle", "--param", "k=-1", "--start", "0,1,0"),
+     "--param: k: expected a number > 0 [1/s], got '-1'"),
     (("--law", "circle", "--param", "gain=2", "--start", "0,1,0"), "no parameter 'gain'"),
     (("--law", "circle", "--start", "0,1"), "--start 0,1: Unicycle takes 3 numbers x,y,theta, got 2"),
     (("--law", "circle", "--start", "0,1,x"), "--start"),

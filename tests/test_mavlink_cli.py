@@ -27,9 +27,9 @@ EXE = str(Path(sys.executable).parent / "nonholo-ctrl")
     (["--latency", "x"], "--latency must be a non-negative number, got 'x'"),
     (["--home", "95,0,0"], "home must be (lat, lon, alt) with |lat| <= 90"),
     (["--signing-key", "/nonexistent/key"], "signing key file '/nonexistent/key' cannot be read"),
-    (["--param", "WP_SPEED"], "--param must be NAME=NUMBER, got 'WP_SPEED'"),
-    (["--param", "NOPE=1"], "parameter must be one of ['WP_SPEED'"),
-    (["--param", "WP_SPEED=-2"], "WP_SPEED must be in [0.0, inf] m/s, got -2.0"),
+    (["--param", "WP_SPEED"], "--param: expected NAME=VALUE, got 'WP_SPEED'"),
+    (["--param", "NOPE=1"], "--param: NOPE: the ardupilot rover has no parameter 'NOPE'; expected one of WP_SPEED"),
+    (["--param", "WP_SPEED=-2"], "--param: WP_SPEED: expected a number >= 0 [m/s], got '-2'"),
     (["--duration", "-5"], "--duration must be a positive number, got '-5'"),
     (["--listen", "udpin:127.0.0.1:99999"], "--listen must be udpin:HOST:PORT with PORT in 0..65535, got "
                                             "'udpin:127.0.0.1:99999'"),

@@ -33,6 +33,8 @@ if TYPE_CHECKING:
 
 #: The command line's state range: every --start value is finite and at most this in size (m, rad).
 MAX_START = 1e6
+#: The defaults of :func:`nonholo_ctrl.simulate.simulate` (--method, --record-every), not restated here.
+DEFAULTS = {name: q.default for name, q in inspect.signature(simulate).parameters.items()}
 
 
 def check_plot_format(path: Path) -> None:
@@ -277,13 +279,12 @@ def add_subcommands(sub: argparse._SubParsersAction[Any]) -> None:
     p.add_argument(cli_params.OPTION, action="append", default=[], metavar="NAME=VALUE", help=cli_params.HELP)
     p.add_argument("--t-final", type=float, default=20.0, help="horizon in seconds (default 20)")
     p.add_argument("--dt", type=float, help="sampling period in seconds (default: the law's, see --list)")
-    defaults = {name: q.default for name, q in inspect.signature(simulate).parameters.items()}
-    p.add_argument("--method", choices=tuple(METHODS), default=defaults["method"],
-                   help=f"integration method (default {defaults['method']})")
+    p.add_argument("--method", choices=tuple(METHODS), default=DEFAULTS["method"],
+                   help=f"integration method (default {DEFAULTS['method']})")
     p.add_argument("--noise", type=float, help="standard deviation of the measurement noise")
     p.add_argument("--seed", type=int, help="seed of the measurement noise")
-    p.add_argument("--record-every", type=int, default=defaults["record_every"],
-                   help=f"keep every r-th sample (default {defaults['record_every']})")
+    p.add_argument("--record-every", type=int, default=DEFAULTS["record_every"],
+                   help=f"keep every r-th sample (default {DEFAULTS['record_every']})")
     p.add_argument("--csv", help="write time, states and inputs to this CSV file")
     p.add_argument("--plot", help="write a figure (PNG) of the run")
     p.set_defaults(func=run)
