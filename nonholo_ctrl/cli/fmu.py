@@ -128,18 +128,11 @@ def export_params(name: str, items: list[str]) -> dict[str, Any]:
 
 
 def _export(args: argparse.Namespace) -> int:
-    from nonholo_ctrl import expressions
     from nonholo_ctrl.fmi.exporter import export
 
     params = export_params(args.name, args.param)
-
-    def write(path: Path) -> Path:
-        try:
-            return export(args.name, path, fmi_version=args.fmi, dt=args.dt, **params)
-        except expressions.ExpressionError as exc:
-            raise ValueError(f"--param: {exc}") from None
-
-    return _run("fmu export", args.output, write)
+    return _run("fmu export", args.output,
+                lambda path: export(args.name, path, fmi_version=args.fmi, dt=args.dt, **params))
 
 
 def _export_system(args: argparse.Namespace) -> int:
