@@ -42,25 +42,26 @@ def _number(text: str, name: str, positive: bool = False) -> float:
 
 
 def rover_params(autopilot: str) -> Mapping[str, Param]:
-    """The simulated rover's parameters for an autopilot as a :class:`~nonholo_ctrl.description.Param` table (read
-    from :mod:`nonholo_ctrl.mavlink.params`: name, default, unit, description, the bounds PARAM_SET accepts), the
-    table ``sim-rover --param`` is read by.
+    """The table ``sim-rover --param`` is read by: the simulated rover's parameters for ``autopilot``
+    (:mod:`nonholo_ctrl.mavlink.params`: wire name, default, unit, description and the bounds PARAM_SET accepts)
+    as :class:`~nonholo_ctrl.description.Param` rows.
 
     Parameters
     ----------
-    autopilot : {"ardupilot", "px4"}
-        The personality.
+    autopilot : str
+        "ardupilot" or "px4" (the ``--autopilot`` choices).
 
     Returns
     -------
     Mapping of str to Param
         Wire name -> parameter, in PARAM_VALUE index order.
     """
-    from nonholo_ctrl.mavlink.params import ARDUPILOT_PARAMS, PX4_PARAMS
+    from nonholo_ctrl.mavlink.params import ARDUPILOT_PARAMS, PX4_PARAMS, table_names
 
-    table = {"ardupilot": ARDUPILOT_PARAMS, "px4": PX4_PARAMS}[autopilot]
+    rows = {p.name: p for p in (*ARDUPILOT_PARAMS, *PX4_PARAMS)}
     return param_table(*(Param(p.name, p.default, p.unit, p.description, closed=True,
-                               bounds=(p.low, None if math.isinf(p.high) else p.high)) for p in table))
+                               bounds=(p.low, None if math.isinf(p.high) else p.high))
+                         for p in (rows[name] for name in table_names(autopilot))))
 
 
 #: Where sim-rover listens unless told otherwise: loopback only.
