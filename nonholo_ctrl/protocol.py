@@ -18,12 +18,22 @@ the fused ``advance`` (input and next state from one evaluation), which the clos
 has validated the start once. The kernels are what the C FMUs mirror.
 
 A **plant** meets :class:`Plant`: ``f(t, q, u)`` (continuous dynamics), ``step(t, q, u, dt)`` (exact where a
-closed form exists), ``output(q)`` (what is measured) and ``validate_state(q, name)``.
+closed form exists), ``output(q)`` (what is measured) and ``validate_state(q, name)``. A plant that holds a
+resource (an FMU instance) is also :class:`Closable`: whoever runs it (the simulated rover) closes it when done.
+
+A **component** meets :class:`Component`: the one contract of everything a co-simulation master steps (an FMU
+instance of either FMI version, a Python law, a Python plant, a noise block), used by the master, the
+python-control FMU block and the FMU plant of the simulated rover. It has named, typed inputs and outputs, says
+whether its outputs depend on its inputs at the same point (``feedthrough``), and is driven by: ``enter(t0,
+values)`` (start values set, initialization mode entered), ``exit()`` (initialization mode left), then per
+communication point ``set_inputs(values)``, ``outputs()`` (at the current point, for the inputs set; never
+advances) and ``do_step(t, h)`` (from the point ``t`` over ``h``), and finally ``close()``.
 """
 
 from __future__ import annotations
 
-from typing import Protocol, runtime_checkable
+from collections.abc import Mapping, Sequence
+from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 import numpy.typing as npt
@@ -82,6 +92,80 @@ class Plant(Protocol):
     def output(self, q: np.ndarray) -> np.ndarray: ...
 
     def validate_state(self, q: np.ndarray, name: str = "q") -> np.ndarray: ...
+
+
+@runtime_checkable
+class Closable(Protocol):
+    """Something that holds a resource until it is closed (an FMU instance, a plant stepped by one)."""
+
+    def close(self) -> None: ...
+
+
+@runtime_checkable
+class SignalType(Protocol):
+    """The type of a component's signal as a master checks a connection (an FMI variable type; a Python
+    component's signals are Float64): ``kind`` one of "float", "int", "bool", "string", ``bits`` the width of a
+    number, ``signed`` for an integer, ``dtype`` the numpy dtype a recording uses."""
+
+    @property
+    def name(self) -> str: ...
+
+    @property
+    def kind(self) -> str: ...
+
+    @property
+    def bits(self) -> int: ...
+
+    @property
+    def signed(self) -> bool: ...
+
+    @property
+    def dtype(self) -> Any: ...
+
+
+@runtime_checkable
+class Component(Closable, Protocol):
+    """What a co-simulation master steps (see the module docstring for the call order).
+
+    ``input_names`` / ``output_names`` name the signals in the order ``set_inputs`` takes and ``outputs`` gives
+    them, ``input_types`` / ``output_types`` their :class:`SignalType`; ``feedthrough`` is whether the outputs at a
+    point depend on the inputs set at that point; ``needs_inputs`` whether the component has no outputs before its
+    first inputs (a Python law measures first); ``label`` names it in messages (with its FMU file if any).
+    """
+
+    @property
+    def name(self) -> str: ...
+
+    @property
+    def label(self) -> str: ...
+
+    @property
+    def input_names(self) -> tuple[str, ...]: ...
+
+    @property
+    def output_names(self) -> tuple[str, ...]: ...
+
+    @property
+    def input_types(self) -> tuple[SignalType, ...]: ...
+
+    @property
+    def output_types(self) -> tuple[SignalType, ...]: ...
+
+    @property
+    def feedthrough(self) -> bool: ...
+
+    @property
+    def needs_inputs(self) -> bool: ...
+
+    def enter(self, t0: float = 0.0, values: Mapping[str, Any] | None = None) -> None: ...
+
+    def exit(self) -> None: ...
+
+    def set_inputs(self, values: Sequence[Any] | np.ndarray) -> None: ...
+
+    def outputs(self) -> np.ndarray: ...
+
+    def do_step(self, t: float, h: float) -> None: ...
 
 
 class Law:

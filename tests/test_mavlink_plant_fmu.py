@@ -12,8 +12,8 @@ from mavlink_rig import Rig, client_for
 
 from nonholo_ctrl.cli import main
 from nonholo_ctrl.fmi import export
+from nonholo_ctrl.fmi.plant import FmuPlant
 from nonholo_ctrl.mavlink import SimRover
-from nonholo_ctrl.mavlink.fmu_plant import FmuPlant
 
 
 @pytest.fixture(scope="module")

@@ -1,16 +1,17 @@
 """A Co-Simulation FMU as a discrete-time python-control block: :func:`fmu`.
 
-The block's inputs and outputs are the FMU's (renamed by ``connections``), its states are the FMU's outputs (the
-key under which the FMU's full state is kept), its parameters the FMU's tunable parameters under
-``"<name>.<variable>"``. python-control evaluates output functions several times per sample, the first time
-with zero inputs, and may pass any state: the block saves the FMU state (``fmi2GetFMUstate`` /
-``fmi3GetFMUState``) after every step under the parameters and the outputs it produced and restores it before
-every evaluation, so the same (t, x, u, params) always gives the same outputs, and only the update function calls
-``doStep``. The block's initial state ``x0`` (and a run with other parameter values from it) starts from the FMU's
-own initialisation, with ``start`` and the parameters set as fmpy's ``simulate_fmu(start_values=...)`` sets them;
-any other state the FMU never produced is set through the FMU's ``<output>_start`` parameters (our plant FMUs'
-convention) after a reset. Uses the FMU component of :mod:`nonholo_ctrl.fmi` (the block is python-control over
-the co-simulation master's FMU adapter).
+The block's inputs and outputs are the FMU's (renamed by ``connections``), its states are the FMU's outputs (the key
+under which the FMU's full state is kept), its parameters the FMU's tunable parameters under
+``"<name>.<variable>"``. python-control evaluates output functions several times per sample, the first time with
+zero inputs, and may pass any state: the block saves the FMU state (the instance's ``get_state``:
+``fmi2GetFMUstate`` / ``fmi3GetFMUState``) after every step under the parameters and the outputs it produced and
+restores it before every evaluation, so the same (t, x, u, params) always gives the same outputs, and only the
+update function calls ``doStep``. The block's initial state ``x0`` (and a run with other parameter values from it)
+starts from the FMU's own initialisation, with ``start`` and the parameters set as fmpy's
+``simulate_fmu(start_values=...)`` sets them; any other state the FMU never produced is set through the FMU's
+``<output>_start`` parameters (our plant FMUs' convention) after a reset. Uses the FMU component of
+:mod:`nonholo_ctrl.fmi` through its public :class:`~nonholo_ctrl.protocol.Component` calls and FMU-state API (the
+block is python-control over the co-simulation master's FMU instance, of either FMI version).
 """
 
 from __future__ import annotations
@@ -60,7 +61,7 @@ class _FmuBlockState:
     """The live instance of one block and its saved FMU states, keyed by the parameters and outputs they hold."""
 
     def __init__(self, path, name: str, dt: float, start: Mapping | None, connections):
-        from nonholo_ctrl.fmi.components import Fmu, FmuComponent
+        from nonholo_ctrl.fmi.components import Fmu
 
         self.file = Fmu(path, connections)
         self.dt, self.label = dt, name
@@ -73,7 +74,7 @@ class _FmuBlockState:
             # start value, a String output is not a block output
             inputs = [n for n in f.inputs if f.type_of(n, "input").kind != "string"]
             outputs = [n for n in f.outputs if f.type_of(n, "output").kind != "string"]
-            self.inst = FmuComponent(f, name, inputs, outputs)
+            self.inst = f.instantiate(name, inputs, outputs)
             self.inst.initialize(0.0, self.start)
             self.types = {p: f.type_of(p, "parameter") for p in f.tunable}
             got: Any = self.inst.get(*f.tunable) if f.tunable else []
@@ -87,7 +88,7 @@ class _FmuBlockState:
         self.current: tuple | None = None
         self.x0 = self.outputs()
         self._x0_key = self.x0.tobytes()
-        self._save(self.x0)
+        self.save(self.x0)
 
     def _pkey(self) -> tuple:
         return tuple(self.params.values())
@@ -110,22 +111,15 @@ class _FmuBlockState:
         self.inst.set_inputs([coerce(t, v, f"input {n!r} of FMU block {self.label!r}") for n, t, v in
                               zip(self.inst.input_names, self.inst.input_types, u.tolist(), strict=True)])
 
-    def _get_state(self):
-        getter = self.inst.slave.getFMUstate if self.file.version == 2 else self.inst.slave.getFMUState
-        return self.inst._call("getFMUstate", getter)
-
-    def _save(self, x) -> None:
+    def save(self, x) -> None:
+        """Keep the FMU state that produced the outputs ``x`` (under the current parameters) as the current one."""
         key = self._key(x)
         if key in self.saved:
-            self._free(self.saved.pop(key))
-        self.saved[key] = self._get_state()
+            self.inst.free_state(self.saved.pop(key))
+        self.saved[key] = self.inst.get_state()
         while len(self.saved) > KEEP_STATES:
-            self._free(self.saved.popitem(last=False)[1])
+            self.inst.free_state(self.saved.popitem(last=False)[1])
         self.current = key
-
-    def _free(self, state) -> None:
-        free = self.inst.slave.freeFMUstate if self.file.version == 2 else self.inst.slave.freeFMUState
-        self.inst._call("freeFMUstate", free, state)
 
     def restore(self, t: float, x) -> None:
         """Bring the FMU to the state that produced the outputs ``x`` under the current parameters: a saved one,
@@ -134,8 +128,7 @@ class _FmuBlockState:
         if key == self.current:
             return
         if key in self.saved:
-            setter = self.inst.slave.setFMUstate if self.file.version == 2 else self.inst.slave.setFMUState
-            self.inst._call("setFMUstate", setter, self.saved[key])
+            self.inst.set_state(self.saved[key])
             self.saved.move_to_end(key)
         else:
             values = {**self.start, **{p: v for p, v in self.params.items() if v != self.defaults[p]}}
@@ -146,9 +139,9 @@ class _FmuBlockState:
                                      f"and the FMU has no {starts} to start from: start from the block's initial "
                                      f"state x0 (the FMU's own initialisation; set start values with start=)")
                 values.update(zip(starts, np.asarray(x, dtype=float).tolist(), strict=True))
-            self.inst._call("reset", self.inst.slave.reset)
+            self.inst.reset()
             self.inst.initialize(t, values)
-            self._save(x)
+            self.save(x)
         self.current = key
 
     def apply(self, params: Mapping | None) -> None:
@@ -183,11 +176,10 @@ def _plain(value):
 
 def _release(inst, file, saved) -> None:
     """Free the saved FMU states and the instance, remove the unzip directory (never raises)."""
-    if inst.slave is not None:
-        free = inst.slave.freeFMUstate if file.version == 2 else inst.slave.freeFMUState
+    if not inst.closed:
         for state in saved.values():
             try:
-                inst._call("freeFMUstate", free, state)
+                inst.free_state(state)
             except RuntimeError:
                 pass
         saved.clear()
@@ -263,7 +255,7 @@ def fmu(path: str | Path, dt: float | None = None, *, name: str | None = None, s
         live.set_inputs(u)
         inst.do_step(float(t), dt)
         x_next = live.outputs()
-        live._save(x_next)
+        live.save(x_next)
         return x_next
 
     try:

@@ -97,7 +97,7 @@ def build_rover(args: argparse.Namespace) -> SimRover:
     ValueError
         On a bad value (naming the option), or a ``--listen`` address that cannot be opened.
     """
-    from nonholo_ctrl.mavlink.fmu_plant import FmuPlant
+    from nonholo_ctrl.fmi.plant import FmuPlant
     from nonholo_ctrl.mavlink.link import read_signing_key
     from nonholo_ctrl.mavlink.params import read_param_file, table_names
     from nonholo_ctrl.mavlink.sim_rover import SimRover

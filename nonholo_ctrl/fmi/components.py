@@ -1,7 +1,11 @@
-"""Components of a co-simulation: an FMU instance on fmpy's low-level API, a Python law, a Python plant, a noise
-block. Every component has named inputs and outputs and the same four operations the master calls:
-``set_inputs(values)``, ``outputs()`` (at the current communication point, for the inputs set; never advances),
-``do_step(t, h)`` and ``close()``.
+"""Components of a co-simulation, each a :class:`~nonholo_ctrl.protocol.Component` (the one contract the master,
+the python-control FMU block and the rover's FMU plant use): an FMU instance on fmpy's low-level API
+(:class:`Fmi2Component` or :class:`Fmi3Component`, made by :meth:`Fmu.instantiate`; everything FMI 2 and 3 do
+differently lives in those two classes), a Python law, a Python plant, a noise block. Every component has named,
+typed inputs and outputs and the operations the master calls: ``enter(t0, values)`` / ``exit()`` (initialization
+mode), ``set_inputs(values)``, ``outputs()`` (at the current communication point, for the inputs set; never
+advances), ``do_step(t, h)`` and ``close()``. An FMU instance also saves and restores its FMU state
+(``get_state`` / ``set_state`` / ``free_state``, ``serialize_state`` / ``deserialize_state``, ``reset``).
 
 FMU calls go through fmpy's ctypes functions with buffers allocated once; every status is checked: a Warning is
 logged, an Error (or Fatal, Discard) raises :class:`RuntimeError` naming the instance, the FMI function, the time and
@@ -34,8 +38,9 @@ from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import FMU2Slave, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE, fmi2True
 from fmpy.fmi3 import FMU3Slave, fmi3LogMessageCallback
 
-from nonholo_ctrl.loop import kernel, measurement_noise, noise_entropy
+from nonholo_ctrl.loop import kernel, measurement_noise, noise_entropy, noise_sigma
 from nonholo_ctrl.models.integrators import method as integration_method
+from nonholo_ctrl.protocol import SignalType
 
 if TYPE_CHECKING:
     from nonholo_ctrl.protocol import Controller, Plant
@@ -99,12 +104,14 @@ TYPES = {
 }
 #: what a Python component's signals are (a float each)
 FLOAT64 = TYPES[3]["Float64"]
+#: the 64-bit float type of each FMI version (a variable's type where the file names none)
+REAL = {2: TYPES[2]["Real"], 3: FLOAT64}
 SUPPORTED = ("FMI 2 Real, Integer, Enumeration, Boolean, String; FMI 3 Float32, Float64, Int8, UInt8, Int16, UInt16, "
              "Int32, UInt32, Int64, UInt64, Enumeration, Boolean, String (scalars)")
 _MANTISSA = {32: 24, 64: 53}
 
 
-def converts(src: FmiType, dst: FmiType) -> bool:
+def converts(src: SignalType, dst: SignalType) -> bool:
     """Whether every value of ``src`` is a value of ``dst``: the same kind, or a widening that keeps every value (an
     integer into a wider integer or into a float whose mantissa holds it, Float32 into Float64), as SSP 1.0 lets an
     Integer output drive a Real input.
@@ -114,9 +121,9 @@ def converts(src: FmiType, dst: FmiType) -> bool:
 
     Parameters
     ----------
-    src : FmiType
-        The output's type.
-    dst : FmiType
+    src : SignalType
+        The output's type (an :class:`FmiType`).
+    dst : SignalType
         The input's type.
 
     Returns
@@ -291,17 +298,31 @@ class Fmu:
         the variable, its type and the supported types if the master does not exchange it."""
         if name not in self.vr:
             raise ValueError(f"{self.path.name} has no variable {name!r}")
-        ftype = self.types.get(name, TYPES[self.version]["Real" if self.version == 2 else "Float64"])
+        ftype = self.types.get(name, REAL[self.version])
         if ftype is None:
             raise TypeError(f"{self.path.name}: {what} {name!r} is of type {self.type_names[name]}, which the "
                             f"co-simulation master does not exchange (supported: {SUPPORTED})")
         return ftype
 
-    def instantiate(self, name: str) -> FmuComponent:
-        """A new instance (not yet initialised) sharing this unzip directory."""
+    def instantiate(self, name: str, inputs: Sequence[str] | None = None,
+                    outputs: Sequence[str] | None = None) -> FmuComponent:
+        """A new instance (not yet initialised) sharing this unzip directory, of the FMI version's class.
+
+        Parameters
+        ----------
+        name : str
+            The instance name.
+        inputs, outputs : sequence of str, optional
+            The variables it exchanges as inputs and outputs; None (the default): all of the FMU's.
+
+        Returns
+        -------
+        FmuComponent
+            An :class:`Fmi2Component` or an :class:`Fmi3Component`.
+        """
         if self.unzip_dir is None:
             raise RuntimeError(f"{self.path.name}: the FMU has been closed")
-        return FmuComponent(self, name)
+        return INSTANCES[self.version](self, name, inputs, outputs)
 
     def close(self) -> None:
         """Remove the unzip directory (unless it was given)."""
@@ -348,8 +369,16 @@ class _Group:
 
 
 class FmuComponent:
-    """One FMU instance with checked calls; ``initialize(t0, values)`` sets parameters / start values in initialization
-    mode. ``input_types`` / ``output_types``: the :class:`FmiType` of each input / output.
+    """One FMU instance with checked calls (the :class:`~nonholo_ctrl.protocol.Component` an FMU is): the common
+    base of :class:`Fmi2Component` and :class:`Fmi3Component`, which hold everything FMI 2 and 3 do differently
+    (instantiation, initialization mode, the argument lists, the FMU-state functions). Made by
+    :meth:`Fmu.instantiate`. ``initialize(t0, values)`` sets parameters / start values and goes through
+    initialization mode; ``input_types`` / ``output_types``: the :class:`FmiType` of each input / output.
+
+    FMU states (the FMU declares ``canGetAndSetFMUstate``): :meth:`get_state` saves the instance's state as an
+    opaque handle, :meth:`set_state` restores it, :meth:`free_state` releases it; :meth:`serialize_state` /
+    :meth:`deserialize_state` turn one into bytes and back (``canSerializeFMUstate``); :meth:`reset` brings the
+    instance back to its instantiated state.
 
     Parameters
     ----------
@@ -368,9 +397,19 @@ class FmuComponent:
         If the FMU cannot be instantiated.
     """
 
+    #: the FMI version (2 or 3) and the prefix of its C functions, set by the subclasses
+    version: int
+    prefix: str
+    #: fmpy's names of the FMU-state calls: get, set, free, serialize, deserialize
+    _state_calls: tuple[str, str, str, str, str]
+    needs_inputs = False
+
     def __init__(self, fmu: Fmu, name: str, inputs: Sequence[str] | None = None,
                  outputs: Sequence[str] | None = None):
+        if fmu.version != self.version:
+            raise ValueError(f"{fmu.path.name} is an FMI {fmu.version} FMU, not FMI {self.version}")
         self.fmu, self.name = fmu, name
+        self.label = f"{name!r} ({fmu.path.name})"
         self.slave: Any = None  # fmpy's FMU2Slave / FMU3Slave once instantiated (fmpy has no type hints)
         self.input_names = tuple(fmu.inputs if inputs is None else inputs)
         self.output_names = tuple(fmu.outputs if outputs is None else outputs)
@@ -381,27 +420,12 @@ class FmuComponent:
         self.messages: list[str] = []
         self.t = 0.0
         self._failed = False
-        md, ident = fmu.md, fmu.md.coSimulation.modelIdentifier
-        if fmu.version == 2:
-            self._log_cb = fmi2CallbackLoggerTYPE(lambda env, inst, status, cat, msg: self._log(status, msg))
-            self._callbacks = fmi2CallbackFunctions()
-            self._callbacks.logger = self._log_cb
-            # a NULL function pointer (ctypes.cast takes None for NULL; typeshed does not list it)
-            self._callbacks.allocateMemory = ctypes.cast(None, type(self._callbacks.allocateMemory))  # type: ignore[arg-type]
-            self.slave = self._load(FMU2Slave, guid=md.guid, unzipDirectory=fmu.unzip_dir, modelIdentifier=ident,
-                                    instanceName=name)
-            self._call("instantiate", self.slave.instantiate, callbacks=self._callbacks, loggingOn=True)
-        else:
-            self._log_cb = fmi3LogMessageCallback(lambda env, status, cat, msg: self._log(status, msg))
-            self.slave = self._load(FMU3Slave, guid=md.instantiationToken, unzipDirectory=fmu.unzip_dir,
-                                    modelIdentifier=ident, instanceName=name)
-            self._call("instantiate", self.slave.instantiate, loggingOn=True, logMessage=self._log_cb)
-            self._flags = (ctypes.c_bool(), ctypes.c_bool(), ctypes.c_bool(), ctypes.c_double())
+        self.slave = self._instantiate()
         self.handle = self.slave.component
         # (name, callable): fmpy's wrapper method, or the ctypes function fmpy loaded (argtypes set) when fast
-        self._real = TYPES[fmu.version]["Real" if fmu.version == 2 else "Float64"]
+        self._real = REAL[self.version]
         self._get_fn, self._set_fn = self._function("Get", self._real), self._function("Set", self._real)
-        self._step_fn = self._named(f"fmi{fmu.version}DoStep")
+        self._step_fn = self._named(f"{self.prefix}DoStep")
         self._in_vr, self._in_buf = self._buffers(self.input_names)
         self._out_vr, self._out_buf = self._buffers(self.output_names)
         self._loc_vr, self._loc_buf = self._buffers(fmu.locals)
@@ -412,12 +436,30 @@ class FmuComponent:
         self._out_view = np.ctypeslib.as_array(self._out_buf) if self._out_buf._length_ else np.zeros(0)
         self._in_view = np.ctypeslib.as_array(self._in_buf) if self._in_buf._length_ else np.zeros(0)
         self._loc_view = np.ctypeslib.as_array(self._loc_buf) if self._loc_buf._length_ else np.zeros(0)
-        self._step_tail = (fmi2True,) if fmu.version == 2 else (True, *(ctypes.byref(f) for f in self._flags))
+        self._step_tail = self._step_flags()
         # every other type mix: one buffer per type (None: the Float64 fast path)
         self._in_groups = self._groups(self.input_names, self.input_types)
         self._out_groups = self._groups(self.output_names, self.output_types)
         self._out_dtype = float if all(t.kind == "float" for t in self.output_types) else object
 
+    # -- what FMI 2 and 3 do differently (the subclasses) ------------------------------------------------------
+    def _instantiate(self) -> Any:  # pragma: no cover - abstract
+        """Load the binary and instantiate it with the logger callback: fmpy's slave."""
+        raise NotImplementedError
+
+    def _args(self, vr, buf) -> tuple:  # pragma: no cover - abstract
+        """The argument list of a get / set call of the values ``buf`` of the value references ``vr``."""
+        raise NotImplementedError
+
+    def _step_flags(self) -> tuple:  # pragma: no cover - abstract
+        """The arguments of doStep after the step size."""
+        raise NotImplementedError
+
+    def _enter_initialization(self) -> None:  # pragma: no cover - abstract
+        """Enter initialization mode at ``self.t``."""
+        raise NotImplementedError
+
+    # -- the common instance -----------------------------------------------------------------------------------
     def _load(self, cls, **kwargs):
         """fmpy's slave of ``cls``; fmpy changes into the binary's folder to load it and does not come back when
         loading fails: the working directory is restored and the failure raised as RuntimeError naming the FMU."""
@@ -435,7 +477,7 @@ class FmuComponent:
         return function, getattr(self.slave.dll, function) if self.fmu.fast else getattr(self.slave, function)
 
     def _function(self, direction: str, ftype: FmiType) -> tuple:
-        return self._named(f"fmi{self.fmu.version}{direction}{ftype.function}")
+        return self._named(f"{self.prefix}{direction}{ftype.function}")
 
     def _groups(self, names, types) -> list[_Group] | None:
         if all(t.kind == "float" and t.bits == 64 for t in types):
@@ -444,10 +486,6 @@ class FmuComponent:
         for k, t in enumerate(types):
             by_type.setdefault(t, []).append(k)
         return [_Group(self, t, pos, [self.fmu.vr[names[k]] for k in pos]) for t, pos in by_type.items()]
-
-    def _args(self, vr, buf) -> tuple:
-        n = len(vr)
-        return (self.handle, vr, n, buf) if self.fmu.version == 2 else (self.handle, vr, n, buf, n)
 
     def _buffers(self, names) -> tuple:
         n = len(names)
@@ -466,17 +504,31 @@ class FmuComponent:
         return RuntimeError(f"FMU {self.name!r} ({self.fmu.path.name}): {function} returned {label} at t = "
                             f"{self.t:.9g} s: {logged}")
 
-    def _call(self, function: str, fn, *args, **kwargs):
+    def _call(self, function: str, *args, **kwargs):
+        """fmpy's wrapper ``function`` of the slave, its status checked (a Warning logged, an Error raised)."""
         try:
-            res = fn(*args, **kwargs)
+            res = getattr(self.slave, function)(*args, **kwargs)
         except FMICallException as exc:
             raise self._fail(exc.function, exc.status) from None
         if isinstance(res, int) and res == 1:
             logger.warning("FMU %s: %s returned Warning at t = %.9g s", self.name, function, self.t)
         return res
 
+    @property
+    def closed(self) -> bool:
+        """Whether the instance has been freed (by :meth:`close`)."""
+        return self.slave is None
+
     def initialize(self, t0: float = 0.0, values: Mapping[str, object] | None = None) -> None:
-        """Set ``values`` (parameters, start values, inputs), go through initialization mode at ``t0``."""
+        """Set ``values`` (parameters, start values, inputs), go through initialization mode at ``t0``.
+
+        Parameters
+        ----------
+        t0 : float, default 0.0
+            The start time, s.
+        values : mapping of str to value, optional
+            Variables to set {name: value}, as :meth:`enter` sets them.
+        """
         self.enter(t0, values)
         self.exit()
 
@@ -484,24 +536,92 @@ class FmuComponent:
         """Set ``values`` as fmpy's ``simulate_fmu`` sets start values: those settable in the instantiated state
         (inputs, parameters and start values with initial exact / approx) before entering initialization mode at
         ``t0``, the others in it. The instance stays in initialization mode (inputs may be set, outputs read)
-        until :meth:`exit`."""
+        until :meth:`exit`.
+
+        Parameters
+        ----------
+        t0 : float, default 0.0
+            The start time, s.
+        values : mapping of str to value, optional
+            Variables to set {name: value}.
+        """
         values = dict(values or {})
         early = {k: v for k, v in values.items() if self.fmu.early.get(k, False)}
         if early:
             self.set(early)
         self.t = float(t0)
-        if self.fmu.version == 2:
-            self._call("fmi2SetupExperiment", self.slave.setupExperiment, startTime=self.t)
-            self._call("fmi2EnterInitializationMode", self.slave.enterInitializationMode)
-        else:
-            self._call("fmi3EnterInitializationMode", self.slave.enterInitializationMode, startTime=self.t)
+        self._enter_initialization()
         late = {k: v for k, v in values.items() if k not in early}
         if late:
             self.set(late)
 
     def exit(self) -> None:
         """Leave initialization mode."""
-        self._call("exitInitializationMode", self.slave.exitInitializationMode)
+        self._call("exitInitializationMode")
+
+    def reset(self) -> None:
+        """Bring the instance back to its instantiated state (before :meth:`enter`)."""
+        self._call("reset")
+
+    def get_state(self) -> object:
+        """Save the instance's FMU state.
+
+        Returns
+        -------
+        object
+            An opaque FMU-state handle for :meth:`set_state`, :meth:`serialize_state` and :meth:`free_state`.
+        """
+        return self._call(self._state_calls[0])
+
+    def set_state(self, state: object) -> None:
+        """Restore a state :meth:`get_state` or :meth:`deserialize_state` gave.
+
+        Parameters
+        ----------
+        state : object
+            The FMU-state handle.
+        """
+        self._call(self._state_calls[1], state)
+
+    def free_state(self, state: object) -> None:
+        """Release a saved FMU state (it may not be used afterwards).
+
+        Parameters
+        ----------
+        state : object
+            The FMU-state handle.
+        """
+        self._call(self._state_calls[2], state)
+
+    def serialize_state(self, state: object) -> bytes:
+        """A saved FMU state as bytes (to store, or to restore in another instance of the same FMU).
+
+        Parameters
+        ----------
+        state : object
+            The FMU-state handle.
+
+        Returns
+        -------
+        bytes
+            The serialized state.
+        """
+        return bytes(self._call(self._state_calls[3], state))
+
+    def deserialize_state(self, data: bytes) -> object:
+        """A new FMU-state handle from bytes :meth:`serialize_state` gave (free it with :meth:`free_state`).
+
+        Parameters
+        ----------
+        data : bytes
+            The serialized state.
+
+        Returns
+        -------
+        object
+            The FMU-state handle (restore it with :meth:`set_state`).
+        """
+        return self._call(self._state_calls[4], bytes(data))
 
     def _where(self, name: str) -> str:
         return f"FMU {self.name!r} ({self.fmu.path.name}) variable {name!r}"
@@ -512,7 +632,13 @@ class FmuComponent:
                                                              [self.fmu.vr[n] for n in names])]
 
     def set(self, values: Mapping[str, object]) -> None:
-        """Set variables by name; each value is checked against the variable's type (:func:`coerce`)."""
+        """Set variables by name; each value is checked against the variable's type (:func:`coerce`).
+
+        Parameters
+        ----------
+        values : mapping of str to value
+            {variable: value}.
+        """
         names = list(values)
         unknown = [n for n in names if n not in self.fmu.vr]
         if unknown:
@@ -524,7 +650,18 @@ class FmuComponent:
             self._invoke(g.set, *g.args)
 
     def get(self, *names: str) -> np.ndarray:
-        """Values of the variables ``names`` (a float array if all are floats, else an object array)."""
+        """Values of the variables ``names``.
+
+        Parameters
+        ----------
+        *names : str
+            The variables.
+
+        Returns
+        -------
+        ndarray
+            A float array if all are floats, else an object array.
+        """
         types, groups = self._typed(names)
         out = np.empty(len(names), dtype=float if all(t.kind == "float" for t in types) else object)
         for g in groups:
@@ -543,11 +680,14 @@ class FmuComponent:
         if res == 1:
             logger.warning("FMU %s: %s returned Warning at t = %.9g s", self.name, name, self.t)
 
-    def _raw(self, named, vr, buf) -> None:
-        self._invoke(named, *self._args(vr, buf))
+    def set_inputs(self, values: Sequence[Any] | np.ndarray) -> None:
+        """Set the inputs (in ``input_names`` order; values of their types, as the master's connections give).
 
-    def set_inputs(self, values: Sequence[Any]) -> None:
-        """Set the inputs (in ``input_names`` order; values of their types, as the master's connections give)."""
+        Parameters
+        ----------
+        values : sequence
+            One value per input.
+        """
         if self._in_groups is not None:
             for g in self._in_groups:
                 g.fill([values[k] for k in g.positions])
@@ -557,7 +697,13 @@ class FmuComponent:
             self._invoke(self._set_fn, *self._in_args)
 
     def outputs(self) -> np.ndarray:
-        """The outputs (in ``output_names`` order) at the current communication point."""
+        """The outputs (in ``output_names`` order) at the current communication point.
+
+        Returns
+        -------
+        ndarray
+            A float array if every output is a float, else an object array.
+        """
         if self._out_groups is None:
             self._invoke(self._get_fn, *self._out_args)
             return self._out_view.copy()
@@ -568,13 +714,27 @@ class FmuComponent:
         return out
 
     def controller_state(self) -> np.ndarray:
-        """The discrete local Real / Float variables (a law FMU's controller state)."""
+        """The discrete local Real / Float variables (a law FMU's controller state).
+
+        Returns
+        -------
+        ndarray
+            Their values, in the FMU's order.
+        """
         if self._loc_buf._length_:
             self._invoke(self._get_fn, *self._loc_args)
         return self._loc_view.copy()
 
     def do_step(self, t: float, h: float) -> None:
-        """doStep from the communication point ``t`` over ``h``."""
+        """doStep from the communication point ``t`` over ``h``.
+
+        Parameters
+        ----------
+        t : float
+            The communication point, s.
+        h : float
+            The step, s.
+        """
         self.t = t
         self._invoke(self._step_fn, self.handle, t, h, *self._step_tail)
         self.t = t + h
@@ -595,7 +755,117 @@ class FmuComponent:
         self.slave = None
 
 
-class LawComponent:
+class Fmi2Component(FmuComponent):
+    """An FMI 2.0 Co-Simulation instance (see :class:`FmuComponent`).
+
+    Parameters
+    ----------
+    fmu : Fmu
+        The opened FMI 2.0 FMU.
+    name : str
+        The instance name.
+    inputs, outputs : sequence of str, optional
+        The variables exchanged as inputs and outputs; None (the default): all of the FMU's.
+    """
+
+    version, prefix = 2, "fmi2"
+    _state_calls = ("getFMUstate", "setFMUstate", "freeFMUstate", "serializeFMUstate", "deSerializeFMUstate")
+
+    def _instantiate(self) -> Any:
+        md = self.fmu.md
+        self._log_cb = fmi2CallbackLoggerTYPE(lambda env, inst, status, cat, msg: self._log(status, msg))
+        self._callbacks = fmi2CallbackFunctions()
+        self._callbacks.logger = self._log_cb
+        # a NULL function pointer (ctypes.cast takes None for NULL; typeshed does not list it)
+        self._callbacks.allocateMemory = ctypes.cast(None, type(self._callbacks.allocateMemory))  # type: ignore[arg-type]
+        self.slave = self._load(FMU2Slave, guid=md.guid, unzipDirectory=self.fmu.unzip_dir,
+                                modelIdentifier=md.coSimulation.modelIdentifier, instanceName=self.name)
+        self._call("instantiate", callbacks=self._callbacks, loggingOn=True)
+        return self.slave
+
+    def _args(self, vr, buf) -> tuple:
+        return self.handle, vr, len(vr), buf
+
+    def _step_flags(self) -> tuple:
+        return (fmi2True,)  # noSetFMUStatePriorToCurrentPoint
+
+    def _enter_initialization(self) -> None:
+        self._call("setupExperiment", startTime=self.t)
+        self._call("enterInitializationMode")
+
+
+class Fmi3Component(FmuComponent):
+    """An FMI 3.0 Co-Simulation instance (see :class:`FmuComponent`).
+
+    Parameters
+    ----------
+    fmu : Fmu
+        The opened FMI 3.0 FMU.
+    name : str
+        The instance name.
+    inputs, outputs : sequence of str, optional
+        The variables exchanged as inputs and outputs; None (the default): all of the FMU's.
+    """
+
+    version, prefix = 3, "fmi3"
+    _state_calls = ("getFMUState", "setFMUState", "freeFMUState", "serializeFMUState", "deserializeFMUState")
+
+    def _instantiate(self) -> Any:
+        md = self.fmu.md
+        self._log_cb = fmi3LogMessageCallback(lambda env, status, cat, msg: self._log(status, msg))
+        self.slave = self._load(FMU3Slave, guid=md.instantiationToken, unzipDirectory=self.fmu.unzip_dir,
+                                modelIdentifier=md.coSimulation.modelIdentifier, instanceName=self.name)
+        self._call("instantiate", loggingOn=True, logMessage=self._log_cb)
+        # doStep's outputs: eventHandlingNeeded, terminateSimulation, earlyReturn, lastSuccessfulTime
+        self._flags = (ctypes.c_bool(), ctypes.c_bool(), ctypes.c_bool(), ctypes.c_double())
+        return self.slave
+
+    def _args(self, vr, buf) -> tuple:
+        n = len(vr)
+        return self.handle, vr, n, buf, n
+
+    def _step_flags(self) -> tuple:
+        return (True, *(ctypes.byref(f) for f in self._flags))  # noSetFMUStatePriorToCurrentPoint, the outputs
+
+    def _enter_initialization(self) -> None:
+        self._call("enterInitializationMode", startTime=self.t)
+
+
+#: the instance class of each FMI version
+INSTANCES: dict[int, type[FmuComponent]] = {2: Fmi2Component, 3: Fmi3Component}
+
+
+class PythonComponent:
+    """The common part of the Python components: Float64 signals named ``inputs`` and ``outputs``, nothing to
+    finish on leaving initialization mode, nothing to free.
+
+    Parameters
+    ----------
+    name : str
+        The component's name.
+    inputs, outputs : sequence of str
+        The signals' names.
+    feedthrough : bool
+        Whether the outputs depend on the inputs set at the same point.
+    """
+
+    needs_inputs = False
+
+    def __init__(self, name: str, inputs: Sequence[str], outputs: Sequence[str], feedthrough: bool):
+        self.name, self.label = name, repr(name)
+        self.input_names, self.output_names = tuple(inputs), tuple(outputs)
+        self.input_types = (FLOAT64,) * len(self.input_names)
+        self.output_types = (FLOAT64,) * len(self.output_names)
+        self.feedthrough = feedthrough
+
+    def exit(self) -> None:
+        """Leave initialization mode (nothing to do)."""
+
+    def close(self) -> None:
+        """Nothing to free."""
+
+
+class LawComponent(PythonComponent):
     """A Python controller stepped by its kernel (the law's ``advance``, as :class:`~nonholo_ctrl.loop.ClosedLoop`
     steps it) with FMU semantics: outputs for the inputs set at the current point, the state advanced by
     ``do_step``. Evaluated as a batch of one (as ``simulate`` evaluates a single run).
@@ -608,20 +878,27 @@ class LawComponent:
         The component's name.
     """
 
+    needs_inputs = True  # no output before the first measurement
+
     def __init__(self, controller: Controller, name: str = "controller"):
-        self.controller, self.name = controller, name
-        self.input_names = tuple(controller.measurement_names)
-        self.output_names = tuple(controller.command_names)
+        super().__init__(name, controller.measurement_names, controller.command_names, feedthrough=True)
+        self.controller = controller
         self._advance = kernel(controller)
-        self.needs_inputs = True  # no output before the first measurement
-        self.feedthrough = True
         self.y: np.ndarray | None
         self.xc: Any  # None until the first measurement, then the (1, n_states) controller state
         self._cache: tuple[np.ndarray, np.ndarray] | None
         self.t, self.y, self.xc, self._cache, self._stepped = 0.0, None, None, None, False
 
-    def initialize(self, t0: float = 0.0, values: Mapping[str, Any] | None = None) -> None:
-        """Start at ``t0``; the controller state is set from the measurement held at the first step."""
+    def enter(self, t0: float = 0.0, values: Mapping[str, Any] | None = None) -> None:
+        """Start at ``t0``; the controller state is set from the measurement held at the first step.
+
+        Parameters
+        ----------
+        t0 : float, default 0.0
+            The start time, s.
+        values : mapping, optional
+            Unused (a law takes its parameters when it is built).
+        """
         self.t, self.y, self.xc, self._cache, self._stepped = float(t0), None, None, None, False
 
     def set_inputs(self, values: npt.ArrayLike) -> None:
@@ -653,11 +930,8 @@ class LawComponent:
         self._cache, self._stepped = None, True
         self.t = t + h
 
-    def close(self) -> None:
-        """Nothing to free."""
 
-
-class PlantComponent:
+class PlantComponent(PythonComponent):
     """A Python plant integrated by ``method`` of :data:`~nonholo_ctrl.models.integrators.METHODS` (as
     :class:`~nonholo_ctrl.loop.ClosedLoop` integrates it), as a batch of one.
 
@@ -672,16 +946,23 @@ class PlantComponent:
     """
 
     def __init__(self, plant: Plant, name: str = "plant", method: str = "exact"):
-        self.plant, self.name = plant, name
-        self.input_names, self.output_names = tuple(plant.input_names), tuple(plant.output_names)
+        super().__init__(name, plant.input_names, plant.output_names, feedthrough=False)
+        self.plant = plant
         self.state_names = tuple(plant.state_names)
-        self.feedthrough = False
         self._integrate = integration_method(method)
-        self.q: Any = None  # the (1, n_states) state once initialize() set it
+        self.q: Any = None  # the (1, n_states) state once enter() set it
         self.u = np.zeros((1, len(self.input_names)))
 
-    def initialize(self, t0: float = 0.0, values: Mapping[str, float] | None = None) -> None:
-        """Set the state from ``values`` (``<state>_start`` as for an FMU plant)."""
+    def enter(self, t0: float = 0.0, values: Mapping[str, float] | None = None) -> None:
+        """Set the state from ``values`` (``<state>_start`` as for an FMU plant).
+
+        Parameters
+        ----------
+        t0 : float, default 0.0
+            The start time, s.
+        values : mapping of str to float
+            ``{"<state>_start": value}`` for every state.
+        """
         values = values or {}
         q = np.array([[float(values[f"{s}_start"]) for s in self.state_names]])
         self.q = self.plant.validate_state(q, "q0")
@@ -698,11 +979,8 @@ class PlantComponent:
         """One step of the integration method."""
         self.q = self._integrate(self.plant, t, self.q, self.u, h)
 
-    def close(self) -> None:
-        """Nothing to free."""
 
-
-class NoiseComponent:
+class NoiseComponent(PythonComponent):
     """Adds seeded Gaussian noise to signals ``names`` (outputs named like the inputs): sample i draws as
     :class:`~nonholo_ctrl.loop.ClosedLoop` does, so a run with the same seed sees the same noise.
 
@@ -722,17 +1000,23 @@ class NoiseComponent:
 
     def __init__(self, names: Sequence[str], sigma: npt.ArrayLike, seed: int | None = None, name: str = "noise",
                  dt: float = 1.0):
-        from nonholo_ctrl.loop import noise_sigma
-
-        self.name, self.input_names, self.output_names = name, tuple(names), tuple(names)
+        super().__init__(name, names, names, feedthrough=True)
         self.sigma = noise_sigma(sigma, len(self.input_names))
         self._entropy = noise_entropy(seed)
-        self.feedthrough = True
         self.dt = float(dt)
-        self.t, self.y = 0.0, np.zeros(len(self.input_names))
+        self.t0 = self.t = 0.0
+        self.y = np.zeros(len(self.input_names))
 
-    def initialize(self, t0: float = 0.0, values: Mapping[str, Any] | None = None) -> None:
-        """Start at ``t0``."""
+    def enter(self, t0: float = 0.0, values: Mapping[str, Any] | None = None) -> None:
+        """Start at ``t0``.
+
+        Parameters
+        ----------
+        t0 : float, default 0.0
+            The start time, s (sample 0).
+        values : mapping, optional
+            Unused.
+        """
         self.t0 = self.t = float(t0)
 
     def set_inputs(self, values: npt.ArrayLike) -> None:
@@ -747,6 +1031,3 @@ class NoiseComponent:
     def do_step(self, t: float, h: float) -> None:
         """Move to the next sample."""
         self.t = t + h
-
-    def close(self) -> None:
-        """Nothing to free."""

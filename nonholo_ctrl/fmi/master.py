@@ -34,14 +34,13 @@ import math
 from collections.abc import Mapping, Sequence
 from contextlib import ExitStack
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 import numpy.typing as npt
 
 from nonholo_ctrl._validation import as_finite_array, positive
-from nonholo_ctrl.fmi.components import FLOAT64, FmiType, Fmu, LawComponent, NoiseComponent, PlantComponent, converts
-from nonholo_ctrl.protocol import Controller, HasReference, Plant
+from nonholo_ctrl.fmi.components import Fmu, FmuComponent, LawComponent, NoiseComponent, PlantComponent, converts
+from nonholo_ctrl.protocol import Component, Controller, HasReference, Plant, SignalType
 from nonholo_ctrl.simulate import MAX_STEPS, SimulationResult
 
 logger = logging.getLogger(__name__)
@@ -56,40 +55,38 @@ def _endpoint(text: str) -> tuple[str, str]:
     return comp, var
 
 
-def signal_types(comp: Any, kind: str) -> tuple[FmiType, ...]:
-    """The :class:`~nonholo_ctrl.fmi.components.FmiType` of each of a component's input or output signals.
+def signal_types(comp: Component, kind: str) -> tuple[SignalType, ...]:
+    """The type of each of a component's input or output signals.
 
     Parameters
     ----------
-    comp : component
-        An FMU instance (its own types) or a Python component (Float64 signals).
+    comp : Component
+        An FMU instance (its FMI types) or a Python component (Float64 signals).
     kind : {"input", "output"}
         Which signals.
 
     Returns
     -------
-    tuple of FmiType
-        One per signal, in order.
+    tuple of SignalType
+        One :class:`~nonholo_ctrl.fmi.components.FmiType` per signal, in order.
     """
-    names = getattr(comp, f"{kind}_names")
-    return tuple(getattr(comp, f"{kind}_types", None) or (FLOAT64,) * len(names))
+    return comp.input_types if kind == "input" else comp.output_types
 
 
-def describe(comp: Any) -> str:
+def describe(comp: Component) -> str:
     """A component's name for messages.
 
     Parameters
     ----------
-    comp : component
+    comp : Component
         The component.
 
     Returns
     -------
     str
-        ``'name'``, with its FMU file if it is an FMU instance.
+        ``'name'``, with its FMU file if it is an FMU instance (the component's ``label``).
     """
-    fmu = getattr(comp, "fmu", None)
-    return f"{comp.name!r} ({fmu.path.name})" if fmu is not None else repr(comp.name)
+    return comp.label
 
 
 def periods_in_steps(period: float | None, dt: float, what: str) -> int:
@@ -158,13 +155,12 @@ def n_steps(t_final: float, dt: float, max_steps: int = MAX_STEPS) -> int:
 class System:
     """Components and ``connections`` {"dest.input": "source.output"}, stepped with the rules of this module.
 
-    A component has ``name``, ``input_names``, ``output_names``, ``initialize``, ``set_inputs``, ``outputs``,
-    ``do_step``, ``close`` and ``feedthrough`` (whether its outputs depend on its inputs; default True).
-    Every input must be connected; the components are closed by :meth:`close` (or the context manager).
+    A component meets :class:`~nonholo_ctrl.protocol.Component`. Every input must be connected; the components
+    are closed by :meth:`close` (or the context manager).
 
     Parameters
     ----------
-    components : sequence of components
+    components : sequence of Component
         The components (FMU instances, :class:`~nonholo_ctrl.fmi.components.LawComponent`,
         :class:`~nonholo_ctrl.fmi.components.PlantComponent`, ...) with unique names, in the Gauss-Seidel order.
     connections : mapping of str to str
@@ -180,7 +176,7 @@ class System:
         If a connection would lose or change values (its output type does not convert to the input type).
     """
 
-    def __init__(self, components: Sequence[Any], connections: Mapping[str, str],
+    def __init__(self, components: Sequence[Component], connections: Mapping[str, str],
                  periods: Mapping[str, int] | None = None):
         self.components = list(components)
         names = [c.name for c in self.components]
@@ -229,7 +225,7 @@ class System:
         order = {c.name: k for k, c in enumerate(self.components)}
         consumers = {c.name: [d for d, srcs in self.sources.items() if any(s == c.name for s, _ in srcs)]
                      for c in self.components}
-        self._reread = {c.name: bool(c.input_names) and getattr(c, "feedthrough", True)
+        self._reread = {c.name: bool(c.input_names) and c.feedthrough
                         and all(order[d] > order[c.name] for d in consumers[c.name]) for c in self.components}
         # the per-point work as closures built once (the fast path: no lookups per call)
         self._readers = {c.name: self._reader(c) for c in self.components}
@@ -289,7 +285,7 @@ class System:
         (outputs without feedthrough were read after the step)."""
         name, values, applied, read, set_inputs = comp.name, self.values, self.applied, self._readers[comp.name], \
             comp.set_inputs
-        feedthrough = getattr(comp, "feedthrough", True)
+        feedthrough = comp.feedthrough
         gather = self._gather.get(name)
         if not comp.input_names or gather is None:
             def inputs():
@@ -343,17 +339,16 @@ class System:
         self._after = [(self._readers[c.name], self.periods[c.name]) for c in self.components
                        if not (order == "gauss-seidel" and self._reread[c.name])]
         for c in self.components:
-            getattr(c, "enter", c.initialize)(self.t0, (values or {}).get(c.name))
+            c.enter(self.t0, (values or {}).get(c.name))
         self._propagate()
         for c in self.components:
-            if hasattr(c, "exit"):
-                c.exit()
+            c.exit()
         self._propagate()
 
     def _propagate(self) -> None:
         self.values.clear()
         for c in self.components:
-            if getattr(c, "needs_inputs", False):
+            if c.needs_inputs:
                 self.values[c.name] = np.zeros(len(c.output_names))
             else:
                 self._readers[c.name]()
@@ -453,6 +448,24 @@ def _is_fmu(obj) -> bool:
     return isinstance(obj, (str, Path, Fmu))
 
 
+def all_fmus(parts: Sequence[object]) -> bool:
+    """Whether every part of a system is an FMU (a ``.fmu`` path or an opened
+    :class:`~nonholo_ctrl.fmi.components.Fmu`): a system no Python component takes part in, which a master outside
+    Python can step. :func:`cosimulate` recognises such a system here, first.
+
+    Parameters
+    ----------
+    parts : sequence
+        The controller, the plant (any other parts): laws, plants, FMU paths or :class:`Fmu` objects.
+
+    Returns
+    -------
+    bool
+        True if every part is an FMU.
+    """
+    return all(_is_fmu(p) for p in parts)
+
+
 def _component(obj, name: str, stack: ExitStack, connections, *, plant: bool, method: str):
     if _is_fmu(obj):
         fmu = obj if isinstance(obj, Fmu) else stack.enter_context(Fmu(obj, connections, partial=True))
@@ -535,6 +548,8 @@ def cosimulate(controller: Controller | str | Path | Fmu, plant: Plant | str | P
     FloatingPointError
         If a component outputs a NaN or an infinity (naming its producer, variable and time).
     """
+    if all_fmus((controller, plant)):
+        logger.debug("cosimulate: an all-FMU system (%s, %s), stepped by the Python master", controller, plant)
     if order not in ORDERS:
         raise ValueError(f"order must be one of {ORDERS}, got {order!r}")
     dt = positive(dt, "dt")
@@ -586,7 +601,8 @@ def _column_dtype(types) -> type:
     return float if all(t.kind in ("float", "bool") or (t.kind == "int" and t.bits <= 32) for t in types) else object
 
 
-def _record(system: System, law, cart, controller, steps: int, dt: float, info: dict) -> SimulationResult:
+def _record(system: System, law: LawComponent | FmuComponent, cart: Component, controller, steps: int, dt: float,
+            info: dict) -> SimulationResult:
     time = np.arange(steps + 1) * dt
     states: np.ndarray = np.empty((steps + 1, len(cart.output_names)),
                                   dtype=_column_dtype(signal_types(cart, "output")))

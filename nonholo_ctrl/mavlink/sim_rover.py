@@ -32,11 +32,11 @@ import numpy as np
 from nonholo_ctrl._validation import as_finite_array, positive
 from nonholo_ctrl.mavlink import autopilot as ap
 from nonholo_ctrl.mavlink import frames
-from nonholo_ctrl.mavlink.fmu_plant import FmuPlant
 from nonholo_ctrl.mavlink.link import link_address, mavutil
 from nonholo_ctrl.mavlink.mission import GLOBAL_FRAMES as MISSION_GLOBAL_FRAMES
 from nonholo_ctrl.mavlink.mission import MissionStore
 from nonholo_ctrl.mavlink.streams import StreamSchedule
+from nonholo_ctrl.protocol import Closable
 from nonholo_ctrl.registry import PLANTS as REGISTERED_PLANTS
 
 if TYPE_CHECKING:
@@ -117,7 +117,8 @@ class SimRover:
     url : str
         The pymavlink connection string (e.g. "udpin:127.0.0.1:0", "tcpin:127.0.0.1:5760").
     plant : str or Plant, default "unicycle"
-        "unicycle", "dynamic_unicycle" or a plant instance (see :func:`make_plant`).
+        "unicycle", "dynamic_unicycle" or a plant instance (see :func:`make_plant`); a plant that is
+        :class:`~nonholo_ctrl.protocol.Closable` (an FMU plant) is the rover's to close when it stops.
     start : sequence of float, default (0.0, 0.0, 0.0)
         (x, y, theta) in our frame (x east, y north, theta counter-clockwise from east), (m, m, rad).
     autopilot : {"ardupilot", "px4"}, default "ardupilot"
@@ -294,7 +295,7 @@ class SimRover:
             self.link.close()
         except OSError:
             pass
-        if isinstance(self.plant, FmuPlant):
+        if isinstance(self.plant, Closable):  # a plant holding a resource (an FMU plant)
             self.plant.close()
 
     def __enter__(self) -> SimRover:

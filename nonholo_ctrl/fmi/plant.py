@@ -1,10 +1,14 @@
-"""A cart plant FMU (Co-Simulation) as the simulated rover's physics: ``nonholo-ctrl sim-rover --plant-fmu FILE``.
+"""A cart plant FMU (Co-Simulation) as a :class:`~nonholo_ctrl.protocol.Plant`: the physics of the simulated rover
+(``nonholo-ctrl sim-rover --plant-fmu FILE``) or of anything else that steps a Plant.
 
 The FMU must take the inputs ``v``, ``omega`` and output ``x``, ``y``, ``theta`` (the registry's names, as every
 plant FMU exported by :func:`nonholo_ctrl.fmi.export` does), with start parameters ``x_start``, ``y_start``,
-``theta_start``, and step at the rover's period (its ``defaultExperiment stepSize``). The FMU holds the plant state:
-:meth:`FmuPlant.step` advances it by one doStep; when the state it is given is not the one the FMU holds (the first
-step, or a reset of the rover's pose) the instance is started again from that state.
+``theta_start``, and step at the caller's period (its ``defaultExperiment stepSize``). The FMU holds the plant
+state: :meth:`FmuPlant.step` advances it by one doStep of its instance, driven through the
+:class:`~nonholo_ctrl.protocol.Component` calls (``set_inputs``, ``do_step``, ``outputs``); when the state it is
+given is not the one the FMU holds (the first step, or a reset of the rover's pose) the instance is started again
+from that state. The plant is :class:`~nonholo_ctrl.protocol.Closable`: close it (or use it as a context manager)
+to free the instance and the unzipped FMU; the simulated rover closes the plant it was given when it stops.
 """
 
 from __future__ import annotations
@@ -65,9 +69,9 @@ class FmuPlant:
         self._free()
         if self._file.unzip_dir is None:
             raise RuntimeError(f"{self.path.name}: the plant FMU has been closed")
-        self._instance = self._file.instantiate("rover_plant")
+        self._instance = self._file.instantiate("rover_plant", COMMAND, STATE)
         self._instance.initialize(t, {f"{n}_start": float(v) for n, v in zip(STATE, q, strict=True)})
-        self._held = self._instance.get(*STATE)
+        self._held = self._instance.outputs()
 
     def output(self, q: np.ndarray) -> np.ndarray:
         """Measured configuration (x, y, theta)."""
@@ -91,9 +95,9 @@ class FmuPlant:
             raise ValueError(f"{self.path.name} steps by {self.dt:g} s, not {dt:g} s: use --rate {1.0 / self.dt:g}")
         if self._instance is None or not np.array_equal(q, self._held):
             self._start(t, q)
-        self._instance.set({n: float(v) for n, v in zip(COMMAND, np.asarray(u, dtype=float), strict=True)})
+        self._instance.set_inputs(np.asarray(u, dtype=float).reshape(2))
         self._instance.do_step(t, dt)
-        self._held = self._instance.get(*STATE)
+        self._held = self._instance.outputs()
         return self._held.copy()
 
     def _free(self) -> None:
@@ -109,3 +113,9 @@ class FmuPlant:
             self._free()
         finally:
             self._file.close()
+
+    def __enter__(self) -> FmuPlant:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
