@@ -168,6 +168,25 @@ class Component(Closable, Protocol):
     def do_step(self, t: float, h: float) -> None: ...
 
 
+def missing_members(obj: object, protocol: type) -> list[str]:
+    """The members of a protocol of this module (its own and those it extends here) that ``obj`` lacks.
+
+    Parameters
+    ----------
+    obj : object
+        The object, e.g. a would-be :class:`Component`.
+    protocol : type
+        The protocol class.
+
+    Returns
+    -------
+    list of str
+        The missing attribute and method names, sorted; empty if ``obj`` has them all.
+    """
+    members = {m for cls in protocol.__mro__ if cls.__module__ == __name__ for m in vars(cls) if not m.startswith("_")}
+    return sorted(m for m in members if not hasattr(obj, m))
+
+
 class Law:
     """Base of the package's laws: validated public entry points over unchecked kernels.
 

@@ -356,28 +356,40 @@ def test_structural_constant_cannot_be_set(fmus, version):
 
 @pytest.mark.parametrize("version", VERSIONS)
 def test_fmu_state_get_set_and_serialize_restore_a_run(fmus, version):
-    """Save the plant's state, run on, restore (directly and through serialize/deserialize): the rerun repeats."""
+    """Save the plant's state, run on, restore (directly and through serialize/deserialize, also into a second
+    instance) with the instance's public FMU-state API: the rerun repeats bit for bit; free_state releases them."""
     inst = FmuInstance(fmus["unicycle", version], init={"x_start": 0.2, "theta_start": 0.4})
-    f = inst.fmu
+    comp = inst.component
     inst.set(v=0.8, omega=0.3)
     for _ in range(5):
         inst.step()
-    get_state = f.getFMUstate if version == 2 else f.getFMUState
-    set_state = f.setFMUstate if version == 2 else f.setFMUState
-    serialize = f.serializeFMUstate if version == 2 else f.serializeFMUState
-    deserialize = f.deSerializeFMUstate if version == 2 else f.deserializeFMUState
-    state = get_state()
-    blob = serialize(state)
+    state = comp.get_state()
+    blob = comp.serialize_state(state)
+    assert isinstance(blob, bytes) and len(blob) > 0
     saved_steps = inst.steps
     for _ in range(7):
         inst.step()
     after = inst.get("x", "y", "theta", "time")
-    for restore in (state, deserialize(blob)):
-        set_state(restore)
-        inst.steps = saved_steps
-        for _ in range(7):
-            inst.step()
-        np.testing.assert_array_equal(inst.get("x", "y", "theta", "time"), after)
+    assert not np.array_equal(after[:3], [0.2, 0.0, 0.4])  # it moved
+    other = FmuInstance(fmus["unicycle", version], name="other", unzip_dir=inst.unzip_dir)
+    try:
+        for target, restores in ((inst, (state, comp.deserialize_state(blob))),
+                                 (other, (other.component.deserialize_state(blob),))):
+            for restore in restores:
+                target.component.set_state(restore)
+                target.steps = saved_steps
+                for _ in range(7):
+                    target.step()
+                np.testing.assert_array_equal(target.get("x", "y", "theta", "time"), after)
+                if restore is not state:
+                    target.component.free_state(restore)
+        comp.free_state(state)
+        comp.reset()  # back to the instantiated state: a new initialisation starts elsewhere
+        comp.initialize(0.0, {"x_start": -1.0})
+        np.testing.assert_array_equal(comp.outputs(), [-1.0, 0.0, 0.0])
+    finally:
+        other.free()
+        inst.free()
 
 
 def test_export_cli_takes_f_as_an_expression_and_refuses_callables(tmp_path, capsys):

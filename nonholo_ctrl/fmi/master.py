@@ -40,7 +40,7 @@ import numpy.typing as npt
 
 from nonholo_ctrl._validation import as_finite_array, positive
 from nonholo_ctrl.fmi.components import Fmu, FmuComponent, LawComponent, NoiseComponent, PlantComponent, converts
-from nonholo_ctrl.protocol import Component, Controller, HasReference, Plant, SignalType
+from nonholo_ctrl.protocol import Component, Controller, HasReference, Plant, SignalType, missing_members
 from nonholo_ctrl.simulate import MAX_STEPS, SimulationResult
 
 logger = logging.getLogger(__name__)
@@ -173,12 +173,18 @@ class System:
     ValueError
         On a duplicate name, a connection end that does not exist, or an unconnected input.
     TypeError
-        If a connection would lose or change values (its output type does not convert to the input type).
+        If a component does not meet :class:`~nonholo_ctrl.protocol.Component` (naming what it lacks), or a
+        connection would lose or change values (its output type does not convert to the input type).
     """
 
     def __init__(self, components: Sequence[Component], connections: Mapping[str, str],
                  periods: Mapping[str, int] | None = None):
         self.components = list(components)
+        for c in self.components:
+            lacks = missing_members(c, Component)
+            if lacks:
+                raise TypeError(f"component {getattr(c, 'name', c)!r} does not meet nonholo_ctrl.protocol.Component: "
+                                f"it lacks {lacks}")
         names = [c.name for c in self.components]
         if len(set(names)) != len(names):
             raise ValueError(f"component names must be unique, got {names}")
