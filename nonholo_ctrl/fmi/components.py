@@ -574,23 +574,11 @@ class FmuComponent:
         return self._call(self._state_calls[0])
 
     def set_state(self, state: object) -> None:
-        """Restore a state :meth:`get_state` or :meth:`deserialize_state` gave.
-
-        Parameters
-        ----------
-        state : object
-            The FMU-state handle.
-        """
+        """Restore ``state``, an FMU-state handle :meth:`get_state` or :meth:`deserialize_state` gave."""
         self._call(self._state_calls[1], state)
 
     def free_state(self, state: object) -> None:
-        """Release a saved FMU state (it may not be used afterwards).
-
-        Parameters
-        ----------
-        state : object
-            The FMU-state handle.
-        """
+        """Release the FMU-state handle ``state`` (it may not be used afterwards)."""
         self._call(self._state_calls[2], state)
 
     def serialize_state(self, state: object) -> bytes:
@@ -756,16 +744,14 @@ class FmuComponent:
 
 
 class Fmi2Component(FmuComponent):
-    """An FMI 2.0 Co-Simulation instance (see :class:`FmuComponent`).
+    """An FMI 2.0 Co-Simulation instance (see :class:`FmuComponent`): instantiated with a callback-functions
+    struct, ``fmi2SetupExperiment`` before initialization mode, get / set calls without array sizes, doStep with
+    ``noSetFMUStatePriorToCurrentPoint`` only, FMU states through ``fmi2GetFMUstate`` and its siblings.
 
     Parameters
     ----------
-    fmu : Fmu
-        The opened FMI 2.0 FMU.
-    name : str
-        The instance name.
-    inputs, outputs : sequence of str, optional
-        The variables exchanged as inputs and outputs; None (the default): all of the FMU's.
+    fmu, name, inputs, outputs
+        As for :class:`FmuComponent` (``fmu`` an FMI 2.0 FMU).
     """
 
     version, prefix = 2, "fmi2"
@@ -795,16 +781,14 @@ class Fmi2Component(FmuComponent):
 
 
 class Fmi3Component(FmuComponent):
-    """An FMI 3.0 Co-Simulation instance (see :class:`FmuComponent`).
+    """An FMI 3.0 Co-Simulation instance (see :class:`FmuComponent`): instantiated with a log-message callback,
+    the start time given on entering initialization mode, get / set calls with the number of values, doStep with
+    its four output flags, FMU states through ``fmi3GetFMUState`` and its siblings.
 
     Parameters
     ----------
-    fmu : Fmu
-        The opened FMI 3.0 FMU.
-    name : str
-        The instance name.
-    inputs, outputs : sequence of str, optional
-        The variables exchanged as inputs and outputs; None (the default): all of the FMU's.
+    fmu, name, inputs, outputs
+        As for :class:`FmuComponent` (``fmu`` an FMI 3.0 FMU).
     """
 
     version, prefix = 3, "fmi3"
