@@ -64,3 +64,27 @@ def test_plant_fmu_is_checked(cart_fmu, tmp_path, capsys):
             plant.f(0.0, np.zeros(3), np.zeros(2))
     finally:
         plant.close()
+
+
+def test_a_refused_sim_rover_frees_its_plant_fmu(cart_fmu, monkeypatch, capsys):
+    """The CLI builds the FMU plant; when the rover cannot start (a busy port, a rate the FMU does not step at) the
+    plant is closed there: its unzip directory is removed. A rover that starts takes it and closes it on stop."""
+    from nonholo_ctrl.fmi import components as comps
+
+    made = []
+    extract = comps.extract
+    monkeypatch.setattr(comps, "extract", lambda path: made.append(extract(path)) or made[-1])
+    first = SimRover("udpin:127.0.0.1:0")
+    try:
+        port = first.address[1]
+        assert main(["sim-rover", "--listen", f"udpin:127.0.0.1:{port}", "--plant-fmu", str(cart_fmu), "--rate",
+                     "50", "--duration", "0.1"]) == 2
+    finally:
+        first.stop()
+    assert "is already in use" in capsys.readouterr().err
+    assert main(["sim-rover", "--listen", "udpin:127.0.0.1:0", "--plant-fmu", str(cart_fmu), "--rate", "25",
+                 "--duration", "0.1"]) == 2
+    assert "steps by 0.02 s" in capsys.readouterr().err
+    assert main(["sim-rover", "--listen", "udpin:127.0.0.1:0", "--plant-fmu", str(cart_fmu), "--rate", "50",
+                 "--duration", "0.1"]) == 0
+    assert len(made) == 3 and not any(os.path.exists(d) for d in made)

@@ -7,6 +7,7 @@ import logging
 import math
 import sys
 from collections.abc import Mapping
+from contextlib import ExitStack
 from typing import TYPE_CHECKING, Any
 
 from nonholo_ctrl.cli.params import parse_params
@@ -117,19 +118,21 @@ def build_rover(args: argparse.Namespace) -> SimRover:
         logger.info("%s: %d of %d parameters modelled here: %s", args.param_file, len(params), len(from_file),
                     ", ".join(f"{k}={v:g}" for k, v in params.items()))
     params.update(parse_params(args.param, rover_params(args.autopilot), f"the {args.autopilot} rover"))
-    plant = args.plant
-    if args.plant_fmu:
-        plant = FmuPlant(args.plant_fmu)
-        if abs(plant.dt * rate - 1.0) > 1e-9:
-            plant.close()
-            raise ValueError(f"--plant-fmu {args.plant_fmu}: the FMU steps by {plant.dt:g} s, --rate {rate:g} needs "
-                             f"{1.0 / rate:g} s (export it with --dt {1.0 / rate:g})")
-    try:
-        return SimRover(args.listen, plant=plant, start=start, autopilot=args.autopilot, noise=noise,
-                        latency=latency, rate=rate, signing_key=key, home=home, params=params, seed=args.seed)
-    except (OSError, OverflowError) as exc:
-        reason = exc.strerror if isinstance(exc, OSError) and exc.strerror else exc
-        raise ValueError(f"--listen {args.listen!r} cannot be opened: {reason}") from exc
+    with ExitStack() as owned:  # an FMU plant is closed here unless the rover takes it (it closes it on stop)
+        plant: str | FmuPlant = args.plant
+        if args.plant_fmu:
+            plant = fmu_plant = owned.enter_context(FmuPlant(args.plant_fmu))
+            if abs(fmu_plant.dt * rate - 1.0) > 1e-9:
+                raise ValueError(f"--plant-fmu {args.plant_fmu}: the FMU steps by {fmu_plant.dt:g} s, --rate {rate:g} "
+                                 f"needs {1.0 / rate:g} s (export it with --dt {1.0 / rate:g})")
+        try:
+            rover = SimRover(args.listen, plant=plant, start=start, autopilot=args.autopilot, noise=noise,
+                             latency=latency, rate=rate, signing_key=key, home=home, params=params, seed=args.seed)
+        except (OSError, OverflowError) as exc:
+            reason = exc.strerror if isinstance(exc, OSError) and exc.strerror else exc
+            raise ValueError(f"--listen {args.listen!r} cannot be opened: {reason}") from exc
+        owned.pop_all()
+        return rover
 
 
 def _sim_rover(args: argparse.Namespace) -> int:
