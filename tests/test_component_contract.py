@@ -117,6 +117,8 @@ def test_every_component_meets_the_contract(fmus, version):
         finally:
             a.close(), b.close()  # type: ignore[func-returns-value]  # both close
             assert a.closed and b.closed
+        with pytest.raises(TypeError, match=r"make an instance with Fmu\(path\).instantiate\(name\)"):
+            FmuComponent(cart_fmu, "base")
         wrong = {2: Fmi3Component, 3: Fmi2Component}[version]
         with pytest.raises(ValueError, match=f"is an FMI {version} FMU, not FMI {5 - version}"):
             wrong(cart_fmu, "wrong")

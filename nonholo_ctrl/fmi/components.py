@@ -406,6 +406,9 @@ class FmuComponent:
 
     def __init__(self, fmu: Fmu, name: str, inputs: Sequence[str] | None = None,
                  outputs: Sequence[str] | None = None):
+        if type(self) is FmuComponent:
+            raise TypeError("FmuComponent is the base of Fmi2Component and Fmi3Component: make an instance with "
+                            "Fmu(path).instantiate(name)")
         if fmu.version != self.version:
             raise ValueError(f"{fmu.path.name} is an FMI {fmu.version} FMU, not FMI {self.version}")
         self.fmu, self.name = fmu, name
