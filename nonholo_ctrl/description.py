@@ -4,12 +4,19 @@ Each law or plant module declares its parameters as a :class:`Param` table next 
 keyword defaults from that table (``Defaults``), and a :class:`LawSpec` / :class:`PlantSpec` after the class ties
 the table to the class, its signals and its sizes. :mod:`nonholo_ctrl.registry` collects the specs; the
 python-control blocks, the command line, the FMU exporter, the MAVLink bridge and the campaigns read them there.
+
+A law or plant with a C kernel (``nonholo_ctrl/fmi/c/models/<name>.c``) also describes what that kernel needs: its
+spec's ``c_model(instance)`` returns a :class:`CModel` (the signals it reads, writes and keeps as state, with units
+and descriptions of this law; the C constants it shares with the Python code; the per-instance tables; the C
+functions generated from its sympy programs). The FMU exporter and the native kernels build everything else
+(``config.h``, the XML, the parameter checks) from the ``Param`` table and that description.
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass, field
+from pathlib import Path
 from types import MappingProxyType
 from typing import Any
 
@@ -157,6 +164,111 @@ def names(signals: Iterable[Signal]) -> tuple[str, ...]:
 
 
 @dataclass(frozen=True)
+class Constant:
+    """A constant the Python law and its C kernel share, written into the kernel's ``config.h`` as ``#define NAME
+    value`` (a number) or ``static const double NAME[] = {...}`` (an array; ``int`` for an integer array).
+
+    Parameters
+    ----------
+    name : str
+        The C name (an identifier, upper case by convention: ``K_FLOOR``).
+    value : object
+        A number, a bool or an array of numbers.
+    description : str, default ""
+        What it is (written as a comment).
+    """
+
+    name: str
+    value: object
+    description: str = ""
+
+
+@dataclass(frozen=True)
+class CFunction:
+    """A C function generated at export from a straight-line program of the law (its sympy derivation printed by
+    :meth:`nonholo_ctrl.straight_line.Program.c_function`), written into the kernel's ``generated.h``.
+
+    Parameters
+    ----------
+    name : str
+        The C function's name (``chained_gamma``).
+    program : object
+        A :class:`nonholo_ctrl.straight_line.Program`.
+    arrays : Mapping of str to int
+        Its array arguments, in order, and how many of the program's arguments each holds.
+    out : str
+        The name of the output array argument.
+    comment : str, default ""
+        One line on what it computes (written above it).
+    """
+
+    name: str
+    program: Any
+    arrays: Mapping[str, int]
+    out: str
+    comment: str = ""
+
+    def c_text(self) -> str:
+        """The C text: the comment and the function.
+
+        Returns
+        -------
+        str
+            The function's C.
+        """
+        body = self.program.c_function(self.name, dict(self.arrays), self.out)
+        return f"/* {self.comment} */\n{body}\n" if self.comment else f"{body}\n"
+
+
+@dataclass(frozen=True)
+class CModel:
+    """What the C kernel of a law or plant instance needs beyond its ``Param`` table (a spec's ``c_model``).
+
+    The exporter makes FMU parameters of the table's numeric parameters (tunable ones tunable, structural ones
+    constants), with their units, descriptions and bounds; it reads each value from the instance's attribute of
+    the parameter's name unless ``values`` gives it.
+
+    Parameters
+    ----------
+    source : str or Path
+        The C kernel: a file name under ``nonholo_ctrl/fmi/c/models``, or the path of a C file elsewhere.
+    summary : str
+        One line on the model (the FMU's description).
+    inputs : tuple of Signal
+        What it reads (a law's measurements, a plant's inputs), in order.
+    outputs : tuple of Signal
+        What it writes (a law's commands, a plant's outputs), in order.
+    states : tuple of Signal
+        Its state (a law's controller state ``xc``, a plant's state), in the order of ``state_names``; the C
+        kernel addresses it through the generated ``XC_<name>`` (law) / ``VR_Q`` (plant) indices.
+    constants : tuple of Constant, default ()
+        The C constants (shared with the Python code, or per-instance tables such as a path's points).
+    values : Mapping of str to object, default {}
+        Values of table parameters that the instance does not hold under their names.
+    extra : tuple of (Param, object), default ()
+        Constants of the FMU that are no numeric parameter of the table (e.g. a choice compiled in), with values.
+    functions : tuple of CFunction, default ()
+        C functions generated from the law's programs.
+    init_free : tuple of str, default ()
+        Tunable FMU parameters the outputs never read at initialization.
+    unread : Mapping of str to tuple of str, default {}
+        output -> tunable FMU parameters that output never reads.
+    """
+
+    source: str | Path
+    summary: str
+    inputs: tuple[Signal, ...]
+    outputs: tuple[Signal, ...]
+    states: tuple[Signal, ...]
+    constants: tuple[Constant, ...] = ()
+    values: Mapping[str, object] = field(default_factory=dict)
+    extra: tuple[tuple[Param, object], ...] = ()
+    functions: tuple[CFunction, ...] = ()
+    init_free: tuple[str, ...] = ()
+    unread: Mapping[str, tuple[str, ...]] = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
 class _Spec:
     """What law and plant specs share: a name, a class, its parameter table, a summary and an example."""
 
@@ -166,6 +278,8 @@ class _Spec:
     summary: str
     #: structural values that make a runnable instance (used by the CLI and the tests where none are given)
     example: Mapping[str, object] = field(default_factory=dict)
+    #: ``c_model(instance)``: what its C kernel needs (:class:`CModel`); None without a C kernel
+    c_model: Callable[[Any], CModel] | None = None
 
     def defaults(self) -> dict[str, object]:
         """name -> default of every parameter that is not required."""
@@ -214,6 +328,8 @@ class LawSpec(_Spec):
         One line on the law.
     example : Mapping of str to object, default {}
         Structural values that make a runnable instance (used by the CLI and the tests where none are given).
+    c_model : callable, optional
+        ``c_model(law)``: the :class:`CModel` of an instance (its FMU and native kernel); None without a C kernel.
     plants : tuple of str, default ()
         The registered plants the law drives, the first being its default.
     plant_params : callable, default ``lambda law: {}``
@@ -251,6 +367,8 @@ class PlantSpec(_Spec):
         One line on the plant.
     example : Mapping of str to object, default {}
         Structural values that make a runnable instance.
+    c_model : callable, optional
+        ``c_model(plant)``: the :class:`CModel` of an instance; None without a C kernel.
     """
 
     def sizes(self, **structural: Any) -> dict[str, int]:

@@ -59,10 +59,20 @@ VERSIONS = (2, 3)
 
 def python_model(name):
     """The Python law or plant the FMU ``name`` was exported from."""
-    from nonholo_ctrl.fmi import _spec
+    from nonholo_ctrl import registry
 
-    specs = _spec.LAWS if name in _spec.LAWS else _spec.PLANTS
+    specs = registry.LAWS if name in registry.LAWS else registry.PLANTS
     return specs[name].build(**{k: v for k, v in EXPORTS[name].items() if k != "dt"})
+
+
+def fmu_inputs(obj) -> tuple[str, ...]:
+    """What the FMU of a law or plant instance reads: a law's measurements, a plant's inputs."""
+    return tuple(obj.measurement_names if hasattr(obj, "measurement_names") else obj.input_names)
+
+
+def fmu_outputs(obj) -> tuple[str, ...]:
+    """What the FMU of a law or plant instance writes: a law's commands, a plant's outputs."""
+    return tuple(obj.command_names if hasattr(obj, "command_names") else obj.output_names)
 
 
 def chained_states(n: int, n_samples: int = 10_000, seed: int = 0) -> np.ndarray:

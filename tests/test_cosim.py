@@ -9,8 +9,9 @@ import numpy as np
 import pytest
 from fmi_support import EXPORTS, python_model
 
+from nonholo_ctrl import registry
 from nonholo_ctrl.experiments import chapter4, chapter6
-from nonholo_ctrl.fmi import Fmu, _spec, cosimulate
+from nonholo_ctrl.fmi import Fmu, cosimulate
 from nonholo_ctrl.fmi import components as comps
 from nonholo_ctrl.fmi.host import FmuInstance
 from nonholo_ctrl.simulate import simulate
@@ -23,13 +24,13 @@ def _case(name):
     if name == "circle":
         return "circle", "unicycle", python_model("circle"), python_model("unicycle"), CIRCLE_Q0, 10.0, 0.005
     if name == "corridor":
-        return ("corridor", "unicycle_nominal", chapter4.corridor_follower(), _spec.PLANTS["unicycle"].build(),
+        return ("corridor", "unicycle_nominal", chapter4.corridor_follower(), registry.PLANTS["unicycle"].build(),
                 chapter4.CORRIDOR_Q0, 25.0, chapter4.DT)
     if name == "chained4":
-        return ("chained", "chained_system4", python_model("chained"), _spec.PLANTS["chained_system"].build(n=4),
+        return ("chained", "chained_system4", python_model("chained"), registry.PLANTS["chained_system"].build(n=4),
                 chapter6.THESIS_X0, 60.0, chapter6.THESIS_DT)
-    law = _spec.LAWS["trailer"].build(lengths=(1.0, 0.8))
-    plant = _spec.PLANTS["car_trailers"].build(lengths=(1.0, 0.8), substeps=EXPORTS["car_trailers"]["substeps"])
+    law = registry.LAWS["trailer"].build(lengths=(1.0, 0.8))
+    plant = registry.PLANTS["car_trailers"].build(lengths=(1.0, 0.8), substeps=EXPORTS["car_trailers"]["substeps"])
     return "trailer2", "car_trailers", law, plant, (0.0, 0.5, 0.0, 0.0, 0.0), 60.0, 0.05
 
 

@@ -9,11 +9,11 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from fmi_support import EXPORTS, LAWS, PLANTS, VERSIONS, python_model
+from fmi_support import EXPORTS, LAWS, PLANTS, VERSIONS, fmu_inputs, fmu_outputs, python_model
 from fmpy import read_model_description, simulate_fmu
 from fmpy.validation import validate_fmu, validate_model_description
 
-from nonholo_ctrl.fmi import _spec
+from nonholo_ctrl import registry
 from nonholo_ctrl.fmi.host import FmuInstance
 from nonholo_ctrl.simulate import simulate
 
@@ -82,8 +82,7 @@ def test_libcosim_loads_fmi2_fmus_and_agrees(fmus, name):
 
     dt, n = EXPORTS[name]["dt"], 20
     model = python_model(name)
-    spec = _spec.LAWS[name] if name in _spec.LAWS else _spec.PLANTS[name]
-    names_in, names_out = spec.inputs(model), spec.outputs(model)
+    names_in, names_out = fmu_inputs(model), fmu_outputs(model)
     execution = CosimExecution.from_step_size(step_size=round(dt * 1e9))
     index = execution.add_local_slave(CosimLocalSlave(fmu_path=str(fmus[name, 2]), instance_name=name))
     observer = CosimObserver.create_last_value()
@@ -93,13 +92,13 @@ def test_libcosim_loads_fmi2_fmus_and_agrees(fmus, name):
     u = rng.uniform(-0.5, 0.5, len(names_in))
     for label, value in zip(names_in, u, strict=True):
         execution.real_initial_value(index, vr[label], float(value))
-    if name in _spec.PLANTS:
-        q0 = rng.uniform(-0.5, 0.5, len(spec.states(model)))
-        for label, value in zip(spec.states(model), q0, strict=True):
+    if name in registry.PLANTS:
+        q0 = rng.uniform(-0.5, 0.5, len(tuple(model.state_names)))
+        for label, value in zip(tuple(model.state_names), q0, strict=True):
             execution.real_initial_value(index, vr[f"{label}_start"], float(value))
     assert execution.step(n)
     got = np.array(observer.last_real_values(index, [vr[label] for label in names_out]))
-    if name in _spec.PLANTS:
+    if name in registry.PLANTS:
         ref = q0
         for i in range(n):
             ref = model.step(i * dt, ref, u, dt)
@@ -229,10 +228,9 @@ def test_fmpy_compile_rebuilds_from_sources(fmus, tmp_path, name, version):
     assert proc.returncode == 0, proc.stdout + proc.stderr
     inst = FmuInstance(bare)
     law = _law(name)
-    spec = _spec.LAWS[name]
     q = np.linspace(0.2, -0.4, law.n_measurements) + np.resize(getattr(law, "goal", 0.0), law.n_measurements)
-    inst.set_many(spec.inputs(law), q)
-    np.testing.assert_allclose(inst.get(*spec.outputs(law)), law.output(0.0, law.initial_state(q), q), atol=1e-12,
+    inst.set_many(fmu_inputs(law), q)
+    np.testing.assert_allclose(inst.get(*fmu_outputs(law)), law.output(0.0, law.initial_state(q), q), atol=1e-12,
                                rtol=1e-12)
     inst.free()
 
@@ -243,7 +241,7 @@ def test_simulate_fmu_runs_each_law_with_input_signals_at_dt(fmus, name, version
     """fmpy.simulate_fmu with an input table: output rows every dt, each the law for the input fmpy applied."""
     dt = EXPORTS[name]["dt"]
     law = _law(name)
-    names_in, names_out = _spec.LAWS[name].inputs(law), _spec.LAWS[name].outputs(law)
+    names_in, names_out = fmu_inputs(law), fmu_outputs(law)
     t = np.arange(0, 201) * dt
 
     def signal(tt):  # smooth inputs, small enough to stay in the trailer law's domain
@@ -323,8 +321,8 @@ def test_two_instances_with_different_parameters_are_independent(fmus, version):
     for inst in (a, b):
         inst.set_many(("x", "y", "theta"), q)
     goal = np.array(EXPORTS["circle"]["goal"])
-    la = _spec.LAWS["circle"].build(k=2.0, goal=goal)
-    lb = _spec.LAWS["circle"].build(k=7.0, goal=(-1.0, goal[1], goal[2]))
+    la = registry.LAWS["circle"].build(k=2.0, goal=goal)
+    lb = registry.LAWS["circle"].build(k=7.0, goal=(-1.0, goal[1], goal[2]))
     np.testing.assert_allclose(a.get("v", "omega"), la.output(0, la.initial_state(q), q), atol=1e-12, rtol=0)
     np.testing.assert_allclose(b.get("v", "omega"), lb.output(0, lb.initial_state(q), q), atol=1e-12, rtol=0)
     b.set(k=3.0)

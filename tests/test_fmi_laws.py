@@ -2,11 +2,22 @@
 
 import numpy as np
 import pytest
-from fmi_support import CART_LAWS, EXPORTS, VERSIONS, cart_states, chained_states, python_model, trailer_states
+from fmi_support import (
+    CART_LAWS,
+    EXPORTS,
+    VERSIONS,
+    cart_states,
+    chained_states,
+    fmu_inputs,
+    fmu_outputs,
+    python_model,
+    trailer_states,
+)
 from scipy.integrate import quad
 
-from nonholo_ctrl.fmi import _spec
+from nonholo_ctrl import registry
 from nonholo_ctrl.fmi.host import FmuInstance
+from nonholo_ctrl.registry import plant_for
 from nonholo_ctrl.simulate import simulate
 
 
@@ -27,18 +38,17 @@ def _states(name, law) -> np.ndarray:
 
 
 @pytest.mark.parametrize("version", VERSIONS)
-@pytest.mark.parametrize("name", list(_spec.LAWS))
+@pytest.mark.parametrize("name", list(registry.LAWS))
 def test_law_outputs_equal_python(fmus, name, version):
     """10^4 states (cart laws: x_e = 0, alpha = -pi, the goal, 1e-15 from it; chained laws: 0, 1e-15, tiny z,
     x1 = 0; trailer: the goal, 1e-15 from it, outside the domain, below the margin guard, beyond the speed
     bound): |FMU - Python| <= 1e-12 (1 + |u|)."""
     law = python_model(name)
-    spec = _spec.LAWS[name]
     q = _states(name, law)
     # time-varying laws at t0 = 2 s (the FMU's start time), where f(t) != 0: u1 = k f(t) is not trivially 0
     t0 = 0.0 if name in ("circle", "polar", "path_follower") else 2.0
     inst = FmuInstance(fmus[name, version], start_time=t0)
-    out = _outputs(inst, spec.inputs(law), spec.outputs(law), q)
+    out = _outputs(inst, fmu_inputs(law), fmu_outputs(law), q)
     # the trailer law refuses to *start* outside its domain; its initial state is the chained law's (0, 0)
     xc0 = np.zeros(q.shape[:-1] + (2,)) if name == "trailer" else law.initial_state(q)
     ref = law.output(t0, xc0, q)
@@ -70,15 +80,14 @@ def test_law_outputs_equal_python(fmus, name, version):
 def test_time_varying_law_follows_counted_time(fmus, name, version):
     """A time-varying law after 123 steps is evaluated at t = 123 dt (counted, not summed)."""
     law = python_model(name)
-    spec = _spec.LAWS[name]
     inst = FmuInstance(fmus[name, version])
     q = np.linspace(-0.4, 0.3, law.n_measurements)
-    inst.set_many(spec.inputs(law), q)
+    inst.set_many(fmu_inputs(law), q)
     for _ in range(123):
         inst.step()
     t = 123 * EXPORTS[name]["dt"]
     assert inst.get("time")[0] == t
-    np.testing.assert_allclose(inst.get(*spec.outputs(law)), law.output(t, law.initial_state(q), q), rtol=0,
+    np.testing.assert_allclose(inst.get(*fmu_outputs(law)), law.output(t, law.initial_state(q), q), rtol=0,
                                atol=1e-12)
     inst.free()
 
@@ -98,8 +107,7 @@ def test_closed_loop_fmu_law_with_python_plant_equals_simulate(fmus, name, versi
     """FMU law + Python plant (exact/RK4 step) over the whole run = ``simulate``: states and inputs to 1e-12 and
     the same controller state (path index / latched k, switching times) at every sample."""
     law = python_model(name)
-    spec = _spec.LAWS[name]
-    plant = _spec.LAWS[name].plant_for(law) if hasattr(spec, "plant_for") else _default_plant(name, law)
+    plant = plant_for(law)
     q0, t_final = CLOSED_LOOP[name]
     dt = EXPORTS[name]["dt"]
     res = simulate(plant, law, q0, t_final, dt)
@@ -109,10 +117,10 @@ def test_closed_loop_fmu_law_with_python_plant_equals_simulate(fmus, name, versi
     states, inputs, cstates = [], [], []
     for i in range(len(res.time)):
         t = i * dt
-        inst.set_many(spec.inputs(law), plant.output(q)[0])
+        inst.set_many(fmu_inputs(law), plant.output(q)[0])
         states.append(q[0])
         cstates.append(inst.get(*locals_))
-        u = inst.get(*spec.outputs(law))
+        u = inst.get(*fmu_outputs(law))
         inputs.append(u)
         if i == len(res.time) - 1:
             break
@@ -157,15 +165,14 @@ def test_path_follower_fmu_bounds_the_turn_rate_as_python(fmus, version):
     b2 ~ 1 / |q - p_I|: the FMU, fed simulate's noisy measurements, gives simulate's inputs and
     controller states to 1e-12, with |omega| at max_turn_rate on some samples."""
     law = python_model("path_follower")
-    spec = _spec.LAWS["path_follower"]
     dt = EXPORTS["path_follower"]["dt"]
     res = simulate(_default_plant("path_follower", law), law, (0.0, 0.0, 0.0), 20.0, dt, noise=1e-3, seed=0)
     inst = FmuInstance(fmus["path_follower", version])
     inputs, cstates = [], []
     for y in res.measurements[:-1]:
-        inst.set_many(spec.inputs(law), y)
+        inst.set_many(fmu_inputs(law), y)
         cstates.append(inst.get(*law.state_names))
-        inputs.append(inst.get(*spec.outputs(law)))
+        inputs.append(inst.get(*fmu_outputs(law)))
         inst.step()
     inst.free()
     inputs = np.array(inputs)
@@ -196,23 +203,22 @@ def test_custom_f_given_as_an_expression_exports_and_equals_simulate(fmus, varia
     from fmi_support import VARIANTS
 
     name, kwargs = VARIANTS[variant]
-    law = _spec.LAWS[name].build(**{k: v for k, v in kwargs.items() if k != "dt"})
+    law = registry.LAWS[name].build(**{k: v for k, v in kwargs.items() if k != "dt"})
     chained = law if name == "chained" else law.chained
     f, beta = CUSTOM_F[variant]
     assert chained.f_values(1.3)[0] == pytest.approx(f(1.3), rel=1e-15)
     assert chained.beta == pytest.approx(beta, rel=1e-12)
-    spec = _spec.LAWS[name]
-    plant = _default_plant(name, law) if name == "chained" else spec.plant_for(law)
+    plant = _default_plant(name, law) if name == "chained" else plant_for(law)
     q0 = CLOSED_LOOP[name][0]
     res = simulate(plant, law, q0, 40.0, kwargs["dt"])
     inst = FmuInstance(fmus[variant, version])
     q = np.asarray(q0, dtype=float)[None]
     states, cstates = [], []
     for i in range(len(res.time)):
-        inst.set_many(spec.inputs(law), plant.output(q)[0])
+        inst.set_many(fmu_inputs(law), plant.output(q)[0])
         states.append(q[0])
         cstates.append(inst.get(*law.state_names))
-        u = inst.get(*spec.outputs(law))
+        u = inst.get(*fmu_outputs(law))
         if i == len(res.time) - 1:
             break
         inst.step()

@@ -2,9 +2,8 @@
 
 import numpy as np
 import pytest
-from fmi_support import EXPORTS, PLANTS, VERSIONS, python_model
+from fmi_support import EXPORTS, PLANTS, VERSIONS, fmu_inputs, python_model
 
-from nonholo_ctrl.fmi import _spec
 from nonholo_ctrl.fmi.host import FmuInstance
 
 
@@ -14,8 +13,8 @@ def test_plant_step_equals_python(fmus, name, version):
     """200 random (q, u): FMU state after doStep(dt) = plant.step(t, q, u, dt) to 1e-13 (the FMUs step only with
     their dt: canHandleVariableCommunicationStepSize is false, another h is an Error, test_fmi_semantics)."""
     plant = python_model(name)
-    states = _spec.PLANTS[name].states(plant)
-    inputs = _spec.PLANTS[name].inputs(plant)
+    states = tuple(plant.state_names)
+    inputs = fmu_inputs(plant)
     rng = np.random.default_rng(1)
     inst = FmuInstance(fmus[name, version], initialize=False)
     worst = 0.0

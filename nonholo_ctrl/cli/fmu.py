@@ -162,12 +162,14 @@ def add_subcommands(subparsers: argparse._SubParsersAction[Any]) -> None:
     subparsers : argparse._SubParsersAction
         The sub-parsers of ``nonholo-ctrl``.
     """
-    from nonholo_ctrl.fmi._models import LAW_MODELS, PLANT_MODELS
+    from nonholo_ctrl.fmi._models import exportable
+
+    laws, plants = exportable()
 
     fmu = subparsers.add_parser("fmu", help="standalone FMUs (FMI 2.0 / 3.0 Co-Simulation) of laws and plants")
     sub = fmu.add_subparsers(dest="fmu_command", required=True)
     exp = sub.add_parser("export", help="compile one law or plant into an FMU (needs gcc)")
-    exp.add_argument("name", choices=sorted(LAW_MODELS) + sorted(PLANT_MODELS), help="law or plant")
+    exp.add_argument("name", choices=laws + plants, help="law or plant")
     exp.add_argument("-o", "--output", required=True, help="the .fmu file to write")
     exp.add_argument("--fmi", type=int, choices=(2, 3), default=2, help="FMI version (default 2)")
     exp.add_argument("--dt", type=_dt, default=None,
@@ -176,8 +178,8 @@ def add_subcommands(subparsers: argparse._SubParsersAction[Any]) -> None:
                      help="law/plant parameter (repeatable), e.g. k=3, goal=[1,0,0], x_start=0.5")
     exp.set_defaults(func=_export)
     ssp = sub.add_parser("export-system", help="an SSP archive of a law FMU driving a plant FMU (libcosim, fmpy)")
-    ssp.add_argument("--law", required=True, choices=sorted(LAW_MODELS), help="the law")
-    ssp.add_argument("--plant", default=None, choices=sorted(PLANT_MODELS), help="the plant (default: the law's)")
+    ssp.add_argument("--law", required=True, choices=laws, help="the law")
+    ssp.add_argument("--plant", default=None, choices=plants, help="the plant (default: the law's)")
     ssp.add_argument("-o", "--output", required=True, help="the .ssp file to write")
     ssp.add_argument("--start", default=None, metavar="X,Y,THETA", help="the plant's initial state (comma list)")
     ssp.add_argument("--fmi", type=int, choices=(2, 3), default=2, help="FMI version of both FMUs (default 2)")

@@ -3,7 +3,8 @@
 The C tree is package data (``nonholo_ctrl/fmi/c``, linked as ``fmu/`` at the top of the repository): one shared
 co-simulation layer (``src/cosim.c``), thin FMI adapters (``src/fmi2Functions.c``, ``src/fmi3Functions.c``) and
 one C file per model (``models/<name>.c``). Export writes a per-FMU ``config.h`` (value references, start values,
-structural constants) and any sympy-generated C, compiles them into ``binaries/<platform>/<id>.so`` and ships
+the kernel's constants and state layout), ``params.h`` (the parameter checks) and any sympy-generated C, all from
+the law's or plant's description (:mod:`._models`), compiles them into ``binaries/<platform>/<id>.so`` and ships
 every source in ``sources/`` so that ``fmpy compile`` rebuilds the binary elsewhere.
 """
 
@@ -21,8 +22,9 @@ import zipfile
 from pathlib import Path
 from typing import Any
 
+from nonholo_ctrl import registry
 from nonholo_ctrl._validation import finite, positive
-from nonholo_ctrl.fmi import _models, _spec, _xml
+from nonholo_ctrl.fmi import _models, _xml
 from nonholo_ctrl.fmi._variables import FIXED, KIND_NAMES, TYPES
 
 logger = logging.getLogger(__name__)
@@ -31,7 +33,7 @@ C_ROOT = Path(__file__).resolve().parent / "c"
 PLATFORM = {2: "linux64", 3: "x86_64-linux"}
 CFLAGS = ("-std=c99", "-O2", "-fPIC", "-shared", "-fvisibility=hidden", "-ffp-contract=off",
           "-Wall", "-Wextra", "-Werror")
-SHARED = ("cosim.c", "cosim.h", "nh_math.h", "nh_chained.h", "nh_rk4.h")
+SHARED = ("cosim.c", "cosim.h", "nh_math.h", "nh_terminal.h", "nh_chained.h", "nh_rk4.h")
 HEADERS = {2: ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h"),
            3: ("fmi3Functions.h", "fmi3FunctionTypes.h", "fmi3PlatformTypes.h")}
 
@@ -165,7 +167,7 @@ def write_sources(model: _models.FmuModel, version: int, token: str, dt: float, 
     files = {name: (C_ROOT / "src" / name).read_text() for name in SHARED}
     files[f"fmi{version}Functions.c"] = (C_ROOT / "src" / f"fmi{version}Functions.c").read_text()
     files.update({h: (C_ROOT / "include" / h).read_text() for h in HEADERS[version]})
-    files.update({name: (C_ROOT / "models" / name).read_text() for name in model.sources})
+    files.update({Path(name).name: (C_ROOT / "models" / name).read_text() for name in model.sources})
     files.update(model.generated)
     files["config.h"] = _config_h(model, token, dt)
     for name, text in files.items():
@@ -244,8 +246,7 @@ def export(name: str, path: str | Path, fmi_version: int = 2, dt: float | None =
     if fmi_version not in (2, 3):
         raise ValueError(f"fmi_version must be 2 or 3, got {fmi_version!r}")
     if dt is None:
-        spec = _spec.LAWS.get(name) or _spec.PLANTS.get(name)
-        dt = spec.dt if spec is not None else 0.01
+        dt = registry.LAWS[name].dt if name in registry.LAWS else 0.01
     starts = {k: v for k, v in params.items() if k.endswith("_start")}
     model, _ = _models.describe(name, **{k: v for k, v in params.items() if k not in starts})
     _with_starts(model, starts)

@@ -22,10 +22,9 @@ import numpy as np
 import numpy.typing as npt
 
 from nonholo_ctrl._validation import positive
-from nonholo_ctrl.fmi import _spec
 from nonholo_ctrl.fmi.components import Fmu
 from nonholo_ctrl.fmi.exporter import export
-from nonholo_ctrl.registry import plant_for, spec_of
+from nonholo_ctrl.registry import law_spec, plant_for
 
 logger = logging.getLogger(__name__)
 
@@ -137,15 +136,13 @@ def export_system(law: str, plant: str | None, path: str | Path, *, start: npt.A
     NoCompilerError
         If there is no C compiler.
     """
-    if law not in _spec.LAWS:
-        raise ValueError(f"unknown law {law!r}; registered laws: {', '.join(_spec.LAWS)}")
-    law_obj = _spec.LAWS[law].build(**params)
-    spec = spec_of(law_obj)
+    spec = law_spec(law)
+    law_obj = spec.build(**params)
     plant_name = spec.plants[0] if plant is None else plant
     plant_obj = plant_for(law_obj, plant_name)
     structure = spec.plant_params(law_obj)
-    dt = positive(_spec.LAWS[law].dt if dt is None else dt, "dt")
-    states = _spec.PLANTS[plant_name].states(plant_obj)
+    dt = positive(spec.dt if dt is None else dt, "dt")
+    states = tuple(plant_obj.state_names)
     q0 = np.zeros(len(states)) if start is None else np.asarray(start, dtype=float).reshape(-1)
     if q0.shape != (len(states),) or not np.all(np.isfinite(q0)):
         raise ValueError(f"start must be {len(states)} finite numbers for {list(states)}, got {start!r}")

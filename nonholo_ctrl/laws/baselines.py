@@ -6,8 +6,9 @@ import numpy as np
 import numpy.typing as npt
 
 from nonholo_ctrl import geometry as geo
+from nonholo_ctrl import signals
 from nonholo_ctrl._validation import finite, goal_configuration, positive
-from nonholo_ctrl.description import Defaults, LawSpec, param_table
+from nonholo_ctrl.description import STRUCTURAL, CModel, Constant, Defaults, LawSpec, param_table
 from nonholo_ctrl.description import Param as P
 from nonholo_ctrl.laws.circle import GOAL
 from nonholo_ctrl.protocol import StatelessLaw
@@ -144,7 +145,49 @@ class PolarStabilizer(_GoalLaw):
         return np.stack([v, omega], axis=-1)
 
 
+def pomet_c_model(law: PometStabilizer) -> CModel:
+    """The C kernel ``pomet.c`` (stateless).
+
+    Parameters
+    ----------
+    law : PometStabilizer
+        The law.
+
+    Returns
+    -------
+    CModel
+        Its description.
+    """
+    return CModel("pomet.c", "time-varying law of Pomet et al. (1992), section 3.4.5", signals.CART_STATE,
+                  signals.CART_COMMAND, (), unread={"v": ("a", "lam")})  # u1 = -y sin(theta) - x cos(theta)
+
+
+#: the reverse branch compiled into the polar law's C (a constant of its FMU)
+REVERSE_REFLECT = P("reverse_reflect", 0.0, "", "reverse branch: 0 flip, 1 reflect (fixed)", kind=STRUCTURAL,
+                    bounds=(0, 1), closed=True, integer=True)
+
+
+def polar_c_model(law: PolarStabilizer) -> CModel:
+    """The C kernel ``polar.c``: the text parameter ``reverse`` is compiled in (REVERSE_REFLECT).
+
+    Parameters
+    ----------
+    law : PolarStabilizer
+        The law.
+
+    Returns
+    -------
+    CModel
+        Its description.
+    """
+    reflect = int(law.reverse == "reflect")
+    return CModel("polar.c", "polar-coordinate posture law (Astolfi 1996)", signals.CART_STATE, signals.CART_COMMAND,
+                  (), constants=(Constant("REVERSE_REFLECT", reflect, "1: Astolfi's reflected branch"),),
+                  extra=((REVERSE_REFLECT, float(reflect)),),
+                  unread={"v": ("goal_theta", "k_alpha", "k_beta"), "omega": ("k_rho",)})  # v = +-k_rho rho
+
+
 POMET_SPEC = LawSpec("pomet", PometStabilizer, POMET_PARAMS, "Pomet's smooth time-varying posture law (3.4.5)",
-                     plants=("unicycle", "dynamic_unicycle"), dt=0.005, has_goal=True)
+                     c_model=pomet_c_model, plants=("unicycle", "dynamic_unicycle"), dt=0.005, has_goal=True)
 POLAR_SPEC = LawSpec("polar", PolarStabilizer, POLAR_PARAMS, "polar-coordinate posture law (Astolfi 1996)",
-                     plants=("unicycle", "dynamic_unicycle"), dt=0.005, has_goal=True)
+                     c_model=polar_c_model, plants=("unicycle", "dynamic_unicycle"), dt=0.005, has_goal=True)

@@ -19,7 +19,17 @@ from scipy.integrate import quad
 
 from nonholo_ctrl import expressions, signals, straight_line
 from nonholo_ctrl._validation import as_finite_array, positive
-from nonholo_ctrl.description import STRUCTURAL, Defaults, LawSpec, Signal, names, param_table
+from nonholo_ctrl.description import (
+    STRUCTURAL,
+    CFunction,
+    CModel,
+    Constant,
+    Defaults,
+    LawSpec,
+    Signal,
+    names,
+    param_table,
+)
 from nonholo_ctrl.description import Param as P
 from nonholo_ctrl.laws.chained_symbolic import _check_n, chained_law
 from nonholo_ctrl.protocol import Law
@@ -226,6 +236,8 @@ def libm_pow(x: npt.ArrayLike, y: npt.ArrayLike) -> np.ndarray:
 
 #: |k| below this counts as k = 0: x_j / k^(j-2) would overflow (k < 1e-12 needs ||z|| < 1e-48 from (6.57)).
 K_FLOOR = 1e-12
+#: Relative slack of the switching times t_i = i T: a sample within SWITCH_TOLERANCE max(1, |t|) of t_i switches.
+SWITCH_TOLERANCE = 1e-9
 
 
 class ChainedStabilizer(Law):
@@ -346,7 +358,7 @@ class ChainedStabilizer(Law):
             raise ValueError(f"xc holds a switching parameter k beyond K = {self.K:g} (6.57): not a state of this law")
 
     def _switched(self, t: float, xc: np.ndarray, q: np.ndarray) -> np.ndarray:
-        tol = 1e-9 * max(1.0, abs(t))
+        tol = SWITCH_TOLERANCE * max(1.0, abs(t))
         due = t >= xc[..., 1] - tol
         k = np.array(xc[..., 0], dtype=float)  # (6.57) is evaluated for the members that switch only
         if np.any(due):
@@ -394,5 +406,95 @@ class ChainedStabilizer(Law):
         return np.stack([u1, u2], axis=-1)
 
 
+def c_parts(law: ChainedStabilizer) -> tuple[tuple[Constant, ...], tuple[CFunction, ...]]:
+    """The C constants and generated functions of ``nh_chained.h`` for a chained law (also the trailer law's).
+
+    Gamma~ of (6.33) for the law's dimension, and for an f given as an expression in t its program (``chained_f``),
+    beta and the period it was checked with (fixed at export).
+
+    Parameters
+    ----------
+    law : ChainedStabilizer
+        The law.
+
+    Returns
+    -------
+    tuple
+        (constants, functions).
+
+    Raises
+    ------
+    ValueError
+        For an f given as Python callables (only an expression in t has a C form).
+    """
+    consts = [Constant("K_FLOOR", K_FLOOR, "|k| below this counts as k = 0"),
+              Constant("SWITCH_TOLERANCE", SWITCH_TOLERANCE, "relative slack of the switching times")]
+    gamma = law.law.gamma_program
+    functions = [CFunction("chained_gamma", gamma, {"fd": len(law.law.f), "lm": len(law.law.lam)}, "gam",
+                           f"Gamma~ of (6.33) for n = {law.n}, from chained_symbolic")]
+    if not law.default_f:
+        if law.f_program is None:
+            raise ValueError("f given as Python callables cannot be exported: give f as an expression in t "
+                             "(e.g. f=\"sin(t/2)**4\"), which the FMU evaluates as compiled C")
+        consts += [Constant("NH_CUSTOM_F", 1, "f is the generated chained_f"), Constant("NH_BETA", law.beta, "beta"),
+                   Constant("NH_F_PERIOD", law.period, "the period f was checked with, s")]
+        functions.append(CFunction("chained_f", law.f_program, {"tv": 1}, "fd",
+                                   f"f = {law.f_expr} and its derivatives"))
+    return tuple(consts), tuple(functions)
+
+
+def f_text(law: ChainedStabilizer) -> str:
+    """", f = <expression>" for a custom f, "" for (6.12) (for the FMU's description).
+
+    Parameters
+    ----------
+    law : ChainedStabilizer
+        The law.
+
+    Returns
+    -------
+    str
+        The text.
+    """
+    return "" if law.default_f else f", f = {law.f_expr}"
+
+
+def period_free(law: ChainedStabilizer) -> tuple[str, ...]:
+    """With a custom f the period is fixed at export (only f's own program is evaluated): no output reads it.
+
+    Parameters
+    ----------
+    law : ChainedStabilizer
+        The law.
+
+    Returns
+    -------
+    tuple of str
+        ("period",) for a custom f, () otherwise.
+    """
+    return () if law.default_f else ("period",)
+
+
+def c_model(law: ChainedStabilizer) -> CModel:
+    """The C kernel ``chained.c`` for the law's dimension.
+
+    Parameters
+    ----------
+    law : ChainedStabilizer
+        The law.
+
+    Returns
+    -------
+    CModel
+        Its description.
+    """
+    consts, functions = c_parts(law)
+    return CModel("chained.c", f"chained-form stabiliser (6.32)-(6.33), n = {law.n}{f_text(law)}",
+                  signals.chained_state(law.n), signals.CHAINED_COMMAND, STATE,
+                  constants=(Constant("CHAINED_N", law.n, "the chained dimension"), *consts), functions=functions,
+                  init_free=period_free(law), unread={"u1": ("lambdas",)})  # u1 = k f(t) (6.32)
+
+
 SPEC = LawSpec("chained", ChainedStabilizer, PARAMS, "K-exponential stabiliser of chained systems (6.32)-(6.33)",
-               example={"n": 4}, plants=("chained_system",), plant_params=lambda law: {"n": law.n}, dt=0.05)
+               example={"n": 4}, c_model=c_model, plants=("chained_system",),
+               plant_params=lambda law: {"n": law.n}, dt=0.05)

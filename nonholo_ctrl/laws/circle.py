@@ -6,8 +6,9 @@ import numpy as np
 import numpy.typing as npt
 
 from nonholo_ctrl import geometry as geo
+from nonholo_ctrl import signals
 from nonholo_ctrl._validation import goal_configuration, non_negative, positive
-from nonholo_ctrl.description import STRUCTURAL, Defaults, LawSpec, Signal, names, param_table
+from nonholo_ctrl.description import STRUCTURAL, CModel, Constant, Defaults, LawSpec, Signal, names, param_table
 from nonholo_ctrl.description import Param as P
 from nonholo_ctrl.protocol import Law
 
@@ -19,6 +20,8 @@ DEADBAND = P("deadband", 1e-9, "m", "position deadband at the goal (theta_d is i
 #: The terminal mode is entered below this fraction of the terminal tolerance (1/4 let noise of sigma = 0.01 m stop
 #: 6 of 10,000 carts beyond a 0.05 m tolerance; 1/8 none: ``nonholo-ctrl bench terminal``).
 ENTER_FRACTION = 0.125
+#: Slack on the exit time of the terminal mode (samples land on multiples of dt up to round-off), s.
+EXIT_SLACK = 1e-9
 TERMINAL = P("terminal_tolerance", 0.05, "m",
              "terminal mode: entered within an eighth of this distance of the goal, left when the measured distance "
              "stays beyond it for terminal_exit_time; inside, v = 0 and only the heading is regulated; 0 for the law "
@@ -68,9 +71,28 @@ def terminal_mode(state: np.ndarray, t: float, r: np.ndarray, tolerance: float, 
     flag, t_in = state[..., 0] > 0.5, state[..., 1]
     within = r <= tolerance
     entered = ~flag & (r < ENTER_FRACTION * tolerance)
-    stays = flag & (within | (t - t_in < exit_time - 1e-9))
+    stays = flag & (within | (t - t_in < exit_time - EXIT_SLACK))
     on = entered | stays
     return np.stack([on.astype(float), np.where(within | entered, t, t_in)], axis=-1)
+
+
+def terminal_constants(tolerance: float) -> tuple[Constant, ...]:
+    """The C constants of the terminal mode (``nh_terminal.h``) for a law with this terminal tolerance.
+
+    Parameters
+    ----------
+    tolerance : float
+        The law's ``terminal_tolerance``, m (0: no terminal mode).
+
+    Returns
+    -------
+    tuple of Constant
+        ENTER_FRACTION, EXIT_SLACK, HAS_TERMINAL (0 or 1) and TERMINAL_TOL.
+    """
+    return (Constant("ENTER_FRACTION", ENTER_FRACTION, "the mode is entered below this fraction of TERMINAL_TOL"),
+            Constant("EXIT_SLACK", EXIT_SLACK, "slack on the exit time, s"),
+            Constant("HAS_TERMINAL", int(tolerance > 0.0), "whether the law has the terminal mode"),
+            Constant("TERMINAL_TOL", float(tolerance), "the terminal tolerance, m"))
 
 
 def heading_only(theta_e: npt.ArrayLike, k: float) -> np.ndarray:
@@ -249,5 +271,25 @@ class CircleStabilizer(Law):
         return np.broadcast_to(self.goal, xc.shape[:-1] + (3,))
 
 
+def c_model(law: CircleStabilizer) -> CModel:
+    """The C kernel ``circle.c`` of a circle law: the terminal mode's constants and state.
+
+    Parameters
+    ----------
+    law : CircleStabilizer
+        The law.
+
+    Returns
+    -------
+    CModel
+        Its description.
+    """
+    return CModel("circle.c", "circle-based posture stabiliser (4.10)-(4.11) of Sordalen (1993)", signals.CART_STATE,
+                  signals.CART_COMMAND, TERMINAL_STATE if law.n_states else (),
+                  constants=terminal_constants(law.terminal_tolerance),
+                  init_free=("terminal_exit_time",),  # read only to leave the terminal mode, off at the start
+                  unread={"v": ("k",)})  # v = -gamma b1 a (4.10), 0 once reached
+
+
 SPEC = LawSpec("circle", CircleStabilizer, PARAMS, "circle-based posture stabiliser (3.22)-(3.23), (4.10)-(4.11)",
-               plants=("unicycle", "dynamic_unicycle"), dt=0.005, has_goal=True)
+               c_model=c_model, plants=("unicycle", "dynamic_unicycle"), dt=0.005, has_goal=True)

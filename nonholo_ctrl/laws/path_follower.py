@@ -44,11 +44,20 @@ import numpy as np
 import numpy.typing as npt
 
 from nonholo_ctrl import geometry as geo
+from nonholo_ctrl import signals
 from nonholo_ctrl._validation import as_finite_array, non_negative, positive
-from nonholo_ctrl.description import STRUCTURAL, Defaults, LawSpec, Signal, names, param_table
+from nonholo_ctrl.description import STRUCTURAL, CModel, Constant, Defaults, LawSpec, Signal, names, param_table
 from nonholo_ctrl.description import Param as P
 from nonholo_ctrl.laws.bounds import bound_commands
-from nonholo_ctrl.laws.circle import DEADBAND, EXIT_TIME, TERMINAL, TERMINAL_STATE, heading_only, terminal_mode
+from nonholo_ctrl.laws.circle import (
+    DEADBAND,
+    EXIT_TIME,
+    TERMINAL,
+    TERMINAL_STATE,
+    heading_only,
+    terminal_constants,
+    terminal_mode,
+)
 from nonholo_ctrl.laws.path_validation import arc_lengths, check_hold_time, path_parts, validate_sequence
 from nonholo_ctrl.protocol import Law
 
@@ -88,7 +97,13 @@ APPROACH, PROFILE, STOP, TERMINAL = 0, 1, 2, 3  # type: ignore[assignment]  # re
 #: phase codes returned by :meth:`PathFollower.phase`
 PHASES = {0: "approach (4.18)", 1: "profile (4.15)", 2: "hold (4.17)", 3: "fallback (4.17)",
           4: "stop correction", 5: "terminal (4.20)", 6: "dwell"}
-_EPS_T = 1e-9  # slack on time comparisons between samples
+EPS_T = 1e-9  # slack on time comparisons between samples, s
+#: the C constants of the kinds and the time slack (path_follower.c)
+CONSTANTS = (Constant("APPROACH", APPROACH, "kind: the approach to p_1 (4.18)"),
+             Constant("PROFILE", PROFILE, "kind: a moving point, the profile (4.15)"),
+             Constant("STOP", STOP, "kind: a zero-speed point (a stop or a cusp)"),
+             Constant("TERMINAL", TERMINAL, "kind: the last point p_n (4.20)"),
+             Constant("EPS_T", EPS_T, "slack on time comparisons between samples, s"))
 
 
 class PathFollower(Law):
@@ -268,8 +283,8 @@ class PathFollower(Law):
         inside = np.abs(a) <= self._eps[i]
         passed = (a * d_prev < 0.0) & (np.abs(a) <= 0.5 * np.abs(d_prev))
         taup = t - xc[..., 1] - self._dwell[i]
-        no_corr = (xc[..., 4] == 0.0) | (t - xc[..., 3] >= self.hold_time - _EPS_T)
-        ready = (taup >= self._tauf[i] - _EPS_T) & no_corr
+        no_corr = (xc[..., 4] == 0.0) | (t - xc[..., 3] >= self.hold_time - EPS_T)
+        ready = (taup >= self._tauf[i] - EPS_T) & no_corr
         switch = np.where(kind == APPROACH, inside,
                           np.where(kind == PROFILE, inside | passed,
                                    np.where(kind == STOP, ready & inside, False)))
@@ -288,9 +303,9 @@ class PathFollower(Law):
         kind = self._kind[i]
         taup = t - xc[..., 1] - self._dwell[i]
         tauf = self._tauf[i]
-        prof = np.where(taup < 0.0, 6, np.where(taup <= tauf + _EPS_T, 1,
+        prof = np.where(taup < 0.0, 6, np.where(taup <= tauf + EPS_T, 1,
                                                  np.where(taup <= tauf + self.hold_time, 2, 3)))
-        stop = np.where(taup < 0.0, 6, np.where(taup <= tauf + _EPS_T, 1, 4))
+        stop = np.where(taup < 0.0, 6, np.where(taup <= tauf + EPS_T, 1, 4))
         term = np.where((self._va[i] == 0.0) & (taup < 0.0), 6, 5)
         return np.select([kind == APPROACH, kind == PROFILE, kind == STOP], [0, prof, stop], term)
 
@@ -333,8 +348,38 @@ class PathFollower(Law):
         return np.stack(bound_commands(v, omega, np.inf, self.max_turn_rate), axis=-1)
 
 
+def c_model(law: PathFollower) -> CModel:
+    """The C kernel ``path_follower.c``: the per-point tables (kind, eps, v_a, v_b, d, dwell, tau_f), the points and
+    the kinds as constants of config.h; the state xc and, with the terminal mode, its two states.
+
+    Parameters
+    ----------
+    law : PathFollower
+        The law.
+
+    Returns
+    -------
+    CModel
+        Its description.
+    """
+    eps = np.where(np.isinf(law._eps), 1e308, law._eps)  # the last point's (never used: it is the goal)
+    tables = (Constant("PF_N", law.n_points, "number of points"), Constant("PF_POINTS", law.points, "p_1..p_n"),
+              Constant("PF_KIND", law._kind, "kind of each point of attraction"),
+              Constant("PF_EPS", eps, "switching tolerance of each point, m"),
+              Constant("PF_VA", law._va, "profile start speed, m/s"), Constant("PF_VB", law._vb, "profile end speed"),
+              Constant("PF_D", law._d, "arc length to the point, m"), Constant("PF_DWELL", law._dwell, "dwell, s"),
+              Constant("PF_TAUF", law._tauf, "profile duration tau_f (4.16), s"),
+              Constant("PF_V_LAST", float(law.speeds[-1]), "v_(n-1), m/s"),
+              Constant("PF_D_LAST", float(law.arc_lengths[-1]), "d_(n-1), m"))
+    return CModel("path_follower.c", "path follower with stops and reversals, section 4.3 of Sordalen (1993)",
+                  signals.CART_STATE, signals.CART_COMMAND, STATE + (TERMINAL_STATE if law.n_states > 5 else ()),
+                  constants=(*CONSTANTS, *tables, *terminal_constants(law.terminal_tolerance)),
+                  # at the start no correction runs (hold_time) and the terminal mode is off (its exit time)
+                  init_free=("hold_time", "terminal_exit_time"))
+
+
 SPEC = LawSpec("path_follower", PathFollower, PARAMS,
                "follows configurations with stops and reversals (section 4.3, (4.13)-(4.22))",
                example={"points": ((-2.0, 0.0, 0.0), (-1.0, 0.0, 0.0), (0.0, 0.0, 0.0)), "speeds": (0.5, 0.5),
                         "tolerances": (0.01, 0.01)},
-               plants=("unicycle", "dynamic_unicycle"), dt=0.005)
+               c_model=c_model, plants=("unicycle", "dynamic_unicycle"), dt=0.005)

@@ -7,7 +7,7 @@ import numpy.typing as npt
 
 from nonholo_ctrl import signals
 from nonholo_ctrl._validation import positive
-from nonholo_ctrl.description import Defaults, LawSpec, names, param_table
+from nonholo_ctrl.description import CModel, Defaults, LawSpec, names, param_table
 from nonholo_ctrl.description import Param as P
 from nonholo_ctrl.protocol import StatelessLaw
 
@@ -73,6 +73,23 @@ class TeelMurrayWalsh(StatelessLaw):
         return np.stack([u1, u2], axis=-1)
 
 
+def c_model(law: TeelMurrayWalsh) -> CModel:
+    """The C kernel ``teel_murray_walsh.c`` (stateless, chained dimension 4).
+
+    Parameters
+    ----------
+    law : TeelMurrayWalsh
+        The law.
+
+    Returns
+    -------
+    CModel
+        Its description.
+    """
+    return CModel("teel_murray_walsh.c", "Teel-Murray-Walsh law (6.86)-(6.87)", signals.chained_state(4),
+                  signals.CHAINED_COMMAND, (), unread={"u1": ("c1", "c2")})  # (6.86): u1 reads eps only
+
+
 SPEC = LawSpec("teel_murray_walsh", TeelMurrayWalsh, PARAMS,
-               "smooth time-varying chained law of Teel, Murray & Walsh (6.86)-(6.87), n = 4",
+               "smooth time-varying chained law of Teel, Murray & Walsh (6.86)-(6.87), n = 4", c_model=c_model,
                plants=("chained_system",), plant_params=lambda law: {"n": 4}, dt=0.05)

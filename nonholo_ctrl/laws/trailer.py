@@ -10,11 +10,11 @@ import numpy.typing as npt
 
 from nonholo_ctrl import chained_form, signals
 from nonholo_ctrl._validation import goal_configuration, non_negative, positive
-from nonholo_ctrl.description import STRUCTURAL, Defaults, LawSpec, names, param_table
+from nonholo_ctrl.description import STRUCTURAL, CFunction, CModel, Constant, Defaults, LawSpec, names, param_table
 from nonholo_ctrl.description import Param as P
 from nonholo_ctrl.geometry import to_goal_frame, wrap_angle
 from nonholo_ctrl.laws.bounds import bound_commands
-from nonholo_ctrl.laws.chained import GAINS, STATE, ChainedStabilizer
+from nonholo_ctrl.laws.chained import GAINS, STATE, ChainedStabilizer, c_parts, f_text, period_free
 from nonholo_ctrl.laws.circle import GOAL
 from nonholo_ctrl.protocol import Law
 
@@ -155,7 +155,33 @@ class TrailerStabilizer(Law):
         return self.chained._update(t, xc, self._terms(q)[1])
 
 
+def c_model(law: TrailerStabilizer) -> CModel:
+    """The C kernel ``trailer.c``: the chained law's constants and generated C in dimension n + 3 and the
+    generated chained form of Theorem 5.1; the chained gains are read from the inner chained law.
+
+    Parameters
+    ----------
+    law : TrailerStabilizer
+        The law.
+
+    Returns
+    -------
+    CModel
+        Its description.
+    """
+    consts, functions = c_parts(law.chained)
+    n = law.n
+    terms = CFunction("trailer_terms", chained_form.kernel(n), {"Tv": n + 1, "Rv": n + 1, "ev": n}, "out",
+                      f"Theorem 5.1 for n = {n} trailers, from chained_form")
+    return CModel("trailer.c", f"parking a car with {n} trailer(s): Theorem 5.1 + (6.32)-(6.33){f_text(law.chained)}",
+                  signals.trailer_state(n), signals.TRAILER_COMMAND, STATE,
+                  constants=(Constant("TRAILER_N", n, "the number of trailers"), *consts),
+                  values={p.name: getattr(law.chained, p.name, None) for p in GAINS},
+                  functions=(*functions, terms), init_free=period_free(law.chained))
+
+
 SPEC = LawSpec("trailer", TrailerStabilizer, PARAMS,
                "parks a car with n trailers: chained form (Theorem 5.1) + chained law (6.32)-(6.33)",
-               example={"lengths": (1.0,)}, plants=("car_trailers",), plant_params=lambda law: {"lengths": law.lengths},
+               example={"lengths": (1.0,)}, c_model=c_model, plants=("car_trailers",),
+               plant_params=lambda law: {"lengths": law.lengths},
                dt=0.05, has_goal=True)

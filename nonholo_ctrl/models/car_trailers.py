@@ -7,7 +7,7 @@ import numpy.typing as npt
 
 from nonholo_ctrl import chained_form, signals
 from nonholo_ctrl._validation import as_finite_array, integer
-from nonholo_ctrl.description import STRUCTURAL, Defaults, Param, PlantSpec, names, param_table
+from nonholo_ctrl.description import STRUCTURAL, CModel, Constant, Defaults, Param, PlantSpec, names, param_table
 from nonholo_ctrl.models.integrators import rk4_step
 
 PARAMS = param_table(
@@ -116,5 +116,24 @@ class CarTrailers:
         return chained_form.inputs_from_chained(q, u, self.lengths)
 
 
+def c_model(plant: CarTrailers) -> CModel:
+    """The C kernel ``car_trailers.c`` (RK4 in SUBSTEPS pieces) for the plant's trailers.
+
+    Parameters
+    ----------
+    plant : CarTrailers
+        The plant.
+
+    Returns
+    -------
+    CModel
+        Its description.
+    """
+    state = signals.trailer_state(plant.n)
+    return CModel("car_trailers.c", f"car with {plant.n} trailer(s), model (5.1), RK4", signals.TRAILER_COMMAND,
+                  state, state, constants=(Constant("TRAILER_N", plant.n, "the number of trailers"),
+                                           Constant("SUBSTEPS", plant.substeps, "RK4 pieces per step")))
+
+
 SPEC = PlantSpec("car_trailers", CarTrailers, PARAMS, "car with n trailers (5.1), RK4 steps",
-                 example={"lengths": (1.0,)})
+                 example={"lengths": (1.0,)}, c_model=c_model)

@@ -8,7 +8,7 @@ import numpy as np
 
 from nonholo_ctrl import signals
 from nonholo_ctrl._validation import as_finite_array, integer
-from nonholo_ctrl.description import STRUCTURAL, Param, PlantSpec, names, param_table
+from nonholo_ctrl.description import STRUCTURAL, CModel, Constant, Param, PlantSpec, names, param_table
 
 PARAMS = param_table(Param("n", None, "", "chained dimension n of (6.10)", kind=STRUCTURAL, bounds=(2, None),
                            closed=True, integer=True, required=True))
@@ -64,5 +64,23 @@ class ChainedSystem:
         return np.stack(out, axis=-1)
 
 
+def c_model(plant: ChainedSystem) -> CModel:
+    """The C kernel ``chained_system.c`` (exact hold) for the plant's dimension.
+
+    Parameters
+    ----------
+    plant : ChainedSystem
+        The plant.
+
+    Returns
+    -------
+    CModel
+        Its description.
+    """
+    state = signals.chained_state(plant.n)
+    return CModel("chained_system.c", f"chained system (6.10), n = {plant.n}, exact hold", signals.CHAINED_COMMAND,
+                  state, state, constants=(Constant("CHAINED_N", plant.n, "the chained dimension"),))
+
+
 SPEC = PlantSpec("chained_system", ChainedSystem, PARAMS, "the chained system (6.10), exact zero-order-hold step",
-                 example={"n": 4})
+                 example={"n": 4}, c_model=c_model)

@@ -7,7 +7,7 @@ import numpy.typing as npt
 
 from nonholo_ctrl import signals
 from nonholo_ctrl._validation import as_finite_array, integer, positive
-from nonholo_ctrl.description import STRUCTURAL, Defaults, PlantSpec, names, param_table
+from nonholo_ctrl.description import STRUCTURAL, CModel, Constant, Defaults, PlantSpec, names, param_table
 from nonholo_ctrl.description import Param as P
 from nonholo_ctrl.models.integrators import rk4_step
 
@@ -158,6 +158,42 @@ class DynamicUnicycle(_Cart):
         return rk4_step(self.f, t, np.asarray(q, dtype=float), np.asarray(u, dtype=float), dt, self.substeps)
 
 
-SPEC = PlantSpec("unicycle", Unicycle, PARAMS, "kinematic differential-drive cart (3.1), exact zero-order-hold step")
+def c_model(plant: Unicycle) -> CModel:
+    """The C kernel ``unicycle.c`` (exact hold).
+
+    Parameters
+    ----------
+    plant : Unicycle
+        The plant.
+
+    Returns
+    -------
+    CModel
+        Its description.
+    """
+    return CModel("unicycle.c", "kinematic cart (3.1), exact zero-order-hold step", signals.CART_COMMAND,
+                  signals.CART_STATE, signals.CART_STATE)
+
+
+def dynamic_c_model(plant: DynamicUnicycle) -> CModel:
+    """The C kernel ``dynamic_unicycle.c`` (RK4 in SUBSTEPS pieces).
+
+    Parameters
+    ----------
+    plant : DynamicUnicycle
+        The plant.
+
+    Returns
+    -------
+    CModel
+        Its description.
+    """
+    return CModel("dynamic_unicycle.c", "torque-input cart with velocity loop (3.46)-(3.47), RK4",
+                  signals.CART_COMMAND, signals.CART_STATE, signals.CART_STATE + signals.CART_VELOCITIES,
+                  constants=(Constant("SUBSTEPS", plant.substeps, "RK4 pieces per step"),))
+
+
+SPEC = PlantSpec("unicycle", Unicycle, PARAMS, "kinematic differential-drive cart (3.1), exact zero-order-hold step",
+                 c_model=c_model)
 DYNAMIC_SPEC = PlantSpec("dynamic_unicycle", DynamicUnicycle, DYNAMIC_PARAMS,
-                         "torque-input cart with the velocity loop (3.46)-(3.47), RK4 steps")
+                         "torque-input cart with the velocity loop (3.46)-(3.47), RK4 steps", c_model=dynamic_c_model)

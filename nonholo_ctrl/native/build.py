@@ -27,7 +27,7 @@ HOST_ROOT = Path(__file__).resolve().parent / "c"
 #: compile flags of each object: the exporter's without -shared (the objects are linked in a second call), with
 #: link-time optimisation so that the host inlines the units' small entry points across the translation units
 OBJECT_FLAGS = (*(f for f in CFLAGS if f != "-shared"), "-flto")
-SHARED_HEADERS = ("cosim.h", "nh_math.h", "nh_chained.h", "nh_rk4.h")
+SHARED_HEADERS = ("cosim.h", "nh_math.h", "nh_terminal.h", "nh_chained.h", "nh_rk4.h")
 _LOADED: dict[Path, ctypes.CDLL] = {}
 
 

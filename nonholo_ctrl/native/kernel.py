@@ -1,11 +1,11 @@
 """A native closed-loop kernel of one (law, plant) pair: the FMU models' C driven by ``c/host.c`` through ctypes.
 
-The FMU descriptions of :mod:`nonholo_ctrl.fmi._models` (built from the instances) give the variables and C of
-each side. Structural parameters and generated C go into the compiled ``config.h``; every other value (gains, the
-goal, constants) is passed at run time as the variable vector, so one library serves every value of the tunable
-parameters. Measurement noise is drawn by numpy (:func:`nonholo_ctrl.loop.measurement_noise`, per sample, in
-chunks) and applied in C as ``y + sigma * z``, the numpy path's operation: a noisy run is the same run on both
-backends.
+The FMU descriptions of :mod:`nonholo_ctrl.fmi._models` (built from the instances' own descriptions, their
+specs' ``c_model``) give the variables and C of each side. Structural parameters and generated C go into the
+compiled ``config.h``; every other value (gains, the goal, constants) is passed at run time as the variable
+vector, so one library serves every value of the tunable parameters. Measurement noise is drawn by numpy
+(:func:`nonholo_ctrl.loop.measurement_noise`, per sample, in chunks) and applied in C as ``y + sigma * z``, the
+numpy path's operation: a noisy run is the same run on both backends.
 """
 
 from __future__ import annotations
@@ -70,9 +70,11 @@ def models_of(plant: object, controller: object) -> tuple[_models.FmuModel, _mod
         None when either has no C model.
     """
     law_name, plant_name = registered_name(controller, registry.LAWS), registered_name(plant, registry.PLANTS)
-    if law_name not in _models.LAW_MODELS or plant_name not in _models.PLANT_MODELS:
+    if law_name is None or plant_name is None:
         return None
-    return _models.LAW_MODELS[law_name](controller), _models.PLANT_MODELS[plant_name](plant)
+    if registry.LAWS[law_name].c_model is None or registry.PLANTS[plant_name].c_model is None:
+        return None
+    return _models.model_of(controller), _models.model_of(plant)
 
 
 def _compiled_config(model: _models.FmuModel) -> str:

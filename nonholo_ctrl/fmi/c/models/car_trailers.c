@@ -3,17 +3,14 @@
 #include "cosim.h"
 #include "nh_math.h"
 #include "nh_rk4.h"
+#include "params.h"
 
-#define NQ (TRAILER_N + 3)
-
-int model_validate(Instance *m) {
-    (void)m;
-    return 0;
-}
+/* The parameter checks are generated from the plant's Param table (params.h; the lengths are constants). */
+int model_validate(Instance *m) { return params_validate(m); }
 
 void model_start(Instance *m) {
     int j;
-    for (j = 0; j < NQ; j++) m->v[VR_x + (unsigned int)j] = m->v[VR_x_start + (unsigned int)j];
+    for (j = 0; j < N_Q; j++) m->v[VR_Q + (unsigned int)j] = m->v[VR_Q_START + (unsigned int)j];
 }
 
 Status model_outputs(Instance *m) {
@@ -43,6 +40,6 @@ Status model_step(Instance *m, double t, double h) {
     (void)t;
     u[0] = m->v[VR_v0];
     u[1] = m->v[VR_omega];
-    nh_rk4(rhs, m->v, NQ, m->v + VR_x, u, h, SUBSTEPS);
+    nh_rk4(rhs, m->v, N_Q, m->v + VR_Q, u, h, SUBSTEPS);
     return NH_OK;
 }

@@ -2,15 +2,14 @@
  * x_j(h) = sum_{m=0}^{j-2} x_{j-m} (u1 h)^m / m! + u2 u1^(j-2) h^(j-1) / (j-1)!. */
 #include "cosim.h"
 #include "nh_math.h"
+#include "params.h"
 
-int model_validate(Instance *m) {
-    (void)m;
-    return 0;
-}
+/* The parameter checks are generated from the plant's Param table (params.h). */
+int model_validate(Instance *m) { return params_validate(m); }
 
 void model_start(Instance *m) {
     int j;
-    for (j = 0; j < CHAINED_N; j++) m->v[VR_x1 + (unsigned int)j] = m->v[VR_x1_start + (unsigned int)j];
+    for (j = 0; j < N_Q; j++) m->v[VR_Q + (unsigned int)j] = m->v[VR_Q_START + (unsigned int)j];
 }
 
 Status model_outputs(Instance *m) {
@@ -26,7 +25,7 @@ static double factorial(int k) {
 }
 
 Status model_step(Instance *m, double t, double h) {
-    double *x = m->v + VR_x1, u1 = m->v[VR_u1], u2 = m->v[VR_u2], a = u1 * h, out[CHAINED_N];
+    double *x = m->v + VR_Q, u1 = m->v[VR_u1], u2 = m->v[VR_u2], a = u1 * h, out[CHAINED_N];
     int j, k;
     (void)t;
     out[0] = x[0] + a;

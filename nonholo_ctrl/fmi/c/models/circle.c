@@ -3,18 +3,11 @@
  * local variables "terminal" and "t_inside", advanced by doStep. */
 #include "cosim.h"
 #include "nh_math.h"
+#include "nh_terminal.h"
+#include "params.h"
 
-int model_validate(Instance *m) {
-    int bad = cs_check_positive(m, VR_gamma) + cs_check_positive(m, VR_k);
-    bad += cs_check(m, isfinite(m->v[VR_deadband]) && m->v[VR_deadband] >= 0.0, VR_deadband,
-                    "must be non-negative and finite");
-    bad += cs_check(m, isfinite(m->v[VR_terminal_exit_time]) && m->v[VR_terminal_exit_time] >= 0.0,
-                    VR_terminal_exit_time, "must be non-negative and finite");
-    bad += cs_check(m, isfinite(m->v[VR_goal_x]), VR_goal_x, "must be finite");
-    bad += cs_check(m, isfinite(m->v[VR_goal_y]), VR_goal_y, "must be finite");
-    bad += cs_check(m, isfinite(m->v[VR_goal_theta]), VR_goal_theta, "must be finite");
-    return bad;
-}
+/* The parameter checks are generated from the law's Param table (params.h). */
+int model_validate(Instance *m) { return params_validate(m); }
 
 void model_start(Instance *m) {
 #if HAS_TERMINAL

@@ -1,24 +1,15 @@
 /* The path follower of section 4.3, (4.13)-(4.22), with its switching state (laws/path_follower.py).
- * The per-point tables (kind, eps, v_a, v_b, d, dwell, tau_f) and the points are structural constants written
- * into config.h at export; the controller state xc = (index, t_switch, t_start, t_correction, a_correction) and,
- * when TERMINAL_TOL > 0, the terminal mode at p_n ("terminal", "t_inside": hysteresis in distance and time). */
+ * The per-point tables (kind, eps, v_a, v_b, d, dwell, tau_f), the points, the kinds (APPROACH, PROFILE, STOP,
+ * TERMINAL) and EPS_T are constants of config.h written from the law's description at export; the controller state
+ * xc (index, t_switch, t_start, t_correction, a_correction and, when TERMINAL_TOL > 0, the terminal mode at p_n:
+ * terminal, t_inside) is addressed through the generated indices XC_<name>. */
 #include "cosim.h"
 #include "nh_math.h"
+#include "nh_terminal.h"
+#include "params.h"
 
-enum { APPROACH = 0, PROFILE = 1, STOP = 2, TERMINAL = 3 };
-#define EPS_T 1e-9
-
-int model_validate(Instance *m) {
-    int bad = cs_check_positive(m, VR_gamma) + cs_check_positive(m, VR_k) + cs_check_positive(m, VR_lam);
-    bad += cs_check_positive(m, VR_hold_time) + cs_check_positive(m, VR_max_turn_rate);
-#if HAS_TERMINAL
-    bad += cs_check(m, isfinite(m->v[VR_terminal_exit_time]) && m->v[VR_terminal_exit_time] >= 0.0,
-                    VR_terminal_exit_time, "must be non-negative and finite");
-#endif
-    bad += cs_check(m, isfinite(m->v[VR_deadband]) && m->v[VR_deadband] >= 0.0, VR_deadband,
-                    "must be non-negative and finite");
-    return bad;
-}
+/* The parameter checks are generated from the law's Param table (params.h). */
+int model_validate(Instance *m) { return params_validate(m); }
 
 void model_start(Instance *m) {
     double t0 = m->t_base;
@@ -33,10 +24,10 @@ void model_start(Instance *m) {
 #endif
 }
 
-/* The current point's index from xc[0], clamped to [0, PF_N - 1]; a NaN (never written by this FMU, but a
+/* The current point's index from xc[XC_index], clamped to [0, PF_N - 1]; a NaN (never written by this FMU, but a
  * restored state is checked only for finiteness by cs_set_state) counts as 0: it never indexes out of bounds. */
 static int point_index(const double *xc) {
-    double i = rint(xc[0]);
+    double i = rint(xc[XC_index]);
     if (!(i >= 0.0)) return 0;
     return i > PF_N - 1 ? PF_N - 1 : (int)i;
 }
@@ -50,18 +41,18 @@ static GoalTerms terms_at(const Instance *m, int i) {
 static void switched(const Instance *m, double t, const double *xc, double *out) {
     int i = point_index(xc), kind = PF_KIND[i], sw, correct, inside, passed, no_corr, ready;
     GoalTerms g = terms_at(m, i);
-    double a = g.a, d_prev = PF_D[i], taup = t - xc[1] - PF_DWELL[i];
+    double a = g.a, d_prev = PF_D[i], taup = t - xc[XC_t_switch] - PF_DWELL[i];
     inside = fabs(a) <= PF_EPS[i];
     passed = (a * d_prev < 0.0) && (fabs(a) <= 0.5 * fabs(d_prev));
-    no_corr = (xc[4] == 0.0) || (t - xc[3] >= m->v[VR_hold_time] - EPS_T);
+    no_corr = (xc[XC_a_correction] == 0.0) || (t - xc[XC_t_correction] >= m->v[VR_hold_time] - EPS_T);
     ready = (taup >= PF_TAUF[i] - EPS_T) && no_corr;
     sw = kind == APPROACH ? inside : (kind == PROFILE ? (inside || passed) : (kind == STOP ? ready && inside : 0));
     correct = kind == STOP && ready && !inside;
-    out[0] = sw ? i + 1 : i;
-    out[1] = sw ? t : xc[1];
-    out[2] = xc[2];
-    out[3] = correct ? t : xc[3];
-    out[4] = sw ? 0.0 : (correct ? a : xc[4]);
+    out[XC_index] = sw ? i + 1 : i;
+    out[XC_t_switch] = sw ? t : xc[XC_t_switch];
+    out[XC_t_start] = xc[XC_t_start];
+    out[XC_t_correction] = correct ? t : xc[XC_t_correction];
+    out[XC_a_correction] = sw ? 0.0 : (correct ? a : xc[XC_a_correction]);
 }
 
 /* (v, omega) for the switched state (PathFollower._law): (4.13), (4.15)-(4.20), the stop correction; at_goal:
@@ -72,8 +63,8 @@ static void law(const Instance *m, double t, const double *xc, const GoalTerms *
     GoalTerms g = *gp;
     double gam = p[VR_gamma], k = p[VR_k], lam = p[VR_lam], T = p[VR_hold_time];
     double b1 = nh_b1(g.alpha, g.h), b2a = nh_b2a(g.the, g.h, g.sinc_h), b2 = nh_b2(&g);
-    double tau = t - xc[1], taup = tau - PF_DWELL[i], va = PF_VA[i], vb = PF_VB[i], tauf = PF_TAUF[i];
-    double f_app = 1.0 - exp(-lam * fmax(t - xc[2], 0.0)), f_term, r, cubic, s, sc, bump, f_fb, v_open, v, b2v;
+    double tau = t - xc[XC_t_switch], taup = tau - PF_DWELL[i], va = PF_VA[i], vb = PF_VB[i], tauf = PF_TAUF[i];
+    double f_app = 1.0 - exp(-lam * fmax(t - xc[XC_t_start], 0.0)), f_term, r, cubic, s, sc, bump, f_fb, v_open, v, b2v;
     if (PF_V_LAST != 0.0) { /* (4.20) with delta, lambda_n of the current gamma */
         double delta = 1.0 + PF_V_LAST / (PF_D_LAST * gam);
         double lambda_n = (PF_V_LAST * PF_V_LAST) / ((PF_D_LAST * gam + PF_V_LAST) * PF_D_LAST);
@@ -83,9 +74,9 @@ static void law(const Instance *m, double t, const double *xc, const GoalTerms *
     }
     r = fmin(fmax(taup / tauf, 0.0), 1.0);
     cubic = va + (vb - va) * r * r * (3.0 - 2.0 * r); /* (4.15) */
-    s = t - xc[3];
+    s = t - xc[XC_t_correction];
     sc = fmin(fmax(s, 0.0), T);
-    bump = (xc[4] != 0.0 && s < T) ? -xc[4] * 6.0 * sc * (T - sc) / pow(T, 3.0) : 0.0;
+    bump = (xc[XC_a_correction] != 0.0 && s < T) ? -xc[XC_a_correction] * 6.0 * sc * (T - sc) / pow(T, 3.0) : 0.0;
     late = taup > tauf + T;
     feedback = kind == APPROACH || kind == TERMINAL || (kind == PROFILE && late);
     f_fb = kind == APPROACH ? f_app : (kind == TERMINAL ? f_term : ((kind == PROFILE && late) ? 1.0 : 0.0));
@@ -100,10 +91,10 @@ static void law(const Instance *m, double t, const double *xc, const GoalTerms *
     nh_bound_commands(&u[0], &u[1], INFINITY, p[VR_max_turn_rate]); /* the curvature kept */
 }
 
-/* The switched state (xc[0..4]) and, at p_n, the terminal mode (xc[5..6]) after the sample; returns at_goal. */
+/* The switched state and, at p_n, the terminal mode after the sample; returns at_goal. */
 static int advance(const Instance *m, double t, double *xc, GoalTerms *g) {
     int i, kind, at_goal;
-    switched(m, t, m->v + VR_index, xc);
+    switched(m, t, m->v + VR_XC, xc);
     i = point_index(xc);
     kind = PF_KIND[i];
     *g = terms_at(m, i);
@@ -113,16 +104,16 @@ static int advance(const Instance *m, double t, double *xc, GoalTerms *g) {
         double flag, t_inside;
         nh_terminal_mode(m->v[VR_terminal], m->v[VR_t_inside], t, g->r, TERMINAL_TOL, m->v[VR_terminal_exit_time],
                          &flag, &t_inside);
-        xc[5] = kind == TERMINAL ? flag : 0.0;
-        xc[6] = t_inside;
+        xc[XC_terminal] = kind == TERMINAL ? flag : 0.0;
+        xc[XC_t_inside] = t_inside;
     }
-    at_goal = at_goal || xc[5] != 0.0;
+    at_goal = at_goal || xc[XC_terminal] != 0.0;
 #endif
     return at_goal;
 }
 
 Status model_outputs(Instance *m) {
-    double xc[7], u[2], t = cs_time(m);
+    double xc[N_XC], u[2], t = cs_time(m);
     GoalTerms g;
     int at_goal = advance(m, t, xc, &g);
     law(m, t, xc, &g, at_goal, u);
@@ -132,11 +123,11 @@ Status model_outputs(Instance *m) {
 }
 
 Status model_step(Instance *m, double t, double h) {
-    double xc[7];
+    double xc[N_XC];
     GoalTerms g;
     int j;
     (void)h;
     advance(m, t, xc, &g);
-    for (j = 0; j < 5 + 2 * HAS_TERMINAL; j++) m->v[VR_index + (unsigned int)j] = xc[j];
+    for (j = 0; j < N_XC; j++) m->v[VR_XC + (unsigned int)j] = xc[j];
     return NH_OK;
 }

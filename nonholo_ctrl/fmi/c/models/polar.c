@@ -2,15 +2,12 @@
  * omega = k_alpha alpha + k_beta beta, reversed when |alpha| > pi/2 (REVERSE_REFLECT chooses the branch). */
 #include "cosim.h"
 #include "nh_math.h"
+#include "params.h"
 
 int model_validate(Instance *m) {
     const double *v = m->v;
-    int bad = cs_check_positive(m, VR_k_rho) + cs_check_positive(m, VR_k_alpha);
-    bad += cs_check(m, isfinite(v[VR_k_beta]) && v[VR_k_beta] < 0.0, VR_k_beta, "must be negative");
+    int bad = params_validate(m); /* the bounds of the Param table */
     if (!bad) bad += cs_check(m, v[VR_k_alpha] > v[VR_k_rho], VR_k_alpha, "must exceed k_rho");
-    bad += cs_check(m, isfinite(v[VR_goal_x]), VR_goal_x, "must be finite");
-    bad += cs_check(m, isfinite(v[VR_goal_y]), VR_goal_y, "must be finite");
-    bad += cs_check(m, isfinite(v[VR_goal_theta]), VR_goal_theta, "must be finite");
     return bad;
 }
 

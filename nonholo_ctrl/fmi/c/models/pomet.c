@@ -4,15 +4,10 @@
  * u2 = -a cos(theta/a) sin(theta/a) + a lam cos^2(theta/a) [-y (sin t - cos t) - (y sin + x cos) cos t sin]. */
 #include "cosim.h"
 #include "nh_math.h"
+#include "params.h"
 
-int model_validate(Instance *m) {
-    int bad = cs_check_positive(m, VR_lam);
-    bad += cs_check(m, isfinite(m->v[VR_a]) && m->v[VR_a] > 2.0, VR_a, "must exceed 2 (section 3.4.5)");
-    bad += cs_check(m, isfinite(m->v[VR_goal_x]), VR_goal_x, "must be finite");
-    bad += cs_check(m, isfinite(m->v[VR_goal_y]), VR_goal_y, "must be finite");
-    bad += cs_check(m, isfinite(m->v[VR_goal_theta]), VR_goal_theta, "must be finite");
-    return bad;
-}
+/* The parameter checks (a > 2, lam > 0) are generated from the law's Param table (params.h). */
+int model_validate(Instance *m) { return params_validate(m); }
 
 NH_STATELESS_LAW
 

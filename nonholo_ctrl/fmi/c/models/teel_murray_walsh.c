@@ -2,12 +2,12 @@
  * (laws/teel_murray_walsh.py). */
 #include "cosim.h"
 #include "nh_math.h"
+#include "params.h"
 
 static double sat(double q, double limit) { return fmin(fmax(q, -limit), limit); } /* (6.57) */
 
-int model_validate(Instance *m) {
-    return cs_check_positive(m, VR_c1) + cs_check_positive(m, VR_c2) + cs_check_positive(m, VR_eps);
-}
+/* The parameter checks are generated from the law's Param table (params.h). */
+int model_validate(Instance *m) { return params_validate(m); }
 
 NH_STATELESS_LAW
 

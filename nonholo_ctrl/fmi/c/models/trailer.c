@@ -5,28 +5,21 @@
 #include "cosim.h"
 #include "generated.h"
 #include "nh_chained.h"
+#include "params.h"
 
-#define NQ (TRAILER_N + 3)
+#define NQ N_IN /* (x, y, theta_0..theta_n) */
 
 static NhChained gains(const Instance *m) {
     NhChained c = {NQ, m->v + VR_lambdas_1, m->v[VR_K], m->v[VR_kappa], m->v[VR_period], (int)m->v[VR_norm]};
     return c;
 }
 
+/* The bounds of the Param table (params.h) and the period a custom f was checked with. */
 int model_validate(Instance *m) {
-    int bad = cs_check_positive(m, VR_K) + cs_check_positive(m, VR_kappa), j;
-    for (j = 0; j < NQ - 1; j++) bad += cs_check_positive(m, VR_lambdas_1 + (unsigned int)j);
-    bad += cs_check_positive(m, VR_period);
-    bad += cs_check(m, m->v[VR_norm] == 1.0 || m->v[VR_norm] == 2.0, VR_norm, "must be 1 or 2");
+    int bad = params_validate(m);
 #ifdef NH_CUSTOM_F /* P3 and beta were checked and computed for this period */
     bad += cs_check(m, m->v[VR_period] == NH_F_PERIOD, VR_period, "is fixed at export with the custom f");
 #endif
-    bad += cs_check(m, m->v[VR_margin_guard] >= 0.0 && m->v[VR_margin_guard] <= 0.999, VR_margin_guard,
-                    "must lie in [0, 0.999]");
-    bad += cs_check_positive(m, VR_max_speed) + cs_check_positive(m, VR_max_turn_rate);
-    bad += cs_check(m, isfinite(m->v[VR_goal_x]), VR_goal_x, "must be finite");
-    bad += cs_check(m, isfinite(m->v[VR_goal_y]), VR_goal_y, "must be finite");
-    bad += cs_check(m, isfinite(m->v[VR_goal_theta]), VR_goal_theta, "must be finite");
     return bad;
 }
 
@@ -39,7 +32,7 @@ void model_start(Instance *m) {
  * from the generated kernel; tan a = sin a / cos a as in chained_form._relative. Returns whether the sample lies
  * above the guard. */
 static int chained_point(const Instance *m, double *xi, double *map) {
-    const double *v = m->v, *q = v + VR_x;
+    const double *v = m->v, *q = v + VR_IN;
     double gth = v[VR_goal_theta], c = cos(gth), s = sin(gth), dx = q[0] - v[VR_goal_x], dy = q[1] - v[VR_goal_y];
     double qs[NQ], th[TRAILER_N + 2], margin, T[TRAILER_N + 1], R[TRAILER_N + 1], e[TRAILER_N], out[TRAILER_N + 4];
     int i, inside;
@@ -71,7 +64,7 @@ Status model_outputs(Instance *m) {
     NhChained c = gains(m);
     double xi[NQ], u[2], map[3], v0, omega; /* map: 1/p_0, tau_1, J_22 */
     int inside = chained_point(m, xi, map);
-    nh_chained_output(&c, cs_time(m), m->v + VR_k, xi, u);
+    nh_chained_output(&c, cs_time(m), m->v + VR_XC, xi, u);
     v0 = u[0] / (1.0 / map[0]);
     omega = (u[1] - map[1] * u[0]) / map[2];
     nh_bound_commands(&v0, &omega, m->v[VR_max_speed], m->v[VR_max_turn_rate]);
@@ -82,11 +75,11 @@ Status model_outputs(Instance *m) {
 
 Status model_step(Instance *m, double t, double h) {
     NhChained c = gains(m);
-    double xi[NQ], map[3], next[2];
+    double xi[NQ], map[3], next[N_XC];
     (void)h;
     chained_point(m, xi, map);
-    nh_chained_switch(&c, t, m->v + VR_k, xi, next);
-    m->v[VR_k] = next[0];
-    m->v[VR_t_next] = next[1];
+    nh_chained_switch(&c, t, m->v + VR_XC, xi, next);
+    m->v[VR_k] = next[XC_k];
+    m->v[VR_t_next] = next[XC_t_next];
     return NH_OK;
 }

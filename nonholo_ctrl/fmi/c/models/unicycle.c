@@ -1,16 +1,14 @@
 /* The kinematic cart (3.1) with the wheel-gain error of 3.4.3, exact zero-order-hold step (models/unicycle.py). */
 #include "cosim.h"
 #include "nh_math.h"
+#include "params.h"
 
-int model_validate(Instance *m) {
-    return cs_check_positive(m, VR_axle_half_length) + cs_check_positive(m, VR_wheel_gains_1) +
-           cs_check_positive(m, VR_wheel_gains_2);
-}
+/* The parameter checks are generated from the plant's Param table (params.h). */
+int model_validate(Instance *m) { return params_validate(m); }
 
 void model_start(Instance *m) {
-    m->v[VR_x] = m->v[VR_x_start];
-    m->v[VR_y] = m->v[VR_y_start];
-    m->v[VR_theta] = m->v[VR_theta_start];
+    int j;
+    for (j = 0; j < N_Q; j++) m->v[VR_Q + (unsigned int)j] = m->v[VR_Q_START + (unsigned int)j];
 }
 
 Status model_outputs(Instance *m) {

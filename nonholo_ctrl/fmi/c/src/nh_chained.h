@@ -1,11 +1,11 @@
 /* The chained-form stabiliser (6.32)-(6.33) with the latched k of (6.57)-(6.59) (laws/chained.py), shared by
- * the chained and trailer FMUs. Needs chained_gamma() generated for the model's dimension. Header-only. */
+ * the chained and trailer FMUs. Needs chained_gamma() generated for the model's dimension and, from config.h,
+ * the law's constants K_FLOOR and SWITCH_TOLERANCE and the state indices XC_k, XC_t_next. Header-only. */
 #ifndef NH_CHAINED_H
 #define NH_CHAINED_H
 
 #include "nh_math.h"
 
-#define NH_K_FLOOR 1e-12 /* |k| below this counts as k = 0 */
 #define NH_MAX_N 32
 
 typedef struct {
@@ -58,23 +58,23 @@ static inline double nh_switching_parameter(const NhChained *c, const double *x)
 /* The controller state (k, t_next) after the sample (t, x): switched when t reached t_next. */
 static inline void nh_chained_switch(const NhChained *c, double t, const double *xc, const double *x,
                                      double *out) {
-    double tol = 1e-9 * fmax(1.0, fabs(t));
-    if (t >= xc[1] - tol) {
-        out[0] = nh_switching_parameter(c, x);
-        out[1] = (floor((t + tol) / c->period) + 1.0) * c->period;
+    double tol = SWITCH_TOLERANCE * fmax(1.0, fabs(t));
+    if (t >= xc[XC_t_next] - tol) {
+        out[XC_k] = nh_switching_parameter(c, x);
+        out[XC_t_next] = (floor((t + tol) / c->period) + 1.0) * c->period;
     } else {
-        out[0] = xc[0];
-        out[1] = xc[1];
+        out[XC_k] = xc[XC_k];
+        out[XC_t_next] = xc[XC_t_next];
     }
 }
 
 /* (u1, u2) of (6.32)-(6.33): u1 = k f(t), u2 = sum_j Gamma~_j x_j / k^(j-2) by repeated division. */
 static inline void nh_chained_output(const NhChained *c, double t, const double *xc, const double *x, double *u) {
-    double sw[2], fd[NH_MAX_N], gam[NH_MAX_N], k, k_safe, u2, s;
+    double sw[N_XC], fd[NH_MAX_N], gam[NH_MAX_N], k, k_safe, u2, s;
     int zero, j, r;
     nh_chained_switch(c, t, xc, x, sw);
-    k = sw[0];
-    zero = fabs(k) < NH_K_FLOOR;
+    k = sw[XC_k];
+    zero = fabs(k) < K_FLOOR;
     k_safe = zero ? 1.0 : k;
     nh_f_values(c, t, fd);
     chained_gamma(fd, c->lam, gam);

@@ -90,15 +90,4 @@ static inline void nh_bound_commands(double *v, double *omega, double max_speed,
     *omega = fmin(fmax(*omega * scale, -max_turn_rate), max_turn_rate);
 }
 
-/* The terminal mode (laws/circle.py terminal_mode) after the sample (t, r): entered for r < tol / 8, left once r has
- * stayed beyond tol for exit_time; t_inside is the last sample time with r <= tol. Writes the new (flag, t_inside). */
-static inline void nh_terminal_mode(double flag, double t_inside, double t, double r, double tol, double exit_time,
-                                    double *flag_out, double *t_inside_out) {
-    int on = flag > 0.5, within = r <= tol;
-    int entered = !on && r < 0.125 * tol;
-    int stays = on && (within || t - t_inside < exit_time - 1e-9);
-    *flag_out = (entered || stays) ? 1.0 : 0.0;
-    *t_inside_out = (within || entered) ? t : t_inside;
-}
-
 #endif
