@@ -260,8 +260,8 @@ def export_model(model: _models.FmuModel, path: str | Path, fmi_version: int = 2
     Parameters
     ----------
     model : FmuModel
-        Any :class:`~nonholo_ctrl.fmi._models.FmuModel`: its C in ``sources`` under the C tree's models/ or in
-        ``generated``.
+        Any :class:`~nonholo_ctrl.fmi._models.FmuModel`: its C in ``sources`` (names under the C tree's models/,
+        or paths of C files elsewhere) or in ``generated``.
     path : str or Path
         The .fmu file to write.
     fmi_version : {2, 3}, default 2

@@ -406,11 +406,11 @@ class ChainedStabilizer(Law):
         return np.stack([u1, u2], axis=-1)
 
 
-def c_parts(law: ChainedStabilizer) -> tuple[tuple[Constant, ...], tuple[CFunction, ...]]:
-    """The C constants and generated functions of ``nh_chained.h`` for a chained law (also the trailer law's).
+def c_parts(law: ChainedStabilizer) -> tuple[tuple[Constant, ...], tuple[CFunction, ...], str, tuple[str, ...]]:
+    """What the C of ``nh_chained.h`` needs of a chained law (also the trailer law's inner one).
 
     Gamma~ of (6.33) for the law's dimension, and for an f given as an expression in t its program (``chained_f``),
-    beta and the period it was checked with (fixed at export).
+    beta and the period it was checked with (fixed at export: then no output reads the period).
 
     Parameters
     ----------
@@ -420,7 +420,8 @@ def c_parts(law: ChainedStabilizer) -> tuple[tuple[Constant, ...], tuple[CFuncti
     Returns
     -------
     tuple
-        (constants, functions).
+        (constants, functions, ", f = <expression>" or "" for the description, the tunable parameters no output
+        reads at initialization).
 
     Raises
     ------
@@ -429,50 +430,17 @@ def c_parts(law: ChainedStabilizer) -> tuple[tuple[Constant, ...], tuple[CFuncti
     """
     consts = [Constant("K_FLOOR", K_FLOOR, "|k| below this counts as k = 0"),
               Constant("SWITCH_TOLERANCE", SWITCH_TOLERANCE, "relative slack of the switching times")]
-    gamma = law.law.gamma_program
-    functions = [CFunction("chained_gamma", gamma, {"fd": len(law.law.f), "lm": len(law.law.lam)}, "gam",
-                           f"Gamma~ of (6.33) for n = {law.n}, from chained_symbolic")]
-    if not law.default_f:
-        if law.f_program is None:
-            raise ValueError("f given as Python callables cannot be exported: give f as an expression in t "
-                             "(e.g. f=\"sin(t/2)**4\"), which the FMU evaluates as compiled C")
-        consts += [Constant("NH_CUSTOM_F", 1, "f is the generated chained_f"), Constant("NH_BETA", law.beta, "beta"),
-                   Constant("NH_F_PERIOD", law.period, "the period f was checked with, s")]
-        functions.append(CFunction("chained_f", law.f_program, {"tv": 1}, "fd",
-                                   f"f = {law.f_expr} and its derivatives"))
-    return tuple(consts), tuple(functions)
-
-
-def f_text(law: ChainedStabilizer) -> str:
-    """", f = <expression>" for a custom f, "" for (6.12) (for the FMU's description).
-
-    Parameters
-    ----------
-    law : ChainedStabilizer
-        The law.
-
-    Returns
-    -------
-    str
-        The text.
-    """
-    return "" if law.default_f else f", f = {law.f_expr}"
-
-
-def period_free(law: ChainedStabilizer) -> tuple[str, ...]:
-    """With a custom f the period is fixed at export (only f's own program is evaluated): no output reads it.
-
-    Parameters
-    ----------
-    law : ChainedStabilizer
-        The law.
-
-    Returns
-    -------
-    tuple of str
-        ("period",) for a custom f, () otherwise.
-    """
-    return () if law.default_f else ("period",)
+    functions = [CFunction("chained_gamma", law.law.gamma_program, {"fd": len(law.law.f), "lm": len(law.law.lam)},
+                           "gam", f"Gamma~ of (6.33) for n = {law.n}, from chained_symbolic")]
+    if law.default_f:
+        return tuple(consts), tuple(functions), "", ()
+    if law.f_program is None:
+        raise ValueError("f given as Python callables cannot be exported: give f as an expression in t "
+                         "(e.g. f=\"sin(t/2)**4\"), which the FMU evaluates as compiled C")
+    consts += [Constant("NH_CUSTOM_F", 1, "f is the generated chained_f"), Constant("NH_BETA", law.beta, "beta"),
+               Constant("NH_F_PERIOD", law.period, "the period f was checked with, s")]
+    functions.append(CFunction("chained_f", law.f_program, {"tv": 1}, "fd", f"f = {law.f_expr} and its derivatives"))
+    return tuple(consts), tuple(functions), f", f = {law.f_expr}", ("period",)
 
 
 def c_model(law: ChainedStabilizer) -> CModel:
@@ -488,11 +456,11 @@ def c_model(law: ChainedStabilizer) -> CModel:
     CModel
         Its description.
     """
-    consts, functions = c_parts(law)
-    return CModel("chained.c", f"chained-form stabiliser (6.32)-(6.33), n = {law.n}{f_text(law)}",
+    consts, functions, f_text, init_free = c_parts(law)
+    return CModel("chained.c", f"chained-form stabiliser (6.32)-(6.33), n = {law.n}{f_text}",
                   signals.chained_state(law.n), signals.CHAINED_COMMAND, STATE,
                   constants=(Constant("CHAINED_N", law.n, "the chained dimension"), *consts), functions=functions,
-                  init_free=period_free(law), unread={"u1": ("lambdas",)})  # u1 = k f(t) (6.32)
+                  init_free=init_free, unread={"u1": ("lambdas",)})  # u1 = k f(t) (6.32)
 
 
 SPEC = LawSpec("chained", ChainedStabilizer, PARAMS, "K-exponential stabiliser of chained systems (6.32)-(6.33)",

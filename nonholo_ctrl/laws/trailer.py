@@ -14,7 +14,7 @@ from nonholo_ctrl.description import STRUCTURAL, CFunction, CModel, Constant, De
 from nonholo_ctrl.description import Param as P
 from nonholo_ctrl.geometry import to_goal_frame, wrap_angle
 from nonholo_ctrl.laws.bounds import bound_commands
-from nonholo_ctrl.laws.chained import GAINS, STATE, ChainedStabilizer, c_parts, f_text, period_free
+from nonholo_ctrl.laws.chained import GAINS, STATE, ChainedStabilizer, c_parts
 from nonholo_ctrl.laws.circle import GOAL
 from nonholo_ctrl.protocol import Law
 
@@ -169,15 +169,15 @@ def c_model(law: TrailerStabilizer) -> CModel:
     CModel
         Its description.
     """
-    consts, functions = c_parts(law.chained)
+    consts, functions, f_text, init_free = c_parts(law.chained)
     n = law.n
     terms = CFunction("trailer_terms", chained_form.kernel(n), {"Tv": n + 1, "Rv": n + 1, "ev": n}, "out",
                       f"Theorem 5.1 for n = {n} trailers, from chained_form")
-    return CModel("trailer.c", f"parking a car with {n} trailer(s): Theorem 5.1 + (6.32)-(6.33){f_text(law.chained)}",
+    return CModel("trailer.c", f"parking a car with {n} trailer(s): Theorem 5.1 + (6.32)-(6.33){f_text}",
                   signals.trailer_state(n), signals.TRAILER_COMMAND, STATE,
                   constants=(Constant("TRAILER_N", n, "the number of trailers"), *consts),
                   values={p.name: getattr(law.chained, p.name, None) for p in GAINS},
-                  functions=(*functions, terms), init_free=period_free(law.chained))
+                  functions=(*functions, terms), init_free=init_free)
 
 
 SPEC = LawSpec("trailer", TrailerStabilizer, PARAMS,
