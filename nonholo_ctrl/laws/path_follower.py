@@ -38,7 +38,7 @@ times are stored because ``update`` does not know the next sample time; :meth:`P
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 import numpy.typing as npt
@@ -58,11 +58,8 @@ from nonholo_ctrl.laws.circle import (
     terminal_constants,
     terminal_mode,
 )
-from nonholo_ctrl.laws.path_validation import arc_lengths, check_hold_time, path_parts, validate_sequence
+from nonholo_ctrl.laws.path_validation import PathLike, arc_lengths, check_hold_time, path_parts, validate_sequence
 from nonholo_ctrl.protocol import Law
-
-if TYPE_CHECKING:
-    from nonholo_ctrl.paths import Path
 
 PARAMS = param_table(
     P("points", None, "m, m, rad", "the configurations p_1..p_n, shape (n, 3)", kind=STRUCTURAL, shape=("n", 3),
@@ -191,7 +188,7 @@ class PathFollower(Law):
             self.delta, self.lambda_n = 0.0, self.lam
 
     @classmethod
-    def from_path(cls, path: Path, **gains: Any) -> PathFollower:
+    def from_path(cls, path: PathLike, **gains: Any) -> PathFollower:
         """Follower of a :class:`nonholo_ctrl.paths.Path` (points, speeds, tolerances, dwell).
 
         Parameters
