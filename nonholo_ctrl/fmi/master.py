@@ -473,7 +473,7 @@ def cosimulate(controller: Controller | str | Path | Fmu, plant: Plant | str | P
                t_final: float, dt: float, *, controller_period: float | None = None,
                order: str = "gauss-seidel", noise: npt.ArrayLike | None = None, seed: int | None = None,
                connections: Mapping[str, str] | None = None, method: str = "exact",
-               max_steps: int = MAX_STEPS) -> SimulationResult:
+               max_steps: int = MAX_STEPS, backend: str = "python") -> SimulationResult:
     """Co-simulate ``controller`` against ``plant`` from the plant state ``q0`` over [0, t_final] with the base
     step ``dt`` (t_final a multiple of dt).
 
@@ -515,12 +515,16 @@ def cosimulate(controller: Controller | str | Path | Fmu, plant: Plant | str | P
         Integration of a Python plant (as in ``simulate``).
     max_steps : int, default MAX_STEPS
         The most base steps accepted (1,000,000).
+    backend : {"python", "auto", "c"}, default "python"
+        The master: "python" this module's; "c" the C master (:mod:`nonholo_ctrl.native.master`: the same schedule,
+        start-up and recording, equal results bit for bit) for a controller and a plant that are both FMUs, else a
+        one-line error; "auto" the C master where both are FMUs and a C compiler exists, else Python (logged).
 
     Returns
     -------
     SimulationResult
-        The recorded samples at every communication point; ``info`` holds ``order``, ``controller_period`` (s)
-        and ``method``.
+        The recorded samples at every communication point; ``info`` holds ``order``, ``controller_period`` (s),
+        ``method`` and ``backend`` ("python" or "c": the master that ran).
 
     Raises
     ------
@@ -575,9 +579,14 @@ def cosimulate(controller: Controller | str | Path | Fmu, plant: Plant | str | P
         links.update({f"controller.{n}": f"{measured}.{n}" for n in law.input_names})
         links.update({f"plant.{n}": f"controller.{n}" for n in cart.input_names})
         system = System(components, links, {"controller": m, "noise": m})
+        from nonholo_ctrl.native import master as native_master  # (it imports this module)
+
+        native = native_master.select(backend, system, float_columns=True)
         system.initialize(0.0, {"plant": dict(zip(starts, q0, strict=True))}, order)
-        return _record(system, law, cart, controller, steps, dt,
-                       {"order": order, "controller_period": m * dt, "method": method})
+        info = {"order": order, "controller_period": m * dt, "method": method, "backend": "c" if native else "python"}
+        if native:
+            return _result(*native_master.record_loop(system, law, cart, steps, dt), cart, controller, dt, info)
+        return _record(system, law, cart, controller, steps, dt, info)
 
 
 def _column_dtype(types) -> type:
@@ -587,7 +596,6 @@ def _column_dtype(types) -> type:
 
 
 def _record(system: System, law, cart, controller, steps: int, dt: float, info: dict) -> SimulationResult:
-    time = np.arange(steps + 1) * dt
     states: np.ndarray = np.empty((steps + 1, len(cart.output_names)),
                                   dtype=_column_dtype(signal_types(cart, "output")))
     inputs: np.ndarray = np.empty((steps + 1, len(cart.input_names)), dtype=_column_dtype(signal_types(cart, "input")))
@@ -604,6 +612,14 @@ def _record(system: System, law, cart, controller, steps: int, dt: float, info: 
         cstates[i] = controller_state()
         if i < steps:
             advance(dt)
+    return _result(states, inputs, meas, cstates, cart, controller, dt, info)
+
+
+def _result(states: np.ndarray, inputs: np.ndarray, meas: np.ndarray, cstates: np.ndarray, cart, controller,
+            dt: float, info: dict) -> SimulationResult:
+    """The result of a recorded run (the references of a cart law added)."""
+    steps = len(states) - 1
+    time = np.arange(steps + 1) * dt
     refs = None
     if tuple(cart.output_names[:3]) == ("x", "y", "theta"):
         refs = np.zeros((steps + 1, 3))

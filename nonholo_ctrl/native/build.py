@@ -1,4 +1,5 @@
-"""Build and cache the shared library of a native kernel: the law's and the plant's FMU model C, one host.
+"""Build and cache the shared libraries of the native kernels (the law's and the plant's FMU model C, one host)
+and of the C co-simulation master (``c/master.c``, :func:`master_library`).
 
 Each model is compiled as its own translation unit (``c/unit.c`` including ``fmu/models/<name>.c``) with its own
 ``config.h`` written by the FMU exporter, its symbols prefixed ``law_`` / ``plant_``; ``c/host.c`` connects them
@@ -80,7 +81,7 @@ def digest(units: dict[str, dict[str, str]], kernel_h: str, cc: str) -> str:
 def _run(cmd: list[str], what: str) -> None:
     proc = subprocess.run(cmd, capture_output=True, text=True, check=False, timeout=600)
     if proc.returncode != 0:
-        raise RuntimeError(f"compiling the native kernel ({what}) failed:\n{proc.stderr.strip()}")
+        raise RuntimeError(f"compiling {what} failed:\n{proc.stderr.strip()}")
 
 
 def _compile(units: dict[str, dict[str, str]], models: dict[str, str], kernel_h: str, cc: str, out: Path) -> None:
@@ -96,14 +97,32 @@ def _compile(units: dict[str, dict[str, str]], models: dict[str, str], kernel_h:
             obj = root / f"{unit}.o"
             _run([cc, *OBJECT_FLAGS, "-c", f"-DNH_UNIT={unit}", f'-DNH_MODEL_FILE="{models[unit]}"',
                   "-I", str(folder), "-I", str(C_ROOT / "src"), "-I", str(C_ROOT / "models"),
-                  "-o", str(obj), str(HOST_ROOT / "unit.c")], f"{unit} {models[unit]}")
+                  "-o", str(obj), str(HOST_ROOT / "unit.c")], f"the native kernel ({unit} {models[unit]})")
             objects.append(str(obj))
         (root / "kernel.h").write_text(kernel_h)
         host = root / "host.o"
-        _run([cc, *OBJECT_FLAGS, "-c", "-I", str(root), "-o", str(host), str(HOST_ROOT / "host.c")], "host")
+        _run([cc, *OBJECT_FLAGS, "-c", "-I", str(root), "-o", str(host), str(HOST_ROOT / "host.c")],
+             "the native kernel (host)")
         part = out.with_name(f".{out.name}.{os.getpid()}.part")
-        _run([cc, *OBJECT_FLAGS, "-shared", "-o", str(part), str(host), *objects, "-lm"], "link")
+        _run([cc, *OBJECT_FLAGS, "-shared", "-o", str(part), str(host), *objects, "-lm"], "the native kernel (link)")
         os.replace(part, out)
+
+
+def _cached(folder: Path, key: str, what: str, make) -> ctypes.CDLL:
+    """The library ``folder/<key>.so``: loaded once per process, built by ``make(path)`` at most once per machine
+    (under a file lock: a process that waited for another's build takes its library)."""
+    path = folder / f"{key}.so"
+    if path in _LOADED:
+        return _LOADED[path]
+    if not path.exists():
+        folder.mkdir(parents=True, exist_ok=True)
+        with open(folder / f"{key}.lock", "w") as lock:
+            fcntl.flock(lock, fcntl.LOCK_EX)
+            if not path.exists():  # another process may have built it while this one waited
+                logger.info("building %s %s", what, key[:12])
+                make(path)
+    _LOADED[path] = lib = ctypes.CDLL(str(path))
+    return lib
 
 
 def library(units: dict[str, dict[str, str]], models: dict[str, str], kernel_h: str) -> ctypes.CDLL:
@@ -131,17 +150,35 @@ def library(units: dict[str, dict[str, str]], models: dict[str, str], kernel_h: 
         If gcc fails (its messages).
     """
     cc = find_compiler()
-    key = digest(units, kernel_h, cc)
-    folder = cache_dir() / "kernels"
-    path = folder / f"{key}.so"
-    if path in _LOADED:
-        return _LOADED[path]
-    if not path.exists():
-        folder.mkdir(parents=True, exist_ok=True)
-        with open(folder / f"{key}.lock", "w") as lock:
-            fcntl.flock(lock, fcntl.LOCK_EX)
-            if not path.exists():  # another process may have built it while this one waited
-                logger.info("building native kernel %s (%s + %s)", key[:12], models["law"], models["plant"])
-                _compile(units, models, kernel_h, cc, path)
-    _LOADED[path] = lib = ctypes.CDLL(str(path))
-    return lib
+    return _cached(cache_dir() / "kernels", digest(units, kernel_h, cc),
+                   f"native kernel ({models['law']} + {models['plant']})",
+                   lambda path: _compile(units, models, kernel_h, cc, path))
+
+
+def master_library() -> ctypes.CDLL:
+    """The loaded co-simulation master (``c/master.c``): from the cache ``cache_dir()/master``, else built once.
+
+    Returns
+    -------
+    ctypes.CDLL
+        The library (``nm_run``, ``nm_layout``).
+
+    Raises
+    ------
+    NoCompilerError
+        Without a C compiler.
+    RuntimeError
+        If gcc fails (its messages).
+    """
+    cc = find_compiler()
+    source = HOST_ROOT / "master.c"
+    h = hashlib.sha256()
+    for name, text in (("cc", _compiler_id(cc)), ("flags", " ".join(CFLAGS)), ("master.c", source.read_text())):
+        h.update(f"{name}\0{len(text)}\0{text}".encode())
+
+    def make(path: Path) -> None:
+        part = path.with_name(f".{path.name}.{os.getpid()}.part")
+        _run([cc, *CFLAGS, "-o", str(part), str(source), "-lm"], "the co-simulation master")
+        os.replace(part, path)
+
+    return _cached(cache_dir() / "master", h.hexdigest(), "co-simulation master", make)
