@@ -61,18 +61,23 @@ class _Error(ctypes.Structure):
     _fields_ = [("comp", _I), ("what", _I), ("group", _I), ("status", _I), ("point", _LL), ("t", _D)]
 
 
+_LIBRARY: list[ctypes.CDLL] = []  # the library once loaded and declared by this process
+
+
 def _library() -> ctypes.CDLL:
+    """The master library, built or taken from the cache, its structures checked and its entry point declared."""
+    if _LIBRARY:
+        return _LIBRARY[0]
     lib = build.master_library()
-    if not getattr(lib, "_nm_declared", False):
-        layout = (ctypes.c_int * 4)()
-        lib.nm_layout(layout)
-        sizes = [8, ctypes.sizeof(_Group), ctypes.sizeof(_Comp), ctypes.sizeof(_Error)]
-        if list(layout) != sizes:
-            raise RuntimeError(f"the C master's structures ({list(layout)} bytes) do not match their ctypes "
-                               f"declarations ({sizes} bytes)")
-        lib.nm_run.restype = _I
-        lib.nm_run.argtypes = [_I, _P, _I, _LL, _D, _D, _P, _P, _I, _P, _P, _I, _P, _P]
-        lib._nm_declared = True
+    layout = (ctypes.c_int * 4)()
+    lib.nm_layout(layout)
+    sizes = [8, ctypes.sizeof(_Group), ctypes.sizeof(_Comp), ctypes.sizeof(_Error)]
+    if list(layout) != sizes:
+        raise RuntimeError(f"the C master's structures ({list(layout)} bytes) do not match their ctypes "
+                           f"declarations ({sizes} bytes)")
+    lib.nm_run.restype = _I
+    lib.nm_run.argtypes = [_I, _P, _I, _LL, _D, _D, _P, _P, _I, _P, _P, _I, _P, _P]
+    _LIBRARY.append(lib)
     return lib
 
 
@@ -156,6 +161,8 @@ def select(backend: str, system: System, float_columns: bool = False) -> bool:
     why = unsupported(system, float_columns)
     if why is not None and backend == "c":
         raise ValueError(f"backend='c' cannot co-simulate this system: {why}")
+    if why is None and _LIBRARY:
+        return True
     if why is None:
         try:
             find_compiler()
@@ -367,7 +374,9 @@ def plan(system: System, steps: int, dt: float) -> CMaster:
     if system.i != 0 or not getattr(system, "order", None):
         raise ValueError("the C master starts from a System just initialised (System.initialize, no step taken)")
     comps = system.components
-    out0, in0, kinds = {}, {}, []
+    out0: dict[str, int] = {}
+    in0: dict[str, int] = {}
+    kinds: list[int] = []
     for c in comps:
         out0[c.name] = len(kinds)
         kinds += [_kind(t) for t in signal_types(c, "output")]
@@ -399,11 +408,11 @@ def plan(system: System, steps: int, dt: float) -> CMaster:
     groups: dict[tuple[str, str], list[tuple[str, FmiType, list[int]]]] = {}
     for j, c in enumerate(comps):
         m = system.periods[c.name]
-        src = (ctypes.c_int * max(len(c.input_names), 1))(*(out0[s] + k for s, k in system.sources.get(c.name, [])))
-        keep.append(src)
+        taken = (ctypes.c_int * max(len(c.input_names), 1))(*(out0[n] + k for n, k in system.sources.get(c.name, [])))
+        keep.append(taken)
         s = arr[j]
         s.period, s.feedthrough, s.read_after = m, int(getattr(c, "feedthrough", True)), int(after[c.name])
-        s.n_in, s.in0, s.src = len(c.input_names), in0[c.name], ctypes.addressof(src)
+        s.n_in, s.in0, s.src = len(c.input_names), in0[c.name], ctypes.addressof(taken)
         s.n_out, s.out0, s.t = len(c.output_names), out0[c.name], float(getattr(c, "t", system.t0))
         if isinstance(c, NoiseComponent):
             if abs(c.dt - m * dt) > 1e-9 * c.dt:
@@ -411,7 +420,7 @@ def plan(system: System, steps: int, dt: float) -> CMaster:
             n_z = steps // m + 1
             z = np.ascontiguousarray([measurement_noise(c._entropy, k, (1, len(c.output_names)))[0]
                                       for k in range(n_z)], dtype=float).reshape(n_z, -1)
-            sigma = np.ascontiguousarray(np.broadcast_to(c.sigma, (len(c.output_names),)), dtype=float)
+            sigma = np.array(c.sigma, dtype=np.float64)  # one per signal (noise_sigma)
             keep += [z, sigma]
             s.version, s.sigma, s.z, s.n_z, s.k = 0, sigma.ctypes.data, z.ctypes.data, n_z, 0
             continue
