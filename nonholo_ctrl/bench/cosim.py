@@ -1,10 +1,11 @@
 """Closed-loop steps per second of the circle law driving the unicycle, co-simulated and simulated, in one run.
 
 Rows: ``simulate`` of the Python law and plant (the baseline); the bare FMU <-> FMU loop (set, get, doStep of both
-FMUs in Gauss-Seidel order, no recording) through fmpy's high-level API and through the fast path (the raw ctypes
-functions, buffers reused); ``cosimulate`` of the same FMUs with instances calling fmpy's wrapper functions
-(``Fmu(fast=False)``) and the fast path (``Fmu(fast=True)``, the default). Best of ``repeats``; ratios against
-``simulate`` measured in the same run.
+FMUs in Gauss-Seidel order, no recording) through fmpy's high-level API, through the fast path (the raw ctypes
+functions, buffers reused) and in C (:func:`nonholo_ctrl.native.master.bare_loop`); ``cosimulate`` of the same FMUs
+with instances calling fmpy's wrapper functions (``Fmu(fast=False)``), the fast path (``Fmu(fast=True)``, the
+default) and the C master (``backend="c"``). Best of ``repeats``; ratios against ``simulate`` measured in the same
+run.
 """
 
 from __future__ import annotations
@@ -19,6 +20,7 @@ from nonholo_ctrl.fmi.exporter import export
 from nonholo_ctrl.fmi.master import cosimulate
 from nonholo_ctrl.laws.circle import CircleStabilizer
 from nonholo_ctrl.models.unicycle import Unicycle
+from nonholo_ctrl.native.master import bare_loop
 from nonholo_ctrl.simulate import simulate
 
 DT = 0.005
@@ -50,6 +52,21 @@ def _bare_loop(law: Fmu, cart: Fmu, steps: int) -> Callable[[], None]:
     return run
 
 
+def _c_loop(law: Fmu, cart: Fmu, steps: int) -> Callable[[], None]:
+    """The bare loop of :func:`_bare_loop` in C: the same six calls per step through the FMUs' function pointers."""
+
+    def run() -> None:
+        a, b = law.instantiate("law"), cart.instantiate("cart")
+        try:
+            a.initialize(0.0)
+            b.initialize(0.0, dict(zip(cart.starts, Q0, strict=True)))
+            bare_loop(a, b, ("x", "y", "theta"), ("v", "omega"), steps, DT)
+        finally:
+            a.close(), b.close()  # type: ignore[func-returns-value]  # as in _bare_loop
+
+    return run
+
+
 def _fmpy_loop(law: Fmu, cart: Fmu, steps: int) -> Callable[[], None]:
     """The same loop through fmpy's high-level API (getReal/setReal with Python lists, doStep), as a script using
     fmpy would write it."""
@@ -76,7 +93,8 @@ def _fmpy_loop(law: Fmu, cart: Fmu, steps: int) -> Callable[[], None]:
 
 def measure(steps: int = 20_000, repeats: int = 3) -> dict[str, float]:
     """Closed-loop steps per second of each way of running the circle law on the unicycle: ``simulate``,
-    ``cosimulate`` (fmpy's wrappers and the fast path) and the two FMUs stepped by bare ctypes calls.
+    ``cosimulate`` (fmpy's wrappers, the fast path, the C master) and the two FMUs stepped by bare ctypes calls and
+    by a bare C loop.
 
     Parameters
     ----------
@@ -101,10 +119,13 @@ def measure(steps: int = 20_000, repeats: int = 3) -> dict[str, float]:
                 "simulate (Python law and plant)": best_time(lambda: simulate(cart, law, Q0, t_final, DT), repeats),
                 "FMU <-> FMU loop, fmpy's getReal/setReal/doStep": best_time(_fmpy_loop(lw, cw, steps), repeats),
                 "FMU <-> FMU loop, fast path (ctypes, reused buffers)": best_time(_bare_loop(lf, cf, steps), repeats),
+                "FMU <-> FMU loop in C (the same calls, no master)": best_time(_c_loop(lf, cf, steps), repeats),
                 "cosimulate FMU <-> FMU, fmpy's wrapper functions": best_time(
                     lambda: cosimulate(lw, cw, Q0, t_final, DT), repeats),
                 "cosimulate FMU <-> FMU, fast path (default)": best_time(
                     lambda: cosimulate(lf, cf, Q0, t_final, DT), repeats),
+                "cosimulate FMU <-> FMU, C master (backend='c')": best_time(
+                    lambda: cosimulate(lf, cf, Q0, t_final, DT, backend="c"), repeats),
             }
     return {label: steps / sec for label, sec in seconds.items()}
 
@@ -131,7 +152,8 @@ def run(outdir: Path, quick: bool = False, progress: Callable[[str], None] = lam
     NoCompilerError
         If the FMUs cannot be exported (no C compiler).
     """
-    progress("[cosim] timing the circle loop: simulate, cosimulate (fmpy wrappers, fast path), bare FMU loop")
+    progress("[cosim] timing the circle loop: simulate, cosimulate (fmpy wrappers, fast path, C master), bare FMU "
+             "loops (ctypes, C)")
     rate = measure(steps=2_000 if quick else 20_000, repeats=1 if quick else 3)
     base = rate["simulate (Python law and plant)"]
     lines = ["| run | closed-loop steps/s | relative to simulate |", "|---|---|---|"]
@@ -140,9 +162,16 @@ def run(outdir: Path, quick: bool = False, progress: Callable[[str], None] = lam
         "FMU <-> FMU loop, fmpy's getReal/setReal/doStep"]
     master = rate["cosimulate FMU <-> FMU, fast path (default)"] / rate[
         "cosimulate FMU <-> FMU, fmpy's wrapper functions"]
+    c_master = rate["cosimulate FMU <-> FMU, C master (backend='c')"]
+    python_master = rate["cosimulate FMU <-> FMU, fast path (default)"]
+    bare = rate["FMU <-> FMU loop, fast path (ctypes, reused buffers)"]
+    bare_c = rate["FMU <-> FMU loop in C (the same calls, no master)"]
     lines += ["", f"Fast path / fmpy: {loop:.3g} for the bare loop, {master:.3g} inside cosimulate (whose own "
               "bookkeeping, recording and status checks then dominate). The circle law (with its terminal mode) "
-              "from the thesis start, dt = 0.005 s, Gauss-Seidel."]
+              "from the thesis start, dt = 0.005 s, Gauss-Seidel.",
+              "", f"C master: {100 * c_master / bare:.0f} % of the bare ctypes loop's steps/s, "
+              f"{100 * c_master / bare_c:.0f} % of the bare C loop's (start-up, unzip and recording included), "
+              f"{c_master / python_master:.3g}x the Python master (the fallback for Python components)."]
     table = "\n".join(lines)
     (Path(outdir) / "cosim.md").write_text(table + "\n")
     return table

@@ -31,7 +31,7 @@ from nonholo_ctrl.fmi.master import System, describe, n_steps, signal_types
 from nonholo_ctrl.loop import measurement_noise
 from nonholo_ctrl.native import build
 
-__all__ = ["BACKENDS", "CMaster", "plan", "record_loop", "run", "select", "unsupported"]
+__all__ = ["BACKENDS", "CMaster", "bare_loop", "plan", "record_loop", "run", "select", "unsupported"]
 
 logger = logging.getLogger(__name__)
 
@@ -77,6 +77,8 @@ def _library() -> ctypes.CDLL:
                            f"declarations ({sizes} bytes)")
     lib.nm_run.restype = _I
     lib.nm_run.argtypes = [_I, _P, _I, _LL, _D, _D, _P, _P, _I, _P, _P, _I, _P, _P]
+    lib.nm_bare.restype = _LL
+    lib.nm_bare.argtypes = [_P, _P, _P, _P, _P, _I, _P, _P, _I, _LL, _D]
     _LIBRARY.append(lib)
     return lib
 
@@ -537,7 +539,44 @@ def record_loop(system: System, law: Any, cart: Any, steps: int,
     slots = [base + k for base, n in parts for k in range(n)]
     loc_comp = next(j for j, c in enumerate(system.components) if c is law)
     words, cstates = master.loop(steps, dt, slots, loc_comp, first.size)
-    columns = [_decode(words[:, j], int(master.kinds[s]), np.float64) for j, s in enumerate(slots)]
-    table = np.column_stack(columns) if columns else np.zeros((steps + 1, 0))
+    for j, s in enumerate(slots):
+        if master.kinds[s] != _K_FLOAT:  # an Integer / Boolean column as floats (in place: the table is float64)
+            words[:, j] = _decode(words[:, j], int(master.kinds[s]), np.float64)
     n1, n2 = parts[0][1], parts[0][1] + parts[1][1]
-    return table[:, :n1].copy(), table[:, n1:n2].copy(), table[:, n2:].copy(), cstates.copy()
+    return words[:, :n1], words[:, n1:n2], words[:, n2:], cstates
+
+
+def bare_loop(law: FmuComponent, cart: FmuComponent, measured: Sequence[str], commands: Sequence[str], steps: int,
+              dt: float) -> None:
+    """Two initialised FMI 2 instances stepped by a bare C loop (the baseline of ``bench cosim``): per step the
+    plant's outputs ``measured`` to the law, the law's ``commands`` to the plant, doStep of both; no master, no
+    recording, the statuses checked.
+
+    Parameters
+    ----------
+    law : FmuComponent
+        The controller instance (FMI 2).
+    cart : FmuComponent
+        The plant instance (FMI 2).
+    measured : sequence of str
+        The plant outputs the law measures (the same names on both).
+    commands : sequence of str
+        The law outputs the plant takes.
+    steps : int
+        The steps.
+    dt : float
+        The step, s.
+
+    Raises
+    ------
+    RuntimeError
+        If a call does not return OK (naming the step).
+    """
+    fns = (ctypes.c_void_p * 6)(*(_address(c, f"fmi2{f}") for c, f in (
+        (cart, "GetReal"), (law, "SetReal"), (law, "GetReal"), (cart, "SetReal"), (law, "DoStep"), (cart, "DoStep"))))
+    vrs = [(ctypes.c_uint32 * len(names))(*(c.fmu.vr[n] for n in names))
+           for c, names in ((cart, measured), (law, measured), (law, commands), (cart, commands))]
+    code = _library().nm_bare(law.handle, cart.handle, ctypes.addressof(fns), *(ctypes.addressof(v) for v in vrs[:2]),
+                              len(measured), *(ctypes.addressof(v) for v in vrs[2:]), len(commands), steps, dt)
+    if code:
+        raise RuntimeError(f"the bare C loop: an FMU call failed at step {code - 1}")

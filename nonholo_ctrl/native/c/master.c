@@ -116,6 +116,9 @@ static nm_slot take(const nm_group *g, int e) {
     return v;
 }
 
+/* Whether component c is active at point i (its period divides i; no division for the usual period 1). */
+static int active(const nm_comp *c, long long i) { return c->period == 1 || i % c->period == 0; }
+
 static int io(const nm_comp *c, void *fn, const unsigned int *vr, int n, void *buf) {
     if (c->version == 2) return ((fmi2_io)fn)(c->inst, vr, (size_t)n, buf);
     return ((fmi3_io)fn)(c->inst, vr, (size_t)n, buf, (size_t)n);
@@ -146,7 +149,10 @@ static int read_outputs(nm_comp *c, int ci, nm_slot *slots, const int *kinds, lo
         for (g = 0; g < c->n_out_groups; g++) {
             const nm_group *gr = &c->out_groups[g];
             if (checked(c, ci, io(c, gr->fn, gr->vr, gr->n, gr->buf), W_GET, g, point, err)) return 1;
-            for (e = 0; e < gr->n; e++) slots[c->out0 + gr->pos[e]] = take(gr, e);
+            if (gr->type == T_F64)
+                for (e = 0; e < gr->n; e++) slots[c->out0 + gr->pos[e]].d = ((const double *)gr->buf)[e];
+            else
+                for (e = 0; e < gr->n; e++) slots[c->out0 + gr->pos[e]] = take(gr, e);
         }
     }
     for (e = 0; e < c->n_out; e++) {
@@ -171,7 +177,10 @@ static int set_inputs(nm_comp *c, int ci, nm_slot *slots, const int *kinds, long
         const nm_group *gr = &c->in_groups[g];
         for (e = 0; e < gr->n; e++) {
             int s = c->in0 + gr->pos[e];
-            put(gr, e, slots[s], kinds[s]);
+            if (gr->type == T_F64 && kinds[s] == K_FLOAT)
+                ((double *)gr->buf)[e] = slots[s].d;
+            else
+                put(gr, e, slots[s], kinds[s]);
         }
         if (checked(c, ci, io(c, gr->fn, gr->vr, gr->n, gr->buf), W_SET, g, point, err)) return 1;
     }
@@ -210,7 +219,7 @@ NM_EXPORT int nm_run(int n_comp, nm_comp *comps, int order, long long steps, dou
         if (i > 0) {
             for (ci = 0; ci < n_comp; ci++) {
                 nm_comp *c = &comps[ci];
-                if (i % c->period != 0 || (order == 1 && c->n_in == 0)) continue;
+                if (!active(c, i) || (order == 1 && c->n_in == 0)) continue;
                 if (c->n_in > 0) {
                     gather(c, slots);
                     if (set_inputs(c, ci, slots, kinds, i, err)) return 1;
@@ -230,12 +239,33 @@ NM_EXPORT int nm_run(int n_comp, nm_comp *comps, int order, long long steps, dou
         if (i == steps) break;
         for (ci = 0; ci < n_comp; ci++) {
             nm_comp *c = &comps[ci];
-            if (i % c->period == 0 && do_step(c, ci, t, (double)c->period * dt, i, err)) return 1;
+            if (active(c, i) && do_step(c, ci, t, (double)c->period * dt, i, err)) return 1;
         }
         for (ci = 0; ci < n_comp; ci++) {
             nm_comp *c = &comps[ci];
-            if (c->read_after && (i + 1) % c->period == 0 && read_outputs(c, ci, slots, kinds, i + 1, err)) return 1;
+            if (c->read_after && active(c, i + 1) && read_outputs(c, ci, slots, kinds, i + 1, err)) return 1;
         }
+    }
+    return 0;
+}
+
+/* The bare loop of two FMI 2 instances a (the law) and b (the plant), the baseline of `bench cosim`: per step
+ * get b's outputs, set them on a, get a's outputs, set them on b, doStep a, doStep b; no master, no recording, only
+ * the statuses checked; fns: those six functions in that order. Returns 0, or 1 + the step at which a call did not
+ * return OK. */
+NM_EXPORT long long nm_bare(void *a, void *b, void *const *fns, const unsigned int *q_out, const unsigned int *q_in,
+                            int n_q, const unsigned int *u_out, const unsigned int *u_in, int n_u, long long steps,
+                            double dt) {
+    fmi2_io get_b = (fmi2_io)fns[0], set_a = (fmi2_io)fns[1], get_a = (fmi2_io)fns[2], set_b = (fmi2_io)fns[3];
+    fmi2_step step_a = (fmi2_step)fns[4], step_b = (fmi2_step)fns[5];
+    double q[64], u[64];
+    long long i;
+    if (n_q > 64 || n_u > 64) return 1;
+    for (i = 0; i < steps; i++) {
+        double t = (double)i * dt;
+        if (get_b(b, q_out, (size_t)n_q, q) || set_a(a, q_in, (size_t)n_q, q) || get_a(a, u_out, (size_t)n_u, u) ||
+            set_b(b, u_in, (size_t)n_u, u) || step_a(a, t, dt, 1) || step_b(b, t, dt, 1))
+            return 1 + i;
     }
     return 0;
 }
