@@ -151,3 +151,24 @@ def test_full_disk_during_a_dask_run_keeps_the_finished_tasks_and_closes_the_clu
     assert {p.pid for p in multiprocessing.active_children()} <= before   # the LocalCluster is closed
     resumed = run_campaign(spec, tmp_path, scheduler="serial")
     assert (resumed.computed, resumed.skipped) == (4, 2)
+
+
+def test_local_cluster_with_backend_c_equals_serial_numpy(tmp_path, monkeypatch):
+    """A campaign with backend "c" on a LocalCluster of two worker processes (noisy cells included): the final
+    states and metrics of the serial numpy campaign to 1e-10, and the native kernel built once for the machine
+    (one library in the shared cache, whichever worker built it)."""
+    import numpy as np
+
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "cache"))  # the workers inherit it
+    base = {"law": "circle", "horizon": 2.0, "dt": 0.01, "method": "exact", "seed": 9, "chunk": 10,
+            "grid": {"noise": [0.0, 0.01], "law": {"k": [2.0, 4.6]}},
+            "starts": {"kind": "box", "n": 30, "low": [-1.0, -1.0, -3.0], "high": [1.0, 1.0, 3.0]}}
+    numpy_run = run_campaign(from_dict({**base, "backend": "numpy"}), tmp_path / "numpy", scheduler="serial")
+    c_run = run_campaign(from_dict({**base, "backend": "c"}), tmp_path / "c", n_workers=2)
+    assert c_run.computed == 12 and c_run.failed == 0
+    a, b = numpy_run.results.sort_by([("cell", "ascending"), ("start", "ascending")]), \
+        c_run.results.sort_by([("cell", "ascending"), ("start", "ascending")])
+    assert a.num_rows == b.num_rows == 4 * 30
+    for name in ("qf_x", "qf_y", "qf_theta", "settle_time"):
+        np.testing.assert_allclose(b.column(name).to_numpy(), a.column(name).to_numpy(), rtol=0, atol=1e-10)
+    assert len(list((tmp_path / "cache" / "nonholo-ctrl" / "kernels").glob("*.so"))) == 1

@@ -170,7 +170,7 @@ def run(outdir: Path, quick: bool = False, progress: Callable[[str], None] = lam
               "bookkeeping, recording and status checks then dominate). The circle law (with its terminal mode) "
               "from the thesis start, dt = 0.005 s, Gauss-Seidel.",
               "", f"C master: {100 * c_master / bare:.0f} % of the bare ctypes loop's steps/s, "
-              f"{100 * c_master / bare_c:.0f} % of the bare C loop's (start-up, unzip and recording included), "
+              f"{100 * c_master / bare_c:.0f} % of the bare C loop's (the master's start-up and recording included), "
               f"{c_master / python_master:.3g}x the Python master (the fallback for Python components)."]
     table = "\n".join(lines)
     (Path(outdir) / "cosim.md").write_text(table + "\n")

@@ -9,10 +9,13 @@ could not be written (full disk, unwritable folder; finished tasks kept); 6 the 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import sys
 import time
 from pathlib import Path
 from typing import Any, TextIO
+
+from nonholo_ctrl.native import BACKENDS
 
 
 class ProgressBar:
@@ -84,7 +87,7 @@ def _positive(kind: type, what: str):
 def _campaign(args: argparse.Namespace) -> int:
     import logging
 
-    from nonholo_ctrl.campaign.definition import load_spec
+    from nonholo_ctrl.campaign.definition import load_spec, validate
     from nonholo_ctrl.campaign.errors import FolderError, Interrupted, SchedulerError, SpecError, WriteError
     from nonholo_ctrl.campaign.figures import write_figures
     from nonholo_ctrl.campaign.runner import run_campaign
@@ -98,6 +101,8 @@ def _campaign(args: argparse.Namespace) -> int:
 
     try:
         spec = load_spec(args.spec)
+        if args.backend is not None:  # the option overrides the spec's backend (and is validated with it)
+            spec = validate(dataclasses.replace(spec, backend=args.backend))
     except SpecError as exc:
         return fail(EXIT_BAD_INPUT, f"bad spec {args.spec}: {exc}")
     out = Path(args.output)
@@ -163,6 +168,9 @@ def add_subcommands(subparsers: argparse._SubParsersAction[Any]) -> None:
     p.add_argument("spec", help="the campaign spec (TOML)")
     p.add_argument("-o", "--output", required=True, metavar="DIR",
                    help="result folder; rerunning into it resumes (reuses the task files made by this spec)")
+    p.add_argument("--backend", choices=BACKENDS, default=None,
+                   help="the simulate backend of every task, overriding the spec's `backend` (c: the native kernels, "
+                        "method exact, built once per worker machine)")
     p.add_argument("--scheduler", metavar="URL", default=None,
                    help="a running Dask scheduler (tcp://HOST:8786), or 'serial' for no Dask; default: a "
                         "LocalCluster on 127.0.0.1 with this machine's cores, started and closed by the run")

@@ -23,6 +23,7 @@ import numpy as np
 from nonholo_ctrl.description import Param
 from nonholo_ctrl.geometry import wrap_angle
 from nonholo_ctrl.models.integrators import METHODS
+from nonholo_ctrl.native import BACKENDS, KernelError, NoCompilerError
 from nonholo_ctrl.protocol import HasReference
 from nonholo_ctrl.registry import LAWS, PLANTS, law_spec, plant_for
 from nonholo_ctrl.simulate import SimulationResult, simulate
@@ -364,11 +365,11 @@ def run(args: argparse.Namespace) -> int:
     dt = spec.dt if args.dt is None else args.dt
     try:
         result = simulate(plant, law, start, args.t_final, dt, method=args.method, noise=args.noise, seed=args.seed,
-                          record_every=args.record_every)
-    except (TypeError, ValueError, FloatingPointError) as exc:
+                          record_every=args.record_every, backend=args.backend)
+    except (TypeError, ValueError, FloatingPointError, NoCompilerError, KernelError) as exc:
         raise CommandError(str(exc)) from None
     title = (f"{spec.name} on {type(plant).__name__} from ({', '.join(f'{v:g}' for v in start)}), "
-             f"{args.method}, dt = {dt:g} s")
+             f"{args.method}, dt = {dt:g} s{', C backend' if result.info.get('backend') == 'c' else ''}")
     writers = {"--csv": lambda path: write_csv(path, result, plant, law),
                "--plot": lambda path: write_plot(path, result, plant, law, title)}
     for option, path in outputs.items():
@@ -403,6 +404,9 @@ def add_subcommands(sub: argparse._SubParsersAction[Any]) -> None:
     p.add_argument("--noise", type=float, help="standard deviation of the measurement noise")
     p.add_argument("--seed", type=int, help="seed of the measurement noise")
     p.add_argument("--record-every", type=int, default=1, help="keep every r-th sample (default 1)")
+    p.add_argument("--backend", choices=BACKENDS, default="numpy",
+                   help="numpy (default), c (the native kernel: method exact, a C compiler) or auto (c where it can "
+                        "run, else numpy)")
     p.add_argument("--csv", help="write time, states and inputs to this CSV file")
     p.add_argument("--plot", help="write a figure (PNG) of the run")
     p.set_defaults(func=run)
