@@ -1,5 +1,6 @@
-"""Campaign benchmark: trajectory-steps per second serially and on 1 and 2 Dask workers, and the overhead per task
-against the chunk size (ratios measured in one run)."""
+"""Campaign benchmark: trajectory-steps per second serially and on 1 and 2 Dask workers, the overhead per task
+against the chunk size, and the example campaign (``examples/robustness_campaign.toml``) on the numpy and the C
+backend (ratios measured in one run)."""
 
 from __future__ import annotations
 
@@ -14,6 +15,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import tomllib
 
 from nonholo_ctrl.campaign import SERIAL, CampaignSpec, dask_client, from_dict, make_tasks, run_campaign, run_task
 from nonholo_ctrl.campaign.runner import campaign_starts
@@ -23,6 +25,10 @@ _SPEC: dict[str, Any] = {
     "grid": {"noise": [0.0, 0.01], "law": {"k": [2.3, 4.6]}},
     "starts": {"kind": "box", "n": 400, "low": [-1, -1, -3.14], "high": [1, 1, 3.14]},
 }
+
+
+#: the example campaign of the README (the robustness study of sections 3.4.1-3.4.3)
+EXAMPLE = Path(__file__).resolve().parents[2] / "examples" / "robustness_campaign.toml"
 
 
 def _spec(n_starts: int, chunk: int, horizon: float) -> CampaignSpec:
@@ -93,17 +99,31 @@ def _task_compute_time(chunk: int, horizon: float, repeat: int) -> float:
     return float(np.median(times))
 
 
-def _backends(n_starts: int, chunk: int, horizon: float, repeat: int, progress: Callable[[str], None]) -> list[str]:
-    """The serial campaign with method "exact" on the numpy and the C backend (same spec otherwise): table lines."""
-    progress("[campaign] backend numpy against c (method exact, serial)")
-    specs = {b: from_dict({**_SPEC, "name": f"bench-{b}", "method": "exact", "backend": b, "horizon": horizon,
-                           "chunk": chunk, "starts": {**_SPEC["starts"], "n": n_starts}}) for b in ("numpy", "c")}
-    _timed_run(from_dict({**_SPEC, "name": "bench-warm-c", "method": "exact", "backend": "c", "horizon": 0.1,
-                          "chunk": 2, "starts": {**_SPEC["starts"], "n": 4}}), scheduler=SERIAL)  # builds the kernel
-    walls = {b: _timed_run(spec, repeat, scheduler=SERIAL) for b, spec in specs.items()}
-    lines = ["The same campaign with method \"exact\" (the native kernels run the plants' own step), serially, on "
-             "each simulate backend:", "", "| backend | wall [s] | trajectory-steps/s | vs numpy |",
-             "|---|---|---|---|"]
+def _example(backend: str, **change: Any) -> CampaignSpec:
+    """The example campaign with method "exact" (the one the native kernels run) on ``backend``, ``change`` applied
+    (``starts_n``: the number of starts)."""
+    data = tomllib.loads(EXAMPLE.read_text())
+    data.update(name=f"bench-example-{backend}", method="exact", backend=backend)
+    if "starts_n" in change:
+        data["starts"] = {**data["starts"], "n": change.pop("starts_n")}
+    data.update(change)
+    return from_dict(data, base=EXAMPLE.parent)
+
+
+def _backends(quick: bool, progress: Callable[[str], None]) -> list[str]:
+    """The example campaign with method "exact" serially on the numpy and the C backend (the same spec otherwise,
+    one run each after a warm-up that builds the kernels): table lines."""
+    progress("[campaign] the example campaign on backend numpy and c (method exact, serial)")
+    small = {"horizon": 0.1, "starts_n": 10} if quick else {}
+    for b in ("numpy", "c"):  # imports, caches and every cell's kernel (built once for the machine)
+        _timed_run(_example(b, horizon=0.01, starts_n=2, chunk=2), scheduler=SERIAL)
+    specs = {b: _example(b, **small) for b in ("numpy", "c")}
+    walls = {b: _timed_run(spec, 1, scheduler=SERIAL) for b, spec in specs.items()}
+    spec = specs["numpy"]
+    lines = [f"The example campaign ({EXAMPLE.name}: {len(spec.cells())} cells x {spec.starts.n} starts, "
+             f"{round(spec.horizon / spec.dt)} steps each, {_steps(spec):,} trajectory-steps) with method \"exact\" "
+             "(the native kernels run the plants' own step), serially, on each simulate backend, one run each:", "",
+             "| backend | wall [s] | trajectory-steps/s | vs numpy |", "|---|---|---|---|"]
     for b, wall in walls.items():
         lines.append(f"| {b} | {wall:.2f} | {_steps(specs[b]) / wall:,.0f} | {walls['numpy'] / wall:.2f}x |")
     return lines
@@ -166,7 +186,7 @@ def _run(outdir: Path, quick: bool, progress: Callable[[str], None]) -> str:
               "also give more trajectory-steps per second.",
               f"Best of {repeat} run(s) per wall time, median of {repeat} per compute time; the serial run and the "
               "workers were warmed up first (imports, caches)."]
-    lines += ["", *_backends(n_starts, main.chunk, horizon, repeat, progress)]
+    lines += ["", *_backends(quick, progress)]
     table = "\n".join(lines)
     (Path(outdir) / "campaign.md").write_text(table + "\n")
     with open(Path(outdir) / "campaign.csv", "w", newline="") as fh:
