@@ -232,7 +232,7 @@ def test_backend_choice_and_refusals(fmus, typed_fmus, caplog):
     assert typed.info["backend"] == "python"
     lines = [r.getMessage() for r in caplog.records if r.name == "nonholo_ctrl.native.master"]
     assert len(lines) == 2 and "Python LawComponent" in lines[0] and "String variables" in lines[1]
-    with pytest.raises(ValueError, match=r"^backend='c' cannot co-simulate this system: component 'controller' is "
+    with pytest.raises(ValueError, match=r"^backend='c' cannot run this system: component 'controller' is "
                                          r"a Python LawComponent") as err:
         cosimulate(CircleStabilizer(), cart_fmu, Q0, 0.1, DT, backend="c")
     assert "\n" not in str(err.value)

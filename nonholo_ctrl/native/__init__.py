@@ -9,17 +9,74 @@ it). :func:`select` decides which backend a run takes.
 from __future__ import annotations
 
 import logging
+from collections.abc import Callable
+from typing import TypeVar
 
 from nonholo_ctrl.fmi.exporter import NoCompilerError, find_compiler
 from nonholo_ctrl.native.build import cache_dir
 from nonholo_ctrl.native.kernel import Kernel, KernelError, models_of
 from nonholo_ctrl.protocol import Controller, Plant
 
-__all__ = ["BACKENDS", "Kernel", "KernelError", "NoCompilerError", "cache_dir", "select"]
+__all__ = ["BACKENDS", "Kernel", "KernelError", "NoCompilerError", "cache_dir", "resolve", "select"]
 
 logger = logging.getLogger(__name__)
 
 BACKENDS = ("auto", "c", "numpy")
+T = TypeVar("T")
+
+
+def resolve(backend: str, why: str | None, build: Callable[[], T], what: str, fallback: str,
+            log: logging.Logger = logger) -> T | None:
+    """The rule of every C backend: "c" gets the native object or a one-line error, "auto" the native object where
+    it can be had, else None with one logged line.
+
+    Parameters
+    ----------
+    backend : {"auto", "c"}
+        The backend asked for.
+    why : str or None
+        Why this run cannot go native (None: it can).
+    build : callable
+        Builds or loads the native object (after a C compiler was found); OSError / RuntimeError when it cannot.
+    what : str
+        What runs ("loop", "system"), for the refusal.
+    fallback : str
+        What "auto" runs instead ("numpy", "the Python master"), for the logged line.
+    log : logging.Logger, optional
+        Where the line goes (default this package's logger).
+
+    Returns
+    -------
+    object or None
+        ``build()``, or None for the fallback.
+
+    Raises
+    ------
+    ValueError
+        For "c" with a ``why``.
+    NoCompilerError
+        For "c" without a C compiler.
+    OSError, RuntimeError
+        For "c" when ``build`` fails.
+    """
+    if why is not None and backend == "c":
+        raise ValueError(f"backend='c' cannot run this {what}: {why}")
+    if why is None:
+        try:
+            find_compiler()
+        except NoCompilerError as exc:
+            if backend == "c":
+                raise NoCompilerError(f"backend='c' needs a C compiler: {exc}") from None
+            why = str(exc)
+    if why is None:
+        try:
+            return build()
+        except (OSError, RuntimeError) as exc:  # an unwritable cache, a failed build: "c" says so, "auto" falls back
+            if backend == "c":
+                raise
+            why = f"the native code could not be built or loaded: {str(exc).splitlines()[0]}"
+    log.info("backend='auto' runs %s: %s", fallback, why)
+    return None
 
 
 def _unsupported(plant, controller, method: str, feedback: str) -> str | None:
@@ -67,22 +124,5 @@ def select(backend: str, plant: Plant, controller: Controller, method: str = "ex
         raise ValueError(f"backend must be one of {BACKENDS}, got {backend!r}")
     if backend == "numpy":
         return None
-    why = _unsupported(plant, controller, method, feedback)
-    if why is None:
-        try:
-            find_compiler()
-        except NoCompilerError as exc:
-            if backend == "c":
-                raise NoCompilerError(f"backend='c' needs a C compiler: {exc}") from None
-            why = str(exc)
-    elif backend == "c":
-        raise ValueError(f"backend='c' cannot run this loop: {why}")
-    if why is None:
-        try:
-            return Kernel.of(plant, controller)
-        except (OSError, RuntimeError) as exc:  # an unwritable cache, a failed build: "c" says so, "auto" falls back
-            if backend == "c":
-                raise
-            why = f"the native kernel could not be built or loaded: {str(exc).splitlines()[0]}"
-    logger.info("backend='auto' runs numpy: %s", why)
-    return None
+    return resolve(backend, _unsupported(plant, controller, method, feedback),
+                   lambda: Kernel.of(plant, controller), "loop", "numpy")

@@ -26,10 +26,9 @@ from typing import Any
 import numpy as np
 
 from nonholo_ctrl.fmi.components import STATUS, FmiType, FmuComponent, NoiseComponent
-from nonholo_ctrl.fmi.exporter import NoCompilerError, find_compiler
 from nonholo_ctrl.fmi.master import System, describe, n_steps, signal_types
 from nonholo_ctrl.loop import measurement_noise
-from nonholo_ctrl.native import build
+from nonholo_ctrl.native import build, resolve
 
 __all__ = ["BACKENDS", "CMaster", "bare_loop", "plan", "record_loop", "run", "select", "unsupported"]
 
@@ -161,27 +160,9 @@ def select(backend: str, system: System, float_columns: bool = False) -> bool:
     if backend == "python":
         return False
     why = unsupported(system, float_columns)
-    if why is not None and backend == "c":
-        raise ValueError(f"backend='c' cannot co-simulate this system: {why}")
-    if why is None and _LIBRARY:
+    if why is None and _LIBRARY:  # loaded by this process: no compiler needed any more
         return True
-    if why is None:
-        try:
-            find_compiler()
-        except NoCompilerError as exc:
-            if backend == "c":
-                raise NoCompilerError(f"backend='c' needs a C compiler: {exc}") from None
-            why = str(exc)
-    if why is None:
-        try:
-            _library()
-            return True
-        except (OSError, RuntimeError) as exc:  # an unwritable cache, a failed build: "c" says so, "auto" falls back
-            if backend == "c":
-                raise
-            why = f"the C master could not be built or loaded: {str(exc).splitlines()[0]}"
-    logger.info("backend='auto' runs the Python master: %s", why)
-    return False
+    return resolve(backend, why, _library, "system", "the Python master", logger) is not None
 
 
 @dataclass
