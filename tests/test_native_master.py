@@ -111,8 +111,8 @@ NUMBERS = {"controller": (("total", "odd", "pos"), ("n", "on", "y")),
 
 def _typed_system(cf: Fmu, pf: Fmu, order: str, **values) -> System:
     """The typed controller and plant without their String signals (left at their start values)."""
-    comps = [FmuComponent(f, name, *NUMBERS[role]) for f, name, role in ((cf, "ctrl", "controller"),
-                                                                          (pf, "plant", "plant"))]
+    comps = [f.instantiate(name, *NUMBERS[role]) for f, name, role in ((cf, "ctrl", "controller"),
+                                                                        (pf, "plant", "plant"))]
     system = System(comps, {**{f"ctrl.{n}": f"plant.{n}" for n in NUMBERS["controller"][0]},
                             **{f"plant.{n}": f"ctrl.{n}" for n in NUMBERS["plant"][0]}})
     system.initialize(0.0, {"plant": {"pos_start": 0.5}, "ctrl": values}, order)

@@ -25,10 +25,11 @@ from typing import Any
 
 import numpy as np
 
-from nonholo_ctrl.fmi.components import STATUS, FmiType, FmuComponent, NoiseComponent
+from nonholo_ctrl.fmi.components import REAL, STATUS, FmiType, FmuComponent, NoiseComponent
 from nonholo_ctrl.fmi.master import System, describe, n_steps, signal_types
 from nonholo_ctrl.loop import measurement_noise
 from nonholo_ctrl.native import build, resolve
+from nonholo_ctrl.protocol import SignalType
 
 __all__ = ["BACKENDS", "CMaster", "bare_loop", "plan", "record_loop", "run", "select", "unsupported"]
 
@@ -91,7 +92,7 @@ def _code(ftype: FmiType, version: int) -> int:
     return _INT_CODES[ftype.bits, ftype.signed]
 
 
-def _kind(ftype: FmiType) -> int:
+def _kind(ftype: SignalType) -> int:
     if ftype.kind == "float":
         return _K_FLOAT
     return _K_UINT64 if ftype.kind == "int" and ftype.bits == 64 and not ftype.signed else _K_INT
@@ -242,7 +243,7 @@ class CMaster:
         if what == _W_STEP:
             return f"fmi{comp.fmu.version}DoStep", []
         if what == _W_LOCALS:
-            return f"fmi{comp.fmu.version}Get{comp._real.function}", list(comp.fmu.locals)
+            return f"fmi{comp.fmu.version}Get{REAL[comp.fmu.version].function}", list(comp.fmu.locals)
         side = "in" if what == _W_SET else "out"
         function, _, positions = self.groups[comp.name, side][group]
         names = comp.input_names if side == "in" else comp.output_names
@@ -252,7 +253,8 @@ class CMaster:
         """Sync the components' times, log the warnings, raise the error ``nm_run`` reported."""
         comps = self.system.components
         for c, cc in zip(comps, self.comps, strict=True):
-            c.t = cc.t
+            if isinstance(c, (FmuComponent, NoiseComponent)):  # every component of a plan is one of them
+                c.t = cc.t
             if cc.warnings and isinstance(c, FmuComponent):
                 function, names = self._function(c, cc.warn_what, cc.warn_group)
                 logger.warning("FMU %s: %d call(s) returned Warning in the C master, the first %s%s at t = %.9g s",
@@ -289,13 +291,14 @@ def _address(comp: FmuComponent, function: str) -> int:
     return value
 
 
-def _type_groups(comp: FmuComponent, names: Sequence[str], types: Sequence[FmiType], direction: str,
+def _type_groups(comp: FmuComponent, names: Sequence[str], direction: str,
                  keep: list) -> tuple[Any, list[tuple[str, FmiType, list[int]]]]:
     """The FMI calls of a component's inputs or outputs as FmuComponent makes them: one Real / Float64 call when all
     are Float64, else one per type in the order of first appearance."""
     version = comp.fmu.version
+    types = [comp.fmu.type_of(n) for n in names]
     if all(t.kind == "float" and t.bits == 64 for t in types):
-        by_type = {comp._real: list(range(len(names)))} if names else {}
+        by_type = {REAL[comp.fmu.version]: list(range(len(names)))} if names else {}
     else:
         by_type = {}
         for k, t in enumerate(types):
@@ -406,23 +409,28 @@ def plan(system: System, steps: int, dt: float) -> CMaster:
             sigma = np.array(c.sigma, dtype=np.float64)  # one per signal (noise_sigma)
             keep += [z, sigma]
             s.version, s.sigma, s.z, s.n_z, s.k = 0, sigma.ctypes.data, z.ctypes.data, n_z, 0
-            continue
-        version = c.fmu.version
-        s.inst, s.version = c.handle, version
-        s.do_step = _address(c, f"fmi{version}DoStep")
-        ins, groups[c.name, "in"] = _type_groups(c, c.input_names, c.input_types, "Set", keep)
-        outs, groups[c.name, "out"] = _type_groups(c, c.output_names, c.output_types, "Get", keep)
-        s.n_in_groups, s.in_groups = len(groups[c.name, "in"]), ctypes.addressof(ins)
-        s.n_out_groups, s.out_groups = len(groups[c.name, "out"]), ctypes.addressof(outs)
-        locals_ = c.fmu.locals
-        if locals_:
-            vr = (ctypes.c_uint32 * len(locals_))(*(c.fmu.vr[n] for n in locals_))
-            buf = (ctypes.c_double * len(locals_))()
-            keep += [vr, buf]
-            s.loc_fn = _address(c, f"fmi{version}Get{c._real.function}")
-            s.n_loc, s.loc_vr, s.loc_buf = len(locals_), ctypes.addressof(vr), ctypes.addressof(buf)
+        elif isinstance(c, FmuComponent):  # (unsupported() admitted only these two kinds)
+            _fmu_plan(s, c, groups, keep)
     keep.append(arr)
     return CMaster(system, arr, slots, kind_arr, out0, in0, groups, keep)
+
+
+def _fmu_plan(s: _Comp, c: FmuComponent, groups: dict, keep: list) -> None:
+    """Fill the ``nm_comp`` of an FMU instance: handle, doStep, type groups, controller state."""
+    version = c.fmu.version
+    s.inst, s.version = c.handle, version
+    s.do_step = _address(c, f"fmi{version}DoStep")
+    ins, groups[c.name, "in"] = _type_groups(c, c.input_names, "Set", keep)
+    outs, groups[c.name, "out"] = _type_groups(c, c.output_names, "Get", keep)
+    s.n_in_groups, s.in_groups = len(groups[c.name, "in"]), ctypes.addressof(ins)
+    s.n_out_groups, s.out_groups = len(groups[c.name, "out"]), ctypes.addressof(outs)
+    locals_ = c.fmu.locals
+    if locals_:
+        vr = (ctypes.c_uint32 * len(locals_))(*(c.fmu.vr[n] for n in locals_))
+        buf = (ctypes.c_double * len(locals_))()
+        keep += [vr, buf]
+        s.loc_fn = _address(c, f"fmi{version}Get{REAL[c.fmu.version].function}")
+        s.n_loc, s.loc_vr, s.loc_buf = len(locals_), ctypes.addressof(vr), ctypes.addressof(buf)
 
 
 def _decode(words: np.ndarray, kind: int, dtype: Any) -> np.ndarray:
