@@ -161,14 +161,12 @@ def master_library() -> ctypes.CDLL:
     Returns
     -------
     ctypes.CDLL
-        The library (``nm_run``, ``nm_layout``).
+        The library (``nm_run``, ``nm_bare``, ``nm_layout``).
 
     Raises
     ------
-    NoCompilerError
-        Without a C compiler.
-    RuntimeError
-        If gcc fails (its messages).
+    NoCompilerError, RuntimeError
+        As :func:`library` (no compiler; gcc's messages).
     """
     cc = find_compiler()
     source = HOST_ROOT / "master.c"

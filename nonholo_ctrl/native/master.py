@@ -450,18 +450,16 @@ def run(system: System, t_final: float, dt: float, record: Sequence[str] = ()) -
     system : System
         Initialised (:meth:`~nonholo_ctrl.fmi.master.System.initialize`), not yet stepped, every component an FMU
         instance (or the noise block) with number / Boolean signals.
-    t_final : float
-        End time, s; a multiple of ``dt``.
-    dt : float
-        The base step, s; > 0.
+    t_final, dt : float
+        The last point and the base step, s (``t_final`` a whole number of steps).
     record : sequence of str, default ()
-        The outputs to record, "component.variable".
+        "component.variable" of each output recorded at every point.
 
     Returns
     -------
     dict of str to ndarray
-        {"time": the points, s, "comp.var": samples} in the numpy dtype of each output's FMI type, as
-        ``System.run`` returns them.
+        What ``System.run`` returns for the same run ("time" and one column per ``record`` entry, each in its
+        FMI type's dtype), equal to it bit for bit.
 
     Raises
     ------
