@@ -53,7 +53,7 @@ def test_equals_the_python_master_bit_for_bit(fmus, version, case):
     """Our circle law FMU driving our unicycle FMU (wheel gains 1.05 / 0.95): every recorded column of the C master
     equals the Python master's, FMI 2 and 3, Gauss-Seidel and Jacobi, with and without measurement noise."""
     with Fmu(fmus["circle", version]) as law, Fmu(fmus["unicycle", version]) as cart:
-        a = cosimulate(law, cart, Q0, 4.0, DT, **case)
+        a = cosimulate(law, cart, Q0, 4.0, DT, backend="python", **case)
         b = cosimulate(law, cart, Q0, 4.0, DT, backend="c", **case)
     _assert_same(a, b)
     assert np.abs(np.diff(b.inputs, axis=0)).max() > 0.0  # a run that moves (not a constant recording)
@@ -67,7 +67,7 @@ def test_sampled_controller_and_paths(fmus):
     with Fmu(fmus["unicycle", 2]) as cart:
         law_path = export("circle", Path(cart.unzip_dir).parent / "circle-4dt.fmu", dt=4 * DT)
         try:
-            a = cosimulate(law_path, cart, Q0, 2.0, DT, controller_period=4 * DT)
+            a = cosimulate(law_path, cart, Q0, 2.0, DT, controller_period=4 * DT, backend="python")
             b = cosimulate(law_path, cart, Q0, 2.0, DT, controller_period=4 * DT, backend="auto")
         finally:
             law_path.unlink()
@@ -207,7 +207,7 @@ def test_statuses_are_checked_on_every_call(fmus, monkeypatch, caplog):
         assert len(lines) == 1 and f"FMU plant: {n_warned} call(s) returned Warning" in lines[0], lines
         assert "fmi2DoStep" in lines[0]
         assert "t = 0.5 s" in lines[0]
-        np.testing.assert_array_equal(warned.states, cosimulate(law, cart, Q0, 1.0, DT).states)  # the run went on
+        np.testing.assert_array_equal(warned.states, cosimulate(law, cart, Q0, 1.0, DT, backend="python").states)  # the run went on
         rules.clear()
         rules["fmi2DoStep"] = lambda t: 3 if t >= 1.0 else None
         with pytest.raises(RuntimeError, match=r"^FMU 'plant' \(unicycle-fmi2.fmu\): fmi2DoStep returned Error at "
@@ -240,7 +240,7 @@ def test_backend_choice_and_refusals(fmus, typed_fmus, caplog):
         cosimulate(typed_fmus["controller", 3], typed_fmus["plant", 3], [0.5], 0.1, 0.01, backend="c")
     with pytest.raises(ValueError, match="backend must be one of"):
         cosimulate(law_fmu, cart_fmu, Q0, 0.1, DT, backend="fortran")
-    assert cosimulate(law_fmu, cart_fmu, Q0, 0.1, DT).info["backend"] == "python"  # the default
+    assert cosimulate(law_fmu, cart_fmu, Q0, 0.1, DT).info["backend"] == "c"  # the default: auto, two FMUs
 
 
 NO_COMPILER = r"""

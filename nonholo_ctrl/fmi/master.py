@@ -492,7 +492,7 @@ def cosimulate(controller: Controller | str | Path | Fmu, plant: Plant | str | P
                t_final: float, dt: float, *, controller_period: float | None = None,
                order: str = "gauss-seidel", noise: npt.ArrayLike | None = None, seed: int | None = None,
                connections: Mapping[str, str] | None = None, method: str = "exact",
-               max_steps: int = MAX_STEPS, backend: str = "python") -> SimulationResult:
+               max_steps: int = MAX_STEPS, backend: str = "auto") -> SimulationResult:
     """Co-simulate ``controller`` against ``plant`` from the plant state ``q0`` over [0, t_final] with the base
     step ``dt`` (t_final a multiple of dt).
 
@@ -534,7 +534,7 @@ def cosimulate(controller: Controller | str | Path | Fmu, plant: Plant | str | P
         Integration of a Python plant (as in ``simulate``).
     max_steps : int, default MAX_STEPS
         The most base steps accepted (1,000,000).
-    backend : {"python", "auto", "c"}, default "python"
+    backend : {"auto", "python", "c"}, default "auto"
         The master: "python" this module's; "c" the C master (:mod:`nonholo_ctrl.native.master`: the same schedule,
         start-up and recording, equal results bit for bit) for a controller and a plant that are both FMUs, else a
         one-line error; "auto" the C master where both are FMUs and a C compiler exists, else Python (logged).
