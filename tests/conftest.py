@@ -1,4 +1,6 @@
-"""Shared fixtures: headless plotting."""
+"""Shared fixtures: headless plotting, the FMUs compiled once, the quick demo run once."""
+
+import importlib
 
 import matplotlib
 
@@ -40,3 +42,56 @@ def bouncing_ball(tmp_path_factory):
 
     folder = tmp_path_factory.mktemp("bouncing_ball")
     return {version: build(folder / f"bouncing_ball-fmi{version}.fmu", version) for version in (2, 3)}
+
+
+class QuickDemo:
+    """What one quick demo run (``run_all(outdir, quick=True)``) left: the tests of its figures and numbers share it.
+
+    Attributes: ``outdir`` (the folder), ``summary`` (run_all's markdown), ``figures`` (file name -> the Figure
+    that :func:`nonholo_ctrl.plots.save` wrote), ``lines[chapter]`` (what that chapter's ``run`` returned) and
+    ``messages[chapter]`` (its progress messages).
+    """
+
+    def __init__(self, outdir):
+        from nonholo_ctrl import plots
+        from nonholo_ctrl.experiments import EXPERIMENTS, run_all
+
+        self.outdir = outdir
+        self.figures = {}
+        self.lines = {}
+        self.messages = {}
+        original_save = plots.save
+
+        def keep(fig, folder, name):
+            path = original_save(fig, folder, name)
+            self.figures[name] = fig
+            return path
+
+        mp = pytest.MonkeyPatch()
+        mp.setattr(plots, "save", keep)
+        for chapter, module_name in EXPERIMENTS.items():
+            module = importlib.import_module(module_name)
+            mp.setattr(module, "run", self._recording(chapter, module.run))
+        try:
+            self.summary = run_all(outdir, quick=True)
+        finally:
+            mp.undo()
+
+    def _recording(self, chapter, run):
+        def recorded(outdir, quick, progress):
+            self.messages[chapter] = []
+
+            def note(message):
+                self.messages[chapter].append(message)
+                progress(message)
+
+            self.lines[chapter] = run(outdir, quick, note)
+            return self.lines[chapter]
+
+        return recorded
+
+
+@pytest.fixture(scope="session")
+def quick_demo(tmp_path_factory):
+    """The quick demo, run once per session (about 35 s): a :class:`QuickDemo`."""
+    return QuickDemo(tmp_path_factory.mktemp("demo"))

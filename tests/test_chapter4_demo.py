@@ -4,17 +4,15 @@ from __future__ import annotations
 
 import re
 
-from nonholo_ctrl.experiments import chapter4
-
 FIGURES = ("fig4_04_corridor_path.png", "fig4_05_alpha.png", "fig4_06_inputs.png",
            "fig4_rs_parallel_parking.png", "fig4_corridor_noise_wheels.png")
 
 
-def test_chapter4_quick_run(tmp_path):
-    messages: list[str] = []
-    lines = chapter4.run(tmp_path, True, messages.append)
+def test_chapter4_quick_run(quick_demo):
+    """chapter4.run of the quick demo (run once per session, conftest.quick_demo)."""
+    messages, lines = quick_demo.messages["chapter4"], quick_demo.lines["chapter4"]
     for name in FIGURES:
-        assert (tmp_path / name).stat().st_size > 10_000
+        assert (quick_demo.outdir / name).stat().st_size > 10_000
     assert len(messages) == 4  # one line per step: corridor, parking, noise, wheels
     text = "\n".join(lines)
     assert "d = [-1.0, -1.570796, -2.0, -1.570796, -1.0]" in text

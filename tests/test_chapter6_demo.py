@@ -4,8 +4,6 @@ from __future__ import annotations
 
 import re
 
-from nonholo_ctrl.experiments import chapter6
-
 FIGURES = [
     "fig6_02_z.png", "fig6_03_x1.png", "fig6_04_path.png", "fig6_05_u1.png", "fig6_06_u2.png",
     "fig6_07_tmw_x4.png", "fig6_08_tmw_path.png", "fig6_09_tmw_u1.png", "fig6_10_tmw_u2.png",
@@ -13,11 +11,11 @@ FIGURES = [
 ]
 
 
-def test_quick_demo(tmp_path):
-    messages = []
-    lines = chapter6.run(tmp_path, quick=True, progress=messages.append)
+def test_quick_demo(quick_demo):
+    """chapter6.run of the quick demo (run once per session, conftest.quick_demo)."""
+    messages, lines = quick_demo.messages["chapter6"], quick_demo.lines["chapter6"]
     for name in FIGURES:
-        assert (tmp_path / name).stat().st_size > 5000, name
+        assert (quick_demo.outdir / name).stat().st_size > 5000, name
     assert messages
     text = "\n".join(lines)
     norm = float(re.search(r"\|\|x\(60\)\|\| = ([0-9.e-]+);", text).group(1))

@@ -3,8 +3,6 @@
 import subprocess
 import sys
 
-from nonholo_ctrl.experiments import run_all
-
 CHAPTER3_FIGURES = [
     "fig3_03_unit_circle.png", "fig3_04_parallel_start.png", "fig3_05_nominal_path.png", "fig3_06_states.png",
     "fig3_07_inputs.png", "fig3_08_noise_path.png", "fig3_09_noise_zoom.png", "fig3_10_unbalanced_path.png",
@@ -14,14 +12,15 @@ CHAPTER3_FIGURES = [
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 
 
-def test_chapter3_figures_written(tmp_path):
-    summary = run_all(tmp_path, quick=True, only=["chapter3"])
+def test_chapter3_figures_written(quick_demo):
+    """The quick demo's chapter-3 figures and summary (run once per session, conftest.quick_demo)."""
+    summary = quick_demo.summary
     for name in CHAPTER3_FIGURES:
-        path = tmp_path / name
+        path = quick_demo.outdir / name
         assert path.exists(), name
         data = path.read_bytes()
         assert data[:8] == PNG_MAGIC and len(data) > 5000, name
-    assert "Chapter 3" in summary and (tmp_path / "summary.md").read_text() == summary
+    assert "Chapter 3" in summary and (quick_demo.outdir / "summary.md").read_text() == summary
 
 
 def test_cli_demo_subprocess(tmp_path):

@@ -10,9 +10,6 @@ import pytest
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.quiver import Quiver
 
-from nonholo_ctrl import plots
-from nonholo_ctrl.experiments import run_all
-
 #: Units an axis may carry, in brackets at the end of the label ("[-]": the dimensionless chained coordinates).
 UNITS = {"m", "rad", "s", "m/s", "rad/s", "-", "1/s"}
 UNIT = re.compile(r"\[([^\]]+)\]")
@@ -21,26 +18,11 @@ PATH_AXES = {("x [m]", "y [m]"), ("x1 [-]", "x4 [-]")}
 
 
 @pytest.fixture(scope="module")
-def demo_figures(tmp_path_factory):
-    """Run the quick demo once, keeping every Figure object that :func:`plots.save` writes (after saving)."""
-    saved = {}
-    original = plots.save
-
-    def keep(fig, outdir, name):
-        path = original(fig, outdir, name)
-        saved[name] = fig
-        return path
-
-    mp = pytest.MonkeyPatch()
-    mp.setattr(plots, "save", keep)
-    try:
-        out = tmp_path_factory.mktemp("demo")
-        run_all(out, quick=True)
-    finally:
-        mp.undo()
-    written = sorted(p.name for p in out.glob("*.png"))
-    assert written == sorted(saved), "every PNG must go through plots.save"
-    return saved
+def demo_figures(quick_demo):
+    """Every Figure object the quick demo (run once per session, conftest.quick_demo) wrote through plots.save."""
+    written = sorted(p.name for p in quick_demo.outdir.glob("*.png"))
+    assert written == sorted(quick_demo.figures), "every PNG must go through plots.save"
+    return quick_demo.figures
 
 
 def _data_axes(fig):

@@ -17,6 +17,7 @@ import subprocess
 import sys
 import time
 from contextlib import closing
+from functools import partial
 from pathlib import Path
 
 import numpy as np
@@ -38,6 +39,7 @@ from bridge_rig import (
 )
 from lossy_proxy import LossyProxy
 from mavlink_rig import MAV, free_udp_port, mavutil, wait_for
+from scenarios import Scenarios, selected
 from timing import scaled
 
 from nonholo_ctrl.geometry import wrap_angle
@@ -109,10 +111,7 @@ def test_parks_from_0_1_0_and_follows_simulate(tmp_path):
     assert set(poses["kind"]) == {"LOCAL_POSITION_NED", "ATTITUDE"} and poses["accepted"].all()
 
 
-@pytest.mark.parametrize(("goal", "radius"), [((0.0, 0.6, 0.0), 0.5), ((0.0, 0.5, 0.0), 0.5)])
-def test_reeds_shepp_with_reversals_signed_on_both_ends(tmp_path, goal, radius):
-    """Parallel parking with two cusps. To (0, 0.5, 0) a float32 pose landed on a cusp point and the follower
-    commanded 1,117 rad/s, until it regulated the heading alone inside a stop's window (now about 2 rad/s)."""
+def _reeds_shepp_park(tmp_path: Path, goal: tuple[float, float, float], radius: float) -> None:
     key = tmp_path / "key.hex"
     key.write_text(KEY.hex())
     log = tmp_path / "rs"
@@ -128,6 +127,23 @@ def test_reeds_shepp_with_reversals_signed_on_both_ends(tmp_path, goal, radius):
     assert sp["v"].max() > 0.5 and sp["v"].min() < -0.5  # and the rover drove it both ways
     assert all(m.get_header().incompat_flags & 1 for m in _tlog_setpoints(log))  # MAVLINK_IFLAG_SIGNED
     assert np.abs(sp["omega"]).max() < 5.0
+
+
+@pytest.fixture(scope="module")
+def reeds_shepp_parks(request, tmp_path_factory):
+    """The signed Reeds-Shepp parks to every goal, run side by side (each with its own simulator and folder)."""
+    test = "test_reeds_shepp_with_reversals_signed_on_both_ends"
+    cases = list(zip(selected(request, test, "goal"), selected(request, test, "radius"), strict=True))
+    with Scenarios({case: partial(_reeds_shepp_park, tmp_path_factory.mktemp("rs"), *case) for case in cases}) as runs:
+        yield runs
+
+
+@pytest.mark.parametrize(("goal", "radius"), [((0.0, 0.6, 0.0), 0.5), ((0.0, 0.5, 0.0), 0.5)])
+def test_reeds_shepp_with_reversals_signed_on_both_ends(reeds_shepp_parks, goal, radius):
+    """Parallel parking with two cusps. To (0, 0.5, 0) a float32 pose landed on a cusp point and the follower
+    commanded 1,117 rad/s, until it regulated the heading alone inside a stop's window (now about 2 rad/s).
+    The two parks run side by side."""
+    reeds_shepp_parks.result((goal, radius))
 
 
 def test_park_through_mavproxy(tmp_path):

@@ -13,12 +13,15 @@ import math
 import re
 import time
 from contextlib import contextmanager
+from functools import partial
+from pathlib import Path
 
 import numpy as np
 import pytest
 from bridge_rig import OPEN_LIMITS, drive_process, read_csv, stop_process
 from lossy_proxy import TO_BRIDGE, TO_VEHICLE, Faults, LossyProxy, pack, packer
 from mavlink_rig import MAV, client_for, wait_for
+from scenarios import Scenarios, selected
 from timing import scaled
 
 from nonholo_ctrl.mavlink import SimRover
@@ -80,10 +83,7 @@ FAST = ["--goal", "0,0,0", "--position-tolerance", "0.05", "--heading-tolerance"
 
 
 # -- bad data from the vehicle's address ----------------------------------------------------------------------
-@pytest.mark.parametrize("bad", [math.nan, math.inf])
-def test_spoofed_non_finite_poses_are_rejected_and_the_park_ends_in_hold(bad):
-    """NaN / inf poses injected as the vehicle (sysid 1) at 20 Hz, each kind: never used (counted as
-    non_finite), the park reaches the goal, zero setpoints, HOLD, exit 0."""
+def _spoofed_park(bad: float) -> None:
     vehicle = packer(1, 1)
     with rig() as (rover, proxy):
         proxy.every(TO_BRIDGE, 0.05, lambda: pack(vehicle, vehicle.local_position_ned_encode(
@@ -96,6 +96,21 @@ def test_spoofed_non_finite_poses_are_rejected_and_the_park_ends_in_hold(bad):
         assert_stopped_in(rover, proxy, HOLD)
     counts = ignored_counts(out)
     assert counts["non_finite"] >= 20
+
+
+@pytest.fixture(scope="module")
+def spoofed_parks(request):
+    """The parks of every ``bad`` value, run side by side."""
+    test = "test_spoofed_non_finite_poses_are_rejected_and_the_park_ends_in_hold"
+    with Scenarios({bad: partial(_spoofed_park, bad) for bad in selected(request, test, "bad")}) as runs:
+        yield runs
+
+
+@pytest.mark.parametrize("bad", [math.nan, math.inf])
+def test_spoofed_non_finite_poses_are_rejected_and_the_park_ends_in_hold(spoofed_parks, bad):
+    """NaN / inf poses injected as the vehicle (sysid 1) at 20 Hz, each kind: never used (counted as
+    non_finite), the park reaches the goal, zero setpoints, HOLD, exit 0 (the two parks run side by side)."""
+    spoofed_parks.result(bad)
 
 
 def test_future_timestamped_poses_are_rejected():
@@ -111,11 +126,7 @@ def test_future_timestamped_poses_are_rejected():
     assert ignored_counts(out)["future"] >= 10
 
 
-@pytest.mark.parametrize("value", [0.0, math.nan, -3.0, 1e30])
-def test_unknown_vehicle_limits_fall_back_to_the_defaults(tmp_path, value):
-    """WP_SPEED and ATC_STR_RAT_MAX read as 0 / NaN / negative / absurd (rewritten by the proxy): the limits in
-    force are --max-speed and --max-turn-rate's defaults (1 m/s, 2.5 rad/s); from 3 m away every setpoint sent
-    is finite and within them, and the speed limit is reached."""
+def _limits_fallback(log: Path, value: float) -> None:
     vehicle = packer(1, 1)
 
     def spoil(m):
@@ -124,7 +135,6 @@ def test_unknown_vehicle_limits_fall_back_to_the_defaults(tmp_path, value):
                                                             m.param_count, m.param_index))
         return None
 
-    log = tmp_path / "log"
     with rig(start=(0.0, 3.0, 0.0), params={"WP_SPEED": 10.0, "ATC_STR_RAT_MAX": 0.0}) as (rover, proxy):
         proxy.rewrite(TO_BRIDGE, spoil)
         code, _out, err = run_drive(proxy, "--goal", "0,0,0", "--max-duration", "3", "--log", str(log))
@@ -138,6 +148,23 @@ def test_unknown_vehicle_limits_fall_back_to_the_defaults(tmp_path, value):
     sent = setpoints_received(proxy)
     assert max(abs(vx) for _, vx, _ in sent) <= np.float32(1.0)
     assert max(abs(w) for _, _, w in sent) <= np.float32(2.5)
+
+
+@pytest.fixture(scope="module")
+def limits_fallbacks(request, tmp_path_factory):
+    """The drives of every spoilt limit ``value``, run side by side (each logging into a folder of its own)."""
+    values = selected(request, "test_unknown_vehicle_limits_fall_back_to_the_defaults", "value")
+    with Scenarios({v: partial(_limits_fallback, tmp_path_factory.mktemp("limits") / "log", v)
+                    for v in values}) as runs:
+        yield runs
+
+
+@pytest.mark.parametrize("value", [0.0, math.nan, -3.0, 1e30])
+def test_unknown_vehicle_limits_fall_back_to_the_defaults(limits_fallbacks, value):
+    """WP_SPEED and ATC_STR_RAT_MAX read as 0 / NaN / negative / absurd (rewritten by the proxy): the limits in
+    force are --max-speed and --max-turn-rate's defaults (1 m/s, 2.5 rad/s); from 3 m away every setpoint sent
+    is finite and within them, and the speed limit is reached (the four drives run side by side)."""
+    limits_fallbacks.result(value)
 
 
 # -- other parties on the link --------------------------------------------------------------------------------
@@ -293,11 +320,19 @@ def _lossy_park(seed: int) -> None:
         assert rover.command == (0.0, 0.0) and math.hypot(*rover.pose[:2]) <= 0.05 + 0.05
 
 
+@pytest.fixture(scope="module")
+def lossy_parks(request):
+    """The lossy parks of every ``seed``, run side by side."""
+    seeds = selected(request, "test_start_up_and_park_at_20_percent_loss", "seed")
+    with Scenarios({seed: partial(_lossy_park, seed) for seed in seeds}) as runs:
+        yield runs
+
+
 @pytest.mark.parametrize("seed", range(3))
-def test_start_up_and_park_at_20_percent_loss(seed):
+def test_start_up_and_park_at_20_percent_loss(lossy_parks, seed):
     """20 % loss, 5 % duplicates, 5 % reordered, 5 ms jitter each way: arms, drives, parks, HOLD, exit 0
-    (three seeds here; the twenty of ``test_twenty_parks_at_20_percent_loss`` run with -m slow)."""
-    _lossy_park(seed)
+    (three seeds here, side by side; the twenty of ``test_twenty_parks_at_20_percent_loss`` run with -m slow)."""
+    lossy_parks.result(seed)
 
 
 @pytest.mark.slow
