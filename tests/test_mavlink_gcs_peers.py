@@ -10,13 +10,16 @@ import socket
 import subprocess
 import sys
 import time
+from functools import partial
 from pathlib import Path
 
 import pytest
 from mavlink_rig import MAV, mavutil, stop_process, wait_for
+from scenarios import Scenarios, selected
 from test_mavlink_peers import MAVPROXY, _command, _recv, live_rover  # noqa: F401  (live_rover: the fixture)
 from timing import scaled
 
+from nonholo_ctrl.mavlink import SimRover
 from nonholo_ctrl.mavlink.frames import global_from_local, local_from_global
 from nonholo_ctrl.mavlink.sim_rover import CLIENT_TIMEOUT
 
@@ -54,9 +57,15 @@ def _latlon(rover) -> tuple[float, float]:
     return global_from_local(q[1], q[0], rover.home)
 
 
-@pytest.mark.parametrize("autopilot", ["ardupilot", "px4"])
-def test_mavsdk_telemetry_offboard_and_goto_location(live_rover, autopilot):  # noqa: F811
-    rover = live_rover(autopilot=autopilot, home=HOME)
+def _mavsdk_gcs_session(autopilot: str) -> None:
+    rover = SimRover("udpin:127.0.0.1:0", autopilot=autopilot, home=HOME).start()
+    try:
+        _mavsdk_gcs_session_on(rover, autopilot)
+    finally:
+        rover.stop()
+
+
+def _mavsdk_gcs_session_on(rover: SimRover, autopilot: str) -> None:
     target = (-8.0, 12.0)
     out = _run_client("mavsdk_gcs_client.py", rover.address[1], target)
     assert all(out["health"].values()), out["health"]
@@ -70,6 +79,21 @@ def test_mavsdk_telemetry_offboard_and_goto_location(live_rover, autopilot):  # 
     north, east = local_from_global(*_latlon(rover), HOME)
     radius = rover.autopilot.arrival_radius()
     assert math.hypot(north - target[0], east - target[1]) <= radius + 0.05
+
+
+@pytest.fixture(scope="module")
+def mavsdk_gcs_sessions(request):
+    """The MAVSDK ground-station session against a rover of every ``autopilot``, run side by side."""
+    autopilots = selected(request, "test_mavsdk_telemetry_offboard_and_goto_location", "autopilot")
+    with Scenarios({a: partial(_mavsdk_gcs_session, a) for a in autopilots}) as runs:
+        yield runs
+
+
+@pytest.mark.parametrize("autopilot", ["ardupilot", "px4"])
+def test_mavsdk_telemetry_offboard_and_goto_location(mavsdk_gcs_sessions, autopilot):
+    """MAVSDK telemetry (home, health, position, heading), offboard velocity and goto_location against ArduPilot
+    and PX4 rovers (both sessions side by side)."""
+    mavsdk_gcs_sessions.result(autopilot)
 
 
 def test_mavproxy_wp_list_and_streamrate(live_rover, tmp_path):  # noqa: F811

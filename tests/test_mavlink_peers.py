@@ -15,10 +15,12 @@ import subprocess
 import sys
 import threading
 import time
+from functools import partial
 from pathlib import Path
 
 import pytest
 from mavlink_rig import MAV, mavutil, stop_process, wait_for
+from scenarios import Scenarios, selected
 
 from nonholo_ctrl.mavlink import SimRover
 from nonholo_ctrl.mavlink.frames import local_from_global
@@ -129,9 +131,15 @@ def test_mavproxy_routes_between_rover_and_client(live_rover, tmp_path):
         client.close()
 
 
-@pytest.mark.parametrize("autopilot", ["px4", "ardupilot"])
-def test_mavsdk_connects_arms_switches_mode_reads_position(live_rover, autopilot):
-    rover = live_rover(autopilot=autopilot, home=(47.3977, 8.5456, 488.0))
+def _mavsdk_session(autopilot: str) -> None:
+    rover = SimRover("udpin:127.0.0.1:0", autopilot=autopilot, home=(47.3977, 8.5456, 488.0)).start()
+    try:
+        _mavsdk_session_on(rover, autopilot)
+    finally:
+        rover.stop()
+
+
+def _mavsdk_session_on(rover: SimRover, autopilot: str) -> None:
     seen: set[tuple[int, bool]] = set()
     done = threading.Event()
 
@@ -161,3 +169,18 @@ def test_mavsdk_connects_arms_switches_mode_reads_position(live_rover, autopilot
     assert (n2, e2) == pytest.approx((0.0, east), abs=0.02)  # GLOBAL_POSITION_INT agrees with LOCAL_POSITION_NED
     assert out["flight_mode_after_hold"] == "HOLD" and not out["armed_after_disarm"]
     assert not rover.autopilot.armed and rover.autopilot.mode != offboard_mode
+
+
+@pytest.fixture(scope="module")
+def mavsdk_sessions(request):
+    """The MAVSDK session against a rover of every ``autopilot``, run side by side (a rover each)."""
+    autopilots = selected(request, "test_mavsdk_connects_arms_switches_mode_reads_position", "autopilot")
+    with Scenarios({a: partial(_mavsdk_session, a) for a in autopilots}) as runs:
+        yield runs
+
+
+@pytest.mark.parametrize("autopilot", ["px4", "ardupilot"])
+def test_mavsdk_connects_arms_switches_mode_reads_position(mavsdk_sessions, autopilot):
+    """MAVSDK (a real process) connects, arms, switches to offboard, drives and holds (both sessions side by
+    side)."""
+    mavsdk_sessions.result(autopilot)
