@@ -240,39 +240,45 @@ def _reeds_shepp_follower(**gains) -> PathFollower:
     return PathFollower.from_path(path, **gains)
 
 
-def test_turn_rate_bound_keeps_the_curvature_and_the_arrival():
+@pytest.mark.parametrize("seed", [0, pytest.param(1, marks=pytest.mark.slow)])
+def test_turn_rate_bound_keeps_the_curvature_and_the_arrival(seed):
     """With measurement noise (sigma = 1e-3) on a Reeds-Shepp path with two cusps samples land millimetres from the
     points: unbounded, (4.13) then commands over 100 rad/s; with the default bound |omega| <= 20
-    rad/s, omega / v equals the unbounded law's on every bounded sample, and both arrive within 0.02 m in 60 s."""
+    rad/s, omega / v equals the unbounded law's on every bounded sample, and both arrive within 0.02 m in 60 s
+    (noise seed 0 in the default run, seed 1 with -m slow)."""
     law, free = _reeds_shepp_follower(), _reeds_shepp_follower(max_turn_rate=1e300)
     assert law.max_turn_rate == 20.0
-    for seed in (0, 1):
-        res = simulate(Unicycle(), law, (0, 0, 0), 60.0, 0.01, noise=1e-3, seed=seed)
-        ref = simulate(Unicycle(), free, (0, 0, 0), 60.0, 0.01, noise=1e-3, seed=seed)
-        assert np.abs(res.inputs[:, 1]).max() <= 20.0
-        assert np.abs(ref.inputs[:, 1]).max() > 100.0
-        for r in (res, ref):
-            assert np.linalg.norm(r.states[-1, :2] - law.points[-1, :2]) < 0.02
-        bounded = np.flatnonzero(np.abs(res.inputs[:, 1]) == 20.0)
-        assert len(bounded) >= 5
-        unbounded = np.array([free.output(res.time[j], res.controller_states[j], res.measurements[j])
-                              for j in bounded])
-        assert np.all(np.abs(unbounded[:, 1]) > 20.0)
-        v, w = res.inputs[bounded, 0], res.inputs[bounded, 1]
-        np.testing.assert_allclose(v * unbounded[:, 1], w * unbounded[:, 0], rtol=1e-12, atol=1e-15)  # same curvature
+    res = simulate(Unicycle(), law, (0, 0, 0), 60.0, 0.01, noise=1e-3, seed=seed)
+    ref = simulate(Unicycle(), free, (0, 0, 0), 60.0, 0.01, noise=1e-3, seed=seed)
+    assert np.abs(res.inputs[:, 1]).max() <= 20.0
+    assert np.abs(ref.inputs[:, 1]).max() > 100.0
+    for r in (res, ref):
+        assert np.linalg.norm(r.states[-1, :2] - law.points[-1, :2]) < 0.02
+    bounded = np.flatnonzero(np.abs(res.inputs[:, 1]) == 20.0)
+    assert len(bounded) >= 5
+    unbounded = np.array([free.output(res.time[j], res.controller_states[j], res.measurements[j])
+                          for j in bounded])
+    assert np.all(np.abs(unbounded[:, 1]) > 20.0)
+    v, w = res.inputs[bounded, 0], res.inputs[bounded, 1]
+    np.testing.assert_allclose(v * unbounded[:, 1], w * unbounded[:, 0], rtol=1e-12, atol=1e-15)  # same curvature
 
 
-def test_default_turn_rate_bound_is_inactive_in_the_thesis_runs():
+#: (plant, noise sigma, horizon): the chapter-4 corridor with noise peaks at 26.6 s, with unbalanced wheels at 50.1 s
+THESIS_RUNS = {"noise": (Unicycle(), 0.002, 30.0), "wheels": (Unicycle(wheel_gains=(1.2, 1.0)), 0.0, 55.0)}
+
+
+@pytest.mark.parametrize("case", ["noise", pytest.param("wheels", marks=pytest.mark.slow)])
+def test_default_turn_rate_bound_is_inactive_in_the_thesis_runs(case):
     """The chapter-4 corridor with noise and with unbalanced wheels peak at 12.9 and 13.3 rad/s (at 26.6 s and
-    50.1 s of the demo's 100 s): with the default bound (20 rad/s) their first 55 s equal the unbounded runs bit for
-    bit."""
+    50.1 s of the demo's 100 s): with the default bound (20 rad/s) their first 30 s and 55 s equal the unbounded
+    runs bit for bit (the noisy run in the default run, the wheels' with -m slow)."""
     from nonholo_ctrl.experiments import chapter4 as c4
 
-    for plant, noise in ((Unicycle(), 0.002), (Unicycle(wheel_gains=(1.2, 1.0)), 0.0)):
-        runs = [simulate(plant, c4.corridor_follower(**gains), c4.CORRIDOR_Q0, 55.0, c4.DT, method="euler",
-                         noise=noise, seed=4) for gains in ({}, {"max_turn_rate": 1e300})]
-        assert 12.0 < np.abs(runs[0].inputs[:, 1]).max() < 20.0
-        assert np.array_equal(runs[0].states, runs[1].states)
+    plant, noise, horizon = THESIS_RUNS[case]
+    runs = [simulate(plant, c4.corridor_follower(**gains), c4.CORRIDOR_Q0, horizon, c4.DT, method="euler",
+                     noise=noise, seed=4) for gains in ({}, {"max_turn_rate": 1e300})]
+    assert 12.0 < np.abs(runs[0].inputs[:, 1]).max() < 20.0
+    assert np.array_equal(runs[0].states, runs[1].states)
 
 
 def test_heading_alone_while_waiting_at_a_stop():
