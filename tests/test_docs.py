@@ -232,14 +232,33 @@ def test_docs_html_build(tmp_path):
         assert text.count("sphx_glr_" + stem + "_001.png") >= 1, stem
 
 
-def test_mypy_clean_on_the_package():
+@pytest.fixture(scope="module", autouse=True)
+def mypy_run():
+    """mypy on the whole package, started when this module's first test starts: it type-checks while the docs
+    build (both are subprocesses, on two cores side by side); ``test_mypy_clean_on_the_package`` takes its output.
+    None without the docs extra."""
+    try:
+        import mypy  # noqa: F401
+    except ImportError:
+        yield None
+        return
+    proc = subprocess.Popen([sys.executable, "-m", "mypy"], cwd=ROOT, stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, stdin=subprocess.DEVNULL, text=True)
+    try:
+        yield proc
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+        proc.communicate()
+
+
+def test_mypy_clean_on_the_package(mypy_run):
     """mypy ([tool.mypy] in pyproject.toml: the whole package) reports nothing."""
     pytest.importorskip("mypy", reason="the docs extra is not installed: pip install -e '.[docs]'")
-    proc = subprocess.run([sys.executable, "-m", "mypy"], cwd=ROOT, capture_output=True, text=True,
-                          timeout=scaled(600))
-    assert proc.returncode == 0, proc.stdout[-4000:]
-    assert proc.stdout.startswith("Success: no issues found in ")
-    assert int(proc.stdout.split(" in ")[1].split()[0]) >= 100  # every module of the package was checked
+    stdout, _stderr = mypy_run.communicate(timeout=scaled(600))
+    assert mypy_run.returncode == 0, stdout[-4000:]
+    assert stdout.startswith("Success: no issues found in ")
+    assert int(stdout.split(" in ")[1].split()[0]) >= 100  # every module of the package was checked
 
 
 # Files not held to this yet; this set may only shrink (it is empty: every public function is hinted).
