@@ -180,11 +180,11 @@ def test_limits_dry_run_and_plot_log(tmp_path):
     assert (log / "drive.png").stat().st_size > 10_000
 
 
-@pytest.mark.parametrize(("mode_result", "arm_result", "message"), [
-    (2, 0, "vehicle refused mode GUIDED: MAV_RESULT 2 (DENIED)"),
-    (0, 4, "vehicle refused arming: MAV_RESULT 4 (FAILED)"),
-])
-def test_refused_mode_or_arming_ends_with_the_result_code(mode_result, arm_result, message):
+REFUSALS = [(2, 0, "vehicle refused mode GUIDED: MAV_RESULT 2 (DENIED)"),
+            (0, 4, "vehicle refused arming: MAV_RESULT 4 (FAILED)")]
+
+
+def _refused(mode_result: int, arm_result: int, message: str) -> None:
     with ScriptedVehicle(mode_result=mode_result, arm_result=arm_result) as vehicle:
         proc = drive("--connect", f"udpout:127.0.0.1:{vehicle.port}", "--goal", "0,0,0", "--timeout", "5")
     assert proc.returncode == 4
@@ -194,19 +194,39 @@ def test_refused_mode_or_arming_ends_with_the_result_code(mode_result, arm_resul
     assert sorted((int(m.param1), m.param2) for m in intervals) == [(30, 20_000.0), (32, 20_000.0)]
 
 
+@pytest.fixture(scope="module")
+def refusals(request):
+    """The drives against a vehicle refusing the mode, and one refusing to arm, side by side."""
+    test = "test_refused_mode_or_arming_ends_with_the_result_code"
+    cases = zip(*(selected(request, test, name) for name in ("mode_result", "arm_result", "message")), strict=True)
+    with Scenarios({case[:2]: partial(_refused, *case) for case in cases}) as runs:
+        yield runs
+
+
+@pytest.mark.parametrize(("mode_result", "arm_result", "message"), REFUSALS)
+def test_refused_mode_or_arming_ends_with_the_result_code(refusals, mode_result, arm_result, message):
+    """A refused DO_SET_MODE or arming: exit 4, the result code in the one line, no setpoint sent."""
+    refusals.result((mode_result, arm_result))
+
+
 def test_gcs_heartbeats_are_not_the_vehicle():
     """A GCS (type GCS) and an onboard computer of system 1 heartbeat; no rover does: the bridge waits, sends no
     command, and gives up with one line."""
     with ScriptedVehicle(hb_type=MAV.MAV_TYPE_GCS, hb_autopilot=MAV.MAV_AUTOPILOT_INVALID, sysid=255) as gcs, \
             ScriptedVehicle(hb_type=MAV.MAV_TYPE_ONBOARD_CONTROLLER, hb_autopilot=MAV.MAV_AUTOPILOT_ARDUPILOTMEGA,
                             compid=191) as companion:
-        for who in (gcs, companion):
+        def waits_in_vain(who: ScriptedVehicle) -> None:
             proc = drive("--connect", f"udpout:127.0.0.1:{who.port}", "--goal", "0,0,0", "--timeout", "1.5")
             assert proc.returncode == 3
             assert "no HEARTBEAT from a ArduPilot ground rover" in proc.stderr
             kinds = {m.get_type() for _, m in who.received}
             assert kinds == {"HEARTBEAT"}  # nothing but our own heartbeat went to it
             assert all(m.type == MAV.MAV_TYPE_ONBOARD_CONTROLLER for _, m in who.received)
+
+        with Scenarios({"GCS": partial(waits_in_vain, gcs), "onboard computer": partial(waits_in_vain, companion)}) \
+                as runs:  # the two drives side by side
+            runs.result("GCS")
+            runs.result("onboard computer")
 
 
 def test_stale_and_out_of_order_poses_are_never_used(tmp_path):
