@@ -1,6 +1,7 @@
 """The posture benchmark table."""
 
 import numpy as np
+import pytest
 
 from nonholo_ctrl.bench.posture import evaluate, sign_changes, suite
 
@@ -14,16 +15,20 @@ def test_sign_changes_split_cusps_from_chatter():
     assert sign_changes(t, v2)[1] >= 4
 
 
-def test_circle_law_fastest_from_parallel_start():
+@pytest.mark.parametrize("horizon", [10.0, pytest.param(20.0, marks=pytest.mark.slow)])
+def test_circle_law_fastest_from_parallel_start(horizon):
+    """From (0, 1, 0): the speed-matched circle law settles before the polar law at no higher peak speed, the
+    thesis's gains within 10 s with at most one cusp; Pomet's law does not settle within the horizon (10 s in the
+    default run, 20 s with -m slow) and reverses again and again."""
     starts = {"parallel (0, 1, 0)": suite()["parallel (0, 1, 0)"]}
-    rows = {r.law: r for r in evaluate(horizon=20.0, starts=starts)}
+    rows = {r.law: r for r in evaluate(horizon=horizon, starts=starts)}
     matched = rows["circle, speed-matched (gamma 3.9, k 15)"]
     thesis = rows["circle (gamma 1.3, k 4.6)"]
     polar = rows["polar (9, 15, -3), flip"]
     pomet = rows["Pomet (lambda 40, a 2.1)"]
     assert matched.peak_v <= polar.peak_v
     assert matched.settle_time < polar.settle_time
-    assert np.isnan(pomet.settle_time)  # Pomet's law does not reach 1e-3 in 20 s
+    assert np.isnan(pomet.settle_time)  # Pomet's law does not reach 1e-3 within the horizon
     assert thesis.settle_time < 10.0
     assert pomet.cusps > 5 and thesis.cusps <= 1
 
