@@ -8,10 +8,12 @@ by the test of that parameter, its message naming the scenario. Scenarios share 
 
 from __future__ import annotations
 
-from collections.abc import Callable, Hashable, Mapping
+from collections.abc import Callable, Hashable, Iterator, Mapping
 from concurrent.futures import Future, ThreadPoolExecutor
+from functools import partial
 from typing import Any
 
+import pytest
 from timing import scaled
 
 
@@ -88,3 +90,33 @@ def selected(request: Any, test: str, param: str) -> list[Any]:
     """
     return [item.callspec.params[param] for item in request.session.items
             if getattr(item, "originalname", None) == test and item.module is request.module]
+
+
+def side_by_side(name: str, test: str, param: str, scenario: Callable[[Any], Any]) -> Any:
+    """A module-scoped fixture ``name`` running ``scenario(value)`` for every selected value of ``param`` of
+    ``test``, all at once; it yields the started :class:`Scenarios`.
+
+    Parameters
+    ----------
+    name : str
+        The fixture's name (the parametrized test asks for it).
+    test : str
+        The parametrized test's name.
+    param : str
+        Its parameter, the key of each scenario.
+    scenario : callable
+        ``scenario(value)`` runs one.
+
+    Returns
+    -------
+    pytest fixture
+        Assign it to a module-level name so that pytest collects it.
+    """
+
+    @pytest.fixture(scope="module", name=name)
+    def runs(request: Any) -> Iterator[Scenarios]:
+        values = selected(request, test, param)
+        with Scenarios({value: partial(scenario, value) for value in values}) as started:
+            yield started
+
+    return runs

@@ -21,7 +21,7 @@ import pytest
 from bridge_rig import OPEN_LIMITS, drive_process, read_csv, stop_process
 from lossy_proxy import TO_BRIDGE, TO_VEHICLE, Faults, LossyProxy, pack, packer
 from mavlink_rig import MAV, client_for, wait_for
-from scenarios import Scenarios, selected
+from scenarios import Scenarios, selected, side_by_side
 from timing import scaled
 
 from nonholo_ctrl.mavlink import SimRover
@@ -98,12 +98,8 @@ def _spoofed_park(bad: float) -> None:
     assert counts["non_finite"] >= 20
 
 
-@pytest.fixture(scope="module")
-def spoofed_parks(request):
-    """The parks of every ``bad`` value, run side by side."""
-    test = "test_spoofed_non_finite_poses_are_rejected_and_the_park_ends_in_hold"
-    with Scenarios({bad: partial(_spoofed_park, bad) for bad in selected(request, test, "bad")}) as runs:
-        yield runs
+spoofed_parks = side_by_side("spoofed_parks", "test_spoofed_non_finite_poses_are_rejected_and_the_park_ends_in_hold",
+                             "bad", _spoofed_park)
 
 
 @pytest.mark.parametrize("bad", [math.nan, math.inf])
@@ -320,12 +316,8 @@ def _lossy_park(seed: int) -> None:
         assert rover.command == (0.0, 0.0) and math.hypot(*rover.pose[:2]) <= 0.05 + 0.05
 
 
-@pytest.fixture(scope="module")
-def lossy_parks(request):
-    """The lossy parks of every ``seed``, run side by side."""
-    seeds = selected(request, "test_start_up_and_park_at_20_percent_loss", "seed")
-    with Scenarios({seed: partial(_lossy_park, seed) for seed in seeds}) as runs:
-        yield runs
+lossy_parks = side_by_side("lossy_parks", "test_start_up_and_park_at_20_percent_loss",
+                           "seed", _lossy_park)
 
 
 @pytest.mark.parametrize("seed", range(3))

@@ -10,12 +10,11 @@ import socket
 import subprocess
 import sys
 import time
-from functools import partial
 from pathlib import Path
 
 import pytest
 from mavlink_rig import MAV, mavutil, stop_process, wait_for
-from scenarios import Scenarios, selected
+from scenarios import side_by_side
 from test_mavlink_peers import MAVPROXY, _command, _recv, live_rover  # noqa: F401  (live_rover: the fixture)
 from timing import scaled
 
@@ -81,12 +80,8 @@ def _mavsdk_gcs_session_on(rover: SimRover, autopilot: str) -> None:
     assert math.hypot(north - target[0], east - target[1]) <= radius + 0.05
 
 
-@pytest.fixture(scope="module")
-def mavsdk_gcs_sessions(request):
-    """The MAVSDK ground-station session against a rover of every ``autopilot``, run side by side."""
-    autopilots = selected(request, "test_mavsdk_telemetry_offboard_and_goto_location", "autopilot")
-    with Scenarios({a: partial(_mavsdk_gcs_session, a) for a in autopilots}) as runs:
-        yield runs
+mavsdk_gcs_sessions = side_by_side("mavsdk_gcs_sessions", "test_mavsdk_telemetry_offboard_and_goto_location",
+                                   "autopilot", _mavsdk_gcs_session)
 
 
 @pytest.mark.parametrize("autopilot", ["ardupilot", "px4"])

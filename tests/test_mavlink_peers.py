@@ -15,12 +15,11 @@ import subprocess
 import sys
 import threading
 import time
-from functools import partial
 from pathlib import Path
 
 import pytest
 from mavlink_rig import MAV, mavutil, stop_process, wait_for
-from scenarios import Scenarios, selected
+from scenarios import side_by_side
 
 from nonholo_ctrl.mavlink import SimRover
 from nonholo_ctrl.mavlink.frames import local_from_global
@@ -171,12 +170,8 @@ def _mavsdk_session_on(rover: SimRover, autopilot: str) -> None:
     assert not rover.autopilot.armed and rover.autopilot.mode != offboard_mode
 
 
-@pytest.fixture(scope="module")
-def mavsdk_sessions(request):
-    """The MAVSDK session against a rover of every ``autopilot``, run side by side (a rover each)."""
-    autopilots = selected(request, "test_mavsdk_connects_arms_switches_mode_reads_position", "autopilot")
-    with Scenarios({a: partial(_mavsdk_session, a) for a in autopilots}) as runs:
-        yield runs
+mavsdk_sessions = side_by_side("mavsdk_sessions", "test_mavsdk_connects_arms_switches_mode_reads_position",
+                               "autopilot", _mavsdk_session)
 
 
 @pytest.mark.parametrize("autopilot", ["px4", "ardupilot"])
