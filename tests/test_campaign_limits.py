@@ -8,7 +8,7 @@ import time
 import pytest
 from timing import scaled
 
-from nonholo_ctrl.campaign import SERIAL, components, from_dict, run_campaign
+from nonholo_ctrl.campaign import SERIAL, catalogue, from_dict, run_campaign
 from nonholo_ctrl.campaign import starts as starts_module
 from nonholo_ctrl.campaign.errors import SpecError
 from nonholo_ctrl.campaign.limits import LIMITS, Limits, task_bytes
@@ -22,7 +22,7 @@ def nothing_built(monkeypatch):
     def forbidden(*args, **kwargs):
         raise AssertionError("work started before the size check")
 
-    monkeypatch.setattr(components, "build_law", forbidden)
+    monkeypatch.setattr(catalogue, "build_law", forbidden)
     monkeypatch.setattr(starts_module, "starts_rng", forbidden)
 
 
