@@ -207,7 +207,8 @@ def test_statuses_are_checked_on_every_call(fmus, monkeypatch, caplog):
         assert len(lines) == 1 and f"FMU plant: {n_warned} call(s) returned Warning" in lines[0], lines
         assert "fmi2DoStep" in lines[0]
         assert "t = 0.5 s" in lines[0]
-        np.testing.assert_array_equal(warned.states, cosimulate(law, cart, Q0, 1.0, DT, backend="python").states)  # the run went on
+        python = cosimulate(law, cart, Q0, 1.0, DT, backend="python")
+        np.testing.assert_array_equal(warned.states, python.states)  # the run went on
         rules.clear()
         rules["fmi2DoStep"] = lambda t: 3 if t >= 1.0 else None
         with pytest.raises(RuntimeError, match=r"^FMU 'plant' \(unicycle-fmi2.fmu\): fmi2DoStep returned Error at "
