@@ -15,7 +15,6 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 import sympy as sp
-from scipy.integrate import quad
 
 from nonholo_ctrl import expressions, signals, straight_line
 from nonholo_ctrl._validation import as_finite_array, positive
@@ -134,6 +133,8 @@ def p4_constants(f: Callable[[Any], Any], period: float, j: int, samples: int = 
     """
     period = positive(period, "period")
     m = 2 * (int(j) - 2) + 1
+    from scipy.integrate import quad  # on first use: scipy.integrate costs most of the package's import time
+
     eta = quad(lambda t: f(t) ** m, 0.0, period, limit=200)[0] / period
     t = np.linspace(0.0, period, samples)
     values = np.asarray(f(t), dtype=float) ** m
@@ -309,6 +310,8 @@ class ChainedStabilizer(Law):
                 self.f_expr, self.f_program = symbolic_f(f, self.n - 2)
                 f = _program_derivatives(self.f_program)
             self.f_derivatives = self._check_f(f)
+            from scipy.integrate import quad
+
             self.beta = 1.0 / quad(self.f_derivatives[0], 0.0, self.period, limit=200)[0]
         self.exponent = 1.0 / (2.0 * (self.n - 2))
         self.law = chained_law(self.n)  # after f: a bad f is refused before the derivation (35 s for n = 10)

@@ -6,7 +6,6 @@ from dataclasses import dataclass
 
 import numpy as np
 import numpy.typing as npt
-from scipy.optimize import minimize_scalar
 
 from nonholo_ctrl._validation import finite, positive
 
@@ -120,6 +119,8 @@ def design_gains(T_a: float, T_alpha: float, n_a: float, n_alpha: float) -> Desi
     lo = ZETA * np.pi * np.exp(-k * T_a)
     if lo >= 1.0:
         raise ValueError(f"T_a={T_a!r} is too short for k={k:.4g}: no epsilon in (0, 1) satisfies T_epsilon < T_a")
+    from scipy.optimize import minimize_scalar  # on first use: scipy.optimize is slow to import
+
     res = minimize_scalar(
         lambda e: float(gamma_bound(e, k, T_a, n_a)), bounds=(lo * (1 + 1e-9), 1.0 - 1e-9), method="bounded",
         options={"xatol": 1e-10},
