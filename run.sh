@@ -3,7 +3,7 @@
 # The demo installs the project alone (its runtime dependencies); every other job adds the test and docs extras
 # (the independent peers: MAVProxy, MAVSDK, DroneKit, libcosim, fmutool, pythonfmu, ...; Sphinx, mypy).
 #   bash run.sh demo [OUTDIR] [--quick]   the thesis experiments: figures + summary (default ./nonholo-out)
-#   bash run.sh test [PYTEST ARGS]        the default test suite (what CI runs)
+#   bash run.sh test [PYTEST ARGS]        the default test suite (what CI runs; without arguments in 3 processes)
 #   bash run.sh slow                      the long studies marked 'slow'
 #   bash run.sh bench posture [OUTDIR]    benchmarks
 #   bash run.sh readme [--check] [--timings] [SOURCE ...]   rerun the commands the README quotes, rewrite its numbers
@@ -30,7 +30,9 @@ fi
 export MPLBACKEND=Agg
 case "$job" in
     demo)  exec "$venv/bin/nonholo-ctrl" demo "$@" ;;
-    test)  exec "$venv/bin/python" -m pytest -q "$@" ;;
+    test)  # no arguments: the whole default suite as a few pytest processes side by side (tests/shards.py)
+           if [ $# -eq 0 ]; then exec "$venv/bin/python" tests/shards.py; fi
+           exec "$venv/bin/python" -m pytest -q "$@" ;;
     slow)  exec "$venv/bin/python" -m pytest -q -m slow "$@" ;;
     bench) exec "$venv/bin/nonholo-ctrl" bench "$@" ;;
     readme) exec "$venv/bin/python" tests/readme_numbers.py "$@" ;;
