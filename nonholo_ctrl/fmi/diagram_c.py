@@ -1,18 +1,28 @@
-"""C of the LTI and expression leaves of a flattened diagram (:mod:`nonholo_ctrl.fmi.diagram`).
+"""C of the leaves of a flattened diagram (:mod:`nonholo_ctrl.fmi.diagram`) and of one sample of the whole diagram.
 
 Each leaf becomes ``static void <prefix>_output(const double *x, const double *u, const double *p, double *y)``
 and ``<prefix>_update(..., double *xn)``, where ``p`` holds the leaf's scalar parameters in the order of
 :attr:`~nonholo_ctrl.fmi.diagram.Leaf.params` (an LTI leaf: A, B, C, D row by row; an expression leaf: its
 parameters). The operations are those of the Python reference (:meth:`Leaf.output`, :meth:`Leaf.update`): LTI sums
 left to right from 0.0, expression leaves the same :mod:`nonholo_ctrl.straight_line` programs, so C compiled without
-contraction (``-ffp-contract=off``) gives the same bits. No FMU packaging here.
+contraction (``-ffp-contract=off``) gives the same bits. A registry law or plant leaf reuses the C of its FMU
+(``fmi/c/models/<model>.c``) in a translation unit of its own (:func:`registry_leaf_c`): the model's functions run
+on a local instance that holds only that model's variables, loaded from the diagram's state, inputs and
+parameters at every call. No FMU packaging here.
 """
 
 from __future__ import annotations
 
 import re
+from dataclasses import dataclass
 
-from nonholo_ctrl.fmi.diagram import Diagram, Leaf, scalars
+import numpy as np
+
+from nonholo_ctrl.fmi import _models
+from nonholo_ctrl.fmi._variables import OUTPUT, TUNABLE
+from nonholo_ctrl.fmi.exporter import C_ROOT
+from nonholo_ctrl.fmi.diagram import Diagram, DiagramError, Leaf, scalars
+from nonholo_ctrl.models.integrators import method as integration_method
 
 
 def c_prefix(name: str) -> str:
@@ -112,8 +122,25 @@ def _timed_leaf_c(leaf: Leaf) -> str:
                       f"static void {pre}_update({head}, double *xn) {{ {pre}_output(t, x, u, p, xn); }}"]) + "\n"
 
 
-#: wheel_gain_error is not here: its Python (numpy's matrix @ u) rounds differently from a C sum of products
-_TIMED = ("rate_transition",)
+def _matrix_leaf_c(leaf: Leaf) -> str:
+    """C of a wheel_gain_error leaf: y_i = sum_j M_ij u_j left to right (numpy's matrix @ u may round the last
+    bit differently)."""
+    pre = c_prefix(leaf.name)
+    n_u = len(leaf.inputs)
+    rows = []
+    for i in range(len(leaf.outputs)):
+        code = "0.0"
+        for j in range(n_u):
+            code = f"({code} + p[{i * n_u + j}] * u[{j}])"
+        rows.append(f"    y[{i}] = {code};")
+    head = "const double *x, const double *u, const double *p"
+    return "\n".join([f"static void {pre}_output({head}, double *y) {{", "    (void)x;", *rows, "}",
+                      f"static void {pre}_update({head}, double *xn) {{ (void)x; (void)u; (void)p; "
+                      "(void)xn; }"]) + "\n"
+
+
+#: the leaves whose functions take the time first
+_TIMED = ("rate_transition", "law", "plant")
 _HELPERS = """/* numpy's maximum and minimum (NaN from the first argument) */
 static inline double nh_max(double a, double b) { return (a != a || a > b) ? a : b; }
 static inline double nh_min(double a, double b) { return (a != a || a < b) ? a : b; }
@@ -133,8 +160,8 @@ def diagram_step_c(diagram: Diagram, name: str = "diagram_step") -> str:
     sample
     of the whole diagram as :meth:`~nonholo_ctrl.fmi.diagram.Diagram.step` computes it (leaf outputs in the
     diagram's order with outputs not computed yet read as 0, then every leaf's update, then the external outputs);
-    ``p`` is :attr:`~nonholo_ctrl.fmi.diagram.Diagram.parameters` in order. LTI, expression, saturation,
-    rate-limiter and rate-transition leaves only (ValueError naming another).
+    ``p`` is :attr:`~nonholo_ctrl.fmi.diagram.Diagram.parameters` in order. Law and plant leaves are declared
+    here and defined by :func:`registry_leaf_c`; a measurement_noise leaf is refused (ValueError naming it).
 
     Parameters
     ----------
@@ -155,8 +182,12 @@ def diagram_step_c(diagram: Diagram, name: str = "diagram_step") -> str:
             parts.append(leaf_c(leaf))
         elif leaf.kind in ("saturation", "rate_limiter"):
             parts.append(_signal_leaf_c(leaf, diagram.dt))
-        elif leaf.kind in _TIMED:
+        elif leaf.kind == "rate_transition":
             parts.append(_timed_leaf_c(leaf))
+        elif leaf.kind == "wheel_gain_error":
+            parts.append(_matrix_leaf_c(leaf))
+        elif leaf.kind in ("law", "plant"):
+            parts.append(registry_prototypes(leaf))
         else:
             raise ValueError(f"leaf {leaf.name!r}: no C for {leaf.kind} blocks in a diagram step yet")
         offsets.append(at)
@@ -184,3 +215,186 @@ def diagram_step_c(diagram: Diagram, name: str = "diagram_step") -> str:
     body.append("}")
     return "\n".join(parts + body) + "\n"
 
+
+
+@dataclass(frozen=True)
+class RegistryLeaf:
+    """A registry law or plant leaf mapped onto the FMU model of its law or plant.
+
+    Parameters
+    ----------
+    leaf : Leaf
+        The leaf (kind "law" or "plant").
+    model : FmuModel
+        The FMU description of the same law or plant (:func:`nonholo_ctrl.fmi._models.describe`).
+    params : dict of str to int
+        Diagram parameter (``law.k``, ``law.goal[0]``) -> value reference in ``model`` of the tunable FMU
+        parameter it sets; the leaf's other parameters are fixed at export.
+    inputs, outputs, states : tuple of int
+        The value references in ``model`` of the leaf's inputs, outputs and states, in the leaf's order.
+    """
+
+    leaf: Leaf
+    model: _models.FmuModel
+    params: dict[str, int]
+    inputs: tuple[int, ...]
+    outputs: tuple[int, ...]
+    states: tuple[int, ...]
+
+
+def _model_name(base: str, index: tuple[int, ...], goal: bool) -> str:
+    """The FMU model's name of a diagram parameter's element: goal[i] -> goal_x/y/theta, v[i] -> v[i+1]."""
+    if goal and base == "goal" and len(index) == 1:
+        return ("goal_x", "goal_y", "goal_theta")[index[0]]
+    return base + (f"[{','.join(str(i + 1) for i in index)}]" if index else "")
+
+
+def registry_leaf(leaf: Leaf) -> RegistryLeaf:
+    """The FMU model of a law or plant leaf and the value references the diagram's C loads and reads.
+
+    Parameters
+    ----------
+    leaf : Leaf
+        A leaf of kind "law" or "plant".
+
+    Returns
+    -------
+    RegistryLeaf
+        The mapping.
+
+    Raises
+    ------
+    DiagramError
+        For a law block with ``goal_inputs=True`` or a plant block integrated by "euler" or "rk4" (their FMUs
+        compute neither), one line naming the block.
+    """
+    info = leaf.info
+    if leaf.kind == "law" and info["goal_inputs"]:
+        raise DiagramError(f"block {leaf.name!r} cannot be exported: a law block with goal_inputs=True (give the "
+                           "goal as the law's parameter 'goal')")
+    if leaf.kind == "plant" and info["method"] is not integration_method("exact"):
+        raise DiagramError(f"block {leaf.name!r} cannot be exported: a plant block integrated by euler or rk4 "
+                           "(its FMU steps the model's own method: build it with method='exact')")
+    prefix = f"{leaf.name}."
+    tunable = {k[len(prefix):]: v for k, v in leaf.system.params.items() if k.startswith(prefix)}
+    model, obj = _models.describe(info["spec"].name, **info["structural"], **tunable)
+    vr = {v.name: i for i, v in enumerate(model.variables)}
+    kinds = {v.name: v.kind for v in model.variables}
+    params: dict[str, int] = {}
+    for key, value in leaf.params.items():
+        base = key[len(prefix):]
+        arr = np.asarray(value, dtype=float)
+        for index in (np.ndindex(arr.shape) if arr.ndim else [()]):
+            name = _model_name(base, tuple(int(i) for i in index), leaf.kind == "law")
+            if kinds.get(name) == TUNABLE:
+                params[key + "".join(f"[{i}]" for i in index)] = vr[name]
+    spec = info["spec"]
+    is_law = leaf.kind == "law"
+    ins = tuple(obj.measurement_names if is_law else obj.input_names)  # type: ignore[attr-defined]
+    outs = [v.name for v in model.variables if v.kind == OUTPUT]
+    states = tuple(obj.state_names)  # type: ignore[attr-defined]
+    if is_law and len(leaf.inputs) != len(ins):  # pragma: no cover - goal_inputs is refused above
+        raise DiagramError(f"block {leaf.name!r}: {len(leaf.inputs)} inputs, the {spec.name} FMU reads {len(ins)}")
+    return RegistryLeaf(leaf, model, params, tuple(vr[n] for n in ins), tuple(vr[n] for n in outs),
+                        tuple(vr[n] for n in states))
+
+
+_LEAF_SHIM = """#include <math.h>
+#include <stddef.h>
+#include <string.h>
+/* This model's own instance: the FMU's cosim.h and config.h are not read in this file. */
+#define NH_COSIM_H
+#define NH_CONFIG_H
+typedef enum {{ NH_OK = 0, NH_WARNING = 1, NH_DISCARD = 2, NH_ERROR = 3 }} Status;
+typedef struct Instance {{
+    double t_base;
+    double t;
+    const void *owner; /* the diagram FMU's instance, for the parameter checks' messages */
+    double v[{nv}];
+}} Instance;
+void nh_leaf_log(const void *owner, const char *name, double value, const char *what);
+static const char *const LEAF_NAMES[{nv}] = {{{names}}};
+static inline double cs_time(const Instance *m) {{ return m->t; }}
+static inline int cs_check(const Instance *m, int ok, unsigned int vr, const char *what) {{
+    if (ok) return 0;
+    nh_leaf_log(m->owner, LEAF_NAMES[vr], m->v[vr], what);
+    return 1;
+}}
+static inline int cs_check_positive(const Instance *m, unsigned int vr) {{
+    return cs_check(m, isfinite(m->v[vr]) && m->v[vr] > 0.0, vr, "must be positive and finite");
+}}
+#define NH_STATELESS_LAW \\
+    void model_start(Instance *m) {{ (void)m; }} \\
+    Status model_step(Instance *m, double t, double h) {{ (void)m; (void)t; (void)h; return NH_OK; }}
+"""
+
+
+def registry_leaf_c(mapped: RegistryLeaf, dt: float) -> dict[str, str]:
+    """The source files of a law or plant leaf: its translation unit and the model's C (``nh_<model>.inc``).
+
+    The unit defines ``<prefix>_output(t, x, u, p, y)``, ``<prefix>_update(t, x, u, p, xn)`` (the model's
+    outputs and its doStep over ``dt``) and ``int <prefix>_check(owner, p)`` (the model's parameter checks, logged
+    through ``nh_leaf_log``), with ``p`` the leaf's parameters in the order of :attr:`Leaf.params`.
+
+    Parameters
+    ----------
+    mapped : RegistryLeaf
+        What :func:`registry_leaf` returned.
+    dt : float
+        The diagram's sample period, s.
+
+    Returns
+    -------
+    dict of str to str
+        File name -> text.
+    """
+    leaf, model = mapped.leaf, mapped.model
+    pre = c_prefix(leaf.name)
+    keys = [k for p, v in leaf.params.items() for k in scalars(p, v)]
+    display = {i: f"{leaf.name}.{v.name}" for i, v in enumerate(model.variables)}
+    display.update({vr: key for key, vr in mapped.params.items()})
+    names = ", ".join(f'"{display[i]}"' for i in range(len(model.variables)))
+    starts = ", ".join(repr(0.0 if v.start is None else float(v.start)) for v in model.variables)
+    inc = f"nh_{model.sources[0][:-2]}.inc"
+    inline = "".join(model.generated.values())
+    load = [f"    s->v[{vr}] = u[{j}];" for j, vr in enumerate(mapped.inputs)]
+    load += [f"    s->v[{vr}] = x[{i}];" for i, vr in enumerate(mapped.states)]
+    load += [f"    s->v[{vr}] = p[{keys.index(key)}];" for key, vr in mapped.params.items()]
+    head = "double t, const double *x, const double *u, const double *p"
+    lines = [_LEAF_SHIM.format(nv=len(model.variables), names=names),
+             *(f"#define VR_{v.c_name} {i}u" for i, v in enumerate(model.variables)), *model.defines,
+             inline, *(f"#define model_{f} {pre}_model_{f}" for f in ("validate", "start", "outputs", "step")),
+             f'#include "{inc}"',
+             f"static const double {pre}_starts[{len(model.variables)}] = {{{starts}}};",
+             f"static void {pre}_load(Instance *s, {head}) {{",
+             "    memcpy(s->v, " + pre + "_starts, sizeof s->v);", "    s->t_base = 0.0;", "    s->t = t;",
+             "    s->owner = NULL;", "    (void)x; (void)u; (void)p;", *load, "}",
+             f"void {pre}_output({head}, double *y) {{", "    Instance s;", f"    {pre}_load(&s, t, x, u, p);",
+             f"    {pre}_model_outputs(&s);", *(f"    y[{i}] = s.v[{vr}];" for i, vr in enumerate(mapped.outputs)),
+             "}", f"void {pre}_update({head}, double *xn) {{", "    Instance s;", f"    {pre}_load(&s, t, x, u, p);",
+             f"    {pre}_model_step(&s, t, {dt!r});", "    (void)xn;",
+             *(f"    xn[{i}] = s.v[{vr}];" for i, vr in enumerate(mapped.states)), "}",
+             f"int {pre}_check(const void *owner, const double *p) {{", "    Instance s;",
+             f"    static const double zeros[{max(len(leaf.inputs), len(leaf.states), 1)}];",
+             f"    {pre}_load(&s, 0.0, zeros, zeros, p);", "    s.owner = owner;", f"    return {pre}_model_validate(&s);",
+             "}"]
+    return {f"{pre}.c": "\n".join(lines) + "\n", inc: (C_ROOT / "models" / model.sources[0]).read_text()}
+
+
+def registry_prototypes(leaf: Leaf) -> str:
+    """The declarations of a law or plant leaf's functions (defined in its own unit, :func:`registry_leaf_c`).
+
+    Parameters
+    ----------
+    leaf : Leaf
+        A leaf of kind "law" or "plant".
+
+    Returns
+    -------
+    str
+        C declarations.
+    """
+    pre = c_prefix(leaf.name)
+    head = "double t, const double *x, const double *u, const double *p"
+    return (f"void {pre}_output({head}, double *y);\nvoid {pre}_update({head}, double *xn);\n"
+            f"int {pre}_check(const void *owner, const double *p);\n")
