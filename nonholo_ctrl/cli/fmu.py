@@ -1,5 +1,7 @@
 """``nonholo-ctrl fmu export NAME -o FILE.fmu [--fmi 2|3] [--dt S] [--param k=3 ...]`` and
-``nonholo-ctrl fmu export-system --law circle [--plant unicycle] -o loop.ssp [--start x,y,theta] [--param ...]``.
+``nonholo-ctrl fmu export-system --law circle [--plant unicycle] -o loop.ssp [--start x,y,theta] [--param ...]``
+and ``nonholo-ctrl fmu export-diagram MODULE:FUNCTION -o F.fmu [--fmi 2|3] [--param block.name=value]`` (the
+function returns a python-control diagram; MODULE is a dotted module name or a file ``path.py``).
 
 Exit status: 0 written; 2 for bad input (one line on stderr naming the option: ``-o`` under a regular file, onto
 a directory or into a place that cannot be written, ``--dt`` below 1e-6 s, a bad ``--param``) and for a machine
@@ -154,6 +156,80 @@ def _export_system(args: argparse.Namespace) -> int:
                                            fmi_version=args.fmi, stop_time=args.stop_time, **params))
 
 
+def load_diagram(target: str):
+    """The diagram ``MODULE:FUNCTION()`` returns; MODULE is dotted identifiers (imported) or a ``.py`` file.
+
+    Parameters
+    ----------
+    target : str
+        ``package.module:function`` or ``path/to/file.py:function``.
+
+    Returns
+    -------
+    control.InputOutputSystem
+        What the function returned.
+
+    Raises
+    ------
+    ValueError
+        One line: a malformed target (checked before anything is imported), a module or file that cannot be
+        loaded, no such function, or a result that is not a python-control system.
+    """
+    import importlib
+    import importlib.util
+    import re
+    import sys
+
+    import control as ct
+
+    module_text, sep, func = target.rpartition(":")
+    ident = r"[A-Za-z_]\w*"
+    if not sep or not re.fullmatch(ident, func):
+        raise ValueError(f"export-diagram: {target!r} is not MODULE:FUNCTION (FUNCTION a Python identifier)")
+    if module_text.endswith(".py"):
+        file = Path(module_text)
+        if not file.is_file():
+            raise ValueError(f"export-diagram: {module_text}: no such file")
+        spec = importlib.util.spec_from_file_location(f"_nonholo_diagram_{file.stem}", file)
+        if spec is None or spec.loader is None:  # pragma: no cover - a .py file always has a loader
+            raise ValueError(f"export-diagram: {module_text}: cannot be loaded")
+        module = importlib.util.module_from_spec(spec)
+        sys.modules[spec.name] = module  # dataclasses and pickling look the module up
+        spec.loader.exec_module(module)
+    elif re.fullmatch(rf"{ident}(\.{ident})*", module_text):
+        try:
+            module = importlib.import_module(module_text)
+        except ImportError as exc:
+            raise ValueError(f"export-diagram: cannot import {module_text!r}: {exc}") from None
+    else:
+        raise ValueError(f"export-diagram: {module_text!r} is neither a dotted module name nor a .py file")
+    fn = getattr(module, func, None)
+    if not callable(fn):
+        raise ValueError(f"export-diagram: {module_text} has no function {func!r}")
+    try:
+        system = fn()
+    except Exception as exc:  # the user's function: its failure in one line
+        raise ValueError(f"export-diagram: {target}() failed: {type(exc).__name__}: {exc}") from None
+    if not isinstance(system, ct.InputOutputSystem):
+        raise ValueError(f"export-diagram: {target}() returned a {type(system).__name__}, not a python-control "
+                         "system")
+    return system
+
+
+def _export_diagram(args: argparse.Namespace) -> int:
+    from nonholo_ctrl.fmi.diagram_fmu import export_diagram
+
+    system = load_diagram(args.target)
+    values = {}
+    for text in args.param:
+        key, value = parse_param(text)
+        if not isinstance(value, (int, float)) or isinstance(value, bool):
+            raise ValueError(f"--param {text}: a diagram parameter takes one number")
+        values[key] = float(value)
+    return _run("fmu export-diagram", args.output,
+                lambda path: export_diagram(system, path, fmi_version=args.fmi, values=values))
+
+
 def add_subcommands(subparsers: argparse._SubParsersAction[Any]) -> None:
     """Register ``fmu export`` on the ``nonholo-ctrl`` sub-parsers.
 
@@ -185,3 +261,12 @@ def add_subcommands(subparsers: argparse._SubParsersAction[Any]) -> None:
     ssp.add_argument("--stop-time", type=float, default=10.0, help="the default experiment's stop time (s)")
     ssp.add_argument("--param", action="append", default=[], metavar="NAME=VALUE", help="law parameter (repeatable)")
     ssp.set_defaults(func=_export_system)
+    dia = sub.add_parser("export-diagram", help="compile a python-control diagram of our blocks, LTI and expression "
+                                                "blocks into one FMU (needs gcc)")
+    dia.add_argument("target", metavar="MODULE:FUNCTION",
+                     help="a function returning the diagram: package.module:function or path/file.py:function")
+    dia.add_argument("-o", "--output", required=True, help="the .fmu file to write")
+    dia.add_argument("--fmi", type=int, choices=(2, 3), default=2, help="FMI version (default 2)")
+    dia.add_argument("--param", action="append", default=[], metavar="BLOCK.NAME=VALUE",
+                     help="start value of a tunable parameter or state start (repeatable), e.g. law.k=3")
+    dia.set_defaults(func=_export_diagram)

@@ -57,7 +57,7 @@ def model_description(model: FmuModel, version: int, token: str, dt: float, stop
     """The XML text of modelDescription.xml for FMI ``version`` (2 or 3)."""
     ident = model.name
     common: dict[str, Any] = {"modelName": ident, "description": model.description, "generationTool": tool,
-              "variableNamingConvention": "structured"}
+              "variableNamingConvention": getattr(model, "naming", "structured")}  # a diagram FMU: "flat"
     cs: dict[str, Any] = {"modelIdentifier": ident, "canHandleVariableCommunicationStepSize": "false"}
     if version == 2:
         root = ET.Element("fmiModelDescription", fmiVersion="2.0", guid=token, **common, numberOfEventIndicators="0")

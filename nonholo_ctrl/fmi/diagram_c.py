@@ -20,8 +20,8 @@ import numpy as np
 
 from nonholo_ctrl.fmi import _models
 from nonholo_ctrl.fmi._variables import OUTPUT, TUNABLE
-from nonholo_ctrl.fmi.exporter import C_ROOT
 from nonholo_ctrl.fmi.diagram import Diagram, DiagramError, Leaf, scalars
+from nonholo_ctrl.fmi.exporter import C_ROOT
 from nonholo_ctrl.models.integrators import method as integration_method
 
 
@@ -376,7 +376,8 @@ def registry_leaf_c(mapped: RegistryLeaf, dt: float) -> dict[str, str]:
              *(f"    xn[{i}] = s.v[{vr}];" for i, vr in enumerate(mapped.states)), "}",
              f"int {pre}_check(const void *owner, const double *p) {{", "    Instance s;",
              f"    static const double zeros[{max(len(leaf.inputs), len(leaf.states), 1)}];",
-             f"    {pre}_load(&s, 0.0, zeros, zeros, p);", "    s.owner = owner;", f"    return {pre}_model_validate(&s);",
+             f"    {pre}_load(&s, 0.0, zeros, zeros, p);", "    s.owner = owner;",
+             f"    return {pre}_model_validate(&s);",
              "}"]
     return {f"{pre}.c": "\n".join(lines) + "\n", inc: (C_ROOT / "models" / model.sources[0]).read_text()}
 

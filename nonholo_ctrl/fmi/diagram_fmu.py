@@ -52,6 +52,8 @@ class DiagramModel(FmuModel):
 
     outputs_on: dict[str, list[str]] = field(default_factory=dict)
     initial_on: dict[str, list[str]] = field(default_factory=dict)
+    #: the XML's variableNamingConvention: python-control's names (``filter.A[0][1]``) are not FMI "structured"
+    naming = "flat"
 
     def output_dependencies(self, output: str) -> list[str]:
         """The inputs ``output`` reads within a sample (:attr:`Diagram.dependencies`).
@@ -189,7 +191,7 @@ def diagram_model(diagram: Diagram, name: str | None = None, values: Mapping[str
     _check_c_names(variables)
     variables = _with_values(variables, values or {})
     own: list[set[str]] = []
-    for b, leaf in enumerate(diagram.leaves):
+    for leaf in diagram.leaves:
         keys = {k for p, v in leaf.params.items() for k in scalars(p, v)} & tunable
         if leaf.kind == "lti":
             keys = {k for k in keys if f"{leaf.name}.C[" in k or f"{leaf.name}.D[" in k}
