@@ -146,10 +146,21 @@ def _export(args: argparse.Namespace) -> int:
     return _run("fmu export", args.output, write)
 
 
+def _reference(names, option: str):
+    """An argparse type: a registry name among ``names`` or a ``.fmu`` file."""
+    def check(text: str) -> str:
+        if text in names or text.lower().endswith(".fmu"):
+            return text
+        raise argparse.ArgumentTypeError(f"{text!r} is neither one of {', '.join(sorted(names))} nor a .fmu file")
+    check.__name__ = option
+    return check
+
+
 def _export_system(args: argparse.Namespace) -> int:
     from nonholo_ctrl.fmi.ssp import export_system
 
-    params = dict(parse_param(p, _text_params(args.law)) for p in args.param)
+    params = dict(parse_param(p, frozenset() if args.law.lower().endswith(".fmu") else _text_params(args.law))
+                  for p in args.param)
     start = None if args.start is None else [float(v) for v in args.start.split(",")]
     return _run("fmu export-system", args.output,
                 lambda path: export_system(args.law, args.plant, path, start=start, dt=args.dt,
@@ -252,8 +263,10 @@ def add_subcommands(subparsers: argparse._SubParsersAction[Any]) -> None:
                      help="law/plant parameter (repeatable), e.g. k=3, goal=[1,0,0], x_start=0.5")
     exp.set_defaults(func=_export)
     ssp = sub.add_parser("export-system", help="an SSP archive of a law FMU driving a plant FMU (libcosim, fmpy)")
-    ssp.add_argument("--law", required=True, choices=sorted(LAW_MODELS), help="the law")
-    ssp.add_argument("--plant", default=None, choices=sorted(PLANT_MODELS), help="the plant (default: the law's)")
+    ssp.add_argument("--law", required=True, type=_reference(LAW_MODELS, "--law"),
+                     help=f"the controller: a law ({', '.join(sorted(LAW_MODELS))}) or an FMU file (e.g. a diagram's)")
+    ssp.add_argument("--plant", default=None, type=_reference(PLANT_MODELS, "--plant"),
+                     help="the plant: a registry plant or an FMU file (default: the law's)")
     ssp.add_argument("-o", "--output", required=True, help="the .ssp file to write")
     ssp.add_argument("--start", default=None, metavar="X,Y,THETA", help="the plant's initial state (comma list)")
     ssp.add_argument("--fmi", type=int, choices=(2, 3), default=2, help="FMI version of both FMUs (default 2)")

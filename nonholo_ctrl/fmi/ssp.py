@@ -2,6 +2,7 @@
 law FMU and the plant FMU under ``resources/``) that other masters run (libcosim's ``from_ssp_file``, fmpy's
 ``simulate_ssp``).
 
+Either side may also be an FMU file (a diagram FMU of :func:`nonholo_ctrl.fmi.export`, or anyone's).
 The SSD (SSP 1.0) lists both components with their connectors, the connections (plant outputs -> law inputs,
 law outputs -> plant inputs, by the registry's names), a parameter set per component (the plant's start state
 ``<state>_start``, the law's tunable gains that were given) and the default experiment with the OSP annotation
@@ -25,7 +26,7 @@ from nonholo_ctrl._validation import positive
 from nonholo_ctrl.fmi import _spec
 from nonholo_ctrl.fmi.components import Fmu
 from nonholo_ctrl.fmi.exporter import export
-from nonholo_ctrl.registry import plant_for, spec_of
+from nonholo_ctrl.registry import spec_of
 
 logger = logging.getLogger(__name__)
 
@@ -101,29 +102,75 @@ def system_structure(name: str, law: Fmu, plant: Fmu, law_params: dict[str, floa
     return "\n".join(lines)
 
 
-def export_system(law: str, plant: str | None, path: str | Path, *, start: npt.ArrayLike | None = None,
-                  dt: float | None = None, fmi_version: int = 2, stop_time: float = 10.0, **params: Any) -> Path:
-    """Write the SSP archive of the registered ``law`` driving ``plant`` to ``path``: ``SystemStructure.ssd`` and the
-    two FMUs under ``resources/``.
+def is_fmu_file(ref: object) -> bool:
+    """Whether a controller or plant reference names an FMU file (a Path, or text ending in ``.fmu``).
 
     Parameters
     ----------
-    law : str
-        A registered law's name.
-    plant : str or None
-        A plant it drives; None for the law's first plant.
+    ref : object
+        A registry name or an FMU file.
+
+    Returns
+    -------
+    bool
+        True for a Path or a str ending in ``.fmu``.
+    """
+    return isinstance(ref, Path) or (isinstance(ref, str) and ref.lower().endswith(".fmu"))
+
+
+def _existing(ref: str | Path, what: str) -> Path:
+    path = Path(ref)
+    if not path.is_file():
+        raise ValueError(f"{what} {str(ref)!r}: no such FMU file")
+    return path
+
+
+def _fmu_tunables(fmu: Fmu, params: dict[str, Any]) -> dict[str, float]:
+    """The given parameters of an FMU file by its own variable names (vectors as ``name[i]`` as it lists them)."""
+    out: dict[str, float] = {}
+    for k, v in params.items():
+        if k in fmu.tunable:
+            out[k] = float(v)
+            continue
+        names = [n for n in fmu.tunable if n.startswith(f"{k}[")]
+        values = np.asarray(v, dtype=float).reshape(-1)
+        if not names or len(names) != values.size:
+            raise ValueError(f"parameter {k!r}: not a tunable parameter of {fmu.path.name}; its tunable parameters: "
+                             f"{', '.join(fmu.tunable) or 'none'}")
+        out.update({n: float(x) for n, x in zip(names, values, strict=True)})
+    return out
+
+
+def export_system(law: str | Path, plant: str | Path | None, path: str | Path, *, start: npt.ArrayLike | None = None,
+                  dt: float | None = None, fmi_version: int = 2, stop_time: float = 10.0, **params: Any) -> Path:
+    """Write the SSP archive of ``law`` driving ``plant`` to ``path``: ``SystemStructure.ssd`` and the two FMUs
+    under ``resources/``.
+
+    Either side is a registry name (its FMU is exported here) or an FMU file, ours (a diagram FMU of
+    :func:`nonholo_ctrl.fmi.export`) or anyone's; signals connect by name: every controller input must be a plant
+    output and every plant input a controller output.
+
+    Parameters
+    ----------
+    law : str or Path
+        A registered law's name, or the controller's FMU file (a Path or a name ending in ``.fmu``).
+    plant : str or Path or None
+        A plant it drives, or the plant's FMU file; None for the law's first plant (a registered law only).
     path : str or Path
         The .ssp file to write.
     start : array_like, optional
-        The plant's initial state (its units, e.g. m, m, rad); None for the plant FMU's default.
+        The plant's initial state (its units, e.g. m, m, rad): the values of its ``<state>_start`` parameters in
+        their order; None for the plant FMU's default.
     dt : float, optional
-        The step of both FMUs and of the master, s; None (the default): the law's sampling period.
+        The step of both FMUs and of the master, s; None (the default): the law's sampling period (a controller
+        FMU's step size).
     fmi_version : {2, 3}, default 2
-        The FMUs' FMI version.
+        The FMI version of the FMUs exported here.
     stop_time : float, default 10.0
         The ``DefaultExperiment`` stopTime, s.
     **params
-        The law's parameters (the tunable ones given are also in the law's parameter set).
+        The law's parameters (the tunable ones given are also in the law's parameter set); for a controller FMU
+        file, values of its tunable parameters by its names.
 
     Returns
     -------
@@ -133,39 +180,80 @@ def export_system(law: str, plant: str | None, path: str | Path, *, start: npt.A
     Raises
     ------
     ValueError
-        On an unknown law or plant, or an invalid parameter (naming it).
+        On an unknown law or plant, a missing FMU file, a signal one side needs and the other lacks, or an invalid
+        parameter (naming it).
     NoCompilerError
         If there is no C compiler.
     """
-    if law not in _spec.LAWS:
-        raise ValueError(f"unknown law {law!r}; registered laws: {', '.join(_spec.LAWS)}")
-    law_obj = _spec.LAWS[law].build(**params)
-    spec = spec_of(law_obj)
-    plant_name = spec.plants[0] if plant is None else plant
-    plant_obj = plant_for(law_obj, plant_name)
-    structure = spec.plant_params(law_obj)
-    dt = positive(_spec.LAWS[law].dt if dt is None else dt, "dt")
-    states = _spec.PLANTS[plant_name].states(plant_obj)
-    q0 = np.zeros(len(states)) if start is None else np.asarray(start, dtype=float).reshape(-1)
-    if q0.shape != (len(states),) or not np.all(np.isfinite(q0)):
-        raise ValueError(f"start must be {len(states)} finite numbers for {list(states)}, got {start!r}")
+    law_file = is_fmu_file(law)
+    if not law_file and law not in _spec.LAWS:
+        raise ValueError(f"unknown law {law!r}; registered laws: {', '.join(_spec.LAWS)} (or give an FMU file)")
+    if plant is None and law_file:
+        raise ValueError("plant: give the plant (a registry name or an FMU file) for a controller FMU file")
+    law_obj = None if law_file else _spec.LAWS[str(law)].build(**params)
+    structure: dict[str, Any] = {}
+    if law_obj is not None:
+        spec = spec_of(law_obj)
+        plant = spec.plants[0] if plant is None else plant
+        if not is_fmu_file(plant):
+            structure = spec.plant_params(law_obj)
+    if not is_fmu_file(plant) and plant not in _spec.PLANTS:
+        raise ValueError(f"unknown plant {plant!r}; registered plants: {', '.join(_spec.PLANTS)} (or give an FMU "
+                         "file)")
     path = Path(path)
     with tempfile.TemporaryDirectory(prefix="nonholo-ssp-") as tmp:
-        law_path = export(law, Path(tmp) / f"{law}.fmu", fmi_version=fmi_version, dt=dt, **params)
-        plant_path = export(plant_name, Path(tmp) / f"{plant_name}.fmu", fmi_version=fmi_version, dt=dt, **structure)
+        if law_file:
+            law_path = _existing(law, "law")
+            if dt is None:
+                with Fmu(law_path) as lf:
+                    dt = lf.dt
+            dt = positive(0.01 if dt is None else dt, "dt")  # 0.01 s: a third-party FMU without a step size
+        else:
+            dt = positive(_spec.LAWS[str(law)].dt if dt is None else dt, "dt")
+            law_path = export(str(law), Path(tmp) / f"{law}.fmu", fmi_version=fmi_version, dt=dt, **params)
+        if is_fmu_file(plant):
+            plant_path = _existing(plant, "plant")  # type: ignore[arg-type]  # a file: str or Path
+        else:
+            plant_path = export(str(plant), Path(tmp) / f"{plant}.fmu", fmi_version=fmi_version, dt=dt, **structure)
+        if plant_path.name == law_path.name:  # one resources/ folder: the plant's copy gets its own name
+            copy = Path(tmp) / "plant" / f"{plant_path.stem}_plant.fmu"
+            copy.parent.mkdir()
+            copy.write_bytes(plant_path.read_bytes())
+            plant_path = copy
         with Fmu(law_path) as lf, Fmu(plant_path) as pf:
-            tunable = {}
-            for k, v in params.items():
-                names = [k] if k in lf.tunable else [n for n in lf.tunable if n.startswith(f"{k}[")]
-                values = np.asarray(v, dtype=float).reshape(-1) if names and names != [k] else [v]
-                tunable.update({n: float(x) for n, x in zip(names, values, strict=False)})
-            if "goal" in params:
-                tunable.update(dict(zip(("goal_x", "goal_y", "goal_theta"), map(float, params["goal"]), strict=True)))
-            starts = dict(zip([f"{s}_start" for s in states], q0, strict=True))
-            ssd = system_structure(f"{law}_{plant_name}", lf, pf, tunable, starts, dt, positive(stop_time, "stop_time"))
+            for needs, side, gives, other in ((lf.inputs, "controller", pf.outputs, "plant"),
+                                              (pf.inputs, "plant", lf.outputs, "controller")):
+                missing = [n for n in needs if n not in gives]
+                if missing:
+                    raise ValueError(f"the {side}'s input {missing[0]!r} is not an output of the {other} "
+                                     f"({', '.join(gives) or 'none'})")
+            tunable = _fmu_tunables(lf, params) if law_file else _registry_tunables(lf, params)
+            starts = _starts(pf, start)
+            ssd = system_structure(f"{law_path.stem}_{plant_path.stem}", lf, pf, tunable, starts, dt,
+                                   positive(stop_time, "stop_time"))
         with zipfile.ZipFile(path, "w", zipfile.ZIP_DEFLATED) as z:
             z.writestr("SystemStructure.ssd", ssd)
             z.write(law_path, f"resources/{law_path.name}")
             z.write(plant_path, f"resources/{plant_path.name}")
-    logger.info("wrote %s (%s -> %s, dt = %g s)", path, law, plant_name, dt)
+    logger.info("wrote %s (%s -> %s, dt = %g s)", path, law_path.name, plant_path.name, dt)
     return path
+
+
+def _registry_tunables(lf: Fmu, params: dict[str, Any]) -> dict[str, float]:
+    """A registry law's given parameters by its FMU's names (vectors as ``name[i]``, the goal as goal_x, ...)."""
+    tunable = {}
+    for k, v in params.items():
+        names = [k] if k in lf.tunable else [n for n in lf.tunable if n.startswith(f"{k}[")]
+        values = np.asarray(v, dtype=float).reshape(-1) if names and names != [k] else [v]
+        tunable.update({n: float(x) for n, x in zip(names, values, strict=False)})
+    if "goal" in params:
+        tunable.update(dict(zip(("goal_x", "goal_y", "goal_theta"), map(float, params["goal"]), strict=True)))
+    return tunable
+
+
+def _starts(pf: Fmu, start: npt.ArrayLike | None) -> dict[str, float]:
+    """The plant's ``<state>_start`` parameters set to ``start`` (zeros when None)."""
+    q0 = np.zeros(len(pf.starts)) if start is None else np.asarray(start, dtype=float).reshape(-1)
+    if q0.shape != (len(pf.starts),) or not np.all(np.isfinite(q0)):
+        raise ValueError(f"start must be {len(pf.starts)} finite numbers for {list(pf.starts)}, got {start!r}")
+    return dict(zip(pf.starts, map(float, q0), strict=True))
