@@ -83,8 +83,11 @@ def leaf_c(leaf: Leaf) -> str:
         consts = ", ".join(repr(c) for c in k.constants) or "0.0"
         arrays = {"_xv": len(k.states), "_uv": len(k.inputs), "_pv": len(k.params), "_kv": len(k.constants)}
         parts = [f"static const double {pre}_k[] = {{{consts}}};",
+                 "#pragma GCC diagnostic push",  # a program need not read every array
+                 '#pragma GCC diagnostic ignored "-Wunused-parameter"',
                  k.output_program.c_function(f"{pre}_output_program", arrays, "_yv"),
                  k.update_program.c_function(f"{pre}_update_program", arrays, "_yv"),
+                 "#pragma GCC diagnostic pop",
                  f"static void {pre}_output({head}, double *y) {{ {pre}_output_program(x, u, p, {pre}_k, y); }}",
                  f"static void {pre}_update({head}, double *xn) {{ {pre}_update_program(x, u, p, {pre}_k, xn); }}"]
         return "#include <math.h>\n" + "\n".join(parts) + "\n"
