@@ -107,7 +107,8 @@ int main(int argc, char **argv) {
     int i, k, steps = atoi(argv[4]), n_in = atoi(argv[5]), n_out = atoi(argv[6]), n_init = atoi(argv[7]);
     unsigned int *vin, *vout, *vinit;
     if (!lib || argc != 8 + n_in + n_out + n_init) { fprintf(stderr, "usage\n"); return 2; }
-    vin = calloc(n_in + 1, sizeof *vin); vout = calloc(n_out + 1, sizeof *vout); vinit = calloc(n_init + 1, sizeof *vinit);
+    vin = calloc(n_in + 1, sizeof *vin); vout = calloc(n_out + 1, sizeof *vout);
+    vinit = calloc(n_init + 1, sizeof *vinit);
     u = calloc(n_in + 1, sizeof *u); y = calloc(n_out + 1, sizeof *y); v = calloc(n_init + 1, sizeof *v);
     for (i = 0; i < n_in; i++) vin[i] = (unsigned int)atoi(argv[8 + i]);
     for (i = 0; i < n_out; i++) vout[i] = (unsigned int)atoi(argv[8 + n_in + i]);

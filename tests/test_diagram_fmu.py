@@ -55,54 +55,68 @@ def diagram_fmus(tmp_path_factory):
     return _Exports(tmp_path_factory.mktemp("diagram_fmus"))
 
 
-def _case(key):
+def _case(key, n=N):
     system = filtered_parking.controller() if key == "example" else with_our_blocks(key)
     d = analyse(system)
     x0 = np.zeros(system.nstates) if key == "example" else initial_state(system, key)
     rng = np.random.default_rng(50 + (0 if key == "example" else key))
     scale = 2.0 if key == "example" else 1.0
-    u = rng.uniform(-scale, scale, (system.ninputs, N))
+    u = rng.uniform(-scale, scale, (system.ninputs, n))
     return system, d, x0, u
 
 
-def _check_equal(diagram_fmus, key, version, tmp_path, host):
-    system, d, x0, u = _case(key)
-    ref = reference(system, u, x0)
+@pytest.fixture(scope="session")
+def responses():
+    """responses(key) -> (system, diagram, x0, u, ct.input_output_response outputs), computed once a session
+    (python-control takes tens of seconds for 1,000 steps of these diagrams)."""
+    cache = {}
+
+    def get(key):
+        if key not in cache:
+            system, d, x0, u = _case(key)
+            cache[key] = (system, d, x0, u, reference(system, u, x0))
+        return cache[key]
+    return get
+
+
+def _check_equal(diagram_fmus, responses, key, version, tmp_path):
+    system, d, x0, u, ref = responses(key)
     path = diagram_fmus[key, version]
     init = starts(d, system, x0)
-    if host == "fmpy":
-        got = run_fmpy(path, list(d.inputs), list(d.outputs), u, init)
-    else:
-        got = run_c_host(path, tmp_path, list(d.inputs), list(d.outputs), u, init)
-    assert got.shape == ref.shape
-    np.testing.assert_allclose(got, ref, rtol=0, atol=1e-12)
     assert np.max(np.abs(ref)) > 1e-2 and np.ptp(ref[-1]) > 1e-3  # the run moves
+    for host in ("fmpy", "c"):
+        if host == "fmpy":
+            got = run_fmpy(path, list(d.inputs), list(d.outputs), u, init)
+        else:
+            got = run_c_host(path, tmp_path, list(d.inputs), list(d.outputs), u, init)
+        assert got.shape == ref.shape
+        np.testing.assert_allclose(got, ref, rtol=0, atol=1e-12, err_msg=host)
 
 
-@pytest.mark.parametrize("host", ["fmpy", "c"])
 @pytest.mark.parametrize("version", [2, 3])
 @pytest.mark.parametrize("key", ["example", *DEFAULT_SEEDS])
-def test_fmu_equals_input_output_response(diagram_fmus, key, version, host, tmp_path):
+def test_fmu_equals_input_output_response(diagram_fmus, responses, key, version, tmp_path):
     """1,000 steps of random inputs from a random initial state: every output to 1e-12 (bit for bit in practice),
     in fmpy and in a plain C host, FMI 2.0 and 3.0."""
-    _check_equal(diagram_fmus, key, version, tmp_path, host)
+    _check_equal(diagram_fmus, responses, key, version, tmp_path)
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("host", ["fmpy", "c"])
 @pytest.mark.parametrize("version", [2, 3])
 @pytest.mark.parametrize("key", SLOW_SEEDS)
-def test_fmu_equals_input_output_response_20_random_diagrams(diagram_fmus, key, version, host, tmp_path):
+def test_fmu_equals_input_output_response_20_random_diagrams(diagram_fmus, responses, key, version, tmp_path):
     """The same for the other 17 of the 20 random diagrams."""
-    _check_equal(diagram_fmus, key, version, tmp_path, host)
+    _check_equal(diagram_fmus, responses, key, version, tmp_path)
 
 
 @pytest.mark.parametrize("version", [2, 3])
 def test_tunable_parameters_change_the_run_as_params(diagram_fmus, version):
     """The law's gains, an expression block's parameter and the rate limiter's rates set through FMI give the
-    run of python-control's params=; an LTI entry (ignored by python-control) gives the reference stepper's run."""
+    run of python-control's params= (300 steps); an LTI entry (ignored by python-control) gives the reference
+    stepper's run."""
     key = 0
-    system, d, x0, u = _case(key)
+    system, d, x0, u = _case(key, 300)
+    n = u.shape[1]
     expr = next(leaf for leaf in d.leaves if leaf.kind == "expression")
     lti = next(leaf for leaf in d.leaves if leaf.kind == "lti" and leaf.states)
     params = {"law.k": 2.5, "law.gamma": 0.7, "rl.rates": np.array([1.5, 6.0]), expr.tunable[0]: 1.3}
@@ -115,7 +129,7 @@ def test_tunable_parameters_change_the_run_as_params(diagram_fmus, version):
     assert np.max(np.abs(ref - reference(system, u, x0))) > 1e-3  # the parameters matter
     entry = f"{lti.name}.A[0][0]"
     tuned = {**params, entry: 0.5 * lti.params[entry]}
-    ys, _ = d.simulate(N, u, x0, tuned)
+    ys, _ = d.simulate(n, u, x0, tuned)
     got = run_fmpy(path, list(d.inputs), list(d.outputs), u, {**init, **fmi, entry: tuned[entry]})
     np.testing.assert_allclose(got, ys, rtol=0, atol=1e-12)
     assert np.max(np.abs(ys - ref)) > 1e-6
@@ -124,7 +138,7 @@ def test_tunable_parameters_change_the_run_as_params(diagram_fmus, version):
 def test_tuning_during_the_run_takes_effect_at_the_next_point(diagram_fmus):
     """A law gain changed after 300 steps: the FMU follows python-control run piecewise (the state carried)."""
     system, d, x0, u = _case(1)
-    path = diagram_fmus[1, 2]
+    path = diagram_fmus[1, 2]  # the reference stepper equals python-control to 1e-14 on these diagrams
     from nonholo_ctrl.fmi.host import FmuInstance
 
     inst = FmuInstance(path, init=starts(d, system, x0))
@@ -175,7 +189,8 @@ def test_validation_fmutool_schema_and_dependencies(diagram_fmus, key, version):
     if key == 0:
         assert any(declared.values()) and not all(declared.values())  # some outputs read inputs, some do not
     assert by_name["law.k"].causality == "parameter" and by_name["law.k"].variability == "tunable"
-    assert by_name["sat.limits[0]"].variability == "constant"
+    sat = next(leaf.name for leaf in d.leaves if leaf.kind == "saturation")
+    assert by_name[f"{sat}.limits[0]"].variability == "constant"
     for s in d.states:
         assert by_name[s].causality == "local" and by_name[f"{s}_start"].variability == "fixed"
     root = ET.fromstring(xml)

@@ -75,7 +75,7 @@ def leaf_c(leaf: Leaf) -> str:
     if leaf.kind == "lti":
         out = [f"static void {pre}_output({head}, double *y) {{", "    (void)x; (void)u; (void)p;",
                *_lti_rows(leaf, "y", "C", "D", len(leaf.outputs)), "}"]
-        upd = [f"static void {pre}_update({head}, double *xn) {{", "    (void)x; (void)u; (void)p;",
+        upd = [f"static void {pre}_update({head}, double *xn) {{", "    (void)x; (void)u; (void)p; (void)xn;",
                *_lti_rows(leaf, "xn", "A", "B", len(leaf.states)), "}"]
         return "\n".join(out + upd) + "\n"
     if leaf.kind == "expression":

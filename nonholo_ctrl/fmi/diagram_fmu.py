@@ -26,7 +26,6 @@ from pathlib import Path
 from typing import Any
 
 import control as ct
-import numpy as np
 
 from nonholo_ctrl._validation import finite
 from nonholo_ctrl.fmi import _spec
@@ -311,29 +310,3 @@ def export(system: str | ct.InputOutputSystem, path: str | Path, *, fmi_version:
         return exporter.export(system, path, fmi_version=fmi_version, **options)
     return export_diagram(system, path, fmi_version=fmi_version, name=name, **options)
 
-
-def simulate_reference(system: ct.InputOutputSystem, inputs: np.ndarray, initial_state: np.ndarray | None = None,
-                       params: Mapping | None = None) -> np.ndarray:
-    """``ct.input_output_response`` of ``system`` at t_k = k dt for ``inputs`` of shape (n_inputs, n_steps).
-
-    Parameters
-    ----------
-    system : control.InputOutputSystem
-        The diagram.
-    inputs : numpy.ndarray
-        The inputs, one column per sample.
-    initial_state : numpy.ndarray, optional
-        x_0 in python-control's state order (default zeros).
-    params : mapping, optional
-        python-control's ``params=``.
-
-    Returns
-    -------
-    numpy.ndarray
-        The outputs, shape (n_outputs, n_steps).
-    """
-    n = inputs.shape[1]
-    time = system.dt * np.arange(n)
-    x0 = np.zeros(system.nstates) if initial_state is None else initial_state
-    resp = ct.input_output_response(system, time, inputs, initial_state=x0, params=params or {})
-    return np.asarray(resp.outputs).reshape(system.noutputs, n)
