@@ -7,9 +7,12 @@ A user's diagram around the circle law: low-pass on the measured pose, saturatio
     unicycle (x, y, theta) -> filter (first-order low-pass from ct.c2d, x_f, y_f, theta_f)
     -> circle law (v_cmd, omega_cmd) -> saturation (v_sat, omega_sat) -> rate limiter (v, omega) -> unicycle
 
-Simulated with python-control here; :mod:`nonholo_ctrl.fmi.diagram` flattens the same diagram for export
-(``controller()`` is the part an FMU would hold, ``closed_loop()`` adds the plant).
-Run: ``python examples/filtered_parking.py [OUTDIR]``; writes filtered_parking.png.
+Simulated with python-control here; ``controller()`` (the part an FMU holds) is exported as one standalone C FMU
+by :func:`nonholo_ctrl.fmi.export` (FMI 2.0 and 3.0), co-simulated against the unicycle plant FMU with
+:func:`~nonholo_ctrl.fmi.cosimulate`, and packed with it into an SSP archive that libcosim runs
+(``closed_loop()`` is the all-Python loop both must equal). The controller has no direct feedthrough (the filter
+comes first), so libcosim's Jacobi master gives the same run as python-control.
+Run: ``python examples/filtered_parking.py [OUTDIR]``; writes filtered_parking.png, the FMUs and the SSP.
 """
 
 from __future__ import annotations
@@ -76,9 +79,76 @@ def simulate(t_final: float = 8.0, dt: float = DT) -> ct.TimeResponseData:
     return ct.input_output_response(closed_loop(dt), time, 0.0, initial_state=initial_state(dt))
 
 
+def fmu_starts(dt: float = DT) -> dict[str, float]:
+    """The controller FMU's state starts ``<block>.<state>_start`` from :func:`initial_state`."""
+    from nonholo_ctrl.fmi.diagram import analyse
+
+    labels = list(closed_loop(dt).state_labels)
+    x0 = initial_state(dt)
+    return {f"{s}_start": float(x0[labels.index("controller_" + s.replace(".", "_"))])
+            for s in analyse(controller(dt)).states}
+
+
+def plant_start(dt: float = DT) -> list[float]:
+    """The cart's initial pose (x, y, theta) of :func:`initial_state`."""
+    labels = list(closed_loop(dt).state_labels)
+    x0 = initial_state(dt)
+    return [float(x0[labels.index(f"unicycle_{s}")]) for s in POSE]
+
+
+def export_fmus(outdir: str | Path = ".", fmi_version: int = 2, dt: float = DT) -> tuple[Path, Path]:
+    """(controller FMU, unicycle FMU) written to ``outdir``: the diagram as one FMU, its starts set."""
+    from nonholo_ctrl import fmi
+
+    out = Path(outdir)
+    return (fmi.export(controller(dt), out / f"filtered_parking_controller-fmi{fmi_version}.fmu",
+                       fmi_version=fmi_version, values=fmu_starts(dt)),
+            fmi.export("unicycle", out / f"unicycle-fmi{fmi_version}.fmu", fmi_version=fmi_version, dt=dt))
+
+
+def cosimulated(ctrl_fmu: Path, plant_fmu: Path, t_final: float = 8.0, dt: float = DT) -> np.ndarray:
+    """The closed loop of the two FMUs in :func:`~nonholo_ctrl.fmi.cosimulate`: (pose, v, omega) rows per step."""
+    from nonholo_ctrl.fmi import cosimulate
+
+    res = cosimulate(ctrl_fmu, plant_fmu, plant_start(dt), t_final, dt)
+    return np.hstack([res.states, res.inputs])
+
+
+def libcosim_run(ssp: Path, n_steps: int) -> np.ndarray:
+    """The cart's pose over ``n_steps`` of libcosim running the SSP archive (rows per step, from t = 0)."""
+    from libcosimpy.CosimEnums import CosimVariableType
+    from libcosimpy.CosimExecution import CosimExecution
+    from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
+    from libcosimpy.CosimObserver import CosimObserver
+
+    log_output_level(CosimLogLevel.WARNING)
+    execution = CosimExecution.from_ssp_file(str(ssp))
+    cart = execution.slave_index_from_instance_name("plant")
+    refs = {v.name.decode(): v.reference for v in execution.slave_variables(cart)}
+    observer = CosimObserver.create_time_series()
+    execution.add_observer(observer)
+    for label in POSE:
+        observer.start_time_series(cart, refs[label], CosimVariableType.REAL)
+    if not execution.step(n_steps):
+        raise RuntimeError("libcosim failed to step the filtered-parking SSP")
+    return np.stack([observer.time_series_real_samples(cart, refs[label], from_step=0, sample_count=n_steps + 1)[2]
+                     for label in POSE], axis=-1)
+
+
 def main(outdir: str = ".") -> Path:
-    """Simulate and save the path and the inputs as filtered_parking.png."""
+    """Simulate with python-control, export and co-simulate the FMUs and the SSP, print the largest differences,
+    and save the path and the inputs as filtered_parking.png."""
+    from nonholo_ctrl.fmi.ssp import export_system
+
     resp = simulate()
+    python = np.vstack(resp.outputs).T
+    fmus = {version: export_fmus(outdir, version) for version in (2, 3)}
+    for version, (ctrl_fmu, plant_fmu) in fmus.items():
+        print(f"FMI {version}: cosimulate vs python-control, largest difference "
+              f"{np.max(np.abs(cosimulated(ctrl_fmu, plant_fmu) - python)):.3g}")
+    ssp = export_system(*fmus[2], Path(outdir) / "filtered_parking.ssp", start=plant_start())  # libcosim: FMI 2
+    poses = libcosim_run(ssp, len(resp.time) - 1)
+    print(f"libcosim (SSP) vs python-control, largest difference {np.max(np.abs(poses - python[:len(poses), :3])):.3g}")
     x, y, _theta, v, omega = resp.outputs
     fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(10, 4))
     ax1.plot(x, y)
