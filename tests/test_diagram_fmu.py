@@ -259,3 +259,49 @@ def test_command_line_exports_a_diagram_from_a_file_and_a_module(tmp_path, capsy
               "--param", "law.nope=1"])
     assert exc.value.code == 2
     assert not (tmp_path / "bad.fmu").exists()
+
+
+@pytest.fixture(scope="session")
+def parking(tmp_path_factory):
+    """The example's python-control closed loop (pose, v, omega rows) and its FMUs of both versions."""
+    folder = tmp_path_factory.mktemp("parking")
+    python = np.vstack(filtered_parking.simulate().outputs).T
+    return python, {v: filtered_parking.export_fmus(folder, v) for v in (2, 3)}, folder
+
+
+@pytest.mark.parametrize("version", [2, 3])
+def test_example_closed_loop_in_cosimulate_equals_python(parking, version):
+    """Diagram FMU + unicycle FMU in cosimulate (Gauss-Seidel) over 8 s: pose and inputs equal the all-Python
+    python-control loop to 1e-12; the cart parks."""
+    python, fmus, _ = parking
+    got = filtered_parking.cosimulated(*fmus[version])
+    assert got.shape == python.shape
+    np.testing.assert_allclose(got, python, rtol=0, atol=1e-12)
+    assert np.hypot(*python[-1, :2]) < 0.05 < np.hypot(*python[0, :2])
+
+
+def test_example_ssp_in_libcosim_equals_python(parking):
+    """The SSP of the two FMI 2.0 FMUs (export_system with FMU files) run by libcosim: the pose equals the
+    python-control loop to 1e-12 (the controller has no direct feedthrough, so libcosim's Jacobi master and the
+    python-control loop coincide)."""
+    from nonholo_ctrl.fmi.ssp import export_system
+
+    python, fmus, folder = parking
+    ssp = export_system(*fmus[2], folder / "parking.ssp", start=filtered_parking.plant_start())
+    with zipfile.ZipFile(ssp) as z:
+        assert sorted(z.namelist()) == ["SystemStructure.ssd", f"resources/{fmus[2][0].name}",
+                                        f"resources/{fmus[2][1].name}"]
+    poses = filtered_parking.libcosim_run(ssp, len(python) - 1)
+    assert len(poses) >= len(python) - 1
+    np.testing.assert_allclose(poses, python[:len(poses), :3], rtol=0, atol=1e-12)
+
+
+def test_export_system_refuses_unconnectable_fmus(parking, tmp_path):
+    """A controller FMU whose input the plant does not give: one line naming the signal."""
+    _, fmus, _ = parking
+    lp = ct.ss([[0.5]], [[1.0]], [[1.0]], [[0.0]], DT, inputs="speed", outputs="v", name="lp")
+    other = export(ct.interconnect([lp], inputs=["speed"], outputs=["v"], name="odd"), tmp_path / "odd.fmu")
+    from nonholo_ctrl.fmi.ssp import export_system
+
+    with pytest.raises(ValueError, match="the controller's input 'speed' is not an output of the plant"):
+        export_system(other, fmus[2][1], tmp_path / "x.ssp")
