@@ -15,7 +15,10 @@ import json
 import logging
 import os
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    import control as ct
 
 logger = logging.getLogger(__name__)
 
@@ -167,7 +170,7 @@ def _export_system(args: argparse.Namespace) -> int:
                                            fmi_version=args.fmi, stop_time=args.stop_time, **params))
 
 
-def load_diagram(target: str):
+def load_diagram(target: str) -> ct.InputOutputSystem:
     """The diagram ``MODULE:FUNCTION()`` returns; MODULE is dotted identifiers (imported) or a ``.py`` file.
 
     Parameters

@@ -43,6 +43,8 @@ class DiagramModel(FmuModel):
 
     Parameters
     ----------
+    name, is_law, variables, sources, defines, generated, description, init_free, unread
+        As :class:`~nonholo_ctrl.fmi._models.FmuModel` (``is_law`` True: the states are discrete locals).
     outputs_on : dict of str to list of str, default {}
         Output -> the inputs it reads within a sample (ModelStructure/Outputs).
     initial_on : dict of str to list of str, default {}
