@@ -291,13 +291,10 @@ def registry_leaf(leaf: Leaf) -> RegistryLeaf:
             name = _model_name(base, tuple(int(i) for i in index), leaf.kind == "law")
             if kinds.get(name) == TUNABLE:
                 params[key + "".join(f"[{i}]" for i in index)] = vr[name]
-    spec = info["spec"]
     is_law = leaf.kind == "law"
     ins = tuple(obj.measurement_names if is_law else obj.input_names)  # type: ignore[attr-defined]
     outs = [v.name for v in model.variables if v.kind == OUTPUT]
     states = tuple(obj.state_names)  # type: ignore[attr-defined]
-    if is_law and len(leaf.inputs) != len(ins):  # pragma: no cover - goal_inputs is refused above
-        raise DiagramError(f"block {leaf.name!r}: {len(leaf.inputs)} inputs, the {spec.name} FMU reads {len(ins)}")
     return RegistryLeaf(leaf, model, params, tuple(vr[n] for n in ins), tuple(vr[n] for n in outs),
                         tuple(vr[n] for n in states))
 
