@@ -20,11 +20,14 @@ DT = 0.01
 
 def with_our_blocks(seed: int) -> ct.InterconnectedSystem:
     """The random diagram of ``seed`` beside a loop of our blocks: a cart (unicycle plant) measured by the circle
-    law (one random output added to its x), wheel-gain error, saturation and rate limiter back to the cart."""
+    law (one random output added to its x; position deadband 0.05 m), wheel-gain error, saturation and rate limiter
+    back to the cart."""
     inner, _ = random_diagram(seed)
     rng = np.random.default_rng(1000 + seed)
-    law = blocks.circle_stabilizer(DT, k=float(rng.uniform(2, 5)), inputs=["lx", "ly", "lth"], outputs=["lv", "lw"],
-                                   name="law")
+    # the deadband keeps the law well conditioned: without it, near the goal alpha = atan2 of the position amplifies
+    # the last-bit differences of python-control's BLAS products in the LTI blocks (1/r) to 1e-12 in omega
+    law = blocks.circle_stabilizer(DT, k=float(rng.uniform(2, 5)), deadband=0.05, inputs=["lx", "ly", "lth"],
+                                   outputs=["lv", "lw"], name="law")
     wge = blocks.wheel_gain_error(DT, wheel_gains=tuple(rng.uniform(0.8, 1.2, 2)), inputs=["lv", "lw"],
                                   outputs=["ev", "ew"], name="wge")
     sat = blocks.saturation(DT, limits=[1.0, 2.0], signals=["ev", "ew"], outputs=["sv", "sw"], name="sat")
