@@ -96,8 +96,9 @@ def _check_equal(diagram_fmus, responses, key, version, tmp_path):
 @pytest.mark.parametrize("version", [2, 3])
 @pytest.mark.parametrize("key", ["example", *DEFAULT_SEEDS])
 def test_fmu_equals_input_output_response(diagram_fmus, responses, key, version, tmp_path):
-    """1,000 steps of random inputs from a random initial state: every output to 1e-12 (bit for bit in practice),
-    in fmpy and in a plain C host, FMI 2.0 and 3.0."""
+    """1,000 steps of random inputs from a random initial state: every output to 1e-12 (python-control's BLAS
+    products in LTI blocks differ from the C sums in the last bit), in fmpy and in a plain C host, FMI 2.0 and
+    3.0."""
     _check_equal(diagram_fmus, responses, key, version, tmp_path)
 
 
