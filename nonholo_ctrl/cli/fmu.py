@@ -1,5 +1,7 @@
 """``nonholo-ctrl fmu export NAME -o FILE.fmu [--fmi 2|3] [--dt S] [--param k=3 ...]`` and
-``nonholo-ctrl fmu export-system --law circle [--plant unicycle] -o loop.ssp [--start x,y,theta] [--param ...]``.
+``nonholo-ctrl fmu export-system --law circle [--plant unicycle] -o loop.ssp [--start x,y,theta] [--param ...]``
+and ``nonholo-ctrl fmu export-diagram MODULE:FUNCTION -o F.fmu [--fmi 2|3] [--param block.name=value]`` (the
+function returns a python-control diagram; MODULE is a dotted module name or a file ``path.py``).
 
 Exit status: 0 written; 2 for bad input (one line on stderr naming the option: ``-o`` under a regular file, onto
 a directory or into a place that cannot be written, ``--dt`` below 1e-6 s, a bad ``--param``) and for a machine
@@ -13,7 +15,10 @@ import inspect
 import logging
 import os
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    import control as ct
 
 import numpy as np
 
@@ -135,15 +140,113 @@ def _export(args: argparse.Namespace) -> int:
                 lambda path: export(args.name, path, fmi_version=args.fmi, dt=args.dt, **params))
 
 
+def _reference(names, option: str):
+    """An argparse type: a registry name among ``names`` or a ``.fmu`` file."""
+    def check(text: str) -> str:
+        if text in names or text.lower().endswith(".fmu"):
+            return text
+        raise argparse.ArgumentTypeError(f"{text!r} is neither one of {', '.join(sorted(names))} nor a .fmu file")
+    check.__name__ = option
+    return check
+
+
+def _named_numbers(items: list[str], owner: str) -> dict[str, float]:
+    """``--param NAME=VALUE`` items of an FMU file or a diagram (no parameter table here: the exporter checks the
+    names against the FMU's or the diagram's tunable parameters): each VALUE one finite number, by the grammar of
+    :mod:`nonholo_ctrl.cli.params`."""
+    out: dict[str, float] = {}
+    for item in items:
+        name = cli_params.item_name(item)
+        if "=" not in item or not name:
+            raise CommandError(f"{cli_params.OPTION}: expected NAME=VALUE, got {item!r}")
+        if name in out:
+            raise CommandError(f"{cli_params.OPTION}: {name}: given twice")
+        row = Param(name, 0.0, "", f"a parameter of {owner}")
+        out[name] = float(cli_params.parse_value(row, item.partition("=")[2]))
+    return out
+
+
 def _export_system(args: argparse.Namespace) -> int:
     from nonholo_ctrl.fmi.ssp import export_system
     from nonholo_ctrl.registry import law_spec
 
-    params = cli_params.parse_params(args.param, law_spec(args.law).params, args.law)
+    if args.law.lower().endswith(".fmu"):
+        params = _named_numbers(args.param, f"the FMU {args.law}")
+    else:
+        params = cli_params.parse_params(args.param, law_spec(args.law).params, args.law)
     start = None if args.start is None else np.atleast_1d(numbers(args.start, "--start")).tolist()
     return _run("fmu export-system", args.output,
                 lambda path: export_system(args.law, args.plant, path, start=start, dt=args.dt,
                                            fmi_version=args.fmi, stop_time=args.stop_time, **params))
+
+
+def load_diagram(target: str) -> ct.InputOutputSystem:
+    """The diagram ``MODULE:FUNCTION()`` returns; MODULE is dotted identifiers (imported) or a ``.py`` file.
+
+    Parameters
+    ----------
+    target : str
+        ``package.module:function`` or ``path/to/file.py:function``.
+
+    Returns
+    -------
+    control.InputOutputSystem
+        What the function returned.
+
+    Raises
+    ------
+    ValueError
+        One line: a malformed target (checked before anything is imported), a module or file that cannot be
+        loaded, no such function, or a result that is not a python-control system.
+    """
+    import importlib
+    import importlib.util
+    import re
+    import sys
+
+    import control as ct
+
+    module_text, sep, func = target.rpartition(":")
+    ident = r"[A-Za-z_]\w*"
+    if not sep or not re.fullmatch(ident, func):
+        raise ValueError(f"export-diagram: {target!r} is not MODULE:FUNCTION (FUNCTION a Python identifier)")
+    if module_text.endswith(".py"):
+        file = Path(module_text)
+        if not file.is_file():
+            raise ValueError(f"export-diagram: {module_text}: no such file")
+        spec = importlib.util.spec_from_file_location(f"_nonholo_diagram_{file.stem}", file)
+        if spec is None or spec.loader is None:  # pragma: no cover - a .py file always has a loader
+            raise ValueError(f"export-diagram: {module_text}: cannot be loaded")
+        module = importlib.util.module_from_spec(spec)
+        sys.modules[spec.name] = module  # dataclasses and pickling look the module up
+        spec.loader.exec_module(module)
+    elif re.fullmatch(rf"{ident}(\.{ident})*", module_text):
+        try:
+            module = importlib.import_module(module_text)
+        except ImportError as exc:
+            raise ValueError(f"export-diagram: cannot import {module_text!r}: {exc}") from None
+    else:
+        raise ValueError(f"export-diagram: {module_text!r} is neither a dotted module name nor a .py file")
+    fn = getattr(module, func, None)
+    if not callable(fn):
+        raise ValueError(f"export-diagram: {module_text} has no function {func!r}")
+    try:
+        system = fn()
+    except Exception as exc:  # the user's function: its failure in one line
+        raise ValueError(f"export-diagram: {target}() failed: {type(exc).__name__}: {exc}") from None
+    if not isinstance(system, ct.InputOutputSystem):
+        raise ValueError(f"export-diagram: {target}() returned a {type(system).__name__}, not a python-control "
+                         "system")
+    return system
+
+
+def _export_diagram(args: argparse.Namespace) -> int:
+    from nonholo_ctrl.fmi.diagram_fmu import export_diagram
+
+    system = load_diagram(args.target)
+    values = _named_numbers(args.param, f"the diagram of {args.target}")
+    return _run("fmu export-diagram", args.output,
+                lambda path: export_diagram(system, path, fmi_version=args.fmi, values=values))
 
 
 def add_subcommands(subparsers: argparse._SubParsersAction[Any]) -> None:
@@ -172,8 +275,10 @@ def add_subcommands(subparsers: argparse._SubParsersAction[Any]) -> None:
                      "x_start=0.5")
     exp.set_defaults(func=_export)
     ssp = sub.add_parser("export-system", help="an SSP archive of a law FMU driving a plant FMU (libcosim, fmpy)")
-    ssp.add_argument("--law", required=True, choices=laws, help="the law")
-    ssp.add_argument("--plant", default=None, choices=plants, help="the plant (default: the law's)")
+    ssp.add_argument("--law", required=True, type=_reference(laws, "--law"),
+                     help=f"the controller: a law ({', '.join(sorted(laws))}) or an FMU file (e.g. a diagram's)")
+    ssp.add_argument("--plant", default=None, type=_reference(plants, "--plant"),
+                     help="the plant: a registry plant or an FMU file (default: the law's)")
     ssp.add_argument("-o", "--output", required=True, help="the .ssp file to write")
     ssp.add_argument("--start", default=None, metavar="X,Y,THETA", help="the plant's initial state (comma list)")
     ssp.add_argument("--fmi", type=int, choices=(2, 3), default=2, help="FMI version of both FMUs (default 2)")
@@ -184,3 +289,12 @@ def add_subcommands(subparsers: argparse._SubParsersAction[Any]) -> None:
     ssp.add_argument(cli_params.OPTION, action="append", default=[], metavar="NAME=VALUE",
                      help=f"{cli_params.HELP} (the law's)")
     ssp.set_defaults(func=_export_system)
+    dia = sub.add_parser("export-diagram", help="compile a python-control diagram of our blocks, LTI and expression "
+                                                "blocks into one FMU (needs gcc)")
+    dia.add_argument("target", metavar="MODULE:FUNCTION",
+                     help="a function returning the diagram: package.module:function or path/file.py:function")
+    dia.add_argument("-o", "--output", required=True, help="the .fmu file to write")
+    dia.add_argument("--fmi", type=int, choices=(2, 3), default=2, help="FMI version (default 2)")
+    dia.add_argument(cli_params.OPTION, action="append", default=[], metavar="BLOCK.NAME=VALUE",
+                     help="start value of a tunable parameter or state start (repeatable), e.g. law.k=3")
+    dia.set_defaults(func=_export_diagram)

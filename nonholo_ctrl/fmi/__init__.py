@@ -1,6 +1,7 @@
-"""Standalone FMUs (FMI 2.0 / 3.0 Co-Simulation) of the laws and plants: :func:`export`; co-simulation of
-controllers and plants, Python or FMU, any mix: :func:`cosimulate`, :class:`System`, :class:`Fmu` (instances of
-the :class:`~nonholo_ctrl.protocol.Component` contract); a cart plant FMU as a Plant: :class:`FmuPlant`."""
+"""Standalone FMUs (FMI 2.0 / 3.0 Co-Simulation) of the laws and plants and of python-control diagrams of our
+blocks, LTI and expression blocks: :func:`export`; co-simulation of controllers and plants, Python or FMU, any mix:
+:func:`cosimulate`, :class:`System`, :class:`Fmu` (instances of the :class:`~nonholo_ctrl.protocol.Component`
+contract); a cart plant FMU as a Plant: :class:`FmuPlant`."""
 
 from nonholo_ctrl.fmi.components import (
     Fmi2Component,
@@ -11,7 +12,8 @@ from nonholo_ctrl.fmi.components import (
     NoiseComponent,
     PlantComponent,
 )
-from nonholo_ctrl.fmi.exporter import export, find_compiler
+from nonholo_ctrl.fmi.diagram_fmu import export
+from nonholo_ctrl.fmi.exporter import find_compiler
 from nonholo_ctrl.fmi.master import System, all_fmus, cosimulate
 from nonholo_ctrl.fmi.plant import FmuPlant
 
