@@ -20,7 +20,7 @@ from __future__ import annotations
 
 import dataclasses
 import re
-from collections.abc import Mapping
+from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -28,11 +28,10 @@ from typing import Any
 import control as ct
 
 from nonholo_ctrl._validation import finite
-from nonholo_ctrl.fmi import _spec
 from nonholo_ctrl.fmi._models import FmuModel
 from nonholo_ctrl.fmi._variables import CONSTANT, FIXED, INDEPENDENT, INPUT, LOCAL, OUTPUT, TUNABLE, Variable
 from nonholo_ctrl.fmi.diagram import Diagram, DiagramError, Leaf, Source, analyse, scalars
-from nonholo_ctrl.fmi.diagram_c import c_prefix, diagram_step_c, registry_leaf, registry_leaf_c
+from nonholo_ctrl.fmi.diagram_c import RegistryLeaf, c_prefix, diagram_step_c, registry_leaf, registry_leaf_c
 
 __all__ = ["DiagramModel", "diagram_model", "export_diagram"]
 
@@ -173,7 +172,7 @@ def diagram_model(diagram: Diagram, name: str | None = None, values: Mapping[str
     mapped = {b: registry_leaf(leaf) for b, leaf in enumerate(diagram.leaves) if leaf.kind in ("law", "plant")}
     tunable = set().union(*(_tunable(leaf, mapped[b].params if b in mapped else None)
                             for b, leaf in enumerate(diagram.leaves)))
-    unit = {n: _spec.signal(n).unit for n in (*diagram.inputs, *diagram.outputs)}
+    unit = _signal_units(mapped.values(), (*diagram.inputs, *diagram.outputs))
     variables = [Variable("time", INDEPENDENT, None, "s", "simulation time")]
     variables += [Variable(n, INPUT, 0.0, unit[n], "input of the diagram") for n in diagram.inputs]
     variables += [Variable(n, OUTPUT, None, unit[n], "output of the diagram") for n in diagram.outputs]
@@ -235,6 +234,16 @@ def _with_values(variables: list[Variable], values: Mapping[str, float]) -> list
             raise ValueError(f"{key!r} is not a tunable parameter or state start of the diagram")
     checked = {k: finite(v, k) for k, v in values.items()}
     return [dataclasses.replace(v, start=checked[v.name]) if v.name in checked else v for v in variables]
+
+
+def _signal_units(mapped: Iterable[RegistryLeaf], names: Iterable[str]) -> dict[str, str]:
+    """The unit of each external signal of the diagram, from the law and plant blocks of this diagram that have a
+    signal of that name (their FMU models' units); "" where none has it or two disagree."""
+    seen: dict[str, set[str]] = {}
+    for m in mapped:
+        for local, ref in (*zip(m.leaf.inputs, m.inputs, strict=True), *zip(m.leaf.outputs, m.outputs, strict=True)):
+            seen.setdefault(local, set()).add(m.model.variables[ref].unit)
+    return {n: next(iter(seen[n])) if len(seen.get(n, ())) == 1 else "" for n in names}
 
 
 def export_diagram(system: ct.InputOutputSystem, path: str | Path, *, fmi_version: int = 2, name: str | None = None,
