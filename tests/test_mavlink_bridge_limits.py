@@ -4,15 +4,16 @@ through the bridge's own sample path (``Bridge._sample`` -> ``send_command``) wi
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
-import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from mavlink_rig import MAV, free_udp_port
 
-from nonholo_ctrl.mavlink.bridge import Bridge, _Ending
+from nonholo_ctrl.mavlink.bridge import Bridge
+from nonholo_ctrl.mavlink.session import Ending
 from nonholo_ctrl.mavlink.safety import DEFAULT_MAX_SPEED, DEFAULT_MAX_TURN_RATE, limits_in_force
 from nonholo_ctrl.registry import LAWS
 
@@ -30,9 +31,9 @@ def bridges():
     for law in ("circle", "polar", "pomet"):
         for autopilot in ("ardupilot", "px4"):
             b = Bridge(f"udpout:127.0.0.1:{port}", LAWS[law].build(), autopilot=autopilot)
-            b.target = (1, 1)
+            b.session.target = (1, 1)
             b.captured = []
-            b.link.mav.set_position_target_local_ned_send = lambda *a, b=b: b.captured.append(a)
+            b.session.link.mav.set_position_target_local_ned_send = lambda *a, b=b: b.captured.append(a)
             made[law, autopilot] = b
     yield made
     for b in made.values():
@@ -40,8 +41,8 @@ def bridges():
 
 
 def _feed(bridge: Bridge, ms: int, north: float, east: float, yaw: float) -> None:
-    bridge.poses.add(MAV.MAVLink_local_position_ned_message(ms, north, east, 0.0, 0.0, 0.0, 0.0), 0.0)
-    bridge.poses.add(MAV.MAVLink_attitude_message(ms, 0.0, 0.0, yaw, 0.0, 0.0, 0.0), 0.0)
+    bridge.drive.poses.add(MAV.MAVLink_local_position_ned_message(ms, north, east, 0.0, 0.0, 0.0, 0.0), 0.0)
+    bridge.drive.poses.add(MAV.MAVLink_attitude_message(ms, 0.0, 0.0, yaw, 0.0, 0.0, 0.0), 0.0)
 
 
 @settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
@@ -53,21 +54,22 @@ def _feed(bridge: Bridge, ms: int, north: float, east: float, yaw: float) -> Non
 def test_no_setpoint_sent_is_non_finite_or_beyond_the_limits(bridges, law, autopilot, speed, turn, gain, user,
                                                               poses, goal, k, predict):
     bridge = bridges[law, autopilot]
+    drive = bridge.drive
     params = {"circle": {"goal": goal, "k": k}, "polar": {"goal": goal}, "pomet": {"goal": goal}}[law]
-    bridge._set_law(LAWS[law].build(**params))
-    bridge.user_limits = user
-    bridge.predict = predict
+    drive.set_law(LAWS[law].build(**params))
+    drive.user_limits = user
+    drive.options = dataclasses.replace(drive.options, predict=predict)
     names = {"ardupilot": ("WP_SPEED", "ATC_STR_RAT_MAX"), "px4": ("RO_SPEED_LIM", "RO_YAW_RATE_LIM", "RO_YAW_P")}
-    vmax, wmax = bridge.apply_limits(dict(zip(names[autopilot], (speed, turn, gain), strict=False)))
+    vmax, wmax = drive.apply_limits(dict(zip(names[autopilot], (speed, turn, gain), strict=False)))
     assert math.isfinite(vmax) and math.isfinite(wmax) and vmax <= user[0] and wmax <= user[1]
-    bridge._ms0, bridge._sent = None, np.zeros(2)
-    bridge.poses = type(bridge.poses)()
+    drive.ms0, drive.sent = None, (0.0, 0.0)
+    drive.poses = type(drive.poses)()
     bridge.captured.clear()
     for i, (x, y, theta) in enumerate(poses):
         _feed(bridge, 20 * (i + 1), y, x, math.pi / 2 - theta)
         try:
-            bridge._sample(0.0)
-        except _Ending as end:  # a law that cannot answer: a fault, nothing sent
+            drive.sample(0.0)
+        except Ending as end:  # a law that cannot answer: a fault, nothing sent
             assert end.cause == "fault"
     for sent in bridge.captured:
         vx, vy, yaw_rate = sent[8], sent[9], sent[15]

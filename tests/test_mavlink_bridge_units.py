@@ -62,17 +62,18 @@ def test_pose_tracker_ignores_old_and_repeated_stamps_and_ages():
     assert p.add(_Msg("LOCAL_POSITION_NED", 100, x=1.0, y=2.0), 10.0)
     assert p.add(_Msg("ATTITUDE", 100, yaw=0.0), 10.01)
     assert p.fresh
-    q, ms = p.pose()
-    assert ms == 100 and np.allclose(q, [2.0, 1.0, math.pi / 2])  # x east = NED y, theta = pi/2 - yaw
+    pose = p.pose()
+    assert pose.time_boot_ms == 100 and np.allclose(pose.q, [2.0, 1.0, math.pi / 2])  # x east = NED y
+    assert pose.completed == 10.01
     assert not p.fresh  # used
     assert not p.add(_Msg("LOCAL_POSITION_NED", 99, x=9.0, y=9.0), 10.02)
     assert not p.add(_Msg("ATTITUDE", 100, yaw=3.0), 10.02)
     assert p.ignored["out_of_order"] == 2 and not p.fresh
-    assert p.age(10.5) == pytest.approx(0.5) and p.completed() == 10.01
+    assert p.age(10.5) == pytest.approx(0.5)
     assert p.add(_Msg("LOCAL_POSITION_NED", 120, x=1.5, y=2.0), 10.03)
     assert not p.fresh  # a new position alone is not a new pose
     assert p.add(_Msg("ATTITUDE", 120, yaw=0.1), 10.04) and p.fresh
-    assert np.allclose(p.pose()[0], [2.0, 1.5, math.pi / 2 - 0.1])
+    assert np.allclose(p.pose().q, [2.0, 1.5, math.pi / 2 - 0.1])
 
 
 @pytest.mark.parametrize("bad", [math.nan, math.inf, -math.inf])
@@ -86,7 +87,7 @@ def test_pose_tracker_never_takes_a_non_finite_or_future_pose(bad):
     assert not p.add(_Msg("LOCAL_POSITION_NED", 120, x=bad, y=2.0, vx=0.0, vy=0.0), 10.02)
     assert not p.add(_Msg("LOCAL_POSITION_NED", 120, x=1.0, y=bad, vx=0.0, vy=0.0), 10.02)
     assert not p.add(_Msg("ATTITUDE", 120, yaw=bad), 10.02)
-    assert p.ignored["non_finite"] == 3 and not p.fresh and p.position[1:3] == (1.0, 2.0)
+    assert p.ignored["non_finite"] == 3 and not p.fresh and (p.position.north, p.position.east) == (1.0, 2.0)
     # 0.5 s later the vehicle's clock can be at most 100 + 500 + 1000 ms
     assert not p.add(_Msg("LOCAL_POSITION_NED", 1601, x=9.0, y=9.0, vx=0.0, vy=0.0), 10.5)
     assert not p.add(_Msg("ATTITUDE", 1601, yaw=1.0), 10.5)
@@ -181,18 +182,23 @@ def _commanding_bridge(acks_at: dict[int, list]):
 
     clock = _FakeClock()
     bridge = Bridge(f"udpout:127.0.0.1:{free_udp_port()}", LAWS["circle"].build(), clock=clock, command_tries=4)
-    bridge.target = (1, 1)
+    session = bridge.session
+    session.target = (1, 1)
     sent: list[tuple[int, int]] = []
-    bridge.link.mav.command_long_send = lambda sys_, comp, cmd, conf, *p: sent.append((cmd, conf))
+    session.link.mav.command_long_send = lambda sys_, comp, cmd, conf, *p: sent.append((cmd, conf))
     pumps = {"k": 0}
 
     def pump(wait: float = 0.0) -> None:
         pumps["k"] += 1
         clock.t += 0.01
-        bridge._acks.extend(acks_at.get(pumps["k"], []))
+        session.acks.extend(acks_at.get(pumps["k"], []))
 
-    bridge._pump = pump
+    session.pump = pump
     return bridge, sent
+
+
+ARM, INTERVAL = MAV.MAV_CMD_COMPONENT_ARM_DISARM, MAV.MAV_CMD_SET_MESSAGE_INTERVAL
+ACCEPTED = MAV.MAV_RESULT_ACCEPTED
 
 
 def _ack(command: int, result: int, target_system: int = 255, target_component: int = 191):
@@ -201,38 +207,38 @@ def _ack(command: int, result: int, target_system: int = 255, target_component: 
 
 def test_command_in_progress_waits_without_retransmitting():
     """IN_PROGRESS at 0.05 s, ACCEPTED at 2.5 s (past the 1 s retry period): one COMMAND_LONG, done."""
-    bridge, sent = _commanding_bridge({5: [_ack(400, 5)], 250: [_ack(400, 0)]})
+    bridge, sent = _commanding_bridge({5: [_ack(ARM, MAV.MAV_RESULT_IN_PROGRESS)], 250: [_ack(ARM, ACCEPTED)]})
     try:
-        assert bridge._command(400, "arming", 1)
+        assert bridge.session.command(ARM, "arming", 1)
     finally:
         bridge.close()
-    assert sent == [(400, 0)]
+    assert sent == [(ARM, 0)]
 
 
 def test_command_retransmitted_with_confirmation_and_acks_for_others_ignored():
     """ACKs for another command or addressed to another GCS never count; the command goes out 4 times with
     confirmation 0..3, 1 s apart, then one line naming the command."""
-    others = [_ack(176, 0), _ack(400, 0, target_system=254)]
+    others = [_ack(MAV.MAV_CMD_DO_SET_MODE, ACCEPTED), _ack(ARM, ACCEPTED, target_system=254)]
     bridge, sent = _commanding_bridge({k: others for k in range(1, 500, 7)})
     try:
         with pytest.raises(BridgeError, match=r"^no COMMAND_ACK for arming after 4 tries 1 s apart$") as caught:
-            bridge._command(400, "arming", 1)
+            bridge.session.command(ARM, "arming", 1)
         assert caught.value.code == 3
         assert bridge.clock() == pytest.approx(4.0, abs=0.02)
     finally:
         bridge.close()
-    assert sent == [(400, k) for k in range(4)]
+    assert sent == [(ARM, k) for k in range(4)]
 
 
 def test_a_lost_ack_costs_one_retry_period():
     """The first ACK lost, the retransmission's ACK at once: done in one period (1 s) and two sends."""
-    bridge, sent = _commanding_bridge({101: [_ack(511, 0)]})
+    bridge, sent = _commanding_bridge({101: [_ack(INTERVAL, ACCEPTED)]})
     try:
-        assert bridge._command(511, "SET_MESSAGE_INTERVAL(32)", 32, 20000)
+        assert bridge.session.command(INTERVAL, "SET_MESSAGE_INTERVAL(32)", 32, 20000)
         assert bridge.clock() <= 1.0 + 0.02
     finally:
         bridge.close()
-    assert sent == [(511, 0), (511, 1)]
+    assert sent == [(INTERVAL, 0), (INTERVAL, 1)]
 
 
 def test_datagram_reader_loses_only_the_bad_datagram():

@@ -192,15 +192,16 @@ def _check_options(args: argparse.Namespace) -> None:
             check_url(args.connect)
         except ValueError as exc:
             raise CommandError(f"--connect: {exc}") from None
-    for what in ("rate", "max_speed", "max_turn_rate", "position_tolerance", "heading_tolerance", "stale_after",
-                 "heartbeat_timeout", "timeout", "max_duration", "path_speed", "path_tolerance", "command_period"):
+    from nonholo_ctrl.mavlink.options import BRIDGE_OPTIONS, option_flag
+
+    for o in BRIDGE_OPTIONS:
+        value, flag = getattr(args, o.name), option_flag(o.name)
+        if o.kind is float:
+            _positive(value, flag)
+        elif o.kind is int and value is not None and not o.minimum <= value <= o.maximum:
+            raise CommandError(f"{flag} must be in {o.minimum:g}..{o.maximum:g}, got {value}")
+    for what in ("path_speed", "path_tolerance"):
         _positive(getattr(args, what), "--" + what.replace("_", "-"))
-    if not 1 <= args.command_tries <= 20:
-        raise CommandError(f"--command-tries must be in 1..20, got {args.command_tries}")
-    for what in ("target_system", "target_component"):
-        value = getattr(args, what)
-        if value is not None and not 1 <= value <= 255:
-            raise CommandError(f"--{what.replace('_', '-')} must be in 1..255, got {value}")
     _check_log(args.log)
 
 
@@ -218,6 +219,7 @@ def run_drive(args: argparse.Namespace) -> int:
         The exit status: 0 at the goal, a code of ``EXIT_CODES`` on failure, 128 + N after signal N.
     """
     from nonholo_ctrl.mavlink.bridge import Bridge, BridgeError
+    from nonholo_ctrl.mavlink.options import BRIDGE_OPTIONS
 
     _check_options(args)
     logging.getLogger("pymavlink").setLevel(logging.WARNING)  # its per-packet "sig mismatch" lines
@@ -229,14 +231,8 @@ def run_drive(args: argparse.Namespace) -> int:
     if args.dry_run:
         sim, url = _start_sim(args)
     try:
-        bridge = Bridge(url, law, rate=args.rate, autopilot=args.autopilot, max_speed=args.max_speed,
-                        max_turn_rate=args.max_turn_rate, position_tolerance=args.position_tolerance,
-                        heading_tolerance=args.heading_tolerance, stale_after=args.stale_after,
-                        heartbeat_timeout=args.heartbeat_timeout, timeout=args.timeout,
-                        max_duration=args.max_duration, command_period=args.command_period,
-                        command_tries=args.command_tries, on_exit=args.on_exit, target_system=args.target_system,
-                        target_component=args.target_component, exclusive=args.exclusive, log_dir=args.log,
-                        signing_key=key, meta=meta, predict=args.predict)
+        bridge = Bridge(url, law, log_dir=args.log, signing_key=key, meta=meta,
+                        **{o.name: getattr(args, o.name) for o in BRIDGE_OPTIONS})
     except (OSError, ValueError) as exc:
         if sim is not None:
             sim.stop()
@@ -335,7 +331,8 @@ def add_subcommands(sub: argparse._SubParsersAction) -> None:
     sub : argparse._SubParsersAction
         What ``ArgumentParser.add_subparsers`` returned.
     """
-    from nonholo_ctrl.mavlink.safety import DEFAULT_MAX_SPEED, DEFAULT_MAX_TURN_RATE, exit_code_table
+    from nonholo_ctrl.mavlink.options import add_arguments
+    from nonholo_ctrl.mavlink.safety import exit_code_table
 
     p = sub.add_parser("drive", help="the MAVLink bridge: a registered cart law drives an ArduPilot / PX4 rover",
                        description=__doc__ + exit_code_table(), formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -351,33 +348,7 @@ def add_subcommands(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--path-speed", type=float, default=0.5, help="speed along --reeds-shepp (m/s, default 0.5)")
     p.add_argument("--path-tolerance", type=float, default=0.01, help="segment tolerance eps of --reeds-shepp "
                    "(m, default 0.01)")
-    p.add_argument("--rate", type=float, default=50.0, help="control rate (Hz, default 50)")
-    p.add_argument("--autopilot", choices=["ardupilot", "px4"], default="ardupilot", help="vehicle's autopilot")
-    p.add_argument("--max-speed", type=float, metavar="V", default=DEFAULT_MAX_SPEED,
-                   help=f"|v| limit (m/s, default {DEFAULT_MAX_SPEED:g}), besides the vehicle's WP_SPEED / "
-                   "RO_SPEED_LIM; the limit when the vehicle's is unknown (0, negative, NaN or absurd)")
-    p.add_argument("--max-turn-rate", type=float, metavar="W", default=DEFAULT_MAX_TURN_RATE,
-                   help=f"|omega| limit (rad/s, default {DEFAULT_MAX_TURN_RATE:g}), besides the vehicle's "
-                   "ATC_STR_RAT_MAX / RO_YAW_RATE_LIM; the limit when the vehicle's is unknown")
-    p.add_argument("--position-tolerance", type=float, default=0.02, help="goal reached within (m, default 0.02)")
-    p.add_argument("--heading-tolerance", type=float, default=0.02, help="and within (rad, default 0.02)")
-    p.add_argument("--stale-after", type=float, default=0.5, help="oldest pose used (s, default 0.5)")
-    p.add_argument("--heartbeat-timeout", type=float, default=3.0, help="vehicle silence that stops (s, default 3)")
-    p.add_argument("--timeout", type=float, default=10.0, help="each start-up step (s, default 10)")
-    p.add_argument("--max-duration", type=float, default=600.0, help="give up after (s, default 600)")
-    p.add_argument("--command-period", type=float, default=1.0, help="COMMAND_LONG retransmitted after (s, "
-                   "default 1) with confirmation + 1")
-    p.add_argument("--command-tries", type=int, default=5, help="COMMAND_LONG sent at most (default 5) times")
-    p.add_argument("--on-exit", choices=["hold", "none"], default="hold", help="after the bridge's own faults "
-                   "(stale pose, lost heartbeat, a fault, --max-duration, --exclusive, a signal): zero setpoints "
-                   "then HOLD (default), or zero setpoints only")
-    p.add_argument("--target-system", type=int, metavar="N", help="the vehicle's system id (default: the only "
-                   "rover heard; two heard is an error)")
-    p.add_argument("--target-component", type=int, metavar="N", help="the vehicle's component id (default 1)")
-    p.add_argument("--exclusive", action="store_true", help="stop safely when someone else commands the vehicle "
-                   "(default: warn once)")
-    p.add_argument("--predict", action="store_true", help="sample the law on the pose predicted one period ahead "
-                   "(compensates a vehicle that applies a setpoint at its next loop tick)")
+    add_arguments(p)  # the bridge's options: nonholo_ctrl.mavlink.options.BRIDGE_OPTIONS
     p.add_argument("--log", metavar="DIR", help="write poses.csv, setpoints.csv, drive.tlog, drive.json here")
     p.add_argument("--signing-key", metavar="FILE", help="MAVLink 2 signing key (32 bytes or 64 hex characters)")
     p.add_argument("--dry-run", action="store_true", help="drive the simulated rover in this process instead")

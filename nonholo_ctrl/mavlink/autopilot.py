@@ -30,6 +30,7 @@ from nonholo_ctrl.geometry import wrap_angle
 from nonholo_ctrl.mavlink import frames
 from nonholo_ctrl.mavlink.link import mavutil
 from nonholo_ctrl.mavlink.params import ARDUPILOT_PARAMS, GRAVITY, PX4_PARAMS, ParamStore
+from nonholo_ctrl.mavlink.vehicles import ARDUPILOT, PX4, VehicleProfile
 
 if TYPE_CHECKING:
     import numpy as np
@@ -66,41 +67,19 @@ GLOBAL_FRAMES = (_MAV.MAV_FRAME_GLOBAL, _MAV.MAV_FRAME_GLOBAL_INT, _MAV.MAV_FRAM
 POSITION_DECEL = 1.0
 
 # SET_POSITION_TARGET_* type_mask groups as Rover/defines.h tests them: a group is ignored if ANY of its bits is
-# set (so VY_IGNORE alone ignores the whole velocity). Bits 2, 5 and 8 (z components) play no part.
-POS_IGNORE = (1 << 0) | (1 << 1)
-VEL_IGNORE = (1 << 3) | (1 << 4)
-ACC_IGNORE = (1 << 6) | (1 << 7)
-YAW_IGNORE = 1 << 10
-YAW_RATE_IGNORE = 1 << 11
+# set (so VY_IGNORE alone ignores the whole velocity). The z components play no part.
+POS_IGNORE = _MAV.POSITION_TARGET_TYPEMASK_X_IGNORE | _MAV.POSITION_TARGET_TYPEMASK_Y_IGNORE
+VEL_IGNORE = _MAV.POSITION_TARGET_TYPEMASK_VX_IGNORE | _MAV.POSITION_TARGET_TYPEMASK_VY_IGNORE
+ACC_IGNORE = _MAV.POSITION_TARGET_TYPEMASK_AX_IGNORE | _MAV.POSITION_TARGET_TYPEMASK_AY_IGNORE
+YAW_IGNORE = _MAV.POSITION_TARGET_TYPEMASK_YAW_IGNORE
+YAW_RATE_IGNORE = _MAV.POSITION_TARGET_TYPEMASK_YAW_RATE_IGNORE
 # SET_ATTITUDE_TARGET type_mask bits (Rover/defines.h).
-ATT_YAW_RATE_IGNORE = 1 << 2
-ATT_THROTTLE_IGNORE = 1 << 6
+ATT_YAW_RATE_IGNORE = _MAV.ATTITUDE_TARGET_TYPEMASK_BODY_YAW_RATE_IGNORE
+ATT_THROTTLE_IGNORE = _MAV.ATTITUDE_TARGET_TYPEMASK_THROTTLE_IGNORE
 
-#: ArduPilot Rover mode numbers (custom_mode) this simulator models.
-ARDUPILOT_MODES = {"MANUAL": 0, "HOLD": 4, "GUIDED": 15}
-
-
-def px4_custom_mode(main: int, sub: int = 0) -> int:
-    """PX4's HEARTBEAT custom_mode of a mode.
-
-    Parameters
-    ----------
-    main : int
-        The main mode (PX4_CUSTOM_MAIN_MODE).
-    sub : int, default 0
-        The sub mode.
-
-    Returns
-    -------
-    int
-        main in bits 16-23, sub in bits 24-31.
-    """
-    return (int(main) << 16) | (int(sub) << 24)
-
-
-#: PX4 modes this simulator models, as HEARTBEAT custom_mode values.
-PX4_MODES = {"MANUAL": px4_custom_mode(1), "POSCTL": px4_custom_mode(3), "HOLD": px4_custom_mode(4, 3),
-             "OFFBOARD": px4_custom_mode(6)}
+#: ArduPilot Rover mode numbers (custom_mode) this simulator models (the profile's).
+ARDUPILOT_MODES = ARDUPILOT.modes
+_PX4_MODES = PX4.modes
 
 
 @dataclass(frozen=True)
@@ -147,13 +126,10 @@ class RoverAutopilot:
         The autopilot's parameters.
     """
 
-    autopilot_type = 0
+    #: The autopilot's facts (modes, parameter names): :mod:`nonholo_ctrl.mavlink.vehicles`.
+    profile: VehicleProfile
     #: AUTOPILOT_VERSION capabilities: only what this personality implements.
     capabilities = 0
-    speed_param = ""
-    rate_param = ""
-    heading_gain_param = ""
-    lateral_g_param: str | None = None
 
     def __init__(self, params: ParamStore):
         self.params = params
@@ -243,13 +219,14 @@ class RoverAutopilot:
     # -- the (v, omega) sent to the plant ----------------------------------------------------------------------
     def limit(self, v: float, omega: float) -> tuple[float, float]:
         """Apply the speed, turn-rate and lateral-acceleration limits to a command."""
-        vmax = self.params[self.speed_param]
+        lateral = self.profile.lateral_g_param
+        vmax = self.params[self.profile.speed_param]
         v = min(max(v, -vmax), vmax)
-        rate_max = math.radians(self.params[self.rate_param])
+        rate_max = math.radians(self.params[self.profile.turn_rate_param])
         if rate_max > 0.0:
             omega = min(max(omega, -rate_max), rate_max)
-        if self.lateral_g_param is not None and self.params[self.lateral_g_param] > 0.0 and v != 0.0:
-            w_lat = self.params[self.lateral_g_param] * GRAVITY / abs(v)
+        if lateral is not None and self.params[lateral] > 0.0 and v != 0.0:
+            w_lat = self.params[lateral] * GRAVITY / abs(v)
             omega = min(max(omega, -w_lat), w_lat)
         return v, omega
 
@@ -258,7 +235,7 @@ class RoverAutopilot:
         t = self.target
         if not self.moving or t is None:
             return 0.0, 0.0
-        gain = self.params[self.heading_gain_param]
+        gain = self.params[self.profile.heading_gain_param]
         if t.kind == "rate":
             return self.limit(t.speed, t.omega)
         if t.kind == "heading":
@@ -271,9 +248,9 @@ class RoverAutopilot:
         abeam or behind), at most sqrt(2 a d) with a = POSITION_DECEL so it slows down over the last metres."""
         dx, dy = t.point[0] - q[0], t.point[1] - q[1]
         error = float(wrap_angle(math.atan2(dy, dx) - q[2]))
-        vmax = t.speed if t.speed > 0.0 else self.params[self.speed_param]
+        vmax = t.speed if t.speed > 0.0 else self.params[self.profile.speed_param]
         v = min(vmax, math.sqrt(2.0 * POSITION_DECEL * math.hypot(dx, dy))) * max(math.cos(error), 0.0)
-        return self.limit(v, self.params[self.heading_gain_param] * error)
+        return self.limit(v, self.params[self.profile.heading_gain_param] * error)
 
     def _heading_target(self, vx: float, vy: float, body: bool, q) -> float:
         """Our theta of a velocity vector's direction (NED components; ``body``: rotated by the yaw)."""
@@ -303,21 +280,17 @@ class ArduPilotRover(RoverAutopilot):
         Overrides of ArduPilot's parameter defaults (by name, in their units).
     """
 
-    autopilot_type = MAV_AUTOPILOT_ARDUPILOTMEGA
+    profile = ARDUPILOT
     capabilities = (_MAV.MAV_PROTOCOL_CAPABILITY_MISSION_FLOAT | _MAV.MAV_PROTOCOL_CAPABILITY_MISSION_INT
                     | _MAV.MAV_PROTOCOL_CAPABILITY_COMMAND_INT | _MAV.MAV_PROTOCOL_CAPABILITY_PARAM_FLOAT
                     | _MAV.MAV_PROTOCOL_CAPABILITY_SET_ATTITUDE_TARGET
                     | _MAV.MAV_PROTOCOL_CAPABILITY_SET_POSITION_TARGET_LOCAL_NED
                     | _MAV.MAV_PROTOCOL_CAPABILITY_SET_POSITION_TARGET_GLOBAL_INT
                     | _MAV.MAV_PROTOCOL_CAPABILITY_MAVLINK2)
-    speed_param = "WP_SPEED"
-    rate_param = "ATC_STR_RAT_MAX"
-    heading_gain_param = "ATC_STR_ANG_P"
-    lateral_g_param = "ATC_TURN_MAX_G"
 
     def __init__(self, params: dict[str, float] | None = None):
         super().__init__(ParamStore(ARDUPILOT_PARAMS, params))
-        self.mode = ARDUPILOT_MODES["MANUAL"]
+        self.mode = self.profile.modes[self.profile.initial_mode]
 
     def arrival_radius(self) -> float:
         """WP_RADIUS."""
@@ -326,7 +299,7 @@ class ArduPilotRover(RoverAutopilot):
     @property
     def guided(self) -> bool:
         """True in GUIDED (custom_mode 15)."""
-        return self.mode == ARDUPILOT_MODES["GUIDED"]
+        return self.mode == self.profile.drive_custom_mode
 
     def set_mode(self, base_mode: float, custom: float, sub: float, now: float) -> int:
         """DO_SET_MODE as GCS_Common.cpp's _set_mode_common: custom modes only; an unknown mode FAILED."""
@@ -390,7 +363,7 @@ class ArduPilotRover(RoverAutopilot):
             return True
         speed, theta = 0.0, float(q[2])
         if not vel_ignore:
-            speed = min(math.hypot(msg.vx, msg.vy), self.params["WP_SPEED"])
+            speed = min(math.hypot(msg.vx, msg.vy), self.params[self.profile.speed_param])
             theta = self._heading_target(msg.vx, msg.vy, body, q)
         if not yaw_ignore:
             yaw = msg.yaw + (float(frames.yaw_from_theta(q[2])) if body else 0.0)
@@ -418,7 +391,7 @@ class ArduPilotRover(RoverAutopilot):
         """GCS_MAVLINK_Rover::handle_set_attitude_target: thrust x WP_SPEED, body yaw rate or quaternion heading."""
         if not self.guided or msg.type_mask & ATT_THROTTLE_IGNORE:
             return False
-        speed = self.params["WP_SPEED"] * min(max(float(msg.thrust), -1.0), 1.0)
+        speed = self.params[self.profile.speed_param] * min(max(float(msg.thrust), -1.0), 1.0)
         if msg.type_mask & ATT_YAW_RATE_IGNORE:
             theta = float(frames.theta_from_yaw(_quaternion_yaw(msg.q)))
             self.target = Target("heading", speed=speed, theta=theta, time=now)
@@ -447,32 +420,29 @@ class PX4Rover(RoverAutopilot):
         Overrides of PX4's parameter defaults (by name, in their units).
     """
 
-    autopilot_type = MAV_AUTOPILOT_PX4
+    profile = PX4
     capabilities = (_MAV.MAV_PROTOCOL_CAPABILITY_MISSION_FLOAT | _MAV.MAV_PROTOCOL_CAPABILITY_MISSION_INT
                     | _MAV.MAV_PROTOCOL_CAPABILITY_COMMAND_INT | _MAV.MAV_PROTOCOL_CAPABILITY_PARAM_FLOAT
                     | _MAV.MAV_PROTOCOL_CAPABILITY_SET_POSITION_TARGET_LOCAL_NED
                     | _MAV.MAV_PROTOCOL_CAPABILITY_SET_POSITION_TARGET_GLOBAL_INT
                     | _MAV.MAV_PROTOCOL_CAPABILITY_MAVLINK2)
-    speed_param = "RO_SPEED_LIM"
-    rate_param = "RO_YAW_RATE_LIM"
-    heading_gain_param = "RO_YAW_P"
     #: Setpoints needed in the last second (and the newest younger than 0.5 s) for the stream to count as > 2 Hz.
     stream_count = 3
 
     def __init__(self, params: dict[str, float] | None = None):
         super().__init__(ParamStore(PX4_PARAMS, params))
-        self.mode = PX4_MODES["MANUAL"]
+        self.mode = self.profile.modes[self.profile.initial_mode]
         self._setpoint_times: deque[float] = deque(maxlen=self.stream_count)
 
     @property
     def guided(self) -> bool:
         """True in OFFBOARD (main mode 6)."""
-        return self.mode == PX4_MODES["OFFBOARD"]
+        return self.mode == self.profile.drive_custom_mode
 
     @property
     def moving(self) -> bool:
         """Armed, and in OFFBOARD, or in Hold with a DO_REPOSITION destination (PX4's navigator repositions)."""
-        repositioning = self.mode == PX4_MODES["HOLD"] and self.target is not None and self.target.kind == "position"
+        repositioning = self.mode == _PX4_MODES["HOLD"] and self.target is not None and self.target.kind == "position"
         return self.armed and (self.guided or repositioning)
 
     def streaming(self, now: float) -> bool:
@@ -484,10 +454,10 @@ class PX4Rover(RoverAutopilot):
         """DO_SET_MODE with PX4's (main, sub) in param2/param3; OFFBOARD only while setpoints stream."""
         if not int(base_mode) & MAV_MODE_FLAG_CUSTOM_MODE_ENABLED:
             return MAV_RESULT_UNSUPPORTED
-        mode = px4_custom_mode(int(custom), int(sub) if int(custom) == 4 else 0)
-        if mode not in PX4_MODES.values():
+        mode = self.profile.custom_mode_of(custom, sub)
+        if mode not in _PX4_MODES.values():
             return MAV_RESULT_DENIED
-        if mode == PX4_MODES["OFFBOARD"] and not self.streaming(now):
+        if mode == _PX4_MODES["OFFBOARD"] and not self.streaming(now):
             logger.info("OFFBOARD refused: no setpoint stream")
             return MAV_RESULT_TEMPORARILY_REJECTED
         if mode != self.mode:
@@ -513,9 +483,9 @@ class PX4Rover(RoverAutopilot):
     def reposition(self, point: tuple[float, float], speed: float, change_mode: bool, now: float) -> int:
         """DO_REPOSITION: with the change-mode flag (or already in Hold) Hold is entered and the navigator drives
         to the point; otherwise DENIED."""
-        if not change_mode and self.mode != PX4_MODES["HOLD"]:
+        if not change_mode and self.mode != _PX4_MODES["HOLD"]:
             return MAV_RESULT_DENIED
-        self.mode = PX4_MODES["HOLD"]
+        self.mode = _PX4_MODES["HOLD"]
         self._go_to(point, now, speed)
         return MAV_RESULT_ACCEPTED
 
@@ -525,7 +495,7 @@ class PX4Rover(RoverAutopilot):
         if point is not None:
             target = Target("position", point=point, time=now)
         elif not msg.type_mask & VEL_IGNORE:
-            speed = min(math.hypot(msg.vx, msg.vy), self.params["RO_SPEED_LIM"])
+            speed = min(math.hypot(msg.vx, msg.vy), self.params[self.profile.speed_param])
             target = Target("heading", speed=speed, theta=self._heading_target(msg.vx, msg.vy, body, q), time=now)
         else:
             return False
@@ -538,7 +508,7 @@ class PX4Rover(RoverAutopilot):
         """Leave OFFBOARD for HOLD COM_OF_LOSS_T after the last setpoint."""
         last = self._setpoint_times[-1] if self._setpoint_times else -math.inf
         if self.guided and now - last > self.params["COM_OF_LOSS_T"]:
-            self.mode = PX4_MODES["HOLD"]
+            self.mode = _PX4_MODES["HOLD"]
             self.target = None
             self.texts.append((MAV_SEVERITY_CRITICAL, "Offboard control lost: switching to Hold"))
         super().update(q, now)

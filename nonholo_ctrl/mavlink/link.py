@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+from collections.abc import Collection
 from pathlib import Path
 from typing import Any
 
@@ -123,14 +124,19 @@ class DatagramReader:
     ----------
     link : pymavlink connection
         What ``mavutil.mavlink_connection`` returned (UDP when it has ``udp_server``, else a byte stream).
+    wanted : collection of int, optional
+        Message ids to decode; a UDP datagram holding exactly one frame of another id is skipped undecoded (the
+        id read from its header), counted in ``skipped``. None (the default): decode everything.
     """
 
     MAGIC_V1, MAGIC_V2 = 0xFE, 0xFD
 
-    def __init__(self, link: Any) -> None:
+    def __init__(self, link: Any, wanted: Collection[int] | None = None) -> None:
         self.link = link
         self.udp = hasattr(link, "udp_server")
         self.bad = 0  # datagrams (UDP) or stretches of stream (TCP, serial) that were not MAVLink
+        self.skipped = 0  # datagrams of messages not wanted, not decoded
+        self.wanted = None if wanted is None else frozenset(wanted)
         self._mav = link.mav
         self._stream = bytearray()
 
@@ -149,6 +155,12 @@ class DatagramReader:
         if data[0] == self.MAGIC_V1:
             return 8 + data[1]
         return None
+
+    def _msg_id(self, data) -> int:
+        """The message id in the header of the frame at the start of ``data`` (its length already checked)."""
+        if data[0] == self.MAGIC_V2:
+            return data[7] | (data[8] << 8) | (data[9] << 16)
+        return data[5]
 
     def _parse(self, data: bytes) -> tuple[list, bool]:
         """(the good messages of ``data``, whether something in it was bad), with a parser reset around it."""
@@ -201,6 +213,9 @@ class DatagramReader:
         length = self._length(data)
         if length is None or len(data) < length:
             self.bad += 1
+            return []
+        if self.wanted is not None and len(data) == length and self._msg_id(data) not in self.wanted:
+            self.skipped += 1
             return []
         good, bad = self._parse(data)
         if bad:

@@ -11,10 +11,8 @@ from collections import deque
 from dataclasses import dataclass
 from typing import Any
 
-import numpy as np
+from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
-from nonholo_ctrl.laws.bounds import bound_commands
-from nonholo_ctrl.mavlink import autopilot as ap
 from nonholo_ctrl.mavlink import frames
 
 #: Why a drive ended -> (exit code of ``nonholo-ctrl drive``, what it means). Signals exit 128 + the signal number.
@@ -124,9 +122,15 @@ def limits_in_force(speed_param: float | None, turn_param_deg: float | None, max
             min(max_turn_rate, math.inf if turn is None else math.radians(turn)))
 
 
+def _shrink(value: float, bound: float) -> float:
+    magnitude = abs(value)
+    return bound / magnitude if magnitude > bound else 1.0
+
+
 def saturate(v: float, omega: float, max_speed: float, max_turn_rate: float) -> tuple[float, float]:
     """(v, omega) scaled by one factor so that |v| <= max_speed and |omega| <= max_turn_rate, keeping the curvature
-    omega / v (:func:`nonholo_ctrl.laws.bounds.bound_commands`); ValueError when v or omega is not finite.
+    omega / v: the float twin of :func:`nonholo_ctrl.laws.bounds.bound_commands` (the same operations, so the same
+    bits, without arrays); ValueError when v or omega is not finite.
 
     Parameters
     ----------
@@ -144,120 +148,14 @@ def saturate(v: float, omega: float, max_speed: float, max_turn_rate: float) -> 
     tuple of float
         The scaled (v, omega), (m/s, rad/s).
     """
+    v, omega = float(v), float(omega)
     if not (math.isfinite(v) and math.isfinite(omega)):
         raise ValueError(f"command (v, omega) must be finite, got ({v!r}, {omega!r})")
-    bv, bw = bound_commands(np.float64(v), np.float64(omega), max_speed, max_turn_rate)
-    return float(bv), float(bw)
-
-
-# -- poses --------------------------------------------------------------------------------------------------------
-#: A pose stamped more than this (ms) beyond what the vehicle's clock can have reached since the last one is a
-#: spoofed or corrupt future timestamp (it would make every true pose after it look out of order).
-FUTURE_SLACK_MS = 1000.0
-
-
-class PoseTracker:
-    """The latest LOCAL_POSITION_NED and ATTITUDE, each with its time_boot_ms and its arrival time (s, the
-    bridge's clock). A message is ignored and counted when it is not newer (time_boot_ms) than the last one of its
-    kind ("out_of_order"), stamped in the future ("future"), or carries a NaN or inf ("non_finite")."""
-
-    def __init__(self) -> None:
-        self.position: tuple[int, float, float, float] | None = None  # (time_boot_ms, north, east, arrival)
-        self.attitude: tuple[int, float, float] | None = None  # (time_boot_ms, yaw, arrival)
-        self.velocity: tuple[float, float] | None = None  # (v_north, v_east) of the latest position, if finite
-        self.ignored = {"out_of_order": 0, "future": 0, "non_finite": 0}
-        self._used = (-1, -1)
-
-    def _reject(self, ms: int, last: tuple | None, now: float) -> str | None:
-        if last is None:
-            return None
-        if ms <= last[0]:
-            return "out_of_order"
-        if ms > last[0] + (now - last[-1]) * 1000.0 + FUTURE_SLACK_MS:
-            return "future"
-        return None
-
-    def add(self, msg: Any, now: float) -> bool:
-        """Take a LOCAL_POSITION_NED or ATTITUDE message received at ``now``; False when it is ignored."""
-        ms = int(msg.time_boot_ms)
-        is_position = msg.get_type() == "LOCAL_POSITION_NED"
-        values: tuple[float, ...] = (float(msg.x), float(msg.y)) if is_position else (float(msg.yaw),)
-        why = "non_finite" if not all(map(math.isfinite, values)) else \
-            self._reject(ms, self.position if is_position else self.attitude, now)
-        if why is not None:
-            self.ignored[why] += 1
-            return False
-        if is_position:
-            self.position = (ms, values[0], values[1], now)
-            vel = (float(getattr(msg, "vx", math.nan)), float(getattr(msg, "vy", math.nan)))
-            self.velocity = vel if all(map(math.isfinite, vel)) else None
-        else:
-            self.attitude = (ms, values[0], now)
-        return True
-
-    def age(self, now: float) -> float:
-        """Seconds since the older of the two latest messages arrived (inf before both have)."""
-        if self.position is None or self.attitude is None:
-            return math.inf
-        return now - min(self.position[3], self.attitude[2])
-
-    @property
-    def fresh(self) -> bool:
-        """True when both a position and an attitude newer than those last used have arrived."""
-        return (self.position is not None and self.attitude is not None
-                and self.position[0] > self._used[0] and self.attitude[0] > self._used[1])
-
-    def offer_again(self) -> None:
-        """Count the latest messages as not used yet (the drive's first sample takes the pose start-up saw)."""
-        self._used = (-1, -1)
-
-    def completed(self) -> float:
-        """Arrival time of the later of the two latest messages: when the latest pose became complete."""
-        assert self.position is not None and self.attitude is not None
-        return max(self.position[3], self.attitude[2])
-
-    def pose(self) -> tuple[np.ndarray, int]:
-        """(our pose (x, y, theta), the position's time_boot_ms), marking both messages as used."""
-        assert self.position is not None and self.attitude is not None
-        self._used = (self.position[0], self.attitude[0])
-        return frames.pose_from_ned(self.position[1], self.position[2], self.attitude[1]), self.position[0]
+    scale = min(_shrink(v, max_speed), _shrink(omega, max_turn_rate))
+    return (min(max(v * scale, -max_speed), max_speed), min(max(omega * scale, -max_turn_rate), max_turn_rate))
 
 
 # -- modes --------------------------------------------------------------------------------------------------------
-#: ArduPilot Rover's modes (custom_mode), Rover/mode.h.
-ARDUPILOT_MODE_NAMES = {0: "MANUAL", 1: "ACRO", 3: "STEERING", 4: "HOLD", 5: "LOITER", 6: "FOLLOW", 7: "SIMPLE",
-                        8: "DOCK", 9: "CIRCLE", 10: "AUTO", 11: "RTL", 12: "SMART_RTL", 15: "GUIDED",
-                        16: "INITIALISING"}
-#: PX4's main modes (custom_mode bits 16-23), px4_custom_mode.h; AUTO's sub modes (bits 24-31).
-PX4_MAIN_MODES = {1: "MANUAL", 2: "ALTCTL", 3: "POSCTL", 4: "AUTO", 5: "ACRO", 6: "OFFBOARD", 7: "STABILIZED",
-                  8: "RATTITUDE"}
-PX4_AUTO_MODES = {1: "READY", 2: "TAKEOFF", 3: "LOITER", 4: "MISSION", 5: "RTL", 6: "LAND"}
-
-
-def mode_name(autopilot: str, custom_mode: int) -> str:
-    """The name of a HEARTBEAT custom_mode ("MANUAL", "AUTO.LOITER"), or "custom_mode N" when unknown.
-
-    Parameters
-    ----------
-    autopilot : {"ardupilot", "px4"}
-        Whose mode numbering.
-    custom_mode : int
-        The HEARTBEAT's ``custom_mode``.
-
-    Returns
-    -------
-    str
-        The mode's name.
-    """
-    if autopilot == "px4":
-        main, sub = (custom_mode >> 16) & 0xFF, (custom_mode >> 24) & 0xFF
-        name = PX4_MAIN_MODES.get(main)
-        if name == "AUTO" and sub in PX4_AUTO_MODES:
-            return f"AUTO.{PX4_AUTO_MODES[sub]}"
-        return name or f"custom_mode {custom_mode}"
-    return ARDUPILOT_MODE_NAMES.get(custom_mode, f"custom_mode {custom_mode}")
-
-
 def armed(heartbeat: Any) -> bool:
     """True when a HEARTBEAT shows the vehicle armed.
 
@@ -271,7 +169,12 @@ def armed(heartbeat: Any) -> bool:
     bool
         Whether MAV_MODE_FLAG_SAFETY_ARMED is set.
     """
-    return bool(heartbeat.base_mode & ap.MAV_MODE_FLAG_SAFETY_ARMED)
+    return bool(heartbeat.base_mode & mavlink.MAV_MODE_FLAG_SAFETY_ARMED)
+
+
+#: A POSITION_TARGET_LOCAL_NED whose x and y are not ignored carries a position target.
+_POSITION_IGNORED = mavlink.POSITION_TARGET_TYPEMASK_X_IGNORE | mavlink.POSITION_TARGET_TYPEMASK_Y_IGNORE
+_YAW_RATE_IGNORED = mavlink.POSITION_TARGET_TYPEMASK_YAW_RATE_IGNORE
 
 
 # -- someone else commanding --------------------------------------------------------------------------------------
@@ -299,14 +202,22 @@ class OtherCommander:
 
     def __post_init__(self) -> None:
         self.sent: deque[tuple[float, float, float]] = deque()  # (time, v, omega)
+        self._top: deque[tuple[float, float]] = deque()  # (time, |v|) of the sent, |v| decreasing: [0] is the max
         self.since: dict[str, float] = {}  # source ("target", "motion") -> when its foreign episode began
         self.last: dict[str, float] = {}  # source -> its latest foreign reading
 
     def sending(self, now: float, v: float, omega: float) -> None:
         """Record a setpoint sent at ``now``."""
         self.sent.append((now, v, omega))
-        while self.sent and self.sent[0][0] < now - self.window:
+        top, speed = self._top, abs(v)
+        while top and top[-1][1] <= speed:
+            top.pop()
+        top.append((now, speed))
+        oldest = now - self.window
+        while self.sent[0][0] < oldest:
             self.sent.popleft()
+        while top[0][0] < oldest:
+            top.popleft()
 
     def _ours(self, speed: float, omega: float | None) -> bool:
         for _, v, w in self.sent:
@@ -321,11 +232,11 @@ class OtherCommander:
         if not all(math.isfinite(float(c)) for c in values) or not self.sent:
             return None
         foreign = None
-        if not mask & ap.POS_IGNORE:
+        if not mask & _POSITION_IGNORED:
             foreign = f"the vehicle's target is a position ({msg.x:.2f}, {msg.y:.2f}) m"
         else:
             speed = math.hypot(msg.vx, msg.vy)
-            omega = None if mask & ap.YAW_RATE_IGNORE else float(frames.omega_from_yaw_rate(msg.yaw_rate))
+            omega = None if mask & _YAW_RATE_IGNORED else float(frames.omega_from_yaw_rate(msg.yaw_rate))
             if not self._ours(speed, omega):
                 foreign = (f"the vehicle's target ({speed:.2f} m/s, "
                            f"{'-' if omega is None else f'{omega:.2f}'} rad/s) is none the bridge sent")
@@ -336,7 +247,7 @@ class OtherCommander:
         if velocity is None or not self.sent:
             return None
         speed = math.hypot(*velocity)
-        top = max(abs(v) for _, v, _ in self.sent)
+        top = self._top[0][1]  # the largest |v| sent in the window
         foreign = (f"the vehicle moves at {speed:.2f} m/s, above the {top:.2f} m/s commanded"
                    if speed > top + self.tolerance else None)
         return self._track("motion", foreign, now)

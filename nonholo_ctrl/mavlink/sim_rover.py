@@ -66,11 +66,14 @@ EKF_FLAGS = (_MAV.EKF_ATTITUDE | _MAV.EKF_VELOCITY_HORIZ | _MAV.EKF_VELOCITY_VER
 #: Default home (lat, lon, alt): Oslo, 20 m above mean sea level (a zero altitude reads as "no fix" to DroneKit).
 DEFAULT_HOME = (59.9139, 10.7522, 20.0)
 #: POSITION_TARGET_* type_mask bits (common.xml POSITION_TARGET_TYPEMASK).
-_IGNORE_POS = 0b111
-_IGNORE_VEL = 0b111 << 3
-_IGNORE_ACC = 0b111 << 6
-_IGNORE_YAW = 1 << 10
-_IGNORE_RATE = 1 << 11
+_IGNORE_POS = (_MAV.POSITION_TARGET_TYPEMASK_X_IGNORE | _MAV.POSITION_TARGET_TYPEMASK_Y_IGNORE
+               | _MAV.POSITION_TARGET_TYPEMASK_Z_IGNORE)
+_IGNORE_VEL = (_MAV.POSITION_TARGET_TYPEMASK_VX_IGNORE | _MAV.POSITION_TARGET_TYPEMASK_VY_IGNORE
+               | _MAV.POSITION_TARGET_TYPEMASK_VZ_IGNORE)
+_IGNORE_ACC = (_MAV.POSITION_TARGET_TYPEMASK_AX_IGNORE | _MAV.POSITION_TARGET_TYPEMASK_AY_IGNORE
+               | _MAV.POSITION_TARGET_TYPEMASK_AZ_IGNORE)
+_IGNORE_YAW = _MAV.POSITION_TARGET_TYPEMASK_YAW_IGNORE
+_IGNORE_RATE = _MAV.POSITION_TARGET_TYPEMASK_YAW_RATE_IGNORE
 
 #: Registered plants (``nonholo_ctrl.registry.PLANTS``) the rover can drive: cart plants, input (v, omega).
 PLANTS = ("unicycle", "dynamic_unicycle")
@@ -188,7 +191,7 @@ class SimRover:
         self._inbox: deque[tuple[float, object]] = deque()
         self._outbox: deque[tuple[float, object]] = deque()
         self.streams = StreamSchedule(self.dt)
-        self.mission = MissionStore(home_first=self.autopilot.autopilot_type == ap.MAV_AUTOPILOT_ARDUPILOTMEGA)
+        self.mission = MissionStore(home_first=self.autopilot.profile.autopilot == _MAV.MAV_AUTOPILOT_ARDUPILOTMEGA)
         self._clients: dict[tuple, float] = {}  # UDP client address -> simulated time last heard
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
@@ -387,12 +390,9 @@ class SimRover:
             if kind in ("COMMAND_LONG", "COMMAND_INT"):
                 self._command(msg, now)
             elif kind == "SET_MODE":
-                custom = msg.custom_mode
-                if self.autopilot.autopilot_type == ap.MAV_AUTOPILOT_PX4:
-                    result = self.autopilot.set_mode(msg.base_mode, (custom >> 16) & 0xFF, (custom >> 24) & 0xFF, now)
-                else:
-                    result = self.autopilot.set_mode(msg.base_mode, custom, 0, now)
-                self._ack(msg, 11, result)
+                custom, sub = self.autopilot.profile.set_mode_params(msg.custom_mode)
+                result = self.autopilot.set_mode(msg.base_mode, custom, sub, now)
+                self._ack(msg, _MAV.MAVLINK_MSG_ID_SET_MODE, result)
             elif kind == "SET_POSITION_TARGET_LOCAL_NED":
                 self.autopilot.position_target(msg, q, now)
             elif kind == "SET_POSITION_TARGET_GLOBAL_INT":
@@ -567,7 +567,7 @@ class SimRover:
 
     def _heartbeat(self):
         a = self.autopilot
-        return self._mavlink.MAVLink_heartbeat_message(_MAV.MAV_TYPE_GROUND_ROVER, a.autopilot_type, a.base_mode(),
+        return self._mavlink.MAVLink_heartbeat_message(_MAV.MAV_TYPE_GROUND_ROVER, a.profile.autopilot, a.base_mode(),
                                                       a.mode, a.system_status(), 3)
 
     def _build(self, msg_id: int, now: float, q: np.ndarray):
@@ -594,7 +594,8 @@ class SimRover:
             return mav.MAVLink_gps_raw_int_message(round(now * 1e6), _MAV.GPS_FIX_TYPE_3D_FIX, lat_e7, lon_e7,
                                                    alt_mm, 100, 150, round(abs(v) * 100.0), course, 12)
         if msg_id == _MAV.MAVLINK_MSG_ID_VFR_HUD:
-            throttle = round(100.0 * min(abs(v) / max(self.autopilot.params[self.autopilot.speed_param], 1e-9), 1))
+            top = self.autopilot.params[self.autopilot.profile.speed_param]
+            throttle = round(100.0 * min(abs(v) / max(top, 1e-9), 1))
             return mav.MAVLink_vfr_hud_message(abs(v), abs(v), round(math.degrees(yaw)) % 360, throttle,
                                                self.home[2], 0.0)
         if msg_id == _MAV.MAVLINK_MSG_ID_EKF_STATUS_REPORT:
