@@ -1,6 +1,6 @@
 """No setpoint the bridge sends is non-finite or beyond the limits in force, under any input: a property test over
 random poses, vehicle limits (including 0, negative, NaN, inf and absurd ones), user limits and law parameters,
-through the bridge's own sample path (``Bridge._sample`` -> ``send_command``) with the wire send captured."""
+through the bridge's own sample path (``DriveLoop.sample`` -> ``send_command``) with the wire send captured."""
 
 from __future__ import annotations
 
@@ -13,8 +13,8 @@ from hypothesis import strategies as st
 from mavlink_rig import MAV, free_udp_port
 
 from nonholo_ctrl.mavlink.bridge import Bridge
-from nonholo_ctrl.mavlink.session import Ending
 from nonholo_ctrl.mavlink.safety import DEFAULT_MAX_SPEED, DEFAULT_MAX_TURN_RATE, limits_in_force
+from nonholo_ctrl.mavlink.session import Ending
 from nonholo_ctrl.registry import LAWS
 
 BAD = [0.0, -1.0, math.nan, math.inf, -math.inf, 1e30, 1e300]
