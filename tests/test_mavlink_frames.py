@@ -9,7 +9,7 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from nonholo_ctrl.mavlink import frames
+from nonholo_ctrl.mavlink import frames, vehicles
 
 angles = st.floats(-20.0, 20.0)
 coords = st.floats(-1e4, 1e4)
@@ -34,7 +34,7 @@ def test_pose_and_velocity_components():
 def test_command_and_setpoint():
     assert frames.body_setpoint_from_command(0.7, 0.3) == (0.7, 0.0, -0.3)  # CCW omega is negative yaw rate
     assert frames.command_from_body_setpoint(0.7, -0.3) == (0.7, 0.3)
-    assert frames.TYPE_MASK_VELOCITY_YAW_RATE == 1479 and frames.MAV_FRAME_BODY_NED == 8
+    assert vehicles.TYPE_MASK_VELOCITY_YAW_RATE == 1479 and vehicles.ARDUPILOT.setpoint_frame == 8
 
 
 def test_global_offsets():

@@ -23,8 +23,10 @@ from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
+from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
 from nonholo_ctrl.mavlink.link import DatagramReader, mavutil
+from nonholo_ctrl.mavlink.vehicles import ARDUPILOT
 
 RATES = (50.0, 200.0)
 POSE = (0.0, 2.0, 0.0)  # our frame: 2 m north of the goal, facing east
@@ -48,7 +50,8 @@ def echo(url: str, seconds: float) -> None:
         while time.monotonic() < end:
             now = time.monotonic()
             if now >= next_hb:
-                link.mav.heartbeat_send(18, 8, 0, 0, 4)
+                link.mav.heartbeat_send(mavlink.MAV_TYPE_ONBOARD_CONTROLLER, mavlink.MAV_AUTOPILOT_INVALID, 0, 0,
+                                        mavlink.MAV_STATE_ACTIVE)
                 next_hb = now + 1.0
             msgs = reader.read()
             if msgs is None:
@@ -56,8 +59,9 @@ def echo(url: str, seconds: float) -> None:
                 continue
             for m in msgs:
                 if m.get_type() == "ATTITUDE":
-                    link.mav.set_position_target_local_ned_send(0, 1, 1, 8, 1479, 0, 0, 0, 0.5, 0, 0, 0, 0, 0, 0,
-                                                                -0.1)
+                    link.mav.set_position_target_local_ned_send(0, 1, 1, ARDUPILOT.setpoint_frame,
+                                                                ARDUPILOT.setpoint_mask, 0, 0, 0, 0.5, 0, 0, 0, 0, 0,
+                                                                0, -0.1)
     finally:
         link.close()
 
@@ -87,13 +91,15 @@ class PoseSource:
             if (m.vx, m.yaw_rate) != (0.0, 0.0):
                 self.replies.append(time.perf_counter())
         elif kind == "PARAM_REQUEST_READ" and m.param_id in self.params:
-            self.link.mav.param_value_send(m.param_id.encode(), self.params[m.param_id], 9, len(self.params), 0)
+            self.link.mav.param_value_send(m.param_id.encode(), self.params[m.param_id], mavlink.MAV_PARAM_TYPE_REAL32,
+                                           len(self.params), 0)
         elif kind == "COMMAND_LONG":
-            if m.command == 176:
+            if m.command == mavlink.MAV_CMD_DO_SET_MODE:
                 self.mode = int(m.param2)
-            elif m.command == 400:
+            elif m.command == mavlink.MAV_CMD_COMPONENT_ARM_DISARM:
                 self.armed = m.param1 == 1
-            self.link.mav.command_ack_send(m.command, 0, 0, 0, m.get_srcSystem(), m.get_srcComponent())
+            self.link.mav.command_ack_send(m.command, mavlink.MAV_RESULT_ACCEPTED, 0, 0, m.get_srcSystem(),
+                                           m.get_srcComponent())
 
     def run(self, proc: subprocess.Popen, limit: float) -> None:
         """Stream poses and answer until ``proc`` exits (or ``limit`` s)."""
@@ -106,8 +112,13 @@ class PoseSource:
         while proc.poll() is None and time.perf_counter() - start < limit:
             now = time.perf_counter()
             if heard and now >= next_hb:
-                base = 1 | (128 if self.armed else 0) | (8 if self.mode == 15 else 0)
-                self.link.mav.heartbeat_send(10, 3, base, self.mode, 4)
+                base = mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED
+                if self.armed:
+                    base |= mavlink.MAV_MODE_FLAG_SAFETY_ARMED
+                if self.mode == ARDUPILOT.drive_custom_mode:
+                    base |= mavlink.MAV_MODE_FLAG_GUIDED_ENABLED
+                self.link.mav.heartbeat_send(mavlink.MAV_TYPE_GROUND_ROVER, ARDUPILOT.autopilot, base, self.mode,
+                                             mavlink.MAV_STATE_ACTIVE)
                 next_hb += 1.0
             if heard and now >= next_pose:
                 k += 1

@@ -18,9 +18,11 @@ from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
+from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
 from nonholo_ctrl.mavlink.link import mavutil
 from nonholo_ctrl.mavlink.sim_rover import SimRover
+from nonholo_ctrl.mavlink.vehicles import ARDUPILOT
 
 RATE = 50.0
 
@@ -70,10 +72,14 @@ def measure(seconds: float = 60.0, baseline_seconds: float = 10.0) -> dict[str, 
         sim.start()
         host, port = sim.address  # type: ignore[misc]  # a started UDP rover has its address
         conn = mu.mavlink_connection(f"udpout:{host}:{port}", source_system=255, source_component=190)
-        conn.mav.heartbeat_send(6, 8, 0, 0, 0)
+        conn.mav.heartbeat_send(mavlink.MAV_TYPE_GCS, mavlink.MAV_AUTOPILOT_INVALID, 0, 0, mavlink.MAV_STATE_UNINIT)
         if conn.recv_match(type="HEARTBEAT", blocking=True, timeout=5) is None:
             raise RuntimeError("no heartbeat from the simulator")
-        for cmd, p1, p2 in ((511, 32, 20_000), (176, 1, 15), (400, 1, 0)):
+        commands = ((mavlink.MAV_CMD_SET_MESSAGE_INTERVAL, mavlink.MAVLINK_MSG_ID_LOCAL_POSITION_NED, 20_000),
+                    (mavlink.MAV_CMD_DO_SET_MODE, mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED,
+                     ARDUPILOT.drive_custom_mode),
+                    (mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 1, 0))
+        for cmd, p1, p2 in commands:
             conn.mav.command_long_send(1, 1, cmd, 0, p1, p2, 0, 0, 0, 0, 0)
             if conn.recv_match(type="COMMAND_ACK", blocking=True, timeout=5) is None:
                 raise RuntimeError(f"no COMMAND_ACK for command {cmd}")
@@ -85,7 +91,8 @@ def measure(seconds: float = 60.0, baseline_seconds: float = 10.0) -> dict[str, 
                 if sent_at is None:
                     speed = 1.5 - speed  # a new speed: time it
                     sent_at = time.perf_counter()
-                conn.mav.set_position_target_local_ned_send(0, 1, 1, 8, 1479, 0, 0, 0, speed, 0, 0, 0, 0, 0, 0, 0)
+                conn.mav.set_position_target_local_ned_send(0, 1, 1, ARDUPILOT.setpoint_frame, ARDUPILOT.setpoint_mask,
+                                                            0, 0, 0, speed, 0, 0, 0, 0, 0, 0, 0)
                 next_send = now + 0.1
             m = conn.recv_match(type="LOCAL_POSITION_NED", blocking=True, timeout=max(0.001, next_send - now))
             if m is not None and sent_at is not None and abs(math.hypot(m.vx, m.vy) - speed) < 1e-4:

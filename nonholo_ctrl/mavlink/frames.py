@@ -4,7 +4,8 @@ Ours (the thesis's): x east, y north, theta counter-clockwise from east, omega c
 MAVLink's: local NED (x north, y east, z down), yaw clockwise from north, yaw rate clockwise positive
 (LOCAL_POSITION_NED, ATTITUDE, SET_POSITION_TARGET_LOCAL_NED; the body frame of MAV_FRAME_BODY_NED has x forward,
 y right). So x = north_east[1], y = north_east[0], theta = wrap(pi/2 - yaw), omega = -yawspeed; a (v, omega)
-command is vx = v, vy = 0, yaw_rate = -omega in MAV_FRAME_BODY_NED (8).
+command is vx = v, vy = 0, yaw_rate = -omega in MAV_FRAME_BODY_NED (the type mask:
+:data:`nonholo_ctrl.mavlink.vehicles.TYPE_MASK_VELOCITY_YAW_RATE`).
 
 Every function is vectorised (numpy broadcasting) and returns floats or arrays of floats.
 """
@@ -18,12 +19,6 @@ import numpy as np
 import numpy.typing as npt
 
 from nonholo_ctrl.geometry import wrap_angle
-
-#: SET_POSITION_TARGET_LOCAL_NED type_mask for "velocity + yaw rate": position, acceleration and yaw ignored
-#: (bits 0-2, 6-8, 10). MAVSDK's ``set_velocity_body`` sends this mask in MAV_FRAME_BODY_NED.
-TYPE_MASK_VELOCITY_YAW_RATE = 0b0000_0101_1100_0111  # 1479
-#: MAV_FRAME_BODY_NED: velocity in the vehicle's body axes (x forward, y right), yaw rate clockwise.
-MAV_FRAME_BODY_NED = 8
 
 #: Mean Earth radius used for the flat-Earth offset of a home position (m).
 EARTH_RADIUS = 6378137.0
