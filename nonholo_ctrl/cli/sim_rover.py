@@ -148,30 +148,29 @@ def add_subcommands(subparsers: argparse._SubParsersAction[Any]) -> None:
     subparsers : argparse._SubParsersAction
         The sub-parsers of ``nonholo-ctrl``.
     """
+    from nonholo_ctrl.mavlink.options import default_text, help_text, option_flag
+    from nonholo_ctrl.mavlink.sim_rover import ROVER_OPTIONS
+
     p = subparsers.add_parser("sim-rover", help="simulated MAVLink 2 ground rover (ArduPilot GUIDED / PX4 OFFBOARD)",
                               description=__doc__)
     p.add_argument("--listen", default=DEFAULT_LISTEN, metavar="URL",
                    help=f"pymavlink connection string (default {DEFAULT_LISTEN}, loopback only): "
                    "udpin:127.0.0.1:0 (an OS-assigned port), tcpin:127.0.0.1:5760, udpout:127.0.0.1:14550, "
                    "/dev/ttyUSB0,57600; give another host's or 0.0.0.0 to listen beyond this machine")
-    p.add_argument("--plant", choices=["unicycle", "dynamic_unicycle"], default="unicycle",
-                   help="physics: a registered cart plant with its registry defaults")
+    for o in ROVER_OPTIONS:  # the rover's own table: plant, start, autopilot, noise, latency, rate, home, seed
+        if o.choices:
+            p.add_argument(option_flag(o.name), choices=list(o.choices), default=o.default, help=help_text(o))
+        elif o.kind is int:
+            p.add_argument(option_flag(o.name), type=int, default=o.default, help=help_text(o))
+        else:  # numbers and tuples as text, parsed (and blamed on the option) by build_rover
+            p.add_argument(option_flag(o.name), default=default_text(o.default), metavar=o.metavar, help=help_text(o))
     p.add_argument("--plant-fmu", metavar="FILE", help="physics: a cart plant FMU (inputs v, omega; outputs x, y, "
                    "theta; e.g. nonholo-ctrl fmu export unicycle -o cart.fmu --dt 0.02), stepped at 1 / --rate")
-    p.add_argument("--start", default="0,0,0", metavar="X,Y,THETA",
-                   help="start pose: x east (m), y north (m), theta counter-clockwise from east (rad)")
-    p.add_argument("--autopilot", choices=["ardupilot", "px4"], default="ardupilot", help="personality")
-    p.add_argument("--noise", default="0", metavar="SIGMA", help="std of reported x, y (m) and heading (rad)")
-    p.add_argument("--latency", default="0", metavar="S", help="delay of every message, each direction (s)")
-    p.add_argument("--rate", default="50", metavar="HZ", help="loop rate (default 50)")
     p.add_argument("--signing-key", metavar="FILE", help="MAVLink 2 signing key (32 bytes or 64 hex characters); "
                    "unsigned packets are then rejected")
-    p.add_argument("--home", default="59.9139,10.7522,20", metavar="LAT,LON,ALT",
-                   help="local origin and home (deg, deg, m above mean sea level)")
     p.add_argument("--param", action="append", default=[], metavar="NAME=VALUE",
                    help="parameter override, e.g. WP_SPEED=1.5 (repeatable)")
     p.add_argument("--param-file", metavar="FILE", help="parameter file (hil/*.param): the names modelled here are "
                    "applied, the others skipped")
     p.add_argument("--duration", metavar="S", help="stop after S seconds of simulated time (default: run until ^C)")
-    p.add_argument("--seed", type=int, default=0, help="noise seed")
     p.set_defaults(func=_sim_rover)

@@ -534,8 +534,7 @@ def make_autopilot(name: str, params: dict[str, float] | None = None) -> RoverAu
     ValueError
         For another name, or an unknown or out-of-range parameter.
     """
-    if name == "ardupilot":
-        return ArduPilotRover(params)
-    if name == "px4":
-        return PX4Rover(params)
+    for personality in (ArduPilotRover, PX4Rover):
+        if name == personality.profile.name:
+            return personality(params)
     raise ValueError(f"autopilot must be 'ardupilot' or 'px4', got {name!r}")

@@ -14,7 +14,8 @@ from typing import Any
 from nonholo_ctrl.mavlink.safety import DEFAULT_MAX_SPEED, DEFAULT_MAX_TURN_RATE
 from nonholo_ctrl.mavlink.vehicles import PROFILES
 
-__all__ = ["BRIDGE_OPTIONS", "ON_EXIT", "BridgeOptions", "Option", "add_arguments", "option_flag"]
+__all__ = ["BRIDGE_OPTIONS", "ON_EXIT", "BridgeOptions", "Option", "add_arguments", "default_text", "help_text",
+           "option_flag"]
 
 #: What the bridge does after its own faults: HOLD, or zero setpoints only.
 ON_EXIT = ("hold", "none")
@@ -197,13 +198,41 @@ def option_flag(name: str) -> str:
     return "--" + name.replace("_", "-")
 
 
-def _help(option: Option) -> str:
+def help_text(option: Option) -> str:
+    """An option's ``--help`` line: its help, then (unit, default).
+
+    Parameters
+    ----------
+    option : Option
+        The option.
+
+    Returns
+    -------
+    str
+        The help text.
+    """
     if option.kind is bool:
         return option.help
-    shown = option.default if not isinstance(option.default, float) else f"{option.default:g}"
+    shown = option.default if not isinstance(option.default, float | tuple) else default_text(option.default)
     default = "" if option.default is None else f"default {shown}"
     inside = ", ".join(part for part in (option.unit, default) if part)
     return f"{option.help} ({inside})" if inside else option.help
+
+
+def default_text(value: float | tuple) -> str:
+    """A float or a tuple of floats as a command line writes it ("0.5", "59.9139,10.7522,20").
+
+    Parameters
+    ----------
+    value : float or tuple of float
+        The value.
+
+    Returns
+    -------
+    str
+        Its text (``%g`` each, comma-separated).
+    """
+    return ",".join(f"{v:g}" for v in value) if isinstance(value, tuple) else f"{value:g}"
 
 
 def add_arguments(parser: argparse.ArgumentParser, options: Iterable[Option] = BRIDGE_OPTIONS) -> None:
@@ -218,9 +247,9 @@ def add_arguments(parser: argparse.ArgumentParser, options: Iterable[Option] = B
     """
     for o in options:
         if o.kind is bool:
-            parser.add_argument(option_flag(o.name), action="store_true", help=_help(o))
+            parser.add_argument(option_flag(o.name), action="store_true", help=help_text(o))
         elif o.choices:
-            parser.add_argument(option_flag(o.name), choices=list(o.choices), default=o.default, help=_help(o))
+            parser.add_argument(option_flag(o.name), choices=list(o.choices), default=o.default, help=help_text(o))
         else:
             parser.add_argument(option_flag(o.name), type=o.kind, default=o.default, metavar=o.metavar,
-                                help=_help(o))
+                                help=help_text(o))

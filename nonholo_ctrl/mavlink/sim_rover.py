@@ -36,7 +36,9 @@ from nonholo_ctrl.mavlink.fmu_plant import FmuPlant
 from nonholo_ctrl.mavlink.link import link_address, mavutil
 from nonholo_ctrl.mavlink.mission import GLOBAL_FRAMES as MISSION_GLOBAL_FRAMES
 from nonholo_ctrl.mavlink.mission import MissionStore
+from nonholo_ctrl.mavlink.options import Option
 from nonholo_ctrl.mavlink.streams import StreamSchedule
+from nonholo_ctrl.mavlink.vehicles import PROFILES
 from nonholo_ctrl.registry import PLANTS as REGISTERED_PLANTS
 
 if TYPE_CHECKING:
@@ -78,6 +80,22 @@ _IGNORE_RATE = _MAV.POSITION_TARGET_TYPEMASK_YAW_RATE_IGNORE
 #: Registered plants (``nonholo_ctrl.registry.PLANTS``) the rover can drive: cart plants, input (v, omega).
 PLANTS = ("unicycle", "dynamic_unicycle")
 
+#: The rover's options, once: :class:`SimRover`'s defaults and ``nonholo-ctrl sim-rover``'s options.
+ROVER_OPTIONS: tuple[Option, ...] = (
+    Option("plant", str, "unicycle", "", "physics: a registered cart plant with its registry defaults",
+           choices=PLANTS),
+    Option("start", tuple, (0.0, 0.0, 0.0), "m, m, rad", "start pose: x east, y north, theta counter-clockwise "
+           "from east", metavar="X,Y,THETA"),
+    Option("autopilot", str, "ardupilot", "", "personality", choices=tuple(PROFILES)),
+    Option("noise", float, 0.0, "m, rad", "std of reported x, y and heading", metavar="SIGMA"),
+    Option("latency", float, 0.0, "s", "delay of every message, each direction", metavar="S"),
+    Option("rate", float, 50.0, "Hz", "loop rate", metavar="HZ"),
+    Option("home", tuple, DEFAULT_HOME, "deg, deg, m above mean sea level", "local origin and home (a zero "
+           "altitude reads as no fix to DroneKit)", metavar="LAT,LON,ALT"),
+    Option("seed", int, 0, "", "noise seed"),
+)
+_DEFAULT = {o.name: o.default for o in ROVER_OPTIONS}
+
 
 def make_plant(plant: str | Plant) -> Plant:
     """The rover's physics.
@@ -113,7 +131,8 @@ def make_plant(plant: str | Plant) -> Plant:
 
 
 class SimRover:
-    """A simulated ground rover speaking MAVLink 2 on a pymavlink connection ``url``.
+    """A simulated ground rover speaking MAVLink 2 on a pymavlink connection ``url``. The defaults are
+    :data:`ROVER_OPTIONS`'.
 
     Parameters
     ----------
@@ -154,10 +173,11 @@ class SimRover:
         If the connection cannot be opened.
     """
 
-    def __init__(self, url: str, plant: str | Plant = "unicycle", start: Sequence[float] = (0.0, 0.0, 0.0),
-                 autopilot: str = "ardupilot",
-                 noise: float = 0.0, latency: float = 0.0, rate: float = 50.0, signing_key: bytes | None = None,
-                 home: Sequence[float] = DEFAULT_HOME, params: dict[str, float] | None = None, seed: int | None = 0,
+    def __init__(self, url: str, plant: str | Plant = _DEFAULT["plant"], start: Sequence[float] = _DEFAULT["start"],
+                 autopilot: str = _DEFAULT["autopilot"], noise: float = _DEFAULT["noise"],
+                 latency: float = _DEFAULT["latency"], rate: float = _DEFAULT["rate"],
+                 signing_key: bytes | None = None, home: Sequence[float] = _DEFAULT["home"],
+                 params: dict[str, float] | None = None, seed: int | None = _DEFAULT["seed"],
                  sysid: int = 1, compid: int = 1, clock: Callable[[], float] = time.monotonic,
                  sleep: Callable[[float], None] = time.sleep):
         self.plant = make_plant(plant)
@@ -191,7 +211,7 @@ class SimRover:
         self._inbox: deque[tuple[float, object]] = deque()
         self._outbox: deque[tuple[float, object]] = deque()
         self.streams = StreamSchedule(self.dt)
-        self.mission = MissionStore(home_first=self.autopilot.profile.autopilot == _MAV.MAV_AUTOPILOT_ARDUPILOTMEGA)
+        self.mission = MissionStore(home_first=self.autopilot.profile.mission_home_first)
         self._clients: dict[tuple, float] = {}  # UDP client address -> simulated time last heard
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None

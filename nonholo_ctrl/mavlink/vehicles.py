@@ -131,6 +131,8 @@ class VehicleProfile:
         The vehicle's lateral-acceleration limit, g; None when it has none.
     setpoint_timeout_param : str
         How long (s) the vehicle keeps a setpoint (GUID_TIMEOUT) or the drive mode (COM_OF_LOSS_T) without one.
+    mission_home_first : bool
+        Whether mission item 0 is home (ArduPilot) rather than the first uploaded item (PX4).
     setpoint_frame : int, default MAV_FRAME_BODY_NED
         The frame of the bridge's SET_POSITION_TARGET_LOCAL_NED.
     setpoint_mask : int, default TYPE_MASK_VELOCITY_YAW_RATE
@@ -152,6 +154,7 @@ class VehicleProfile:
     heading_gain_param: str
     lateral_g_param: str | None
     setpoint_timeout_param: str
+    mission_home_first: bool
     setpoint_frame: int = mavlink.MAV_FRAME_BODY_NED
     setpoint_mask: int = TYPE_MASK_VELOCITY_YAW_RATE
 
@@ -264,7 +267,8 @@ ARDUPILOT = VehicleProfile(
     modes=MappingProxyType({name: _ARDUPILOT_MODES[name] for name in ("MANUAL", "HOLD", "GUIDED")}),
     drive_mode="GUIDED", stop_mode="HOLD", initial_mode="MANUAL", packed_modes=False, prestream=0.0,
     steers_by_velocity=False, speed_param="WP_SPEED", turn_rate_param="ATC_STR_RAT_MAX",
-    heading_gain_param="ATC_STR_ANG_P", lateral_g_param="ATC_TURN_MAX_G", setpoint_timeout_param="GUID_TIMEOUT")
+    heading_gain_param="ATC_STR_ANG_P", lateral_g_param="ATC_TURN_MAX_G", setpoint_timeout_param="GUID_TIMEOUT",
+    mission_home_first=True)
 """ArduPilot Rover: GUIDED to drive, HOLD to stop; body-frame velocity + yaw rate (Rover/GCS_MAVLink_Rover.cpp)."""
 
 PX4 = VehicleProfile(
@@ -275,7 +279,8 @@ PX4 = VehicleProfile(
                             "OFFBOARD": px4_custom_mode(_PX4_MAIN["OFFBOARD"])}),
     drive_mode="OFFBOARD", stop_mode="HOLD", initial_mode="MANUAL", packed_modes=True, prestream=0.5,
     steers_by_velocity=True, speed_param="RO_SPEED_LIM", turn_rate_param="RO_YAW_RATE_LIM",
-    heading_gain_param="RO_YAW_P", lateral_g_param=None, setpoint_timeout_param="COM_OF_LOSS_T")
+    heading_gain_param="RO_YAW_P", lateral_g_param=None, setpoint_timeout_param="COM_OF_LOSS_T",
+    mission_home_first=False)
 """PX4 rover: OFFBOARD to drive (after 0.5 s of streamed setpoints), Hold (AUTO.LOITER) to stop."""
 
 #: The profiles by ``--autopilot`` name.
