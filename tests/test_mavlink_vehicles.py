@@ -34,7 +34,7 @@ def test_ardupilot_modes_are_pymavlinks_and_px4_modes_round_trip():
         assert ARDUPILOT.mode_name(value) == name
         assert ARDUPILOT.set_mode_params(value) == (value, 0)
     assert PX4.stop_custom_mode == (4 << 16) | (3 << 24) and PX4.mode_name(PX4.stop_custom_mode) == "AUTO.LOITER"
-    for name, value in PX4.modes.items():
+    for value in PX4.modes.values():
         assert PX4.custom_mode_of(*PX4.set_mode_params(value)) == value
     assert PX4.mode_name(PX4.drive_custom_mode) == "OFFBOARD" and PX4.mode_name(99) == "custom_mode 99"
     with pytest.raises(ValueError, match="autopilot must be one of"):
