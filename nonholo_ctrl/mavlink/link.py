@@ -162,6 +162,22 @@ class DatagramReader:
             return data[7] | (data[8] << 8) | (data[9] << 16)
         return data[5]
 
+    def _decode(self, data: bytes) -> list:
+        """The message of a datagram holding exactly one frame: pymavlink's ``decode`` (CRC, signature, fields),
+        which its stream parser calls too, without the parser's buffering; [] (counted bad) when it fails."""
+        if data[0] == self.MAGIC_V2 and data[2] & ~1:  # an incompatibility flag other than "signed"
+            self.bad += 1
+            return []
+        try:
+            msg = self._mav.decode(bytearray(data))
+        except Exception:  # a bad CRC, signature or field: this datagram only
+            self.bad += 1
+            return []
+        if msg.get_type() == "BAD_DATA" or msg.get_type().startswith("UNKNOWN"):
+            self.bad += 1
+            return []
+        return [msg]
+
     def _parse(self, data: bytes) -> tuple[list, bool]:
         """(the good messages of ``data``, whether something in it was bad), with a parser reset around it."""
         self._reset()
@@ -214,9 +230,11 @@ class DatagramReader:
         if length is None or len(data) < length:
             self.bad += 1
             return []
-        if self.wanted is not None and len(data) == length and self._msg_id(data) not in self.wanted:
-            self.skipped += 1
-            return []
+        if len(data) == length:  # one frame (what pymavlink and autopilots send): decoded without the parser
+            if self.wanted is not None and self._msg_id(data) not in self.wanted:
+                self.skipped += 1
+                return []
+            return self._decode(data)
         good, bad = self._parse(data)
         if bad:
             self.bad += 1
