@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import math
 import time
+from collections import deque
 
 import numpy as np
 import pytest
@@ -272,3 +273,64 @@ def test_datagram_reader_loses_only_the_bad_datagram():
         link.close()
     assert got == [[10], [], [], [], [30, 40], [20]]
     assert reader.bad == 3
+
+
+def test_a_stray_interval_ack_cannot_leave_a_pose_message_at_the_default_rate():
+    """The one-in-twenty stale pose: COMMAND_ACK does not say which message a SET_MESSAGE_INTERVAL was for, so a
+    late (duplicated) ACK of SET_MESSAGE_INTERVAL(32) passes for that of (30) whose COMMAND_LONG was lost, and
+    ATTITUDE stays at the vehicle's 1 Hz default. The start-up's last step checks the stream itself: no ATTITUDE at
+    half the rate within one period, so SET_MESSAGE_INTERVAL(30) goes out again; an ACK alone no longer ends it
+    (here the vehicle ACKs every try and never streams: all four tries are sent, then a warning)."""
+    stray = [_ack(INTERVAL, ACCEPTED)]
+    bridge, sent = _commanding_bridge({1: stray, 3: stray, **{k: stray for k in range(110, 500, 100)}})
+    session = bridge.session
+    try:
+        session.stream(MAV.MAVLINK_MSG_ID_LOCAL_POSITION_NED, 50.0)
+        session.stream(MAV.MAVLINK_MSG_ID_ATTITUDE, 50.0)  # "done" by the stray ACK at pump 3
+        assert sent == [(INTERVAL, 0), (INTERVAL, 0)]
+        started = bridge.clock()
+        session.confirm_stream(MAV.MAVLINK_MSG_ID_ATTITUDE, 50.0)
+    finally:
+        bridge.close()
+    assert sent == [(INTERVAL, 0), (INTERVAL, 0), *((INTERVAL, k) for k in range(4))]
+    assert bridge.clock() - started == pytest.approx(1.0 + 4.0, abs=0.05)  # one period waiting, then four tries
+
+
+def test_confirm_stream_is_immediate_when_the_message_streams():
+    bridge, sent = _commanding_bridge({})
+    session = bridge.session
+    try:
+        session.arrivals[MAV.MAVLINK_MSG_ID_ATTITUDE] = deque(bridge.clock() - 0.005 * k for k in range(100))
+        session.confirm_stream(MAV.MAVLINK_MSG_ID_ATTITUDE, 50.0)
+    finally:
+        bridge.close()
+    assert sent == [] and bridge.clock() < 0.05
+
+
+def test_datagram_reader_skips_unwanted_messages_undecoded():
+    """With ``wanted``, a one-frame datagram of another id is skipped (counted), a wanted one decoded."""
+    import socket
+    from contextlib import closing
+
+    from nonholo_ctrl.mavlink.link import DatagramReader, mavutil
+
+    link = mavutil().mavlink_connection("udpin:127.0.0.1:0", source_system=1, source_component=1)
+    enc = MAV.MAVLink(None, srcSystem=1, srcComponent=1)
+    frames = [bytes(enc.vfr_hud_encode(1.0, 1.0, 90, 10, 20.0, 0.0).pack(enc)),
+              bytes(enc.attitude_encode(10, 0, 0, 0.5, 0, 0, 0).pack(enc))]
+    got = []
+    try:
+        with closing(socket.socket(socket.AF_INET, socket.SOCK_DGRAM)) as tx:
+            for d in frames:
+                tx.sendto(d, link.port.getsockname())
+            reader = DatagramReader(link, {MAV.MAVLINK_MSG_ID_ATTITUDE})
+            end = time.monotonic() + scaled(2.0)
+            while len(got) < len(frames) and time.monotonic() < end:
+                msgs = reader.read()
+                if msgs is None:
+                    link.select(0.01)
+                else:
+                    got.append([m.get_type() for m in msgs])
+    finally:
+        link.close()
+    assert got == [[], ["ATTITUDE"]] and reader.skipped == 1 and reader.bad == 0

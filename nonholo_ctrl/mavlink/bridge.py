@@ -22,7 +22,9 @@ the options (defaults, units, help) are :data:`nonholo_ctrl.mavlink.options.BRID
 
 Start-up: the vehicle's HEARTBEAT, its speed and turn-rate limits (PARAM_REQUEST_READ; 0, negative, NaN or absurd
 count as unknown), LOCAL_POSITION_NED and ATTITUDE at the control rate (MAV_CMD_SET_MESSAGE_INTERVAL), the drive
-mode (PX4: after streaming zero setpoints) and arming.
+mode (PX4: after streaming zero setpoints), arming, the first pose, and last the two pose streams seen at more than
+half the rate (asked again if not: a COMMAND_ACK does not say which SET_MESSAGE_INTERVAL it answers, see
+:meth:`Session.confirm_stream`).
 
 Safety: once the drive mode was asked for, every way out is a safe stop (:meth:`DriveLoop.finish`): zero
 setpoints, then HOLD, retried until a HEARTBEAT shows it (for the bridge's own faults only when ``on_exit`` is
@@ -185,7 +187,8 @@ class Bridge:
         logger.info("vehicle: system %d component %d", *s.target)
         logger.info("limits: |v| <= %g m/s, |omega| <= %g rad/s (%s = %g, %s = %g)", *limits,
                     p.speed_param, params[p.speed_param], p.turn_rate_param, params[p.turn_rate_param])
-        for msg_id in (mavlink.MAVLINK_MSG_ID_LOCAL_POSITION_NED, mavlink.MAVLINK_MSG_ID_ATTITUDE):
+        pose_ids = (mavlink.MAVLINK_MSG_ID_LOCAL_POSITION_NED, mavlink.MAVLINK_MSG_ID_ATTITUDE)
+        for msg_id in pose_ids:
             s.stream(msg_id, self.options.rate)  # unanswered: the pose stream decides
         if p.prestream > 0:
             self.drive.stream_zeros(True)  # PX4 takes OFFBOARD only while setpoints stream
@@ -196,3 +199,5 @@ class Bridge:
         self._engaged = True  # accepted or shown: from here every way out is a safe stop
         s.confirm("arming", since, armed)
         s.wait_for("LOCAL_POSITION_NED and ATTITUDE", lambda: self.poses.fresh, cause="link")
+        for msg_id in pose_ids:
+            s.confirm_stream(msg_id, self.options.rate)  # an ACK alone cannot tell which message it was for

@@ -284,14 +284,30 @@ class Session:
 
     def stream(self, msg_id: int, rate: float) -> None:
         """MAV_CMD_SET_MESSAGE_INTERVAL for ``msg_id`` at ``rate`` Hz; done when the ACK comes or the message
-        streams at >= 80 % of the rate (unanswered: a warning, the pose stream decides)."""
+        streams at more than half the rate (unanswered: a warning, the pose stream decides)."""
         self.arrivals.setdefault(msg_id, deque(maxlen=256))
         self.command(mavlink.MAV_CMD_SET_MESSAGE_INTERVAL, f"SET_MESSAGE_INTERVAL({msg_id})", msg_id, 1e6 / rate,
                      shown=lambda: self._streaming(msg_id, rate), required=False)
 
+    def confirm_stream(self, msg_id: int, rate: float) -> None:
+        """Once the vehicle streams (the end of start-up): wait up to one command period for ``msg_id`` at more
+        than half of ``rate``; if it is not there, ask again until it shows, an ACK alone not counting. An ACK
+        cannot count here: COMMAND_ACK does not say which message it is for, so a late or duplicated ACK of the
+        previous SET_MESSAGE_INTERVAL (another message id) passes for this one when its COMMAND_LONG was lost,
+        leaving the message at the vehicle's default rate (1 Hz: a pose stale after 1 s)."""
+        try:
+            self.wait_for(f"message {msg_id} at {rate:g} Hz", lambda: self._streaming(msg_id, rate),
+                          self.options.command_period, cause="link")
+        except BridgeError:
+            logger.warning("message %d not at %g Hz: SET_MESSAGE_INTERVAL again", msg_id, rate)
+            self.command(mavlink.MAV_CMD_SET_MESSAGE_INTERVAL, f"SET_MESSAGE_INTERVAL({msg_id})", msg_id,
+                         1e6 / rate, shown=lambda: self._streaming(msg_id, rate), required=False,
+                         ack_suffices=False)
+
     def _streaming(self, msg_id: int, rate: float, span: float = 0.5) -> bool:
+        """True when ``msg_id`` arrived at more than half of ``rate`` over the last ``span`` s (at least 3)."""
         now, times = self.clock(), self.arrivals[msg_id]
-        return sum(1 for t in times if t > now - span) >= max(3.0, 0.8 * rate * span)
+        return sum(1 for t in times if t > now - span) >= max(3.0, 0.5 * rate * span)
 
     # -- commands -------------------------------------------------------------------------------------------
     def matching_ack(self, command: int) -> Any:
@@ -310,11 +326,12 @@ class Session:
         self.commands_sent.append((self.clock(), command, confirmation))
 
     def command(self, command: int, what: str, *params: float, shown: Callable[[], bool] | None = None,
-                required: bool = True) -> bool:
+                required: bool = True, ack_suffices: bool = True) -> bool:
         """COMMAND_LONG by the command protocol: sent up to ``command_tries`` times ``command_period`` apart with
-        ``confirmation`` 0, 1, ...; done at an ACCEPTED COMMAND_ACK (IN_PROGRESS: wait on, up to ``timeout``) or
-        when ``shown()`` (a HEARTBEAT shows the effect). BridgeError naming the MAV_RESULT on a refusal; on
-        silence BridgeError when ``required``, else False."""
+        ``confirmation`` 0, 1, ...; done at an ACCEPTED COMMAND_ACK (IN_PROGRESS: wait on, up to ``timeout``;
+        without ``ack_suffices`` the ACK only means "received" and ``shown()`` decides) or when ``shown()`` (the
+        effect is seen). BridgeError naming the MAV_RESULT on a refusal; on silence BridgeError when ``required``,
+        else False."""
         opts = self.options
         self.acks = [a for a in self.acks if a.command != command]
         for confirmation in range(opts.command_tries):
@@ -327,7 +344,8 @@ class Session:
                     logger.info("%s in progress (%s %%)", what, getattr(ack, "progress", 0))
                     end = max(end, self.clock() + opts.timeout)
                 elif ack is not None and ack.result == mavlink.MAV_RESULT_ACCEPTED:
-                    return True
+                    if ack_suffices:
+                        return True
                 elif ack is not None:
                     entry = mavlink.enums["MAV_RESULT"].get(ack.result)
                     name = entry.name.removeprefix("MAV_RESULT_") if entry is not None else "unknown"
@@ -340,7 +358,8 @@ class Session:
         if required:
             raise BridgeError(f"no COMMAND_ACK for {what} after {opts.command_tries} tries "
                               f"{opts.command_period:g} s apart{self.signing_hint()}", "vehicle")
-        logger.warning("no COMMAND_ACK for %s after %d tries", what, opts.command_tries)
+        logger.warning("%s for %s after %d tries", "no COMMAND_ACK" if ack_suffices else "no effect seen", what,
+                       opts.command_tries)
         return False
 
     def shown_since(self, since: float, holds: Callable[[Any], bool]) -> Callable[[], bool]:
