@@ -47,6 +47,7 @@ from typing import Any
 import numpy as np
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
+from nonholo_ctrl.loop import ClosedLoop
 from nonholo_ctrl.mavlink.drive_log import DriveLog
 from nonholo_ctrl.mavlink.drive_loop import DriveLoop, DriveResult, Setpoint, final_goal
 from nonholo_ctrl.mavlink.link import check_url
@@ -130,7 +131,7 @@ class Bridge:
         self.drive.on_message(msg, kind, now)
 
     @property
-    def loop(self) -> Any:
+    def loop(self) -> ClosedLoop:
         """The law's closed-loop stepper (:class:`~nonholo_ctrl.loop.ClosedLoop`)."""
         return self.drive.loop
 

@@ -16,7 +16,6 @@ from __future__ import annotations
 
 import logging
 import math
-from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
@@ -166,12 +165,6 @@ class DriveLoop:
         self.sent: tuple[float, float] = (0.0, 0.0)
         self.ms0: int | None = None  # time_boot_ms of the first sample's pose: sample 0 of the schedule
         self.last: Pose | None = None
-        self.sent_setpoints = 0
-        self.resent = 0
-        #: (arrival of the pose's last message, setpoint sent) per sample, on ``clock``: the benchmark's latency
-        self.timing: deque[tuple[float, float]] = deque(maxlen=1_000_000)
-        #: when each setpoint (samples, repeats, zeros) was sent, on ``clock``: the stream's period jitter
-        self.send_times: deque[float] = deque(maxlen=1_000_000)
         self._next_zero = -math.inf
 
     def set_law(self, law: Law) -> None:
@@ -230,8 +223,6 @@ class DriveLoop:
             round(now * 1000.0) & 0xFFFFFFFF, sysid, compid, p.setpoint_frame, p.setpoint_mask,
             0.0, 0.0, 0.0, vx, vy, 0.0, 0.0, 0.0, 0.0, 0.0, yaw_rate)
         self.other.sending(now, v, omega)
-        self.sent_setpoints += 1
-        self.send_times.append(now)
         return Setpoint(v, omega, vx, vy, yaw_rate)
 
     def stream_zeros(self, on: bool) -> None:
@@ -285,7 +276,6 @@ class DriveLoop:
             elif now - last >= late:  # no new pose: keep the stream going with the last setpoint
                 last = now
                 self.send_command(*self.sent)
-                self.resent += 1
             else:
                 select(0.002)
 
@@ -337,7 +327,6 @@ class DriveLoop:
         if not (math.isfinite(v_law) and math.isfinite(w_law)):
             raise Ending("fault", f"internal fault: the law commanded ({v_law!r}, {w_law!r}) at sample {i}")
         sent = self.send_command(v_law, w_law)
-        self.timing.append((pose.completed, self.clock()))
         self.sent = (sent.v, sent.omega)
         if self.log.enabled:
             self.log.setpoint(now, self.loop.i - 1, s.t, pose.time_boot_ms, age, pose.q, q_law, (v_law, w_law),

@@ -122,8 +122,6 @@ class Session:
         self.params: dict[str, float] = {}
         #: arrival times of the messages whose rate was asked for, by message id
         self.arrivals: dict[int, deque[float]] = {}
-        #: COMMAND_LONG sent: (time, command, confirmation), on ``clock``
-        self.commands_sent: list[tuple[float, int, int]] = []
         self.stop = threading.Event()
         self.stop_reason, self.stop_code = "", 0
         self.starting = False
@@ -320,10 +318,9 @@ class Session:
         return None
 
     def send_command(self, command: int, confirmation: int, *params: float) -> None:
-        """One COMMAND_LONG to the vehicle (seven params, zero-filled), recorded in ``commands_sent``."""
+        """One COMMAND_LONG to the vehicle (seven params, zero-filled)."""
         p = [*params, 0, 0, 0, 0, 0, 0, 0][:7]
         self.link.mav.command_long_send(*self.target, command, confirmation, *p)
-        self.commands_sent.append((self.clock(), command, confirmation))
 
     def command(self, command: int, what: str, *params: float, shown: Callable[[], bool] | None = None,
                 required: bool = True, ack_suffices: bool = True) -> bool:
