@@ -6,7 +6,12 @@ import argparse
 import logging
 import math
 import sys
+from collections.abc import Mapping
+from contextlib import ExitStack
 from typing import TYPE_CHECKING, Any
+
+from nonholo_ctrl.cli.params import parse_params
+from nonholo_ctrl.description import Param, param_table
 
 if TYPE_CHECKING:
     from nonholo_ctrl.mavlink.sim_rover import SimRover
@@ -37,18 +42,27 @@ def _number(text: str, name: str, positive: bool = False) -> float:
     return value
 
 
-def _params(items: list[str]) -> dict[str, float]:
-    """NAME=VALUE pairs of --param."""
-    out = {}
-    for item in items:
-        name, sep, value = item.partition("=")
-        try:
-            out[name] = float(value) if sep else math.nan
-        except ValueError:
-            out[name] = math.nan
-        if not sep or not math.isfinite(out[name]):
-            raise ValueError(f"--param must be NAME=NUMBER, got {item!r}")
-    return out
+def rover_params(autopilot: str) -> Mapping[str, Param]:
+    """The table ``sim-rover --param`` is read by: the simulated rover's parameters for ``autopilot``
+    (:mod:`nonholo_ctrl.mavlink.params`: wire name, default, unit, description and the bounds PARAM_SET accepts)
+    as :class:`~nonholo_ctrl.description.Param` rows.
+
+    Parameters
+    ----------
+    autopilot : str
+        "ardupilot" or "px4" (the ``--autopilot`` choices).
+
+    Returns
+    -------
+    Mapping of str to Param
+        Wire name -> parameter, in PARAM_VALUE index order.
+    """
+    from nonholo_ctrl.mavlink.params import ARDUPILOT_PARAMS, PX4_PARAMS, table_names
+
+    rows = {p.name: p for p in (*ARDUPILOT_PARAMS, *PX4_PARAMS)}
+    return param_table(*(Param(p.name, p.default, p.unit, p.description, closed=True,
+                               bounds=(p.low, None if math.isinf(p.high) else p.high))
+                         for p in (rows[name] for name in table_names(autopilot))))
 
 
 #: Where sim-rover listens unless told otherwise: loopback only.
@@ -84,7 +98,7 @@ def build_rover(args: argparse.Namespace) -> SimRover:
     ValueError
         On a bad value (naming the option), or a ``--listen`` address that cannot be opened.
     """
-    from nonholo_ctrl.mavlink.fmu_plant import FmuPlant
+    from nonholo_ctrl.fmi.plant import FmuPlant
     from nonholo_ctrl.mavlink.link import read_signing_key
     from nonholo_ctrl.mavlink.params import read_param_file, table_names
     from nonholo_ctrl.mavlink.sim_rover import SimRover
@@ -103,20 +117,22 @@ def build_rover(args: argparse.Namespace) -> SimRover:
         params = {name: value for name, value in from_file.items() if name in known}
         logger.info("%s: %d of %d parameters modelled here: %s", args.param_file, len(params), len(from_file),
                     ", ".join(f"{k}={v:g}" for k, v in params.items()))
-    params.update(_params(args.param))
-    plant = args.plant
-    if args.plant_fmu:
-        plant = FmuPlant(args.plant_fmu)
-        if abs(plant.dt * rate - 1.0) > 1e-9:
-            plant.close()
-            raise ValueError(f"--plant-fmu {args.plant_fmu}: the FMU steps by {plant.dt:g} s, --rate {rate:g} needs "
-                             f"{1.0 / rate:g} s (export it with --dt {1.0 / rate:g})")
-    try:
-        return SimRover(args.listen, plant=plant, start=start, autopilot=args.autopilot, noise=noise,
-                        latency=latency, rate=rate, signing_key=key, home=home, params=params, seed=args.seed)
-    except (OSError, OverflowError) as exc:
-        reason = exc.strerror if isinstance(exc, OSError) and exc.strerror else exc
-        raise ValueError(f"--listen {args.listen!r} cannot be opened: {reason}") from exc
+    params.update(parse_params(args.param, rover_params(args.autopilot), f"the {args.autopilot} rover"))
+    with ExitStack() as owned:  # an FMU plant is closed here unless the rover takes it (it closes it on stop)
+        plant: str | FmuPlant = args.plant
+        if args.plant_fmu:
+            plant = fmu_plant = owned.enter_context(FmuPlant(args.plant_fmu))
+            if abs(fmu_plant.dt * rate - 1.0) > 1e-9:
+                raise ValueError(f"--plant-fmu {args.plant_fmu}: the FMU steps by {fmu_plant.dt:g} s, --rate {rate:g} "
+                                 f"needs {1.0 / rate:g} s (export it with --dt {1.0 / rate:g})")
+        try:
+            rover = SimRover(args.listen, plant=plant, start=start, autopilot=args.autopilot, noise=noise,
+                             latency=latency, rate=rate, signing_key=key, home=home, params=params, seed=args.seed)
+        except (OSError, OverflowError) as exc:
+            reason = exc.strerror if isinstance(exc, OSError) and exc.strerror else exc
+            raise ValueError(f"--listen {args.listen!r} cannot be opened: {reason}") from exc
+        owned.pop_all()
+        return rover
 
 
 def _sim_rover(args: argparse.Namespace) -> int:
