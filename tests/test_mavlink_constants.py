@@ -3,7 +3,8 @@ mask / MAV_FRAME / message id comes from pymavlink's dialect. The audit walks th
 
 - an integer literal (or an expression of them: ``1 << 10``, ``0b111``) bound to a name that reads as a MAVLink
   constant (MAV_*, MAVLINK_*, MSG_*, CMD_*, *TYPE_MASK*, *_IGNORE*, *FRAME*, *MODE_FLAG*, *_MAV_*, *COMP_ID*);
-- an integer literal compared with a field that carries a MAVLink enum (``msg.command == 176``);
+- an integer literal compared with a field that carries a MAVLink enum (``msg.command == 176``), in a module that
+  speaks MAVLink;
 - an integer literal passed for a field with a MAVLink enum (pymavlink's ``fieldenums_by_name``) of a ``*_send`` or
   ``MAVLink_*_message`` call (``heartbeat_send(6, 8, ...)``, ``command_ack_send(cmd, 0, ...)``); 0 passes for a
   bitmask (no flags);
@@ -76,10 +77,11 @@ def _spells_an_enum(node: ast.Dict) -> bool:
 def hand_written(source: str) -> list[tuple[int, str]]:
     """(line, what) of every hand-written MAVLink constant in ``source``."""
     found = []
+    speaks_mavlink = "mavlink" in source.lower()  # field names such as "status" mean MAVLink only there
     for node in ast.walk(ast.parse(source)):
         if isinstance(node, ast.Assign | ast.AnnAssign) and node.value is not None and _is_int_literal(node.value):
             found += [(node.lineno, f"{name} = literal") for name in _target_names(node) if CONSTANT_NAME.search(name)]
-        elif isinstance(node, ast.Compare):
+        elif isinstance(node, ast.Compare) and speaks_mavlink:
             sides = [node.left, *node.comparators]
             fields = [s.attr for s in sides if isinstance(s, ast.Attribute) and s.attr in ENUM_FIELDS]
             if fields and any(_is_int_literal(s) for s in sides):
@@ -104,7 +106,7 @@ def hand_written(source: str) -> list[tuple[int, str]]:
     "_IGNORE_YAW = 1 << 10",
     "TYPE_MASK_VELOCITY_YAW_RATE = 0b0000_0101_1100_0111",
     "MSG_ATTITUDE: int = 30",
-    "if m.command == 400: pass",
+    "from pymavlink import mavutil\nif m.command == 400: pass",
     "link.mav.heartbeat_send(18, 8, 0, 0, 4)",
     "link.mav.set_position_target_local_ned_send(0, 1, 1, 8, 1479, 0, 0, 0, 0.5, 0, 0, 0, 0, 0, 0, 0)",
     "link.mav.command_ack_send(m.command, 0, 0, 0, 1, 1)",
@@ -124,6 +126,7 @@ def test_the_audit_finds_a_hand_written_constant(snippet):
     "link.mav.local_position_ned_send(20, 1.0, 2.0, 0, 0, 0, 0)",
     "mav.MAVLink_mission_item_message(*target, seq, frame, command, 0, 1, 0, 0, 0, 0, 1.0, 2.0, 0.0)",
     "if msg.time_boot_ms == 0: pass",
+    "label = STATUS[err.status] if 0 <= err.status < len(STATUS) else str(err.status)",
     "_PX4_AUTO_MODES = {1: 'READY', 2: 'TAKEOFF', 3: 'LOITER'}",
 ])
 def test_the_audit_passes_named_constants_and_plain_numbers(snippet):
