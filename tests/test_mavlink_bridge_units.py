@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import math
 import time
+from collections import deque
 
 import numpy as np
 import pytest
@@ -62,17 +63,18 @@ def test_pose_tracker_ignores_old_and_repeated_stamps_and_ages():
     assert p.add(_Msg("LOCAL_POSITION_NED", 100, x=1.0, y=2.0), 10.0)
     assert p.add(_Msg("ATTITUDE", 100, yaw=0.0), 10.01)
     assert p.fresh
-    q, ms = p.pose()
-    assert ms == 100 and np.allclose(q, [2.0, 1.0, math.pi / 2])  # x east = NED y, theta = pi/2 - yaw
+    pose = p.pose()
+    assert pose.time_boot_ms == 100 and np.allclose(pose.q, [2.0, 1.0, math.pi / 2])  # x east = NED y
+    assert pose.completed == 10.01
     assert not p.fresh  # used
     assert not p.add(_Msg("LOCAL_POSITION_NED", 99, x=9.0, y=9.0), 10.02)
     assert not p.add(_Msg("ATTITUDE", 100, yaw=3.0), 10.02)
     assert p.ignored["out_of_order"] == 2 and not p.fresh
-    assert p.age(10.5) == pytest.approx(0.5) and p.completed() == 10.01
+    assert p.age(10.5) == pytest.approx(0.5)
     assert p.add(_Msg("LOCAL_POSITION_NED", 120, x=1.5, y=2.0), 10.03)
     assert not p.fresh  # a new position alone is not a new pose
     assert p.add(_Msg("ATTITUDE", 120, yaw=0.1), 10.04) and p.fresh
-    assert np.allclose(p.pose()[0], [2.0, 1.5, math.pi / 2 - 0.1])
+    assert np.allclose(p.pose().q, [2.0, 1.5, math.pi / 2 - 0.1])
 
 
 @pytest.mark.parametrize("bad", [math.nan, math.inf, -math.inf])
@@ -86,7 +88,7 @@ def test_pose_tracker_never_takes_a_non_finite_or_future_pose(bad):
     assert not p.add(_Msg("LOCAL_POSITION_NED", 120, x=bad, y=2.0, vx=0.0, vy=0.0), 10.02)
     assert not p.add(_Msg("LOCAL_POSITION_NED", 120, x=1.0, y=bad, vx=0.0, vy=0.0), 10.02)
     assert not p.add(_Msg("ATTITUDE", 120, yaw=bad), 10.02)
-    assert p.ignored["non_finite"] == 3 and not p.fresh and p.position[1:3] == (1.0, 2.0)
+    assert p.ignored["non_finite"] == 3 and not p.fresh and (p.position.north, p.position.east) == (1.0, 2.0)
     # 0.5 s later the vehicle's clock can be at most 100 + 500 + 1000 ms
     assert not p.add(_Msg("LOCAL_POSITION_NED", 1601, x=9.0, y=9.0, vx=0.0, vy=0.0), 10.5)
     assert not p.add(_Msg("ATTITUDE", 1601, yaw=1.0), 10.5)
@@ -181,18 +183,23 @@ def _commanding_bridge(acks_at: dict[int, list]):
 
     clock = _FakeClock()
     bridge = Bridge(f"udpout:127.0.0.1:{free_udp_port()}", LAWS["circle"].build(), clock=clock, command_tries=4)
-    bridge.target = (1, 1)
+    session = bridge.session
+    session.target = (1, 1)
     sent: list[tuple[int, int]] = []
-    bridge.link.mav.command_long_send = lambda sys_, comp, cmd, conf, *p: sent.append((cmd, conf))
+    session.link.mav.command_long_send = lambda sys_, comp, cmd, conf, *p: sent.append((cmd, conf))
     pumps = {"k": 0}
 
     def pump(wait: float = 0.0) -> None:
         pumps["k"] += 1
         clock.t += 0.01
-        bridge._acks.extend(acks_at.get(pumps["k"], []))
+        session.acks.extend(acks_at.get(pumps["k"], []))
 
-    bridge._pump = pump
+    session.pump = pump
     return bridge, sent
+
+
+ARM, INTERVAL = MAV.MAV_CMD_COMPONENT_ARM_DISARM, MAV.MAV_CMD_SET_MESSAGE_INTERVAL
+ACCEPTED = MAV.MAV_RESULT_ACCEPTED
 
 
 def _ack(command: int, result: int, target_system: int = 255, target_component: int = 191):
@@ -201,38 +208,38 @@ def _ack(command: int, result: int, target_system: int = 255, target_component: 
 
 def test_command_in_progress_waits_without_retransmitting():
     """IN_PROGRESS at 0.05 s, ACCEPTED at 2.5 s (past the 1 s retry period): one COMMAND_LONG, done."""
-    bridge, sent = _commanding_bridge({5: [_ack(400, 5)], 250: [_ack(400, 0)]})
+    bridge, sent = _commanding_bridge({5: [_ack(ARM, MAV.MAV_RESULT_IN_PROGRESS)], 250: [_ack(ARM, ACCEPTED)]})
     try:
-        assert bridge._command(400, "arming", 1)
+        assert bridge.session.command(ARM, "arming", 1)
     finally:
         bridge.close()
-    assert sent == [(400, 0)]
+    assert sent == [(ARM, 0)]
 
 
 def test_command_retransmitted_with_confirmation_and_acks_for_others_ignored():
     """ACKs for another command or addressed to another GCS never count; the command goes out 4 times with
     confirmation 0..3, 1 s apart, then one line naming the command."""
-    others = [_ack(176, 0), _ack(400, 0, target_system=254)]
+    others = [_ack(MAV.MAV_CMD_DO_SET_MODE, ACCEPTED), _ack(ARM, ACCEPTED, target_system=254)]
     bridge, sent = _commanding_bridge({k: others for k in range(1, 500, 7)})
     try:
         with pytest.raises(BridgeError, match=r"^no COMMAND_ACK for arming after 4 tries 1 s apart$") as caught:
-            bridge._command(400, "arming", 1)
+            bridge.session.command(ARM, "arming", 1)
         assert caught.value.code == 3
         assert bridge.clock() == pytest.approx(4.0, abs=0.02)
     finally:
         bridge.close()
-    assert sent == [(400, k) for k in range(4)]
+    assert sent == [(ARM, k) for k in range(4)]
 
 
 def test_a_lost_ack_costs_one_retry_period():
     """The first ACK lost, the retransmission's ACK at once: done in one period (1 s) and two sends."""
-    bridge, sent = _commanding_bridge({101: [_ack(511, 0)]})
+    bridge, sent = _commanding_bridge({101: [_ack(INTERVAL, ACCEPTED)]})
     try:
-        assert bridge._command(511, "SET_MESSAGE_INTERVAL(32)", 32, 20000)
+        assert bridge.session.command(INTERVAL, "SET_MESSAGE_INTERVAL(32)", 32, 20000)
         assert bridge.clock() <= 1.0 + 0.02
     finally:
         bridge.close()
-    assert sent == [(511, 0), (511, 1)]
+    assert sent == [(INTERVAL, 0), (INTERVAL, 1)]
 
 
 def test_datagram_reader_loses_only_the_bad_datagram():
@@ -266,3 +273,64 @@ def test_datagram_reader_loses_only_the_bad_datagram():
         link.close()
     assert got == [[10], [], [], [], [30, 40], [20]]
     assert reader.bad == 3
+
+
+def test_a_stray_interval_ack_cannot_leave_a_pose_message_at_the_default_rate():
+    """The one-in-twenty stale pose: COMMAND_ACK does not say which message a SET_MESSAGE_INTERVAL was for, so a
+    late (duplicated) ACK of SET_MESSAGE_INTERVAL(32) passes for that of (30) whose COMMAND_LONG was lost, and
+    ATTITUDE stays at the vehicle's 1 Hz default. The start-up's last step checks the stream itself: no ATTITUDE at
+    half the rate within one period, so SET_MESSAGE_INTERVAL(30) goes out again; an ACK alone no longer ends it
+    (here the vehicle ACKs every try and never streams: all four tries are sent, then a warning)."""
+    stray = [_ack(INTERVAL, ACCEPTED)]
+    bridge, sent = _commanding_bridge({1: stray, 3: stray, **{k: stray for k in range(110, 500, 100)}})
+    session = bridge.session
+    try:
+        session.stream(MAV.MAVLINK_MSG_ID_LOCAL_POSITION_NED, 50.0)
+        session.stream(MAV.MAVLINK_MSG_ID_ATTITUDE, 50.0)  # "done" by the stray ACK at pump 3
+        assert sent == [(INTERVAL, 0), (INTERVAL, 0)]
+        started = bridge.clock()
+        session.confirm_stream(MAV.MAVLINK_MSG_ID_ATTITUDE, 50.0)
+    finally:
+        bridge.close()
+    assert sent == [(INTERVAL, 0), (INTERVAL, 0), *((INTERVAL, k) for k in range(4))]
+    assert bridge.clock() - started == pytest.approx(1.0 + 4.0, abs=0.05)  # one period waiting, then four tries
+
+
+def test_confirm_stream_is_immediate_when_the_message_streams():
+    bridge, sent = _commanding_bridge({})
+    session = bridge.session
+    try:
+        session.arrivals[MAV.MAVLINK_MSG_ID_ATTITUDE] = deque(bridge.clock() - 0.005 * k for k in range(100))
+        session.confirm_stream(MAV.MAVLINK_MSG_ID_ATTITUDE, 50.0)
+    finally:
+        bridge.close()
+    assert sent == [] and bridge.clock() < 0.05
+
+
+def test_datagram_reader_skips_unwanted_messages_undecoded():
+    """With ``wanted``, a one-frame datagram of another id is skipped (counted), a wanted one decoded."""
+    import socket
+    from contextlib import closing
+
+    from nonholo_ctrl.mavlink.link import DatagramReader, mavutil
+
+    link = mavutil().mavlink_connection("udpin:127.0.0.1:0", source_system=1, source_component=1)
+    enc = MAV.MAVLink(None, srcSystem=1, srcComponent=1)
+    frames = [bytes(enc.vfr_hud_encode(1.0, 1.0, 90, 10, 20.0, 0.0).pack(enc)),
+              bytes(enc.attitude_encode(10, 0, 0, 0.5, 0, 0, 0).pack(enc))]
+    got = []
+    try:
+        with closing(socket.socket(socket.AF_INET, socket.SOCK_DGRAM)) as tx:
+            for d in frames:
+                tx.sendto(d, link.port.getsockname())
+            reader = DatagramReader(link, {MAV.MAVLINK_MSG_ID_ATTITUDE})
+            end = time.monotonic() + scaled(2.0)
+            while len(got) < len(frames) and time.monotonic() < end:
+                msgs = reader.read()
+                if msgs is None:
+                    link.select(0.01)
+                else:
+                    got.append([m.get_type() for m in msgs])
+    finally:
+        link.close()
+    assert got == [[], ["ATTITUDE"]] and reader.skipped == 1 and reader.bad == 0

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+from collections.abc import Collection
 from pathlib import Path
 from typing import Any
 
@@ -123,14 +124,19 @@ class DatagramReader:
     ----------
     link : pymavlink connection
         What ``mavutil.mavlink_connection`` returned (UDP when it has ``udp_server``, else a byte stream).
+    wanted : collection of int, optional
+        Message ids to decode; a UDP datagram holding exactly one frame of another id is skipped undecoded (the
+        id read from its header), counted in ``skipped``. None (the default): decode everything.
     """
 
     MAGIC_V1, MAGIC_V2 = 0xFE, 0xFD
 
-    def __init__(self, link: Any) -> None:
+    def __init__(self, link: Any, wanted: Collection[int] | None = None) -> None:
         self.link = link
         self.udp = hasattr(link, "udp_server")
         self.bad = 0  # datagrams (UDP) or stretches of stream (TCP, serial) that were not MAVLink
+        self.skipped = 0  # datagrams of messages not wanted, not decoded
+        self.wanted = None if wanted is None else frozenset(wanted)
         self._mav = link.mav
         self._stream = bytearray()
 
@@ -149,6 +155,28 @@ class DatagramReader:
         if data[0] == self.MAGIC_V1:
             return 8 + data[1]
         return None
+
+    def _msg_id(self, data) -> int:
+        """The message id in the header of the frame at the start of ``data`` (its length already checked)."""
+        if data[0] == self.MAGIC_V2:
+            return data[7] | (data[8] << 8) | (data[9] << 16)
+        return data[5]
+
+    def _decode(self, data: bytes) -> list:
+        """The message of a datagram holding exactly one frame: pymavlink's ``decode`` (CRC, signature, fields),
+        which its stream parser calls too, without the parser's buffering; [] (counted bad) when it fails."""
+        if data[0] == self.MAGIC_V2 and data[2] & ~1:  # an incompatibility flag other than "signed"
+            self.bad += 1
+            return []
+        try:
+            msg = self._mav.decode(bytearray(data))
+        except Exception:  # a bad CRC, signature or field: this datagram only
+            self.bad += 1
+            return []
+        if msg.get_type() == "BAD_DATA" or msg.get_type().startswith("UNKNOWN"):
+            self.bad += 1
+            return []
+        return [msg]
 
     def _parse(self, data: bytes) -> tuple[list, bool]:
         """(the good messages of ``data``, whether something in it was bad), with a parser reset around it."""
@@ -202,6 +230,11 @@ class DatagramReader:
         if length is None or len(data) < length:
             self.bad += 1
             return []
+        if len(data) == length:  # one frame (what pymavlink and autopilots send): decoded without the parser
+            if self.wanted is not None and self._msg_id(data) not in self.wanted:
+                self.skipped += 1
+                return []
+            return self._decode(data)
         good, bad = self._parse(data)
         if bad:
             self.bad += 1
