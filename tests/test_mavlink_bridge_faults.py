@@ -41,9 +41,18 @@ def rig(start=(0.0, 1.0, 0.0), params=None, seed: int = 0, to_vehicle: Faults | 
         rover.stop()
 
 
-def run_drive(proxy: LossyProxy, *args: str, timeout: float = 60.0, during=None) -> tuple[int, str, str]:
+#: The staleness window of drives whose test is not about staleness: the rover and the proxy are threads of the test
+#: process (side by side with other scenarios, beside other test processes), so a pose may wait longer than the
+#: bridge's 0.5 s default for its turn; 2 s (scaled) keeps those tests about what they test.
+STALE_AFTER = scaled(2.0)
+
+
+def run_drive(proxy: LossyProxy, *args: str, timeout: float = 60.0, during=None,
+              stale_after: float | None = STALE_AFTER) -> tuple[int, str, str]:
     """``drive --connect`` through the proxy to completion: (exit code, stdout, stderr); ``during(proc)`` runs
-    while it drives."""
+    while it drives; ``--stale-after stale_after`` unless the args give one (None: the bridge's default)."""
+    if stale_after is not None and "--stale-after" not in args:
+        args = (*args, "--stale-after", f"{stale_after:g}")
     proc = drive_process("--connect", f"udpout:127.0.0.1:{proxy.port}", *args)
     try:
         if during is not None:
@@ -300,10 +309,10 @@ def test_junk_at_2500_datagrams_per_second_keeps_the_setpoint_stream(tmp_path):
 # -- loss and the command protocol ----------------------------------------------------------------------------
 LOSSY = Faults(loss=0.2, duplicate=0.05, reorder=0.05, jitter=0.005)
 #: with 20 % loss each way the 1 Hz vehicle heartbeat misses 3 s in a row 1 time in 125: the lossy runs give it 5 s;
-#: the rover and the proxy share this process; with a 1 s staleness window 1 of 20 lossy parks still ended
-#: "pose stale ... 1.00 s" on an idle machine (seed 118, not reproducible: the same seed passed the next time; cause
-#: not found yet): the window is 2 s there
-LOSSY_ARGS = [*FAST, "--heartbeat-timeout", f"{scaled(5.0):g}", "--stale-after", f"{scaled(2.0):g}", "--timeout",
+#: the staleness window is STALE_AFTER (a 1 s window once ended 1 of 20 lossy parks "pose stale ... 1.00 s": a late
+#: duplicate ACK of one SET_MESSAGE_INTERVAL passed for the other's, lost, one; the bridge now checks both pose
+#: streams' rates after start-up and asks again, tests/test_mavlink_bridge_streams.py)
+LOSSY_ARGS = [*FAST, "--heartbeat-timeout", f"{scaled(5.0):g}", "--stale-after", f"{STALE_AFTER:g}", "--timeout",
               f"{scaled(20.0):g}", *OPEN_LIMITS[:2]]
 
 
@@ -388,7 +397,7 @@ def test_stale_pose_stops_safely_and_on_exit_chooses_hold(on_exit, mode):
             assert wait_for(lambda: len(setpoints_received(proxy)) > 20, scaled(20.0))
             proxy.drop(TO_BRIDGE, lambda m: m.get_type() in ("LOCAL_POSITION_NED", "ATTITUDE"), 10 ** 9)
 
-        code, _, err = run_drive(proxy, "--goal", "0,0,0", "--on-exit", on_exit, during=cut)
+        code, _, err = run_drive(proxy, "--goal", "0,0,0", "--on-exit", on_exit, during=cut, stale_after=None)
         assert code == 5, err
         assert re.fullmatch(r"nonholo-ctrl drive: error: pose stale: no LOCAL_POSITION_NED/ATTITUDE for 0\.5\d s "
                             r"\(limit 0\.5 s\)", last_line(err)), err
