@@ -203,8 +203,8 @@ def diagram_model(diagram: Diagram, name: str | None = None, values: Mapping[str
     for b, leaf in enumerate(diagram.leaves):
         if b in mapped:
             generated.update(registry_leaf_c(mapped[b], diagram.dt))
-            generated.update({"generated.h": "/* inlined in each law's unit */\n"} if mapped[b].model.generated
-                             else {})
+            # the model's generated headers (params.h, generated.h) are inlined in its unit: the includes find these
+            generated.update({h: "/* inlined in each law's or plant's unit */\n" for h in mapped[b].model.generated})
             checks.append(f"{c_prefix(leaf.name)}_check(m, m->v + DG_P + {at})")
         at += sum(len(scalars(p, v)) for p, v in leaf.params.items())
     generated["diagram.c"] = _diagram_c(diagram, offsets, checks)
