@@ -72,9 +72,10 @@ def read_path_file(path: str) -> dict:
         raise CommandError(f"--path {path}: expected JSON with points, speeds and tolerances ({exc})") from None
 
 
-def law_factory(args: argparse.Namespace, meta: dict) -> Callable[[Any], Law]:
-    """A callable q0 -> law for the parsed options (a path is planned from the vehicle's first pose); it records
-    the law's name and parameters in ``meta`` (written to drive.json, read by ``plot-log``).
+def law_factory(args: argparse.Namespace, meta: dict) -> Law | Callable[[Any], Law]:
+    """The law of the parsed options, or a callable q0 -> law when it depends on the start (a path planned from
+    the vehicle's first pose); it records the law's name and parameters in ``meta`` (written to drive.json, read
+    by ``plot-log``).
 
     Parameters
     ----------
@@ -85,9 +86,9 @@ def law_factory(args: argparse.Namespace, meta: dict) -> Callable[[Any], Law]:
 
     Returns
     -------
-    callable
-        ``build(q0)`` -> the law, q0 = (x, y, theta) the vehicle's first pose in (m, m, rad); a law that does not
-        depend on the start is built (and checked) now.
+    Law or callable
+        A law that does not depend on the start, built (and checked) now; else ``build(q0)`` -> the law, q0 =
+        (x, y, theta) the vehicle's first pose in (m, m, rad).
     """
     pathy = args.path is not None or args.reeds_shepp is not None
     name = args.law or (PATH_LAW if pathy else "circle")
@@ -139,8 +140,7 @@ def law_factory(args: argparse.Namespace, meta: dict) -> Callable[[Any], Law]:
 
     try:  # a law without a start-dependent path is built (and checked) now
         if args.reeds_shepp is None:
-            built = build(None)
-            return lambda q0: built
+            return build(None)
     except (TypeError, ValueError) as exc:
         raise CommandError(f"--param: {exc}") from None
     return build
@@ -234,9 +234,11 @@ def run_drive(args: argparse.Namespace) -> int:
     try:
         bridge = Bridge(url, law, log_dir=args.log, signing_key=key, meta=meta,
                         **{o.name: getattr(args, o.name) for o in BRIDGE_OPTIONS})
-    except (OSError, ValueError) as exc:
+    except (OSError, ValueError, RuntimeError) as exc:
         if sim is not None:
             sim.stop()
+        if isinstance(exc, RuntimeError):  # backend "c": no compiler, or the law's C step failed to build
+            raise CommandError(f"--backend {args.backend}: {str(exc).splitlines()[0]}") from None
         raise CommandError(f"--connect {url!r} cannot be opened: {exc}") from None
     previous = {s: signal.signal(s, lambda signum, frame: bridge.request_stop(signal.Signals(signum).name))
                 for s in (signal.SIGINT, signal.SIGTERM)}

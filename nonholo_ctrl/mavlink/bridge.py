@@ -10,7 +10,8 @@
   arming also counts as done when a HEARTBEAT shows it (a lost ACK costs nothing);
 - the pose tracker (:mod:`nonholo_ctrl.mavlink.poses`): :class:`Pose` records, bad poses rejected;
 - the drive loop (:mod:`nonholo_ctrl.mavlink.drive_loop`): the law through the closed-loop stepper
-  (:meth:`ClosedLoop.step_measured`, the one schedule: measure -> switch -> output -> hold) on the latest pose,
+  (:meth:`ClosedLoop.step_measured`, the one schedule: measure -> switch -> output -> hold; with ``backend``
+  "auto" or "c" the same sample in the law's C, :class:`~nonholo_ctrl.native.step.LawStep`) on the latest pose,
   SET_POSITION_TARGET_LOCAL_NED in the profile's frame and mask (MAV_FRAME_BODY_NED, MAVSDK's
   ``set_velocity_body`` mask), (v, omega) scaled by one factor into the limits in force
   (:func:`nonholo_ctrl.mavlink.safety.saturate`, the curvature kept), and the safe stop;
@@ -100,9 +101,11 @@ class Bridge:
     Raises
     ------
     ValueError
-        An option out of its range (named in the message).
+        An option out of its range (named in the message); ``backend="c"`` for a law without a C model.
     TypeError
         ``law`` neither a Law nor a callable, or an unknown option.
+    RuntimeError
+        ``backend="c"`` without a C compiler (NoCompilerError) or when the law's C step cannot be built.
     """
 
     def __init__(self, url: str, law: Law | Callable[[np.ndarray], Law], log_dir: str | Path | None = None,
@@ -125,7 +128,11 @@ class Bridge:
         except BaseException:
             self.log.close()
             raise
-        self.drive = DriveLoop(self.session, self.poses, self.log, self.options, self.profile, law, self.meta)
+        try:  # a Law's C step is built here, before anything is sent
+            self.drive = DriveLoop(self.session, self.poses, self.log, self.options, self.profile, law, self.meta)
+        except BaseException:
+            self.close()
+            raise
 
     def _on_message(self, msg: Any, kind: str, now: float) -> None:
         self.drive.on_message(msg, kind, now)

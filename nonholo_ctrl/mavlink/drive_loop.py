@@ -8,8 +8,10 @@ time even when a pose is late or lost. When no new pose has come 1.5 periods aft
 setpoint is sent again (the stream keeps its rate) as long as the pose is younger than the staleness limit.
 
 The per-pose path works on floats (:class:`~nonholo_ctrl.mavlink.poses.Pose`, the float
-:func:`~nonholo_ctrl.mavlink.safety.saturate`); the one array is the law's input. Log rows are formatted only
-when a log is written.
+:func:`~nonholo_ctrl.mavlink.safety.saturate`). The law runs in its FMU model's C
+(:class:`~nonholo_ctrl.native.step.LawStep`, a few microseconds) where ``backend`` allows it, else through
+:meth:`~nonholo_ctrl.loop.ClosedLoop.step_measured` (numpy, a few hundred; the one array is the law's input); both
+give the same setpoints. Log rows are formatted only when a log is written.
 """
 
 from __future__ import annotations
@@ -30,6 +32,7 @@ from nonholo_ctrl.mavlink.poses import Pose, PoseTracker, wrap
 from nonholo_ctrl.mavlink.safety import OtherCommander, armed, limits_in_force, saturate
 from nonholo_ctrl.mavlink.session import BridgeError, Ending, Session
 from nonholo_ctrl.mavlink.vehicles import VehicleProfile
+from nonholo_ctrl.native.step import LawStep, select_step
 from nonholo_ctrl.protocol import Law
 from nonholo_ctrl.registry import plant_for, spec_of
 
@@ -148,6 +151,7 @@ class DriveLoop:
         self.meta = {} if meta is None else meta
         self.clock = session.clock
         self.dt = 1.0 / options.rate
+        self.native: LawStep | None = None  # the law's C step (set_law), None: the numpy law
         if isinstance(law, Law):
             self.set_law(law)
             self._make_law: Callable[[np.ndarray], Law] = lambda q0: law
@@ -168,7 +172,9 @@ class DriveLoop:
         self._next_zero = -math.inf
 
     def set_law(self, law: Law) -> None:
-        """Drive ``law``: its plant model (the unicycle: what is measured), goal and closed-loop stepper."""
+        """Drive ``law``: its plant model (the unicycle: what is measured), goal, closed-loop stepper and, as the
+        ``backend`` option says, its C step (built or taken from the cache)."""
+        self.native = select_step(self.options.backend, law, logger)
         self.law = law
         self.spec = spec_of(law)
         self.plant = plant_for(law, "unicycle")  # the model of what is measured; the vehicle is the plant
@@ -250,7 +256,8 @@ class DriveLoop:
         """The facts of ``drive.json``: ``meta``, the law, rate, autopilot, target, start, goal, limits, params."""
         params = self.session.params
         return {**self.meta, "law": self.spec.name, "rate": self.options.rate, "autopilot": self.profile.name,
-                "predict": self.options.predict, "target": list(self.session.target), "start": list(q0.q),
+                "predict": self.options.predict, "backend": "numpy" if self.native is None else "c",
+                "target": list(self.session.target), "start": list(q0.q),
                 "goal": [float(c) for c in self.goal], "limits": list(self.limits),
                 "params": {k: v if math.isfinite(v) else str(v) for k, v in params.items()}}
 
@@ -315,21 +322,32 @@ class DriveLoop:
         opts = self.options
         if pos_err <= opts.position_tolerance and head_err <= opts.heading_tolerance:
             return True
-        q = np.array(pose.q)
+        loop = self.loop
         if self.ms0 is None:
             self.ms0 = pose.time_boot_ms
-            self.loop.reset(q)
+            loop.reset(np.array(pose.q))
+            if self.native is not None:
+                self.native.reset(loop.xc[0])
         # the sample of the schedule this pose belongs to, by the vehicle's clock (time_boot_ms)
-        i = max(round((pose.time_boot_ms - self.ms0) / (1000.0 * self.dt)), self.loop.i)
-        q_law = self.plant.step(i * self.dt, q, np.array(self.sent), self.dt) if opts.predict else q
-        s = self.loop.step_measured(q_law, i)
-        v_law, w_law = float(s.u[0]), float(s.u[1])
+        i = max(round((pose.time_boot_ms - self.ms0) / (1000.0 * self.dt)), loop.i)
+        q_law = pose.q
+        if opts.predict:
+            q_law = tuple(float(c) for c in self.plant.step(i * self.dt, np.array(q_law), np.array(self.sent),
+                                                             self.dt))
+        if self.native is None:
+            s = loop.step_measured(np.array(q_law), i)
+            t, v_law, w_law = s.t, float(s.u[0]), float(s.u[1])
+        else:  # the same sample of the schedule in C: ClosedLoop keeps the index (its xc is not used)
+            loop.i = i
+            t = loop.t
+            v_law, w_law = self.native.step(t, self.dt, q_law)
+            loop.i = i + 1
         if not (math.isfinite(v_law) and math.isfinite(w_law)):
             raise Ending("fault", f"internal fault: the law commanded ({v_law!r}, {w_law!r}) at sample {i}")
         sent = self.send_command(v_law, w_law)
         self.sent = (sent.v, sent.omega)
         if self.log.enabled:
-            self.log.setpoint(now, self.loop.i - 1, s.t, pose.time_boot_ms, age, pose.q, q_law, (v_law, w_law),
+            self.log.setpoint(now, loop.i - 1, t, pose.time_boot_ms, age, pose.q, q_law, (v_law, w_law),
                               self.sent, (sent.vx, sent.vy, sent.yaw_rate))
         return False
 

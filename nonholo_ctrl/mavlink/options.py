@@ -13,6 +13,7 @@ from typing import Any
 
 from nonholo_ctrl.mavlink.safety import DEFAULT_MAX_SPEED, DEFAULT_MAX_TURN_RATE
 from nonholo_ctrl.mavlink.vehicles import PROFILES
+from nonholo_ctrl.native import BACKENDS
 
 __all__ = ["BRIDGE_OPTIONS", "ON_EXIT", "BridgeOptions", "Option", "add_arguments", "default_text", "help_text",
            "option_flag"]
@@ -120,6 +121,9 @@ BRIDGE_OPTIONS: tuple[Option, ...] = (
     Option("predict", bool, False, "", "sample the law on the pose predicted one period ahead (the unicycle's "
            "exact step under the last command sent), compensating a vehicle that applies a setpoint at its next "
            "loop tick"),
+    Option("backend", str, "auto", "", "the law's step: its FMU model's C through ctypes (c), the numpy law "
+           "(numpy), or C where a C compiler is found and numpy otherwise, said in one line (auto)",
+           choices=BACKENDS),
 )
 
 
@@ -134,7 +138,7 @@ class BridgeOptions:
         As in :data:`BRIDGE_OPTIONS`.
     stale_after, heartbeat_timeout, timeout, max_duration, command_period : float
         As in :data:`BRIDGE_OPTIONS`.
-    autopilot, on_exit : str
+    autopilot, on_exit, backend : str
         As in :data:`BRIDGE_OPTIONS`.
     command_tries : int
         As in :data:`BRIDGE_OPTIONS`.
@@ -161,6 +165,7 @@ class BridgeOptions:
     target_component: int | None
     exclusive: bool
     predict: bool
+    backend: str
 
     @classmethod
     def from_values(cls, **values: Any) -> BridgeOptions:

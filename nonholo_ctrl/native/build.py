@@ -50,7 +50,7 @@ def _compiler_id(cc: str) -> str:
     return proc.stdout.splitlines()[0] if proc.stdout else cc
 
 
-def digest(units: dict[str, dict[str, str]], kernel_h: str, cc: str) -> str:
+def digest(units: dict[str, dict[str, str]], kernel_h: str, cc: str, host: str = "host.c") -> str:
     """SHA-256 of every source text of a kernel, the compiler and the flags.
 
     Parameters
@@ -61,6 +61,8 @@ def digest(units: dict[str, dict[str, str]], kernel_h: str, cc: str) -> str:
         The host's tables.
     cc : str
         The compiler (its ``--version`` line is hashed).
+    host : str, default "host.c"
+        The entry points' source under ``c/`` (``step.c``: the law-only step of the bridge).
 
     Returns
     -------
@@ -70,7 +72,7 @@ def digest(units: dict[str, dict[str, str]], kernel_h: str, cc: str) -> str:
     h = hashlib.sha256()
     parts = [("cc", _compiler_id(cc)), ("flags", " ".join(OBJECT_FLAGS)), ("kernel.h", kernel_h)]
     parts += [(f"src/{n}", (C_ROOT / "src" / n).read_text()) for n in SHARED_HEADERS]
-    parts += [(f"host/{n}", (HOST_ROOT / n).read_text()) for n in ("unit.c", "host.c")]
+    parts += [(f"host/{n}", (HOST_ROOT / n).read_text()) for n in ("unit.c", host)]
     for unit, files in sorted(units.items()):
         parts += [(f"{unit}/{n}", text) for n, text in sorted(files.items())]
     for name, text in parts:
@@ -84,7 +86,8 @@ def _run(cmd: list[str], what: str) -> None:
         raise RuntimeError(f"compiling {what} failed:\n{proc.stderr.strip()}")
 
 
-def _compile(units: dict[str, dict[str, str]], models: dict[str, str], kernel_h: str, cc: str, out: Path) -> None:
+def _compile(units: dict[str, dict[str, str]], models: dict[str, str], kernel_h: str, cc: str, out: Path,
+             host_c: str = "host.c") -> None:
     """Write the sources into a temporary folder and gcc them into ``out`` (renamed into place)."""
     with tempfile.TemporaryDirectory(prefix="nonholo-kernel-") as tmp:
         root = Path(tmp)
@@ -101,7 +104,7 @@ def _compile(units: dict[str, dict[str, str]], models: dict[str, str], kernel_h:
             objects.append(str(obj))
         (root / "kernel.h").write_text(kernel_h)
         host = root / "host.o"
-        _run([cc, *OBJECT_FLAGS, "-c", "-I", str(root), "-o", str(host), str(HOST_ROOT / "host.c")],
+        _run([cc, *OBJECT_FLAGS, "-c", "-I", str(root), "-o", str(host), str(HOST_ROOT / host_c)],
              "the native kernel (host)")
         part = out.with_name(f".{out.name}.{os.getpid()}.part")
         _run([cc, *OBJECT_FLAGS, "-shared", "-o", str(part), str(host), *objects, "-lm"], "the native kernel (link)")
@@ -125,7 +128,8 @@ def _cached(folder: Path, key: str, what: str, make) -> ctypes.CDLL:
     return lib
 
 
-def library(units: dict[str, dict[str, str]], models: dict[str, str], kernel_h: str) -> ctypes.CDLL:
+def library(units: dict[str, dict[str, str]], models: dict[str, str], kernel_h: str,
+            host: str = "host.c") -> ctypes.CDLL:
     """The loaded kernel library of these sources: from the cache, else built once (under a file lock).
 
     Parameters
@@ -136,11 +140,14 @@ def library(units: dict[str, dict[str, str]], models: dict[str, str], kernel_h: 
         "law" / "plant" -> the model C file under the FMU C tree's models/.
     kernel_h : str
         The host's sizes and value-reference tables.
+    host : str, default "host.c"
+        The entry points' source under ``c/``: ``host.c`` (the closed loop, units "law" and "plant") or
+        ``step.c`` (one measured law step, unit "law" only).
 
     Returns
     -------
     ctypes.CDLL
-        The library (``nh_init``, ``nh_run``).
+        The library (``nh_init``, ``nh_run``; ``step.c``'s ``nh_step_*``).
 
     Raises
     ------
@@ -150,9 +157,9 @@ def library(units: dict[str, dict[str, str]], models: dict[str, str], kernel_h: 
         If gcc fails (its messages).
     """
     cc = find_compiler()
-    return _cached(cache_dir() / "kernels", digest(units, kernel_h, cc),
-                   f"native kernel ({models['law']} + {models['plant']})",
-                   lambda path: _compile(units, models, kernel_h, cc, path))
+    return _cached(cache_dir() / "kernels", digest(units, kernel_h, cc, host),
+                   f"native kernel ({' + '.join(models.values())}, {host})",
+                   lambda path: _compile(units, models, kernel_h, cc, path, host))
 
 
 def master_library() -> ctypes.CDLL:
