@@ -2,10 +2,14 @@
 the safe stop.
 
 Timing: a sample runs as soon as a new pose (a LOCAL_POSITION_NED and an ATTITUDE newer than the last used) has
-arrived, at most one per half period; it is sample i = round((time_boot_ms - time_boot_ms of the first pose) x
+arrived, at most one per half period by the vehicle's clock (the pose's time_boot_ms against the last sample's)
+or by ours; it is sample i = round((time_boot_ms - time_boot_ms of the first pose) x
 rate) of the schedule t_i = i / rate, so a time-varying law (the path follower's hold times) keeps the vehicle's
 time even when a pose is late or lost. When no new pose has come 1.5 periods after the last sample, the last
 setpoint is sent again (the stream keeps its rate) as long as the pose is younger than the staleness limit.
+The vehicle's clock is what keeps one late sample from delaying the next: a pose that comes less than half a period
+after a late sample (by our clock) is still a new period's (by the vehicle's), and waiting for ours would make it
+late too, and so on.
 
 The per-pose path works on floats (:class:`~nonholo_ctrl.mavlink.poses.Pose`, the float
 :func:`~nonholo_ctrl.mavlink.safety.saturate`). The law runs in its FMU model's C
@@ -270,21 +274,25 @@ class DriveLoop:
         self.poses.offer_again()
         self.log.meta(self._facts(q0))
         started = last = self.clock()
+        last_ms = -math.inf  # time_boot_ms of the last sample's pose
         pump, check, select, poses = self.session.pump, self.check, self.session.link.select, self.poses
-        half, late = 0.5 * self.dt, 1.5 * self.dt
+        half, late, half_ms = 0.5 * self.dt, 1.5 * self.dt, 500.0 * self.dt
         while True:
             pump(0.0)
             now = self.clock()
             check(now, started)
-            if poses.fresh and now - last >= half:
+            fresh = poses.fresh
+            if fresh and (now - last >= half
+                          or poses.position.time_boot_ms - last_ms >= half_ms):  # type: ignore[union-attr]
                 last = now
                 if self.sample(now):
                     raise Ending("goal", "goal")
+                last_ms = self.last.time_boot_ms  # type: ignore[union-attr]  # set by sample
             elif now - last >= late:  # no new pose: keep the stream going with the last setpoint
                 last = now
                 self.send_command(*self.sent)
-            else:
-                select(0.002)
+            else:  # until a message comes, or the pose that came may be sampled, or the stream is due
+                select(min(0.002, max(last + (half if fresh else late) - now, 0.0)))
 
     def check(self, now: float, started: float) -> None:
         """Raise Ending for every reason the drive must end now (other than the goal)."""
