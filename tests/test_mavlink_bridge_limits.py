@@ -1,6 +1,7 @@
 """No setpoint the bridge sends is non-finite or beyond the limits in force, under any input: a property test over
 random poses, vehicle limits (including 0, negative, NaN, inf and absurd ones), user limits and law parameters,
-through the bridge's own sample path (``DriveLoop.sample`` -> ``send_command``) with the wire send captured."""
+through the bridge's own sample path (``DriveLoop.sample`` -> ``send_command``) with the wire send captured, with
+the law in C (``backend="c"``) and in numpy."""
 
 from __future__ import annotations
 
@@ -50,15 +51,16 @@ def _feed(bridge: Bridge, ms: int, north: float, east: float, yaw: float) -> Non
        speed=vehicle_value, turn=vehicle_value, gain=vehicle_value, user=st.tuples(user_limit, user_limit),
        poses=st.lists(st.tuples(coordinate, coordinate, st.floats(-10.0, 10.0)), min_size=1, max_size=4),
        goal=st.tuples(st.floats(-5, 5), st.floats(-5, 5), st.floats(-3, 3)), k=st.floats(0.05, 50.0),
-       predict=st.booleans())
+       predict=st.booleans(), backend=st.sampled_from(["c", "numpy"]))
 def test_no_setpoint_sent_is_non_finite_or_beyond_the_limits(bridges, law, autopilot, speed, turn, gain, user,
-                                                              poses, goal, k, predict):
+                                                              poses, goal, k, predict, backend):
     bridge = bridges[law, autopilot]
     drive = bridge.drive
     params = {"circle": {"goal": goal, "k": k}, "polar": {"goal": goal}, "pomet": {"goal": goal}}[law]
+    drive.options = dataclasses.replace(drive.options, predict=predict, backend=backend)
     drive.set_law(LAWS[law].build(**params))
+    assert (drive.native is None) == (backend == "numpy")
     drive.user_limits = user
-    drive.options = dataclasses.replace(drive.options, predict=predict)
     names = {"ardupilot": ("WP_SPEED", "ATC_STR_RAT_MAX"), "px4": ("RO_SPEED_LIM", "RO_YAW_RATE_LIM", "RO_YAW_P")}
     vmax, wmax = drive.apply_limits(dict(zip(names[autopilot], (speed, turn, gain), strict=False)))
     assert math.isfinite(vmax) and math.isfinite(wmax) and vmax <= user[0] and wmax <= user[1]
