@@ -338,7 +338,7 @@ class DriveLoop:
                 self.native.reset(loop.xc[0])
         # the sample of the schedule this pose belongs to, by the vehicle's clock (time_boot_ms)
         i = max(round((pose.time_boot_ms - self.ms0) / (1000.0 * self.dt)), loop.i)
-        q_law = pose.q
+        q_law: tuple[float, ...] = pose.q
         if opts.predict:
             q_law = tuple(float(c) for c in self.plant.step(i * self.dt, np.array(q_law), np.array(self.sent),
                                                              self.dt))
