@@ -404,29 +404,36 @@ def test_stale_pose_stops_safely_and_on_exit_chooses_hold(on_exit, mode):
         assert_stopped_in(rover, proxy, mode)
 
 
+@pytest.mark.parametrize("backend", ["numpy", "c"])
 @pytest.mark.parametrize("failure", ["raise", "nan"])
-def test_a_fault_in_the_law_stops_safely(failure):
-    """The law's sample raises (or returns NaN) at its 20th call, the bridge in this process: zero setpoints,
-    HOLD, BridgeError with cause "fault" (exit 8) and the exception's name in its line."""
+def test_a_fault_in_the_law_stops_safely(failure, backend):
+    """The law's sample (numpy's ``step_measured`` or the C step) raises (or returns NaN) at its 20th call, the
+    bridge in this process: zero setpoints, HOLD, BridgeError with cause "fault" (exit 8) and the exception's name
+    in its line."""
     from nonholo_ctrl.mavlink.bridge import Bridge, BridgeError
     from nonholo_ctrl.registry import LAWS
 
     with rig(start=(0.0, 2.0, 0.0)) as (rover, proxy):
-        bridge = Bridge(f"udpout:127.0.0.1:{proxy.port}", LAWS["circle"].build(), timeout=scaled(10.0))
-        real = bridge.loop.step_measured
+        bridge = Bridge(f"udpout:127.0.0.1:{proxy.port}", LAWS["circle"].build(), timeout=scaled(10.0),
+                        backend=backend)
+        owner = bridge.loop if backend == "numpy" else bridge.drive.native
+        name = "step_measured" if backend == "numpy" else "step"
+        real = getattr(owner, name)
         calls = []
 
-        def faulty(q, i=None):
-            calls.append(i)
-            s = real(q, i)
+        def faulty(*args):
+            calls.append(args)
+            s = real(*args)
             if len(calls) < 20:
                 return s
             if failure == "raise":
                 raise RuntimeError("plant model diverged")
+            if backend == "c":
+                return (math.nan, math.nan)
             s.u[:] = math.nan
             return s
 
-        bridge.loop.step_measured = faulty
+        setattr(owner, name, faulty)
         with pytest.raises(BridgeError) as caught:
             bridge.run()
         assert caught.value.code == 8 and caught.value.cause == "fault"
