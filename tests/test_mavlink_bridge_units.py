@@ -334,3 +334,68 @@ def test_datagram_reader_skips_unwanted_messages_undecoded():
     finally:
         link.close()
     assert got == [[], ["ATTITUDE"]] and reader.skipped == 1 and reader.bad == 0
+
+
+def _paced_drive(arrivals: list[tuple[float, int]], rate: float = 50.0) -> list[tuple[float, int]]:
+    """The drive loop on a fake clock fed poses (arrival s, time_boot_ms) at (0, 2, 0), 1 ms per pump, a select
+    waiting until the next arrival or its timeout; returns the samples run as (clock, pose time_boot_ms)."""
+    from mavlink_rig import free_udp_port
+
+    from nonholo_ctrl.mavlink.bridge import Bridge
+    from nonholo_ctrl.mavlink.session import Ending
+
+    clock = _FakeClock()
+    bridge = Bridge(f"udpout:127.0.0.1:{free_udp_port()}", LAWS["circle"].build(), clock=clock, rate=rate)
+    drive, session = bridge.drive, bridge.session
+    session.target = (1, 1)
+    session.link.mav.set_position_target_local_ned_send = lambda *a: None
+    queue = deque(sorted(arrivals))
+
+    def deliver() -> None:
+        while queue and queue[0][0] <= clock.t:
+            _, ms = queue.popleft()
+            drive.on_message(_Msg("LOCAL_POSITION_NED", ms, x=2.0, y=0.0, vx=0.0, vy=0.0), "LOCAL_POSITION_NED",
+                             clock.t)
+            drive.on_message(_Msg("ATTITUDE", ms, yaw=math.pi / 2), "ATTITUDE", clock.t)
+
+    def pump(wait: float = 0.0) -> None:
+        clock.t += 0.001
+        deliver()
+
+    def select(timeout: float) -> None:  # returns when a datagram comes, as the socket's select does
+        clock.t = min(clock.t + timeout, queue[0][0]) if queue else clock.t + timeout
+        deliver()
+
+    def check(now: float, started: float) -> None:
+        if not queue and now > arrivals[-1][0] + 0.1:
+            raise Ending("duration", "done")
+
+    samples = []
+    real = drive.sample
+
+    def sample(now: float) -> bool:
+        samples.append((now, drive.poses.position.time_boot_ms))
+        return real(now)
+
+    session.pump, session.link.select, drive.check, drive.sample = pump, select, check, sample
+    deliver()
+    try:
+        with pytest.raises(Ending):
+            drive._drive()
+    finally:
+        bridge.close()
+    return samples
+
+
+def test_a_pose_after_a_late_sample_is_sampled_at_once_but_a_flood_is_paced():
+    """50 Hz: the pose of 40 ms arrives 5 ms after the late one of 20 ms (sampled at 35 ms): by the vehicle's clock
+    it is a new period's, sampled within a pump of its arrival, not held to half a period after the late sample.
+    Poses stamped 1 ms apart (a flood) are sampled at most once per half period (10 ms)."""
+    on_time = [(0.0, 0), (0.035, 20), (0.040, 40), (0.060, 60)]
+    samples = _paced_drive(on_time)
+    assert [ms for _, ms in samples] == [0, 20, 40, 60]
+    lag = {ms: t - arrival for (t, ms), (arrival, _) in zip(samples, on_time, strict=True)}
+    assert lag[40] <= 0.0015 and lag[60] <= 0.0015
+    flood = [(0.1 + 0.001 * k, 100 + k) for k in range(60)]
+    times = [t for t, _ in _paced_drive([(0.0, 0), *flood])]
+    assert len(times) >= 5 and min(np.diff(times)) >= 0.010 - 1e-9

@@ -5,8 +5,10 @@ The vehicle is a minimal pose source in this process (a pymavlink ``udpin`` sock
 ArduPilot rover, answers the bridge's start-up (parameters, message intervals, GUIDED, arming) and streams
 LOCAL_POSITION_NED + ATTITUDE of a fixed pose (0, 2, 0) at the rate under test. The responder runs in its own
 process on ``udpout``: either ``nonholo-ctrl drive`` (the circle law to (0, 0, 0), which keeps commanding from
-there) or the echo client (:func:`echo`: reads each datagram with the bridge's :class:`DatagramReader` and answers
-every ATTITUDE with one SET_POSITION_TARGET_LOCAL_NED, no law). Latency: from the return of the send of a pose's
+there; "bridge" with its default ``--backend auto``, the law's C step where a compiler is found, and
+"bridge-numpy" with ``--backend numpy``, the numpy law, to show what the C step saves) or the echo client
+(:func:`echo`: reads each datagram with the bridge's :class:`DatagramReader` and answers every ATTITUDE with one
+SET_POSITION_TARGET_LOCAL_NED, no law). Latency: from the return of the send of a pose's
 ATTITUDE (the message that completes it) to the arrival of the first setpoint after it and before the next pose;
 a pose without one is unanswered. The bridge's own cost is its median minus the echo's, measured in the same run.
 """
@@ -29,6 +31,8 @@ from nonholo_ctrl.mavlink.link import DatagramReader, mavutil
 from nonholo_ctrl.mavlink.vehicles import ARDUPILOT
 
 RATES = (50.0, 200.0)
+#: the responders of each rate: the echo floor, the bridge (default backend), the bridge on the numpy law
+RESPONDERS = ("echo", "bridge", "bridge-numpy")
 POSE = (0.0, 2.0, 0.0)  # our frame: 2 m north of the goal, facing east
 
 
@@ -159,7 +163,7 @@ def _responder(kind: str, port: int, rate: float, seconds: float) -> subprocess.
     else:
         cmd = [sys.executable, "-m", "nonholo_ctrl.cli", "drive", "--connect", url, "--goal", "0,0,0", "--rate",
                f"{rate:g}", "--max-duration", f"{seconds:g}", "--max-speed", "10", "--max-turn-rate", "50",
-               "--on-exit", "none"]
+               "--on-exit", "none"] + (["--backend", "numpy"] if kind == "bridge-numpy" else [])
     return subprocess.Popen(cmd, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
 
 
@@ -168,8 +172,8 @@ def measure(kind: str, rate: float, seconds: float) -> dict[str, float | np.ndar
 
     Parameters
     ----------
-    kind : {"echo", "bridge"}
-        The responder: the echo client or ``nonholo-ctrl drive``.
+    kind : {"echo", "bridge", "bridge-numpy"}
+        The responder: the echo client, ``nonholo-ctrl drive``, or ``nonholo-ctrl drive --backend numpy``.
     rate : float
         Pose (and control) rate, Hz.
     seconds : float
@@ -223,7 +227,7 @@ def run(outdir: Path, quick: bool = False, progress: Callable[[str], None] = lam
     rows, summary = [], []
     for rate in RATES:
         medians = {}
-        for kind in ("echo", "bridge"):
+        for kind in RESPONDERS:
             progress(f"[bridge] {kind} at {rate:g} Hz for {seconds:g} s")
             r = measure(kind, rate, seconds)
             lat = np.asarray(r["latency"]) * 1e3
@@ -234,8 +238,8 @@ def run(outdir: Path, quick: bool = False, progress: Callable[[str], None] = lam
                          f"{r['load']:.2f} |")
             rows += [(rate, kind, f"{v:.6f}") for v in lat]
         summary.append(f"{rate:g} Hz: the bridge's own cost {medians['bridge'] - medians['echo']:.3f} ms median "
-                       f"(goal <= 0.5 ms)")
-    table = "\n".join([*lines, "", "; ".join(summary) + f" ({seconds:g} s per run, 2 runs per rate)"])
+                       f"(goal <= 0.5 ms; on the numpy law {medians['bridge-numpy'] - medians['echo']:.3f} ms)")
+    table = "\n".join([*lines, "", "; ".join(summary) + f" ({seconds:g} s per run, {len(RESPONDERS)} runs per rate)"])
     outdir = Path(outdir)
     (outdir / "bridge.md").write_text(table + "\n")
     with (outdir / "bridge.csv").open("w", newline="") as fh:
