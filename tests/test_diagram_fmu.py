@@ -206,7 +206,6 @@ def _refusals():
     slow = ct.ss([[0.5]], [[1.0]], [[1.0]], [[0.0]], DT, inputs="y", outputs="z", name="slow")
     f1 = ct.ss([[0.5]], [[1.0]], [[1.0]], [[0.0]], DT, inputs="u", outputs="y", name="f")
     f2 = ct.ss([[0.5]], [[1.0]], [[1.0]], [[0.0]], DT, inputs="y", outputs="z", name="f")
-    noise = blocks.measurement_noise(DT, signals=["u"], outputs=["y"])
     mixed = ct.interconnect([f1, slow], inputs=["u"], outputs=["z"], name="d")
     mixed.syslist[1].dt = 2 * DT  # python-control refuses to build this, so change it afterwards
     with warnings.catch_warnings():
@@ -220,7 +219,6 @@ def _refusals():
         "continuous-time": (ct.interconnect([cont], inputs=["u"], outputs=["y"], name="d"), "plantc"),
         "mixed sample periods": (mixed, "slow"),
         "name clash": (clash, "'f'"),
-        "measurement_noise": (ct.interconnect([noise], inputs=["u"], outputs=["y"], name="d"), "noise"),
     }
 
 

@@ -23,10 +23,20 @@ def _names(signals: Sequence[str], suffix: str, given: Sequence[str] | None) -> 
     return list(given) if given is not None else [f"{s}{suffix}" for s in signals]
 
 
+def _sigma(value: npt.ArrayLike, n: int, what: str) -> np.ndarray:
+    sig = as_finite_array(value, what)
+    sig = np.broadcast_to(sig, (n,)).copy() if sig.ndim == 0 else sig
+    if sig.shape != (n,) or np.any(sig < 0):
+        raise ValueError(f"{what} must be a non-negative scalar or one value per signal, got {value!r}")
+    return sig
+
+
 def measurement_noise(dt: float = 0.005, sigma: npt.ArrayLike = 0.05, seed: int = 0,
                       signals: Sequence[str] = ("x", "y", "theta"), name: str = "noise",
                       outputs: Sequence[str] | None = None) -> ct.NonlinearIOSystem:
     """y = u + sigma * n_k with n_k standard normal, a pure function of (seed, sample index k = round(t / dt)).
+
+    ``sigma`` is the block parameter ``"<name>.sigma"``, settable per run through python-control's ``params=``.
 
     The same seed gives the same noise in every run and in every evaluation within a step (python-control
     evaluates output functions several times per step).
@@ -49,21 +59,21 @@ def measurement_noise(dt: float = 0.005, sigma: npt.ArrayLike = 0.05, seed: int 
     Returns
     -------
     control.NonlinearIOSystem
-        The discrete-time block.
+        The discrete-time block (its draws are those of ``np.random.default_rng((seed, k)).standard_normal``,
+        which the diagram FMU's C reproduces, :mod:`nonholo_ctrl.fmi.diagram_fmu`).
     """
     dt = sample_time(dt)
-    sig = as_finite_array(sigma, "sigma")
-    sig = np.broadcast_to(sig, (len(signals),)).copy() if sig.ndim == 0 else sig
-    if sig.shape != (len(signals),) or np.any(sig < 0):
-        raise ValueError(f"sigma must be a non-negative scalar or one value per signal, got {sigma!r}")
+    sig = _sigma(sigma, len(signals), "sigma")
     seed = integer(seed, "seed", minimum=0)
+    key = f"{name}.sigma"
 
     def outfcn(t, x, u, params):
         k = round(float(t) / dt)
-        return np.asarray(u, dtype=float) + sig * np.random.default_rng((seed, k)).standard_normal(len(sig))
+        s = sig if key not in (params or {}) else _sigma(params[key], len(sig), key)
+        return np.asarray(u, dtype=float) + s * np.random.default_rng((seed, k)).standard_normal(len(sig))
 
     return ct.nlsys(None, outfcn, inputs=list(signals), outputs=_names(signals, "_meas", outputs),
-                    name=name, dt=dt)
+                    name=name, dt=dt, params={key: sig.copy()})
 
 
 def wheel_gain_error(dt: float = 0.005, wheel_gains: Sequence[float] = (1.2, 1.0),

@@ -247,8 +247,8 @@ def _nl_leaf(sys: ct.NonlinearIOSystem, name: str, path: tuple[str, ...]) -> Lea
         feed = tuple(tuple(int(j) for j in np.flatnonzero(m[i])) for i in range(m.shape[0]))
         return Leaf(name, path, kind, sys, ins, outs, states, feed, scalars(f"{name}.matrix", m), (), {"matrix": m})
     if kind == "measurement_noise":
-        params = {**scalars(f"{name}.sigma", env["sig"]), f"{name}.seed": float(env["seed"])}
-        return Leaf(name, path, kind, sys, ins, outs, states, diagonal, params, (),
+        params = {f"{name}.sigma": np.asarray(env["sig"], dtype=float), f"{name}.seed": float(env["seed"])}
+        return Leaf(name, path, kind, sys, ins, outs, states, diagonal, params, (f"{name}.sigma",),
                     {"sigma": env["sig"], "seed": env["seed"], "dt": env["dt"]})
     tick = _closure(_closure(fn)["tick"])
     return Leaf(name, path, kind, sys, ins, outs, states, diagonal, {f"{name}.factor": float(tick["factor"])}, (),

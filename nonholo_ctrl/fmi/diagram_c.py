@@ -137,8 +137,31 @@ def _matrix_leaf_c(leaf: Leaf) -> str:
                       "(void)xn; }"]) + "\n"
 
 
+def _noise_leaf_c(leaf: Leaf) -> str:
+    """C of a measurement_noise leaf: y_i = u_i + sigma_i z_i, z the draws of
+    ``np.random.default_rng((seed, k)).standard_normal(n)`` for the sample k = round(t / dt) (``nh_noise.h``;
+    ``nearbyint`` rounds half to even as Python's ``round``). The seed is fixed at export (its 32-bit words here);
+    the sigmas are the leaf's first parameters. Before t = 0 (k < 0, which numpy refuses) the outputs are NaN."""
+    pre = c_prefix(leaf.name)
+    seed = int(leaf.info["seed"])
+    words = [seed & 0xFFFFFFFF]
+    while seed >> 32 * len(words):
+        words.append((seed >> 32 * len(words)) & 0xFFFFFFFF)
+    n = len(leaf.inputs)
+    head = "double t, const double *x, const double *u, const double *p"
+    return "\n".join([
+        f"static const uint32_t {pre}_seed[{len(words)}] = {{{', '.join(f'{w:#x}u' for w in words)}}};",
+        f"static void {pre}_output({head}, double *y) {{", f"    double z[{n}];",
+        f"    const double k = nearbyint(t / {float(leaf.info['dt'])!r});", "    int i;", "    (void)x;",
+        "    if (!(k >= 0.0 && k < 18446744073709551616.0)) {",
+        f"        for (i = 0; i < {n}; i++) y[i] = NAN;", "        return;", "    }",
+        f"    nh_noise_sample({pre}_seed, {len(words)}u, (uint64_t)k, z, {n}u);",
+        f"    for (i = 0; i < {n}; i++) y[i] = u[i] + p[i] * z[i];", "}",
+        f"static void {pre}_update({head}, double *xn) {{ (void)t; (void)x; (void)u; (void)p; (void)xn; }}"]) + "\n"
+
+
 #: the leaves whose functions take the time first
-_TIMED = ("rate_transition", "law", "plant")
+_TIMED = ("rate_transition", "law", "plant", "measurement_noise")
 _HELPERS = """/* numpy's maximum and minimum (NaN from the first argument) */
 static inline double nh_max(double a, double b) { return (a != a || a > b) ? a : b; }
 static inline double nh_min(double a, double b) { return (a != a || a < b) ? a : b; }
@@ -159,7 +182,7 @@ def diagram_step_c(diagram: Diagram, name: str = "diagram_step") -> str:
     of the whole diagram as :meth:`~nonholo_ctrl.fmi.diagram.Diagram.step` computes it (leaf outputs in the
     diagram's order with outputs not computed yet read as 0, then every leaf's update, then the external outputs);
     ``p`` is :attr:`~nonholo_ctrl.fmi.diagram.Diagram.parameters` in order. Law and plant leaves are declared
-    here and defined by :func:`registry_leaf_c`; a measurement_noise leaf is refused (ValueError naming it).
+    here and defined by :func:`registry_leaf_c`; a measurement_noise leaf draws numpy's normals with ``nh_noise.h``.
 
     Parameters
     ----------
@@ -174,6 +197,8 @@ def diagram_step_c(diagram: Diagram, name: str = "diagram_step") -> str:
         C source: every leaf's functions, then the step function.
     """
     parts = ["#include <math.h>", _HELPERS]
+    if any(leaf.kind == "measurement_noise" for leaf in diagram.leaves):
+        parts.insert(1, '#include "nh_noise.h"')
     offsets, at = [], 0
     for leaf in diagram.leaves:
         if leaf.kind in ("lti", "expression"):
@@ -186,6 +211,8 @@ def diagram_step_c(diagram: Diagram, name: str = "diagram_step") -> str:
             parts.append(_matrix_leaf_c(leaf))
         elif leaf.kind in ("law", "plant"):
             parts.append(registry_prototypes(leaf))
+        elif leaf.kind == "measurement_noise":
+            parts.append(_noise_leaf_c(leaf))
         else:
             raise ValueError(f"leaf {leaf.name!r}: no C for {leaf.kind} blocks in a diagram step yet")
         offsets.append(at)

@@ -32,6 +32,7 @@ from nonholo_ctrl.fmi._models import FmuModel
 from nonholo_ctrl.fmi._variables import CONSTANT, FIXED, INDEPENDENT, INPUT, LOCAL, OUTPUT, TUNABLE, Variable
 from nonholo_ctrl.fmi.diagram import Diagram, DiagramError, Leaf, Source, analyse, scalars
 from nonholo_ctrl.fmi.diagram_c import RegistryLeaf, c_prefix, diagram_step_c, registry_leaf, registry_leaf_c
+from nonholo_ctrl.fmi.exporter import C_ROOT
 
 __all__ = ["DiagramModel", "diagram_model", "export_diagram"]
 
@@ -84,6 +85,10 @@ class DiagramModel(FmuModel):
             Variable names.
         """
         return list(self.initial_on[output])
+
+
+#: the blocks whose tunable vector parameter has the lower bound 0
+_NON_NEGATIVE = {"rate_limiter": "rates", "measurement_noise": "sigma"}
 
 
 def _identifier(name: str) -> str:
@@ -160,15 +165,11 @@ def diagram_model(diagram: Diagram, name: str | None = None, values: Mapping[str
     Raises
     ------
     DiagramError
-        For a block without C (measurement_noise), a law or plant its FMU cannot reproduce, or two variables with
-        the same C name, one line naming them.
+        For a law or plant its FMU cannot reproduce, or two variables with the same C name, one line naming them.
     ValueError
         For an unknown or structural name in ``values`` or a value that is not finite.
     """
     ident = _identifier(name or str(diagram.system.name))
-    for leaf in diagram.leaves:
-        if leaf.kind == "measurement_noise":
-            raise DiagramError(f"block {leaf.name!r} cannot be exported yet: measurement_noise has no C generator")
     mapped = {b: registry_leaf(leaf) for b, leaf in enumerate(diagram.leaves) if leaf.kind in ("law", "plant")}
     tunable = set().union(*(_tunable(leaf, mapped[b].params if b in mapped else None)
                             for b, leaf in enumerate(diagram.leaves)))
@@ -180,8 +181,8 @@ def diagram_model(diagram: Diagram, name: str | None = None, values: Mapping[str
     offsets["P"] = offsets["Y"] + len(diagram.outputs)
     for key, value in diagram.parameters.items():
         kind = TUNABLE if key in tunable else CONSTANT
-        low = 0.0 if kind == TUNABLE and any(key.startswith(f"{leaf.name}.rates[") for leaf in diagram.leaves
-                                              if leaf.kind == "rate_limiter") else None
+        low = 0.0 if kind == TUNABLE and any(key.startswith(f"{leaf.name}.{_NON_NEGATIVE[leaf.kind]}[")
+                                              for leaf in diagram.leaves if leaf.kind in _NON_NEGATIVE) else None
         variables.append(Variable(key, kind, value, "", "block parameter" if kind == TUNABLE else
                                   "block parameter (structural, fixed at export)", low))
     offsets["X"] = len(variables)
@@ -207,6 +208,8 @@ def diagram_model(diagram: Diagram, name: str | None = None, values: Mapping[str
             generated.update({h: "/* inlined in each law's or plant's unit */\n" for h in mapped[b].model.generated})
             checks.append(f"{c_prefix(leaf.name)}_check(m, m->v + DG_P + {at})")
         at += sum(len(scalars(p, v)) for p, v in leaf.params.items())
+    if any(leaf.kind == "measurement_noise" for leaf in diagram.leaves):
+        generated["nh_noise.h"] = (C_ROOT / "src" / "nh_noise.h").read_text()
     generated["diagram.c"] = _diagram_c(diagram, offsets, checks)
     kinds = sorted({leaf.kind for leaf in diagram.leaves})
     return DiagramModel(
