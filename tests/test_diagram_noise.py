@@ -3,6 +3,7 @@ FMU equals ct.input_output_response of the Python diagram (to 1e-12; the draws o
 differ from numpy's by a few ulps, tests/test_nh_noise.py), in FMI 2 and 3, through fmpy and a plain C host; the
 noise's sigma is tunable as python-control's params=, its seed structural."""
 
+import functools
 import shutil
 import zipfile
 
@@ -69,24 +70,19 @@ def noisy_fmus(tmp_path_factory):
     return get
 
 
-@pytest.fixture(scope="module")
-def noisy_responses():
-    cache = {}
-
-    def get(key):
-        if key not in cache:
-            system, d, x0, u = _case(key)
-            cache[key] = (system, d, x0, u, reference(system, u, x0))
-        return cache[key]
-    return get
+@functools.cache
+def _response(key):
+    """_case(key) and its ct.input_output_response outputs, once a session."""
+    system, d, x0, u = _case(key)
+    return system, d, x0, u, reference(system, u, x0)
 
 
 @pytest.mark.parametrize("version", [2, 3])
 @pytest.mark.parametrize("key", ["loop", 0])
-def test_noisy_diagram_fmu_equals_input_output_response(noisy_fmus, noisy_responses, key, version, tmp_path):
+def test_noisy_diagram_fmu_equals_input_output_response(noisy_fmus, key, version, tmp_path):
     """1,000 steps: every output to 1e-12 in fmpy and the plain C host; the noise is there (the measured pose is
     not the pose) and most outputs are the same bits."""
-    system, d, x0, u, ref = noisy_responses(key)
+    system, d, x0, u, ref = _response(key)
     path = noisy_fmus(key, version)
     init = starts(d, system, x0)
     for host in ("fmpy", "c"):
