@@ -5,14 +5,19 @@ noise's sigma is tunable as python-control's params=, its seed structural."""
 
 import functools
 import shutil
+import subprocess
+import sys
 import zipfile
+from pathlib import Path
 
 import control as ct
+import fmpy
 import numpy as np
 import pytest
 from diagram_fmu_support import DT, initial_state, reference, run_c_host, run_fmpy, starts, with_our_blocks
 from fmpy import read_model_description
 from fmpy.validation import validate_fmu
+from lxml import etree
 
 from nonholo_ctrl import blocks
 from nonholo_ctrl.fmi import export
@@ -117,7 +122,7 @@ def test_noise_alone_is_numpy_draws_to_the_bit_where_the_tables_agree(version, t
 @pytest.mark.parametrize("version", [2, 3])
 def test_noise_sigma_is_tunable_as_params_and_the_seed_structural(noisy_fmus, version):
     """noise.sigma[i] set through FMI gives python-control's params={"noise.sigma": ...} run; the seed is a
-    constant; sigma has the lower bound 0; the FMU validates."""
+    constant; sigma has the lower bound 0; the FMU passes fmpy's validation, the XML schema and fmutool -check."""
     system, d, x0, u = _case("loop", 300)
     path = noisy_fmus("loop", version)
     assert validate_fmu(str(path)) == []
@@ -126,6 +131,13 @@ def test_noise_sigma_is_tunable_as_params_and_the_seed_structural(noisy_fmus, ve
     assert by_name["noise.seed"].variability == "constant"
     with zipfile.ZipFile(path) as zf:
         assert "sources/nh_noise.h" in zf.namelist()  # the sources compile standalone
+        xml = zf.read("modelDescription.xml")
+    xsd = Path(fmpy.__file__).parent / "schema" / f"fmi{version}" / f"fmi{version}ModelDescription.xsd"
+    schema = etree.XMLSchema(etree.parse(str(xsd)))
+    assert schema.validate(etree.fromstring(xml)), schema.error_log
+    tool = shutil.which("fmutool") or str(Path(sys.executable).parent / "fmutool")
+    check = subprocess.run([tool, "-input", str(path), "-check"], capture_output=True, text=True, timeout=120)
+    assert check.returncode == 0 and "No semantic error" in check.stdout + check.stderr, check.stdout + check.stderr
     init = starts(d, system, x0)
     sigma = [0.05, 0.0, 0.2]
     ref = reference(system, u, x0, {"noise.sigma": np.array(sigma)})
