@@ -13,7 +13,8 @@ the states ``<block>.<state>`` as local variables and their fixed start paramete
 At a communication point t_k the outputs are the diagram's y_k = h(x_k, u_k); doStep advances x_{k+1} =
 f(x_k, u_k) (python-control's discrete-time convention). ModelStructure: every output depends on the inputs of
 :attr:`~nonholo_ctrl.fmi.diagram.Diagram.dependencies`; at initialization also on the parameters and starts of
-the blocks it reads within the sample.
+the blocks it reads within the sample. A measurement_noise block draws numpy's normals in C (``nh_noise.h``, shipped
+in the FMU's sources): its seed is fixed at export, its ``<block>.sigma[i]`` are tunable (minimum 0).
 """
 
 from __future__ import annotations
