@@ -146,7 +146,10 @@ def law_block(law: str, dt: float | None = None, *, name: str | None = None, goa
 
     def measured(u):
         q = np.asarray(u[:n_meas], dtype=float)
-        return to_goal_frame(q, np.asarray(u[n_meas:n_meas + 3], dtype=float)) if goal_inputs else q
+        if not goal_inputs:
+            return q
+        goal = np.asarray(u[n_meas:n_meas + 3], dtype=float)  # (4.2); a trailer's angles relative to theta_goal too
+        return np.concatenate([to_goal_frame(q[:3], goal), q[3:] - goal[2]])
 
     def outfcn(t, x, u, params):
         return law_for(params).output(t, np.asarray(x, dtype=float), measured(u))

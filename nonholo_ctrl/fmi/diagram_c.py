@@ -20,9 +20,9 @@ import numpy as np
 
 from nonholo_ctrl.fmi import _models
 from nonholo_ctrl.fmi._variables import OUTPUT, TUNABLE
-from nonholo_ctrl.fmi.diagram import Diagram, DiagramError, Leaf, scalars
+from nonholo_ctrl.fmi.diagram import Diagram, Leaf, scalars
 from nonholo_ctrl.fmi.exporter import C_ROOT
-from nonholo_ctrl.models.integrators import method as integration_method
+from nonholo_ctrl.models.integrators import METHODS
 
 
 def c_prefix(name: str) -> str:
@@ -229,7 +229,13 @@ class RegistryLeaf:
         Diagram parameter (``law.k``, ``law.goal[0]``) -> value reference in ``model`` of the tunable FMU
         parameter it sets; the leaf's other parameters are fixed at export.
     inputs, outputs, states : tuple of int
-        The value references in ``model`` of the leaf's inputs, outputs and states, in the leaf's order.
+        The value references in ``model`` of the leaf's inputs, outputs and states, in the leaf's order; a law
+        block with ``goal_inputs=True``: its measurements, then ``goal_x``, ``goal_y``, ``goal_theta`` for the
+        goal inputs (their units; the C loads the measurement in the goal's frame instead, see
+        :func:`registry_leaf_c`).
+    method : str, default "exact"
+        A plant: "exact" (the model's own step, its FMU's doStep), "euler" or "rk4" (of the model's right-hand
+        side, as the block integrates it).
     """
 
     leaf: Leaf
@@ -238,6 +244,7 @@ class RegistryLeaf:
     inputs: tuple[int, ...]
     outputs: tuple[int, ...]
     states: tuple[int, ...]
+    method: str = "exact"
 
 
 def _model_name(base: str, index: tuple[int, ...], goal: bool) -> str:
@@ -259,20 +266,8 @@ def registry_leaf(leaf: Leaf) -> RegistryLeaf:
     -------
     RegistryLeaf
         The mapping.
-
-    Raises
-    ------
-    DiagramError
-        For a law block with ``goal_inputs=True`` or a plant block integrated by "euler" or "rk4" (their FMUs
-        compute neither), one line naming the block.
     """
     info = leaf.info
-    if leaf.kind == "law" and info["goal_inputs"]:
-        raise DiagramError(f"block {leaf.name!r} cannot be exported: a law block with goal_inputs=True (give the "
-                           "goal as the law's parameter 'goal')")
-    if leaf.kind == "plant" and info["method"] is not integration_method("exact"):
-        raise DiagramError(f"block {leaf.name!r} cannot be exported: a plant block integrated by euler or rk4 "
-                           "(its FMU steps the model's own method: build it with method='exact')")
     prefix = f"{leaf.name}."
     tunable = {k[len(prefix):]: v for k, v in leaf.system.params.items() if k.startswith(prefix)}
     model, obj = _models.describe(info["spec"].name, **info["structural"], **tunable)
@@ -288,10 +283,13 @@ def registry_leaf(leaf: Leaf) -> RegistryLeaf:
                 params[key + "".join(f"[{i}]" for i in index)] = vr[name]
     is_law = leaf.kind == "law"
     ins = tuple(obj.measurement_names if is_law else obj.input_names)  # type: ignore[attr-defined]
+    if is_law and info["goal_inputs"]:
+        ins += tuple(name for name, _ in _models.GOAL_VARIABLES)
     outs = [v.name for v in model.variables if v.kind == OUTPUT]
     states = tuple(obj.state_names)  # type: ignore[attr-defined]
+    method = "exact" if is_law else next(k for k, f in METHODS.items() if f is info["method"])
     return RegistryLeaf(leaf, model, params, tuple(vr[n] for n in ins), tuple(vr[n] for n in outs),
-                        tuple(vr[n] for n in states))
+                        tuple(vr[n] for n in states), method)
 
 
 _LEAF_SHIM = """#include <math.h>
@@ -324,12 +322,42 @@ static inline int cs_check_positive(const Instance *m, unsigned int vr) {{
 """
 
 
+def _load_inputs(mapped: RegistryLeaf) -> list[str]:
+    """C that loads the leaf's inputs ``u`` into its instance ``s``: as they come, or for a law with goal inputs
+    the measurement in the frame of the goal on the last three inputs (4.2), as ``blocks.law_block`` gives it to
+    the law (operation by operation :func:`~nonholo_ctrl.geometry.to_goal_frame`, a trailer's angles less
+    theta_goal); the law keeps its own goal, the origin."""
+    if mapped.leaf.kind != "law" or not mapped.leaf.info["goal_inputs"]:
+        return [f"    s->v[{vr}] = u[{j}];" for j, vr in enumerate(mapped.inputs)]
+    meas = mapped.inputs[:-3]
+    return ["    {", f"        const double *g = u + {len(meas)};",
+            "        const double dx = u[0] - g[0], dy = u[1] - g[1], c = cos(g[2]), sn = sin(g[2]);",
+            f"        s->v[{meas[0]}] = c * dx + sn * dy;", f"        s->v[{meas[1]}] = -sn * dx + c * dy;",
+            *(f"        s->v[{vr}] = u[{j}] - g[2];" for j, vr in enumerate(meas) if j >= 2), "    }"]
+
+
+def _advance(mapped: RegistryLeaf, pre: str, dt: float) -> list[str]:
+    """The body of a leaf's update after loading ``s``: the model's doStep over ``dt``, or one explicit Euler or
+    classical RK4 step of its right-hand side ``rhs`` with the input held, as ``models.integrators`` evaluates
+    them for the plant block (``q + dt f``; ``rk4_step`` with one piece: ``nh_rk4``)."""
+    n = len(mapped.states)
+    if mapped.method == "euler":
+        return [f"    double dq[{n}];", "    int i;", "    rhs(s.v, x, u, dq);",
+                f"    for (i = 0; i < {n}; i++) xn[i] = x[i] + {dt!r} * dq[i];"]
+    if mapped.method == "rk4":
+        return [f"    memcpy(xn, x, {n} * sizeof(double));", f"    nh_rk4(rhs, s.v, {n}, xn, u, {dt!r}, 1);"]
+    return [f"    {pre}_model_step(&s, t, {dt!r});",
+            *(f"    xn[{i}] = s.v[{vr}];" for i, vr in enumerate(mapped.states))]
+
+
 def registry_leaf_c(mapped: RegistryLeaf, dt: float) -> dict[str, str]:
     """The source files of a law or plant leaf: its translation unit and the model's C (``nh_<model>.inc``).
 
     The unit defines ``<prefix>_output(t, x, u, p, y)``, ``<prefix>_update(t, x, u, p, xn)`` (the model's
-    outputs and its doStep over ``dt``) and ``int <prefix>_check(owner, p)`` (the model's parameter checks, logged
-    through ``nh_leaf_log``), with ``p`` the leaf's parameters in the order of :attr:`Leaf.params`.
+    outputs and its doStep over ``dt``, or for a plant block integrated by "euler" or "rk4" that step of the
+    model's right-hand side ``rhs``) and ``int <prefix>_check(owner, p)`` (the model's parameter checks, logged
+    through ``nh_leaf_log``), with ``p`` the leaf's parameters in the order of :attr:`Leaf.params`. A law with
+    goal inputs reads its measurement in the goal's frame (:func:`_load_inputs`).
 
     Parameters
     ----------
@@ -352,13 +380,14 @@ def registry_leaf_c(mapped: RegistryLeaf, dt: float) -> dict[str, str]:
     starts = ", ".join(repr(0.0 if v.start is None else float(v.start)) for v in model.variables)
     inc = f"nh_{model.sources[0][:-2]}.inc"
     inline = "".join(model.generated.values())
-    load = [f"    s->v[{vr}] = u[{j}];" for j, vr in enumerate(mapped.inputs)]
+    load = _load_inputs(mapped)
     load += [f"    s->v[{vr}] = x[{i}];" for i, vr in enumerate(mapped.states)]
     load += [f"    s->v[{vr}] = p[{keys.index(key)}];" for key, vr in mapped.params.items()]
     head = "double t, const double *x, const double *u, const double *p"
     lines = [_LEAF_SHIM.format(nv=len(model.variables), names=names),
              *(f"#define VR_{v.c_name} {i}u" for i, v in enumerate(model.variables)), *model.defines,
              inline, *(f"#define model_{f} {pre}_model_{f}" for f in ("validate", "start", "outputs", "step")),
+             *(("#define NH_WITH_RHS", '#include "nh_rk4.h"') if mapped.method != "exact" else ()),
              f'#include "{inc}"',
              f"static const double {pre}_starts[{len(model.variables)}] = {{{starts}}};",
              f"static void {pre}_load(Instance *s, {head}) {{",
@@ -367,8 +396,7 @@ def registry_leaf_c(mapped: RegistryLeaf, dt: float) -> dict[str, str]:
              f"void {pre}_output({head}, double *y) {{", "    Instance s;", f"    {pre}_load(&s, t, x, u, p);",
              f"    {pre}_model_outputs(&s);", *(f"    y[{i}] = s.v[{vr}];" for i, vr in enumerate(mapped.outputs)),
              "}", f"void {pre}_update({head}, double *xn) {{", "    Instance s;", f"    {pre}_load(&s, t, x, u, p);",
-             f"    {pre}_model_step(&s, t, {dt!r});", "    (void)xn;",
-             *(f"    xn[{i}] = s.v[{vr}];" for i, vr in enumerate(mapped.states)), "}",
+             "    (void)xn;", *_advance(mapped, pre, dt), "}",
              f"int {pre}_check(const void *owner, const double *p) {{", "    Instance s;",
              f"    static const double zeros[{max(len(leaf.inputs), len(leaf.states), 1)}];",
              f"    {pre}_load(&s, 0.0, zeros, zeros, p);", "    s.owner = owner;",

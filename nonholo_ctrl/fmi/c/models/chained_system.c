@@ -17,6 +17,18 @@ Status model_outputs(Instance *m) {
     return NH_OK;
 }
 
+#ifdef NH_WITH_RHS
+/* The right-hand side f of (6.10) (ChainedSystem.f): x1' = u1, x2' = u2, x_j' = x_{j-1} u1, for the Euler and RK4
+ * steps of a diagram's plant block (the exact step does not need it). */
+static void rhs(const void *ctx, const double *q, const double *u, double *dq) {
+    int j;
+    (void)ctx;
+    dq[0] = u[0];
+    dq[1] = u[1];
+    for (j = 2; j < CHAINED_N; j++) dq[j] = q[j - 1] * u[0];
+}
+#endif
+
 static double factorial(int k) {
     double f = 1.0;
     int i;
