@@ -19,26 +19,31 @@ DT = 0.01
 
 
 def with_our_blocks(seed: int) -> ct.InterconnectedSystem:
-    """The random diagram of ``seed`` beside a loop of our blocks: a cart (unicycle plant) measured by the circle
-    law (one random output added to its x; position deadband 0.05 m), wheel-gain error, saturation and rate limiter
-    back to the cart."""
+    """The random diagram of ``seed`` beside a loop of our blocks: a cart (unicycle plant, its step "exact",
+    "euler" or "rk4" by seed % 3) measured by the circle law (position deadband 0.05 m; one random output added to
+    its x, or for an odd seed the goal taken on inputs, from that output), wheel-gain error, saturation and rate
+    limiter back to the cart."""
     inner, _ = random_diagram(seed)
     rng = np.random.default_rng(1000 + seed)
+    goal = seed % 2 == 1
     # the deadband keeps the law well conditioned: without it, near the goal alpha = atan2 of the position amplifies
     # the last-bit differences of python-control's BLAS products in the LTI blocks (1/r) to 1e-12 in omega
-    law = blocks.circle_stabilizer(DT, k=float(rng.uniform(2, 5)), deadband=0.05, inputs=["lx", "ly", "lth"],
+    law = blocks.circle_stabilizer(DT, k=float(rng.uniform(2, 5)), deadband=0.05, goal_inputs=goal,
+                                   inputs=["lx", "ly", "lth", *(("lgx", "lgy", "lgth") if goal else ())],
                                    outputs=["lv", "lw"], name="law")
     wge = blocks.wheel_gain_error(DT, wheel_gains=tuple(rng.uniform(0.8, 1.2, 2)), inputs=["lv", "lw"],
                                   outputs=["ev", "ew"], name="wge")
     sat = blocks.saturation(DT, limits=[1.0, 2.0], signals=["ev", "ew"], outputs=["sv", "sw"], name="sat")
     rl = blocks.rate_limiter(DT, rates=[2.0, 8.0], signals=["sv", "sw"], outputs=["cv", "cw"], name="rl")
-    cart = blocks.unicycle(DT, inputs=["cv", "cw"], outputs=["cx", "cy", "cth"], states=["px", "py", "pth"],
-                           name="cart")
+    cart = blocks.unicycle(DT, ("exact", "euler", "rk4")[seed % 3], inputs=["cv", "cw"], outputs=["cx", "cy", "cth"],
+                           states=["px", "py", "pth"], name="cart")
     first = inner.output_labels[0]
     outs = [*inner.output_labels, "cv", "cw", "cx", "cy", "cth"]
+    measured = [[("law", "lx"), ("cart", "cx")], [("law", "lgx"), ("diagram", first, 0.1)],
+                [("law", "lgy"), ("diagram", first, -0.1)], [("law", "lgth"), ("diagram", first, 0.2)]] if goal \
+        else [[("law", "lx"), ("cart", "cx"), ("diagram", first, 0.1)]]
     return ct.interconnect([inner, law, wge, sat, rl, cart], inputs=list(inner.input_labels), outputs=outs,
-                           connections=[[("law", "lx"), ("cart", "cx"), ("diagram", first, 0.1)],
-                                        [("law", "ly"), ("cart", "cy")], [("law", "lth"), ("cart", "cth")],
+                           connections=[*measured, [("law", "ly"), ("cart", "cy")], [("law", "lth"), ("cart", "cth")],
                                         [("wge", "lv"), ("law", "lv")], [("wge", "lw"), ("law", "lw")],
                                         [("sat", "ev"), ("wge", "ev")], [("sat", "ew"), ("wge", "ew")],
                                         [("rl", "sv"), ("sat", "sv")], [("rl", "sw"), ("sat", "sw")],
