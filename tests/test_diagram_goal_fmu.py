@@ -9,6 +9,8 @@ import control as ct
 import numpy as np
 import pytest
 from diagram_goal_support import DT, INTEGRATED, LOOPS, goal_case, goal_diagram, restricted
+from fmpy import read_model_description
+from fmpy.validation import validate_fmu, validate_model_description
 
 from nonholo_ctrl.fmi import export
 from nonholo_ctrl.fmi.diagram import analyse
@@ -64,6 +66,23 @@ def test_the_diagram_holds_every_newly_exportable_kind():
     pairs = sorted((leaves[name].info["spec"].name, method) for name, method in INTEGRATED)
     assert pairs == sorted((p, m) for p in ("unicycle", "dynamic_unicycle", "car_trailers", "chained_system")
                            for m in ("euler", "rk4"))
+
+
+@pytest.mark.parametrize("version", [2, 3])
+def test_the_fmu_validates_and_declares_the_goal_inputs(goal_fmus, version):
+    """fmpy's validation (strict names and model structure) is clean; a goal law's commands depend on its three
+    goal inputs (the law's direct feedthrough; its pose comes from the plant), the plants' outputs on no input; the
+    goal inputs carry the units of the law's goal parameters."""
+    path = goal_fmus(version)
+    assert validate_fmu(str(path)) == []
+    md = read_model_description(str(path))
+    assert validate_model_description(md, validate_variable_names=True, validate_model_structure=True) == []
+    declared = {u.variable.name: sorted(x.name for x in u.dependencies) for u in md.outputs}
+    for law in LOOPS:
+        assert declared[f"{law}_v"] == declared[f"{law}_w"] == sorted(f"{law}_g{s}" for s in ("x", "y", "th"))
+    assert not any(deps for name, deps in declared.items() if not name.endswith(("_v", "_w")))
+    units = {v.name: (v.declaredType.unit if v.declaredType is not None else v.unit) for v in md.modelVariables}
+    assert [units[f"gp_g{s}"] for s in ("x", "y", "th")] == ["m", "m", "rad"]
 
 
 @pytest.mark.parametrize("version", [2, 3])

@@ -8,7 +8,10 @@ left to right from 0.0, expression leaves the same :mod:`nonholo_ctrl.straight_l
 contraction (``-ffp-contract=off``) gives the same bits. A registry law or plant leaf reuses the C of its FMU
 (``fmi/c/models/<model>.c``) in a translation unit of its own (:func:`registry_leaf_c`): the model's functions run
 on a local instance that holds only that model's variables, loaded from the diagram's state, inputs and
-parameters at every call. No FMU packaging here.
+parameters at every call (a law with goal inputs: the measurement in the goal's frame; a plant integrated by
+"euler" or "rk4": that step of the model's right-hand side instead of its doStep). The instance's time is the
+diagram's t; model_start, the only reader of its start time, is never called (the states start from the diagram's
+``<block>.<state>_start``), so a diagram FMU started at t0 runs as python-control from t0. No FMU packaging here.
 """
 
 from __future__ import annotations
@@ -391,7 +394,8 @@ def registry_leaf_c(mapped: RegistryLeaf, dt: float) -> dict[str, str]:
              f'#include "{inc}"',
              f"static const double {pre}_starts[{len(model.variables)}] = {{{starts}}};",
              f"static void {pre}_load(Instance *s, {head}) {{",
-             "    memcpy(s->v, " + pre + "_starts, sizeof s->v);", "    s->t_base = 0.0;", "    s->t = t;",
+             "    memcpy(s->v, " + pre + "_starts, sizeof s->v);",
+             "    s->t_base = 0.0; /* read by model_start only, never called */", "    s->t = t;",
              "    s->owner = NULL;", "    (void)x; (void)u; (void)p;", *load, "}",
              f"void {pre}_output({head}, double *y) {{", "    Instance s;", f"    {pre}_load(&s, t, x, u, p);",
              f"    {pre}_model_outputs(&s);", *(f"    y[{i}] = s.v[{vr}];" for i, vr in enumerate(mapped.outputs)),
