@@ -53,6 +53,23 @@ def test_dynamic_unicycle_and_goal_inputs():
     np.testing.assert_allclose(resp.states.T, sim.states, atol=1e-9)
 
 
+def test_trailer_goal_inputs_equal_the_law_with_that_goal():
+    """A trailer law with goal_inputs takes every angle relative to theta_goal (it read only x, y, theta0 before):
+    its commands at random poses equal those of the law built with the goal."""
+    from nonholo_ctrl.laws.trailer import TrailerStabilizer
+
+    block = blocks.trailer_stabilizer([1.0, 0.8], DT, goal_inputs=True)
+    rng = np.random.default_rng(8)
+    for _ in range(50):
+        goal = rng.uniform([-1, -1, -0.5], [1, 1, 0.5])
+        q = np.concatenate([goal[:2] + rng.uniform(-1, 1, 2), goal[2] + rng.uniform(-0.3, 0.3, 3)])
+        law = TrailerStabilizer([1.0, 0.8], goal=goal)
+        xc = law.initial_state(q)
+        want = law.output(0.0, xc, q)
+        assert np.max(np.abs(want)) > 1e-3
+        np.testing.assert_allclose(block.output(0.0, xc, np.concatenate([q, goal])), want, rtol=0, atol=1e-12)
+
+
 def test_params_override_changes_only_that_block():
     c1 = blocks.circle_stabilizer(DT, name="c1", **PRINTED)
     c2 = blocks.circle_stabilizer(DT, name="c2", **PRINTED, inputs=["x2", "y2", "theta2"], outputs=["v2", "omega2"])
