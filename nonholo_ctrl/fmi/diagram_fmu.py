@@ -166,7 +166,7 @@ def diagram_model(diagram: Diagram, name: str | None = None, values: Mapping[str
     Raises
     ------
     DiagramError
-        For a law or plant its FMU cannot reproduce, or two variables with the same C name, one line naming them.
+        For two variables with the same C name, one line naming them.
     ValueError
         For an unknown or structural name in ``values`` or a value that is not finite.
     """
