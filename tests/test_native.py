@@ -263,15 +263,18 @@ def test_built_once_by_concurrent_processes(tmp_path):
 
 
 def test_bench_kernels_quick(tmp_path):
-    """``bench kernels --quick``: a row per registered law with positive costs, and the hand-written baseline loop
-    equals the native kernel of the same law to 1e-12 on the same starts (the baseline is that law)."""
+    """``bench kernels --quick``: a row per registered law with positive costs; each law's bare loop of the same
+    model units ends where its C batch ends, bit for bit (it is the same loop without the host's extras), and the
+    hand-written circle loop equals the native kernel of the same law to 1e-12 on the same starts."""
     from nonholo_ctrl.bench import kernels
 
     cost = kernels.measure(steps=20, batch_steps=20, batch=20, control_steps=5, repeats=1)
     assert set(cost["laws"]) == set(LAWS)
-    assert all(v > 0.0 for row in cost["laws"].values() for v in row.values())
+    for row in cost["laws"].values():
+        assert row.pop("bare difference") == 0.0
+        assert all(v > 0.0 for v in row.values())
     assert cost["baseline"]["max difference"] <= 1e-12
-    assert cost["baseline"]["hand-written"] > 0.0
+    assert cost["baseline"]["hand-written"] > 0.0 and cost["baseline"]["bare loop"] > 0.0
     table = kernels.run(tmp_path, quick=True)
     assert len([ln for ln in table.splitlines() if ln.startswith("| ") and "law" not in ln]) == len(LAWS)
     assert (tmp_path / "kernels.md").read_text().startswith("| law")

@@ -29,6 +29,8 @@ HOST_ROOT = Path(__file__).resolve().parent / "c"
 #: link-time optimisation so that the host inlines the units' small entry points across the translation units
 OBJECT_FLAGS = (*(f for f in CFLAGS if f != "-shared"), "-flto")
 SHARED_HEADERS = ("cosim.h", "nh_math.h", "nh_terminal.h", "nh_chained.h", "nh_rk4.h")
+#: the host's sources (unit.c is compiled once per model; host.c and bare.c, the bench's floor, once)
+HOST_SOURCES = ("units.h", "unit.c", "host.c", "bare.c")
 _LOADED: dict[Path, ctypes.CDLL] = {}
 
 
@@ -70,7 +72,7 @@ def digest(units: dict[str, dict[str, str]], kernel_h: str, cc: str) -> str:
     h = hashlib.sha256()
     parts = [("cc", _compiler_id(cc)), ("flags", " ".join(OBJECT_FLAGS)), ("kernel.h", kernel_h)]
     parts += [(f"src/{n}", (C_ROOT / "src" / n).read_text()) for n in SHARED_HEADERS]
-    parts += [(f"host/{n}", (HOST_ROOT / n).read_text()) for n in ("unit.c", "host.c")]
+    parts += [(f"host/{n}", (HOST_ROOT / n).read_text()) for n in HOST_SOURCES]
     for unit, files in sorted(units.items()):
         parts += [(f"{unit}/{n}", text) for n, text in sorted(files.items())]
     for name, text in parts:
@@ -100,11 +102,13 @@ def _compile(units: dict[str, dict[str, str]], models: dict[str, str], kernel_h:
                   "-o", str(obj), str(HOST_ROOT / "unit.c")], f"the native kernel ({unit} {models[unit]})")
             objects.append(str(obj))
         (root / "kernel.h").write_text(kernel_h)
-        host = root / "host.o"
-        _run([cc, *OBJECT_FLAGS, "-c", "-I", str(root), "-o", str(host), str(HOST_ROOT / "host.c")],
-             "the native kernel (host)")
+        for name in ("host", "bare"):
+            obj = root / f"{name}.o"
+            _run([cc, *OBJECT_FLAGS, "-c", "-I", str(root), "-o", str(obj), str(HOST_ROOT / f"{name}.c")],
+                 f"the native kernel ({name})")
+            objects.append(str(obj))
         part = out.with_name(f".{out.name}.{os.getpid()}.part")
-        _run([cc, *OBJECT_FLAGS, "-shared", "-o", str(part), str(host), *objects, "-lm"], "the native kernel (link)")
+        _run([cc, *OBJECT_FLAGS, "-shared", "-o", str(part), *objects, "-lm"], "the native kernel (link)")
         os.replace(part, out)
 
 

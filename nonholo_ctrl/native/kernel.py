@@ -166,14 +166,8 @@ class Kernel:
         return cls(lib, _start_vector(law), _start_vector(model), sizes["N_STATE"], sizes["N_MEAS"],
                    sizes["N_CMD"], sizes["N_XC"], law.name, model.name)
 
-    def run(self, q0: np.ndarray, xc0: np.ndarray, n_steps: int, dt: float, last: float, record_every: int,
-            n_rec: int, sigma: np.ndarray | None = None, entropy: int = 0,
-            t0: float = 0.0) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """Run the batch ``q0`` (B, n) from controller states ``xc0`` (B, n_c) over n_steps steps.
-
-        Returns the recorded (states, inputs, measurements, controller states), each (n_rec, B, width), sampled
-        as :func:`~nonholo_ctrl.simulate.simulate` records them.
-        """
+    def _instances(self, q0: np.ndarray, xc0: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The law's and the plant's instance memory of the batch ``q0`` (B, n) from controller states ``xc0``."""
         q0 = np.ascontiguousarray(q0, dtype=float)
         xc0 = np.ascontiguousarray(xc0, dtype=float)
         batch = q0.shape[0]
@@ -184,6 +178,53 @@ class Kernel:
         if code:
             side = ("law", self.law_name) if code == 1 else ("plant", self.plant_name)
             raise ValueError(f"the C model of the {side[0]} {side[1]!r} refuses its parameters")
+        return law_buf, plant_buf
+
+    def bare(self, q0: np.ndarray, xc0: np.ndarray, n_steps: int, dt: float, last: float,
+             t0: float = 0.0) -> np.ndarray:
+        """The final states of the batch ``q0`` after the bare loop of the same model units (``c/bare.c``).
+
+        The floor of any host around this law and plant, which ``nonholo-ctrl bench kernels`` compares
+        :meth:`run` to: measurement, law outputs, law step, command, plant step, with no noise, no recording and
+        no status checks.
+
+        Parameters
+        ----------
+        q0 : numpy.ndarray
+            Starts (B, n).
+        xc0 : numpy.ndarray
+            Controller states (B, n_c).
+        n_steps : int
+            Steps.
+        dt : float
+            Step, s.
+        last : float
+            Length of the last step, s.
+        t0 : float, default 0.0
+            Start time, s.
+
+        Returns
+        -------
+        numpy.ndarray
+            The states after the last step (B, n).
+        """
+        batch = q0.shape[0]
+        law_buf, plant_buf = self._instances(q0, xc0)
+        self.lib.nh_bare(batch, n_steps, t0, dt, last, law_buf.ctypes.data, plant_buf.ctypes.data)
+        final = np.empty((batch, self.n_state))
+        self.lib.nh_states(batch, plant_buf.ctypes.data, _p(final))
+        return final
+
+    def run(self, q0: np.ndarray, xc0: np.ndarray, n_steps: int, dt: float, last: float, record_every: int,
+            n_rec: int, sigma: np.ndarray | None = None, entropy: int = 0,
+            t0: float = 0.0) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Run the batch ``q0`` (B, n) from controller states ``xc0`` (B, n_c) over n_steps steps.
+
+        Returns the recorded (states, inputs, measurements, controller states), each (n_rec, B, width), sampled
+        as :func:`~nonholo_ctrl.simulate.simulate` records them.
+        """
+        batch = q0.shape[0]
+        law_buf, plant_buf = self._instances(q0, xc0)
         out = [np.empty((n_rec, batch, w)) for w in (self.n_state, self.n_cmd, self.n_meas, self.n_xc)]
         failed = ctypes.c_longlong(-1)
         if sigma is None:
@@ -215,6 +256,10 @@ def _declare(lib: ctypes.CDLL) -> None:
     lib.nh_law_size.restype = lib.nh_plant_size.restype = ctypes.c_size_t
     lib.nh_init.restype = ctypes.c_int
     lib.nh_init.argtypes = [_LL, _D, _D, _D, _D, _B, _B]
+    lib.nh_bare.restype = None
+    lib.nh_bare.argtypes = [_LL, _LL, ctypes.c_double, ctypes.c_double, ctypes.c_double, _B, _B]
+    lib.nh_states.restype = None
+    lib.nh_states.argtypes = [_LL, _B, _D]
     lib.nh_run.restype = _LL
     lib.nh_run.argtypes = [_LL, _LL, _LL, _LL, ctypes.c_double, ctypes.c_double, ctypes.c_double, _LL, _LL, _D, _D,
                            _B, _B, _D, _D, _D, _D, ctypes.POINTER(_LL)]

@@ -8,19 +8,7 @@
 #include <string.h>
 
 #include "kernel.h"
-
-size_t law_size(void);
-int law_init(void *inst, const double *v0);
-double *law_vars(void *inst);
-int law_outputs(void *inst, double t);
-int law_step(void *inst, double t, double h);
-size_t plant_size(void);
-int plant_init(void *inst, const double *v0);
-double *plant_vars(void *inst);
-int plant_outputs(void *inst, double t);
-int plant_step(void *inst, double t, double h);
-
-#define NH_EXPORT __attribute__((visibility("default")))
+#include "units.h"
 
 NH_EXPORT size_t nh_law_size(void) { return law_size(); }
 NH_EXPORT size_t nh_plant_size(void) { return plant_size(); }
