@@ -53,10 +53,11 @@ NH_EXPORT long long nh_run(long long batch, long long i0, long long i1, long lon
     for (j = 0; j < batch; j++) {
         void *law = law_buf + (size_t)j * ls, *plant = plant_buf + (size_t)j * ps;
         double *lv = law_vars(law), *pv = plant_vars(plant);
+        long long next = (i0 + record_every - 1) / record_every * record_every; /* the next recorded sample */
         for (i = i0; i < i1; i++) {
             double t = t0 + (double)i * dt + (i == n_steps ? offset_last : 0.0);
             double h = i == n_steps - 1 ? last : dt;
-            long long row = i % record_every == 0 ? i / record_every : (i == n_steps ? n_rec - 1 : -1);
+            long long row = i == next ? (next += record_every) / record_every - 1 : (i == n_steps ? n_rec - 1 : -1);
             for (k = 0; k < N_MEAS; k++) {
                 double y = pv[PLANT_OUTPUT_VR[k]];
                 if (noise != NULL) y = y + sigma[k] * noise[((i - i0) * batch + j) * N_MEAS + k];

@@ -24,14 +24,22 @@ static double factorial(int k) {
     return f;
 }
 
+/* x**k for an integer k >= 0 as numpy evaluates it: 1 and x exactly, x * x for an array x (`square`: numpy squares
+ * arrays), else libm's pow (numpy and Python raise a scalar, the step h, with pow). */
+static double power(double x, int k, int square) {
+    return k == 0 ? 1.0 : k == 1 ? x : (k == 2 && square) ? x * x : pow(x, (double)k);
+}
+
 Status model_step(Instance *m, double t, double h) {
     double *x = m->v + VR_Q, u1 = m->v[VR_u1], u2 = m->v[VR_u2], a = u1 * h, out[CHAINED_N];
+    double u1_k[CHAINED_N], a_k[CHAINED_N]; /* u1^k and a^k, k = 0..n-2, once per step */
     int j, k;
     (void)t;
+    for (k = 0; k <= CHAINED_N - 2; k++) u1_k[k] = power(u1, k, 1), a_k[k] = power(a, k, 1);
     out[0] = x[0] + a;
     for (j = 2; j <= CHAINED_N; j++) {
-        double xj = u2 * pow(u1, (double)(j - 2)) * pow(h, (double)(j - 1)) / factorial(j - 1);
-        for (k = 0; k < j - 1; k++) xj = xj + x[j - 1 - k] * pow(a, (double)k) / factorial(k);
+        double xj = u2 * u1_k[j - 2] * power(h, j - 1, 0) / factorial(j - 1);
+        for (k = 0; k < j - 1; k++) xj = xj + x[j - 1 - k] * a_k[k] / factorial(k);
         out[j - 1] = xj;
     }
     for (j = 0; j < CHAINED_N; j++) x[j] = out[j];

@@ -19,7 +19,7 @@ typedef struct {
 static inline double nh_f(const NhChained *c, int m, double t) {
     double w = NH_TWO_PI / c->period;
     if (m == 0) return 0.5 * (1.0 - cos(w * t));
-    return -0.5 * pow(w, (double)m) * cos(w * t + 0.5 * NH_PI * (double)m);
+    return -0.5 * (m == 1 ? w : pow(w, (double)m)) * cos(w * t + 0.5 * NH_PI * (double)m); /* pow(w, 1) is w */
 }
 
 /* f, f', ..., f^(n-2) at t into fd: (6.12), or with NH_CUSTOM_F the generated chained_f (the law's f given as an
