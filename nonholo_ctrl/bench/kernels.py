@@ -208,7 +208,7 @@ def _law_costs(name: str, steps: int, batch_steps: int, batch: int, control_step
 
 
 def measure(steps: int = 2000, batch_steps: int = 500, batch: int = 1000, control_steps: int = 200,
-            repeats: int = 3, progress: Callable[[str], None] = lambda msg: None) -> dict:
+            repeats: int = 5, progress: Callable[[str], None] = lambda msg: None) -> dict:
     """Seconds per step of each way, per law, and the baseline comparison.
 
     Parameters
@@ -221,7 +221,7 @@ def measure(steps: int = 2000, batch_steps: int = 500, batch: int = 1000, contro
         Starts of a batch run.
     control_steps : int, default 200
         Steps of the python-control run.
-    repeats : int, default 3
+    repeats : int, default 5
         Best of this many.
     progress : callable, optional
         Called with a line per law.

@@ -14,7 +14,7 @@ from typing import TypeVar
 
 from nonholo_ctrl.fmi.exporter import NoCompilerError, find_compiler
 from nonholo_ctrl.native.build import cache_dir
-from nonholo_ctrl.native.kernel import Kernel, KernelError, models_of
+from nonholo_ctrl.native.kernel import Kernel, KernelError, has_c_models
 from nonholo_ctrl.protocol import Controller, Plant
 
 __all__ = ["BACKENDS", "Kernel", "KernelError", "NoCompilerError", "cache_dir", "resolve", "select"]
@@ -85,7 +85,7 @@ def _unsupported(plant, controller, method: str, feedback: str) -> str | None:
         return f"method={method!r} (the C models step with their own exact/RK4 step only: method='exact')"
     if feedback != "sampled":
         return f"feedback={feedback!r} (the native loop is sampled)"
-    if models_of(plant, controller) is None:
+    if not has_c_models(plant, controller):  # the FMU descriptions are built once, by Kernel.of
         return f"no C model for {type(controller).__name__} driving {type(plant).__name__}"
     return None
 

@@ -54,6 +54,28 @@ def registered_name(obj: object, specs: Mapping[str, Any]) -> str | None:
     return next((name for name, spec in specs.items() if type(obj) is spec.cls), None)
 
 
+def has_c_models(plant: object, controller: object) -> bool:
+    """Whether both instances are of registered classes with a C model (the registry's word, without building the
+    FMU descriptions :func:`models_of` returns).
+
+    Parameters
+    ----------
+    plant : Plant
+        The plant.
+    controller : Controller
+        The law.
+
+    Returns
+    -------
+    bool
+        True when :func:`models_of` gives the pair.
+    """
+    law_name, plant_name = registered_name(controller, registry.LAWS), registered_name(plant, registry.PLANTS)
+    if law_name is None or plant_name is None:
+        return False
+    return registry.LAWS[law_name].c_model is not None and registry.PLANTS[plant_name].c_model is not None
+
+
 def models_of(plant: object, controller: object) -> tuple[_models.FmuModel, _models.FmuModel] | None:
     """The FMU descriptions (law, plant) of the instances.
 
@@ -69,10 +91,7 @@ def models_of(plant: object, controller: object) -> tuple[_models.FmuModel, _mod
     tuple of FmuModel or None
         None when either has no C model.
     """
-    law_name, plant_name = registered_name(controller, registry.LAWS), registered_name(plant, registry.PLANTS)
-    if law_name is None or plant_name is None:
-        return None
-    if registry.LAWS[law_name].c_model is None or registry.PLANTS[plant_name].c_model is None:
+    if not has_c_models(plant, controller):
         return None
     return _models.model_of(controller), _models.model_of(plant)
 
