@@ -60,10 +60,8 @@ def has_c_models(plant: object, controller: object) -> bool:
 
     Parameters
     ----------
-    plant : Plant
-        The plant.
-    controller : Controller
-        The law.
+    plant, controller : object
+        The plant and the law instances.
 
     Returns
     -------
