@@ -29,8 +29,9 @@ HOST_ROOT = Path(__file__).resolve().parent / "c"
 #: link-time optimisation so that the host inlines the units' small entry points across the translation units
 OBJECT_FLAGS = (*(f for f in CFLAGS if f != "-shared"), "-flto")
 SHARED_HEADERS = ("cosim.h", "nh_math.h", "nh_terminal.h", "nh_chained.h", "nh_rk4.h")
-#: the host's sources (unit.c is compiled once per model; host.c and bare.c, the bench's floor, once)
-HOST_SOURCES = ("units.h", "unit.c", "host.c", "bare.c")
+#: the entry points' sources of each host under c/ (unit.c is compiled once per model; the closed loop host.c comes
+#: with bare.c, the floor ``bench kernels`` compares it to)
+ENTRY_SOURCES = {"host.c": ("host.c", "bare.c"), "step.c": ("step.c",)}
 _LOADED: dict[Path, ctypes.CDLL] = {}
 
 
@@ -52,7 +53,7 @@ def _compiler_id(cc: str) -> str:
     return proc.stdout.splitlines()[0] if proc.stdout else cc
 
 
-def digest(units: dict[str, dict[str, str]], kernel_h: str, cc: str) -> str:
+def digest(units: dict[str, dict[str, str]], kernel_h: str, cc: str, host: str = "host.c") -> str:
     """SHA-256 of every source text of a kernel, the compiler and the flags.
 
     Parameters
@@ -63,6 +64,8 @@ def digest(units: dict[str, dict[str, str]], kernel_h: str, cc: str) -> str:
         The host's tables.
     cc : str
         The compiler (its ``--version`` line is hashed).
+    host : str, default "host.c"
+        The entry points' source under ``c/`` (``step.c``: the law-only step of the bridge).
 
     Returns
     -------
@@ -72,7 +75,7 @@ def digest(units: dict[str, dict[str, str]], kernel_h: str, cc: str) -> str:
     h = hashlib.sha256()
     parts = [("cc", _compiler_id(cc)), ("flags", " ".join(OBJECT_FLAGS)), ("kernel.h", kernel_h)]
     parts += [(f"src/{n}", (C_ROOT / "src" / n).read_text()) for n in SHARED_HEADERS]
-    parts += [(f"host/{n}", (HOST_ROOT / n).read_text()) for n in HOST_SOURCES]
+    parts += [(f"host/{n}", (HOST_ROOT / n).read_text()) for n in ("units.h", "unit.c", *ENTRY_SOURCES[host])]
     for unit, files in sorted(units.items()):
         parts += [(f"{unit}/{n}", text) for n, text in sorted(files.items())]
     for name, text in parts:
@@ -86,7 +89,8 @@ def _run(cmd: list[str], what: str) -> None:
         raise RuntimeError(f"compiling {what} failed:\n{proc.stderr.strip()}")
 
 
-def _compile(units: dict[str, dict[str, str]], models: dict[str, str], kernel_h: str, cc: str, out: Path) -> None:
+def _compile(units: dict[str, dict[str, str]], models: dict[str, str], kernel_h: str, cc: str, out: Path,
+             host_c: str = "host.c") -> None:
     """Write the sources into a temporary folder and gcc them into ``out`` (renamed into place)."""
     with tempfile.TemporaryDirectory(prefix="nonholo-kernel-") as tmp:
         root = Path(tmp)
@@ -102,9 +106,9 @@ def _compile(units: dict[str, dict[str, str]], models: dict[str, str], kernel_h:
                   "-o", str(obj), str(HOST_ROOT / "unit.c")], f"the native kernel ({unit} {models[unit]})")
             objects.append(str(obj))
         (root / "kernel.h").write_text(kernel_h)
-        for name in ("host", "bare"):
-            obj = root / f"{name}.o"
-            _run([cc, *OBJECT_FLAGS, "-c", "-I", str(root), "-o", str(obj), str(HOST_ROOT / f"{name}.c")],
+        for name in ENTRY_SOURCES[host_c]:
+            obj = root / name.replace(".c", ".o")
+            _run([cc, *OBJECT_FLAGS, "-c", "-I", str(root), "-o", str(obj), str(HOST_ROOT / name)],
                  f"the native kernel ({name})")
             objects.append(str(obj))
         part = out.with_name(f".{out.name}.{os.getpid()}.part")
@@ -129,7 +133,8 @@ def _cached(folder: Path, key: str, what: str, make) -> ctypes.CDLL:
     return lib
 
 
-def library(units: dict[str, dict[str, str]], models: dict[str, str], kernel_h: str) -> ctypes.CDLL:
+def library(units: dict[str, dict[str, str]], models: dict[str, str], kernel_h: str,
+            host: str = "host.c") -> ctypes.CDLL:
     """The loaded kernel library of these sources: from the cache, else built once (under a file lock).
 
     Parameters
@@ -140,11 +145,14 @@ def library(units: dict[str, dict[str, str]], models: dict[str, str], kernel_h: 
         "law" / "plant" -> the model C file under the FMU C tree's models/.
     kernel_h : str
         The host's sizes and value-reference tables.
+    host : str, default "host.c"
+        The entry points' source under ``c/``: ``host.c`` (the closed loop, units "law" and "plant") or
+        ``step.c`` (one measured law step, unit "law" only).
 
     Returns
     -------
     ctypes.CDLL
-        The library (``nh_init``, ``nh_run``).
+        The library (``nh_init``, ``nh_run``; ``step.c``'s ``nh_step_*``).
 
     Raises
     ------
@@ -154,9 +162,9 @@ def library(units: dict[str, dict[str, str]], models: dict[str, str], kernel_h: 
         If gcc fails (its messages).
     """
     cc = find_compiler()
-    return _cached(cache_dir() / "kernels", digest(units, kernel_h, cc),
-                   f"native kernel ({models['law']} + {models['plant']})",
-                   lambda path: _compile(units, models, kernel_h, cc, path))
+    return _cached(cache_dir() / "kernels", digest(units, kernel_h, cc, host),
+                   f"native kernel ({' + '.join(models.values())}, {host})",
+                   lambda path: _compile(units, models, kernel_h, cc, path, host))
 
 
 def master_library() -> ctypes.CDLL:
