@@ -8,14 +8,7 @@
 #include <stddef.h>
 
 #include "kernel.h"
-
-size_t law_size(void);
-int law_init(void *inst, const double *v0);
-double *law_vars(void *inst);
-int law_outputs(void *inst, double t);
-int law_step(void *inst, double t, double h);
-
-#define NH_EXPORT __attribute__((visibility("default")))
+#include "units.h"
 
 NH_EXPORT size_t nh_step_size(void) { return law_size(); }
 

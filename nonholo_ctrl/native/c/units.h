@@ -1,5 +1,5 @@
-/* What a native kernel's C (host.c, bare.c) calls of its two model units (unit.c compiled with NH_UNIT=law and
- * NH_UNIT=plant), on instances it owns as opaque memory. */
+/* What a native kernel's C (host.c, bare.c, step.c) calls of its model units (unit.c compiled with NH_UNIT=law
+ * and NH_UNIT=plant; step.c links the law only), on instances it owns as opaque memory. */
 #ifndef NH_UNITS_H
 #define NH_UNITS_H
 
