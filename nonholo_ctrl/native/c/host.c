@@ -8,19 +8,7 @@
 #include <string.h>
 
 #include "kernel.h"
-
-size_t law_size(void);
-int law_init(void *inst, const double *v0);
-double *law_vars(void *inst);
-int law_outputs(void *inst, double t);
-int law_step(void *inst, double t, double h);
-size_t plant_size(void);
-int plant_init(void *inst, const double *v0);
-double *plant_vars(void *inst);
-int plant_outputs(void *inst, double t);
-int plant_step(void *inst, double t, double h);
-
-#define NH_EXPORT __attribute__((visibility("default")))
+#include "units.h"
 
 NH_EXPORT size_t nh_law_size(void) { return law_size(); }
 NH_EXPORT size_t nh_plant_size(void) { return plant_size(); }
@@ -65,10 +53,11 @@ NH_EXPORT long long nh_run(long long batch, long long i0, long long i1, long lon
     for (j = 0; j < batch; j++) {
         void *law = law_buf + (size_t)j * ls, *plant = plant_buf + (size_t)j * ps;
         double *lv = law_vars(law), *pv = plant_vars(plant);
+        long long next = (i0 + record_every - 1) / record_every * record_every; /* the next recorded sample */
         for (i = i0; i < i1; i++) {
             double t = t0 + (double)i * dt + (i == n_steps ? offset_last : 0.0);
             double h = i == n_steps - 1 ? last : dt;
-            long long row = i % record_every == 0 ? i / record_every : (i == n_steps ? n_rec - 1 : -1);
+            long long row = i == next ? (next += record_every) / record_every - 1 : (i == n_steps ? n_rec - 1 : -1);
             for (k = 0; k < N_MEAS; k++) {
                 double y = pv[PLANT_OUTPUT_VR[k]];
                 if (noise != NULL) y = y + sigma[k] * noise[((i - i0) * batch + j) * N_MEAS + k];
