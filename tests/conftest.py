@@ -1,6 +1,9 @@
 """Shared fixtures: headless plotting, the FMUs compiled once, the quick demo run once."""
 
+import fcntl
 import importlib
+import os
+from pathlib import Path
 
 import matplotlib
 
@@ -9,9 +12,14 @@ matplotlib.use("Agg")
 
 import pytest
 
+#: A folder the test processes of one run share (tests/shards.py sets it to a fresh one per run): each FMU is then
+#: compiled once per run instead of once per process; unset, once per session in the session's temp folder.
+SHARED_FMUS = "NONHOLO_TEST_FMU_DIR"
+
 
 class _FmuCache:
-    """Compiles each (name, FMI version) FMU once per test session, on first use."""
+    """Compiles each (name, FMI version) FMU once per test session (or once per run of tests/shards.py: the
+    processes share ``$NONHOLO_TEST_FMU_DIR``, the first to need an FMU compiles it under a file lock), on first use."""
 
     def __init__(self, folder):
         self.folder = folder
@@ -25,14 +33,21 @@ class _FmuCache:
 
             name, version = key
             model, kwargs = VARIANTS[name] if name in VARIANTS else (name, EXPORTS[name])
-            self.paths[key] = export(model, self.folder / f"{name}-fmi{version}.fmu", fmi_version=version, **kwargs)
+            path = self.folder / f"{name}-fmi{version}.fmu"
+            with open(self.folder / f"{name}-fmi{version}.lock", "w") as lock:
+                fcntl.flock(lock, fcntl.LOCK_EX)  # another process compiling the same FMU: wait for its file
+                if not path.exists():
+                    partial = self.folder / f"{name}-fmi{version}.{os.getpid()}.part.fmu"
+                    os.replace(export(model, partial, fmi_version=version, **kwargs), path)
+            self.paths[key] = path
         return self.paths[key]
 
 
 @pytest.fixture(scope="session")
 def fmus(tmp_path_factory):
     """fmus[name, version] -> path of the FMU exported with fmi_support.EXPORTS[name] (compiled once)."""
-    return _FmuCache(tmp_path_factory.mktemp("fmus"))
+    shared = os.environ.get(SHARED_FMUS)
+    return _FmuCache(Path(shared) if shared else tmp_path_factory.mktemp("fmus"))
 
 
 @pytest.fixture(scope="session")

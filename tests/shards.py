@@ -3,7 +3,9 @@
 Much of the suite waits on real time (MAVLink drives at real speed, peers' sessions, subprocesses starting), so
 two cores run three or four pytest processes in less wall time than one. The test files are dealt to
 ``--shards`` processes by their measured seconds (``tests/durations.json``, largest first to the least loaded
-process); files that use fixed ports or shared files (``TOGETHER``) stay in one process. Every process gets its
+process); files that use fixed ports or shared files (``TOGETHER``) stay in one process, and so do the files of
+the session's quick demo run (``QUICK_DEMO``). The processes share one folder of compiled FMUs
+(``$NONHOLO_TEST_FMU_DIR``, fresh per run): each FMU is compiled once per run. Every process gets its
 own ``--basetemp``; each one's output goes to ``<log-dir>/shard-K.log`` and its last lines are printed when it
 fails. The exit status is 0 when every process passed (a process that selected no test counts as passed unless
 all did: 5), else the first failing process's status.
@@ -31,6 +33,10 @@ DURATIONS = HERE / "durations.json"
 #: Files that must not run at the same time as each other (fixed loopback ports 14550/14551/14560 of the README's
 #: and the hil scripts' commands): dealt to one process together.
 TOGETHER = ("test_readme_snippets.py", "test_mavlink_hil.py", "test_mavlink_cli.py", "test_readme_numbers.py")
+#: Files sharing the session's quick demo run (conftest.quick_demo, Figure objects in memory): one process, one run.
+QUICK_DEMO = ("test_figures.py", "test_chapter4_demo.py", "test_chapter6_demo.py", "test_demo_chapter3.py")
+#: Groups of files dealt to one process each.
+GROUPS = (TOGETHER, QUICK_DEMO)
 #: Seconds assumed for a file not in durations.json yet.
 DEFAULT_SECONDS = 5.0
 #: pytest's exit status when a process selected no test.
@@ -39,7 +45,7 @@ _DURATION = re.compile(r"^\s*([0-9.]+)s (?:call|setup|teardown)\s+(tests/[^:]+):
 
 
 def deal(files: list[str], seconds: dict[str, float], shards: int) -> list[list[str]]:
-    """The files dealt to ``shards`` processes: the ``TOGETHER`` group as one item, then largest first to the
+    """The files dealt to ``shards`` processes: each of :data:`GROUPS` as one item, then largest first to the
     process with the fewest seconds so far.
 
     Parameters
@@ -56,10 +62,12 @@ def deal(files: list[str], seconds: dict[str, float], shards: int) -> list[list[
     list of list of str
         One list of file names per process (empty lists dropped).
     """
-    together = [f for f in files if f in TOGETHER]
-    items = [([f], seconds.get(f, DEFAULT_SECONDS)) for f in files if f not in TOGETHER]
-    if together:
-        items.append((together, sum(seconds.get(f, DEFAULT_SECONDS) for f in together)))
+    grouped = {f for group in GROUPS for f in group}
+    items = [([f], seconds.get(f, DEFAULT_SECONDS)) for f in files if f not in grouped]
+    for group in GROUPS:
+        members = [f for f in files if f in group]
+        if members:
+            items.append((members, sum(seconds.get(f, DEFAULT_SECONDS) for f in members)))
     items.sort(key=lambda item: -item[1])
     loads = [0.0] * shards
     dealt: list[list[str]] = [[] for _ in range(shards)]
@@ -125,6 +133,8 @@ def main(argv: list[str] | None = None) -> int:
     log_dir = args.log_dir or Path(tempfile.mkdtemp(prefix="nonholo-shards-"))
     log_dir.mkdir(parents=True, exist_ok=True)
     durations = ["--durations=0"] if args.write_durations else []
+    # the processes share one folder of compiled FMUs (conftest.fmus): each FMU is compiled once per run
+    env = {**os.environ, "NONHOLO_TEST_FMU_DIR": tempfile.mkdtemp(prefix="fmus-", dir=log_dir)}
     start = time.perf_counter()
     procs = []
     for k, names in enumerate(dealt):
@@ -133,7 +143,7 @@ def main(argv: list[str] | None = None) -> int:
                *durations, *extra, *(str(HERE / n) for n in names)]
         out = log.open("w")
         procs.append((k, names, log, out, subprocess.Popen(cmd, stdout=out, stderr=subprocess.STDOUT,
-                                                          cwd=HERE.parent)))
+                                                          cwd=HERE.parent, env=env)))
         planned = sum(seconds.get(n, DEFAULT_SECONDS) for n in names)
         print(f"shard {k}: {len(names)} files, about {planned:.0f} s measured alone -> {log}", flush=True)
     status, empty = 0, 0

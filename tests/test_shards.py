@@ -1,5 +1,9 @@
 """The test-suite sharder (tests/shards.py): files dealt by measured seconds, the fixed-port files kept together."""
 
+import time
+from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
+
 import shards
 
 
@@ -28,3 +32,34 @@ def test_per_file_seconds_are_summed_from_the_durations_section(tmp_path):
     log.write_text("12.50s call     tests/test_a.py::test_one\n 0.50s setup    tests/test_a.py::test_one\n"
                    "3.00s call     tests/test_b.py::test_two[x-1]\nnot a duration line\n")
     assert shards.file_seconds([log]) == {"test_a.py": 13.0, "test_b.py": 3.0}
+
+
+def test_every_group_stays_in_one_process():
+    files = sorted({*shards.TOGETHER, *shards.QUICK_DEMO, "test_x.py", "test_y.py"})
+    dealt = shards.deal(files, {f: 50.0 for f in files}, 4)
+    for group in shards.GROUPS:
+        assert sum(bool(set(group) & set(d)) for d in dealt) == 1
+    assert sorted(f for d in dealt for f in d) == files
+
+
+def test_processes_sharing_the_fmu_folder_compile_each_fmu_once(tmp_path, monkeypatch):
+    """Two sessions' caches on one folder (two shards), asking for the same FMU at once: one export, one file."""
+    from conftest import _FmuCache
+
+    from nonholo_ctrl import fmi
+
+    calls = []
+
+    def slow_export(model, path, fmi_version, **kwargs):
+        calls.append((model, fmi_version))
+        time.sleep(0.3)  # the other cache asks meanwhile and must wait for this file, not compile its own
+        Path(path).write_bytes(b"fmu")
+        return Path(path)
+
+    monkeypatch.setattr(fmi, "export", slow_export)
+    caches = [_FmuCache(tmp_path), _FmuCache(tmp_path)]
+    with ThreadPoolExecutor(2) as pool:
+        paths = list(pool.map(lambda cache: cache["circle", 2], caches))
+    assert calls == [("circle", 2)]
+    assert paths[0] == paths[1] and paths[0].read_bytes() == b"fmu"
+    assert sorted(p.name for p in tmp_path.glob("*.fmu")) == ["circle-fmi2.fmu"]
