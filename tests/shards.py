@@ -101,6 +101,25 @@ def file_seconds(logs: list[Path]) -> dict[str, float]:
     return {k: round(v, 1) for k, v in sorted(total.items())}
 
 
+def wait_with_cpu(proc: subprocess.Popen) -> tuple[int, float]:
+    """Wait for ``proc`` and tell how much CPU it used.
+
+    Parameters
+    ----------
+    proc : subprocess.Popen
+        A started process (its ``returncode`` is set here).
+
+    Returns
+    -------
+    tuple
+        (exit status, CPU seconds, user + system, of the process and of every process it waited for: its tests'
+        subprocesses, compilers and cluster workers).
+    """
+    _, status, usage = os.wait4(proc.pid, 0)
+    proc.returncode = os.waitstatus_to_exitcode(status)
+    return proc.returncode, usage.ru_utime + usage.ru_stime
+
+
 def main(argv: list[str] | None = None) -> int:
     """Run the shards and report.
 
@@ -146,13 +165,14 @@ def main(argv: list[str] | None = None) -> int:
                                                           cwd=HERE.parent, env=env)))
         planned = sum(seconds.get(n, DEFAULT_SECONDS) for n in names)
         print(f"shard {k}: {len(names)} files, about {planned:.0f} s measured alone -> {log}", flush=True)
-    status, empty = 0, 0
+    status, empty, cpu = 0, 0, 0.0
     for k, _names, log, out, proc in procs:
-        rc = proc.wait()
+        rc, used = wait_with_cpu(proc)
+        cpu += used
         out.close()
         lines = log.read_text(errors="replace").splitlines()
         summary = next((line for line in reversed(lines) if re.search(r"\b(passed|failed|error)", line)), "")
-        print(f"shard {k}: exit {rc}: {summary.strip('= ')}", flush=True)
+        print(f"shard {k}: exit {rc}: {summary.strip('= ')}; {used:.0f} s CPU", flush=True)
         if rc == NO_TESTS:  # a -k or -m that selects nothing in this shard's files
             empty += 1
         elif rc != 0:
@@ -160,7 +180,10 @@ def main(argv: list[str] | None = None) -> int:
             status = status or rc
     if empty == len(procs):
         status = NO_TESTS
-    print(f"all shards: {time.perf_counter() - start:.1f} s wall", flush=True)
+    wall = time.perf_counter() - start
+    # CPU / wall below the core count: the shards spent that share of the run waiting (sockets, sleeps, peers)
+    print(f"all shards: {wall:.1f} s wall, {cpu:.0f} s CPU ({cpu / wall:.2f} cores busy on average of "
+          f"{os.cpu_count()})", flush=True)
     if args.write_durations and status == 0:
         DURATIONS.write_text(json.dumps(file_seconds([p[2] for p in procs]), indent=1) + "\n")
         print(f"wrote {DURATIONS}", flush=True)

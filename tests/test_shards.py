@@ -1,5 +1,7 @@
 """The test-suite sharder (tests/shards.py): files dealt by measured seconds, the fixed-port files kept together."""
 
+import subprocess
+import sys
 import time
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
@@ -63,3 +65,13 @@ def test_processes_sharing_the_fmu_folder_compile_each_fmu_once(tmp_path, monkey
     assert calls == [("circle", 2)]
     assert paths[0] == paths[1] and paths[0].read_bytes() == b"fmu"
     assert sorted(p.name for p in tmp_path.glob("*.fmu")) == ["circle-fmi2.fmu"]
+
+
+def test_a_shards_cpu_counts_the_processes_it_waited_for():
+    """The CPU of a shard includes its tests' subprocesses: a child busy for 0.4 s CPU shows in the parent's."""
+    busy = "import time\nwhile time.process_time() < 0.4: pass"
+    code = f"import subprocess, sys; subprocess.run([sys.executable, '-c', {busy!r}]); sys.exit(3)"
+    proc = subprocess.Popen([sys.executable, "-c", code])
+    rc, cpu = shards.wait_with_cpu(proc)
+    assert rc == 3 and proc.poll() == 3
+    assert cpu >= 0.4
