@@ -17,15 +17,19 @@ import filtered_parking
 from diagram_support import DT, random_diagram
 
 N = 1000
+#: Steps of each random diagram (LTI, expression and static blocks under uniform random inputs: every step takes the
+#: same paths; python-control's response costs 1-2 ms a step, 20 diagrams at 1,000 steps about 30 s of CPU).
+N_RANDOM = 250
 
 
 def _compare(system, inputs, x0, params=None):
     d = analyse(system)
-    time = d.dt * np.arange(N)
+    n = inputs.shape[1]
+    time = d.dt * np.arange(n)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         resp = ct.input_output_response(system, time, inputs, initial_state=x0, params=params)
-    ys, xs = d.simulate(N, inputs, x0, params)
+    ys, xs = d.simulate(n, inputs, x0, params)
     return d, resp, ys, xs
 
 
@@ -65,7 +69,7 @@ def test_random_diagram_equals_python_control(seed):
     rng = np.random.default_rng(1000 + seed)
     d = analyse(system)
     params = {f"{leaf.name}.p0": float(rng.uniform(0.5, 1.5)) for leaf in d.leaves if leaf.kind == "expression"}
-    inputs = rng.uniform(-1, 1, size=(len(ext), N))
+    inputs = rng.uniform(-1, 1, size=(len(ext), N_RANDOM))
     _, resp, ys, xs = _compare(system, inputs, rng.uniform(-0.5, 0.5, system.nstates), params)
     assert np.max(np.abs(ys - resp.outputs)) <= 1e-12
     assert np.max(np.abs(xs - resp.states)) <= 1e-12
