@@ -17,9 +17,43 @@ import pytest
 SHARED_FMUS = "NONHOLO_TEST_FMU_DIR"
 
 
+def built_once(path, make):
+    """``path``, made by ``make(partial_path)`` unless it exists; a file lock beside it makes a process that needs
+    the same file while another builds it wait for that file instead of compiling its own.
+
+    Parameters
+    ----------
+    path : Path
+        The file (an FMU) to build once.
+    make : callable
+        ``make(partial)`` writes the file at ``partial`` (a path beside ``path``, renamed to it when done) and
+        returns that path.
+
+    Returns
+    -------
+    Path
+        ``path``.
+    """
+    with open(path.with_suffix(".lock"), "w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        if not path.exists():
+            os.replace(make(path.with_name(f"{path.stem}.{os.getpid()}.part{path.suffix}")), path)
+    return path
+
+
+def _fmu_folder(tmp_path_factory, name):
+    """The session's folder for FMUs of one kind: under ``$NONHOLO_TEST_FMU_DIR`` when set, else a temp folder."""
+    shared = os.environ.get(SHARED_FMUS)
+    if not shared:
+        return tmp_path_factory.mktemp(name)
+    folder = Path(shared) / name
+    folder.mkdir(parents=True, exist_ok=True)
+    return folder
+
+
 class _FmuCache:
     """Compiles each (name, FMI version) FMU once per test session (or once per run of tests/shards.py: the
-    processes share ``$NONHOLO_TEST_FMU_DIR``, the first to need an FMU compiles it under a file lock), on first use."""
+    processes share ``$NONHOLO_TEST_FMU_DIR``, the first to need an FMU compiles it), on first use."""
 
     def __init__(self, folder):
         self.folder = folder
@@ -33,21 +67,15 @@ class _FmuCache:
 
             name, version = key
             model, kwargs = VARIANTS[name] if name in VARIANTS else (name, EXPORTS[name])
-            path = self.folder / f"{name}-fmi{version}.fmu"
-            with open(self.folder / f"{name}-fmi{version}.lock", "w") as lock:
-                fcntl.flock(lock, fcntl.LOCK_EX)  # another process compiling the same FMU: wait for its file
-                if not path.exists():
-                    partial = self.folder / f"{name}-fmi{version}.{os.getpid()}.part.fmu"
-                    os.replace(export(model, partial, fmi_version=version, **kwargs), path)
-            self.paths[key] = path
+            self.paths[key] = built_once(self.folder / f"{name}-fmi{version}.fmu",
+                                         lambda partial: export(model, partial, fmi_version=version, **kwargs))
         return self.paths[key]
 
 
 @pytest.fixture(scope="session")
 def fmus(tmp_path_factory):
     """fmus[name, version] -> path of the FMU exported with fmi_support.EXPORTS[name] (compiled once)."""
-    shared = os.environ.get(SHARED_FMUS)
-    return _FmuCache(Path(shared) if shared else tmp_path_factory.mktemp("fmus"))
+    return _FmuCache(_fmu_folder(tmp_path_factory, "fmus"))
 
 
 @pytest.fixture(scope="session")
@@ -55,8 +83,9 @@ def bouncing_ball(tmp_path_factory):
     """bouncing_ball[version] -> path of the bouncing-ball test FMU (tests/fmus/bouncing_ball), compiled once."""
     from fmus.bouncing_ball.build import build
 
-    folder = tmp_path_factory.mktemp("bouncing_ball")
-    return {version: build(folder / f"bouncing_ball-fmi{version}.fmu", version) for version in (2, 3)}
+    folder = _fmu_folder(tmp_path_factory, "bouncing_ball")
+    return {version: built_once(folder / f"bouncing_ball-fmi{version}.fmu",
+                                lambda partial, version=version: build(partial, version)) for version in (2, 3)}
 
 
 class QuickDemo:

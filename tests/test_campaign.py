@@ -13,6 +13,7 @@ import numpy as np
 import pyarrow.parquet as pq
 import pytest
 from campaign_support import assert_bit_identical
+from timing import scaled
 
 from nonholo_ctrl import CircleStabilizer, Unicycle, simulate
 from nonholo_ctrl.campaign import SERIAL, from_dict, run_campaign, task_seed
@@ -42,7 +43,7 @@ def client():
                                        scheduler_kwargs={"dashboard": False}, silence_logs=logging.ERROR)
     try:
         with distributed.Client(cluster) as c:
-            c.wait_for_workers(2, timeout=60)
+            c.wait_for_workers(2, timeout=scaled(60))
             yield c
     finally:
         cluster.close()
@@ -121,7 +122,7 @@ def test_killed_worker_is_retried_and_every_task_present_once(client, spec, seri
                    strict=True))
     assert len(ids) == len(set(ids)) == 8 * 45
     assert_bit_identical(result.results, serial.results)
-    client.wait_for_workers(2, timeout=60)  # the nanny restarted it (the fixture stays usable)
+    client.wait_for_workers(2, timeout=scaled(60))  # the nanny restarted it (the fixture stays usable)
 
 
 def test_interrupted_run_resumes_only_missing_tasks(client, spec, serial, tmp_path):

@@ -11,6 +11,7 @@ from pathlib import Path
 
 import pytest
 from mavlink_rig import MAV, free_udp_port, mavutil, stop_process
+from timing import scaled
 
 from nonholo_ctrl.cli import build_parser, main
 from nonholo_ctrl.mavlink import SimRover
@@ -47,7 +48,7 @@ def test_bad_signing_key_file_in_a_real_process(tmp_path):
     key = tmp_path / "key"
     key.write_text("too short")
     proc = subprocess.run([EXE, "sim-rover", "--listen", "udpin:127.0.0.1:0", "--signing-key", str(key)],
-                          capture_output=True, text=True, timeout=60)
+                          capture_output=True, text=True, timeout=scaled(60))
     assert proc.returncode == 2
     assert proc.stderr.strip().splitlines() == [
         f"nonholo-ctrl sim-rover: error: signing key file {str(key)!r} must hold 32 raw bytes or 64 hex characters, "
@@ -74,9 +75,9 @@ def test_sim_rover_process_serves_a_client(tmp_path):
         conn = mavutil.mavlink_connection(f"udpout:127.0.0.1:{found.group(1)}", source_system=255)
         conn.setup_signing(bytes(range(32)), sign_outgoing=True)
         conn.mav.heartbeat_send(MAV.MAV_TYPE_GCS, MAV.MAV_AUTOPILOT_INVALID, 0, 0, 0)
-        hb = conn.recv_match(type="HEARTBEAT", blocking=True, timeout=10)
+        hb = conn.recv_match(type="HEARTBEAT", blocking=True, timeout=scaled(10))
         assert hb is not None and hb.autopilot == MAV.MAV_AUTOPILOT_PX4 and hb.type == MAV.MAV_TYPE_GROUND_ROVER
-        pos = conn.recv_match(type="GLOBAL_POSITION_INT", blocking=True, timeout=10)
+        pos = conn.recv_match(type="GLOBAL_POSITION_INT", blocking=True, timeout=scaled(10))
         north, east = local_from_global(pos.lat * 1e-7, pos.lon * 1e-7, (10.0, 20.0, 30.0))
         assert (east, north) == pytest.approx((3.0, -4.0), abs=0.02)
         assert pos.alt == 30_000

@@ -11,6 +11,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from mavlink_rig import free_udp_port, stop_process
+from timing import scaled
 
 from nonholo_ctrl.mavlink import SimRover
 from nonholo_ctrl.mavlink.params import read_param_file, table_names
@@ -28,7 +29,8 @@ def _env(**extra: str) -> dict[str, str]:
 
 
 def _run(script: str, *args: str, timeout: float = 60, **env: str) -> subprocess.CompletedProcess:
-    return subprocess.run(["bash", str(HIL / script), *args], capture_output=True, text=True, timeout=timeout,
+    """Run a hil/ script to its end; ``timeout`` seconds scaled by ``NONHOLO_TEST_TIME_SCALE``."""
+    return subprocess.run(["bash", str(HIL / script), *args], capture_output=True, text=True, timeout=scaled(timeout),
                           env=_env(**env), stdin=subprocess.DEVNULL)
 
 
@@ -99,7 +101,8 @@ def test_router_script_and_preflight_through_mavproxy(tmp_path):
                               stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     try:
         proc = subprocess.run([sys.executable, str(HIL / "preflight.py"), "--connect", f"udpin:127.0.0.1:{port}",
-                               "--max-speed", "1.0", "--timeout", "30"], capture_output=True, text=True, timeout=90)
+                               "--max-speed", "1.0", "--timeout", f"{scaled(30):g}"], capture_output=True, text=True,
+                              timeout=scaled(90))
         assert proc.returncode == 1, proc.stdout + proc.stderr
         lines = proc.stdout.splitlines()
         assert "FAIL  WP_SPEED = 3.0 (must be in (0, 1] m/s)" in lines  # the check catches a fast rover

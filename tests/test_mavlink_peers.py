@@ -20,6 +20,7 @@ from pathlib import Path
 import pytest
 from mavlink_rig import MAV, mavutil, stop_process, wait_for
 from scenarios import side_by_side
+from timing import scaled
 
 from nonholo_ctrl.mavlink import SimRover
 from nonholo_ctrl.mavlink.frames import local_from_global
@@ -89,7 +90,7 @@ def test_real_time_loop_direct_client(live_rover):
         stop = _recv(conn, "LOCAL_POSITION_NED", 6.0, lambda m: m.vy == 0.0)
         assert stop is not None
         assert time.monotonic() - last_sent == pytest.approx(3.0, abs=0.5)
-        assert wait_for(lambda: rover.statustexts, 1.0)[0][1] == "target not received last 3.0 secs, stopping"
+        assert wait_for(lambda: rover.statustexts, scaled(1.0))[0][1] == "target not received last 3.0 secs, stopping"
         assert rover.autopilot.mode == 15
     finally:
         conn.close()
@@ -151,10 +152,10 @@ def _mavsdk_session_on(rover: SimRover, autopilot: str) -> None:
     watcher.start()
     try:
         proc = subprocess.run([sys.executable, str(HERE / "mavsdk_client.py"), str(rover.address[1])],
-                              capture_output=True, text=True, timeout=60)
+                              capture_output=True, text=True, timeout=scaled(60))
     finally:
         done.set()
-        watcher.join(timeout=5)
+        watcher.join(timeout=scaled(5))
     assert proc.returncode == 0, proc.stdout + proc.stderr[-3000:]
     out = json.loads(proc.stdout.strip().splitlines()[-1])
     assert out["armed_after_arm"] and out["offboard_active"] and out["flight_mode"] == "OFFBOARD"

@@ -49,13 +49,30 @@ def test_there_are_shell_commands():
     assert len(SHELL) >= 9
 
 
+#: The first command of each kind runs as the console script in its own process, as a user types it; the others
+#: call the script's entry point (``nonholo_ctrl.cli.main``) in this process, which spares an interpreter start-up
+#: each (about 1.5 s).
+AS_A_PROCESS = {next(c for c in SHELL if c.startswith(prefix)) for prefix in RUNNABLE}
+
+
 @pytest.mark.parametrize("command", SHELL)
-def test_readme_shell_command_runs(command, tmp_path):
+def test_readme_shell_command_runs(command, tmp_path, monkeypatch, capsys):
     argv = shlex.split(command)
-    script = Path(sys.executable).with_name("nonholo-ctrl")
-    done = subprocess.run([str(script), *argv[1:]], cwd=tmp_path, capture_output=True, text=True, timeout=300,
-                          env={**os.environ, "MPLBACKEND": "Agg"})
-    assert done.returncode == 0, done.stderr
+    if command in AS_A_PROCESS:
+        script = Path(sys.executable).with_name("nonholo-ctrl")
+        done = subprocess.run([str(script), *argv[1:]], cwd=tmp_path, capture_output=True, text=True, timeout=300,
+                              env={**os.environ, "MPLBACKEND": "Agg"})
+        code, err = done.returncode, done.stderr
+    else:
+        from nonholo_ctrl.cli import main
+
+        monkeypatch.chdir(tmp_path)
+        try:
+            code = main(argv[1:])
+        except SystemExit as exc:
+            code = exc.code
+        err = capsys.readouterr().err
+    assert code == 0, err
     for flag in ("-o", "--csv", "--plot"):
         if flag in argv:
             out = tmp_path / argv[argv.index(flag) + 1]
