@@ -5,8 +5,8 @@ keyword defaults from that table (``Defaults``), and a :class:`LawSpec` / :class
 the table to the class, its signals and its sizes. :mod:`nonholo_ctrl.registry` collects the specs; the
 python-control blocks, the command line, the FMU exporter, the MAVLink bridge and the campaigns read them there.
 
-A law or plant with a C kernel (``nonholo_ctrl/fmi/c/models/<name>.c``) also describes what that kernel needs: its
-spec's ``c_model(instance)`` returns a :class:`CModel` (the signals it reads, writes and keeps as state, with units
+A law or plant with a C kernel (``nonholo_ctrl/cmodel/c/models/<name>.c``) also describes what that kernel needs:
+its spec's ``c_model(instance)`` returns a :class:`CModel` (the signals it reads, writes and keeps as state, with units
 and descriptions of this law; the C constants it shares with the Python code; the per-instance tables; the C
 functions generated from its sympy programs). The FMU exporter and the native kernels build everything else
 (``config.h``, the XML, the parameter checks) from the ``Param`` table and that description.
@@ -231,7 +231,7 @@ class CModel:
     Parameters
     ----------
     source : str or Path
-        The C kernel: a file name under ``nonholo_ctrl/fmi/c/models``, or the path of a C file elsewhere.
+        The C kernel: a file name under ``nonholo_ctrl/cmodel/c/models``, or the path of a C file elsewhere.
     summary : str
         One line on the model (the FMU's description).
     inputs : tuple of Signal

@@ -34,6 +34,9 @@ from nonholo_ctrl.models.integrators import method as integration_method
 from nonholo_ctrl.protocol import Controller, Law, Plant
 
 FEEDBACK = ("sampled", "continuous")
+#: The most steps a run takes unless its ``max_steps`` says otherwise (:func:`~nonholo_ctrl.simulate.simulate`,
+#: :func:`~nonholo_ctrl.fmi.cosimulate`; about a minute for one cart).
+MAX_STEPS = 1_000_000
 
 
 class Sample(NamedTuple):

@@ -7,14 +7,13 @@ import math
 import numpy as np
 import numpy.typing as npt
 
+from nonholo_ctrl import native
 from nonholo_ctrl._validation import integer, positive
 from nonholo_ctrl.analysis import domain_report, warn_domain
-from nonholo_ctrl.loop import ClosedLoop
+from nonholo_ctrl.loop import MAX_STEPS, ClosedLoop
 from nonholo_ctrl.protocol import Controller, HasDomain, HasReference, Plant
 from nonholo_ctrl.result import SimulationResult
 
-#: The most steps :func:`simulate` takes unless ``max_steps`` says otherwise (about a minute for one cart).
-MAX_STEPS = 1_000_000
 #: The most bytes the recorded arrays may take (raise ``record_every`` for longer or larger runs).
 MAX_RECORD_BYTES = 4 * 2**30
 
@@ -162,11 +161,7 @@ def simulate(
     cstates = np.empty((n_rec,) + xc.shape)
     refs = np.zeros((n_rec,) + batch + (3,)) if is_cart else None
 
-    kernel = None
-    if backend != "numpy":
-        from nonholo_ctrl import native  # the C side imports the FMU layer, which imports this module
-
-        kernel = native.select(backend, plant, controller, method, feedback)
+    kernel = None if backend == "numpy" else native.select(backend, plant, controller, method, feedback)
     if kernel is not None:
         time = loop.t0 + np.asarray(keep, dtype=float) * loop.dt  # the stepper's t0 + i dt, operation for operation
         time[-1] = time[-1] + (0.0 + (last - loop.dt))  # plus the shortfall of the shortened last step

@@ -1,6 +1,7 @@
 """One component contract (issue 22): every co-simulation component meets ``protocol.Component``; FMU instances are
 one class per FMI version with a public FMU-state API; the master, ``blocks.fmu`` and the FMU plant use only that
-contract (no probing, no private members, no FMI-version branches); fmi and mavlink do not import each other."""
+contract (no probing, no private members, no FMI-version branches); fmi and mavlink do not import each other, and the
+layers from the C tree up to the FMU front import nothing above them."""
 
 from __future__ import annotations
 
@@ -12,6 +13,8 @@ import numpy as np
 import pytest
 from fmi_support import VERSIONS, python_model
 
+from nonholo_ctrl.cosim import components as comps
+from nonholo_ctrl.cosim.components import FLOAT64
 from nonholo_ctrl.fmi import (
     Fmi2Component,
     Fmi3Component,
@@ -25,8 +28,6 @@ from nonholo_ctrl.fmi import (
     all_fmus,
     cosimulate,
 )
-from nonholo_ctrl.fmi import components as comps
-from nonholo_ctrl.fmi.components import FLOAT64
 from nonholo_ctrl.protocol import Closable, Component, Plant
 
 PACKAGE = Path(__file__).resolve().parents[1] / "nonholo_ctrl"
@@ -46,15 +47,42 @@ def _imports(path: Path) -> set[str]:
     return found
 
 
-@pytest.mark.parametrize(("layer", "other"), [("fmi", "mavlink"), ("mavlink", "fmi")])
-def test_no_sibling_layer_crossing_between_fmi_and_mavlink(layer, other):
-    files = sorted((PACKAGE / layer).rglob("*.py"))
+#: the co-simulation and C layers, which the MAVLink layer never imports, nor they it
+FMU_SIDE = ("fmi", "cosim", "cmodel")
+
+
+@pytest.mark.parametrize(("layers", "others"), [(FMU_SIDE, ("mavlink",)), (("mavlink",), FMU_SIDE)])
+def test_no_sibling_layer_crossing_between_fmi_and_mavlink(layers, others):
+    files = sorted(f for layer in layers for f in (PACKAGE / layer).rglob("*.py"))
     assert len(files) >= 5
-    crossing = {str(f.relative_to(PACKAGE)): sorted(m for m in _imports(f) if m.startswith(f"nonholo_ctrl.{other}")
+    crossing = {str(f.relative_to(PACKAGE)): sorted(m for m in _imports(f) for other in others
+                                                    if m.startswith(f"nonholo_ctrl.{other}.")
                                                     or m == f"nonholo_ctrl.{other}")
                 for f in files}
     assert {k: v for k, v in crossing.items() if v} == {}
     assert not (PACKAGE / "mavlink" / "fmu_plant.py").exists()  # the FMU-as-plant adapter lives in fmi/
+
+
+#: the layers from the C tree up to the FMU front, lowest first: a layer imports none above it (not even inside a
+#: function), so the C of the models and the co-simulation components sit below both masters, the native kernels
+#: below simulate, and the exporters and ``cosimulate`` on top
+LAYERS = (("cmodel", "cosim"), ("native",), ("simulate.py",), ("blocks",), ("fmi",))
+
+
+def _layer_files(name: str) -> list[Path]:
+    path = PACKAGE / name
+    return [path] if path.suffix == ".py" else sorted(path.rglob("*.py"))
+
+
+@pytest.mark.parametrize("level", range(len(LAYERS) - 1))
+def test_the_layers_below_the_fmu_front_import_nothing_above_them(level):
+    above = {f"nonholo_ctrl.{name.removesuffix('.py')}" for layer in LAYERS[level + 1:] for name in layer}
+    files = [f for name in LAYERS[level] for f in _layer_files(name)]
+    assert files
+    upward = {str(f.relative_to(PACKAGE)): sorted(m for m in _imports(f) for a in above
+                                                  if m == a or m.startswith(f"{a}."))
+              for f in files}
+    assert {k: v for k, v in upward.items() if v} == {}
 
 
 #: what the contract names: a component is never probed for them
@@ -83,7 +111,7 @@ def test_the_contract_users_neither_probe_nor_reach_into_privates_nor_branch_on_
 
 def test_fmi_version_branches_live_only_in_the_two_instance_classes():
     """components.py compares no FMI version with 2 or 3: the versions differ by class (and by table)."""
-    tree = ast.parse((PACKAGE / "fmi" / "components.py").read_text())
+    tree = ast.parse((PACKAGE / "cosim" / "components.py").read_text())
     branches = [ast.unparse(n) for n in ast.walk(tree) if isinstance(n, ast.Compare)
                 and any(isinstance(c, ast.Constant) and c.value in (2, 3) for c in n.comparators)
                 and "version" in ast.unparse(n)]

@@ -10,9 +10,9 @@ import pytest
 from fmi_support import EXPORTS, python_model
 
 from nonholo_ctrl import registry
+from nonholo_ctrl.cosim import components as comps
 from nonholo_ctrl.experiments import chapter4, chapter6
 from nonholo_ctrl.fmi import Fmu, cosimulate
-from nonholo_ctrl.fmi import components as comps
 from nonholo_ctrl.fmi.host import FmuInstance
 from nonholo_ctrl.simulate import simulate
 
@@ -273,7 +273,7 @@ def test_status_warning_is_logged_and_error_raised(fmus, caplog):
             comp.initialize(0.0, {"x_start": 1.0})
             name, step = comp._step_fn
             comp._step_fn = (name, lambda *args: step(*args) or 1)
-            with caplog.at_level(logging.WARNING, logger="nonholo_ctrl.fmi.components"):
+            with caplog.at_level(logging.WARNING, logger="nonholo_ctrl.cosim.components"):
                 comp.do_step(0.0, 0.005)
             assert "FMU cart: fmi2DoStep returned Warning at t = 0 s" in caplog.text
             assert comp.t == 0.005 and comp.outputs()[0] == 1.0

@@ -17,8 +17,8 @@ from fmpy import simulate_fmu
 from third_party.typed_logic import START, controller_outputs, plant_step
 
 from nonholo_ctrl import blocks
+from nonholo_ctrl.cosim.components import TYPES, converts
 from nonholo_ctrl.fmi import Fmu, System, cosimulate
-from nonholo_ctrl.fmi.components import TYPES, converts
 
 HERE = Path(__file__).resolve().parent / "third_party"
 T, DT, POS0 = 1.0, 0.01, 0.5

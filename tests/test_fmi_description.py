@@ -11,8 +11,9 @@ from fmi_support import LAWS, PLANTS, python_model
 from fmpy import read_model_description
 
 from nonholo_ctrl import registry
+from nonholo_ctrl.cmodel import _models
 from nonholo_ctrl.description import Param, param_table
-from nonholo_ctrl.fmi import _models, export
+from nonholo_ctrl.fmi import export
 from nonholo_ctrl.fmi.exporter import write_sources
 from nonholo_ctrl.fmi.host import FmuInstance
 

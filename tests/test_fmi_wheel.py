@@ -31,11 +31,11 @@ def test_wheel_contains_the_c_tree(wheel):
     """The shared layer, both FMI adapters, every model's C file and the FMI headers are package data."""
     with zipfile.ZipFile(wheel) as zf:
         names = set(zf.namelist())
-    models = {p.name for p in (ROOT / "nonholo_ctrl" / "fmi" / "c" / "models").glob("*.c")}
+    models = {p.name for p in (ROOT / "nonholo_ctrl" / "cmodel" / "c" / "models").glob("*.c")}
     assert len(models) == 11
     for rel in ["src/cosim.c", "src/cosim.h", "src/fmi2Functions.c", "src/fmi3Functions.c", "src/nh_math.h",
                 "include/fmi2Functions.h", "include/fmi3Functions.h", *[f"models/{m}" for m in models]]:
-        assert f"nonholo_ctrl/fmi/c/{rel}" in names, rel
+        assert f"nonholo_ctrl/cmodel/c/{rel}" in names, rel
 
 
 def test_fresh_venv_exports_circle_and_unicycle(wheel, tmp_path):

@@ -69,7 +69,7 @@ def test_plant_fmu_is_checked(cart_fmu, tmp_path, capsys):
 def test_a_refused_sim_rover_frees_its_plant_fmu(cart_fmu, monkeypatch, capsys):
     """The CLI builds the FMU plant; when the rover cannot start (a busy port, a rate the FMU does not step at) the
     plant is closed there: its unzip directory is removed. A rover that starts takes it and closes it on stop."""
-    from nonholo_ctrl.fmi import components as comps
+    from nonholo_ctrl.cosim import components as comps
 
     made = []
     extract = comps.extract

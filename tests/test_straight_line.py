@@ -8,7 +8,7 @@ import pytest
 import sympy as sp
 
 from nonholo_ctrl import chained_form, straight_line
-from nonholo_ctrl.fmi.exporter import CFLAGS, find_compiler
+from nonholo_ctrl.cmodel.compiler import CFLAGS, find_compiler
 from nonholo_ctrl.laws.chained import libm_pow
 from nonholo_ctrl.laws.chained_symbolic import chained_law
 

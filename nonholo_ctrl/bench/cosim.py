@@ -15,7 +15,7 @@ from collections.abc import Callable
 from pathlib import Path
 
 from nonholo_ctrl.bench.timing import best_time
-from nonholo_ctrl.fmi.components import Fmu
+from nonholo_ctrl.cosim.components import Fmu
 from nonholo_ctrl.fmi.exporter import export
 from nonholo_ctrl.fmi.master import cosimulate
 from nonholo_ctrl.laws.circle import CircleStabilizer

@@ -30,7 +30,7 @@ from nonholo_ctrl.blocks._core import sample_time
 if TYPE_CHECKING:
     from pathlib import Path
 
-    from nonholo_ctrl.fmi.components import FmuComponent
+    from nonholo_ctrl.cosim.components import FmuComponent
 
 #: how many saved FMU states a block keeps (python-control needs the current and the next one)
 KEEP_STATES = 8
@@ -40,7 +40,7 @@ SETTABLE = ("parameter", "structuralParameter", "input")
 
 def _checked_start(file, start: Mapping | None) -> dict:
     """``start`` checked against the FMU: known, settable variables, values of their types, floats finite."""
-    from nonholo_ctrl.fmi.components import coerce
+    from nonholo_ctrl.cosim.components import coerce
 
     values = {}
     for name, value in dict(start or {}).items():
@@ -61,7 +61,7 @@ class _FmuBlockState:
     """The live instance of one block and its saved FMU states, keyed by the parameters and outputs they hold."""
 
     def __init__(self, path, name: str, dt: float, start: Mapping | None, connections):
-        from nonholo_ctrl.fmi.components import Fmu
+        from nonholo_ctrl.cosim.components import Fmu
 
         self.file = Fmu(path, connections)
         self.dt, self.label = dt, name
@@ -102,7 +102,7 @@ class _FmuBlockState:
 
     def set_inputs(self, u) -> None:
         """Set the inputs from python-control's floats (an Integer input must be integral, a Boolean 0 or 1)."""
-        from nonholo_ctrl.fmi.components import coerce
+        from nonholo_ctrl.cosim.components import coerce
 
         u = np.asarray(u, dtype=float).reshape(-1)
         if self._float_in:
@@ -147,7 +147,7 @@ class _FmuBlockState:
     def apply(self, params: Mapping | None) -> None:
         """Take the tunable parameter values of ``params`` (keys ``"<name>.<variable>"``; the others keep the
         values the block started with); a key of this block that is no tunable parameter is refused."""
-        from nonholo_ctrl.fmi.components import coerce
+        from nonholo_ctrl.cosim.components import coerce
 
         prefix = f"{self.label}."
         wanted = dict(self.defaults)
@@ -234,7 +234,7 @@ def fmu(path: str | Path, dt: float | None = None, *, name: str | None = None, s
     RuntimeError
         If the FMU reports an Error.
     """
-    from nonholo_ctrl.fmi.components import Fmu
+    from nonholo_ctrl.cosim.components import Fmu
 
     with Fmu(path, connections) as probe:
         model_dt = probe.dt

@@ -74,7 +74,7 @@ def _dt(text: str) -> float:
 def _run(command: str, output: str, write) -> int:
     """Run ``write(path)`` for ``-o output``: print the path (0); one line and 2 for a missing compiler or an
     unwritable ``-o``, 1 when compiling fails."""
-    from nonholo_ctrl.fmi.exporter import NoCompilerError
+    from nonholo_ctrl.cmodel.compiler import NoCompilerError
 
     path = check_output(output)
     try:
@@ -257,7 +257,7 @@ def add_subcommands(subparsers: argparse._SubParsersAction[Any]) -> None:
     subparsers : argparse._SubParsersAction
         The sub-parsers of ``nonholo-ctrl``.
     """
-    from nonholo_ctrl.fmi._models import exportable
+    from nonholo_ctrl.cmodel._models import exportable
     from nonholo_ctrl.fmi.ssp import export_system
 
     laws, plants = exportable()

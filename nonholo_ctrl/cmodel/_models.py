@@ -20,9 +20,21 @@ from typing import Any
 import numpy as np
 
 from nonholo_ctrl import registry
+from nonholo_ctrl.cmodel import _codegen
+from nonholo_ctrl.cmodel._variables import (
+    CONSTANT,
+    FIXED,
+    INDEPENDENT,
+    INPUT,
+    KIND_NAMES,
+    LOCAL,
+    OUTPUT,
+    TUNABLE,
+    TYPES,
+    Variable,
+    expand,
+)
 from nonholo_ctrl.description import STRUCTURAL, CModel, Constant, LawSpec, Param, PlantSpec, Signal, names
-from nonholo_ctrl.fmi import _codegen
-from nonholo_ctrl.fmi._variables import CONSTANT, FIXED, INDEPENDENT, INPUT, LOCAL, OUTPUT, TUNABLE, Variable, expand
 
 #: |goal_x|, |goal_y| (m) and |goal_theta| (rad) of a law FMU: beyond, the goal-frame terms of (4.2) lose every
 #: digit of the vehicle's offset (and overflow towards 1e308); the XML's min/max, refused by the FMU
@@ -327,3 +339,42 @@ def describe(name: str, **params: Any) -> tuple[FmuModel, object]:
         raise ValueError(f"no FMU for {name!r}; available: {', '.join(laws + plants)}")
     obj = (registry.LAWS[name] if name in laws else registry.PLANTS[name]).build(**params)
     return model_of(obj), obj
+
+
+def config_h(model: FmuModel, token: str, dt: float) -> str:
+    """The ``config.h`` of a model: value references, names, kinds, types, starts and bounds of its variables, and
+    its ``defines`` (the kernel's constants and state layout).
+
+    Parameters
+    ----------
+    model : FmuModel
+        The model.
+    token : str
+        The GUID / instantiation token.
+    dt : float
+        The default step size, s.
+
+    Returns
+    -------
+    str
+        The header's text.
+    """
+    lines = ["/* config.h of this FMU: written by nonholo_ctrl.cmodel (value references, starts, constants) */",
+             "#ifndef NH_CONFIG_H", "#define NH_CONFIG_H", "",
+             f'#define INSTANTIATION_TOKEN "{token}"', f"#define MODEL_DT {dt!r}",
+             f"#define NV {len(model.variables)}u", ""]
+    lines += [f"#define VR_{v.c_name} {vr}u /* {v.name} ({KIND_NAMES[v.kind]}) */"
+              for vr, v in enumerate(model.variables)]
+    names = ", ".join(f'"{v.name}"' for v in model.variables)
+    kinds = ", ".join(str(v.kind) for v in model.variables)
+    types = ", ".join(str(TYPES[v.type][2]) for v in model.variables)
+    starts = ", ".join(repr(0.0 if v.start is None else float(v.start)) for v in model.variables)
+    lows = ", ".join("-HUGE_VAL" if v.minimum is None else repr(float(v.minimum)) for v in model.variables)
+    highs = ", ".join("HUGE_VAL" if v.maximum is None else repr(float(v.maximum)) for v in model.variables)
+    lines += ["", "#include <math.h>", f"static const char *const VAR_NAMES[NV] = {{{names}}};",
+              f"static const unsigned char VAR_KINDS[NV] = {{{kinds}}};",
+              f"static const unsigned char VAR_TYPES[NV] = {{{types}}};",
+              f"static const double VAR_START[NV] = {{{starts}}};",
+              f"static const double VAR_MIN[NV] = {{{lows}}};", f"static const double VAR_MAX[NV] = {{{highs}}};",
+              "", *model.defines, "", "#endif", ""]
+    return "\n".join(lines)

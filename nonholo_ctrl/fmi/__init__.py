@@ -5,7 +5,8 @@ contract); a cart plant FMU as a Plant: :class:`FmuPlant`."""
 
 from typing import Any
 
-from nonholo_ctrl.fmi.components import (
+from nonholo_ctrl.cmodel.compiler import find_compiler
+from nonholo_ctrl.cosim.components import (
     Fmi2Component,
     Fmi3Component,
     Fmu,
@@ -14,7 +15,6 @@ from nonholo_ctrl.fmi.components import (
     NoiseComponent,
     PlantComponent,
 )
-from nonholo_ctrl.fmi.exporter import find_compiler
 from nonholo_ctrl.fmi.master import System, all_fmus, cosimulate
 from nonholo_ctrl.fmi.plant import FmuPlant
 

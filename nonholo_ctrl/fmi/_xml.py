@@ -5,8 +5,8 @@ from __future__ import annotations
 import xml.etree.ElementTree as ET
 from typing import Any
 
-from nonholo_ctrl.fmi._models import FmuModel
-from nonholo_ctrl.fmi._variables import CONSTANT, FIXED, INDEPENDENT, INPUT, LOCAL, OUTPUT, TUNABLE, TYPES
+from nonholo_ctrl.cmodel._models import FmuModel
+from nonholo_ctrl.cmodel._variables import CONSTANT, FIXED, INDEPENDENT, INPUT, LOCAL, OUTPUT, TUNABLE, TYPES
 
 #: SI base-unit exponents of the units the registry uses
 BASE_UNITS = {"m": {"m": "1"}, "rad": {"rad": "1"}, "s": {"s": "1"}, "m/s": {"m": "1", "s": "-1"},

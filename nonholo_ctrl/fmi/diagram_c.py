@@ -18,10 +18,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from nonholo_ctrl.fmi import _models
-from nonholo_ctrl.fmi._variables import OUTPUT, TUNABLE
+from nonholo_ctrl.cmodel import _models
+from nonholo_ctrl.cmodel._variables import OUTPUT, TUNABLE
+from nonholo_ctrl.cmodel.compiler import C_ROOT
 from nonholo_ctrl.fmi.diagram import Diagram, DiagramError, Leaf, scalars
-from nonholo_ctrl.fmi.exporter import C_ROOT
 from nonholo_ctrl.models.integrators import method as integration_method
 
 

@@ -28,8 +28,8 @@ from typing import Any
 import control as ct
 
 from nonholo_ctrl._validation import finite
-from nonholo_ctrl.fmi._models import FmuModel
-from nonholo_ctrl.fmi._variables import CONSTANT, FIXED, INDEPENDENT, INPUT, LOCAL, OUTPUT, TUNABLE, Variable
+from nonholo_ctrl.cmodel._models import FmuModel
+from nonholo_ctrl.cmodel._variables import CONSTANT, FIXED, INDEPENDENT, INPUT, LOCAL, OUTPUT, TUNABLE, Variable
 from nonholo_ctrl.fmi.diagram import Diagram, DiagramError, Leaf, Source, analyse, scalars
 from nonholo_ctrl.fmi.diagram_c import RegistryLeaf, c_prefix, diagram_step_c, registry_leaf, registry_leaf_c
 

@@ -1,12 +1,12 @@
 """Export a law or plant as a standalone FMU (FMI 2.0 or 3.0 Co-Simulation), compiled with gcc at export.
 
-The C tree is package data (``nonholo_ctrl/fmi/c``, linked as ``fmu/`` at the top of the repository): one shared
-co-simulation layer (``src/cosim.c``), thin FMI adapters (``src/fmi2Functions.c``, ``src/fmi3Functions.c``) and
-one C file per model (``models/<name>.c``). Export writes a per-FMU ``config.h`` (value references, start values,
-the kernel's constants and state layout), ``params.h`` (the parameter checks) and any sympy-generated C, all from
-the law's or plant's description (:mod:`._models`), compiles them into ``binaries/<platform>/<id>.so`` and ships
-every source in ``sources/`` so that ``fmpy compile`` rebuilds the binary elsewhere.
-"""
+The C tree is :mod:`nonholo_ctrl.cmodel`'s (package data, linked as ``fmu/`` at the top of the repository): one
+shared co-simulation layer (``src/cosim.c``), thin FMI adapters (``src/fmi2Functions.c``, ``src/fmi3Functions.c``)
+and one C file per model (``models/<name>.c``). Export writes a per-FMU ``config.h`` (value references, start
+values, the kernel's constants and state layout), ``params.h`` (the parameter checks) and any sympy-generated C, all
+from the law's or plant's description (the model builder of :mod:`nonholo_ctrl.cmodel`), compiles them into
+``binaries/<platform>/<id>.so`` and ships every source in ``sources/`` so that ``fmpy compile`` rebuilds the binary
+elsewhere."""
 
 from __future__ import annotations
 
@@ -14,7 +14,6 @@ import dataclasses
 import hashlib
 import logging
 import os
-import shutil
 import subprocess
 import tempfile
 import uuid
@@ -24,15 +23,14 @@ from typing import Any
 
 from nonholo_ctrl import registry
 from nonholo_ctrl._validation import finite, positive
-from nonholo_ctrl.fmi import _models, _xml
-from nonholo_ctrl.fmi._variables import FIXED, KIND_NAMES, TYPES
+from nonholo_ctrl.cmodel import _models
+from nonholo_ctrl.cmodel._variables import FIXED
+from nonholo_ctrl.cmodel.compiler import C_ROOT, CFLAGS, find_compiler
+from nonholo_ctrl.fmi import _xml
 
 logger = logging.getLogger(__name__)
 
-C_ROOT = Path(__file__).resolve().parent / "c"
 PLATFORM = {2: "linux64", 3: "x86_64-linux"}
-CFLAGS = ("-std=c99", "-O2", "-fPIC", "-shared", "-fvisibility=hidden", "-ffp-contract=off",
-          "-Wall", "-Wextra", "-Werror")
 SHARED = ("cosim.c", "cosim.h", "nh_math.h", "nh_terminal.h", "nh_chained.h", "nh_rk4.h")
 HEADERS = {2: ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h"),
            3: ("fmi3Functions.h", "fmi3FunctionTypes.h", "fmi3PlatformTypes.h")}
@@ -41,29 +39,6 @@ HEADERS = {2: ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h"),
 #: the smallest sample time an FMU is exported with (s): communication points are compared to 1e-9 relative, and
 #: no controller here samples faster than 1 MHz
 DT_MIN = 1e-6
-
-
-class NoCompilerError(RuntimeError):
-    """No C compiler on PATH (or $CC is not one): an FMU cannot be exported on this machine."""
-
-
-def find_compiler() -> str:
-    """The C compiler: $CC or gcc on PATH.
-
-    Returns
-    -------
-    str
-        The compiler command.
-
-    Raises
-    ------
-    NoCompilerError
-        If there is none (one line).
-    """
-    cc = os.environ.get("CC") or shutil.which("gcc")
-    if not cc or not shutil.which(cc):
-        raise NoCompilerError("no C compiler: FMU export needs gcc on PATH (or CC set to a C compiler)")
-    return cc
 
 
 def check_dt(dt: float, name: str = "dt") -> float:
@@ -110,28 +85,6 @@ def _write_zip(root: Path, path: Path) -> None:
         raise
 
 
-def _config_h(model: _models.FmuModel, token: str, dt: float) -> str:
-    lines = ["/* config.h of this FMU: written by nonholo_ctrl.fmi.exporter (value references, starts, constants) */",
-             "#ifndef NH_CONFIG_H", "#define NH_CONFIG_H", "",
-             f'#define INSTANTIATION_TOKEN "{token}"', f"#define MODEL_DT {dt!r}",
-             f"#define NV {len(model.variables)}u", ""]
-    lines += [f"#define VR_{v.c_name} {vr}u /* {v.name} ({KIND_NAMES[v.kind]}) */"
-              for vr, v in enumerate(model.variables)]
-    names = ", ".join(f'"{v.name}"' for v in model.variables)
-    kinds = ", ".join(str(v.kind) for v in model.variables)
-    types = ", ".join(str(TYPES[v.type][2]) for v in model.variables)
-    starts = ", ".join(repr(0.0 if v.start is None else float(v.start)) for v in model.variables)
-    lows = ", ".join("-HUGE_VAL" if v.minimum is None else repr(float(v.minimum)) for v in model.variables)
-    highs = ", ".join("HUGE_VAL" if v.maximum is None else repr(float(v.maximum)) for v in model.variables)
-    lines += ["", "#include <math.h>", f"static const char *const VAR_NAMES[NV] = {{{names}}};",
-              f"static const unsigned char VAR_KINDS[NV] = {{{kinds}}};",
-              f"static const unsigned char VAR_TYPES[NV] = {{{types}}};",
-              f"static const double VAR_START[NV] = {{{starts}}};",
-              f"static const double VAR_MIN[NV] = {{{lows}}};", f"static const double VAR_MAX[NV] = {{{highs}}};",
-              "", *model.defines, "", "#endif", ""]
-    return "\n".join(lines)
-
-
 def _with_starts(model: _models.FmuModel, starts: dict[str, float]) -> None:
     fixed = {v.name for v in model.variables if v.kind == FIXED}
     unknown = set(starts) - fixed
@@ -148,7 +101,7 @@ def write_sources(model: _models.FmuModel, version: int, token: str, dt: float, 
     Parameters
     ----------
     model : FmuModel
-        The model (:class:`~nonholo_ctrl.fmi._models.FmuModel`).
+        The model (:class:`~nonholo_ctrl.cmodel._models.FmuModel`).
     version : {2, 3}
         The FMI major version.
     token : str
@@ -169,7 +122,7 @@ def write_sources(model: _models.FmuModel, version: int, token: str, dt: float, 
     files.update({h: (C_ROOT / "include" / h).read_text() for h in HEADERS[version]})
     files.update({Path(name).name: (C_ROOT / "models" / name).read_text() for name in model.sources})
     files.update(model.generated)
-    files["config.h"] = _config_h(model, token, dt)
+    files["config.h"] = _models.config_h(model, token, dt)
     for name, text in files.items():
         (folder / name).write_text(text)
     return sorted(files, key=lambda n: (not n.endswith(".c"), n))
@@ -260,7 +213,7 @@ def export_model(model: _models.FmuModel, path: str | Path, fmi_version: int = 2
     Parameters
     ----------
     model : FmuModel
-        Any :class:`~nonholo_ctrl.fmi._models.FmuModel`: its C in ``sources`` (names under the C tree's models/,
+        Any :class:`~nonholo_ctrl.cmodel._models.FmuModel`: its C in ``sources`` (names under the C tree's models/,
         or paths of C files elsewhere) or in ``generated``.
     path : str or Path
         The .fmu file to write.

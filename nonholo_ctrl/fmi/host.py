@@ -1,7 +1,7 @@
 """One of our FMUs driven by hand (scripts, tests): set and get by name, step at the FMU's dt, the logged messages.
 
-A thin convenience over :class:`~nonholo_ctrl.fmi.components.Fmu` and its instances
-(:class:`~nonholo_ctrl.fmi.components.FmuComponent`, the co-simulation master's components): every call is checked
+A thin convenience over :class:`~nonholo_ctrl.cosim.components.Fmu` and its instances
+(:class:`~nonholo_ctrl.cosim.components.FmuComponent`, the co-simulation master's components): every call is checked
 there (an Error status raises :class:`RuntimeError` naming the FMI function, the time and the FMU's messages).
 Any FMI master (fmpy, libcosim, a C host) drives the FMUs the same way.
 """
@@ -13,7 +13,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from nonholo_ctrl.fmi.components import Fmu
+from nonholo_ctrl.cosim.components import Fmu
 
 if TYPE_CHECKING:
     from pathlib import Path
@@ -25,7 +25,7 @@ class FmuInstance:
     Several instances may share one unzip directory (one loaded shared library); the instance removes only a
     directory it unzipped itself. ``time`` counts communication points, t0 + i dt (our FMUs give the same value as
     their variable ``time``, value reference 0, unlisted in FMI 2.0). ``component`` is the instance (an
-    :class:`~nonholo_ctrl.fmi.components.Fmi2Component` or :class:`~nonholo_ctrl.fmi.components.Fmi3Component`:
+    :class:`~nonholo_ctrl.cosim.components.Fmi2Component` or :class:`~nonholo_ctrl.cosim.components.Fmi3Component`:
     its FMU-state API ``get_state`` / ``set_state`` / ``serialize_state`` ..., ``reset``); ``fmu`` is fmpy's slave
     under it (for scripts probing the FMI calls themselves).
 

@@ -18,8 +18,8 @@ from pathlib import Path
 import numpy as np
 
 from nonholo_ctrl._validation import as_finite_array
+from nonholo_ctrl.cosim.components import Fmu, FmuComponent
 from nonholo_ctrl.description import names
-from nonholo_ctrl.fmi.components import Fmu, FmuComponent
 from nonholo_ctrl.signals import CART_COMMAND, CART_STATE
 
 STATE = names(CART_STATE)

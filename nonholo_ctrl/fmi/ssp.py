@@ -23,7 +23,7 @@ import numpy as np
 import numpy.typing as npt
 
 from nonholo_ctrl._validation import positive
-from nonholo_ctrl.fmi.components import Fmu
+from nonholo_ctrl.cosim.components import Fmu
 from nonholo_ctrl.fmi.exporter import export
 from nonholo_ctrl.registry import LAWS, PLANTS, spec_of
 

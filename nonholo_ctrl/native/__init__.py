@@ -1,6 +1,6 @@
 """Native closed loops: :func:`~nonholo_ctrl.simulate.simulate` with ``backend="c"`` runs the C of the FMUs.
 
-For a (law, plant) pair whose both sides have an FMU model (:mod:`nonholo_ctrl.fmi._models`), the law's and the
+For a (law, plant) pair whose both sides have an FMU model (:mod:`nonholo_ctrl.cmodel._models`), the law's and the
 plant's C are compiled into one shared library with a closed-loop entry point (:mod:`.build`, :mod:`.kernel`),
 cached in ``$XDG_CACHE_HOME/nonholo-ctrl/kernels`` (default ``~/.cache/nonholo-ctrl``; delete the folder to clear
 it). :func:`select` decides which backend a run takes.
@@ -12,7 +12,7 @@ import logging
 from collections.abc import Callable
 from typing import TypeVar
 
-from nonholo_ctrl.fmi.exporter import NoCompilerError, find_compiler
+from nonholo_ctrl.cmodel.compiler import NoCompilerError, find_compiler
 from nonholo_ctrl.native.build import cache_dir
 from nonholo_ctrl.native.kernel import Kernel, KernelError, models_of
 from nonholo_ctrl.protocol import Controller, Plant

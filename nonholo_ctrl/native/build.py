@@ -20,7 +20,7 @@ import subprocess
 import tempfile
 from pathlib import Path
 
-from nonholo_ctrl.fmi.exporter import C_ROOT, CFLAGS, find_compiler
+from nonholo_ctrl.cmodel.compiler import C_ROOT, CFLAGS, find_compiler
 
 logger = logging.getLogger(__name__)
 

@@ -1,6 +1,6 @@
 """A native closed-loop kernel of one (law, plant) pair: the FMU models' C driven by ``c/host.c`` through ctypes.
 
-The FMU descriptions of :mod:`nonholo_ctrl.fmi._models` (built from the instances' own descriptions, their
+The FMU descriptions of :mod:`nonholo_ctrl.cmodel._models` (built from the instances' own descriptions, their
 specs' ``c_model``) give the variables and C of each side. Structural parameters and generated C go into the
 compiled ``config.h``; every other value (gains, the goal, constants) is passed at run time as the variable
 vector, so one library serves every value of the tunable parameters. Measurement noise is drawn by numpy
@@ -19,8 +19,7 @@ from typing import Any
 import numpy as np
 
 from nonholo_ctrl import registry
-from nonholo_ctrl.fmi import _models
-from nonholo_ctrl.fmi.exporter import _config_h
+from nonholo_ctrl.cmodel import _models
 from nonholo_ctrl.loop import measurement_noise
 from nonholo_ctrl.native import build
 from nonholo_ctrl.protocol import Controller, Plant
@@ -80,7 +79,7 @@ def models_of(plant: object, controller: object) -> tuple[_models.FmuModel, _mod
 def _compiled_config(model: _models.FmuModel) -> str:
     """The model's config.h with every start value zeroed (values are run-time inputs, not part of the build)."""
     plain = dataclasses.replace(model, variables=[dataclasses.replace(v, start=0.0) for v in model.variables])
-    return _config_h(plain, "{native-kernel}", 1.0)
+    return _models.config_h(plain, "{native-kernel}", 1.0)
 
 
 def _structure(model: _models.FmuModel) -> tuple:
@@ -140,7 +139,7 @@ class Kernel:
     @classmethod
     def of(cls, plant: Plant, controller: Controller) -> Kernel | None:
         """The kernel of ``controller`` driving ``plant`` (built or taken from the cache), None if either has no C
-        model; :class:`~nonholo_ctrl.fmi.exporter.NoCompilerError` without a compiler."""
+        model; :class:`~nonholo_ctrl.cmodel.compiler.NoCompilerError` without a compiler."""
         pair = models_of(plant, controller)
         if pair is None:
             return None

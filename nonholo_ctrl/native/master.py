@@ -1,9 +1,9 @@
 """The co-simulation master in C (``c/master.c``) for systems whose components are all FMU instances (ours or
 third-party, FMI 2 and 3 Co-Simulation; the seeded noise block of :func:`~nonholo_ctrl.fmi.master.cosimulate` too).
 
-:func:`plan` turns an initialised :class:`~nonholo_ctrl.fmi.master.System` into the C plan: the connections
+:func:`plan` turns an initialised :class:`~nonholo_ctrl.cosim.system.System` into the C plan: the connections
 resolved to value slots, the FMI getter / setter / doStep of each instance as function pointers of the library
-fmpy loaded, one buffer per FMI type group (the groups :class:`~nonholo_ctrl.fmi.components.FmuComponent` calls
+fmpy loaded, one buffer per FMI type group (the groups :class:`~nonholo_ctrl.cosim.components.FmuComponent` calls
 with), which components read their outputs after the step. ``System.initialize`` runs the start-up in Python (the
 same sequence for both masters); the C loop then runs every point: the Gauss-Seidel or Jacobi exchange, the
 recording, the steps, the reads after them, with every FMI status checked. The result equals the Python master's
@@ -25,8 +25,8 @@ from typing import Any
 
 import numpy as np
 
-from nonholo_ctrl.fmi.components import REAL, STATUS, FmiType, FmuComponent, NoiseComponent
-from nonholo_ctrl.fmi.master import System, describe, n_steps, signal_types
+from nonholo_ctrl.cosim.components import REAL, STATUS, FmiType, FmuComponent, NoiseComponent
+from nonholo_ctrl.cosim.system import System, describe, n_steps, signal_types
 from nonholo_ctrl.loop import measurement_noise
 from nonholo_ctrl.native import build, resolve
 from nonholo_ctrl.protocol import SignalType
@@ -332,7 +332,7 @@ def _reads_after(system: System) -> dict[str, bool]:
 
 
 def plan(system: System, steps: int, dt: float) -> CMaster:
-    """The C plan of ``system`` right after :meth:`~nonholo_ctrl.fmi.master.System.initialize`.
+    """The C plan of ``system`` right after :meth:`~nonholo_ctrl.cosim.system.System.initialize`.
 
     Parameters
     ----------
@@ -442,13 +442,13 @@ def _decode(words: np.ndarray, kind: int, dtype: Any) -> np.ndarray:
 
 
 def run(system: System, t_final: float, dt: float, record: Sequence[str] = ()) -> dict[str, np.ndarray]:
-    """:meth:`System.run <nonholo_ctrl.fmi.master.System.run>` on the C master: step an initialised system to
+    """:meth:`System.run <nonholo_ctrl.cosim.system.System.run>` on the C master: step an initialised system to
     ``t_final`` and record outputs at every point.
 
     Parameters
     ----------
     system : System
-        Initialised (:meth:`~nonholo_ctrl.fmi.master.System.initialize`), not yet stepped, every component an FMU
+        Initialised (:meth:`~nonholo_ctrl.cosim.system.System.initialize`), not yet stepped, every component an FMU
         instance (or the noise block) with number / Boolean signals.
     t_final, dt : float
         The last point and the base step, s (``t_final`` a whole number of steps).

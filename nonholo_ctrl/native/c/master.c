@@ -1,4 +1,4 @@
-/* The fixed-step co-simulation master of nonholo_ctrl.fmi.master.System in C, for systems of FMU instances (and
+/* The fixed-step co-simulation master of nonholo_ctrl.cosim.system.System in C, for systems of FMU instances (and
  * the seeded noise block): the Gauss-Seidel / Jacobi schedule of System.exchange / System.advance / the recording
  * of System.run and cosimulate, point for point and FMU call for FMU call, after System.initialize has run the
  * start-up in Python (nonholo_ctrl/native/master.py builds the plan below from the System).

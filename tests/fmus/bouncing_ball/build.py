@@ -3,8 +3,8 @@ Integer outputs on the shared FMI layer, compiled with :func:`nonholo_ctrl.fmi.e
 
 from pathlib import Path
 
-from nonholo_ctrl.fmi._models import FmuModel
-from nonholo_ctrl.fmi._variables import FIXED, INDEPENDENT, OUTPUT, TUNABLE, Variable
+from nonholo_ctrl.cmodel._models import FmuModel
+from nonholo_ctrl.cmodel._variables import FIXED, INDEPENDENT, OUTPUT, TUNABLE, Variable
 from nonholo_ctrl.fmi.exporter import export_model
 
 SOURCE = Path(__file__).with_name("bouncing_ball.c")
