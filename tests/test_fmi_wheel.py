@@ -47,7 +47,7 @@ def test_fresh_venv_exports_circle_and_unicycle(wheel, tmp_path):
     site = Path(_run([py, "-c", "import sysconfig; print(sysconfig.get_paths()['purelib'])"]).strip())
     (site / "deps.pth").write_text(sysconfig.get_paths()["purelib"] + "\n")
     _run([sys.executable, "-m", "pip", "--python", py, "install", "--no-deps", "-q", wheel])
-    where = _run([py, "-c", "import nonholo_ctrl.fmi.exporter as e; print(e.C_ROOT)"], cwd=tmp_path).strip()
+    where = _run([py, "-c", "import nonholo_ctrl.cmodel.compiler as c; print(c.C_ROOT)"], cwd=tmp_path).strip()
     assert where.startswith(str(env)), where
     cli = env / "bin" / "nonholo-ctrl"
     for name, fmi in (("circle", 2), ("circle", 3), ("unicycle", 2)):
