@@ -14,11 +14,14 @@ functions generated from its sympy programs). The FMU exporter and the native ke
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from types import MappingProxyType
 from typing import Any
+
+from nonholo_ctrl._validation import _real
 
 TUNABLE = "tunable"
 STRUCTURAL = "structural"
@@ -78,6 +81,70 @@ class Param:
     def __post_init__(self) -> None:
         if self.kind not in (TUNABLE, STRUCTURAL):
             raise ValueError(f"kind must be {TUNABLE!r} or {STRUCTURAL!r}, got {self.kind!r}")
+
+    def admits(self, value: float) -> bool:
+        """Whether a number lies within the bounds (the bounds themselves only where ``closed``).
+
+        Parameters
+        ----------
+        value : float
+            The number.
+
+        Returns
+        -------
+        bool
+            True inside the bounds.
+        """
+        lo, hi = self.bounds
+        below = lo is not None and (value < lo if self.closed else value <= lo)
+        above = hi is not None and (value > hi if self.closed else value >= hi)
+        return not (below or above)
+
+    def check(self, value: object) -> float:
+        """A number given for this parameter, checked against this row: what a constructor keeps.
+
+        Parameters
+        ----------
+        value : object
+            The value given (a real number; an integral one where ``integer``).
+
+        Returns
+        -------
+        float
+            ``value`` as a float, or as an int where ``integer``.
+
+        Raises
+        ------
+        ValueError
+            Naming the parameter and its bounds, for a bool, a string or another non-number, NaN, an infinity, a
+            non-integer where ``integer``, or a number outside the bounds.
+        """
+        bounds = self.describe_bounds()
+        what = ("a finite number" if bounds == "any" else bounds) + (" and an integer" if self.integer else "")
+        x = _real(value, self.name, f"a number {what}" if bounds != "any" else what)
+        if not (math.isfinite(x) and self.admits(x) and (not self.integer or x.is_integer())):
+            raise ValueError(f"{self.name} must be {what}, got {value!r}")
+        return int(x) if self.integer else x
+
+    def check_integer(self, value: object) -> int:
+        """:meth:`check` for a row with ``integer``: the count a constructor keeps.
+
+        Parameters
+        ----------
+        value : object
+            The value given (an integral number).
+
+        Returns
+        -------
+        int
+            ``value`` as an int.
+
+        Raises
+        ------
+        ValueError
+            As :meth:`check`.
+        """
+        return int(self.check(value))
 
     def describe_bounds(self) -> str:
         """The admissible range in words, e.g. '> 0' or '[0, inf)'."""

@@ -3,8 +3,10 @@
 from __future__ import annotations
 
 import ast
+import dataclasses
 import inspect
 import math
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -12,6 +14,7 @@ import pytest
 
 from nonholo_ctrl import blocks
 from nonholo_ctrl.cli import main as cli_main
+from nonholo_ctrl.description import param_table
 from nonholo_ctrl.protocol import Controller, Plant
 from nonholo_ctrl.registry import LAWS, PLANTS, law_spec, plant_for, plant_spec, spec_of
 from nonholo_ctrl.simulate import simulate
@@ -64,6 +67,40 @@ def test_bounds_are_enforced_by_the_class(name, spec):
             if not p.closed:
                 with pytest.raises(ValueError, match=pname):
                     spec.build(**{pname: float(edge)})
+
+
+#: numeric rows a constructor still checks with a function of its own: the hold time is also bounded above
+#: (``path_validation.MAX_HOLD_TIME``), which its row does not say
+OWN_CHECKS = {("path_follower", "hold_time")}
+
+
+def _tables_holding(row):
+    """(module, attribute, table) of every registered table that holds this very row (the trailer law shares the
+    chained law's gains)."""
+    for _, spec in ALL:
+        if spec.params.get(row.name) is row:
+            module = sys.modules[spec.cls.__module__]
+            (attr,) = [k for k, v in vars(module).items() if v is spec.params]
+            yield module, attr, spec.params
+
+
+@pytest.mark.parametrize(("name", "spec"), ALL, ids=[n for n, _ in ALL])
+def test_the_class_reads_its_bounds_from_its_param_table(name, spec, monkeypatch):
+    """Every numeric row with bounds is checked from the table itself: a table whose bound is moved past the default
+    makes the class refuse that default, naming the parameter and the moved bound."""
+    rows = [p for p in spec.params.values() if not (p.shape or p.choices or p.text or p.required)
+            and isinstance(p.default, int | float) and p.bounds != (None, None) and (name, p.name) not in OWN_CHECKS]
+    assert rows or name == "chained_system"  # its only number, n, is required
+    for p in rows:
+        moved = dataclasses.replace(p, bounds=(p.default, None), closed=False)  # the default itself is now outside
+        holders = list(_tables_holding(p))
+        for module, attr, table in holders:
+            monkeypatch.setattr(module, attr, param_table(*(moved if q is p else q for q in table.values())))
+        with pytest.raises(ValueError, match=rf"^{p.name} must be > {p.default:g}"):
+            spec.build()
+        for module, attr, table in holders:
+            monkeypatch.setattr(module, attr, table)
+    spec.build()
 
 
 @pytest.mark.parametrize("name", list(LAWS))

@@ -110,10 +110,7 @@ def bounds_error(param: Param, value: object) -> str | None:
         return None if value in param.choices else f"must be {param.describe_bounds()}, got {value!r}"
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         return None
-    lo, hi = param.bounds
-    below = lo is not None and (value < lo if param.closed else value <= lo)
-    above = hi is not None and (value > hi if param.closed else value >= hi)
-    return f"must be {param.describe_bounds()}, got {value!r}" if below or above else None
+    return None if param.admits(value) else f"must be {param.describe_bounds()}, got {value!r}"
 
 
 def build_law(name: str, params: dict[str, Any]) -> Controller:

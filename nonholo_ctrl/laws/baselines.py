@@ -7,7 +7,7 @@ import numpy.typing as npt
 
 from nonholo_ctrl import geometry as geo
 from nonholo_ctrl import signals
-from nonholo_ctrl._validation import finite, goal_configuration, positive
+from nonholo_ctrl._validation import goal_configuration
 from nonholo_ctrl.description import STRUCTURAL, CModel, Constant, Defaults, LawSpec, param_table
 from nonholo_ctrl.description import Param as P
 from nonholo_ctrl.laws.circle import GOAL
@@ -68,10 +68,8 @@ class PometStabilizer(_GoalLaw):
     """
 
     def __init__(self, lam: float = DP.lam, a: float = DP.a, goal: npt.ArrayLike = DP.goal):
-        self.lam = positive(lam, "lam")
-        self.a = positive(a, "a")
-        if self.a <= 2.0:
-            raise ValueError(f"a must exceed 2 (section 3.4.5), got {a!r}")
+        self.lam = POMET_PARAMS["lam"].check(lam)
+        self.a = POMET_PARAMS["a"].check(a)
         self.goal = goal_configuration(goal)
 
     def _evaluate(self, t: float, q: np.ndarray) -> np.ndarray:
@@ -121,11 +119,9 @@ class PolarStabilizer(_GoalLaw):
         if reverse not in ("flip", "reflect"):
             raise ValueError(f"reverse must be 'flip' or 'reflect', got {reverse!r}")
         self.reverse = reverse
-        self.k_rho = positive(k_rho, "k_rho")
-        self.k_alpha = positive(k_alpha, "k_alpha")
-        self.k_beta = finite(k_beta, "k_beta")
-        if self.k_beta >= 0.0:
-            raise ValueError(f"k_beta must be negative, got {k_beta!r}")
+        self.k_rho = POLAR_PARAMS["k_rho"].check(k_rho)
+        self.k_alpha = POLAR_PARAMS["k_alpha"].check(k_alpha)
+        self.k_beta = POLAR_PARAMS["k_beta"].check(k_beta)
         if self.k_alpha <= self.k_rho:
             raise ValueError(f"k_alpha must exceed k_rho, got k_alpha={k_alpha!r}, k_rho={k_rho!r}")
         self.goal = goal_configuration(goal)

@@ -294,9 +294,9 @@ class ChainedStabilizer(Law):
         if lam.shape != (self.n - 1,) or np.any(lam <= 0.0):
             raise ValueError(f"lambdas must be a positive scalar or {self.n - 1} positive numbers, got {lambdas!r}")
         self.lambdas = tuple(float(v) for v in lam)
-        self.K = positive(K, "K")
-        self.kappa = positive(kappa, "kappa")
-        self.period = positive(period, "period")
+        self.K = PARAMS["K"].check(K)
+        self.kappa = PARAMS["kappa"].check(kappa)
+        self.period = PARAMS["period"].check(period)
         if norm not in (1, 2):
             raise ValueError(f"norm must be 1 or 2, got {norm!r}")
         self.norm = norm

@@ -7,7 +7,7 @@ import numpy.typing as npt
 
 from nonholo_ctrl import geometry as geo
 from nonholo_ctrl import signals
-from nonholo_ctrl._validation import goal_configuration, non_negative, positive
+from nonholo_ctrl._validation import goal_configuration
 from nonholo_ctrl.description import STRUCTURAL, CModel, Constant, Defaults, LawSpec, Signal, names, param_table
 from nonholo_ctrl.description import Param as P
 from nonholo_ctrl.protocol import Law
@@ -209,12 +209,12 @@ class CircleStabilizer(Law):
     def __init__(self, gamma: float = D.gamma, k: float = D.k, goal: npt.ArrayLike = D.goal,
                  deadband: float = D.deadband, terminal_tolerance: float = D.terminal_tolerance,
                  terminal_exit_time: float = D.terminal_exit_time):
-        self.gamma = positive(gamma, "gamma")
-        self.k = positive(k, "k")
+        self.gamma = PARAMS["gamma"].check(gamma)
+        self.k = PARAMS["k"].check(k)
         self.goal = goal_configuration(goal)
-        self.deadband = non_negative(deadband, "deadband")
-        self.terminal_tolerance = non_negative(terminal_tolerance, "terminal_tolerance")
-        self.terminal_exit_time = non_negative(terminal_exit_time, "terminal_exit_time")
+        self.deadband = PARAMS["deadband"].check(deadband)
+        self.terminal_tolerance = PARAMS["terminal_tolerance"].check(terminal_tolerance)
+        self.terminal_exit_time = PARAMS["terminal_exit_time"].check(terminal_exit_time)
         self.state_names = names(TERMINAL_STATE) if self.terminal_tolerance > 0.0 else ()
         self.n_states = len(self.state_names)
 

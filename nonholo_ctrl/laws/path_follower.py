@@ -45,7 +45,7 @@ import numpy.typing as npt
 
 from nonholo_ctrl import geometry as geo
 from nonholo_ctrl import signals
-from nonholo_ctrl._validation import as_finite_array, non_negative, positive
+from nonholo_ctrl._validation import as_finite_array
 from nonholo_ctrl.description import STRUCTURAL, CModel, Constant, Defaults, LawSpec, Signal, names, param_table
 from nonholo_ctrl.description import Param as P
 from nonholo_ctrl.laws.bounds import bound_commands
@@ -151,14 +151,14 @@ class PathFollower(Law):
                  hold_time: float = D.hold_time, dwell: npt.ArrayLike = D.dwell, deadband: float = D.deadband,
                  terminal_tolerance: float = D.terminal_tolerance, terminal_exit_time: float = D.terminal_exit_time,
                  max_turn_rate: float = D.max_turn_rate):
-        self.gamma = positive(gamma, "gamma")
-        self.max_turn_rate = positive(max_turn_rate, "max_turn_rate")
-        self.k = positive(k, "k")
-        self.lam = positive(lam, "lam")
+        self.gamma = PARAMS["gamma"].check(gamma)
+        self.max_turn_rate = PARAMS["max_turn_rate"].check(max_turn_rate)
+        self.k = PARAMS["k"].check(k)
+        self.lam = PARAMS["lam"].check(lam)
         self.hold_time = check_hold_time(hold_time)
-        self.deadband = non_negative(deadband, "deadband")
-        self.terminal_tolerance = non_negative(terminal_tolerance, "terminal_tolerance")
-        self.terminal_exit_time = non_negative(terminal_exit_time, "terminal_exit_time")
+        self.deadband = PARAMS["deadband"].check(deadband)
+        self.terminal_tolerance = PARAMS["terminal_tolerance"].check(terminal_tolerance)
+        self.terminal_exit_time = PARAMS["terminal_exit_time"].check(terminal_exit_time)
         self.state_names = names(STATE + (TERMINAL_STATE if self.terminal_tolerance > 0.0 else ()))
         self.n_states = len(self.state_names)
         pts, v, eps = validate_sequence(points, speeds, tolerances, gamma=self.gamma, dwell=dwell)

@@ -6,7 +6,6 @@ import numpy as np
 import numpy.typing as npt
 
 from nonholo_ctrl import signals
-from nonholo_ctrl._validation import positive
 from nonholo_ctrl.description import CModel, Defaults, LawSpec, names, param_table
 from nonholo_ctrl.description import Param as P
 from nonholo_ctrl.protocol import StatelessLaw
@@ -60,9 +59,9 @@ class TeelMurrayWalsh(StatelessLaw):
     command_names = names(signals.CHAINED_COMMAND)
 
     def __init__(self, c1: float = D.c1, c2: float = D.c2, eps: float = D.eps):
-        self.c1 = positive(c1, "c1")
-        self.c2 = positive(c2, "c2")
-        self.eps = positive(eps, "eps")
+        self.c1 = PARAMS["c1"].check(c1)
+        self.c2 = PARAMS["c2"].check(c2)
+        self.eps = PARAMS["eps"].check(eps)
 
     def _evaluate(self, t: float, q: np.ndarray) -> np.ndarray:
         x1, x2, x3, x4 = q[..., 0], q[..., 1], q[..., 2], q[..., 3]

@@ -9,7 +9,7 @@ import numpy as np
 import numpy.typing as npt
 
 from nonholo_ctrl import chained_form, signals
-from nonholo_ctrl._validation import goal_configuration, non_negative, positive
+from nonholo_ctrl._validation import goal_configuration
 from nonholo_ctrl.description import STRUCTURAL, CFunction, CModel, Constant, Defaults, LawSpec, names, param_table
 from nonholo_ctrl.description import Param as P
 from nonholo_ctrl.geometry import to_goal_frame, wrap_angle
@@ -98,9 +98,9 @@ class TrailerStabilizer(Law):
         self.n_measurements = self.n + 3
         self.measurement_names = names(signals.trailer_state(self.n))
         self.goal = goal_configuration(goal)
-        self.margin_guard = non_negative(margin_guard, "margin_guard", upper=0.999)
-        self.max_speed = positive(max_speed, "max_speed")
-        self.max_turn_rate = positive(max_turn_rate, "max_turn_rate")
+        self.margin_guard = PARAMS["margin_guard"].check(margin_guard)
+        self.max_speed = PARAMS["max_speed"].check(max_speed)
+        self.max_turn_rate = PARAMS["max_turn_rate"].check(max_turn_rate)
         self.chained = ChainedStabilizer(self.n + 3, lambdas=lambdas, K=K, kappa=kappa, period=period, f=f,
                                          norm=norm)
 

@@ -6,7 +6,7 @@ import numpy as np
 import numpy.typing as npt
 
 from nonholo_ctrl import chained_form, signals
-from nonholo_ctrl._validation import as_finite_array, integer
+from nonholo_ctrl._validation import as_finite_array
 from nonholo_ctrl.description import STRUCTURAL, CModel, Constant, Defaults, Param, PlantSpec, names, param_table
 from nonholo_ctrl.models.integrators import rk4_step
 
@@ -41,7 +41,7 @@ class CarTrailers:
         self.n = len(self.lengths)
         self.n_states = self.n + 3
         self.state_names = self.output_names = names(signals.trailer_state(self.n))
-        self.substeps = integer(substeps, "substeps", minimum=1)
+        self.substeps = PARAMS["substeps"].check_integer(substeps)
         self._d = np.asarray(self.lengths)
 
     def output(self, q: np.ndarray) -> np.ndarray:

@@ -6,7 +6,7 @@ import numpy as np
 import numpy.typing as npt
 
 from nonholo_ctrl import signals
-from nonholo_ctrl._validation import as_finite_array, integer, positive
+from nonholo_ctrl._validation import as_finite_array
 from nonholo_ctrl.description import STRUCTURAL, CModel, Constant, Defaults, PlantSpec, names, param_table
 from nonholo_ctrl.description import Param as P
 from nonholo_ctrl.models.integrators import rk4_step
@@ -65,7 +65,7 @@ class Unicycle(_Cart):
     state_names = names(signals.CART_STATE)
 
     def __init__(self, axle_half_length: float = D.axle_half_length, wheel_gains: npt.ArrayLike = D.wheel_gains):
-        self.axle_half_length = positive(axle_half_length, "axle_half_length")
+        self.axle_half_length = PARAMS["axle_half_length"].check(axle_half_length)
         gains = as_finite_array(wheel_gains, "wheel_gains")
         if gains.shape != (2,) or np.any(gains <= 0.0):
             raise ValueError(f"wheel_gains must be two positive numbers, got {wheel_gains!r}")
@@ -134,9 +134,9 @@ class DynamicUnicycle(_Cart):
     state_names = names(signals.CART_STATE + signals.CART_VELOCITIES)
 
     def __init__(self, k1: float = DD.k1, k2: float = DD.k2, substeps: int = DD.substeps):
-        self.k1 = positive(k1, "k1")
-        self.k2 = positive(k2, "k2")
-        self.substeps = integer(substeps, "substeps", minimum=1)
+        self.k1 = DYNAMIC_PARAMS["k1"].check(k1)
+        self.k2 = DYNAMIC_PARAMS["k2"].check(k2)
+        self.substeps = DYNAMIC_PARAMS["substeps"].check_integer(substeps)
 
     def torques(self, q: np.ndarray, u: np.ndarray) -> np.ndarray:
         """(u_1, u_2) of (3.46)-(3.47)."""
