@@ -10,8 +10,8 @@ master reads a component's outputs only at its own points). Two orders:
 - ``"gauss-seidel"``: at each point the active components take their inputs in the listed order, each from the
   outputs its sources have at that moment, and their outputs are read right after (so a direct-feedthrough
   component passes on the value for its new inputs); then every active component steps and its outputs at the
-  new point are read. For :func:`cosimulate` the order is plant outputs at t_i -> controller (measures them,
-  outputs u_i) -> plant doStep with u_i held over [t_i, t_i+1): the schedule of
+  new point are read. For :func:`~nonholo_ctrl.fmi.cosimulate` the order is plant outputs at t_i -> controller
+  (measures them, outputs u_i) -> plant doStep with u_i held over [t_i, t_i+1): the schedule of
   :class:`~nonholo_ctrl.loop.ClosedLoop` and ``simulate``.
 - ``"jacobi"``: initial values are propagated once at t0 as in a Gauss-Seidel pass (so u0 = law(q0)); then
   every active component steps from its inputs, all outputs are read at the new point and only then passed on,
@@ -25,8 +25,6 @@ Float64): a connection is accepted when every value of the output is a value of 
 Float32, UInt8 -> Int16, Float32 -> Float64) and refused in one line naming both ends otherwise. Every output is
 checked when it is read: a NaN or an infinity raises :class:`FloatingPointError` naming the component (FMU file)
 and variable that produced it and the time, before any component receives it.
-
-Every FMU instance is freed and every unzip directory the master made is removed on every exit path.
 """
 
 from __future__ import annotations
