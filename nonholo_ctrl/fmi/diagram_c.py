@@ -6,7 +6,7 @@ and ``<prefix>_update(..., double *xn)``, where ``p`` holds the leaf's scalar pa
 parameters). The operations are those of the Python reference (:meth:`Leaf.output`, :meth:`Leaf.update`): LTI sums
 left to right from 0.0, expression leaves the same :mod:`nonholo_ctrl.straight_line` programs, so C compiled without
 contraction (``-ffp-contract=off``) gives the same bits. A registry law or plant leaf reuses the C of its FMU
-(``fmi/c/models/<model>.c``) in a translation unit of its own (:func:`registry_leaf_c`): the model's functions run
+(``cmodel/c/models/<model>.c``) in a translation unit of its own (:func:`registry_leaf_c`): the model's functions run
 on a local instance that holds only that model's variables, loaded from the diagram's state, inputs and
 parameters at every call (a law with goal inputs: the measurement in the goal's frame; a plant integrated by
 "euler" or "rk4": that step of the model's right-hand side instead of its doStep). The instance's time is the
@@ -21,10 +21,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from nonholo_ctrl.fmi import _models
-from nonholo_ctrl.fmi._variables import OUTPUT, TUNABLE
+from nonholo_ctrl.cmodel import _models
+from nonholo_ctrl.cmodel._variables import OUTPUT, TUNABLE
+from nonholo_ctrl.cmodel.compiler import C_ROOT
 from nonholo_ctrl.fmi.diagram import Diagram, Leaf, scalars
-from nonholo_ctrl.fmi.exporter import C_ROOT
 from nonholo_ctrl.models.integrators import METHODS
 
 
@@ -254,7 +254,7 @@ class RegistryLeaf:
     leaf : Leaf
         The leaf (kind "law" or "plant").
     model : FmuModel
-        The FMU description of the same law or plant (:func:`nonholo_ctrl.fmi._models.describe`).
+        The FMU description of the same law or plant (:func:`nonholo_ctrl.cmodel._models.describe`).
     params : dict of str to int
         Diagram parameter (``law.k``, ``law.goal[0]``) -> value reference in ``model`` of the tunable FMU
         parameter it sets; the leaf's other parameters are fixed at export.

@@ -3,7 +3,7 @@
 The diagram is flattened by :func:`~nonholo_ctrl.fmi.diagram.analyse`; its C is one sample of the whole diagram
 (:func:`~nonholo_ctrl.fmi.diagram_c.diagram_step_c`) plus a unit per registry law or plant
 (:func:`~nonholo_ctrl.fmi.diagram_c.registry_leaf_c`), wrapped by the shared co-simulation layer and FMI adapters
-through an :class:`~nonholo_ctrl.fmi._models.FmuModel` and :func:`~nonholo_ctrl.fmi.exporter.export_model`.
+through an :class:`~nonholo_ctrl.cmodel._models.FmuModel` and :func:`~nonholo_ctrl.fmi.exporter.export_model`.
 
 The FMU's variables, value reference = position: ``time``; the diagram's inputs and outputs under
 python-control's labels; every block's parameters under their block-prefixed names (``law.k``,
@@ -29,8 +29,8 @@ from typing import Any
 import control as ct
 
 from nonholo_ctrl._validation import finite
-from nonholo_ctrl.fmi._models import FmuModel
-from nonholo_ctrl.fmi._variables import CONSTANT, FIXED, INDEPENDENT, INPUT, LOCAL, OUTPUT, TUNABLE, Variable
+from nonholo_ctrl.cmodel._models import FmuModel
+from nonholo_ctrl.cmodel._variables import CONSTANT, FIXED, INDEPENDENT, INPUT, LOCAL, OUTPUT, TUNABLE, Variable
 from nonholo_ctrl.fmi.diagram import Diagram, DiagramError, Leaf, Source, analyse, scalars
 from nonholo_ctrl.fmi.diagram_c import RegistryLeaf, c_prefix, diagram_step_c, registry_leaf, registry_leaf_c
 from nonholo_ctrl.fmi.exporter import C_ROOT
@@ -40,12 +40,12 @@ __all__ = ["DiagramModel", "diagram_model", "export_diagram"]
 
 @dataclass
 class DiagramModel(FmuModel):
-    """An :class:`~nonholo_ctrl.fmi._models.FmuModel` of a diagram, with its dependencies given per output.
+    """An :class:`~nonholo_ctrl.cmodel._models.FmuModel` of a diagram, with its dependencies given per output.
 
     Parameters
     ----------
     name, is_law, variables, sources, defines, generated, description, init_free, unread
-        As :class:`~nonholo_ctrl.fmi._models.FmuModel` (``is_law`` True: the states are discrete locals).
+        As :class:`~nonholo_ctrl.cmodel._models.FmuModel` (``is_law`` True: the states are discrete locals).
     outputs_on : dict of str to list of str, default {}
         Output -> the inputs it reads within a sample (ModelStructure/Outputs).
     initial_on : dict of str to list of str, default {}

@@ -17,7 +17,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from nonholo_ctrl import registry
-from nonholo_ctrl.fmi import _models
+from nonholo_ctrl.cmodel import _models
 from nonholo_ctrl.native import BACKENDS, build, resolve
 from nonholo_ctrl.native.kernel import _compiled_config, _start_vector, _structure, _table, _vr, registered_name
 from nonholo_ctrl.protocol import Controller
