@@ -1,15 +1,14 @@
 """fmi/c/src/nh_noise.h against numpy: SeedSequence, PCG64 and Generator.standard_normal, through ctypes.
 
-The library is compiled twice: with unsigned __int128 and with the 64-bit-halves fallback (NH_NOISE_PORTABLE).
-SeedSequence and PCG64 are bit-identical; the normal draws are bit-identical in the tail and wherever the layer's
-width in the generated tables equals numpy's (nonholo_ctrl/fmi/_ziggurat.py says which recipe and how many
-layers), and within a few ulps elsewhere, with the same number of raw draws consumed (one different acceptance
-would shift every later draw of the sample by O(1)).
+The library is compiled twice: with unsigned __int128 and with the 64-bit-halves fallback (NH_NOISE_PORTABLE),
+with the ziggurat tables that nonholo_ctrl/fmi/_ziggurat.py reads from the installed numpy (nh_zig_tables.h).
+SeedSequence, PCG64 and the normal draws (tails included) are bit-identical: no draw of 10^6 and more differs.
 """
 
 from __future__ import annotations
 
 import ctypes
+import json
 import shutil
 import subprocess
 
@@ -49,17 +48,18 @@ _U32 = np.ctypeslib.ndpointer(np.uint32, flags="C_CONTIGUOUS")
 _U64 = np.ctypeslib.ndpointer(np.uint64, flags="C_CONTIGUOUS")
 _F64 = np.ctypeslib.ndpointer(np.float64, flags="C_CONTIGUOUS")
 _N = ctypes.c_uint32
-TABLES = _ziggurat.tables()
+TABLES = _ziggurat.probe()  # probed afresh, not from the cache
 
 
 @pytest.fixture(scope="module", params=["int128", "portable"])
 def lib(request, tmp_path_factory):
     folder = tmp_path_factory.mktemp(f"nh_noise_{request.param}")
     (folder / "t.c").write_text(_SOURCE)
+    (folder / _ziggurat.HEADER_NAME).write_text(_ziggurat.c_tables(TABLES))
     flags = ["-DNH_NOISE_PORTABLE"] if request.param == "portable" else []
     subprocess.run(["gcc", "-std=c99", "-O2", "-fPIC", "-shared", "-ffp-contract=off", "-Wall", "-Wextra", "-Werror",
-                    "-pedantic", *flags, "-I", str(C_ROOT / "src"), "-o", str(folder / "t.so"), str(folder / "t.c"),
-                    "-lm"], check=True)
+                    "-pedantic", *flags, "-I", str(folder), "-I", str(C_ROOT / "src"), "-o", str(folder / "t.so"),
+                    str(folder / "t.c"), "-lm"], check=True)
     c = ctypes.CDLL(str(folder / "t.so"))
     c.t_pool.argtypes = [_U32, _N, _U32, _N, _U32]
     c.t_state.argtypes = [_U32, _U32, _N]
@@ -122,16 +122,13 @@ def _compare(z: np.ndarray, ref: np.ndarray, counts: dict) -> None:
     counts["draws"] += z.size
     counts["differ"] += int(np.count_nonzero(~same))
     counts["tail"] += int(np.count_nonzero(tail))
-    np.testing.assert_array_equal(z[tail], ref[tail])  # the tail: r, 1/r and log1p, bit for bit
-    ulps = np.abs(z - ref) / np.spacing(np.abs(ref))
-    counts["max_ulps"] = max(counts["max_ulps"], float(ulps.max()))
-    assert ulps.max() <= 128, f"draws differ by {ulps.max()} ulps: the streams are out of step"
+    np.testing.assert_array_equal(z.view(np.uint64), ref.view(np.uint64))
 
 
 def test_normals_of_default_rng_seed_and_sample_index(lib):
     """>= 10^6 draws of np.random.default_rng((seed, k)).standard_normal(n), as measurement_noise draws them."""
     rng = np.random.default_rng(11)
-    counts = dict(draws=0, differ=0, tail=0, max_ulps=0.0)
+    counts = dict(draws=0, differ=0, tail=0)
     seeds = [0, 1, 2, 2**32, 2**64 + 5, 2**100 + 1, *(int(s) for s in rng.integers(0, 2**63, 120))]
     indices = [0, 1, 2, 3, 999, 2**32 + 1, *(int(k) for k in rng.integers(0, 2**40, 34))]
     for seed in seeds:
@@ -140,17 +137,15 @@ def test_normals_of_default_rng_seed_and_sample_index(lib):
             z = np.zeros(200)
             lib.t_sample(sw, len(sw), k, z, z.size)
             _compare(z, np.random.default_rng((seed, k)).standard_normal(z.size), counts)
-    assert counts["draws"] >= 10**6 and counts["tail"] > 200
-    # _ziggurat's recipe: 208 of numpy's 254 layer widths reproduced, the others within a few ulps
-    assert counts["differ"] < 0.25 * counts["draws"], counts
+    assert counts["draws"] >= 10**6 and counts["tail"] > 200 and counts["differ"] == 0, counts
     print(f"default_rng((seed, k)): {counts}")
 
 
 def test_normals_of_spawned_128_bit_entropy(lib):
     """The native kernels' draws: Generator(PCG64(SeedSequence(entropy, spawn_key=(i,)))), 128-bit entropy."""
     rng = np.random.default_rng(12)
-    counts = dict(draws=0, differ=0, tail=0, max_ulps=0.0)
-    for _ in range(50):
+    counts = dict(draws=0, differ=0, tail=0)
+    for _ in range(100):
         entropy = int(rng.integers(0, 2**63)) << 65 | int(rng.integers(0, 2**63))
         ent = words(entropy)
         for i in [0, 1, *(int(k) for k in rng.integers(0, 2**20, 8))]:
@@ -164,13 +159,40 @@ def test_normals_of_spawned_128_bit_entropy(lib):
             lib.t_spawned(words(entropy), 1, i, z, z.size)
             seq = np.random.SeedSequence(entropy, spawn_key=(i,))
             _compare(z, np.random.Generator(np.random.PCG64(seq)).standard_normal(z.size), counts)
-    assert counts["differ"] < 0.25 * counts["draws"], counts
+    assert counts["draws"] >= 10**6 and counts["tail"] > 200 and counts["differ"] == 0, counts
     print(f"spawned: {counts}")
 
 
-def test_header_holds_the_generated_tables():
+def test_no_numpy_table_is_committed_and_the_header_includes_the_generated_one():
     text = (C_ROOT / "src" / "nh_noise.h").read_text()
-    assert _ziggurat.c_tables(TABLES) in text
+    assert f'#include "{_ziggurat.HEADER_NAME}"' in text
+    assert "#define NH_ZIG_R" not in text and "nh_zig_w[256] =" not in text and "0x1.d3bb48209ad33p+1" not in text
+    header = _ziggurat.c_tables(TABLES)
+    assert TABLES.r.hex() in header and header.count("UINT64_C(") == 256 and f"numpy {np.__version__}" in header
+
+
+def test_forced_pcg64_states_give_the_chosen_raw_draws():
+    """The probe's state inversion, against numpy's own stream."""
+    probe = _ziggurat._Probe()
+    rng = np.random.default_rng(5)
+    for first, second in rng.integers(0, 2**64, (200, 2), dtype=np.uint64):
+        after = probe.force(int(first), int(second))
+        np.testing.assert_array_equal(probe.bits.random_raw(2), [first, second])
+        assert after != probe.bits.state["state"]["state"]
+    probe.force(1, 2, earlier=lambda r: r & 0xFF == 7)
+    assert probe.bits.random_raw() & 0xFF == 7 and list(probe.bits.random_raw(2)) == [1, 2]
+
+
+def test_probed_tables_are_cached_per_numpy_version(tmp_path, monkeypatch):
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))
+    z = _ziggurat.tables()
+    cache = tmp_path / "nonholo-ctrl" / f"ziggurat-numpy-{np.__version__}.json"
+    assert cache.is_file() and z == TABLES
+    cache.write_text(cache.read_text().replace(TABLES.r.hex(), (TABLES.r * 2).hex()))
+    assert _ziggurat.tables().r == 2 * TABLES.r  # read from the cache, not probed again
+    cache.write_text("{")
+    assert _ziggurat.tables() == TABLES  # a broken cache is probed again and rewritten
+    assert _ziggurat.tables() == TABLES and json.loads(cache.read_text())["r"] == TABLES.r.hex()
 
 
 def test_tables_are_a_ziggurat_of_equal_areas():

@@ -14,7 +14,8 @@ At a communication point t_k the outputs are the diagram's y_k = h(x_k, u_k); do
 f(x_k, u_k) (python-control's discrete-time convention). ModelStructure: every output depends on the inputs of
 :attr:`~nonholo_ctrl.fmi.diagram.Diagram.dependencies`; at initialization also on the parameters and starts of
 the blocks it reads within the sample. A measurement_noise block draws numpy's normals in C (``nh_noise.h``, shipped
-in the FMU's sources): its seed is fixed at export, its ``<block>.sigma[i]`` are tunable (minimum 0).
+in the FMU's sources with ``nh_zig_tables.h``, the ziggurat tables read from the installed numpy at export by
+:mod:`~nonholo_ctrl.fmi._ziggurat`): its seed is fixed at export, its ``<block>.sigma[i]`` are tunable (minimum 0).
 """
 
 from __future__ import annotations
@@ -29,6 +30,7 @@ from typing import Any
 import control as ct
 
 from nonholo_ctrl._validation import finite
+from nonholo_ctrl.fmi import _ziggurat
 from nonholo_ctrl.fmi._models import FmuModel
 from nonholo_ctrl.fmi._variables import CONSTANT, FIXED, INDEPENDENT, INPUT, LOCAL, OUTPUT, TUNABLE, Variable
 from nonholo_ctrl.fmi.diagram import Diagram, DiagramError, Leaf, Source, analyse, scalars
@@ -211,6 +213,7 @@ def diagram_model(diagram: Diagram, name: str | None = None, values: Mapping[str
         at += sum(len(scalars(p, v)) for p, v in leaf.params.items())
     if any(leaf.kind == "measurement_noise" for leaf in diagram.leaves):
         generated["nh_noise.h"] = (C_ROOT / "src" / "nh_noise.h").read_text()
+        generated[_ziggurat.HEADER_NAME] = _ziggurat.c_tables()  # the installed numpy's tables
     generated["diagram.c"] = _diagram_c(diagram, offsets, checks)
     kinds = sorted({leaf.kind for leaf in diagram.leaves})
     return DiagramModel(
