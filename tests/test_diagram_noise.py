@@ -1,7 +1,8 @@
-"""Diagram FMUs with measurement_noise blocks (issue 23): the noise's C (nh_noise.h) draws numpy's normals, so the
-FMU equals ct.input_output_response of the Python diagram (to 1e-12; the draws of 46 of the ziggurat's 256 layers
-differ from numpy's by a few ulps, tests/test_nh_noise.py), in FMI 2 and 3, through fmpy and a plain C host; the
-noise's sigma is tunable as python-control's params=, its seed structural."""
+"""Diagram FMUs with measurement_noise blocks (issue 23): the noise's C (nh_noise.h with the ziggurat tables read
+from the installed numpy, nh_zig_tables.h) draws numpy's normals bit for bit, so the FMU equals
+ct.input_output_response of the Python diagram (bit for bit where only noise is in it, to 1e-12 with the laws and
+plants), in FMI 2 and 3, through fmpy and a plain C host; the noise's sigma is tunable as python-control's params=,
+its seed structural."""
 
 import functools
 import shutil
@@ -102,21 +103,21 @@ def test_noisy_diagram_fmu_equals_input_output_response(noisy_fmus, key, version
 
 
 @pytest.mark.parametrize("version", [2, 3])
-def test_noise_alone_is_numpy_draws_to_the_bit_where_the_tables_agree(version, tmp_path):
-    """u + sigma z of a noise block alone, 1,000 samples of 4 signals: within a few ulps of python-control's
-    everywhere, the same bits in most (the layers of the ziggurat whose widths equal numpy's)."""
+def test_noise_alone_is_numpy_draws_to_the_bit(version, tmp_path):
+    """u + sigma z of a noise block alone, 1,000 samples of 4 signals: python-control's bits, in fmpy and the plain
+    C host."""
     noise = blocks.measurement_noise(DT, sigma=[0.5, 1.0, 2.0, 0.0], seed=99, signals=["a", "b", "c", "d"],
                                      name="noise")
     system = ct.interconnect([noise], inputs=["a", "b", "c", "d"], outputs=["a_meas", "b_meas", "c_meas", "d_meas"],
                              name="noise_only")
     u = np.random.default_rng(3).uniform(-1, 1, (4, N))
     ref = reference(system, u, np.zeros(0))
-    got = run_fmpy(export(system, tmp_path / "n.fmu", fmi_version=version), list(system.input_labels),
-                   list(system.output_labels), u, {})
-    np.testing.assert_allclose(got, ref, rtol=0, atol=2e-14)
-    np.testing.assert_array_equal(got[3], u[3])  # sigma 0
-    same = np.mean(got[:3].view(np.uint64) == ref[:3].view(np.uint64))
-    assert 0.8 < same < 1.0, same
+    path = export(system, tmp_path / "n.fmu", fmi_version=version)
+    names = (list(system.input_labels), list(system.output_labels))
+    for got in (run_fmpy(path, *names, u, {}), run_c_host(path, tmp_path, *names, u, {})):
+        np.testing.assert_array_equal(got.view(np.uint64), ref.view(np.uint64))
+    np.testing.assert_array_equal(ref[3], u[3])  # sigma 0
+    assert np.all(ref[:3] != u[:3])
 
 
 @pytest.mark.parametrize("version", [2, 3])
@@ -130,7 +131,7 @@ def test_noise_sigma_is_tunable_as_params_and_the_seed_structural(noisy_fmus, ve
     assert by_name["noise.sigma[1]"].variability == "tunable" and float(by_name["noise.sigma[1]"].min) == 0.0
     assert by_name["noise.seed"].variability == "constant"
     with zipfile.ZipFile(path) as zf:
-        assert "sources/nh_noise.h" in zf.namelist()  # the sources compile standalone
+        assert {"sources/nh_noise.h", "sources/nh_zig_tables.h"} <= set(zf.namelist())  # they compile standalone
         xml = zf.read("modelDescription.xml")
     xsd = Path(fmpy.__file__).parent / "schema" / f"fmi{version}" / f"fmi{version}ModelDescription.xsd"
     schema = etree.XMLSchema(etree.parse(str(xsd)))
