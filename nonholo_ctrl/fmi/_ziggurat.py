@@ -2,23 +2,25 @@
 
 ``nh_noise.h`` (numpy's SeedSequence, PCG64 and standard_normal in C) must draw what the installed numpy draws, bit
 for bit. The tables of numpy's 256-layer ziggurat (Marsaglia & Tsang 2000; Doornik 2005) cannot be recomputed to
-the bit: the recipe of Doornik's initialisation in doubles (and the exact layer edges at 60 digits) misses 46 (200)
-of numpy's 254 layer widths by up to 89 ulps, which changed 17.6 % of the normal draws. numpy's tables are not
-public API and are not copied here; this module reads them from the generator's behaviour at export time, by
-setting the PCG64 state so that the next raw draws are chosen words and watching what ``standard_normal`` returns:
+the bit: the recipe of Doornik's initialisation in doubles misses 46 of numpy's 254 layer widths (by up to 89 ulps)
+and 75 of its thresholds k (the exact layer edges at 60 digits miss 200 widths), which changed 17.6 % of the normal
+draws. numpy's tables are not public API and are not copied here; this module reads them from the generator's
+behaviour at export time, by setting the PCG64 state so that the next raw draws are chosen words and watching
+what ``standard_normal`` returns:
 
 - PCG64 steps s <- s M + inc (mod 2^128) and outputs XSL-RR of the new state, rotr64(hi ^ lo, hi >> 58); for two
   chosen consecutive outputs, each state's hi is free (lo = hi ^ rotl64(out, hi >> 58)), inc = s_2 - s_1 M (odd)
-  and the state to set is (s_1 - inc) M^-1 (:func:`_pcg64_state`).
+  and the state to set is (s_1 - inc) M^-1 (``_Probe.force``).
 - A normal's first draw: layer i = bits 0-7, sign = bit 8, rabs = bits 9-60; x = rabs w[i] is returned at once
   when rabs < k[i]. So rabs = 1 returns ``w[i]``, and ``k[i]`` is the least rabs for which the generator steps
   more than once (bisection, 52 calls per layer).
 - ``r``: a tail draw (layer 0, rabs >= k[0]) with the first uniform 0 returns r + 0. ``1 / r``: the correctly
   rounded 1 / r and its neighbours, kept if r + (1/r) L reproduces the tail draws for uniforms with
   L = -log1p(-U) in [29.3, 31.3] (where that sum shows every bit of the product); exactly one must remain.
-- ``f[i]`` (the wedge test (f[i-1] - f[i]) U + f[i] < exp(-x^2 / 2)): f[0] = 1, f[i] = exp(-x_i^2 / 2) with
-  x_i = 2^52 w[i], f[255] from r; checked against numpy with the wedge uniform forced to 0 and to 1 - 2^-53: in
-  every layer the least rabs rejected must be the one these f predict (:func:`_check_wedges`).
+- ``f[i]`` (the wedge test (f[i-1] - f[i]) U + f[i] < exp(-x^2 / 2)) are computed, not read: f[0] = 1,
+  f[i] = exp(-x_i^2 / 2) with x_i = 2^52 w[i] (the probed width), f[255] from r; then checked against numpy with
+  the wedge uniform forced to 0 and to 1 - 2^-53: in every layer numpy must accept and reject on either side of
+  the least rabs that these f reject (``_check_wedges``; a mismatch raises).
 
 Probing takes about a second, so :func:`tables` caches the tables per numpy version in
 ``$XDG_CACHE_HOME/nonholo-ctrl/`` (``~/.cache`` without it). :func:`c_tables` prints them as the generated header
