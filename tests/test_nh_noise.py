@@ -8,7 +8,9 @@ SeedSequence, PCG64 and the normal draws (tails included) are bit-identical: no 
 from __future__ import annotations
 
 import ctypes
+import dataclasses
 import json
+import math
 import shutil
 import subprocess
 
@@ -209,3 +211,25 @@ def test_tables_are_a_ziggurat_of_equal_areas():
     assert z.k[1] == 0 and all(0 < k < 2**52 for k in (z.k[0], *z.k[2:]))
     np.testing.assert_allclose(np.array(z.k[2:]) / scale, x[1:-1] / x[2:], rtol=1e-14)
     assert z.inv_r == pytest.approx(1 / z.r, rel=1e-16)
+
+
+def test_wedge_check_rejects_an_f_that_numpy_does_not_use():
+    """The probe's check of the computed f: numpy's wedge decisions with forced uniforms catch an f[i] a few ulps
+    off (here f[100] 16 ulps up, which moves the least rabs rejected with the uniform 0)."""
+    f = list(TABLES.f)
+    for _ in range(16):
+        f[100] = math.nextafter(f[100], 1.0)
+    with pytest.raises(RuntimeError, match="layer 100"):
+        _ziggurat._check_wedges(_ziggurat._Probe(), dataclasses.replace(TABLES, f=tuple(f)))
+
+
+def test_f_is_read_from_numpy_not_from_the_guess():
+    """_read_f from a guess 3 ulps off in three layers (and from the layer widths' exp) gives the probed f."""
+    guess = [1.0, *(math.exp(-0.5 * (x * 2.0**52) ** 2) for x in TABLES.w[1:255]), math.exp(-0.5 * TABLES.r ** 2)]
+    for i in (5, 50, 200):
+        for _ in range(3):
+            guess[i] = math.nextafter(guess[i], 0.0)
+    assert guess != list(TABLES.f)
+    assert _ziggurat._read_f(_ziggurat._Probe(), list(TABLES.w), list(TABLES.k), guess) == list(TABLES.f)
+    with pytest.raises(RuntimeError, match="layer 5:"):
+        _ziggurat._read_f(_ziggurat._Probe(), list(TABLES.w), list(TABLES.k), guess, spread=2)

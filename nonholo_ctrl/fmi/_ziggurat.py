@@ -17,12 +17,15 @@ what ``standard_normal`` returns:
 - ``r``: a tail draw (layer 0, rabs >= k[0]) with the first uniform 0 returns r + 0. ``1 / r``: the correctly
   rounded 1 / r and its neighbours, kept if r + (1/r) L reproduces the tail draws for uniforms with
   L = -log1p(-U) in [29.3, 31.3] (where that sum shows every bit of the product); exactly one must remain.
-- ``f[i]`` (the wedge test (f[i-1] - f[i]) U + f[i] < exp(-x^2 / 2)) are computed, not read: f[0] = 1,
-  f[i] = exp(-x_i^2 / 2) with x_i = 2^52 w[i] (the probed width), f[255] from r; then checked against numpy with
-  the wedge uniform forced to 0 and to 1 - 2^-53: in every layer numpy must accept and reject on either side of
-  the least rabs that these f reject (``_check_wedges``; a mismatch raises).
+- ``f[i]`` (the wedge test (f[i-1] - f[i]) U + f[i] < exp(-x^2 / 2), both sides evaluated here in doubles as in
+  C): from the guess exp(-x_i^2 / 2), x_i = 2^52 w[i] (f[255] from r, f[0] = 1), the doubles within 8 ulps of it
+  are kept while they predict numpy's decision at a draw and a uniform on which the lowest and the highest of them
+  disagree, layer by layer (``_read_f``; it raises unless exactly one remains, not at either end). With numpy
+  2.4.6 the guess is numpy's f in 254 layers, one ulp low in layer 38. Last, the wedge decisions with the uniform
+  forced to 0 and to 1 - 2^-53 are checked on either side of the least rabs these f reject, in every layer
+  (``_check_wedges``).
 
-Probing takes about a second, so :func:`tables` caches the tables per numpy version in
+Probing takes 0.3 to 1.2 s, so :func:`tables` caches the tables per numpy version in
 ``$XDG_CACHE_HOME/nonholo-ctrl/`` (``~/.cache`` without it). :func:`c_tables` prints them as the generated header
 ``nh_zig_tables.h`` that ``nh_noise.h`` includes; the diagram FMU writes it into its sources at export.
 ``python -m nonholo_ctrl.fmi._ziggurat`` prints that header.
@@ -171,10 +174,53 @@ def _inverse_r(p: _Probe, k0: int, r: float) -> float:
     return candidates.pop()
 
 
+def _wedge(above: float, here: float, x: float, u: float) -> bool:
+    """The wedge test (as numpy and nh_noise.h do it) with f[i-1] = above, f[i] = here."""
+    return (above - here) * u + here < math.exp(-0.5 * x * x)
+
+
 def _accepts(z: Ziggurat, i: int, rabs: int, u: float) -> bool:
-    """The wedge test of layer i (as nh_noise.h does it) for a draw rabs and the uniform u."""
-    x = rabs * z.w[i]
-    return (z.f[i - 1] - z.f[i]) * u + z.f[i] < math.exp(-0.5 * x * x)
+    """The wedge test of layer i for a draw rabs and the uniform u."""
+    return _wedge(z.f[i - 1], z.f[i], rabs * z.w[i], u)
+
+
+def _least_rejected(above: float, here: float, x: float) -> int:
+    """The least 53-bit uniform (as an integer) that the wedge test with these f rejects at x (2^53 if none)."""
+    low, high = -1, 1 << 53  # accepted at low (or -1), rejected at high (or 2^53)
+    while high - low > 1:
+        mid = (low + high) // 2
+        low, high = (mid, high) if _wedge(above, here, x, mid * 2.0 ** -53) else (low, mid)
+    return high
+
+
+def _read_f(p: _Probe, w: list[float], k: list[int], guess: list[float], spread: int = 8) -> list[float]:
+    """numpy's f[1..255] from its wedge decisions: for each layer the doubles within ``spread`` ulps of the guess,
+    kept while they predict numpy's decision at a draw and a uniform on which the lowest and the highest of them
+    disagree (the draw from mid-layer towards x_i until they do)."""
+    f = [guess[0]]
+    for i in range(1, _LAYERS):
+        below, above = [guess[i]], [guess[i]]
+        for _ in range(spread):
+            below.append(math.nextafter(below[-1], 0.0))
+            above.append(math.nextafter(above[-1], 1.0))
+        candidates = sorted({*below, *above})
+        ends = (candidates[0], candidates[-1])
+        while len(candidates) > 1:
+            low, high = candidates[0], candidates[-1]
+            for j in range(1, 40):  # from mid-layer towards x_i, where the sum keeps f[i]'s binade
+                rabs = (1 << 52) - (((1 << 52) - k[i]) >> j)
+                x = rabs * w[i]
+                m = _least_rejected(f[i - 1], high, x)  # the highest rejects here; the lowest accepts if it differs
+                if m != _least_rejected(f[i - 1], low, x):
+                    break
+            else:
+                raise RuntimeError(f"layer {i}: the candidates for numpy's f cannot be told apart")
+            taken = p.normal(_draw(i, rabs), m << 11)[0] == x
+            candidates = [c for c in candidates if _wedge(f[i - 1], c, x, m * 2.0 ** -53) == taken]
+        if not candidates or candidates[0] in ends:  # at an end, numpy's f may lie beyond it
+            raise RuntimeError(f"layer {i}: numpy's f is not within {spread - 1} ulps of {guess[i]!r}")
+        f.append(candidates[0])
+    return f
 
 
 def _check_wedges(p: _Probe, z: Ziggurat) -> None:
@@ -208,8 +254,8 @@ def probe() -> Ziggurat:
     k = [_threshold(p, i) for i in range(_LAYERS)]
     r = p.tail(k[0], 0, _TOP)
     inv_r = _inverse_r(p, k[0], r)
-    f = [1.0, *(math.exp(-0.5 * (x * _SCALE) ** 2) for x in w[1:_LAYERS - 1]), math.exp(-0.5 * r * r)]
-    z = Ziggurat(r, inv_r, tuple(k), tuple(w), tuple(f))
+    guess = [1.0, *(math.exp(-0.5 * (x * _SCALE) ** 2) for x in w[1:_LAYERS - 1]), math.exp(-0.5 * r * r)]
+    z = Ziggurat(r, inv_r, tuple(k), tuple(w), tuple(_read_f(p, w, k, guess)))
     _check_wedges(p, z)
     return z
 
