@@ -1,5 +1,6 @@
 """Build and cache the shared libraries of the native kernels (the law's and the plant's FMU model C, one host)
-and of the C co-simulation master (``c/master.c``, :func:`master_library`).
+and of single C files (:func:`source_library`): the co-simulation master (``c/master.c``, :func:`master_library`) and
+the measurement noise (``c/noise.c``, :mod:`nonholo_ctrl.native.noise`).
 
 Each model is compiled as its own translation unit (``c/unit.c`` including ``fmu/models/<name>.c``) with its own
 ``config.h`` written by the FMU exporter, its symbols prefixed ``law_`` / ``plant_``; ``c/host.c`` connects them
@@ -167,6 +168,52 @@ def library(units: dict[str, dict[str, str]], models: dict[str, str], kernel_h: 
                    lambda path: _compile(units, models, kernel_h, cc, path, host))
 
 
+def source_library(kind: str, source: Path, what: str, generated: dict[str, str] | None = None,
+                   headers: tuple[Path, ...] = ()) -> ctypes.CDLL:
+    """The loaded library of one C file: from the cache ``cache_dir()/<kind>``, else built once (under a file lock).
+
+    Parameters
+    ----------
+    kind : str
+        The cache's subfolder (``master``, ``noise``).
+    source : pathlib.Path
+        The C file.
+    what : str
+        What it is, for messages.
+    generated : dict of str to str, optional
+        Headers written beside the build (file name -> text), hashed with the source.
+    headers : tuple of pathlib.Path
+        Headers the source includes from the FMU C tree's ``src/`` (hashed; the folder is on the include path).
+
+    Returns
+    -------
+    ctypes.CDLL
+        The library.
+
+    Raises
+    ------
+    NoCompilerError, RuntimeError
+        As :func:`library` (no compiler; gcc's messages).
+    """
+    cc = find_compiler()
+    generated = generated or {}
+    h = hashlib.sha256()
+    parts = [("cc", _compiler_id(cc)), ("flags", " ".join(CFLAGS)), (source.name, source.read_text())]
+    parts += [(f"src/{p.name}", p.read_text()) for p in headers] + sorted(generated.items())
+    for name, text in parts:
+        h.update(f"{name}\0{len(text)}\0{text}".encode())
+
+    def make(path: Path) -> None:
+        with tempfile.TemporaryDirectory(prefix=f"nonholo-{kind}-") as tmp:
+            for name, text in generated.items():
+                (Path(tmp) / name).write_text(text)
+            part = path.with_name(f".{path.name}.{os.getpid()}.part")
+            _run([cc, *CFLAGS, "-I", tmp, "-I", str(C_ROOT / "src"), "-o", str(part), str(source), "-lm"], what)
+            os.replace(part, path)
+
+    return _cached(cache_dir() / kind, h.hexdigest(), what, make)
+
+
 def master_library() -> ctypes.CDLL:
     """The loaded co-simulation master (``c/master.c``): from the cache ``cache_dir()/master``, else built once.
 
@@ -180,15 +227,4 @@ def master_library() -> ctypes.CDLL:
     NoCompilerError, RuntimeError
         As :func:`library` (no compiler; gcc's messages).
     """
-    cc = find_compiler()
-    source = HOST_ROOT / "master.c"
-    h = hashlib.sha256()
-    for name, text in (("cc", _compiler_id(cc)), ("flags", " ".join(CFLAGS)), ("master.c", source.read_text())):
-        h.update(f"{name}\0{len(text)}\0{text}".encode())
-
-    def make(path: Path) -> None:
-        part = path.with_name(f".{path.name}.{os.getpid()}.part")
-        _run([cc, *CFLAGS, "-o", str(part), str(source), "-lm"], "the co-simulation master")
-        os.replace(part, path)
-
-    return _cached(cache_dir() / "master", h.hexdigest(), "co-simulation master", make)
+    return source_library("master", HOST_ROOT / "master.c", "the co-simulation master")

@@ -3,9 +3,10 @@
 The FMU descriptions of :mod:`nonholo_ctrl.cmodel._models` (built from the instances' own descriptions, their
 specs' ``c_model``) give the variables and C of each side. Structural parameters and generated C go into the
 compiled ``config.h``; every other value (gains, the goal, constants) is passed at run time as the variable
-vector, so one library serves every value of the tunable parameters. Measurement noise is drawn by numpy
-(:func:`nonholo_ctrl.loop.measurement_noise`, per sample, in chunks) and applied in C as ``y + sigma * z``, the
-numpy path's operation: a noisy run is the same run on both backends.
+vector, so one library serves every value of the tunable parameters. Measurement noise is drawn in C by
+:mod:`nonholo_ctrl.native.noise` (the per-sample generator of :func:`nonholo_ctrl.loop.measurement_noise`, bit for
+bit, in chunks) and applied in C as ``y + sigma * z``, the numpy path's operation: a noisy run is the same run on
+both backends.
 """
 
 from __future__ import annotations
@@ -20,8 +21,7 @@ import numpy as np
 
 from nonholo_ctrl import registry
 from nonholo_ctrl.cmodel import _models
-from nonholo_ctrl.loop import measurement_noise
-from nonholo_ctrl.native import build
+from nonholo_ctrl.native import build, noise
 from nonholo_ctrl.protocol import Controller, Plant
 
 #: the most bytes of noise drawn ahead of one call into C (samples are run in chunks of this size)
@@ -250,11 +250,9 @@ class Kernel:
             chunks = [(i, min(i + per, n_steps + 1)) for i in range(0, n_steps + 1, per)]
             sigma = np.ascontiguousarray(sigma, dtype=float)
         for i0, i1 in chunks:
-            noise = None
-            if sigma is not None:
-                noise = np.stack([measurement_noise(entropy, i, (batch, self.n_meas)) for i in range(i0, i1)])
+            z = None if sigma is None else noise.draws(entropy, i0, i1, (batch, self.n_meas))
             code = self.lib.nh_run(batch, i0, i1, n_steps, t0, dt, last, record_every, n_rec,
-                                   None if sigma is None else _p(sigma), None if noise is None else _p(noise),
+                                   None if sigma is None else _p(sigma), None if z is None else _p(z),
                                    law_buf.ctypes.data, plant_buf.ctypes.data, *(_p(a) for a in out),
                                    ctypes.byref(failed))
             if code:

@@ -27,8 +27,7 @@ import numpy as np
 
 from nonholo_ctrl.cosim.components import REAL, STATUS, FmiType, FmuComponent, NoiseComponent
 from nonholo_ctrl.cosim.system import System, describe, n_steps, signal_types
-from nonholo_ctrl.loop import measurement_noise
-from nonholo_ctrl.native import build, resolve
+from nonholo_ctrl.native import build, noise, resolve
 from nonholo_ctrl.protocol import SignalType
 
 __all__ = ["BACKENDS", "CMaster", "bare_loop", "plan", "record_loop", "run", "select", "unsupported"]
@@ -404,8 +403,7 @@ def plan(system: System, steps: int, dt: float) -> CMaster:
             if abs(c.dt - m * dt) > 1e-9 * c.dt:
                 raise ValueError(f"noise block {c.name!r}: its sampling period {c.dt!r} is not its period {m * dt!r}")
             n_z = steps // m + 1
-            z = np.ascontiguousarray([measurement_noise(c._entropy, k, (1, len(c.output_names)))[0]
-                                      for k in range(n_z)], dtype=float).reshape(n_z, -1)
+            z = noise.draws(c._entropy, 0, n_z, (len(c.output_names),))
             sigma = np.array(c.sigma, dtype=np.float64)  # one per signal (noise_sigma)
             keep += [z, sigma]
             s.version, s.sigma, s.z, s.n_z, s.k = 0, sigma.ctypes.data, z.ctypes.data, n_z, 0
