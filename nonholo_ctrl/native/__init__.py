@@ -17,12 +17,39 @@ from nonholo_ctrl.native.build import cache_dir
 from nonholo_ctrl.native.kernel import Kernel, KernelError, has_c_models
 from nonholo_ctrl.protocol import Controller, Plant
 
-__all__ = ["BACKENDS", "Kernel", "KernelError", "NoCompilerError", "cache_dir", "resolve", "select"]
+__all__ = ["BACKENDS", "Kernel", "KernelError", "NoCompilerError", "cache_dir", "resolve", "select", "wants_native"]
 
 logger = logging.getLogger(__name__)
 
 BACKENDS = ("auto", "c", "numpy")
 T = TypeVar("T")
+
+
+def wants_native(backend: str, backends: tuple[str, ...] = BACKENDS, off: str = "numpy") -> bool:
+    """Whether ``backend`` asks for native code at all ("auto" or "c"), after checking it is one of ``backends``.
+
+    Parameters
+    ----------
+    backend : str
+        The backend asked for.
+    backends : tuple of str, default BACKENDS
+        The values the caller takes.
+    off : str, default "numpy"
+        The value that means no native code.
+
+    Returns
+    -------
+    bool
+        False for ``off``, True otherwise.
+
+    Raises
+    ------
+    ValueError
+        For a backend not in ``backends``.
+    """
+    if backend not in backends:
+        raise ValueError(f"backend must be one of {backends}, got {backend!r}")
+    return backend != off
 
 
 def resolve(backend: str, why: str | None, build: Callable[[], T], what: str, fallback: str,
@@ -120,9 +147,7 @@ def select(backend: str, plant: Plant, controller: Controller, method: str = "ex
     NoCompilerError
         For "c" without a C compiler.
     """
-    if backend not in BACKENDS:
-        raise ValueError(f"backend must be one of {BACKENDS}, got {backend!r}")
-    if backend == "numpy":
+    if not wants_native(backend):
         return None
     return resolve(backend, _unsupported(plant, controller, method, feedback),
                    lambda: Kernel.of(plant, controller), "loop", "numpy")

@@ -27,7 +27,7 @@ import numpy as np
 
 from nonholo_ctrl.cosim.components import REAL, STATUS, FmiType, FmuComponent, NoiseComponent
 from nonholo_ctrl.cosim.system import System, describe, n_steps, signal_types
-from nonholo_ctrl.native import build, noise, resolve
+from nonholo_ctrl.native import build, noise, resolve, wants_native
 from nonholo_ctrl.protocol import SignalType
 
 __all__ = ["BACKENDS", "CMaster", "bare_loop", "plan", "record_loop", "run", "select", "unsupported"]
@@ -155,9 +155,7 @@ def select(backend: str, system: System, float_columns: bool = False) -> bool:
     NoCompilerError
         For "c" without a C compiler.
     """
-    if backend not in BACKENDS:
-        raise ValueError(f"backend must be one of {BACKENDS}, got {backend!r}")
-    if backend == "python":
+    if not wants_native(backend, BACKENDS, off="python"):
         return False
     why = unsupported(system, float_columns)
     if why is None and _LIBRARY:  # loaded by this process: no compiler needed any more

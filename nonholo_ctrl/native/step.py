@@ -18,7 +18,7 @@ import numpy as np
 
 from nonholo_ctrl import registry
 from nonholo_ctrl.cmodel import _models
-from nonholo_ctrl.native import BACKENDS, build, resolve
+from nonholo_ctrl.native import build, resolve, wants_native
 from nonholo_ctrl.native.kernel import _compiled_config, _start_vector, _structure, _table, _vr, registered_name
 from nonholo_ctrl.protocol import Controller
 
@@ -179,9 +179,7 @@ def select_step(backend: str, controller: Controller, log: logging.Logger = logg
     NoCompilerError
         For "c" without a C compiler.
     """
-    if backend not in BACKENDS:
-        raise ValueError(f"backend must be one of {BACKENDS}, got {backend!r}")
-    if backend == "numpy":
+    if not wants_native(backend):
         return None
     name = registered_name(controller, registry.LAWS)
     why = None if name is not None and registry.LAWS[name].c_model is not None else \
