@@ -328,6 +328,32 @@ class ClosedLoop:
         self._pending = None
         return returned
 
+    def _move_to(self, i: int | None) -> float:
+        """Move to sample ``i`` of the schedule (None: the current one; at least the current index); its time."""
+        if i is not None:
+            self.i = integer(i, "i", minimum=self.i)
+        return self.t
+
+    def claim(self, i: int | None = None) -> float:
+        """Take a sample of the schedule for a law step computed outside this loop (the law's C step,
+        :class:`~nonholo_ctrl.native.step.LawStep`): the index moves past it, as :meth:`step_measured` moves it.
+
+        Parameters
+        ----------
+        i : int, optional
+            The sample's index (default the current one; at least the current index).
+
+        Returns
+        -------
+        float
+            The sample's time t0 + i dt.
+        """
+        if self.q is None:
+            raise RuntimeError("call reset(q0) before claim()")
+        t = self._move_to(i)
+        self.i += 1
+        return t
+
     def step_measured(self, y: npt.ArrayLike, i: int | None = None) -> Sample:
         """Advance one sample of the same schedule with the plant outside this process (a vehicle).
 
@@ -350,12 +376,9 @@ class ClosedLoop:
         """
         if self.q is None:
             raise RuntimeError("call reset(q0) before step_measured()")
-        if i is not None:
-            i = integer(i, "i", minimum=self.i)
-            self.i = i
+        t = self._move_to(i)
         y = as_finite_array(y, "y", last_dim=len(self.plant.output_names))
         yb = y[None] if self._single and y.ndim == 1 else y
-        t = self.t
         u, xc_next = self._advance(t, self.xc, yb)
         s = Sample(t, yb, yb, self.xc, u)
         if yb.shape == self.q.shape:  # a plant whose state is what it outputs (the cart): keep it current

@@ -345,11 +345,9 @@ class DriveLoop:
         if self.native is None:
             s = loop.step_measured(np.array(q_law), i)
             t, v_law, w_law = s.t, float(s.u[0]), float(s.u[1])
-        else:  # the same sample of the schedule in C: ClosedLoop keeps the index (its xc is not used)
-            loop.i = i
-            t = loop.t
+        else:  # the same sample of the schedule in C (ClosedLoop keeps the index; its xc is not used)
+            t = loop.claim(i)
             v_law, w_law = self.native.step(t, self.dt, q_law)
-            loop.i = i + 1
         if not (math.isfinite(v_law) and math.isfinite(w_law)):
             raise Ending("fault", f"internal fault: the law commanded ({v_law!r}, {w_law!r}) at sample {i}")
         sent = self.send_command(v_law, w_law)
