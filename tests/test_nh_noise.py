@@ -20,6 +20,7 @@ import pytest
 
 from nonholo_ctrl.cmodel import _ziggurat
 from nonholo_ctrl.fmi.exporter import C_ROOT
+from nonholo_ctrl.native.noise import entropy_words
 
 pytestmark = pytest.mark.skipif(shutil.which("gcc") is None, reason="gcc not found")
 
@@ -71,14 +72,8 @@ def lib(request, tmp_path_factory):
     return c
 
 
-def words(n: int) -> np.ndarray:
-    """A non-negative int as numpy's SeedSequence takes it: little-endian 32-bit words, at least one."""
-    out = [n & 0xFFFFFFFF]
-    n >>= 32
-    while n:
-        out.append(n & 0xFFFFFFFF)
-        n >>= 32
-    return np.array(out, dtype=np.uint32)
+#: a non-negative int as numpy's SeedSequence takes it: little-endian 32-bit words, at least one
+words = entropy_words
 
 
 def pool(lib, entropy: np.ndarray, tail: np.ndarray) -> np.ndarray:

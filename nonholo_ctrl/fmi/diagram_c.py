@@ -26,6 +26,7 @@ from nonholo_ctrl.cmodel._variables import OUTPUT, TUNABLE
 from nonholo_ctrl.cmodel.compiler import C_ROOT
 from nonholo_ctrl.fmi.diagram import Diagram, Leaf, scalars
 from nonholo_ctrl.models.integrators import METHODS
+from nonholo_ctrl.native.noise import entropy_words
 
 
 def c_prefix(name: str) -> str:
@@ -146,10 +147,7 @@ def _noise_leaf_c(leaf: Leaf) -> str:
     ``nearbyint`` rounds half to even as Python's ``round``). The seed is fixed at export (its 32-bit words here);
     the sigmas are the leaf's first parameters. Before t = 0 (k < 0, which numpy refuses) the outputs are NaN."""
     pre = c_prefix(leaf.name)
-    seed = int(leaf.info["seed"])
-    words = [seed & 0xFFFFFFFF]
-    while seed >> 32 * len(words):
-        words.append((seed >> 32 * len(words)) & 0xFFFFFFFF)
+    words = entropy_words(int(leaf.info["seed"])).tolist()
     n = len(leaf.inputs)
     head = "double t, const double *x, const double *u, const double *p"
     return "\n".join([

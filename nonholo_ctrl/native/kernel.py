@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import ctypes
 import dataclasses
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import Any
 
@@ -114,6 +114,42 @@ def _table(name: str, values: list[int]) -> str:
     return f"static const unsigned int {name}[{max(len(values), 1)}] = {{{body}}};"
 
 
+def units_library(sides: dict[str, _models.FmuModel], sizes: dict[str, int], tables: dict[str, list[int]],
+                  host: str, declare: Callable[[ctypes.CDLL], None]) -> ctypes.CDLL:
+    """The library of these model units with ``host`` and a ``kernel.h`` of ``sizes`` and value-reference
+    ``tables``: loaded once per process (by the structure of the sources), built once per machine.
+
+    Parameters
+    ----------
+    sides : dict
+        "law" (and "plant") -> the model's FMU description.
+    sizes : dict of str to int
+        The ``#define`` sizes of ``kernel.h``.
+    tables : dict of str to list of int
+        The value-reference tables of ``kernel.h``.
+    host : str
+        The entry points' source under ``c/`` (:data:`~nonholo_ctrl.native.build.ENTRY_SOURCES`).
+    declare : callable
+        Sets the entry points' ctypes signatures on a newly loaded library.
+
+    Returns
+    -------
+    ctypes.CDLL
+        The library.
+    """
+    kernel_h = "\n".join(["/* kernel.h: written by nonholo_ctrl.native (sizes, value references) */",
+                          *(f"#define {k} {v}" for k, v in sizes.items()),
+                          *(_table(k, v) for k, v in tables.items()), ""])
+    key = (host, *(_structure(m) for m in sides.values()), kernel_h)
+    lib = _LIBRARIES.get(key)
+    if lib is None:
+        units = {side: {"config.h": _compiled_config(m), **m.generated} for side, m in sides.items()}
+        lib = build.library(units, {side: m.sources[0] for side, m in sides.items()}, kernel_h, host)
+        declare(lib)
+        _LIBRARIES[key] = lib
+    return lib
+
+
 def _vr(model: _models.FmuModel, names) -> list[int]:
     index = {v.name: vr for vr, v in enumerate(model.variables)}
     missing = [n for n in names if n not in index]
@@ -168,17 +204,7 @@ class Kernel:
         sizes = {"N_STATE": len(plant.state_names), "N_MEAS": len(plant.output_names),
                  "N_CMD": len(plant.input_names), "N_XC": len(controller.state_names),
                  "LAW_NV": len(law.variables), "PLANT_NV": len(model.variables)}
-        kernel_h = "\n".join(["/* kernel.h: written by nonholo_ctrl.native.kernel (sizes, value references) */",
-                              *(f"#define {k} {v}" for k, v in sizes.items()),
-                              *(_table(k, v) for k, v in tables.items()), ""])
-        key = (_structure(law), _structure(model), kernel_h)
-        lib = _LIBRARIES.get(key)
-        if lib is None:
-            units = {"law": {"config.h": _compiled_config(law), **law.generated},
-                     "plant": {"config.h": _compiled_config(model), **model.generated}}
-            lib = build.library(units, {"law": law.sources[0], "plant": model.sources[0]}, kernel_h)
-            _declare(lib)
-            _LIBRARIES[key] = lib
+        lib = units_library({"law": law, "plant": model}, sizes, tables, "host.c", _declare)
         return cls(lib, _start_vector(law), _start_vector(model), sizes["N_STATE"], sizes["N_MEAS"],
                    sizes["N_CMD"], sizes["N_XC"], law.name, model.name)
 

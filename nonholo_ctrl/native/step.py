@@ -18,8 +18,8 @@ import numpy as np
 
 from nonholo_ctrl import registry
 from nonholo_ctrl.cmodel import _models
-from nonholo_ctrl.native import build, resolve, wants_native
-from nonholo_ctrl.native.kernel import _compiled_config, _start_vector, _structure, _table, _vr, registered_name
+from nonholo_ctrl.native import resolve, wants_native
+from nonholo_ctrl.native.kernel import _start_vector, _vr, registered_name, units_library
 from nonholo_ctrl.protocol import Controller
 
 __all__ = ["LawStep", "select_step"]
@@ -28,8 +28,6 @@ logger = logging.getLogger(__name__)
 
 _P = ctypes.c_void_p
 _DOUBLES = ctypes.POINTER(ctypes.c_double)
-#: the libraries loaded by this process, by the structure of the law's sources
-_LIBRARIES: dict[tuple, ctypes.CDLL] = {}
 
 
 class LawStep:
@@ -86,16 +84,7 @@ class LawStep:
                  "N_XC": len(controller.state_names), "LAW_NV": len(law.variables)}
         tables = {"LAW_INPUT_VR": _vr(law, controller.measurement_names),
                   "LAW_OUTPUT_VR": _vr(law, controller.command_names), "LAW_XC_VR": _vr(law, controller.state_names)}
-        kernel_h = "\n".join(["/* kernel.h: written by nonholo_ctrl.native.step (sizes, value references) */",
-                              *(f"#define {k} {v}" for k, v in sizes.items()),
-                              *(_table(k, v) for k, v in tables.items()), ""])
-        key = (_structure(law), kernel_h)
-        lib = _LIBRARIES.get(key)
-        if lib is None:
-            units = {"law": {"config.h": _compiled_config(law), **law.generated}}
-            lib = build.library(units, {"law": law.sources[0]}, kernel_h, host="step.c")
-            _declare(lib)
-            _LIBRARIES[key] = lib
+        lib = units_library({"law": law}, sizes, tables, "step.c", _declare)
         return cls(lib, _start_vector(law), sizes["N_MEAS"], sizes["N_CMD"], sizes["N_XC"], law.name)
 
     def reset(self, xc0: Sequence[float] | np.ndarray) -> None:
