@@ -161,7 +161,7 @@ def simulate(
     cstates = np.empty((n_rec,) + xc.shape)
     refs = np.zeros((n_rec,) + batch + (3,)) if is_cart else None
 
-    kernel = None if backend == "numpy" else native.select(backend, plant, controller, method, feedback)
+    kernel = native.select(backend, plant, controller, method, feedback)  # None for numpy
     if kernel is not None:
         time = loop.t0 + np.asarray(keep, dtype=float) * loop.dt  # the stepper's t0 + i dt, operation for operation
         time[-1] = time[-1] + (0.0 + (last - loop.dt))  # plus the shortfall of the shortened last step
